@@ -1,0 +1,86 @@
+"""Discrete-time linear controllers behind the Controller protocol."""
+
+from __future__ import annotations
+
+import logging
+
+import control
+import numpy as np
+
+from controllers.protocol import FloatArray, check_measurement
+
+_log = logging.getLogger(__name__)
+
+
+class LTIController:
+    """Run a discrete state-space controller ``x⁺ = A x + B y``, ``u = C x + D y``.
+
+    Parameters
+    ----------
+    K : control.StateSpace
+        Discrete-time controller (``K.dt > 0``) mapping measurements to commands, with the sign
+        convention ``u = K y`` (as :func:`lmi_design.hinfsyn` returns it).
+    u_offset : array_like, shape (n_inputs,), optional
+        Command added to the output (e.g. the operating-point input of a linearisation).
+    y_offset : array_like, shape (n_outputs,), optional
+        Measurement subtracted before the controller (the operating-point output).
+    name : str
+        Name used in logs and errors.
+
+    Examples
+    --------
+    >>> import control
+    >>> K = control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 0.01)
+    >>> c = LTIController(K)
+    >>> c.step(0.0, [1.0]).tolist(), c.step(0.01, [1.0]).tolist()
+    ([0.0], [1.0])
+    """
+
+    def __init__(
+        self,
+        K: control.StateSpace,
+        *,
+        u_offset: object | None = None,
+        y_offset: object | None = None,
+        name: str = "LTIController",
+    ) -> None:
+        if not isinstance(K, control.StateSpace):
+            raise TypeError(f"K must be a control.StateSpace; got {type(K).__name__}")
+        if not K.dt or K.dt is True or float(K.dt) <= 0:
+            raise ValueError(
+                f"K must be discrete-time with a numeric sample time; got dt={K.dt!r}. "
+                "Discretise it first, e.g. with lmi_design.discretize_controller(K, dt)."
+            )
+        self.A = np.asarray(K.A, dtype=float)
+        self.B = np.asarray(K.B, dtype=float)
+        self.C = np.asarray(K.C, dtype=float)
+        self.D = np.asarray(K.D, dtype=float)
+        if not all(np.all(np.isfinite(m)) for m in (self.A, self.B, self.C, self.D)):
+            raise ValueError("K has non-finite matrix entries")
+        self.sample_time = float(K.dt)
+        self.n_inputs = self.C.shape[0]
+        self.n_outputs = self.B.shape[1]
+        self.u_offset = self._vector(u_offset, self.n_inputs, "u_offset")
+        self.y_offset = self._vector(y_offset, self.n_outputs, "y_offset")
+        self.name = name
+        self._xk = np.zeros(self.A.shape[0])
+
+    @staticmethod
+    def _vector(value: object | None, n: int, name: str) -> FloatArray:
+        if value is None:
+            return np.zeros(n)
+        arr = np.asarray(value, dtype=float).reshape(-1)
+        if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be a finite vector of length {n}; got {value!r}")
+        return arr
+
+    def reset(self) -> None:
+        """Zero the controller state."""
+        self._xk = np.zeros(self.A.shape[0])
+
+    def step(self, t: float, y: FloatArray) -> FloatArray:
+        """Output ``u = C x + D (y − y_offset) + u_offset`` and advance the state one sample."""
+        dy = check_measurement(y, self.n_outputs) - self.y_offset
+        u = self.C @ self._xk + self.D @ dy + self.u_offset
+        self._xk = self.A @ self._xk + self.B @ dy
+        return u

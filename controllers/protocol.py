@@ -1,0 +1,101 @@
+"""The Controller protocol: what every control law in frictionlab looks like from outside.
+
+The same object runs in :func:`plants.simulate`, against the rig emulator and on a rig through
+:mod:`hw_io`. A controller is sampled: it is called once per ``sample_time`` seconds with the
+measured output vector ``y`` (SI units, ordered as the rig's ``output_names``) and returns the
+actuator command vector ``u`` (ordered as the rig's ``input_names``), held constant (zero-order
+hold) until the next call.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controllers.errors import NonFiniteCommand
+
+FloatArray = NDArray[np.float64]
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A sampled control law.
+
+    Attributes
+    ----------
+    sample_time : float
+        Sampling period in seconds (> 0).
+    """
+
+    sample_time: float
+
+    def reset(self) -> None:
+        """Return to the initial internal state (filters, integrators, estimates)."""
+        ...
+
+    def step(self, t: float, y: FloatArray) -> FloatArray:
+        """Compute the command for the measurement ``y`` taken at time ``t`` [s].
+
+        Parameters
+        ----------
+        t : float
+            Time of the sample in seconds.
+        y : ndarray, shape (n_outputs,)
+            Measured outputs in SI units.
+
+        Returns
+        -------
+        ndarray, shape (n_inputs,)
+            Actuator command; always finite.
+        """
+        ...
+
+
+def checked_command(u: object, n_inputs: int, *, source: str) -> FloatArray:
+    """Return ``u`` as a finite float vector of length ``n_inputs`` or raise.
+
+    Every runner (simulator, emulator host, rig runner) passes controller output through this
+    function, so a non-finite command never reaches an actuator.
+
+    Parameters
+    ----------
+    u : array_like
+        The controller output.
+    n_inputs : int
+        Expected length.
+    source : str
+        Name of the controller, used in the error message.
+
+    Raises
+    ------
+    NonFiniteCommand
+        If ``u`` has NaN or infinite entries.
+    ValueError
+        If ``u`` does not have ``n_inputs`` entries.
+    """
+    arr = np.asarray(u, dtype=float).reshape(-1)
+    if arr.shape != (n_inputs,):
+        raise ValueError(
+            f"{source}.step() returned a command of shape {np.shape(u)}; expected ({n_inputs},)"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteCommand(source, arr)
+    return arr
+
+
+def check_measurement(y: object, n_outputs: int, *, name: str = "y") -> FloatArray:
+    """Validate a measurement vector where it enters a controller.
+
+    Raises
+    ------
+    ValueError
+        If ``y`` has the wrong length or non-finite entries.
+    """
+    arr = np.asarray(y, dtype=float).reshape(-1)
+    if arr.shape != (n_outputs,):
+        raise ValueError(f"{name} must have shape ({n_outputs},); got shape {np.shape(y)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite; got {arr.tolist()}")
+    return arr

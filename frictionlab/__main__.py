@@ -1,0 +1,5 @@
+import sys
+
+from frictionlab.cli import main
+
+sys.exit(main())

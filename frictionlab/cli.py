@@ -1,0 +1,67 @@
+"""The ``frictionlab`` command line.
+
+Each subcommand lives in its own module ``frictionlab.commands.<name>`` exposing
+``add_parser(subparsers)`` (which registers its arguments and sets ``func``) and imports its heavy
+dependencies only when it runs. The CLI prints; the libraries log.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from collections.abc import Sequence
+
+from frictionlab import __version__
+
+#: Subcommand modules, in the order ``--help`` lists them.
+COMMANDS = ("reproduce", "design", "simulate", "emulate", "run", "view", "bench", "study")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every available subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="frictionlab",
+        description="Design and run controllers for mechanical rigs with dry friction.",
+    )
+    parser.add_argument("--version", action="version", version=f"frictionlab {__version__}")
+    parser.add_argument(
+        "-v", "--verbose", action="count", default=0, help="log more (-v info, -vv debug)"
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"frictionlab.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"frictionlab.commands.{name}":
+                raise
+            continue
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``frictionlab`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, TypeError, OSError) as exc:
+        # Bad input reaches the user as one clear line, not a traceback.
+        if args.verbose >= 2:
+            raise
+        print(f"frictionlab {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,3 @@
+"""hw_io package."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""lmi_design package."""
+
+__all__: list[str] = []

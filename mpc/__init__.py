@@ -1,0 +1,3 @@
+"""mpc package."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""plants package."""
+
+__all__: list[str] = []

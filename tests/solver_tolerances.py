@@ -1,0 +1,26 @@
+"""Per-solver tolerances used by every solver regression test: one table, one place.
+
+A cvxpy/Clarabel/OSQP upgrade that changes an answer by more than these fails the tests.
+The values are relative unless the key says ``abs``.
+"""
+
+from __future__ import annotations
+
+TOLERANCES: dict[str, dict[str, float]] = {
+    # Interior-point SDP solves: gamma to ~1e-6 relative on well-scaled problems.
+    "CLARABEL": {"gamma_rel": 1e-4, "h2_rel": 1e-4, "certificate_rel": 1e-3, "lmi_eig_abs": 1e-7},
+    # First-order conic solver: much looser.
+    "SCS": {"gamma_rel": 5e-3, "h2_rel": 5e-3, "certificate_rel": 1e-2, "lmi_eig_abs": 1e-4},
+    # QP (MPC) solvers.
+    "OSQP": {"u_abs": 1e-4, "cost_rel": 1e-4, "u_abs_tight": 1e-6},
+    "DAQP": {"u_abs": 1e-8, "cost_rel": 1e-8},
+    "CVXPY_CLARABEL_QP": {"u_abs": 1e-6, "cost_rel": 1e-6},
+}
+
+
+def tol(solver: str, key: str) -> float:
+    """Return the tolerance ``key`` for ``solver`` (upper-case solver name)."""
+    try:
+        return TOLERANCES[solver.upper()][key]
+    except KeyError as exc:
+        raise KeyError(f"no tolerance {key!r} for solver {solver!r}; add it to {__file__}") from exc

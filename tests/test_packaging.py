@@ -1,0 +1,48 @@
+"""The README's two commands and CI stay in step; the packages import without heavy extras."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+from tests.conftest import REPO_ROOT
+
+
+def _readme_commands() -> list[str]:
+    text = (REPO_ROOT / "README.md").read_text()
+    quickstart = text.split("## Quickstart", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"```bash\n(.*?)\n```", quickstart, flags=re.S)
+
+
+def test_readme_quickstart_has_exactly_two_commands() -> None:
+    commands = _readme_commands()
+    assert len(commands) == 2, commands
+    assert all("\n" not in c for c in commands), "each quickstart command is one line"
+    assert "frictionlab reproduce all" in commands[0]
+    assert "pytest" in commands[1] and ".[test]" in commands[1]
+
+
+def test_ci_runs_the_readme_test_command() -> None:
+    ci = (REPO_ROOT / ".ci" / "run").read_text()
+    assert "grep -E '^python3 -m venv .* pytest' README.md" in ci
+    assert re.match(r"^python3 -m venv .* pytest", _readme_commands()[1])
+
+
+def test_core_packages_do_not_import_optional_heavy_modules() -> None:
+    code = (
+        "import sys\n"
+        "import plants, lmi_design, mpc, controllers, hw_io, viz\n"
+        # matplotlib is not checked: python-control itself imports it at import time.
+        "bad = [m for m in ('meshcat', 'serial', 'zmq') if m in sys.modules]\n"
+        "print(','.join(bad))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"imported at package import time: {out.stdout.strip()}"
+
+
+def test_cli_help_runs() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "frictionlab", "--help"], capture_output=True, text=True, check=True
+    )
+    assert "frictionlab" in out.stdout

@@ -1,0 +1,3 @@
+"""viz package."""
+
+__all__: list[str] = []
