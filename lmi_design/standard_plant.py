@@ -1,0 +1,466 @@
+"""Generalized (standard) plants with named channels.
+
+A standard plant ``P`` maps ``[w; u] ↦ [z; y]``: exogenous inputs ``w`` (references,
+disturbances, noise) and controls ``u`` to performance outputs ``z`` and measurements ``y``. It is
+partitioned as :func:`lmi_design.hinfsyn` expects (and as python-control and MATLAB do): the last
+``ncon`` inputs are the controls and the last ``nmeas`` outputs are the measurements. With
+``u = K y`` the closed loop is the lower LFT ``T_zw = lft(P, K)``.
+
+:func:`build_generalized_plant` assembles ``P`` from a plant with named inputs and outputs and a
+list of weighted channels, with :func:`control.interconnect` doing the bookkeeping by signal
+name. Exogenous inputs enter in one of three places (:class:`Injection`):
+
+- ``PLANT_INPUT``: added to a plant input (a force disturbance on the cart),
+  ``p_in = u + W·w``;
+- ``PLANT_OUTPUT``: added to a plant output, seen by the performance outputs *and* the
+  measurements (an output disturbance; a reference enters this way for a one-degree-of-freedom
+  controller, which then sees the error), ``ỹ = G·p_in + W·w``;
+- ``MEASUREMENT``: added to a measurement only (sensor noise), ``y = ỹ + W·w``.
+
+Performance outputs are ``z = W·s`` for a signal ``s`` that is a (disturbed) plant output ``ỹ`` or
+a control ``u``. :func:`augw` is the mixed-sensitivity special case with MATLAB's semantics.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+__all__ = [
+    "ExogenousInput",
+    "GeneralizedPlant",
+    "Injection",
+    "PerformanceOutput",
+    "augw",
+    "build_generalized_plant",
+]
+
+#: A weight: a static gain or a SISO continuous-time LTI system.
+Weight = float | control.StateSpace | control.TransferFunction
+
+
+class Injection(enum.Enum):
+    """Where an exogenous input enters the loop."""
+
+    PLANT_INPUT = "plant_input"
+    PLANT_OUTPUT = "plant_output"
+    MEASUREMENT = "measurement"
+
+
+@dataclass(frozen=True)
+class ExogenousInput:
+    """One exogenous input channel ``w`` of a standard plant.
+
+    Attributes
+    ----------
+    name : str
+        Name of the channel in ``P`` (e.g. ``"d_i"``).
+    target : str
+        The plant input (``PLANT_INPUT``) or plant output (``PLANT_OUTPUT``, ``MEASUREMENT``) that
+        ``W·w`` is added to.
+    weight : float or SISO LTI
+        ``W``; the input is normalised (‖w‖ ≤ 1) and ``W`` carries its size and spectrum, in the
+        target signal's unit per unit of ``w``.
+    injection : Injection
+        Where the signal enters.
+    """
+
+    name: str
+    target: str
+    weight: Weight = 1.0
+    injection: Injection = Injection.PLANT_INPUT
+
+
+@dataclass(frozen=True)
+class PerformanceOutput:
+    """One performance output channel ``z = W·s`` of a standard plant.
+
+    Attributes
+    ----------
+    name : str
+        Name of the channel in ``P`` (e.g. ``"z_e"``).
+    source : str
+        A plant output name (the disturbed output ``ỹ``, before measurement noise) or a control
+        name.
+    weight : float or SISO LTI
+        ``W``, in units of ``z`` (dimensionless) per unit of ``s``.
+    """
+
+    name: str
+    source: str
+    weight: Weight = 1.0
+
+
+@dataclass(frozen=True)
+class GeneralizedPlant:
+    """A standard plant ``P: [w; u] ↦ [z; y]`` with named channels.
+
+    Attributes
+    ----------
+    P : control.StateSpace
+        Continuous-time, inputs ``exogenous + controls``, outputs ``performance +
+        measurements`` (its signal names are these).
+    exogenous : tuple of str
+        Names of ``w`` (``n_w``).
+    performance : tuple of str
+        Names of ``z`` (``n_z``).
+    measurements : tuple of str
+        Names of ``y`` (``nmeas``), the last outputs of ``P``.
+    controls : tuple of str
+        Names of ``u`` (``ncon``), the last inputs of ``P``.
+    """
+
+    P: control.StateSpace
+    exogenous: tuple[str, ...]
+    performance: tuple[str, ...]
+    measurements: tuple[str, ...]
+    controls: tuple[str, ...]
+
+    @property
+    def nmeas(self) -> int:
+        """Number of measurements (the last outputs of ``P``)."""
+        return len(self.measurements)
+
+    @property
+    def ncon(self) -> int:
+        """Number of controls (the last inputs of ``P``)."""
+        return len(self.controls)
+
+    def channel(self, output: str, input: str) -> control.StateSpace:
+        """The open-loop SISO channel of ``P`` from ``input`` to ``output`` (names).
+
+        Raises
+        ------
+        KeyError
+            If a name is not a channel of ``P``.
+        """
+        outputs = self.performance + self.measurements
+        inputs = self.exogenous + self.controls
+        if output not in outputs:
+            raise KeyError(f"output {output!r} is not one of {outputs}")
+        if input not in inputs:
+            raise KeyError(f"input {input!r} is not one of {inputs}")
+        i, j = outputs.index(output), inputs.index(input)
+        return control.ss(self.P.A, self.P.B[:, [j]], self.P.C[[i], :], self.P.D[[i]][:, [j]])
+
+    def closed_loop(self, K: control.StateSpace) -> control.StateSpace:
+        """``T_zw = lft(P, K)`` for the controller ``u = K y`` (``ncon × nmeas``).
+
+        Raises
+        ------
+        ValueError
+            If ``K`` does not map ``nmeas`` measurements to ``ncon`` controls.
+        """
+        if (K.noutputs, K.ninputs) != (self.ncon, self.nmeas):
+            raise ValueError(
+                f"K must be {self.ncon}×{self.nmeas} (controls × measurements); "
+                f"got {K.noutputs}×{K.ninputs}"
+            )
+        T = self.P.lft(K, self.ncon, self.nmeas)
+        return control.ss(
+            T.A, T.B, T.C, T.D, inputs=list(self.exogenous), outputs=list(self.performance)
+        )
+
+
+def _as_siso(weight: Weight, what: str) -> control.StateSpace:
+    """Return ``weight`` as a continuous SISO :class:`control.StateSpace` or raise ValueError."""
+    if isinstance(weight, control.TransferFunction | control.StateSpace):
+        sys = control.ss(weight)
+        if (sys.ninputs, sys.noutputs) != (1, 1):
+            raise ValueError(f"the weight of {what} must be SISO; got {sys.noutputs}×{sys.ninputs}")
+        if sys.dt not in (0, None):
+            raise ValueError(f"the weight of {what} must be continuous-time; got dt={sys.dt!r}")
+    else:
+        try:
+            k = float(weight)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"the weight of {what} must be a number or a SISO LTI system; got {weight!r}"
+            ) from exc
+        if not np.isfinite(k):
+            raise ValueError(f"the weight of {what} must be finite; got {weight!r}")
+        sys = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[k]], dt=0)
+    if not all(np.all(np.isfinite(m)) for m in (sys.A, sys.B, sys.C, sys.D)):
+        raise ValueError(f"the weight of {what} has non-finite entries")
+    return sys
+
+
+def _renamed(
+    sys: control.StateSpace,
+    inputs: list[str],
+    outputs: list[str],
+    name: str,
+    states: list[str] | None = None,
+) -> control.StateSpace:
+    """Copy of ``sys`` with new signal names (for connection by name in interconnect)."""
+    if states is None:
+        states = [f"x{i}" for i in range(sys.nstates)]
+    return control.ss(
+        sys.A, sys.B, sys.C, sys.D, inputs=inputs, outputs=outputs, name=name, states=states, dt=0
+    )
+
+
+def _check_unique(names: Sequence[str]) -> None:
+    seen: set[str] = set()
+    for n in names:
+        if not isinstance(n, str) or not n:
+            raise ValueError(f"channel names must be non-empty strings; got {n!r}")
+        if n.startswith("_"):
+            raise ValueError(f"channel names may not start with '_' (reserved); got {n!r}")
+        if n in seen:
+            raise ValueError(f"channel name {n!r} is used twice")
+        seen.add(n)
+
+
+def build_generalized_plant(
+    plant: control.StateSpace,
+    *,
+    controls: Sequence[str],
+    measurements: Sequence[str],
+    exogenous: Sequence[ExogenousInput],
+    performance: Sequence[PerformanceOutput],
+) -> GeneralizedPlant:
+    """Connect a plant, weights and named channels into a standard plant.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous-time plant ``G`` with named inputs and outputs (e.g. from
+        ``plants.CartPendulum.linearize``: inputs ``("u", "F_d")``, outputs
+        ``("alpha", "x", "x_dot")``).
+    controls : sequence of str
+        Plant inputs driven by the controller; become the last inputs of ``P``. Plant inputs
+        that are neither controls nor targets of an exogenous input are held at zero.
+    measurements : sequence of str
+        Plant outputs the controller sees; become the last outputs of ``P`` (in this order).
+    exogenous : sequence of ExogenousInput
+        The ``w`` channels, in the order they appear in ``P``.
+    performance : sequence of PerformanceOutput
+        The ``z`` channels, in the order they appear in ``P``.
+
+    Returns
+    -------
+    GeneralizedPlant
+        ``P`` with states ordered plant first, then the weights in the order given.
+
+    Raises
+    ------
+    ValueError
+        On an unknown signal name, a duplicate channel name, a non-SISO or discrete weight, or
+        empty ``controls``/``measurements``/``exogenous``/``performance``.
+
+    Examples
+    --------
+    A double integrator with a force disturbance and a position error output:
+
+    >>> import control
+    >>> G = control.ss([[0, 1], [0, 0]], [[0, 0], [1, 1]], [[1, 0]], [[0, 0]],
+    ...                inputs=["u", "f"], outputs=["x"])
+    >>> gp = build_generalized_plant(
+    ...     G, controls=["u"], measurements=["x"],
+    ...     exogenous=[ExogenousInput("d", "f", 2.0)],
+    ...     performance=[PerformanceOutput("z", "x", 1.0)])
+    >>> gp.P.ninputs, gp.P.noutputs, gp.nmeas, gp.ncon
+    (2, 2, 1, 1)
+    """
+    if not isinstance(plant, control.StateSpace):
+        raise TypeError(f"plant must be a control.StateSpace; got {type(plant).__name__}")
+    if plant.dt not in (0, None):
+        raise ValueError(f"plant must be continuous-time; got dt={plant.dt!r}")
+    plant_in = list(plant.input_labels)
+    plant_out = list(plant.output_labels)
+    controls, measurements = list(controls), list(measurements)
+    for arg, vals in (
+        ("controls", controls),
+        ("measurements", measurements),
+        ("exogenous", exogenous),
+        ("performance", performance),
+    ):
+        if len(vals) == 0:
+            raise ValueError(f"{arg} must not be empty")
+    for c in controls:
+        if c not in plant_in:
+            raise ValueError(f"control {c!r} is not a plant input; plant inputs are {plant_in}")
+    for m in measurements:
+        if m not in plant_out:
+            raise ValueError(
+                f"measurement {m!r} is not a plant output; plant outputs are {plant_out}"
+            )
+    _check_unique([e.name for e in exogenous] + controls)
+    _check_unique([p.name for p in performance] + measurements)
+
+    systems: list[control.StateSpace] = []
+    to_plant_input: dict[str, list[str]] = {p: [] for p in plant_in}
+    to_output: dict[str, list[str]] = {o: [] for o in plant_out}
+    to_measurement: dict[str, list[str]] = {m: [] for m in measurements}
+    for c in controls:
+        to_plant_input[c].append(c)
+    for e in exogenous:
+        if not isinstance(e, ExogenousInput):
+            raise TypeError(f"exogenous entries must be ExogenousInput; got {type(e).__name__}")
+        signal = f"_w__{e.name}"
+        if e.injection is Injection.PLANT_INPUT:
+            table, valid = to_plant_input, plant_in
+        elif e.injection is Injection.PLANT_OUTPUT:
+            table, valid = to_output, plant_out
+        else:
+            table, valid = to_measurement, measurements
+        if e.target not in table:
+            raise ValueError(
+                f"exogenous input {e.name!r}: target {e.target!r} is not one of {valid} "
+                f"(injection {e.injection.value})"
+            )
+        table[e.target].append(signal)
+        W = _as_siso(e.weight, f"exogenous input {e.name!r}")
+        systems.append(_renamed(W, [e.name], [signal], f"W_{e.name}"))
+
+    for p, terms in to_plant_input.items():
+        # A plant input nobody drives is left unconnected, i.e. held at zero.
+        if terms:
+            systems.append(control.summing_junction(terms, f"_pin__{p}", name=f"_sum_in__{p}"))
+    # The plant goes first so that P's state vector starts with the plant's states.
+    systems.insert(
+        0,
+        _renamed(
+            plant,
+            [f"_pin__{p}" for p in plant_in],
+            [f"_pout__{o}" for o in plant_out],
+            "G",
+            states=list(plant.state_labels),
+        ),
+    )
+    for o, terms in to_output.items():
+        systems.append(
+            control.summing_junction([f"_pout__{o}", *terms], f"_dout__{o}", name=f"_sum_out__{o}")
+        )
+    for m, terms in to_measurement.items():
+        systems.append(
+            control.summing_junction([f"_dout__{m}", *terms], f"_y__{m}", name=f"_sum_y__{m}")
+        )
+    for z in performance:
+        if not isinstance(z, PerformanceOutput):
+            raise TypeError(
+                f"performance entries must be PerformanceOutput; got {type(z).__name__}"
+            )
+        if z.source in plant_out:
+            source = f"_dout__{z.source}"
+        elif z.source in controls:
+            source = z.source
+        else:
+            raise ValueError(
+                f"performance output {z.name!r}: source {z.source!r} is neither a plant output "
+                f"{plant_out} nor a control {controls}"
+            )
+        W = _as_siso(z.weight, f"performance output {z.name!r}")
+        systems.append(_renamed(W, [source], [f"_z__{z.name}"], f"W_{z.name}"))
+
+    w_names = [e.name for e in exogenous]
+    z_names = [z.name for z in performance]
+    ic = control.interconnect(
+        systems,
+        inplist=w_names + controls,
+        outlist=[f"_z__{z}" for z in z_names] + [f"_y__{m}" for m in measurements],
+        inputs=w_names + controls,
+        outputs=z_names + measurements,
+        check_unused=False,
+    )
+    P = control.ss(
+        ic.A,
+        ic.B,
+        ic.C,
+        ic.D,
+        inputs=w_names + controls,
+        outputs=z_names + measurements,
+        states=list(ic.state_labels),
+        name="P",
+    )
+    return GeneralizedPlant(P, tuple(w_names), tuple(z_names), tuple(measurements), tuple(controls))
+
+
+def _as_weight_matrix(w: object, n: int, what: str) -> control.StateSpace:
+    """MATLAB/python-control augw convention: a scalar means ``w·I_n``; an LTI must be k×n."""
+    if isinstance(w, control.TransferFunction | control.StateSpace):
+        sys = control.ss(w)
+        if sys.ninputs != n:
+            raise ValueError(f"{what} must have {n} inputs; got {sys.ninputs}")
+        return sys
+    try:
+        k = float(w)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what} must be None, a scalar or an LTI system; got {w!r}") from exc
+    return control.ss(np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0)), k * np.eye(n), dt=0)
+
+
+def augw(
+    G: control.StateSpace | control.TransferFunction,
+    W1: object | None = None,
+    W2: object | None = None,
+    W3: object | None = None,
+) -> GeneralizedPlant:
+    """Mixed-sensitivity standard plant with MATLAB's ``augw`` semantics.
+
+    With ``e = w − G u``:
+
+    .. math:: z_1 = W_1 e,\\quad z_2 = W_2 u,\\quad z_3 = W_3 G u,\\quad y = e,
+
+    i.e. ``P = [[W1, −W1 G], [0, W2], [0, W3 G], [I, −G]]``, so that with ``u = K y`` the
+    closed loop is ``[W1 S; W2 K S; W3 T]`` with ``S = (I + GK)⁻¹`` and ``T = I − S``. A missing
+    weight drops its output block; a scalar weight means ``w·I``. This equals
+    :func:`control.augw` (tested channel by channel), with named channels added.
+
+    Parameters
+    ----------
+    G : LTI
+        Plant, ``ny × nu``, continuous-time.
+    W1, W2, W3 : None, scalar or LTI
+        Weights on S (``k1 × ny``), KS (``k2 × nu``) and T (``k3 × ny``). At least one given.
+
+    Returns
+    -------
+    GeneralizedPlant
+        Exogenous ``w[i]``, controls ``u[j]``, performance ``z1[i]``, ``z2[i]``, ``z3[i]``,
+        measurements ``e[i]``.
+
+    Raises
+    ------
+    ValueError
+        If all weights are None or a weight has the wrong number of inputs.
+    """
+    if W1 is None and W2 is None and W3 is None:
+        raise ValueError("augw needs at least one of W1, W2, W3; got all None")
+    Gs = control.ss(G)
+    ny, nu = Gs.noutputs, Gs.ninputs
+    w = [f"w[{i}]" for i in range(ny)]
+    u = [f"u[{j}]" for j in range(nu)]
+    e = [f"e[{i}]" for i in range(ny)]
+    gy = [f"_gy[{i}]" for i in range(ny)]
+    systems = [
+        _renamed(Gs, u, gy, "G"),
+        control.ss(
+            np.zeros((0, 0)),
+            np.zeros((0, 2 * ny)),
+            np.zeros((ny, 0)),
+            np.hstack([np.eye(ny), -np.eye(ny)]),
+            inputs=w + gy,
+            outputs=e,
+            name="_err",
+            dt=0,
+        ),
+    ]
+    z: list[str] = []
+    for label, W, src in (("z1", W1, e), ("z2", W2, u), ("z3", W3, gy)):
+        if W is None:
+            continue
+        Ws = _as_weight_matrix(W, len(src), label.replace("z", "W"))
+        names = [f"{label}[{i}]" for i in range(Ws.noutputs)]
+        systems.append(_renamed(Ws, src, names, f"W_{label}"))
+        z += names
+    ic = control.interconnect(
+        systems, inplist=w + u, outlist=z + e, inputs=w + u, outputs=z + e, check_unused=False
+    )
+    P = control.ss(ic.A, ic.B, ic.C, ic.D, inputs=w + u, outputs=z + e, name="P_augw")
+    return GeneralizedPlant(P, tuple(w), tuple(z), tuple(e), tuple(u))
