@@ -1,3 +1,92 @@
-"""hw_io package."""
+"""Serial protocol, transports, rig emulator, real-time runner and run logs.
 
-__all__: list[str] = []
+Nothing here imports pyserial at import time; :mod:`hw_io.transport` imports it when a link is
+opened.
+"""
+
+from hw_io.cobs import cobs_decode, cobs_encode
+from hw_io.crc import crc16_ccitt_false
+from hw_io.errors import (
+    CobsDecodeError,
+    ControllerConfigError,
+    CrcMismatch,
+    EmulatorError,
+    FrameError,
+    HandshakeMismatch,
+    LinkClosed,
+    LinkTimeout,
+    PayloadError,
+    RigLinkError,
+    RunLogError,
+    UnknownController,
+)
+from hw_io.messages import (
+    SCHEMA_HASH,
+    ActuatorCommand,
+    Arm,
+    ChannelInfo,
+    DeviceFlags,
+    Disarm,
+    EStop,
+    EStopReason,
+    FaultCode,
+    FaultReport,
+    Heartbeat,
+    Hello,
+    HelloRequest,
+    MessageType,
+    SensorSample,
+    TimeSyncReply,
+    TimeSyncRequest,
+)
+from hw_io.protocol import (
+    MAX_FRAME_BYTES,
+    PROTOCOL_VERSION,
+    DecoderStats,
+    Frame,
+    StreamDecoder,
+    decode_frame,
+    encode_frame,
+)
+
+__all__ = [
+    "MAX_FRAME_BYTES",
+    "PROTOCOL_VERSION",
+    "SCHEMA_HASH",
+    "ActuatorCommand",
+    "Arm",
+    "ChannelInfo",
+    "CobsDecodeError",
+    "ControllerConfigError",
+    "CrcMismatch",
+    "DecoderStats",
+    "DeviceFlags",
+    "Disarm",
+    "EStop",
+    "EStopReason",
+    "EmulatorError",
+    "FaultCode",
+    "FaultReport",
+    "Frame",
+    "FrameError",
+    "HandshakeMismatch",
+    "Heartbeat",
+    "Hello",
+    "HelloRequest",
+    "LinkClosed",
+    "LinkTimeout",
+    "MessageType",
+    "PayloadError",
+    "RigLinkError",
+    "RunLogError",
+    "SensorSample",
+    "StreamDecoder",
+    "TimeSyncReply",
+    "TimeSyncRequest",
+    "UnknownController",
+    "cobs_decode",
+    "cobs_encode",
+    "crc16_ccitt_false",
+    "decode_frame",
+    "encode_frame",
+]
