@@ -1,3 +1,68 @@
-"""viz package."""
+"""viz: meshcat 3-D views of the rigs (live and replayed) and matplotlib figures.
 
-__all__: list[str] = []
+meshcat, ZeroMQ and matplotlib are imported inside the functions that need them, so importing
+this package costs only numpy.
+
+- :mod:`viz.geometry`: drawing dimensions of each rig (from :mod:`plants` where available).
+- :mod:`viz.poses`: pure state-to-pose maps (``cart_to_world``, ...).
+- :mod:`viz.scenes`: the meshcat parts and colours of each rig; drawing a state.
+- :mod:`viz.server`: a meshcat server owned by pid and a client window with timeouts.
+- :mod:`viz.offline`: a serverless window that writes self-contained static HTML.
+- :mod:`viz.live`: the live view, fed at a display rate from a worker thread.
+"""
+
+from viz.errors import (
+    BadArgument,
+    MeshcatServerError,
+    MeshcatTimeout,
+    RunLogError,
+    StateShapeError,
+    UnknownRig,
+    VizError,
+)
+from viz.geometry import (
+    MachaGeometry,
+    PendulumGeometry,
+    ToraGeometry,
+    default_geometry,
+    geometry_for,
+    rig_names,
+)
+from viz.live import LiveView, LiveViewStats, LiveViewStatus
+from viz.offline import OfflineWindow, offline_visualizer, write_static_html
+from viz.poses import body_poses, macha_poses, pendulum_poses, tora_poses
+from viz.scenes import PART_COLOURS, RigScene, build_scene, draw_state, scene_parts
+from viz.server import MeshcatServer, ZmqWindow
+
+__all__ = [
+    "PART_COLOURS",
+    "BadArgument",
+    "LiveView",
+    "LiveViewStats",
+    "LiveViewStatus",
+    "MachaGeometry",
+    "MeshcatServer",
+    "MeshcatServerError",
+    "MeshcatTimeout",
+    "OfflineWindow",
+    "PendulumGeometry",
+    "RigScene",
+    "RunLogError",
+    "StateShapeError",
+    "ToraGeometry",
+    "UnknownRig",
+    "VizError",
+    "ZmqWindow",
+    "body_poses",
+    "build_scene",
+    "default_geometry",
+    "draw_state",
+    "geometry_for",
+    "macha_poses",
+    "offline_visualizer",
+    "pendulum_poses",
+    "rig_names",
+    "scene_parts",
+    "tora_poses",
+    "write_static_html",
+]
