@@ -1,0 +1,114 @@
+"""linearize() against central finite differences, and the TORA paper's closed-loop poles."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import plants
+from plants import CartPendulum, Macha, Tora
+
+
+def _dry_free(rig: plants.Rig) -> plants.Rig:
+    """The rig with only its dry friction removed (viscous kept): what linearize() models."""
+    dry = {
+        "pendulum": {"coulomb_force_n": 0.0, "breakaway_force_n": 0.0},
+        "macha": {"cart_fs_n": 0.0, "cart_fc_n": 0.0, "beam_fs_nm": 0.0, "beam_fc_nm": 0.0},
+        "tora": {
+            "cart_coulomb_n": 0.0,
+            "cart_breakaway_n": 0.0,
+            "gear_coulomb_nm": 0.0,
+            "gear_breakaway_nm": 0.0,
+        },
+    }[rig.name]
+    return rig.with_params(**dry)
+
+
+def _central_differences(rig: plants.Rig, x0, u0, d0, h: float = 1e-6):
+    n, m, q = rig.n_states, rig.n_inputs, rig.n_disturbances
+    w0 = np.concatenate([u0, d0])
+
+    def f(x, w):
+        return rig.dynamics(0.0, x, w[:m], w[m:])
+
+    A = np.column_stack([(f(x0 + h * e, w0) - f(x0 - h * e, w0)) / (2 * h) for e in np.eye(n)])
+    B = np.column_stack([(f(x0, w0 + h * e) - f(x0, w0 - h * e)) / (2 * h) for e in np.eye(m + q)])
+    return A, B
+
+
+# Operating points with non-zero velocities (dry friction is smooth away from v = 0 once its
+# dry part is removed) and large angles, so every nonlinear term is exercised.
+CASES = [
+    (CartPendulum(), [0.0, 0.0, 0.0, 0.0], [0.0]),
+    (CartPendulum(), [0.2, -0.7, 0.1, 0.4], [1.5]),
+    (CartPendulum(input_form="force"), [2.5, 1.1, -0.3, -0.8], [-7.0]),
+    (Macha(), [1.1, 0.0, 0.0, 0.0], [109.7]),
+    (Macha(), [0.4, 0.3, -0.2, 0.05], [150.0]),
+    (Macha(), [1.9, -0.45, 0.6, -0.2], [-80.0]),
+    (Tora(), [0.0, 0.0, 0.0, 0.0], [0.0]),
+    (Tora(), [0.02, -0.1, 1.2, 3.0], [0.7]),
+    (Tora(), [-0.05, 0.3, -2.6, -1.0], [-4.0]),
+    # hbridge: gear in contact (phi - theta beyond the half-gap) and e_dot above the fade speed.
+    (Tora(variant="hbridge"), [0.01, 0.08, 0.3, 0.5, 0.31, 0.52], [2.0]),
+    (Tora(variant="hbridge"), [-0.02, -0.01, -0.4, -0.2, -0.41, -0.1], [-3.0]),
+]
+
+
+@pytest.mark.parametrize(("rig", "x0", "u0"), CASES, ids=lambda v: getattr(v, "name", None))
+def test_linearize_matches_central_differences(rig, x0, u0):
+    x0, u0 = np.asarray(x0, float), np.asarray(u0, float)
+    d0 = np.array([0.3])
+    smooth_rig = _dry_free(rig)
+    sys = rig.linearize(x0, u0, d0)
+    A_fd, B_fd = _central_differences(smooth_rig, x0, u0, d0)
+    # Central differences with h = 1e-6 are accurate to ~1e-8 relative for these models.
+    scale_a, scale_b = 1.0 + np.abs(sys.A).max(), 1.0 + np.abs(sys.B).max()
+    np.testing.assert_allclose(sys.A, A_fd, rtol=0, atol=1e-6 * scale_a)
+    np.testing.assert_allclose(sys.B, B_fd, rtol=0, atol=1e-6 * scale_b)
+
+
+def test_linearization_is_not_trivially_zero():
+    # Guards the FD test: the pendulum's gravity term must appear (source: the model, m g l_c / det).
+    rig = CartPendulum()
+    p = rig.params
+    J, Mt, mlc = p.rod_inertia_pivot_kgm2, p.cart_mass_kg + p.rod_mass_kg, p.rod_mass_kg * 0.285
+    A = rig.linearize(np.zeros(4), [0.0]).A
+    assert A[1, 0] == pytest.approx(Mt * mlc * 9.81 / (J * Mt - mlc**2), rel=1e-12)
+
+
+def test_named_signals():
+    sys = CartPendulum().linearize(np.zeros(4), [0.0])
+    assert sys.state_labels == ["alpha", "alpha_dot", "x", "x_dot"]
+    assert sys.input_labels == ["u", "F_d"]
+    assert sys.output_labels == ["alpha", "x", "x_dot"]
+    assert Macha().linearize(Macha().default_x0, [0.0]).input_labels == ["F2", "F_d"]
+
+
+def test_tora_paper_closed_loop_eigenvalues():
+    """Pavlov et al. (seeds/002): A + B K with the CAD parameters and K = [29, -1.5, -11, -1.9]."""
+    sys = Tora().linearize(np.zeros(4), [0.0])
+    p = ToraParamsCAD = plants.ToraParams()
+    assert (p.M_bar_kg, p.ml_kgm, p.J_kgm2, p.k_n_per_m) == (20.965, 1.2514, 0.5405, 500.0)
+    delta = ToraParamsCAD.delta
+    np.testing.assert_allclose(
+        sys.B[:, 0], [0.0, -p.ml_kgm / delta, 0.0, p.M_bar_kg / delta], rtol=1e-12
+    )
+    K = np.array([[29.0, -1.5, -11.0, -1.9]])
+    eig = np.linalg.eigvals(sys.A + sys.B[:, :1] @ K)
+    expected = [-1.0313 + 5.8493j, -1.0313 - 5.8493j, -0.9121 + 3.8901j, -0.9121 - 3.8901j]
+    got = sorted(np.round(eig, 4), key=lambda z: (z.real, z.imag))
+    assert got == sorted(expected, key=lambda z: (z.real, z.imag))
+
+
+def test_viscous_friction_is_kept_and_dry_friction_left_out():
+    rig = Macha()
+    x0 = rig.default_x0
+    A = rig.linearize(x0, [rig.holding_force(x0)]).A
+    A_nov = rig.with_params(cart_fv_ns_per_m=0.0).linearize(x0, [rig.holding_force(x0)]).A
+    # The cart's viscous term changes the x_dot column by -f_v * Minv[0, 0].
+    assert A[2, 2] < A_nov[2, 2]
+    A_nodry = rig.with_params(cart_fs_n=0.0, cart_fc_n=0.0).linearize(x0, [rig.holding_force(x0)]).A
+    np.testing.assert_array_equal(A, A_nodry)
+    assert dataclasses.is_dataclass(rig.params)

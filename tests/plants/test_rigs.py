@@ -1,0 +1,120 @@
+"""Parameter sources, parameter validation, the registry and the rigs' static equilibria."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import plants
+from plants import CartPendulumParams, MachaParams, ToraParams
+
+PARAM_CLASSES = [CartPendulumParams, MachaParams, ToraParams]
+
+
+@pytest.mark.parametrize("cls", PARAM_CLASSES)
+def test_every_parameter_states_its_source_and_unit(cls):
+    for f in dataclasses.fields(cls):
+        assert f.metadata.get("source", "").strip(), f"{cls.__name__}.{f.name} has no source"
+        assert f.metadata.get("unit", "").strip(), f"{cls.__name__}.{f.name} has no unit"
+
+
+@pytest.mark.parametrize(
+    ("cls", "field", "value"),
+    [
+        (CartPendulumParams, "cart_mass_kg", -2.0),
+        (CartPendulumParams, "rod_length_m", 0.0),
+        (CartPendulumParams, "coulomb_force_n", float("nan")),
+        (MachaParams, "beam_inertia_kgm2", -1.0),
+        (MachaParams, "cart_vs_m_s", 0.0),
+        (ToraParams, "M_bar_kg", -20.0),
+        (ToraParams, "k_n_per_m", float("inf")),
+    ],
+)
+def test_non_physical_parameters_are_rejected_naming_the_field(cls, field, value):
+    with pytest.raises(plants.InvalidParameter, match=field) as info:
+        cls(**{field: value})
+    assert info.value.field == field
+    assert isinstance(info.value, ValueError)
+
+
+def test_breakaway_below_coulomb_is_rejected():
+    with pytest.raises(plants.InvalidParameter, match="breakaway_force_n"):
+        CartPendulumParams(coulomb_force_n=5.0, breakaway_force_n=4.0)
+    with pytest.raises(plants.InvalidParameter, match="cart_fs_n"):
+        MachaParams(cart_fs_n=0.5, cart_fc_n=1.0)
+
+
+def test_tora_mass_matrix_must_be_positive_definite():
+    with pytest.raises(plants.InvalidParameter, match="ml_kgm"):
+        ToraParams(ml_kgm=4.0)  # (m l)^2 = 16 > M_bar J = 11.3
+
+
+def test_get_rig_builds_each_rig_and_lists_valid_names_on_error():
+    assert isinstance(plants.get_rig("pendulum"), plants.CartPendulum)
+    assert isinstance(plants.get_rig("macha"), plants.Macha)
+    assert plants.get_rig("tora", variant="hbridge").n_states == 6
+    with pytest.raises(plants.UnknownRig, match="macha, pendulum, tora") as info:
+        plants.get_rig("segway")
+    assert info.value.name == "segway"
+
+
+def test_common_attributes_are_consistent():
+    for name in ("pendulum", "macha", "tora"):
+        rig = plants.get_rig(name)
+        assert len(rig.state_units) == rig.n_states == len(rig.default_x0)
+        assert len(rig.input_units) == rig.n_inputs
+        assert len(rig.disturbance_units) == rig.n_disturbances
+        assert len(rig.output_units) == rig.n_outputs
+        lo, hi = rig.input_limits
+        assert lo.shape == hi.shape == (rig.n_inputs,) and np.all(lo < hi)
+        assert dataclasses.is_dataclass(rig.geometry)
+
+
+def test_limits_come_from_the_papers():
+    pend, macha, tora = (plants.get_rig(n) for n in ("pendulum", "macha", "tora"))
+    assert pend.state_limits["alpha"][1] == pytest.approx(np.radians(15.0))
+    assert pend.input_limits[1][0] == 10.0
+    assert plants.CartPendulum(input_form="force").input_limits[1][0] == 50.0
+    assert macha.input_limits[1][0] == 350.0 and macha.state_limits["theta"] == (-0.5, 0.5)
+    assert macha.state_limits["x"] == (0.0, 2.2)
+    # T = g_r k_T k_A u = 113 * 0.0603 * 1.6 * 10 V = 109.0 N m
+    assert tora.input_limits[1][0] == pytest.approx(113 * 0.0603 * 1.6 * 10, rel=1e-3)
+
+
+def test_equilibria():
+    pend = plants.CartPendulum()
+    np.testing.assert_array_equal(pend.dynamics(0, np.zeros(4), [0.0]), np.zeros(4))
+    macha = plants.Macha()
+    x0 = np.array([0.7, 0.0, 0.0, 0.0])
+    # Hand value: F2 = g (M5 x + M3 L1) / d = 9.81 (2.86*0.7 + 18*0.72) / 1.44 = 101.93 N
+    assert macha.holding_force(x0) == pytest.approx(9.81 * (2.86 * 0.7 + 18 * 0.72) / 1.44)
+    np.testing.assert_allclose(macha.dynamics(0, x0, [macha.holding_force(x0)]), 0, atol=1e-12)
+    tora = plants.Tora()
+    # A static force F_d is balanced by the spring at e = F_d / k.
+    np.testing.assert_allclose(tora.dynamics(0, [0.01, 0, 0, 0], [0.0], [5.0]), 0, atol=1e-12)
+
+
+def test_pendulum_voltage_form_is_force_form_with_gain_and_back_emf():
+    v, f = plants.CartPendulum(), plants.CartPendulum(input_form="force")
+    p = v.params
+    x = np.array([0.1, 0.2, 0.0, 0.3])
+    force = p.force_gain_n_per_v * 2.0 - p.back_emf_damping_ns_per_m * x[3]
+    np.testing.assert_allclose(v.dynamics(0, x, [2.0]), f.dynamics(0, x, [force]), rtol=1e-12)
+
+
+def test_bad_signals_are_rejected_naming_the_argument():
+    rig = plants.CartPendulum()
+    with pytest.raises(plants.InvalidSignal, match=r"x must be shape \(4,\); got shape \(3,\)"):
+        rig.dynamics(0, np.zeros(3), [0.0])
+    with pytest.raises(plants.InvalidSignal, match="u must be finite"):
+        rig.dynamics(0, np.zeros(4), [np.nan])
+    with pytest.raises(plants.InvalidSignal, match="x must be finite"):
+        rig.linearize([0, np.inf, 0, 0], [0.0])
+    with pytest.raises(plants.InvalidSignal, match=r"d must be shape \(1,\)"):
+        rig.linearize(np.zeros(4), [0.0], [1.0, 2.0])
+    with pytest.raises(ValueError, match="input_form"):
+        plants.CartPendulum(input_form="current")
+    with pytest.raises(TypeError, match="MachaParams"):
+        plants.Macha(params=CartPendulumParams())
