@@ -1,0 +1,590 @@
+"""The largest weight parameter for which ‖T_zw‖∞ ≤ 1 is achievable.
+
+The pendulum paper (van der Linden & Lambrechts, 1993) poses its designs not as "minimise γ" but
+as "find the largest θ in a weight ``W(s, θ)`` for which a controller with ``‖lft(P(θ), K)‖∞ ≤
+1`` exists". With ``γ*(θ)`` the optimal closed-loop level of the plant ``P(θ)`` — non-decreasing
+in θ when a larger θ means a larger demand — the answer is ``θ* = sup{θ : γ*(θ) ≤ 1}``, found
+by bisection (geometric, since θ ranges over decades).
+
+Three ways to evaluate ``γ*(θ)`` (:class:`SearchPath`):
+
+- ``PARAMETRIC``: when ``P(θ)`` is affine in θ in ``A, B1, C1, D11`` and constant in ``B2, C2,
+  D12, D21`` (checked numerically at three points) the projected H∞ LMIs of
+  :func:`lmi_design.hinf_lmi.build_hinf_feasibility` are built **once** with ``A = A₀ + θ·A₁``
+  etc. as cvxpy ``Parameter`` expressions; each bisection step only sets ``θ.value`` and
+  re-solves (DPP). The paper's ``W_r = 50θ/(s + θ)`` realised as ``A_w = −θ, B_w = 50θ,
+  C_w = 1`` (:func:`lmi_design.weights.reference_weight`) is of this form.
+- ``REBUILD``: any ``P(θ)``; the LMIs are rebuilt and compiled at every step.
+- ``RICCATI``: every step designs a Glover–Doyle controller (:func:`lmi_design.hinfsyn` with
+  ``method="riccati"``) and takes its recomputed closed-loop norm as the level.
+
+The design returned is made at ``θ_d = θ*·(1 − backoff)`` and certified by recomputing the
+closed loop: stable and ``‖lft(P(θ_d), K)‖∞ ≤ 1``; the back-off is widened until it is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import control
+import cvxpy as cp
+import numpy as np
+import scipy.linalg
+
+from lmi_design.errors import LmiDesignError
+from lmi_design.hinf_lmi import build_hinf_feasibility
+from lmi_design.partition import PlantPartition, partition
+from lmi_design.solvers import solve
+from lmi_design.standard_plant import GeneralizedPlant
+
+__all__ = [
+    "NoFeasibleParameter",
+    "ParameterNotAffine",
+    "SearchPath",
+    "SearchStatus",
+    "SearchStep",
+    "WeightSearchError",
+    "WeightSearchResult",
+    "closed_loop_norm",
+    "largest_weight_parameter",
+]
+
+_log = logging.getLogger(__name__)
+
+PlantBuilder = Callable[[float], GeneralizedPlant]
+"""``θ ↦ P(θ)``: the generalized plant for a weight parameter θ."""
+
+#: Relative tolerance of the numerical affinity test of ``P(θ)``.
+_AFFINE_RTOL = 1e-9
+
+
+class WeightSearchError(LmiDesignError):
+    """Base class of the errors of :func:`largest_weight_parameter`."""
+
+
+class NoFeasibleParameter(WeightSearchError):
+    """Even the lower end of the bracket is infeasible (``γ*(lo) > 1``).
+
+    Attributes
+    ----------
+    theta : float
+        The lower end tried.
+    level : float
+        ``γ*`` found there (``inf`` when the step failed).
+    """
+
+    def __init__(self, theta: float, level: float) -> None:
+        self.theta = theta
+        self.level = level
+        super().__init__(
+            f"‖T‖∞ ≤ 1 is not achievable even at the lower bound θ = {theta:.6g} "
+            f"(optimal level {level:.6g}); lower `lo`"
+        )
+
+
+class ParameterNotAffine(WeightSearchError):
+    """``parametric=True`` was asked for but ``P(θ)`` is not affine in the LMI parameters.
+
+    Attributes
+    ----------
+    block : str
+        The first offending block (``"A"``, ``"B2"``, ...).
+    reason : str
+        What was found.
+    """
+
+    def __init__(self, block: str, reason: str) -> None:
+        self.block = block
+        self.reason = reason
+        super().__init__(f"P(θ) is not usable by the parametric path: {block} {reason}")
+
+
+class SearchStatus(enum.Enum):
+    """How the bisection ended."""
+
+    #: The bracket ``[θ*, θ_infeasible]`` is narrower than ``rtol``.
+    CONVERGED = "converged"
+    #: ``hi`` itself is feasible: θ* ≥ hi (``theta`` is ``hi``).
+    UPPER_BOUND_FEASIBLE = "upper_bound_feasible"
+
+
+class SearchPath(enum.Enum):
+    """How each bisection step evaluated ``γ*(θ)``."""
+
+    PARAMETRIC = "parametric"
+    REBUILD = "rebuild"
+    RICCATI = "riccati"
+
+
+@dataclass(frozen=True)
+class SearchStep:
+    """One evaluation of the level at a trial θ.
+
+    Attributes
+    ----------
+    theta : float
+        The parameter tried.
+    level : float
+        ``γ*(θ)`` (LMI optimum, or the Riccati design's recomputed closed-loop norm); ``inf``
+        when the solve failed.
+    feasible : bool
+        ``level ≤ 1``.
+    solve_time_s : float
+        Wall time of the step [s] (build + solve; the parametric path compiles only once).
+    status : str
+        The solver's mapped status (or ``"riccati"``/error name).
+    """
+
+    theta: float
+    level: float
+    feasible: bool
+    solve_time_s: float
+    status: str
+
+
+@dataclass(frozen=True)
+class WeightSearchResult:
+    """Result of :func:`largest_weight_parameter`.
+
+    Attributes
+    ----------
+    status : SearchStatus
+        How the bisection ended.
+    path : SearchPath
+        How the steps were evaluated.
+    theta : float
+        θ*: the largest parameter found feasible.
+    theta_infeasible : float or None
+        The smallest parameter found infeasible (``None`` when ``hi`` was feasible).
+    theta_design : float or None
+        θ at which the returned controller was designed (≤ θ*); ``None`` when no design was
+        asked for.
+    plant : GeneralizedPlant or None
+        ``P(theta_design)``.
+    controller : control.StateSpace or None
+        ``K`` with ``u = K y`` for ``plant``.
+    closed_loop_norm : float or None
+        Recomputed ``‖lft(P(θ_d), K)‖∞`` (≤ 1 when ``certified``).
+    certified : bool
+        Closed loop stable and ``closed_loop_norm ≤ 1``.
+    steps : tuple of SearchStep
+        Every evaluation, in order.
+    setup_time_s : float
+        Time spent before the first step [s] (affinity check and building the parametric
+        problem; 0 for the other paths).
+    """
+
+    status: SearchStatus
+    path: SearchPath
+    theta: float
+    theta_infeasible: float | None
+    theta_design: float | None
+    plant: GeneralizedPlant | None
+    controller: control.StateSpace | None
+    closed_loop_norm: float | None
+    certified: bool
+    steps: tuple[SearchStep, ...]
+    setup_time_s: float = 0.0
+
+    @property
+    def iterations(self) -> int:
+        """Number of level evaluations."""
+        return len(self.steps)
+
+    @property
+    def solve_times_s(self) -> tuple[float, ...]:
+        """Per-step wall times [s]."""
+        return tuple(s.solve_time_s for s in self.steps)
+
+
+# --------------------------------------------------------------------------------------------
+# Scaling and the affine decomposition
+
+
+def _state_scaling(A: np.ndarray) -> np.ndarray:
+    """Diagonal similarity ``d`` (``x = diag(d) x̃``) balancing ``A``; the H∞ norm is invariant."""
+    _, (d, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    return np.asarray(d, dtype=float)
+
+
+def _scaled(b: PlantPartition, d: np.ndarray) -> dict[str, np.ndarray]:
+    di = 1.0 / d
+    return {
+        "A": di[:, None] * b.A * d[None, :],
+        "B1": di[:, None] * b.B1,
+        "B2": di[:, None] * b.B2,
+        "C1": b.C1 * d[None, :],
+        "C2": b.C2 * d[None, :],
+        "D11": b.D11,
+        "D12": b.D12,
+        "D21": b.D21,
+    }
+
+
+_PARAM_BLOCKS = ("A", "B1", "C1", "D11")
+_FIXED_BLOCKS = ("B2", "C2", "D12", "D21")
+
+
+@dataclass(frozen=True)
+class _AffinePlant:
+    """``M(θ) = M₀ + θ·M₁`` for the blocks in ``_PARAM_BLOCKS``, constants for the rest."""
+
+    offset: dict[str, np.ndarray]
+    slope: dict[str, np.ndarray]
+    fixed: dict[str, np.ndarray]
+
+
+def _affine_decomposition(build: PlantBuilder, lo: float, hi: float) -> _AffinePlant:
+    """Fit ``P(θ)`` as affine from ``lo`` and ``hi``, verify at the geometric mean, or raise."""
+    mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)
+    parts = []
+    for th in (lo, hi, mid):
+        gp = build(th)
+        parts.append(partition(gp.P, gp.nmeas, gp.ncon))
+    d = _state_scaling(parts[2].A)
+    s_lo, s_hi, s_mid = (_scaled(p, d) for p in parts)
+    for name in s_lo:
+        if not (s_lo[name].shape == s_hi[name].shape == s_mid[name].shape):
+            raise ParameterNotAffine(name, "changes shape with θ")
+    fixed = {}
+    for name in _FIXED_BLOCKS:
+        scale = max(1.0, float(np.max(np.abs(s_lo[name]), initial=0.0)))
+        if not (
+            np.allclose(s_lo[name], s_hi[name], rtol=0, atol=_AFFINE_RTOL * scale)
+            and np.allclose(s_lo[name], s_mid[name], rtol=0, atol=_AFFINE_RTOL * scale)
+        ):
+            raise ParameterNotAffine(name, "depends on θ (it must be constant)")
+        fixed[name] = s_lo[name]
+    offset, slope = {}, {}
+    for name in _PARAM_BLOCKS:
+        m1 = (s_hi[name] - s_lo[name]) / (hi - lo)
+        m0 = s_lo[name] - lo * m1
+        predicted = m0 + mid * m1
+        scale = max(1.0, float(np.max(np.abs(s_hi[name]), initial=0.0)))
+        if not np.allclose(predicted, s_mid[name], rtol=0, atol=_AFFINE_RTOL * scale):
+            raise ParameterNotAffine(name, "is not affine in θ")
+        offset[name], slope[name] = m0, m1
+    return _AffinePlant(offset, slope, fixed)
+
+
+# --------------------------------------------------------------------------------------------
+# Level evaluators: θ ↦ SearchStep
+
+
+class _ParametricLevel:
+    """One compiled ``minimise γ`` LMI problem with θ as a cvxpy Parameter."""
+
+    path = SearchPath.PARAMETRIC
+
+    def __init__(self, affine: _AffinePlant, solver: str) -> None:
+        self.theta = cp.Parameter(name="theta")
+        blocks: dict[str, Any] = {}
+        for name in _PARAM_BLOCKS:
+            m0, m1 = affine.offset[name], affine.slope[name]
+            blocks[name] = m0 + self.theta * m1 if np.any(m1) else m0
+        self.lmi = build_hinf_feasibility(
+            blocks["A"],
+            blocks["B1"],
+            affine.fixed["B2"],
+            blocks["C1"],
+            affine.fixed["C2"],
+            blocks["D11"],
+            affine.fixed["D12"],
+            affine.fixed["D21"],
+            gamma=None,
+        )
+        self.solver = solver
+
+    def __call__(self, theta: float) -> SearchStep:
+        t0 = time.perf_counter()
+        self.theta.value = float(theta)
+        report = solve(self.lmi.problem, self.solver)
+        level = self.lmi.gamma_value if report.status.has_solution else math.inf
+        return _step(theta, level, time.perf_counter() - t0, report.status.value)
+
+
+class _RebuildLevel:
+    """Build and solve the LMI problem afresh at every θ (any dependence on θ)."""
+
+    path = SearchPath.REBUILD
+
+    def __init__(self, build: PlantBuilder, solver: str) -> None:
+        self.build = build
+        self.solver = solver
+
+    def __call__(self, theta: float) -> SearchStep:
+        t0 = time.perf_counter()
+        gp = self.build(theta)
+        b = partition(gp.P, gp.nmeas, gp.ncon)
+        s = _scaled(b, _state_scaling(b.A))
+        lmi = build_hinf_feasibility(
+            s["A"], s["B1"], s["B2"], s["C1"], s["C2"], s["D11"], s["D12"], s["D21"], gamma=None
+        )
+        report = solve(lmi.problem, self.solver)
+        level = lmi.gamma_value if report.status.has_solution else math.inf
+        return _step(theta, level, time.perf_counter() - t0, report.status.value)
+
+
+class _RiccatiLevel:
+    """Design a Glover–Doyle controller at every θ; the level is its recomputed closed loop."""
+
+    path = SearchPath.RICCATI
+
+    def __init__(self, build: PlantBuilder) -> None:
+        self.build = build
+        self.designs: dict[float, tuple[GeneralizedPlant, control.StateSpace, float]] = {}
+
+    def __call__(self, theta: float) -> SearchStep:
+        t0 = time.perf_counter()
+        gp = self.build(theta)
+        K = _synthesize(gp, "riccati")
+        level = closed_loop_norm(gp, K)
+        self.designs[theta] = (gp, K, level)
+        return _step(theta, level, time.perf_counter() - t0, "riccati")
+
+
+def _step(theta: float, level: float, seconds: float, status: str) -> SearchStep:
+    level = float(level) if np.isfinite(level) else math.inf
+    step = SearchStep(float(theta), level, level <= 1.0, seconds, status)
+    _log.debug("θ = %.6g: level %.6g (%s) in %.3f s", theta, level, status, seconds)
+    return step
+
+
+# --------------------------------------------------------------------------------------------
+# Synthesis and certificate
+
+
+def _synthesize(gp: GeneralizedPlant, method: str) -> control.StateSpace:
+    """``K`` from :func:`lmi_design.hinfsyn` (imported here: it lives beside this module)."""
+    from lmi_design import hinfsyn  # type: ignore[attr-defined]
+
+    result = hinfsyn(gp.P, gp.nmeas, gp.ncon, method=method)
+    return result.K
+
+
+def closed_loop_norm(gp: GeneralizedPlant, K: control.StateSpace) -> float:
+    """``‖lft(P, K)‖∞`` recomputed from scratch; ``inf`` when the closed loop is unstable.
+
+    Parameters
+    ----------
+    gp : GeneralizedPlant
+        The standard plant.
+    K : control.StateSpace
+        Controller, ``u = K y``.
+
+    Returns
+    -------
+    float
+        The H∞ norm of the closed loop (``math.inf`` if a pole has ``Re s ≥ 0``).
+    """
+    T = gp.closed_loop(K)
+    if T.nstates and np.max(np.linalg.eigvals(T.A).real) >= 0:
+        return math.inf
+    return float(control.linfnorm(T)[0])
+
+
+# --------------------------------------------------------------------------------------------
+# The search
+
+
+def _check_bracket(lo: object, hi: object, rtol: object) -> tuple[float, float, float]:
+    try:
+        lo_f, hi_f, rtol_f = float(lo), float(hi), float(rtol)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"lo, hi and rtol must be numbers; got {lo!r}, {hi!r}, {rtol!r}") from exc
+    if not (math.isfinite(lo_f) and lo_f > 0):
+        raise ValueError(f"lo must be a finite θ > 0; got {lo!r}")
+    if not (math.isfinite(hi_f) and hi_f > lo_f):
+        raise ValueError(f"hi must be finite and > lo = {lo_f:g}; got {hi!r}")
+    if not (0 < rtol_f < 1):
+        raise ValueError(f"rtol must be in (0, 1); got {rtol!r}")
+    return lo_f, hi_f, rtol_f
+
+
+def largest_weight_parameter(
+    build_plant: PlantBuilder,
+    lo: float,
+    hi: float,
+    *,
+    rtol: float = 1e-3,
+    method: Literal["lmi", "riccati"] = "lmi",
+    parametric: bool | None = None,
+    design: bool = True,
+    backoff: float = 2e-3,
+    max_backoff_attempts: int = 5,
+    solver: str = "CLARABEL",
+) -> WeightSearchResult:
+    """Largest θ in ``[lo, hi]`` with a controller achieving ``‖lft(P(θ), K)‖∞ ≤ 1``.
+
+    Geometric bisection on ``γ*(θ) ≤ 1`` (``γ*`` assumed non-decreasing in θ) until
+    ``θ_infeasible/θ* ≤ 1 + rtol``, then (``design=True``) a controller at
+    ``θ_d = θ*·(1 − backoff)`` certified by recomputing ``‖lft(P(θ_d), K)‖∞ ≤ 1``; each failed
+    certificate doubles the back-off.
+
+    Parameters
+    ----------
+    build_plant : callable
+        ``θ ↦ GeneralizedPlant`` (e.g. built with
+        :func:`lmi_design.standard_plant.build_generalized_plant`).
+    lo, hi : float
+        Bracket, ``0 < lo < hi``; ``lo`` must be feasible.
+    rtol : float
+        Relative width of the final bracket.
+    method : {"lmi", "riccati"}
+        LMI optimum of the projected H∞ LMIs per step, or a Riccati design per step.
+    parametric : bool, optional
+        LMI only. ``None``: use one compiled problem when ``P(θ)`` is affine in ``A, B1, C1,
+        D11`` (and constant elsewhere), otherwise rebuild per step; ``True``: require it;
+        ``False``: always rebuild.
+    design : bool
+        Return a certified controller at (just below) θ*.
+    backoff : float
+        Initial relative back-off of ``θ_d`` below θ*.
+    max_backoff_attempts : int
+        Certificate attempts before giving up (the result then has ``certified=False``).
+    solver : str
+        Conic solver for the LMIs (see :mod:`lmi_design.solvers`).
+
+    Returns
+    -------
+    WeightSearchResult
+
+    Raises
+    ------
+    ValueError
+        On a bad bracket, ``rtol``, ``method`` or ``backoff``.
+    ParameterNotAffine
+        ``parametric=True`` and ``P(θ)`` is not affine in the LMI parameters.
+    NoFeasibleParameter
+        ``lo`` is infeasible.
+
+    Examples
+    --------
+    >>> import control
+    >>> from lmi_design.standard_plant import (ExogenousInput, Injection, PerformanceOutput,
+    ...                                        build_generalized_plant)
+    >>> G = control.ss([[-1.0]], [[1.0, 1.0]], [[1.0]], [[0.0, 0.0]], inputs=["u", "d"],
+    ...                outputs=["y"])
+    >>> def plant(theta):
+    ...     return build_generalized_plant(
+    ...         G, controls=["u"], measurements=["y"],
+    ...         exogenous=[ExogenousInput("w", "d", theta),
+    ...                    ExogenousInput("n", "y", 0.1, Injection.MEASUREMENT)],
+    ...         performance=[PerformanceOutput("z", "y"), PerformanceOutput("zu", "u", 0.1)])
+    >>> res = largest_weight_parameter(plant, 0.1, 100.0, design=False)  # doctest: +SKIP
+    """
+    lo, hi, rtol = _check_bracket(lo, hi, rtol)
+    if method not in ("lmi", "riccati"):
+        raise ValueError(f"method must be 'lmi' or 'riccati'; got {method!r}")
+    if not (0 < backoff < 0.5):
+        raise ValueError(f"backoff must be in (0, 0.5); got {backoff!r}")
+    if method == "riccati" and parametric:
+        raise ValueError("parametric=True applies to method='lmi' only")
+
+    level_at: Callable[[float], SearchStep]
+    t_setup = time.perf_counter()
+    if method == "riccati":
+        level_at = _RiccatiLevel(build_plant)
+    elif parametric is False:
+        level_at = _RebuildLevel(build_plant, solver)
+    else:
+        try:
+            level_at = _ParametricLevel(_affine_decomposition(build_plant, lo, hi), solver)
+        except ParameterNotAffine as exc:
+            if parametric:
+                raise
+            _log.info("%s; rebuilding the LMIs at every step", exc)
+            level_at = _RebuildLevel(build_plant, solver)
+    path: SearchPath = level_at.path  # type: ignore[attr-defined]
+    setup_time_s = time.perf_counter() - t_setup if path is SearchPath.PARAMETRIC else 0.0
+
+    steps: list[SearchStep] = []
+
+    def evaluate(theta: float) -> bool:
+        steps.append(level_at(theta))
+        return steps[-1].feasible
+
+    if not evaluate(lo):
+        raise NoFeasibleParameter(lo, steps[-1].level)
+    if evaluate(hi):
+        status, theta_ok, theta_bad = SearchStatus.UPPER_BOUND_FEASIBLE, hi, None
+    else:
+        status, theta_ok, theta_bad = SearchStatus.CONVERGED, lo, hi
+        while theta_bad / theta_ok > 1.0 + rtol:
+            mid = math.sqrt(theta_ok * theta_bad)
+            if evaluate(mid):
+                theta_ok = mid
+            else:
+                theta_bad = mid
+    _log.info(
+        "largest weight parameter %.6g (%s, %d steps, %s)",
+        theta_ok,
+        path.value,
+        len(steps),
+        status.value,
+    )
+    if not design:
+        return WeightSearchResult(
+            status,
+            path,
+            theta_ok,
+            theta_bad,
+            None,
+            None,
+            None,
+            None,
+            False,
+            tuple(steps),
+            setup_time_s,
+        )
+    if isinstance(level_at, _RiccatiLevel):
+        gp, K, norm = level_at.designs[theta_ok]
+        return WeightSearchResult(
+            status, path, theta_ok, theta_bad, theta_ok, gp, K, norm, norm <= 1.0, tuple(steps)
+        )
+    result = _certified_design(
+        build_plant, status, path, theta_ok, theta_bad, backoff, max_backoff_attempts, steps
+    )
+    return dataclasses.replace(result, setup_time_s=setup_time_s)
+
+
+def _certified_design(
+    build_plant: PlantBuilder,
+    status: SearchStatus,
+    path: SearchPath,
+    theta_ok: float,
+    theta_bad: float | None,
+    backoff: float,
+    attempts: int,
+    steps: list[SearchStep],
+) -> WeightSearchResult:
+    """LMI design at ``θ*·(1 − b)``, doubling ``b`` until the closed loop certifies ≤ 1."""
+    b = backoff
+    gp, K, norm, theta_d = None, None, math.inf, theta_ok
+    for attempt in range(1, attempts + 1):
+        theta_d = theta_ok * (1.0 - b)
+        gp = build_plant(theta_d)
+        try:
+            K = _synthesize(gp, "lmi")
+        except LmiDesignError as exc:
+            _log.warning("design at θ = %.6g failed (%s); backing off", theta_d, exc)
+            K, norm = None, math.inf
+        else:
+            norm = closed_loop_norm(gp, K)
+        if norm <= 1.0:
+            _log.info("certified at θ = %.6g: ‖T‖∞ = %.6g (attempt %d)", theta_d, norm, attempt)
+            return WeightSearchResult(
+                status, path, theta_ok, theta_bad, theta_d, gp, K, norm, True, tuple(steps)
+            )
+        b = min(2 * b, 0.5)
+    _log.warning("no certified design below θ* = %.6g after %d attempts", theta_ok, attempts)
+    return WeightSearchResult(
+        status, path, theta_ok, theta_bad, theta_d, gp, K, norm, False, tuple(steps)
+    )
