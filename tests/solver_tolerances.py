@@ -13,6 +13,9 @@ TOLERANCES: dict[str, dict[str, float]] = {
     "SCS": {"gamma_rel": 5e-3, "h2_rel": 5e-3, "certificate_rel": 1e-2, "lmi_eig_abs": 1e-4},
     # QP (MPC) solvers.
     "OSQP": {"u_abs": 1e-4, "cost_rel": 1e-4, "u_abs_tight": 1e-6},
+    # OSQP with the MPC real-time preset (eps 1e-4, no polish, cold start): residual-based
+    # termination bounds the cost only loosely (1.7e-4 relative measured on MPT3).
+    "OSQP_CONTROL": {"u0_abs": 1e-3, "cost_rel": 1e-3},
     "DAQP": {"u_abs": 1e-8, "cost_rel": 1e-8},
     "CVXPY_CLARABEL_QP": {"u_abs": 1e-6, "cost_rel": 1e-6},
 }

@@ -1,0 +1,480 @@
+"""Online linear MPC solved by OSQP, built once and warm-started every sample.
+
+:class:`OnlineMPC` poses the problem of :mod:`mpc.spec` as the sparse QP of
+:mod:`mpc.qp_builder`, sets it up in OSQP once, and at every :meth:`OnlineMPC.step` writes only
+the vectors (initial state, previous input, target) before a warm-started solve. A solve that is
+not usable within the budget falls back to the shifted previous plan, then to the saturated LQR
+law; the command is always finite.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from mpc.errors import DimensionMismatch, NonFiniteInput
+from mpc.osqp_ import OSQPSettings, OSQPWorkspace, RawSolve
+from mpc.qp_builder import QPVectors, build_qp, hessian_data
+from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost
+from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
+from mpc.status import CommandSource, SolveStatus
+from mpc.target import SteadyState, TargetCalculator
+from mpc.validation import FloatArray, as_vector
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class MPCSolution:
+    """Everything about one MPC step.
+
+    Attributes
+    ----------
+    u : ndarray, shape (n_u,)
+        The applied command (model units).
+    U : ndarray, shape (N, n_u)
+        The planned inputs of this solve (NaN-free; the fallback plan when not usable).
+    X : ndarray, shape (N + 1, n_x)
+        The predicted states of this solve.
+    slack : ndarray, shape (N, n_bounded)
+        State-bound violations of the plan (zeros when hard or absent).
+    cost : float
+        The MPC cost of the plan (QP objective plus the dropped constant), NaN if not usable.
+    status : SolveStatus
+    source : CommandSource
+    iterations : int
+    solver_time_s : float
+    target : SteadyState
+    """
+
+    u: FloatArray
+    U: FloatArray
+    X: FloatArray
+    slack: FloatArray
+    cost: float
+    status: SolveStatus
+    source: CommandSource
+    iterations: int
+    solver_time_s: float
+    target: SteadyState
+
+
+class OnlineMPC:
+    """Linear MPC with input, input-rate and soft (or hard) state constraints, OSQP-solved.
+
+    Parameters
+    ----------
+    model : control.StateSpace
+        Discrete-time prediction model (``dt > 0``), e.g. a rig's ``linearize()`` discretised
+        at the controller rate with ``control.c2d``. States and inputs are deviations from the
+        linearisation point (see :class:`mpc.MPCController` for the offsets).
+    horizon : int
+        Prediction horizon N [samples].
+    Q, R : array_like
+        Stage weights on ``x − x_s`` and ``u − u_s`` (matrix, diagonal vector or scalar).
+    terminal : {"dare", "none"} or array_like
+        Terminal weight: the DARE solution for (A, B, Q, R) (default), zero, or a matrix.
+    u_min, u_max : float or array_like
+        Input bounds [input units]. Always hard.
+    du_min, du_max : float or array_like
+        Input change per sample bounds [input units / sample]. Hard.
+    x_min, x_max : float or array_like
+        State bounds, applied to ``x_1..x_N``.
+    state_constraints : {"soft", "hard"}
+        ``"soft"`` (default) adds slacks with the exact ℓ1 penalty ``soft_penalty``, so the QP
+        is feasible from every state; ``"hard"`` is for reference problems.
+    soft_penalty : float or array_like
+        ℓ1 weight ρ per state [cost / state unit].
+    soft_quadratic : float
+        Quadratic slack weight σ.
+    tracked_outputs : sequence of int, optional
+        Model outputs set by the reference in :meth:`step` (default: none; regulation).
+    control_inputs : sequence of int, optional
+        Manipulated model inputs (default: all); the others (e.g. a disturbance input of a
+        rig's linearisation) are left out of the prediction.
+    settings : OSQPSettings, optional
+        Default :meth:`OSQPSettings.control`.
+    name : str
+        Used in logs.
+
+    Raises
+    ------
+    NotDiscreteTime, DimensionMismatch, NonFiniteInput, InvalidParameter,
+    InfeasibleConstraints, NotStabilizable
+
+    Examples
+    --------
+    >>> import control, numpy as np
+    >>> sys = control.ss([[1.0, 1.0], [0.0, 1.0]], [[1.0], [0.5]], np.eye(2), 0.0, 1.0)
+    >>> mpc = OnlineMPC(sys, 5, np.eye(2), 1.0, terminal="none", u_min=-1, u_max=1,
+    ...                 x_min=-5, x_max=5, state_constraints="hard",
+    ...                 settings=OSQPSettings.tight())
+    >>> np.round(mpc.step(np.array([4.0, 0.0])), 4).tolist()
+    [-1.0]
+    """
+
+    def __init__(
+        self,
+        model: control.StateSpace,
+        horizon: int,
+        Q: object,
+        R: object,
+        *,
+        terminal: TerminalCost | object = "dare",
+        u_min: object = -np.inf,
+        u_max: object = np.inf,
+        du_min: object = -np.inf,
+        du_max: object = np.inf,
+        x_min: object = -np.inf,
+        x_max: object = np.inf,
+        state_constraints: StateConstraintKind = "soft",
+        soft_penalty: object = 1e3,
+        soft_quadratic: float = 0.0,
+        tracked_outputs: object | None = None,
+        control_inputs: object | None = None,
+        settings: OSQPSettings | None = None,
+        name: str = "OnlineMPC",
+    ) -> None:
+        self.spec = MPCSpec.from_model(
+            model,
+            horizon,
+            Q,
+            R,
+            terminal=terminal,
+            u_min=u_min,
+            u_max=u_max,
+            du_min=du_min,
+            du_max=du_max,
+            x_min=x_min,
+            x_max=x_max,
+            state_constraints=state_constraints,
+            soft_penalty=soft_penalty,
+            soft_quadratic=soft_quadratic,
+            tracked_outputs=tracked_outputs,
+            control_inputs=control_inputs,
+        )
+        self.name = name
+        self.settings = settings if settings is not None else OSQPSettings.control()
+        self.qp = build_qp(self.spec)
+        self.layout = self.qp.layout
+        self._vectors = QPVectors(self.spec, self.layout)
+        self._targets = TargetCalculator(self.spec)
+        self._workspace = OSQPWorkspace(
+            self.qp.P,
+            self._vectors.q,
+            self.qp.A,
+            self._vectors.l,
+            self._vectors.u,
+            self.settings,
+        )
+        self._infinity = self._workspace.infinity
+        self._recorder = StatisticsRecorder()
+        self._u_index = self.layout.u(0)
+        self._l_clipped = np.empty(self.layout.n_constraints)
+        self._u_clipped = np.empty(self.layout.n_constraints)
+        self.reset()
+        _log.info(
+            "%s: QP with %d variables, %d constraints, horizon %d, set up once",
+            name,
+            self.layout.n_variables,
+            self.layout.n_constraints,
+            self.spec.horizon,
+        )
+
+    # ---- properties ------------------------------------------------------------------------
+    @property
+    def sample_time(self) -> float:
+        """Model sample time [s]."""
+        return self.spec.sample_time_s
+
+    @property
+    def n_x(self) -> int:
+        """Number of model states."""
+        return self.spec.n_x
+
+    @property
+    def n_u(self) -> int:
+        """Number of manipulated inputs."""
+        return self.spec.n_u
+
+    @property
+    def n_r(self) -> int:
+        """Length of the reference."""
+        return self.spec.n_r
+
+    @property
+    def u_prev(self) -> FloatArray:
+        """The previous command used by the rate constraints."""
+        return self._u_prev.copy()
+
+    @property
+    def target(self) -> SteadyState:
+        """The current steady-state target."""
+        return self._target
+
+    # ---- life cycle ------------------------------------------------------------------------
+    def reset(self, *, u_prev: object | None = None) -> None:
+        """Forget the plan, the statistics and the previous input (``u_prev``, default 0)."""
+        self._u_prev = (
+            np.zeros(self.n_u) if u_prev is None else as_vector(u_prev, self.n_u, "u_prev")
+        )
+        self._reference = np.zeros(self.n_r)
+        self._disturbance = np.zeros(self.n_u)
+        self._target = self._targets.compute(self._reference)
+        self._vectors.set_target(self._target.x_s, self._target.u_s)
+        self._vectors.set_affine(np.zeros(self.n_x))
+        self._q_dirty = True
+        self._last_plan: FloatArray | None = None
+        self._plan_age = 0
+        self._last_raw: RawSolve | None = None
+        self._recorder.reset()
+
+    def update(self, **changes: object) -> None:
+        """Change weights or bounds without a new OSQP setup.
+
+        Parameters
+        ----------
+        **changes
+            Any of ``Q``, ``R`` (the terminal DARE is re-solved when ``terminal="dare"``),
+            ``u_min``, ``u_max``, ``du_min``, ``du_max``, ``x_min``, ``x_max``,
+            ``soft_penalty``, ``soft_quadratic``. Bounds must keep the same set of finite
+            entries (the rows exist already); only numbers change.
+
+        Raises
+        ------
+        InvalidParameter
+            For a keyword that needs a new setup (e.g. a new horizon) or a bound that would
+            add or remove constraint rows.
+        """
+        from mpc.errors import InvalidParameter
+        from mpc.qp_builder import layout_for
+
+        spec = self.spec.replace(**changes)
+        if layout_for(spec) != self.layout:
+            raise InvalidParameter(
+                "update()",
+                "bounds with the same finite/infinite pattern (same QP rows)",
+                sorted(changes),
+            )
+        weights_changed = any(k in changes for k in ("Q", "R", "soft_quadratic"))
+        self.spec = spec
+        self._targets = TargetCalculator(spec)
+        self._vectors.refresh_weights(spec)
+        if weights_changed:
+            self._workspace.update_hessian(hessian_data(spec, self.layout))
+        self._target = self._targets.compute(self._reference, self._affine(self._disturbance))
+        self._vectors.set_target(self._target.x_s, self._target.u_s)
+        self._push_all_vectors()
+
+    def update_settings(self, settings: OSQPSettings) -> None:
+        """Change OSQP tolerances, budgets or polishing without a new setup."""
+        self._workspace.update_settings(settings)
+        self.settings = settings
+
+    # ---- the control step -------------------------------------------------------------------
+    def step(
+        self,
+        x: object,
+        reference: object | None = None,
+        *,
+        u_prev: object | None = None,
+        disturbance: object | None = None,
+    ) -> FloatArray:
+        """Solve the MPC problem from ``x`` and return the first input.
+
+        Parameters
+        ----------
+        x : array_like, shape (n_x,)
+            Current (estimated) state, model units.
+        reference : array_like, shape (n_r,), optional
+            Setpoint of the tracked outputs; None keeps the previous one (initially 0).
+        u_prev : array_like, shape (n_u,), optional
+            Previous input for the rate constraints; default: the last returned command.
+        disturbance : array_like, shape (n_u,), optional
+            Estimated input disturbance ``d̂`` (the prediction model becomes
+            ``x⁺ = A x + B (u + d̂)``); None keeps the previous one (initially 0).
+
+        Returns
+        -------
+        ndarray, shape (n_u,)
+            The command; always finite and within the input bounds.
+
+        Raises
+        ------
+        DimensionMismatch, NonFiniteInput
+            For a bad ``x``, ``reference``, ``u_prev`` or ``disturbance``.
+        InfeasibleTarget
+            If the reference has no admissible steady state.
+        """
+        t0 = time.perf_counter()
+        u, raw, source = self._advance(x, reference, u_prev, disturbance)
+        self._recorder.record(
+            time.perf_counter() - t0, raw.solver_time_s, raw.iterations, raw.status, source
+        )
+        return u
+
+    def solve(
+        self,
+        x: object,
+        reference: object | None = None,
+        *,
+        u_prev: object | None = None,
+        disturbance: object | None = None,
+    ) -> MPCSolution:
+        """Like :meth:`step`, returning the whole plan, cost and status."""
+        t0 = time.perf_counter()
+        u, raw, source = self._advance(x, reference, u_prev, disturbance)
+        self._recorder.record(
+            time.perf_counter() - t0, raw.solver_time_s, raw.iterations, raw.status, source
+        )
+        lay, N = self.layout, self.spec.horizon
+        usable = raw.status.usable and source is CommandSource.QP
+        z = raw.z if usable else None
+        if z is not None:
+            U = z[lay.inputs].reshape(N, self.n_u).copy()
+            X = z[lay.states].reshape(N + 1, self.n_x).copy()
+            slack = (
+                z[lay.slacks].reshape(N, lay.n_bounded).copy()
+                if lay.has_slacks
+                else np.zeros((N, lay.n_bounded))
+            )
+            cost = raw.objective + self._vectors.constant()
+        else:
+            U = np.tile(u, (N, 1))
+            X = np.full((N + 1, self.n_x), np.nan)
+            X[0] = np.asarray(x, dtype=float).reshape(-1)
+            slack = np.zeros((N, lay.n_bounded))
+            cost = float("nan")
+        return MPCSolution(
+            u=u.copy(),
+            U=U,
+            X=X,
+            slack=slack,
+            cost=float(cost),
+            status=raw.status,
+            source=source,
+            iterations=raw.iterations,
+            solver_time_s=raw.solver_time_s,
+            target=self._target,
+        )
+
+    def statistics(self) -> SolveStatistics:
+        """Summary (median / p99 / max step time, iterations, statuses, fallbacks)."""
+        return self._recorder.summary()
+
+    @property
+    def events(self) -> tuple[FallbackEvent, ...]:
+        """Every fallback since the last reset."""
+        return self._recorder.summary().events
+
+    def lqr_command(self, x: FloatArray) -> FloatArray:
+        """The saturated LQR law ``u = u_s − K (x − x_s)`` around the current target."""
+        spec = self.spec
+        u = self._target.u_s.copy()
+        if spec.lqr is not None:
+            u -= spec.lqr.K @ (x - self._target.x_s)
+        return self._saturate(u)
+
+    # ---- internals ----------------------------------------------------------------------------
+    def _affine(self, disturbance: FloatArray) -> FloatArray:
+        return self.spec.B @ disturbance
+
+    def _saturate(self, u: FloatArray) -> FloatArray:
+        spec = self.spec
+        lo = np.maximum(spec.u_min, self._u_prev + spec.du_min)
+        hi = np.minimum(spec.u_max, self._u_prev + spec.du_max)
+        return np.minimum(np.maximum(u, lo), hi)
+
+    def _vector(self, value: object, n: int, argument: str) -> FloatArray:
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (n,):
+            arr = arr.reshape(-1) if arr.size == n else arr
+            if arr.shape != (n,):
+                raise DimensionMismatch(argument, (n,), np.shape(value))
+        if not np.isfinite(arr).all():
+            raise NonFiniteInput(argument, arr)
+        return arr
+
+    def _push_all_vectors(self) -> None:
+        v = self._vectors
+        self._workspace.update_vectors(
+            q=v.q, l=self._workspace.clip(v.l), u=self._workspace.clip(v.u)
+        )
+        self._q_dirty = False
+
+    def _advance(
+        self,
+        x: object,
+        reference: object | None,
+        u_prev: object | None,
+        disturbance: object | None,
+    ) -> tuple[FloatArray, RawSolve, CommandSource]:
+        xv = self._vector(x, self.n_x, "x")
+        if u_prev is not None:
+            self._u_prev = self._vector(u_prev, self.n_u, "u_prev").copy()
+        target_changed = False
+        if reference is not None:
+            r = self._vector(reference, self.n_r, "reference")
+            if not np.array_equal(r, self._reference):
+                self._reference = r.copy()
+                target_changed = True
+        if disturbance is not None:
+            d = self._vector(disturbance, self.n_u, "disturbance")
+            if not np.array_equal(d, self._disturbance):
+                self._disturbance = d.copy()
+                self._vectors.set_affine(self._affine(d))
+                target_changed = True
+        if target_changed:
+            self._target = self._targets.compute(self._reference, self._affine(self._disturbance))
+            self._vectors.set_target(self._target.x_s, self._target.u_s)
+            self._q_dirty = True
+        vec = self._vectors
+        vec.set_state(xv)
+        vec.set_u_prev(self._u_prev)
+        if self._q_dirty or target_changed:
+            self._push_all_vectors()
+        else:
+            inf = self._infinity
+            np.clip(vec.l, -inf, inf, out=self._l_clipped)
+            np.clip(vec.u, -inf, inf, out=self._u_clipped)
+            self._workspace.update_vectors(l=self._l_clipped, u=self._u_clipped)
+        raw = self._workspace.solve()
+        u = raw.z[self._u_index]
+        if raw.status.usable and np.isfinite(u).all():
+            if raw.status is SolveStatus.OPTIMAL_INACCURATE:
+                _log.warning("%s: OSQP returned an inaccurate solution; using it", self.name)
+            u = self._saturate(u)
+            self._last_plan = raw.z[self.layout.inputs].reshape(self.spec.horizon, self.n_u)
+            self._plan_age = 0
+            source = CommandSource.QP
+        else:
+            u, source = self._fallback(xv, raw)
+        self._u_prev = u
+        return u, raw, source
+
+    def _fallback(self, x: FloatArray, raw: RawSolve) -> tuple[FloatArray, CommandSource]:
+        self._plan_age += 1
+        plan = self._last_plan
+        if plan is not None and self._plan_age < self.spec.horizon:
+            u = self._saturate(plan[self._plan_age].copy())
+            source = CommandSource.SHIFTED_PLAN
+        else:
+            u = self.lqr_command(x)
+            source = CommandSource.LQR
+        if not np.isfinite(u).all():  # only if the target itself were corrupt
+            u = self._saturate(np.zeros(self.n_u))
+            source = CommandSource.LQR
+        _log.warning(
+            "%s: solve status %s (%s); applying %s",
+            self.name,
+            raw.status.value,
+            raw.raw_status,
+            source.value,
+        )
+        if not np.isfinite(raw.z).all():
+            self._workspace.warm_start(z=np.zeros(self.layout.n_variables))
+        return u, source

@@ -1,0 +1,278 @@
+"""OSQP backend of the online MPC: settings for control, the status table, a thin workspace.
+
+Named with a trailing underscore so that it never shadows the ``osqp`` package.
+
+Why these settings (:meth:`OSQPSettings.control`)
+-------------------------------------------------
+* ``eps_abs = eps_rel = 1e-4``: the command only needs to be right to well below actuator
+  resolution (a 12-bit DAC on ±10 V is 5e-3 V); tighter tolerances cost iterations every sample.
+* ``check_termination = 5``: warm-started MPC solves typically converge in a few tens of
+  iterations; checking every 5 (default 25) lets a warm solve stop early, at the price of one
+  residual evaluation per check.
+* ``max_iter = 400`` and an optional ``time_limit_s``: a bounded budget per sample. A solve that
+  does not finish inside it is not used; the controller falls back (shifted plan, then LQR).
+* ``polishing = False``: polishing factorises a reduced KKT system after ADMM, as expensive as a
+  setup; in a real-time loop it adds latency for accuracy the command does not need. The
+  reference checks use :meth:`OSQPSettings.tight` (polishing on, eps 1e-10).
+* ``adaptive_rho_interval = 0`` with ``adaptive_rho`` on: OSQP chooses the interval from the
+  setup time; rho updates refactorise the KKT matrix, so they stay rare once warm. A fixed rho
+  (0.3–10) needed more iterations on the pendulum problem.
+* ``check_dualgap = False``: OSQP 1.x can also require a small duality gap; on the pendulum
+  closed loop it doubled the iteration count at the tail (p99) with no effect on the command.
+  Termination then uses the classic primal/dual residual test.
+* ``warm_starting = True``: OSQP 1.x restarts ADMM from the previous primal/dual iterate, which
+  for MPC is already close to the new solution.
+
+The hot path (:meth:`OSQPWorkspace.update_vectors`, :meth:`OSQPWorkspace.solve`) calls the
+compiled solver object held by ``osqp.OSQP`` directly when it has the expected methods (feature
+detected at setup). The public wrapper re-clips infinite bounds and builds a ``SimpleNamespace``
+of every info field on each call, ~30 µs per sample in our measurements, half the real-time
+budget; here the bounds are clipped to ``OSQP_INFTY`` by the caller's templates instead.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from mpc.errors import InvalidParameter
+from mpc.status import SolveStatus
+from mpc.validation import FloatArray
+
+_log = logging.getLogger(__name__)
+
+
+def _status_table() -> dict[int, SolveStatus]:
+    import osqp
+
+    S = osqp.SolverStatus
+    return {
+        int(S.OSQP_SOLVED): SolveStatus.OPTIMAL,
+        int(S.OSQP_SOLVED_INACCURATE): SolveStatus.OPTIMAL_INACCURATE,
+        int(S.OSQP_PRIMAL_INFEASIBLE): SolveStatus.INFEASIBLE,
+        int(S.OSQP_PRIMAL_INFEASIBLE_INACCURATE): SolveStatus.INFEASIBLE,
+        int(S.OSQP_DUAL_INFEASIBLE): SolveStatus.UNBOUNDED,
+        int(S.OSQP_DUAL_INFEASIBLE_INACCURATE): SolveStatus.UNBOUNDED,
+        int(S.OSQP_MAX_ITER_REACHED): SolveStatus.MAX_ITER,
+        int(S.OSQP_TIME_LIMIT_REACHED): SolveStatus.TIME_LIMIT,
+        int(S.OSQP_NON_CVX): SolveStatus.NON_CONVEX,
+        int(S.OSQP_SIGINT): SolveStatus.INTERRUPTED,
+        int(S.OSQP_UNSOLVED): SolveStatus.ERROR,
+    }
+
+
+def map_status(status_val: int) -> SolveStatus:
+    """Translate an OSQP ``info.status_val`` into :class:`SolveStatus` (unknown → ERROR)."""
+    return _STATUS_TABLE.get(int(status_val), SolveStatus.ERROR)
+
+
+_STATUS_TABLE: dict[int, SolveStatus] = _status_table()
+
+
+@dataclass(frozen=True)
+class OSQPSettings:
+    """OSQP settings used by :class:`mpc.OnlineMPC` (see the module docstring for the why).
+
+    Attributes
+    ----------
+    eps_abs, eps_rel : float
+        Absolute and relative termination tolerances.
+    max_iter : int
+        Iteration budget per solve.
+    check_termination : int
+        Check the termination criteria every this many iterations.
+    polishing : bool
+        Polish the ADMM solution (an extra KKT solve; exact active-set accuracy).
+    polish_refine_iter : int
+        Iterative refinement steps of the polish.
+    time_limit_s : float or None
+        Wall-clock budget per solve [s]; None for no limit.
+    adaptive_rho : bool
+    adaptive_rho_interval : int
+        0 lets OSQP choose.
+    warm_starting : bool
+    scaling : int
+        Ruiz equilibration iterations.
+    check_dualgap : bool
+        Also require a small duality gap to terminate (OSQP 1.x criterion).
+    rho : float
+        Initial ADMM step size.
+    """
+
+    eps_abs: float = 1e-4
+    eps_rel: float = 1e-4
+    max_iter: int = 400
+    check_termination: int = 5
+    polishing: bool = False
+    polish_refine_iter: int = 3
+    time_limit_s: float | None = None
+    adaptive_rho: bool = True
+    adaptive_rho_interval: int = 0
+    warm_starting: bool = True
+    scaling: int = 10
+    check_dualgap: bool = False
+    rho: float = 0.1
+
+    @classmethod
+    def control(cls, **overrides: Any) -> OSQPSettings:
+        """The real-time preset (the defaults), with optional overrides."""
+        return replace(cls(), **overrides)
+
+    @classmethod
+    def tight(cls, **overrides: Any) -> OSQPSettings:
+        """Reference-accuracy preset: eps 1e-10, polishing, large budget (for checks)."""
+        base = cls(
+            eps_abs=1e-10,
+            eps_rel=1e-10,
+            max_iter=200_000,
+            check_termination=25,
+            polishing=True,
+            polish_refine_iter=20,
+        )
+        return replace(base, **overrides)
+
+    def __post_init__(self) -> None:
+        for name in ("eps_abs", "eps_rel"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise InvalidParameter(name, "a finite float ≥ 0", value)
+        if self.max_iter < 1:
+            raise InvalidParameter("max_iter", "an integer ≥ 1", self.max_iter)
+        if self.check_termination < 0:
+            raise InvalidParameter("check_termination", "an integer ≥ 0", self.check_termination)
+        if self.time_limit_s is not None and not self.time_limit_s > 0:
+            raise InvalidParameter("time_limit_s", "None or a time > 0 [s]", self.time_limit_s)
+
+    def as_osqp_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for ``osqp.OSQP.setup`` / ``update_settings``."""
+        kwargs = asdict(self)
+        time_limit = kwargs.pop("time_limit_s")
+        kwargs = {k: (int(v) if isinstance(v, bool) else v) for k, v in kwargs.items()}
+        if time_limit is not None:
+            kwargs["time_limit"] = float(time_limit)
+        kwargs["verbose"] = False
+        return kwargs
+
+
+@dataclass(frozen=True)
+class RawSolve:
+    """What one OSQP solve returned.
+
+    Attributes
+    ----------
+    z : ndarray
+        The primal iterate (a copy-free view owned by this object).
+    status : SolveStatus
+    raw_status : str
+        OSQP's status string.
+    iterations : int
+    solver_time_s : float
+        OSQP's ``run_time`` (update + solve + polish) [s].
+    objective : float
+        ``½ zᵀPz + qᵀz`` as OSQP reports it.
+    """
+
+    z: FloatArray
+    status: SolveStatus
+    raw_status: str
+    iterations: int
+    solver_time_s: float
+    objective: float
+
+
+class OSQPWorkspace:
+    """One OSQP problem, set up once, with in-place vector/Hessian updates.
+
+    Parameters
+    ----------
+    P : scipy.sparse.csc_matrix
+        Upper-triangular Hessian.
+    q : ndarray
+    A : scipy.sparse.csc_matrix
+    l, u : ndarray
+        Bounds (±inf allowed; clipped to ``OSQP_INFTY`` here).
+    settings : OSQPSettings
+    """
+
+    def __init__(
+        self,
+        P: sp.csc_matrix,
+        q: FloatArray,
+        A: sp.csc_matrix,
+        l: FloatArray,
+        u: FloatArray,
+        settings: OSQPSettings,
+    ) -> None:
+        import osqp
+
+        self.settings = settings
+        self._solver = osqp.OSQP()
+        self.infinity = float(osqp.constant("OSQP_INFTY"))
+        self._solver.setup(P, q, A, self.clip(l), self.clip(u), **settings.as_osqp_kwargs())
+        ext = getattr(self._solver, "_solver", None)
+        needed = ("update_data_vec", "solve", "info", "solution")
+        self._ext = ext if ext is not None and all(hasattr(ext, n) for n in needed) else None
+        if self._ext is None:
+            _log.info(
+                "osqp %s: compiled solver not found; using the public wrapper", osqp.__version__
+            )
+
+    def clip(self, bound: FloatArray) -> FloatArray:
+        """``bound`` with ±inf replaced by ±``OSQP_INFTY``."""
+        return np.clip(bound, -self.infinity, self.infinity)
+
+    def update_vectors(
+        self, q: FloatArray | None = None, l: FloatArray | None = None, u: FloatArray | None = None
+    ) -> None:
+        """Replace ``q``, ``l``, ``u`` (bounds must already be clipped, see :meth:`clip`)."""
+        if self._ext is not None:
+            self._ext.update_data_vec(q=q, l=l, u=u)
+        else:
+            self._solver.update(q=q, l=l, u=u)
+
+    def update_hessian(self, Px: FloatArray) -> None:
+        """Replace the data of ``P`` (same sparsity pattern)."""
+        self._solver.update(Px=Px)
+
+    def update_settings(self, settings: OSQPSettings) -> None:
+        """Change the solver settings without a new setup (tolerances, budgets, polishing)."""
+        kwargs = settings.as_osqp_kwargs()
+        kwargs.pop("scaling")
+        kwargs.pop("adaptive_rho")
+        kwargs.pop("adaptive_rho_interval")
+        if settings.time_limit_s is None:
+            kwargs["time_limit"] = 1e10  # OSQP's "no limit" default
+        self._solver.update_settings(**kwargs)
+        self.settings = settings
+
+    def warm_start(self, z: FloatArray | None = None, y: FloatArray | None = None) -> None:
+        """Set the starting primal (and dual) iterate."""
+        self._solver.warm_start(x=z, y=y)
+
+    def solve(self) -> RawSolve:
+        """Run ADMM from the current warm start and translate the result."""
+        if self._ext is not None:
+            self._ext.solve()
+            info = self._ext.info
+            z = self._ext.solution.x
+        else:
+            res = self._solver.solve(raise_error=False)
+            info, z = res.info, res.x
+        return RawSolve(
+            z=z,
+            status=map_status(info.status_val),
+            raw_status=str(info.status),
+            iterations=int(info.iter),
+            solver_time_s=float(info.run_time),
+            objective=float(info.obj_val),
+        )
+
+    def dual(self) -> FloatArray:
+        """The dual iterate of the last solve."""
+        if self._ext is not None:
+            return np.array(self._ext.solution.y)
+        return np.array(self._solver._derivative_cache["results"].y)

@@ -1,0 +1,37 @@
+"""Small models shared by the MPC tests (each with its source)."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+
+
+def double_integrator() -> control.StateSpace:
+    """MPT3's double integrator: A = [[1, 1], [0, 1]], B = [[1], [0.5]], Ts = 1 s.
+
+    Source: ``/work/shared/reference/README.md`` (MPT3 double integrator MPC).
+    """
+    A = np.array([[1.0, 1.0], [0.0, 1.0]])
+    B = np.array([[1.0], [0.5]])
+    return control.ss(A, B, np.eye(2), np.zeros((2, 1)), 1.0)
+
+
+def cart_pendulum(dt: float = 0.01) -> control.StateSpace:
+    """Linearised cart–pendulum (force input) about upright, discretised with ZOH.
+
+    States (α, α̇, x, ẋ) [rad, rad/s, m, m/s], input the cart force [N]; point mass m = 0.6 kg
+    at l = 0.285 m (centre of the 0.57 m pendulum), cart M = 2 kg (RIGS.md §1 masses; the
+    point-mass simplification is ours). Outputs (α, x, ẋ).
+    """
+    M, m, l, g = 2.0, 0.6, 0.285, 9.81
+    A = np.array(
+        [
+            [0, 1, 0, 0],
+            [(M + m) * g / (M * l), 0, 0, 0],
+            [0, 0, 0, 1],
+            [-m * g / M, 0, 0, 0],
+        ]
+    )
+    B = np.array([[0.0], [-1.0 / (M * l)], [0.0], [1.0 / M]])
+    C = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+    return control.c2d(control.ss(A, B, C, np.zeros((3, 1))), dt)
