@@ -278,12 +278,35 @@ def _affine_decomposition(build: PlantBuilder, lo: float, hi: float) -> _AffineP
 # Level evaluators: θ ↦ SearchStep
 
 
+class _RebuildLevel:
+    """Build and solve the LMI problem afresh at every θ (any dependence on θ)."""
+
+    path = SearchPath.REBUILD
+
+    def __init__(self, build: PlantBuilder, solver: str) -> None:
+        self.build = build
+        self.solver = solver
+
+    def __call__(self, theta: float) -> SearchStep:
+        t0 = time.perf_counter()
+        gp = self.build(theta)
+        b = partition(gp.P, gp.nmeas, gp.ncon)
+        s = _scaled(b, _state_scaling(b.A))
+        lmi = build_hinf_feasibility(
+            s["A"], s["B1"], s["B2"], s["C1"], s["C2"], s["D11"], s["D12"], s["D21"], gamma=None
+        )
+        report = solve(lmi.problem, self.solver)
+        level = lmi.gamma_value if report.status.has_solution else math.inf
+        return _step(theta, level, time.perf_counter() - t0, report.status.value)
+
+
 class _ParametricLevel:
     """One compiled ``minimise γ`` LMI problem with θ as a cvxpy Parameter."""
 
     path = SearchPath.PARAMETRIC
 
-    def __init__(self, affine: _AffinePlant, solver: str) -> None:
+    def __init__(self, affine: _AffinePlant, solver: str, fallback: _RebuildLevel) -> None:
+        self.fallback = fallback
         self.theta = cp.Parameter(name="theta")
         blocks: dict[str, Any] = {}
         for name in _PARAM_BLOCKS:
@@ -306,30 +329,12 @@ class _ParametricLevel:
         t0 = time.perf_counter()
         self.theta.value = float(theta)
         report = solve(self.lmi.problem, self.solver)
-        level = self.lmi.gamma_value if report.status.has_solution else math.inf
-        return _step(theta, level, time.perf_counter() - t0, report.status.value)
-
-
-class _RebuildLevel:
-    """Build and solve the LMI problem afresh at every θ (any dependence on θ)."""
-
-    path = SearchPath.REBUILD
-
-    def __init__(self, build: PlantBuilder, solver: str) -> None:
-        self.build = build
-        self.solver = solver
-
-    def __call__(self, theta: float) -> SearchStep:
-        t0 = time.perf_counter()
-        gp = self.build(theta)
-        b = partition(gp.P, gp.nmeas, gp.ncon)
-        s = _scaled(b, _state_scaling(b.A))
-        lmi = build_hinf_feasibility(
-            s["A"], s["B1"], s["B2"], s["C1"], s["C2"], s["D11"], s["D12"], s["D21"], gamma=None
-        )
-        report = solve(lmi.problem, self.solver)
-        level = lmi.gamma_value if report.status.has_solution else math.inf
-        return _step(theta, level, time.perf_counter() - t0, report.status.value)
+        if not report.status.has_solution:
+            # A backend failure on one θ is usually numerical (the scaling was fixed at the
+            # bracket's mean); the same θ rebuilt with its own scaling decides instead.
+            _log.info("parametric solve at θ = %.6g: %s; rebuilding", theta, report.status.value)
+            return self.fallback(theta)
+        return _step(theta, self.lmi.gamma_value, time.perf_counter() - t0, report.status.value)
 
 
 class _RiccatiLevel:
@@ -496,7 +501,11 @@ def largest_weight_parameter(
         level_at = _RebuildLevel(build_plant, solver)
     else:
         try:
-            level_at = _ParametricLevel(_affine_decomposition(build_plant, lo, hi), solver)
+            level_at = _ParametricLevel(
+                _affine_decomposition(build_plant, lo, hi),
+                solver,
+                _RebuildLevel(build_plant, solver),
+            )
         except ParameterNotAffine as exc:
             if parametric:
                 raise
