@@ -5,6 +5,7 @@ parameter dataclass whose fields state their source, exact linearisation to a
 ``control.StateSpace``, and a fixed-step simulator with exact stick–slip friction.
 """
 
+from plants.closed_loop import simulate
 from plants.errors import (
     InvalidParameter,
     InvalidSignal,
@@ -13,29 +14,44 @@ from plants.errors import (
     StepperFailure,
     UnknownRig,
 )
+from plants.events import EventKind, StickSlipEvent
 from plants.macha import Macha, MachaGeometry, MachaParams
+from plants.open_loop import OpenLoop
 from plants.pendulum import CartPendulum, CartPendulumGeometry, CartPendulumParams
 from plants.registry import RIGS, get_rig
 from plants.rig import Rig
+from plants.sensors import SensorChannel, SensorSuite, default_sensors, ideal_sensors
+from plants.simulation import RigSimulation
 from plants.tora import Tora, ToraGeometry, ToraParams
+from plants.trajectory import Trajectory
 
 __all__ = [
     "RIGS",
     "CartPendulum",
     "CartPendulumGeometry",
     "CartPendulumParams",
+    "EventKind",
     "InvalidParameter",
     "InvalidSignal",
     "Macha",
     "MachaGeometry",
     "MachaParams",
+    "OpenLoop",
     "PlantError",
     "Rig",
+    "RigSimulation",
     "SampleTimeMismatch",
+    "SensorChannel",
+    "SensorSuite",
     "StepperFailure",
+    "StickSlipEvent",
     "Tora",
     "ToraGeometry",
     "ToraParams",
+    "Trajectory",
     "UnknownRig",
+    "default_sensors",
     "get_rig",
+    "ideal_sensors",
+    "simulate",
 ]

@@ -181,7 +181,7 @@ class Macha(Rig):
     >>> rig = Macha()
     >>> x0 = rig.default_x0
     >>> u0 = [rig.holding_force(x0)]
-    >>> abs(rig.dynamics(0, x0, u0)).max() < 1e-12
+    >>> bool(abs(rig.dynamics(0, x0, u0)).max() < 1e-12)
     True
     """
 

@@ -22,7 +22,7 @@ break-away force :math:`F_s` when stuck) and :math:`F` the drive force. With
 ``input_form="voltage"`` (default) :math:`F = k_u u - b_{emf} \\dot x` (voltage-driven amplifier:
 the motor's back-EMF acts as viscous damping); with ``input_form="force"`` :math:`F = u`.
 The energy :math:`E = \\tfrac12 (M_c+m)\\dot x^2 + m l_c \\cos\\alpha\\,\\dot x\\dot\\alpha
-+ \\tfrac12 J_p \\dot\\alpha^2 + m g l_c \\cos\\alpha` is conserved without friction and input.
++ \\tfrac12 J_p \\dot\\alpha^2 + m g l_c (1 + \\cos\\alpha)` is conserved without friction and input.
 """
 
 from __future__ import annotations
@@ -283,12 +283,16 @@ class CartPendulum(Rig):
         return CartPendulum(dataclasses.replace(self.params, **changes), input_form=self.input_form)
 
     def energy(self, x: object) -> float:
-        """Mechanical energy :math:`T + V` [J] (potential zero at the pivot height)."""
+        """Mechanical energy :math:`T + V` [J], potential zero with the rod hanging down.
+
+        :math:`V = m g l_c (1 + \\cos\\alpha) \\ge 0`, so the energy is positive and its
+        relative drift is meaningful.
+        """
         alpha, alpha_dot, _, x_dot = as_vector(x, 4, "x").tolist()
         c = self._c
         return (
             0.5 * c.Mt * x_dot**2
             + c.mlc * math.cos(alpha) * x_dot * alpha_dot
             + 0.5 * c.J * alpha_dot**2
-            + c.mlc * c.g * math.cos(alpha)
+            + c.mlc * c.g * (1.0 + math.cos(alpha))
         )

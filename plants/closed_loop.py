@@ -1,0 +1,184 @@
+"""``simulate()``: a sampled controller in closed loop with a rig's nonlinear physics."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from plants._validation import as_vector, check_step
+from plants.errors import InvalidSignal, SampleTimeMismatch
+from plants.rig import Rig
+from plants.sensors import SensorChannel, SensorSuite
+from plants.simulation import Disturbance, RigSimulation
+from plants.trajectory import Trajectory
+
+_log = logging.getLogger(__name__)
+
+
+def controller_steps(sample_time: object, dt: float) -> int:
+    """Physics steps per controller sample; raise :class:`SampleTimeMismatch` unless integral."""
+    try:
+        ts = float(sample_time)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidSignal(
+            "controller.sample_time", "a number of seconds", repr(sample_time)
+        ) from exc
+    if not math.isfinite(ts) or ts <= 0:
+        raise InvalidSignal("controller.sample_time", "a positive finite number", repr(ts))
+    ratio = ts / dt
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-9 * ratio:
+        raise SampleTimeMismatch(ts, dt)
+    return int(n)
+
+
+def rig_meta(plant: Rig) -> dict[str, Any]:
+    """JSON-ready description of a rig: name, variant/input form and every parameter."""
+    meta: dict[str, Any] = {"rig": plant.name, "params": dataclasses.asdict(plant.params)}
+    for attr in ("input_form", "variant"):
+        if hasattr(plant, attr):
+            meta[attr] = getattr(plant, attr)
+    return meta
+
+
+def simulate(
+    plant: Rig,
+    controller: Any,
+    t_final: float,
+    *,
+    x0: object = None,
+    dt: float = 1e-3,
+    disturbance: Disturbance = None,
+    sensors: SensorSuite | str | Sequence[SensorChannel] | None = None,
+    seed: int | np.random.Generator | None = None,
+    saturate: bool = True,
+    friction: bool = True,
+    meta: dict[str, Any] | None = None,
+) -> Trajectory:
+    """Simulate a sampled controller on a rig.
+
+    At every sample instant :math:`t_k = k T_s` the sensors measure :math:`y_k`, the controller
+    returns :math:`u_k` = ``controller.step(t_k, y_k)`` (checked by
+    :func:`controllers.checked_command`), the actuator saturates it to the rig's limits, and
+    the physics integrates over :math:`[t_k, t_{k+1})` with it held (zero-order hold) in fixed
+    steps of ``dt`` with exact stick–slip (:class:`RigSimulation`).
+
+    Parameters
+    ----------
+    plant : Rig
+        The rig model.
+    controller : controllers.Controller
+        Anything with ``sample_time`` [s], ``reset()`` and ``step(t, y) -> u``;
+        :class:`plants.OpenLoop` plays a fixed command. ``sample_time`` must be an integer
+        multiple of ``dt``.
+    t_final : float
+        Duration [s]; the run has ``floor(t_final / sample_time) + 1`` samples from t = 0.
+    x0 : array_like, shape (n_states,), optional
+        Initial state (default ``plant.default_x0``).
+    dt : float
+        Physics step [s].
+    disturbance : array_like or callable, optional
+        Constant disturbance vector (n_disturbances,) or ``d(t, x)`` evaluated every physics
+        step (e.g. :meth:`plants.Tora.exosystem_disturbance`).
+    sensors : SensorSuite, "ideal", "default" or None
+        Sensor models (None: noise-free).
+    seed : int or numpy.random.Generator, optional
+        Seed of the sensor noise; the same seed gives the same trajectory.
+    saturate : bool
+        Apply the actuator saturation.
+    friction : bool
+        False simulates the rig without friction.
+    meta : dict, optional
+        Extra entries for ``Trajectory.meta``.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    SampleTimeMismatch
+        If ``controller.sample_time`` is not a multiple of ``dt``.
+    controllers.NonFiniteCommand
+        If the controller returns NaN or infinity.
+
+    Examples
+    --------
+    >>> import plants
+    >>> rig = plants.Tora()
+    >>> traj = plants.simulate(rig, plants.OpenLoop([0.0], 0.01), 1.0, x0=[0.01, 0, 0, 0])
+    >>> traj.x.shape, round(float(traj.t[-1]), 9)
+    ((101, 4), 1.0)
+    """
+    from controllers.protocol import checked_command  # runtime import: controllers may use plants
+
+    if not isinstance(plant, Rig):
+        raise TypeError(f"plant must be a plants.Rig; got {type(plant).__name__}")
+    for attr in ("sample_time", "step", "reset"):
+        if not hasattr(controller, attr):
+            raise TypeError(
+                f"controller must follow the controllers.Controller protocol (sample_time, "
+                f"reset(), step(t, y)); {type(controller).__name__} has no {attr!r}"
+            )
+    dt = check_step(dt)
+    per_sample = controller_steps(controller.sample_time, dt)
+    ts = per_sample * dt
+    tf = check_step(t_final, "t_final") if t_final != 0 else 0.0
+    n_samples = math.floor(tf / ts + 1e-9)
+    sim = RigSimulation(
+        plant, x0=x0, dt=dt, seed=seed, sensors=sensors, friction=friction, saturate=saturate
+    )
+    n, m, p, q = plant.n_states, plant.n_inputs, plant.n_outputs, plant.n_disturbances
+    rows = n_samples + 1
+    T = np.empty(rows)
+    X, Y, D = np.empty((rows, n)), np.empty((rows, p)), np.empty((rows, q))
+    U, U_req = np.empty((rows, m)), np.empty((rows, m))
+    source = getattr(controller, "name", type(controller).__name__)
+    controller.reset()
+    if disturbance is not None and not callable(disturbance):
+        disturbance = as_vector(disturbance, q, "disturbance")
+    for k in range(rows):
+        t = sim.t
+        T[k] = t
+        X[k] = sim.x
+        Y[k] = sim.measure()
+        D[k] = sim.disturbance_at(disturbance, t, X[k].tolist())
+        U_req[k] = checked_command(controller.step(t, Y[k].copy()), m, source=source)
+        U[k] = sim.apply_limits(U_req[k])
+        if k < n_samples:
+            sim.advance(U[k], ts, d=disturbance)
+    info = {
+        **rig_meta(plant),
+        "dt": dt,
+        "sample_time": ts,
+        "t_final": tf,
+        "seed": seed if isinstance(seed, int) else None,
+        "friction": friction,
+        "saturate": saturate,
+        "sensors": "ideal" if sim.sensors.is_ideal else [c.note for c in sim.sensors.channels],
+        "controller": source,
+        "disturbance": getattr(disturbance, "__name__", None)
+        if callable(disturbance)
+        else (None if disturbance is None else list(map(float, disturbance))),
+        **(meta or {}),
+    }
+    _log.info("simulated %s for %.3f s: %d events", plant.name, tf, len(sim.events))
+    return Trajectory(
+        t=T,
+        x=X,
+        u=U,
+        u_requested=U_req,
+        y=Y,
+        d=D,
+        events=sim.events,
+        state_names=plant.state_names,
+        input_names=plant.input_names,
+        output_names=plant.output_names,
+        disturbance_names=plant.disturbance_names,
+        meta=info,
+    )

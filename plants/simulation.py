@@ -1,0 +1,157 @@
+"""The steppable rig physics: ``RigSimulation`` (used by ``simulate()`` and the rig emulator)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from plants._validation import FloatArray, as_vector, check_step
+from plants.errors import InvalidSignal
+from plants.events import StickSlipEvent
+from plants.rig import Rig
+from plants.sensors import SensorChannel, SensorSuite, resolve_sensors
+from plants.stick_slip import StickSlipStepper
+
+#: A disturbance: a constant vector, or ``d(t, x) -> vector`` evaluated at every physics step.
+Disturbance = Callable[[float, FloatArray], Any] | Sequence[float] | FloatArray | None
+
+
+class RigSimulation:
+    """A rig's nonlinear physics advanced in fixed steps with exact stick–slip.
+
+    Parameters
+    ----------
+    plant : Rig
+        The rig model.
+    x0 : array_like, shape (n_states,), optional
+        Initial state (default ``plant.default_x0``).
+    dt : float
+        Physics step [s] (RK4 with stick–slip event location, :mod:`plants.stick_slip`).
+    seed : int or numpy.random.Generator, optional
+        Seed of the sensor noise.
+    sensors : SensorSuite, "ideal", "default" or None
+        Sensor models applied by :meth:`measure` (None: noise-free).
+    friction : bool
+        False removes every friction term (dry and viscous) from the model.
+    saturate : bool
+        Clip commands to ``plant.input_limits`` (the actuator's saturation).
+
+    Examples
+    --------
+    >>> import plants
+    >>> sim = plants.RigSimulation(plants.CartPendulum(input_form="force"), dt=1e-3)
+    >>> sim.advance([3.0], 0.5)   # below the 4 N break-away: the cart stays put
+    >>> float(sim.x[2]), round(sim.t, 9)
+    (0.0, 0.5)
+    """
+
+    def __init__(
+        self,
+        plant: Rig,
+        *,
+        x0: object = None,
+        dt: float = 1e-3,
+        seed: int | np.random.Generator | None = None,
+        sensors: SensorSuite | str | Sequence[SensorChannel] | None = None,
+        friction: bool = True,
+        saturate: bool = True,
+    ) -> None:
+        if not isinstance(plant, Rig):
+            raise TypeError(f"plant must be a plants.Rig; got {type(plant).__name__}")
+        self.plant = plant
+        self.model = plant if friction else plant.frictionless()
+        self.dt = check_step(dt)
+        self.friction = friction
+        self.saturate = saturate
+        self.sensors = resolve_sensors(sensors, plant)
+        self._rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        start = plant.default_x0 if x0 is None else x0
+        self._x = as_vector(start, plant.n_states, "x0").tolist()
+        self._steps = 0
+        self._stepper = StickSlipStepper(self.model, self.dt)
+        self._lo, self._hi = (v.tolist() for v in plant.input_limits)
+        self.u_applied = np.zeros(plant.n_inputs)
+
+    @property
+    def t(self) -> float:
+        """Simulation time [s] (an integer number of physics steps)."""
+        return self._steps * self.dt
+
+    @property
+    def x(self) -> FloatArray:
+        """The current true state (a copy)."""
+        return np.array(self._x)
+
+    @property
+    def events(self) -> tuple[StickSlipEvent, ...]:
+        """Every stick–slip event so far."""
+        return tuple(self._stepper.events)
+
+    def steps_for(self, duration_s: float) -> int:
+        """Number of physics steps in ``duration_s``; it must be a multiple of ``dt``."""
+        duration = float(duration_s)
+        if not math.isfinite(duration) or duration < 0:
+            raise InvalidSignal("duration_s", "a finite number of seconds >= 0", repr(duration_s))
+        n = round(duration / self.dt)
+        if abs(n * self.dt - duration) > 1e-9 * max(duration, self.dt):
+            raise InvalidSignal(
+                "duration_s", f"an integer multiple of dt = {self.dt:g} s", f"{duration:g} s"
+            )
+        return int(n)
+
+    def apply_limits(self, u: object) -> FloatArray:
+        """Validate a command and saturate it (if ``saturate``) to the actuator limits."""
+        uv = as_vector(u, self.plant.n_inputs, "u")
+        return self.plant.saturate(uv) if self.saturate else uv
+
+    def advance(self, u: object, duration_s: float, d: Disturbance = None) -> None:
+        """Integrate over ``duration_s`` with the command ``u`` held (zero-order hold).
+
+        Parameters
+        ----------
+        u : array_like, shape (n_inputs,)
+            Command, saturated to the actuator limits when ``saturate`` is true.
+        duration_s : float
+            How long to hold it [s]; an integer multiple of ``dt``.
+        d : array_like (n_disturbances,) or callable, optional
+            Disturbance: constant, or ``d(t, x)`` evaluated at the start of every physics step
+            and held over it.
+        """
+        uv = self.apply_limits(u)
+        self.u_applied = uv
+        n = self.steps_for(duration_s)
+        us = uv.tolist()
+        q = self.plant.n_disturbances
+        step = self._stepper.step
+        dt = self.dt
+        if callable(d):
+            for _ in range(n):
+                t = self._steps * dt
+                ds = self.disturbance_at(d, t, self._x)
+                self._x = step(t, self._x, us, ds)
+                self._steps += 1
+            return
+        ds = as_vector(d, q, "d", allow_none=True).tolist()
+        x = self._x
+        for k in range(n):
+            x = step((self._steps + k) * dt, x, us, ds)
+        self._x = x
+        self._steps += n
+
+    def disturbance_at(self, d: Disturbance, t: float, x: Sequence[float]) -> list[float]:
+        """Evaluate a disturbance (constant or ``d(t, x)``) as a checked list of floats."""
+        q = self.plant.n_disturbances
+        if not callable(d):
+            return as_vector(d, q, "d", allow_none=True).tolist()
+        value = d(t, np.array(x))
+        return as_vector(value, q, f"disturbance(t={t:g})").tolist()
+
+    def measure(self) -> FloatArray:
+        """The measured outputs (n_outputs,) with the sensor models applied."""
+        y = np.array([self._x[i] for i in self.plant.output_state_index])
+        if self.sensors.is_ideal:
+            return y
+        return self.sensors.measure(y, self._rng)

@@ -1,0 +1,303 @@
+"""Fixed-step RK4 integration with exact stick–slip friction, for one trajectory.
+
+The rigs are affine in the dry friction forces :math:`f` at their friction coordinates,
+:math:`\\ddot q = a_0 + M^{-1} S f` (:mod:`plants.rig`). Each physics step:
+
+1. **Mode selection** at the start of the step. A friction joint that moves (:math:`v \\ne 0`)
+   slips, with kinetic friction :math:`f_j = -\\operatorname{sgn}(v_j) F_{k,j}(|v_j|)`. The joints
+   at rest (:math:`v = 0` exactly) are first assumed stuck; the forces that hold them,
+   :math:`f_S`, solve :math:`(M^{-1})_{SS} f_S = -(a_0 + M^{-1} S f_{\\bar S})_S` (their
+   accelerations vanish). If every :math:`|f_{S,j}| \\le F_{s,j}` (break-away) they stick;
+   otherwise the joint with the largest excess is released, moving opposite to the force
+   that would have held it, and the rest are re-solved. A stuck joint keeps its velocity and
+   acceleration at *exactly* zero, so its position does not creep.
+2. **RK4** over the step with these modes frozen (a slipping joint's friction keeps its sign
+   through the stages, so its velocity may pass through zero smoothly).
+3. **Event location**. If a slipping joint's velocity changed sign, the crossing time within the
+   step is found by Illinois regula falsi on the RK4 step length; the state is advanced to it,
+   that velocity set to exactly zero, and the rest of the step restarts at 1. (stick, or a
+   reversal if static friction cannot hold).
+
+Input ``u`` and disturbance ``d`` are held over each step. Break-away is tested at step starts,
+so a stuck joint releases up to one step late (error O(dt) in the release time).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from plants import _ops
+from plants.errors import StepperFailure
+from plants.events import EventKind, StickSlipEvent
+from plants.rig import Rig
+
+_log = logging.getLogger(__name__)
+
+#: Most zero-crossing events handled inside one physics step before the rest is taken plainly.
+_MAX_EVENTS_PER_STEP = 8
+#: Velocity tolerance of the event location [m/s or rad/s].
+_CROSSING_TOL = 1e-13
+_CROSSING_ITERATIONS = 60
+
+
+def solve_holding_forces(Minv_SS: Sequence[Sequence[float]], rhs: Sequence[float]) -> list[float]:
+    """Solve the small system :math:`(M^{-1})_{SS} f_S = r` (1×1 and 2×2 in closed form)."""
+    n = len(rhs)
+    if n == 1:
+        return [rhs[0] / Minv_SS[0][0]]
+    if n == 2:
+        (a, b), (c, e) = Minv_SS
+        det = a * e - b * c
+        return [(e * rhs[0] - b * rhs[1]) / det, (a * rhs[1] - c * rhs[0]) / det]
+    return [float(v) for v in np.linalg.solve(np.asarray(Minv_SS), np.asarray(rhs))]
+
+
+class StickSlipStepper:
+    """Advance one rig state by fixed physics steps with exact stick–slip.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig model.
+    dt : float
+        Physics step [s].
+
+    Attributes
+    ----------
+    events : list of StickSlipEvent
+        Every stick, slip and reversal so far.
+    """
+
+    def __init__(self, rig: Rig, dt: float) -> None:
+        self.rig = rig
+        self.dt = dt
+        c = rig._c
+        self._c = c
+        self._nq = rig.n_q
+        self._n = rig.n_states
+        self._qi = rig.q_index
+        self._vi = rig.v_index
+        self._fq = rig.friction_coordinates
+        self._fv = tuple(rig.v_index[q] for q in self._fq)
+        self._fx = tuple(rig.q_index[q] for q in self._fq)
+        self._nf = len(self._fq)
+        self._names = rig.friction_joint_names
+        self._breakaway = [float(rig._breakaway(c, j)) for j in range(self._nf)]
+        self._kinetic: list[Callable[[float], float]] = [
+            (lambda s, j=j: rig._kinetic_magnitude(c, j, s, _ops.SCALAR)) for j in range(self._nf)
+        ]
+        self._accel = rig._accelerations
+        #: Mode memory: True stuck, False slipping, None not yet classified (start of run).
+        self._stuck: list[bool | None] = [None] * self._nf
+        self.events: list[StickSlipEvent] = []
+
+    # ------------------------------------------------------------------ modes
+    def _forces(
+        self,
+        x: Sequence[float],
+        a0: list[Any],
+        Minv: list[list[Any]],
+        dirs: list[int],
+        stuck: list[bool],
+    ) -> list[float]:
+        """Friction forces: kinetic on slipping joints, holding forces on stuck ones."""
+        f = [0.0] * self._nf
+        S = []
+        for j in range(self._nf):
+            if stuck[j]:
+                S.append(j)
+            else:
+                f[j] = -dirs[j] * self._kinetic[j](abs(x[self._fv[j]]))
+        if S:
+            fq = self._fq
+            rhs = []
+            for j in S:
+                r = -a0[fq[j]]
+                for k in range(self._nf):
+                    if not stuck[k]:
+                        r -= Minv[fq[j]][fq[k]] * f[k]
+                rhs.append(r)
+            hold = solve_holding_forces([[Minv[fq[j]][fq[k]] for k in S] for j in S], rhs)
+            for j, fj in zip(S, hold, strict=True):
+                f[j] = fj
+        return f
+
+    def _select_modes(
+        self, t: float, x: list[float], u: Sequence[float], d: Sequence[float], landed: int
+    ) -> tuple[list[int], list[bool]]:
+        nf = self._nf
+        dirs = [0] * nf
+        stuck = [False] * nf
+        for j in range(nf):
+            v = x[self._fv[j]]
+            if v > 0.0:
+                dirs[j] = 1
+            elif v < 0.0:
+                dirs[j] = -1
+            else:
+                stuck[j] = True
+        if any(stuck):
+            a0, Minv = self._accel(self._c, x, u, d, _ops.SCALAR)
+            while True:
+                f = self._forces(x, a0, Minv, dirs, stuck)
+                worst, excess = -1, 0.0
+                for j in range(nf):
+                    if stuck[j] and abs(f[j]) - self._breakaway[j] > excess:
+                        worst, excess = j, abs(f[j]) - self._breakaway[j]
+                if worst < 0:
+                    break
+                stuck[worst] = False
+                dirs[worst] = -1 if f[worst] > 0 else 1
+                kind = EventKind.REVERSAL if worst == landed else EventKind.SLIP
+                self._record(t, worst, kind, x, f[worst])
+            for j in range(nf):
+                if stuck[j] and (j == landed or self._stuck[j] is False):
+                    self._record(t, j, EventKind.STICK, x, f[j])
+        for j in range(nf):
+            self._stuck[j] = stuck[j]
+        return dirs, stuck
+
+    def _record(self, t: float, j: int, kind: EventKind, x: Sequence[float], f: float) -> None:
+        if kind is EventKind.SLIP and self._stuck[j] is None:
+            kind = EventKind.SLIP  # released from the initial rest state
+        self.events.append(StickSlipEvent(t, self._names[j], kind, float(x[self._fx[j]]), float(f)))
+        _log.debug("t=%.6f s %s %s", t, self._names[j], kind.value)
+
+    # ------------------------------------------------------------ integration
+    def _rhs(
+        self,
+        x: list[float],
+        u: Sequence[float],
+        d: Sequence[float],
+        dirs: list[int],
+        stuck: list[bool],
+    ) -> list[float]:
+        a0, Minv = self._accel(self._c, x, u, d, _ops.SCALAR)
+        xdot = [0.0] * self._n
+        if self._nf:
+            f = self._forces(x, a0, Minv, dirs, stuck)
+            fq = self._fq
+            for i in range(self._nq):
+                row = Minv[i]
+                acc = a0[i]
+                for j in range(self._nf):
+                    acc += row[fq[j]] * f[j]
+                xdot[self._vi[i]] = acc
+                xdot[self._qi[i]] = x[self._vi[i]]
+            for j in range(self._nf):
+                if stuck[j]:
+                    xdot[self._fv[j]] = 0.0
+        else:
+            for i in range(self._nq):
+                xdot[self._vi[i]] = a0[i]
+                xdot[self._qi[i]] = x[self._vi[i]]
+        return xdot
+
+    def _rk4(
+        self,
+        x: list[float],
+        u: Sequence[float],
+        d: Sequence[float],
+        dirs: list[int],
+        stuck: list[bool],
+        h: float,
+    ) -> list[float]:
+        f = self._rhs
+        k1 = f(x, u, d, dirs, stuck)
+        k2 = f([a + 0.5 * h * b for a, b in zip(x, k1, strict=True)], u, d, dirs, stuck)
+        k3 = f([a + 0.5 * h * b for a, b in zip(x, k2, strict=True)], u, d, dirs, stuck)
+        k4 = f([a + h * b for a, b in zip(x, k3, strict=True)], u, d, dirs, stuck)
+        h6 = h / 6.0
+        return [
+            a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
+        ]
+
+    def _locate(
+        self,
+        x: list[float],
+        u: Sequence[float],
+        d: Sequence[float],
+        dirs: list[int],
+        stuck: list[bool],
+        h: float,
+        j: int,
+        v_end: float,
+    ) -> tuple[float, list[float]]:
+        """Fraction ``tau`` of the step where joint ``j``'s velocity crosses zero, and x there."""
+        vi, s = self._fv[j], dirs[j]
+        a, ga = 0.0, s * x[vi]
+        b, gb = 1.0, s * v_end
+        side = 0
+        tau, xt = 1.0, []
+        for _ in range(_CROSSING_ITERATIONS):
+            tau = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
+            xt = self._rk4(x, u, d, dirs, stuck, tau * h)
+            gt = s * xt[vi]
+            if abs(gt) <= _CROSSING_TOL or b - a <= 1e-14:
+                break
+            if gt > 0.0:
+                a, ga = tau, gt
+                if side == 1:
+                    gb *= 0.5
+                side = 1
+            else:
+                b, gb = tau, gt
+                if side == -1:
+                    ga *= 0.5
+                side = -1
+        return tau, xt
+
+    def step(self, t: float, x: list[float], u: Sequence[float], d: Sequence[float]) -> list[float]:
+        """Advance the state ``x`` (list of floats) from time ``t`` by one physics step.
+
+        Returns
+        -------
+        list of float
+            The state at ``t + dt``.
+        """
+        if not self._nf:
+            xn = self._rk4(x, u, d, [], [], self.dt)
+            if not all(map(math.isfinite, xn)):
+                raise StepperFailure(t, x)
+            return xn
+        remaining, landed = self.dt, -1
+        for _ in range(_MAX_EVENTS_PER_STEP):
+            dirs, stuck = self._select_modes(t, x, u, d, landed)
+            xn = self._rk4(x, u, d, dirs, stuck, remaining)
+            if not all(map(math.isfinite, xn)):
+                raise StepperFailure(t, x)
+            first_tau, first_j, first_x = 2.0, -1, xn
+            for j in range(self._nf):
+                if stuck[j]:
+                    continue
+                vi = self._fv[j]
+                if dirs[j] * xn[vi] > 0.0:
+                    continue
+                if x[vi] == 0.0:
+                    # Released from rest this step and already back at zero: it barely moved.
+                    xn[vi] = 0.0
+                    continue
+                tau, xt = self._locate(x, u, d, dirs, stuck, remaining, j, xn[vi])
+                if tau < first_tau:
+                    first_tau, first_j, first_x = tau, j, xt
+            if first_j < 0:
+                return xn
+            x = list(first_x)
+            x[self._fv[first_j]] = 0.0
+            t += first_tau * remaining
+            remaining *= 1.0 - first_tau
+            landed = first_j
+            if remaining <= 1e-15 * self.dt:
+                self._select_modes(t, x, u, d, landed)
+                return x
+        dirs, stuck = self._select_modes(t, x, u, d, landed)
+        _log.warning(
+            "more than %d stick-slip events in one step at t=%.6f s", _MAX_EVENTS_PER_STEP, t
+        )
+        return self._rk4(x, u, d, dirs, stuck, remaining)

@@ -1,0 +1,147 @@
+"""The result of a simulation: time series, names, events and metadata, with .npz round trip."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from plants._validation import FloatArray
+from plants.events import StickSlipEvent
+
+_ARRAYS = ("t", "x", "u", "u_requested", "y", "d")
+_NAMES = ("state_names", "input_names", "output_names", "disturbance_names")
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A simulated run, sampled at the controller's sample instants.
+
+    Row ``k`` holds the state ``x(t_k)``, the measurement ``y_k`` taken then, the command
+    ``u_k`` the controller returned (``u_requested``) and the one applied after saturation
+    (``u``, held over :math:`[t_k, t_{k+1})`), and the disturbance ``d(t_k)``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Sample times [s].
+    x : ndarray, shape (N, n_states)
+        True states.
+    u : ndarray, shape (N, n_inputs)
+        Applied (saturated) commands.
+    u_requested : ndarray, shape (N, n_inputs)
+        Commands as the controller returned them.
+    y : ndarray, shape (N, n_outputs)
+        Measured outputs (sensor models applied).
+    d : ndarray, shape (N, n_disturbances)
+        Disturbance inputs.
+    events : tuple of StickSlipEvent
+        Stick, slip and reversal events, in time order.
+    state_names, input_names, output_names, disturbance_names : tuple of str
+        Column names.
+    meta : dict
+        JSON-ready run description (rig, parameters, dt, seed, controller, ...).
+    """
+
+    t: FloatArray
+    x: FloatArray
+    u: FloatArray
+    u_requested: FloatArray
+    y: FloatArray
+    d: FloatArray
+    events: tuple[StickSlipEvent, ...]
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    disturbance_names: tuple[str, ...]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = self.t.shape[0]
+        for name, names in (
+            ("x", self.state_names),
+            ("u", self.input_names),
+            ("u_requested", self.input_names),
+            ("y", self.output_names),
+            ("d", self.disturbance_names),
+        ):
+            arr = getattr(self, name)
+            if arr.shape != (n, len(names)):
+                raise ValueError(
+                    f"Trajectory.{name} must have shape ({n}, {len(names)}); got {arr.shape}"
+                )
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def final_state(self) -> FloatArray:
+        """The state at the last sample."""
+        return self.x[-1].copy()
+
+    def column(self, name: str, kind: str | None = None) -> FloatArray:
+        """One signal by name.
+
+        Parameters
+        ----------
+        name : str
+            A state, input, disturbance or output name.
+        kind : {"state", "input", "disturbance", "output"}, optional
+            Where to look; by default states, then inputs, disturbances and outputs (a measured
+            output that is also a state gives the true state unless ``kind="output"``).
+
+        Raises
+        ------
+        KeyError
+            If no signal has that name; the message lists the names.
+        """
+        tables = {
+            "state": (self.state_names, self.x),
+            "input": (self.input_names, self.u),
+            "disturbance": (self.disturbance_names, self.d),
+            "output": (self.output_names, self.y),
+        }
+        if kind is not None and kind not in tables:
+            raise KeyError(f"kind must be one of {sorted(tables)}; got {kind!r}")
+        for k in [kind] if kind else list(tables):
+            names, data = tables[k]
+            if name in names:
+                return data[:, names.index(name)].copy()
+        known = {k: list(v[0]) for k, v in tables.items()}
+        raise KeyError(f"no signal {name!r}; known: {known}")
+
+    def stick_events(self) -> tuple[StickSlipEvent, ...]:
+        """Only the STICK events."""
+        return tuple(e for e in self.events if e.kind.value == "stick")
+
+    def save(self, path: str | Path) -> Path:
+        """Write the trajectory to a ``.npz`` file (arrays, plus names/events/meta as JSON)."""
+        path = Path(path)
+        header = {
+            "format": "frictionlab.trajectory/1",
+            **{n: list(getattr(self, n)) for n in _NAMES},
+            "events": [e.to_dict() for e in self.events],
+            "meta": self.meta,
+        }
+        arrays = {n: getattr(self, n) for n in _ARRAYS}
+        with path.open("wb") as fh:
+            np.savez_compressed(fh, header=np.array(json.dumps(header)), **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trajectory:
+        """Read a file written by :meth:`save`."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            header = json.loads(str(data["header"]))
+            arrays = {n: np.array(data[n]) for n in _ARRAYS}
+        if header.get("format") != "frictionlab.trajectory/1":
+            raise ValueError(f"{path} is not a frictionlab trajectory file")
+        return cls(
+            **arrays,
+            events=tuple(StickSlipEvent.from_dict(e) for e in header["events"]),
+            **{n: tuple(header[n]) for n in _NAMES},
+            meta=header["meta"],
+        )

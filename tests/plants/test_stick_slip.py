@@ -1,0 +1,108 @@
+"""Exact stick–slip: bodies at rest below break-away stay exactly at rest; above it they slip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import plants
+from plants.events import EventKind
+
+
+def _hanging_cart():
+    # Pendulum hanging down (alpha = pi): a stable configuration, so the cart's friction
+    # alone decides whether it moves.
+    return np.array([np.pi, 0.0, 0.1, 0.0])
+
+
+def test_cart_below_breakaway_stays_exactly_at_rest():
+    rig = plants.CartPendulum(input_form="force")
+    sim = plants.RigSimulation(rig, x0=_hanging_cart())
+    sim.advance([0.999 * rig.params.breakaway_force_n], 2.0)
+    assert sim.x[2] == 0.1 and sim.x[3] == 0.0  # exactly: no creep
+    assert sim.events == ()
+
+
+def test_cart_above_breakaway_slips_with_coulomb_friction():
+    rig = plants.CartPendulum(input_form="force")
+    p = rig.params
+    sim = plants.RigSimulation(rig, x0=[0.0, 0.0, 0.0, 0.0], friction=True)
+    # Upright pendulum, but check only the first 10 ms, before it tips far.
+    sim.advance([1.05 * p.breakaway_force_n], 0.001)
+    assert sim.x[3] > 0.0
+    slip = sim.events[0]
+    assert slip.kind is EventKind.SLIP and slip.joint == "cart" and slip.t == 0.0
+    # The holding force that was needed (minus the applied force) exceeded the break-away.
+    assert abs(slip.holding_force) > p.breakaway_force_n
+
+
+def test_sliding_block_stops_at_the_analytic_time_and_sticks():
+    # Pendulum hanging and massless-free: use a rod of tiny mass so the cart is a block
+    # of mass M sliding against Coulomb friction F_c: v(t) = v0 - F_c t / M, stop at M v0 / F_c.
+    p = plants.CartPendulumParams(
+        rod_mass_kg=1e-9, cart_viscous_ns_per_m=0.0, pivot_viscous_nms_per_rad=0.0
+    )
+    rig = plants.CartPendulum(p, input_form="force")
+    v0 = 0.3
+    sim = plants.RigSimulation(rig, x0=[np.pi, 0.0, 0.0, v0])
+    sim.advance([0.0], 1.0)
+    M = p.cart_mass_kg + p.rod_mass_kg
+    t_stop = M * v0 / p.coulomb_force_n
+    stick = [e for e in sim.events if e.kind is EventKind.STICK]
+    assert len(stick) == 1
+    assert stick[0].t == pytest.approx(t_stop, abs=1e-9)  # located within the step
+    assert sim.x[2] == pytest.approx(0.5 * v0 * t_stop, rel=1e-9)  # x = v0^2 M / (2 F_c)
+    assert sim.x[3] == 0.0
+    position = sim.x[2]
+    sim.advance([0.5 * p.breakaway_force_n], 1.0)
+    assert sim.x[2] == position  # stays exactly at rest
+
+
+def test_macha_cart_sticks_on_a_slight_slope_and_slides_on_a_steep_one():
+    rig = plants.Macha()
+    p = rig.params
+    # Gravity along the beam M5 g sin(theta) against the cart's break-away f_s (1.5 N):
+    # sin(theta) < 1.5 / (2.86 * 9.81) = 0.0535 holds.
+    for theta, should_move in ((0.03, False), (0.08, True)):
+        x0 = np.array([1.0, theta, 0.0, 0.0])
+        sim = plants.RigSimulation(rig, x0=x0)
+        sim.advance([rig.holding_force(x0)], 0.5)
+        moved = sim.x[0] != 1.0
+        assert moved == should_move, theta
+    assert np.sin(0.03) * p.cart_mass_kg * p.gravity_m_s2 < p.cart_fs_n
+
+
+def test_macha_beam_joint_sticks_under_small_torque_imbalance():
+    rig = plants.Macha()
+    x0 = rig.default_x0
+    hold = rig.holding_force(x0)
+    # A torque imbalance d*dF below the beam's 8 N m break-away keeps the beam at rest.
+    sim = plants.RigSimulation(rig, x0=x0)
+    sim.advance([hold + 0.9 * rig.params.beam_fs_nm / rig.params.d_m], 1.0)
+    np.testing.assert_array_equal(sim.x, x0)
+    sim.advance([hold + 1.2 * rig.params.beam_fs_nm / rig.params.d_m], 0.2)
+    assert sim.x[1] > 0.0
+
+
+def test_oscillator_with_friction_ends_stuck_inside_the_dead_band():
+    # TORA on the H-bridge: the spring pulls the cart back; it must come to rest where the
+    # spring force is below break-away (plus the cogging residual), with STICK events.
+    rig = plants.Tora(variant="hbridge")
+    sim = plants.RigSimulation(rig, x0=[0.03, 0, 0, 0, 0, 0])
+    sim.advance([0.0], 5.0)
+    p = rig.params
+    assert sim.x[1] == 0.0
+    kinds = {e.kind for e in sim.events if e.joint == "cart"}
+    assert EventKind.STICK in kinds and EventKind.REVERSAL in kinds
+    residual = p.k_n_per_m * abs(sim.x[0])
+    assert residual <= p.cart_breakaway_n + p.cogging_second_harmonic_n + 1e-9
+
+
+def test_events_are_in_time_order_and_reversals_keep_moving():
+    rig = plants.CartPendulum(input_form="force")
+    sim = plants.RigSimulation(rig, x0=[np.pi, 0.0, 0.0, 0.0])
+    for k in range(20):  # a square wave well above break-away: reversals
+        sim.advance([15.0 if k % 2 == 0 else -15.0], 0.1)
+    times = [e.t for e in sim.events]
+    assert times == sorted(times)
+    assert any(e.kind is EventKind.REVERSAL for e in sim.events)
