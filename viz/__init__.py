@@ -9,6 +9,7 @@ this package costs only numpy.
 - :mod:`viz.server`: a meshcat server owned by pid and a client window with timeouts.
 - :mod:`viz.offline`: a serverless window that writes self-contained static HTML.
 - :mod:`viz.live`: the live view, fed at a display rate from a worker thread.
+- :mod:`viz.replay`: any run (trajectory or rig log) as a meshcat animation / static page.
 """
 
 from viz.errors import (
@@ -31,6 +32,14 @@ from viz.geometry import (
 from viz.live import LiveView, LiveViewStats, LiveViewStatus
 from viz.offline import OfflineWindow, offline_visualizer, write_static_html
 from viz.poses import body_poses, macha_poses, pendulum_poses, tora_poses
+from viz.replay import (
+    RunRecord,
+    as_run_record,
+    build_animation,
+    export_replay_html,
+    load_run,
+    replay,
+)
 from viz.scenes import PART_COLOURS, RigScene, build_scene, draw_state, scene_parts
 from viz.server import MeshcatServer, ZmqWindow
 
@@ -48,19 +57,25 @@ __all__ = [
     "PendulumGeometry",
     "RigScene",
     "RunLogError",
+    "RunRecord",
     "StateShapeError",
     "ToraGeometry",
     "UnknownRig",
     "VizError",
     "ZmqWindow",
+    "as_run_record",
     "body_poses",
+    "build_animation",
     "build_scene",
     "default_geometry",
     "draw_state",
+    "export_replay_html",
     "geometry_for",
+    "load_run",
     "macha_poses",
     "offline_visualizer",
     "pendulum_poses",
+    "replay",
     "rig_names",
     "scene_parts",
     "tora_poses",

@@ -314,18 +314,22 @@ def camera_placement(
         target = (0.5 * (g.arm_length_m - g.wall_to_cart_m), 0.0, g.cart_height_m)
     else:
         raise UnknownRig(f"{rig} with {type(g).__name__}", rig_names())
-    return target, (0.12 * size, -1.0 * size, 0.35 * size)
+    return target, (0.12 * size, -1.15 * size, 0.4 * size)
 
 
-def set_camera(vis: Any, rig: str, geometry: RigGeometry | None = None) -> None:
-    """Point meshcat's default camera at ``rig`` from the front (the −y side), slightly above.
+def set_camera(vis: Any, rig: str, geometry: RigGeometry | None = None, *, root: str) -> None:
+    """Frame ``rig`` in meshcat's default camera: from the front (the −y side), slightly above.
 
-    meshcat's camera object lives in a frame rotated so that three.js' y is the world z:
-    a world offset ``(dx, dy, dz)`` is the camera position ``(dx, dz, −dy)`` there. The origin
-    axes meshcat draws by default are hidden.
+    meshcat's orbit camera always looks at the viewer's origin, so the rig's group at ``root``
+    is shifted to bring its centre there (and the floor grid with it); poses inside the group
+    stay in the rig's world frame. The camera object lives in a frame rotated so that three.js'
+    y is the world z: a world offset ``(dx, dy, dz)`` is the camera position ``(dx, dz, −dy)``
+    there. meshcat's origin axes are hidden.
     """
     target, (dx, dy, dz) = camera_placement(rig, geometry or geometry_for(rig))
-    vis["/Cameras/default"].set_transform(translation(list(target))[0])
+    shift = translation([-target[0], -target[1], -target[2]])[0]
+    vis[root].set_transform(shift)
+    vis["/Grid"].set_transform(translation([0.0, 0.0, -target[2]])[0])
     vis["/Cameras/default/rotated/<object>"].set_property("position", [dx, dz, -dy])
     vis["/Axes"].set_property("visible", False)
 
@@ -351,7 +355,7 @@ def build_scene(
     root : str
         meshcat path under which the rig's group is created.
     camera : bool
-        Also aim the default camera at the rig.
+        Also frame the rig in the default camera (:func:`set_camera`).
 
     Returns
     -------
@@ -368,7 +372,7 @@ def build_scene(
         node.set_object(_meshcat_object(part))
         node.set_transform(part.offset)
     if camera:
-        set_camera(vis, rig, g)
+        set_camera(vis, rig, g, root=scene.root)
     draw_state(vis, scene, np.zeros(4))
     return scene
 

@@ -139,8 +139,12 @@ def test_static_page_is_self_contained() -> None:
 
 
 def test_offline_page_holds_the_same_commands_as_meshcats_server(meshcat_server: Any) -> None:
+    from meshcat.commands import Delete
+    from meshcat.path import Path as MeshcatPath
+
     offline = OfflineWindow()
     live = meshcat_server.window()
+    live.send(Delete(MeshcatPath()))  # the session's server may hold other tests' scenes
 
     class Tee:
         web_url = live.web_url

@@ -1,0 +1,132 @@
+"""Replays: resampling, the animation's keyframes against the pose maps, and run-log reading."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from viz.errors import RunLogError, StateShapeError, UnknownRig
+from viz.offline import offline_visualizer
+from viz.poses import body_poses
+from viz.replay import (
+    RunRecord,
+    as_run_record,
+    build_animation,
+    export_replay_html,
+    infer_rig,
+    load_run,
+    resample,
+)
+from viz.scenes import build_scene
+
+
+def _tora_record() -> RunRecord:
+    t = np.linspace(0.0, 2.0, 401)
+    x = np.column_stack([0.05 * np.sin(2 * t), np.zeros_like(t), 1.5 * t, np.zeros_like(t)])
+    return RunRecord("tora", t, x, "test")
+
+
+def test_resample_is_exact_on_linear_histories_and_caps_frames() -> None:
+    t = np.array([0.0, 0.5, 2.0])
+    x = np.column_stack([t, 2 * t, -t, 3 + t])
+    record = RunRecord("macha", t, x)
+    times, states = resample(record, fps=10.0, max_frames=1000)
+    assert times.size == 21 and times[-1] == pytest.approx(2.0)
+    np.testing.assert_allclose(states[:, 1], 2 * times, atol=1e-12)
+    capped, _ = resample(record, fps=1000.0, max_frames=50)
+    assert capped.size == 50 and capped[-1] == pytest.approx(2.0)
+
+
+def test_animation_keyframes_are_the_poses_of_the_resampled_states() -> None:
+    record = _tora_record()
+    scene = build_scene(offline_visualizer(), "tora")
+    anim = build_animation(scene, record, fps=20.0)
+    assert anim.frames == 41 and anim.fps == pytest.approx(20.0)
+    clips = {entry["path"]: entry["clip"] for entry in anim.animation.lower()}
+    _, states = resample(record, 20.0, 3600)
+    poses = body_poses("tora", states, scene.geometry)
+    arm = {tr["name"]: tr for tr in clips["/meshcat/frictionlab/tora/arm"]["tracks"]}
+    k = 17
+    key = arm[".position"]["keys"][k]
+    assert key["time"] == k
+    np.testing.assert_allclose(key["value"], poses["arm_to_world"][k, :3, 3], atol=1e-12)
+    # Quaternion (x, y, z, w) of R_z(pi/2 - theta): rotation about z by that angle.
+    angle = 0.5 * np.pi - states[k, 2]
+    q = arm[".quaternion"]["keys"][k]["value"]
+    np.testing.assert_allclose(
+        np.abs(q), np.abs([0.0, 0.0, np.sin(angle / 2), np.cos(angle / 2)]), atol=1e-9
+    )
+    spring = {tr["name"]: tr for tr in clips["/meshcat/frictionlab/tora/spring"]["tracks"]}
+    g = scene.geometry
+    expected = g.wall_to_cart_m + states[k, 0] - 0.5 * g.cart_size_m[0]
+    assert spring[".scale"]["keys"][k]["value"][0] == pytest.approx(expected, abs=1e-12)
+
+
+def test_exported_replay_holds_the_animation(tmp_path: Path) -> None:
+    page = export_replay_html(_tora_record(), tmp_path / "tora.html", fps=10.0)
+    html = page.read_text()
+    assert "MeshCat.Viewer" in html and html.count('run("') > 10
+    assert "tora replay: test" in html
+
+
+def _fake_trajectory() -> SimpleNamespace:
+    t = np.linspace(0.0, 1.0, 11)
+    x = np.column_stack([0.1 * t, np.zeros_like(t), 0.3 * t, np.ones_like(t)])
+    return SimpleNamespace(
+        t=t,
+        x=x,
+        u=np.zeros((11, 1)),
+        y=x[:, [0, 2, 3]],
+        d=np.zeros((11, 1)),
+        state_names=("alpha", "alpha_dot", "x", "x_dot"),
+        input_names=("u",),
+        output_names=("alpha", "x", "x_dot"),
+        disturbance_names=("F_d",),
+        meta={"rig": "pendulum"},
+        events=(),
+    )
+
+
+def test_run_log_written_by_hw_io_is_read_back(tmp_path: Path) -> None:
+    runlog = pytest.importorskip("hw_io.runlog", reason="hw_io.runlog not available")
+    path = runlog.write_trajectory_log(_fake_trajectory(), tmp_path / "run.fllog")
+    record = load_run(path)
+    assert record.rig == "pendulum" and record.source == "run.fllog"
+    np.testing.assert_allclose(record.x, _fake_trajectory().x)
+
+
+def test_rig_log_with_outputs_only_is_drawn_from_them() -> None:
+    traj = _fake_trajectory()
+    rig_log = SimpleNamespace(
+        t=traj.t,
+        x=np.empty((11, 0)),
+        y=traj.y,
+        output_names=traj.output_names,
+        state_names=(),
+        meta={},
+    )
+    record = as_run_record(rig_log)
+    assert record.rig == "pendulum"
+    np.testing.assert_allclose(record.x[:, [0, 2, 3]], traj.y)
+    np.testing.assert_array_equal(record.x[:, 1], 0.0)  # alpha_dot is not measured
+
+
+def test_rig_inference_and_refusals(tmp_path: Path) -> None:
+    assert infer_rig(("x", "theta", "x_dot", "theta_dot")) == "macha"
+    assert infer_rig(("e", "e_dot", "theta", "theta_dot", "phi", "phi_dot")) == "tora"
+    assert infer_rig(("q1", "q2")) is None
+    with pytest.raises(UnknownRig):
+        as_run_record(SimpleNamespace(t=np.zeros(2), x=np.zeros((2, 4)), state_names=("a",) * 4))
+    with pytest.raises(StateShapeError, match=r"x: expected shape \(3, 4\) to match t"):
+        RunRecord("pendulum", np.zeros(3), np.zeros((2, 4)))
+    with pytest.raises(StateShapeError, match="non-decreasing"):
+        RunRecord("pendulum", np.array([0.0, 1.0, 0.5]), np.zeros((3, 4)))
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(b"not a log at all")
+    with pytest.raises(RunLogError, match=r"junk\.bin"):
+        load_run(junk)
+    with pytest.raises(RunLogError, match="no such file"):
+        load_run(tmp_path / "missing.fllog")
