@@ -10,6 +10,8 @@ this package costs only numpy.
 - :mod:`viz.offline`: a serverless window that writes self-contained static HTML.
 - :mod:`viz.live`: the live view, fed at a display rate from a worker thread.
 - :mod:`viz.replay`: any run (trajectory or rig log) as a meshcat animation / static page.
+- :mod:`viz.figures`: matplotlib (Agg) figures: responses, limit cycles, singular values,
+  solve-time histograms, the papers' comparisons.
 """
 
 from viz.errors import (
@@ -20,6 +22,15 @@ from viz.errors import (
     StateShapeError,
     UnknownRig,
     VizError,
+)
+from viz.figures import (
+    comparison_figure,
+    disturbance_response_figure,
+    limit_cycle_figure,
+    singular_value_figure,
+    solve_time_histogram,
+    step_response_figure,
+    time_response_figure,
 )
 from viz.geometry import (
     MachaGeometry,
@@ -67,10 +78,13 @@ __all__ = [
     "body_poses",
     "build_animation",
     "build_scene",
+    "comparison_figure",
     "default_geometry",
+    "disturbance_response_figure",
     "draw_state",
     "export_replay_html",
     "geometry_for",
+    "limit_cycle_figure",
     "load_run",
     "macha_poses",
     "offline_visualizer",
@@ -78,6 +92,10 @@ __all__ = [
     "replay",
     "rig_names",
     "scene_parts",
+    "singular_value_figure",
+    "solve_time_histogram",
+    "step_response_figure",
+    "time_response_figure",
     "tora_poses",
     "write_static_html",
 ]
