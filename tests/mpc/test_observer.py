@@ -1,0 +1,88 @@
+"""Kalman filter with input-disturbance state: detectability, gains, offset-free control."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from mpc import OnlineMPC
+from mpc.errors import DimensionMismatch, InvalidParameter, NotDetectable
+from mpc.observer import DisturbanceKalmanFilter
+from tests.mpc.models import cart_pendulum
+
+
+def _filter(**kw: object) -> DisturbanceKalmanFilter:
+    args: dict[str, object] = dict(
+        process_noise=1e-8, measurement_noise=[1e-6, 1e-8, 1e-6], disturbance_noise=1e-2
+    )
+    args.update(kw)
+    return DisturbanceKalmanFilter(cart_pendulum(), **args)  # type: ignore[arg-type]
+
+
+def test_gain_solves_the_filter_riccati_equation() -> None:
+    kf = _filter()
+    A, C, P = kf.A_a, kf.C_a, kf.P_prior
+    W = np.diag([1e-8] * 4 + [1e-2])
+    V = np.diag([1e-6, 1e-8, 1e-6])
+    # P = A P Aᵀ − A P Cᵀ (C P Cᵀ + V)⁻¹ C P Aᵀ + W (a-priori covariance)
+    S = C @ P @ C.T + V
+    residual = A @ P @ A.T - A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T) + W - P
+    assert np.max(np.abs(residual)) <= 1e-9 * np.max(np.abs(P))
+    assert np.max(np.abs(kf.error_dynamics_eigenvalues())) < 1.0
+
+
+def test_not_detectable_when_only_velocity_is_measured() -> None:
+    # Double integrator measuring only velocity: the position (λ = 1) is unobservable.
+    sys = control.ss([[1.0, 0.1], [0.0, 1.0]], [[0.005], [0.1]], [[0.0, 1.0]], [[0.0]], 0.1)
+    with pytest.raises(NotDetectable, match="augmented"):
+        DisturbanceKalmanFilter(sys, 1e-6, 1e-4)
+    with pytest.raises(NotDetectable, match=r"the model \(A, C\)"):
+        DisturbanceKalmanFilter(sys, 1e-6, 1e-4, estimate_disturbance=False)
+
+
+def test_input_disturbance_not_detectable_when_it_cancels_at_steady_state() -> None:
+    # Stable plant whose only output is a velocity-like combination insensitive to d at DC:
+    # y = x1 − x2 with x1, x2 driven identically → rank [[A − I, B], [C, 0]] < n + 1.
+    sys = control.ss(np.diag([0.5, 0.5]), [[1.0], [1.0]], [[1.0, -1.0]], [[0.0]], 0.1)
+    with pytest.raises(NotDetectable) as info:
+        DisturbanceKalmanFilter(sys, 1e-6, 1e-4)
+    np.testing.assert_allclose(np.abs(info.value.eigenvalues), [1.0])
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(DimensionMismatch, match="measurement_noise"):
+        _filter(measurement_noise=[1.0, 1.0])
+    with pytest.raises(InvalidParameter, match="positive definite"):
+        _filter(measurement_noise=[1.0, 0.0, 1.0])
+    kf = _filter()
+    with pytest.raises(DimensionMismatch, match="y must have shape"):
+        kf.correct(np.zeros(4))
+
+
+def _closed_loop(estimate_disturbance: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Linear pendulum with a constant 1.5 N input disturbance, tracking x = 0.2 m."""
+    sys = cart_pendulum()
+    mpc = OnlineMPC(
+        sys, 30, np.diag([10.0, 1.0, 10.0, 1.0]), 0.01, u_min=-20, u_max=20, tracked_outputs=[1]
+    )
+    kf = _filter(estimate_disturbance=estimate_disturbance)
+    x = np.array([0.02, 0.0, 0.0, 0.0])
+    d_true = 1.5
+    d_hat = np.zeros(1)
+    for _ in range(1500):
+        est = kf.correct(sys.C @ x)
+        u = mpc.step(est.x, [0.2], disturbance=est.d)
+        kf.predict(u)
+        x = sys.A @ x + sys.B @ (u + d_true)
+        d_hat = est.d
+    return x, d_hat
+
+
+def test_offset_free_tracking_under_constant_input_disturbance() -> None:
+    x, d_hat = _closed_loop(estimate_disturbance=True)
+    assert x[2] == pytest.approx(0.2, abs=1e-5)  # no static cart error
+    assert d_hat[0] == pytest.approx(1.5, abs=1e-4)
+    x_plain, _ = _closed_loop(estimate_disturbance=False)
+    # Without the disturbance state the same loop keeps a visible offset.
+    assert abs(x_plain[2] - 0.2) > 1e-2
