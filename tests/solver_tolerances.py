@@ -8,9 +8,21 @@ from __future__ import annotations
 
 TOLERANCES: dict[str, dict[str, float]] = {
     # Interior-point SDP solves: gamma to ~1e-6 relative on well-scaled problems.
-    "CLARABEL": {"gamma_rel": 1e-4, "h2_rel": 1e-4, "certificate_rel": 1e-3, "lmi_eig_abs": 1e-7},
+    "CLARABEL": {
+        "gamma_rel": 1e-4,
+        "h2_rel": 1e-4,
+        "certificate_rel": 1e-3,
+        "lmi_eig_abs": 1e-7,
+        "lmi_eig_rel": 1e-9,
+    },
     # First-order conic solver: much looser.
-    "SCS": {"gamma_rel": 5e-3, "h2_rel": 5e-3, "certificate_rel": 1e-2, "lmi_eig_abs": 1e-4},
+    "SCS": {
+        "gamma_rel": 5e-3,
+        "h2_rel": 5e-3,
+        "certificate_rel": 1e-2,
+        "lmi_eig_abs": 1e-4,
+        "lmi_eig_rel": 1e-5,
+    },
     # QP (MPC) solvers.
     "OSQP": {"u_abs": 1e-4, "cost_rel": 1e-4, "u_abs_tight": 1e-6},
     # OSQP with the MPC real-time preset (eps 1e-4, no polish, cold start): residual-based

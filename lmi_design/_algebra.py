@@ -1,0 +1,60 @@
+"""Block-matrix helpers that work on numpy arrays and cvxpy expressions alike.
+
+The LMI formulas are written once; evaluated on numpy arrays they give the certificate
+matrices, on cvxpy expressions they give the constraints.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+
+
+def is_expression(value: object) -> bool:
+    """True for a cvxpy expression (variable, parameter or affine combination)."""
+    return isinstance(value, cp.Expression)
+
+
+def bmat(rows: list[list[Any]]) -> Any:
+    """Assemble a block matrix with ``cp.bmat`` if any block is a cvxpy expression."""
+    if any(is_expression(block) for row in rows for block in row):
+        return cp.bmat(rows)
+    return np.block([[np.asarray(block, dtype=float) for block in row] for row in rows])
+
+
+def vstack(blocks: list[Any]) -> Any:
+    """Stack vertically with ``cp.vstack`` if any block is a cvxpy expression."""
+    if any(is_expression(block) for block in blocks):
+        return cp.vstack(blocks)
+    return np.vstack([np.asarray(block, dtype=float) for block in blocks])
+
+
+def sym(M: Any) -> Any:
+    """Symmetric part ``(M + Mᵀ)/2`` (exact symmetry for cvxpy's PSD constraints)."""
+    return (M + M.T) / 2
+
+
+def shape_of(value: Any) -> tuple[int, int]:
+    """Shape of a 2-D array or expression."""
+    shape = value.shape
+    if len(shape) != 2:
+        raise ValueError(f"expected a 2-D matrix; got shape {shape}")
+    return int(shape[0]), int(shape[1])
+
+
+def null_basis(M: np.ndarray, *, rtol: float = 1e-10) -> np.ndarray:
+    """Orthonormal basis of the right null space of ``M`` (columns), shape (ncols, k).
+
+    Rank is decided by singular values above ``rtol · σ_max`` (``σ_max ≥ 1`` floor so an
+    all-zero matrix has a full null space).
+    """
+    M = np.asarray(M, dtype=float)
+    ncols = M.shape[1]
+    if M.size == 0:
+        return np.eye(ncols)
+    _, s, vh = np.linalg.svd(M)
+    scale = max(float(s[0]) if s.size else 0.0, 1.0)
+    rank = int(np.sum(s > rtol * scale))
+    return vh[rank:].T.copy()

@@ -1,0 +1,164 @@
+"""Exceptions raised by :mod:`lmi_design`: one base class, specific subclasses carrying data."""
+
+from __future__ import annotations
+
+
+class LmiDesignError(Exception):
+    """Base class of every error raised by :mod:`lmi_design`."""
+
+
+class PartitionError(LmiDesignError, ValueError):
+    """The generalized plant cannot be split with the given ``nmeas`` / ``ncon``.
+
+    Attributes
+    ----------
+    argument : str
+        Which argument is wrong (``"nmeas"``, ``"ncon"``, ``"P"``, ...).
+    expected : str
+        What was expected, in words.
+    received : object
+        What came in.
+    """
+
+    def __init__(self, argument: str, expected: str, received: object) -> None:
+        self.argument = argument
+        self.expected = expected
+        self.received = received
+        super().__init__(f"{argument}: expected {expected}; got {received!r}")
+
+
+class NonFiniteData(LmiDesignError, ValueError):
+    """A matrix handed to the synthesis has NaN or infinite entries.
+
+    Attributes
+    ----------
+    name : str
+        Name of the offending matrix (``"A"``, ``"B1"``, ...).
+    """
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        super().__init__(f"matrix {name} has non-finite (NaN or inf) entries")
+
+
+class NotStabilizable(LmiDesignError):
+    """``(A, B2)`` is not stabilizable or ``(C2, A)`` is not detectable: no controller exists.
+
+    Attributes
+    ----------
+    pair : str
+        ``"(A, B2)"`` (stabilizability) or ``"(C2, A)"`` (detectability).
+    modes : list of complex
+        The eigenvalues of ``A`` that fail the PBH rank test (continuous: ``Re λ ≥ 0``;
+        discrete: ``|λ| ≥ 1``).
+    """
+
+    def __init__(self, pair: str, modes: list[complex]) -> None:
+        self.pair = pair
+        self.modes = list(modes)
+        what = "stabilizable" if pair == "(A, B2)" else "detectable"
+        super().__init__(
+            f"{pair} is not {what}: unstable modes {[complex(m) for m in self.modes]} fail the "
+            "PBH rank test, so no stabilizing controller exists"
+        )
+
+
+class AssumptionViolation(LmiDesignError):
+    """A standing assumption of the Riccati (Glover–Doyle) method does not hold.
+
+    Attributes
+    ----------
+    assumption : str
+        Which assumption failed, e.g. ``"D12 full column rank"``,
+        ``"no imaginary-axis zeros of (A, B2, C1, D12)"``, ``"D11 = 0"``.
+    detail : str
+        The numbers behind the verdict (ranks, offending zeros).
+    """
+
+    def __init__(self, assumption: str, detail: str) -> None:
+        self.assumption = assumption
+        self.detail = detail
+        super().__init__(
+            f"Riccati H∞/H2 assumption violated: {assumption} ({detail}); "
+            "method='lmi' handles this case"
+        )
+
+
+class InfeasibleLMI(LmiDesignError):
+    """The LMIs have no solution at the requested level (or the solver failed).
+
+    Attributes
+    ----------
+    gamma : float or None
+        The performance level that was tried (``None`` when it was a decision variable).
+    solver_status : str
+        The raw status the backend reported (e.g. cvxpy's ``"infeasible"``).
+    solver : str
+        The backend name.
+    """
+
+    def __init__(self, gamma: float | None, solver_status: str, solver: str = "") -> None:
+        self.gamma = gamma
+        self.solver_status = solver_status
+        self.solver = solver
+        level = "the optimal level" if gamma is None else f"gamma = {gamma:.6g}"
+        super().__init__(
+            f"LMIs infeasible at {level}: {solver or 'solver'} status {solver_status!r}"
+        )
+
+
+class SolverUnavailable(LmiDesignError):
+    """The requested conic solver is not installed.
+
+    Attributes
+    ----------
+    solver : str
+        Requested solver name.
+    install_hint : str
+        What to ``pip install``.
+    """
+
+    def __init__(self, solver: str, install_hint: str) -> None:
+        self.solver = solver
+        self.install_hint = install_hint
+        super().__init__(f"solver {solver!r} is not installed; {install_hint}")
+
+
+class CertificateFailed(LmiDesignError):
+    """No reconstructed controller passed the closed-loop certificate.
+
+    Attributes
+    ----------
+    gamma_target : float
+        The level the last rebuilt controller was meant to achieve.
+    gamma_achieved : float
+        Its recomputed closed-loop ``‖lft(P, K)‖∞`` (``inf`` when the loop is unstable).
+    attempts : int
+        How many back-off levels were tried.
+    """
+
+    def __init__(self, gamma_target: float, gamma_achieved: float, attempts: int) -> None:
+        self.gamma_target = gamma_target
+        self.gamma_achieved = gamma_achieved
+        self.attempts = attempts
+        super().__init__(
+            f"no certified controller after {attempts} back-off levels: last target "
+            f"{gamma_target:.6g}, achieved closed-loop norm {gamma_achieved:.6g}"
+        )
+
+
+class RegionError(LmiDesignError, ValueError):
+    """An LMI region was specified with invalid geometry.
+
+    Attributes
+    ----------
+    argument : str
+        The offending parameter.
+    received : float
+        Its value.
+    """
+
+    def __init__(self, argument: str, expected: str, received: float) -> None:
+        self.argument = argument
+        self.received = received
+        super().__init__(f"{argument}: expected {expected}; got {received!r}")

@@ -1,0 +1,201 @@
+"""Conic (SDP) solver choice, solver settings and the one cvxpy-status table.
+
+Numerical policy (the one place it is set)
+------------------------------------------
+Every LMI here is solved on a plant scaled so that the state matrices are balanced and the
+performance level is of order one (see :mod:`lmi_design.scaling`).  A strict inequality
+``F ≺ 0`` is imposed as ``F ⪯ −ε I`` with ``ε = STRICTNESS`` (dimensionless, on that scale).
+The margin must sit well above what the solver resolves, otherwise the "strict" LMI proves
+nothing: Clarabel is run with feasibility / gap tolerances ``1e-9`` (``ε / tol = 1e3``), SCS with
+``1e-7`` (SCS is first order: its answers are checked, not trusted, see
+:mod:`lmi_design.certify`).  Numeric equality of a solution is never taken from the solver: the
+closed loop is rebuilt and its norm recomputed.
+"""
+
+from __future__ import annotations
+
+import enum
+import importlib.util
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import cvxpy as cp
+
+from lmi_design.errors import SolverUnavailable
+
+_log = logging.getLogger(__name__)
+
+STRICTNESS: float = 1e-6
+"""Margin ``ε`` of every strict LMI ``F ⪯ −ε I`` (dimensionless, on the scaled plant)."""
+
+
+class SolveStatus(enum.Enum):
+    """Outcome of one conic solve, mapped from the backend's status by :data:`STATUS_TABLE`."""
+
+    OPTIMAL = "optimal"
+    OPTIMAL_INACCURATE = "optimal_inaccurate"
+    INFEASIBLE = "infeasible"
+    INFEASIBLE_INACCURATE = "infeasible_inaccurate"
+    UNBOUNDED = "unbounded"
+    UNBOUNDED_INACCURATE = "unbounded_inaccurate"
+    SOLVER_ERROR = "solver_error"
+    ITERATION_LIMIT = "iteration_limit"
+
+    @property
+    def has_solution(self) -> bool:
+        """True when the variables hold a (possibly inaccurate) primal solution."""
+        return self in (SolveStatus.OPTIMAL, SolveStatus.OPTIMAL_INACCURATE)
+
+
+STATUS_TABLE: dict[str, SolveStatus] = {
+    cp.OPTIMAL: SolveStatus.OPTIMAL,
+    cp.OPTIMAL_INACCURATE: SolveStatus.OPTIMAL_INACCURATE,
+    cp.INFEASIBLE: SolveStatus.INFEASIBLE,
+    cp.INFEASIBLE_INACCURATE: SolveStatus.INFEASIBLE_INACCURATE,
+    cp.UNBOUNDED: SolveStatus.UNBOUNDED,
+    cp.UNBOUNDED_INACCURATE: SolveStatus.UNBOUNDED_INACCURATE,
+    cp.SOLVER_ERROR: SolveStatus.SOLVER_ERROR,
+    cp.USER_LIMIT: SolveStatus.ITERATION_LIMIT,
+    "iteration_limit": SolveStatus.ITERATION_LIMIT,
+}
+"""The one table translating cvxpy's status strings (for every backend) to :class:`SolveStatus`."""
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """A supported conic backend.
+
+    Attributes
+    ----------
+    name : str
+        cvxpy solver name.
+    module : str
+        Python module whose presence means the backend is installed.
+    install_hint : str
+        What to install when it is missing.
+    options : dict
+        Keyword options passed to ``Problem.solve`` (tolerances of the numerical policy).
+    """
+
+    name: str
+    module: str
+    install_hint: str
+    options: dict[str, Any]
+
+
+SOLVERS: dict[str, SolverSpec] = {
+    "CLARABEL": SolverSpec(
+        "CLARABEL",
+        "clarabel",
+        "pip install clarabel",
+        {
+            "tol_gap_abs": 1e-8,
+            "tol_gap_rel": 1e-8,
+            "tol_feas": 1e-8,
+            "tol_ktratio": 1e-7,
+            "max_iter": 200,
+        },
+    ),
+    "SCS": SolverSpec("SCS", "scs", "pip install scs", {"eps": 1e-7, "max_iters": 200_000}),
+    "MOSEK": SolverSpec("MOSEK", "mosek", "pip install mosek (and a licence)", {}),
+}
+
+
+def is_available(solver: str) -> bool:
+    """Return whether ``solver`` can be used, checked without importing the backend.
+
+    Parameters
+    ----------
+    solver : str
+        Case-insensitive name: ``"CLARABEL"``, ``"SCS"`` or ``"MOSEK"``.
+
+    Examples
+    --------
+    >>> is_available("CLARABEL")
+    True
+    """
+    spec = SOLVERS.get(solver.upper())
+    return spec is not None and importlib.util.find_spec(spec.module) is not None
+
+
+def available_solvers() -> list[str]:
+    """Names of the supported SDP backends that are installed, in preference order."""
+    return [name for name in SOLVERS if is_available(name)]
+
+
+def resolve_solver(solver: str) -> SolverSpec:
+    """Return the :class:`SolverSpec` of ``solver`` or raise a clear error.
+
+    Raises
+    ------
+    ValueError
+        ``solver`` is not one of :data:`SOLVERS`.
+    SolverUnavailable
+        It is supported but not installed.
+    """
+    if not isinstance(solver, str) or solver.upper() not in SOLVERS:
+        raise ValueError(f"solver: expected one of {sorted(SOLVERS)}; got {solver!r}")
+    spec = SOLVERS[solver.upper()]
+    if not is_available(spec.name):
+        raise SolverUnavailable(spec.name, spec.install_hint)
+    return spec
+
+
+@dataclass(frozen=True)
+class SolveReport:
+    """What one call of :func:`solve` did.
+
+    Attributes
+    ----------
+    status : SolveStatus
+        Mapped status.
+    raw_status : str
+        cvxpy's status string.
+    solver : str
+        Backend name.
+    compile_time_s : float
+        cvxpy canonicalisation time [s] (0 on a cached DPP re-solve).
+    solve_time_s : float
+        Time spent in the backend [s].
+    """
+
+    status: SolveStatus
+    raw_status: str
+    solver: str
+    compile_time_s: float
+    solve_time_s: float
+
+
+def solve(problem: cp.Problem, solver: str = "CLARABEL", **overrides: Any) -> SolveReport:
+    """Solve ``problem`` with the policy's settings and map its status.
+
+    ``OPTIMAL_INACCURATE`` is returned as such and logged as a warning; it is never reported as
+    ``OPTIMAL``.  Backend exceptions become ``SOLVER_ERROR``.
+
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+        A compiled (or DPP-parametrised) problem.
+    solver : str
+        Backend name, see :data:`SOLVERS`.
+    **overrides
+        Options replacing the defaults of :data:`SOLVERS`.
+    """
+    spec = resolve_solver(solver)
+    options = {**spec.options, **overrides}
+    try:
+        problem.solve(solver=spec.name, **options)
+        raw = str(problem.status)
+    except cp.error.SolverError as exc:
+        _log.warning("%s failed: %s", spec.name, exc)
+        raw = cp.SOLVER_ERROR
+    status = STATUS_TABLE.get(raw, SolveStatus.SOLVER_ERROR)
+    if status is SolveStatus.OPTIMAL_INACCURATE:
+        _log.warning(
+            "%s returned OPTIMAL_INACCURATE; the result is checked, not trusted", spec.name
+        )
+    stats = problem.solver_stats
+    compile_time = float(getattr(problem, "compilation_time", 0.0) or 0.0)
+    solve_time = float(stats.solve_time) if stats is not None and stats.solve_time else 0.0
+    return SolveReport(status, raw, spec.name, compile_time, solve_time)
