@@ -267,14 +267,17 @@ class CartPendulum(Rig):
         return np.zeros(4)
 
     def frictionless(self) -> CartPendulum:
-        """The same rig without dry or viscous friction (back-EMF damping kept out too)."""
+        """The same rig without dry or viscous friction.
+
+        The motor's back-EMF damping is electrical, not friction, and stays (it only acts in
+        the voltage input form).
+        """
         p = dataclasses.replace(
             self.params,
             coulomb_force_n=0.0,
             breakaway_force_n=0.0,
             cart_viscous_ns_per_m=0.0,
             pivot_viscous_nms_per_rad=0.0,
-            back_emf_damping_ns_per_m=0.0,
         )
         return CartPendulum(p, input_form=self.input_form)
 

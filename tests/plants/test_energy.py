@@ -20,8 +20,9 @@ def _energy_drift(rig, x0, t_final=10.0, dt=1e-3):
 
 
 def test_frictionless_pendulum_conserves_energy():
+    # Force input: the voltage form's back-EMF damping would dissipate energy.
     # The rod falls from near upright and whirls: large angles and speeds over 10 s.
-    rel, excursion = _energy_drift(plants.CartPendulum(), [0.3, 0.0, 0.0, 0.2])
+    rel, excursion = _energy_drift(plants.CartPendulum(input_form="force"), [0.3, 0.0, 0.0, 0.2])
     assert rel < 1e-6
     assert excursion[0] > 3.0  # it really swung down past horizontal
 

@@ -1,0 +1,140 @@
+"""``frictionlab simulate``: run a rig's nonlinear simulation and print a summary.
+
+The pendulum runs under the LQR stabiliser (:func:`controllers.state_feedback.pendulum_lqr`)
+from a small initial angle; MACHA runs open loop with the drive force that holds the beam at
+the initial state; the TORA runs open loop with no arm torque.
+
+Examples
+--------
+``frictionlab simulate pendulum --t-final 10 --json``
+``frictionlab simulate tora --variant hbridge --x0 0.03 0 0 0 0 0 --t-final 5``
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+RIGS = ("pendulum", "macha", "tora")
+
+#: The pendulum starts 3 degrees from upright, at rest.
+PENDULUM_X0 = (0.05, 0.0, 0.0, 0.0)
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``simulate`` and its options on the CLI's subparsers."""
+    parser = subparsers.add_parser(
+        "simulate",
+        help="simulate a rig (pendulum under LQR, MACHA and TORA open loop)",
+        description=(
+            "Run a rig's nonlinear model with exact stick-slip friction and print the final "
+            "state, peak values, stick-slip events and (pendulum) the limit-cycle amplitude."
+        ),
+    )
+    parser.add_argument("rig", choices=RIGS, help="which rig")
+    parser.add_argument("--t-final", type=float, default=10.0, help="duration [s] (default 10)")
+    parser.add_argument("--x0", type=float, nargs="+", help="initial state (SI units)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="physics step [s] (default 1e-3)")
+    parser.add_argument("--sample-time", type=float, default=0.01, help="controller period [s]")
+    parser.add_argument("--seed", type=int, default=None, help="seed of the sensor noise")
+    parser.add_argument(
+        "--sensors", choices=("ideal", "default"), default="ideal", help="sensor models"
+    )
+    parser.add_argument("--variant", choices=("ideal", "hbridge"), default="ideal", help="TORA")
+    parser.add_argument("--no-friction", action="store_true", help="remove all friction")
+    parser.add_argument("--save", metavar="FILE", type=Path, help="write the trajectory (.npz)")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of text")
+    parser.set_defaults(func=run_simulate)
+    return parser
+
+
+def _setup(args: argparse.Namespace) -> tuple[Any, Any, Any]:
+    import plants
+    from controllers.state_feedback import pendulum_lqr
+
+    kwargs = {"variant": args.variant} if args.rig == "tora" else {}
+    rig = plants.get_rig(args.rig, **kwargs)
+    if args.x0 is not None:
+        x0 = args.x0
+    elif args.rig == "pendulum":
+        x0 = PENDULUM_X0
+    elif args.rig == "tora":
+        x0 = [0.03] + [0.0] * (rig.n_states - 1)
+    else:
+        x0 = rig.default_x0.tolist()
+    if len(x0) != rig.n_states:
+        raise ValueError(f"--x0 must have {rig.n_states} values {rig.state_names}; got {len(x0)}")
+    if args.rig == "pendulum":
+        controller = pendulum_lqr(rig, sample_time=args.sample_time).controller
+    elif args.rig == "macha":
+        controller = plants.OpenLoop([rig.holding_force(x0)], args.sample_time)
+    else:
+        controller = plants.OpenLoop([0.0], args.sample_time)
+    return rig, controller, x0
+
+
+def summarize(traj: Any, rig: Any) -> dict[str, Any]:
+    """The printed summary of a run: final state, peaks, events, limit cycle."""
+    import numpy as np
+
+    from plants.events import EventKind
+
+    names = list(rig.state_names)
+    summary: dict[str, Any] = {
+        "rig": rig.name,
+        "t_final_s": float(traj.t[-1]),
+        "samples": len(traj),
+        "final_state": dict(zip(names, traj.x[-1].tolist(), strict=True)),
+        "peak_abs": dict(zip(names, np.abs(traj.x).max(axis=0).tolist(), strict=True)),
+        "peak_abs_input": float(np.abs(traj.u).max()),
+        "events": {k.value: sum(e.kind is k for e in traj.events) for k in EventKind},
+    }
+    if rig.name == "pendulum":
+        half = traj.t >= traj.t[-1] / 2
+        summary["limit_cycle_amplitude"] = {
+            "x_m": float(np.ptp(traj.x[half, 2]) / 2),
+            "alpha_rad": float(np.ptp(traj.x[half, 0]) / 2),
+            "window_s": [float(traj.t[half][0]), float(traj.t[-1])],
+        }
+    return summary
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    """Simulate and print the summary; returns the exit code."""
+    import plants
+    from frictionlab.output import print_json
+
+    rig, controller, x0 = _setup(args)
+    traj = plants.simulate(
+        rig,
+        controller,
+        args.t_final,
+        x0=x0,
+        dt=args.dt,
+        sensors=args.sensors,
+        seed=args.seed,
+        friction=not args.no_friction,
+    )
+    summary = summarize(traj, rig)
+    if args.save:
+        summary["saved"] = str(traj.save(args.save))
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"{rig.name}: {summary['samples']} samples to t = {summary['t_final_s']:g} s")
+    print(f"{'state':<12}{'final':>14}{'peak |.|':>14}")
+    for name in rig.state_names:
+        print(f"{name:<12}{summary['final_state'][name]:>14.6g}{summary['peak_abs'][name]:>14.6g}")
+    print(f"peak |input|: {summary['peak_abs_input']:.6g}")
+    ev = summary["events"]
+    print(f"events: {ev['stick']} stick, {ev['slip']} slip, {ev['reversal']} reversal")
+    if "limit_cycle_amplitude" in summary:
+        lc = summary["limit_cycle_amplitude"]
+        print(
+            f"limit cycle (second half): x ±{lc['x_m'] * 1e3:.3g} mm, "
+            f"alpha ±{lc['alpha_rad'] * 1e3:.3g} mrad"
+        )
+    if args.save:
+        print(f"saved {summary['saved']}")
+    return 0

@@ -1,0 +1,54 @@
+"""``frictionlab simulate`` through ``frictionlab.cli.main`` (output checked, not just run)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import plants
+from frictionlab.cli import main
+
+
+def test_pendulum_json_summary_matches_a_direct_simulation(capsys):
+    assert main(["simulate", "pendulum", "--t-final", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    from controllers.state_feedback import pendulum_lqr
+
+    rig = plants.CartPendulum()
+    traj = plants.simulate(rig, pendulum_lqr(rig).controller, 2.0, x0=[0.05, 0, 0, 0])
+    assert out["rig"] == "pendulum" and out["t_final_s"] == pytest.approx(2.0)
+    assert out["final_state"]["alpha"] == pytest.approx(traj.x[-1, 0], abs=1e-12)
+    assert out["peak_abs"]["alpha"] == pytest.approx(0.05)  # it starts at the peak
+    assert out["events"]["stick"] == len(traj.stick_events())
+    lc = out["limit_cycle_amplitude"]
+    assert lc["x_m"] == pytest.approx(np.ptp(traj.x[traj.t >= 1.0, 2]) / 2)
+    assert abs(out["final_state"]["alpha"]) < 0.05  # stabilised
+
+
+def test_tora_hbridge_text_summary_and_save(capsys, tmp_path):
+    path = tmp_path / "tora.npz"
+    code = main(["simulate", "tora", "--variant", "hbridge", "--t-final", "1", "--save", str(path)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "tora: 101 samples" in text and "events:" in text and "stick" in text
+    traj = plants.Trajectory.load(path)
+    assert traj.x.shape == (101, 6) and traj.meta["variant"] == "hbridge"
+
+
+def test_macha_open_loop_holds_the_beam(capsys):
+    assert main(["simulate", "macha", "--t-final", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["final_state"] == {"x": 1.1, "theta": 0.0, "x_dot": 0.0, "theta_dot": 0.0}
+
+
+def test_bad_x0_length_is_a_clear_error(capsys):
+    assert main(["simulate", "tora", "--x0", "0.1", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--x0 must have 4 values" in err
+
+
+def test_bad_dt_for_the_sample_time(capsys):
+    assert main(["simulate", "tora", "--dt", "0.003", "--t-final", "0.1"]) == 2
+    assert "integer multiple of dt" in capsys.readouterr().err
