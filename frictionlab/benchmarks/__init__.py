@@ -1,0 +1,1 @@
+"""Performance benchmarks: each module has ``main(argv) -> int`` (table, or JSON with ``--json``)."""
