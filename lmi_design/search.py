@@ -38,7 +38,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
-from lmi_design.errors import LmiDesignError
+from lmi_design.errors import AssumptionViolation, LmiDesignError, NotStabilizable
 from lmi_design.hinf_lmi import build_hinf_feasibility
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.solvers import solve
@@ -349,7 +349,12 @@ class _RiccatiLevel:
     def __call__(self, theta: float) -> SearchStep:
         t0 = time.perf_counter()
         gp = self.build(theta)
-        K = _synthesize(gp, "riccati")
+        try:
+            K = _synthesize(gp, "riccati")
+        except (AssumptionViolation, NotStabilizable):
+            raise  # Riccati cannot solve this problem at any θ: not a bisection verdict
+        except LmiDesignError as exc:
+            return _step(theta, math.inf, time.perf_counter() - t0, type(exc).__name__)
         level = closed_loop_norm(gp, K)
         self.designs[theta] = (gp, K, level)
         return _step(theta, level, time.perf_counter() - t0, "riccati")
@@ -367,10 +372,15 @@ def _step(theta: float, level: float, seconds: float, status: str) -> SearchStep
 
 
 def _synthesize(gp: GeneralizedPlant, method: str) -> control.StateSpace:
-    """``K`` from :func:`lmi_design.hinfsyn` (imported here: it lives beside this module)."""
+    """A controller for ``‖lft(P, K)‖∞ ≤ 1`` from :func:`lmi_design.hinfsyn`.
+
+    The suboptimal design at level 1 is asked for (not the optimum): it is the question the
+    search poses, and away from the optimum the reconstruction is better conditioned.
+    Imported here because ``hinfsyn`` lives beside this module in the package.
+    """
     from lmi_design import hinfsyn  # type: ignore[attr-defined]
 
-    result = hinfsyn(gp.P, gp.nmeas, gp.ncon, method=method)
+    result = hinfsyn(gp.P, gp.nmeas, gp.ncon, method=method, gamma=1.0)
     return result.K
 
 
