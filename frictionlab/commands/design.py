@@ -1,0 +1,98 @@
+"""``frictionlab design``: the largest-weight H∞ design of a rig, printed or saved.
+
+Examples
+--------
+``frictionlab design pendulum --design combined --method lmi --json``
+``frictionlab design pendulum --design tracking --save K_tracking.npz``
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+RIGS = ("pendulum",)
+DESIGNS = ("tracking", "disturbance", "combined")
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``design`` and its options on the CLI's subparsers."""
+    parser = subparsers.add_parser(
+        "design",
+        help="H∞ design by the largest weight parameter (the pendulum paper's designs)",
+        description=(
+            "Find the largest weight parameter θ for which ‖T_zw‖∞ ≤ 1 is achievable and "
+            "print θ, the certified closed-loop norm and the controller's order."
+        ),
+    )
+    parser.add_argument("rig", choices=RIGS, help="which rig")
+    parser.add_argument(
+        "--design", choices=DESIGNS, default="combined", help="which of the paper's designs"
+    )
+    parser.add_argument(
+        "--method", choices=("lmi", "riccati"), default="lmi", help="synthesis method"
+    )
+    parser.add_argument(
+        "--rtol", type=float, default=1e-3, help="relative precision of θ (default 1e-3)"
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument(
+        "--save", metavar="FILE", type=Path, help="write K (A, B, C, D) and the result to .npz"
+    )
+    parser.set_defaults(func=run_design)
+    return parser
+
+
+def run_design(args: argparse.Namespace) -> int:
+    """Run the search for the requested design and report it; returns the exit code."""
+    import numpy as np
+
+    from frictionlab.output import print_json
+    from frictionlab.reproductions.pendulum import find_design
+
+    if not 0 < args.rtol < 1:
+        raise ValueError(f"--rtol must be in (0, 1); got {args.rtol}")
+    res = find_design(args.design, method=args.method, rtol=args.rtol)
+    K = res.controller
+    summary = {
+        "rig": args.rig,
+        "design": args.design,
+        "method": args.method,
+        "theta": res.theta,
+        "theta_infeasible": res.theta_infeasible,
+        "theta_design": res.theta_design,
+        "closed_loop_norm": res.closed_loop_norm,
+        "certified": res.certified,
+        "controller_order": None if K is None else int(K.nstates),
+        "search_status": res.status.value,
+        "search_path": res.path.value,
+        "iterations": res.iterations,
+        "solve_time_s": float(sum(res.solve_times_s)),
+    }
+    if args.save is not None:
+        if K is None:
+            raise ValueError("no controller to save: the search returned no design")
+        path = args.save if args.save.suffix == ".npz" else args.save.with_suffix(".npz")
+        np.savez(
+            path,
+            A=np.asarray(K.A),
+            B=np.asarray(K.B),
+            C=np.asarray(K.C),
+            D=np.asarray(K.D),
+            inputs=np.array(K.input_labels),
+            outputs=np.array(K.output_labels),
+            theta=res.theta_design,
+            closed_loop_norm=res.closed_loop_norm,
+            design=args.design,
+            method=args.method,
+        )
+        summary["saved"] = str(path)
+    if args.json:
+        print_json(summary)
+    else:
+        width = max(len(k) for k in summary)
+        for key, value in summary.items():
+            shown = f"{value:.6g}" if isinstance(value, float) else value
+            print(f"{key:<{width}}  {shown}")
+    return 0 if res.certified else 1

@@ -1,0 +1,586 @@
+"""The inverted-pendulum paper reproduced: H∞ control with dry friction as a weighted disturbance.
+
+van der Linden & Lambrechts, "H∞ control of an experimental inverted pendulum with dry
+friction", IEEE Control Systems 1993 (``shared/seeds/000``; numbers collected in RIGS.md §1).
+
+The paper's standard plant (its Fig. 4) on our :class:`plants.CartPendulum` (voltage input):
+
+- inputs ``n`` (measurement noise on α, x, ẋ, weight ``W_n``), ``d_o`` (position reference,
+  entering as an output disturbance on x through ``W_r(s, θ) = 50θ/(s + θ)``), ``d_i`` (the cart
+  force, i.e. friction, through ``W_f``) and the control ``u`` [V];
+- outputs ``z_e = W_pe·ỹ = x + W_r d_o`` (position error relative to the reference, selector
+  ``W_pe = [0 1 0]``), ``z_u = W_u u`` and the measurements ``y = ỹ + W_n n``.
+
+Three designs, each "the largest θ with ‖T_zw‖∞ ≤ 1" (:func:`lmi_design.largest_weight_parameter`):
+
+1. ``tracking``: ``W_r(s, θ)``, effort and noise weights (and, for Riccati only, a tiny ``W_f``);
+2. ``disturbance``: ``W_f = θ``, no reference;
+3. ``combined``: ``W_f = 1`` plus the tracking weights.
+
+Each design is judged by the rise time of its reference step, the peak cart excursion under a
+unit force step on the cart (linear loop), and the cart limit cycle of a nonlinear simulation
+with Coulomb friction and stiction from a small initial angle (controller discretised and run in
+:class:`controllers.LTIController`), plus, for the tracking controller, the two classic fixes
+(dither and velocity-sign Coulomb compensation, :mod:`controllers.baselines`).
+
+Every value the paper does not give is chosen in :class:`PendulumDesignChoices` (one place).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field, fields
+from typing import Any, Literal
+
+import control
+import numpy as np
+
+from controllers import Controller, LTIController
+from controllers.baselines import CoulombCompensation, Dither
+from lmi_design.discretize import discretize_controller
+from lmi_design.search import WeightSearchError, WeightSearchResult, largest_weight_parameter
+from lmi_design.standard_plant import (
+    ExogenousInput,
+    GeneralizedPlant,
+    Injection,
+    PerformanceOutput,
+    build_generalized_plant,
+)
+from lmi_design.weights import reference_weight
+from plants import CartPendulum
+
+__all__ = [
+    "DESIGNS",
+    "PAPER",
+    "DesignName",
+    "PendulumDesignChoices",
+    "analysis_plant",
+    "design_plant",
+    "run",
+]
+
+_log = logging.getLogger(__name__)
+
+DesignName = Literal["tracking", "disturbance", "combined"]
+DESIGNS: tuple[DesignName, ...] = ("tracking", "disturbance", "combined")
+MEASUREMENTS = ("alpha", "x", "x_dot")
+
+#: What the paper reports (RIGS.md §1), the numbers our results are compared with.
+PAPER: dict[str, float] = {
+    "gamma_tracking": 0.0334,
+    "gamma_disturbance": 4.11,
+    "gamma_combined": 0.0329,
+    "bandwidth_tracking_rad_s": 50 * 0.0334,
+    "rise_time_tracking_s": 2.0,
+    "rise_time_combined_s": 1.5,
+    "force_excursion_ratio": 30.0,
+    "limit_cycle_tracking_mm": 180.0,
+    "limit_cycle_combined_mm": 5.0,
+    "classic_fix_improvement": 2.0,
+}
+
+
+def _choice(default: Any, why: str, unit: str) -> Any:
+    return field(default=default, metadata={"source": why, "unit": unit})
+
+
+@dataclass(frozen=True)
+class PendulumDesignChoices:
+    """Every number of the reproduction the paper does not give, with the reasoning.
+
+    The paper's Tables I–III are garbled in the OCR: the control-effort and noise weights and
+    the tiny friction weight of the tracking design are not legible. A user with the real rig
+    replaces them here.
+    """
+
+    reference_dc_gain: float = _choice(
+        50.0, "given: W_r(s, θ) = 50/(s/θ + 1), Table I (static error < 1/50)", "1"
+    )
+    effort_weight_per_v: float = _choice(
+        0.2,
+        "chosen: the OCR shows '5' for the control-energy weight; read as an allowed effort of "
+        "5 V per unit exogenous input (half the ±10 V amplifier range), W_u = 1/5 V⁻¹. With it "
+        "the tracking optimum lands near the paper's θ (0.031 vs 0.0334)",
+        "1/V",
+    )
+    noise_weight: float = _choice(
+        1e-2,
+        "chosen: the OCR shows '10^-?·I'. 1e-2 in SI units (10 mrad, 10 mm, 10 mm/s) is a "
+        "few times the paper's '< 1 %' sensor errors (1 % of ±0.26 rad and of ±0.5 m). It "
+        "also sets the controller's fastest pole, ≈ 50θ/W_n ≈ 150 rad/s, well below the "
+        "1571 rad/s Nyquist frequency of the 2 ms loop (1e-3 gives ≈ 1500 rad/s)",
+        "rad, m, m/s per unit n",
+    )
+    tiny_force_weight_n: float = _choice(
+        1e-3,
+        "chosen: the paper keeps 'a small weight' on d_i in the tracking design only so that the "
+        "Riccati method has no transmission zero at s = 0; 1 mN changes the LMI level by "
+        "only ≈ 0.3 % (checked at θ = 3e-3)",
+        "N per unit d_i",
+    )
+    combined_force_weight_n: float = _choice(
+        1.0, "given: W_f = 1 in the combined design (Table III)", "N per unit d_i"
+    )
+    sample_time_s: float = _choice(
+        0.002,
+        "chosen: 500 Hz, well above the ≈ 1.6 rad/s bandwidth and the ≈ 5 rad/s unstable pole; "
+        "the paper's dSPACE rate is not given",
+        "s",
+    )
+    initial_angle_rad: float = _choice(
+        0.05, "chosen: 'a small initial angle' (paper Fig. 7 shows a few degrees)", "rad"
+    )
+    dither_amplitude_v: float = _choice(
+        1.0,
+        "chosen: 5 N at the assumed 5 N/V force gain, above the cart's 4 N break-away force, so "
+        "the dither alone keeps the cart sliding",
+        "V",
+    )
+    dither_frequency_hz: float = _choice(
+        20.0, "chosen: well above the loop bandwidth, below Nyquist of the 500 Hz loop", "Hz"
+    )
+    coulomb_band_m_s: float = _choice(
+        0.005,
+        "chosen: linear band of the velocity-sign compensation so tacho noise at rest does not "
+        "chatter",
+        "m/s",
+    )
+
+    def describe(self) -> dict[str, dict[str, Any]]:
+        """Value, unit and reason of every choice (JSON-ready)."""
+        return {f.name: {"value": getattr(self, f.name), **dict(f.metadata)} for f in fields(self)}
+
+
+# --------------------------------------------------------------------------------------------
+# Standard plants
+
+
+def design_plant(
+    design: DesignName,
+    theta: float,
+    *,
+    rig: CartPendulum | None = None,
+    choices: PendulumDesignChoices | None = None,
+    for_riccati: bool = False,
+) -> GeneralizedPlant:
+    """The paper's standard plant ``P(s, θ)`` for one design.
+
+    Parameters
+    ----------
+    design : {"tracking", "disturbance", "combined"}
+        Which of the paper's three designs.
+    theta : float
+        The weight parameter: the corner [rad/s] of ``W_r`` (tracking, combined) or the force
+        weight ``W_f`` [N] (disturbance).
+    rig : CartPendulum, optional
+        The rig (voltage input); linearised upright at rest.
+    choices : PendulumDesignChoices, optional
+        The weights the paper does not give.
+    for_riccati : bool
+        Add the tiny cart-force weight to the tracking plant (the Riccati method needs it).
+
+    Returns
+    -------
+    GeneralizedPlant
+        ``w = (d_o?, d_i?, n_alpha, n_x, n_x_dot)``, ``u = (u,)``, ``z = (z_e, z_u)``,
+        ``y = (alpha, x, x_dot)``. θ enters only ``A`` and ``B1``, affinely.
+    """
+    if design not in DESIGNS:
+        raise ValueError(f"design must be one of {DESIGNS}; got {design!r}")
+    rig = rig if rig is not None else CartPendulum()
+    if rig.input_names != ("u",):
+        raise ValueError(f"rig must have the voltage input ('u',); got {rig.input_names}")
+    c = choices if choices is not None else PendulumDesignChoices()
+    G = rig.linearize(np.zeros(rig.n_states), np.zeros(rig.n_inputs))
+    exogenous: list[ExogenousInput] = []
+    if design in ("tracking", "combined"):
+        Wr = reference_weight(theta, dc_gain=c.reference_dc_gain)
+        exogenous.append(ExogenousInput("d_o", "x", Wr, Injection.PLANT_OUTPUT))
+    if design == "disturbance":
+        exogenous.append(ExogenousInput("d_i", "F_d", theta))
+    elif design == "combined":
+        exogenous.append(ExogenousInput("d_i", "F_d", c.combined_force_weight_n))
+    elif for_riccati:
+        exogenous.append(ExogenousInput("d_i", "F_d", c.tiny_force_weight_n))
+    exogenous += [
+        ExogenousInput(f"n_{m}", m, c.noise_weight, Injection.MEASUREMENT) for m in MEASUREMENTS
+    ]
+    return build_generalized_plant(
+        G,
+        controls=["u"],
+        measurements=list(MEASUREMENTS),
+        exogenous=exogenous,
+        performance=[
+            PerformanceOutput("z_e", "x", 1.0),
+            PerformanceOutput("z_u", "u", c.effort_weight_per_v),
+        ],
+    )
+
+
+def analysis_plant(rig: CartPendulum | None = None) -> GeneralizedPlant:
+    """Unweighted loop for evaluating a design: inputs ``r`` [m], ``F`` [N]; outputs ``e, alpha, u``.
+
+    The controller sees ``y − (0, r, 0)`` (one degree of freedom, as designed: the reference
+    enters as an output disturbance), so ``e = x − r`` [m], ``alpha`` [rad] and ``u`` [V].
+    """
+    rig = rig if rig is not None else CartPendulum()
+    G = rig.linearize(np.zeros(rig.n_states), np.zeros(rig.n_inputs))
+    return build_generalized_plant(
+        G,
+        controls=["u"],
+        measurements=list(MEASUREMENTS),
+        exogenous=[
+            ExogenousInput("r", "x", -1.0, Injection.PLANT_OUTPUT),
+            ExogenousInput("F", "F_d", 1.0),
+        ],
+        performance=[
+            PerformanceOutput("e", "x"),
+            PerformanceOutput("alpha_out", "alpha"),
+            PerformanceOutput("u_out", "u"),
+        ],
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Linear evaluation
+
+
+@dataclass(frozen=True)
+class LinearMetrics:
+    """Linear closed-loop figures of one design.
+
+    Attributes
+    ----------
+    rise_time_s : float
+        10–90 % rise time of the cart position after a unit reference step [s] (NaN when the
+        response does not reach 90 % within the horizon).
+    static_error : float
+        ``|1 − x(∞)|`` of that step (relative).
+    force_excursion_m : float
+        Peak ``|x|`` after a unit force step on the cart [m].
+    """
+
+    rise_time_s: float
+    static_error: float
+    force_excursion_m: float
+
+
+def _rise_time(t: np.ndarray, y: np.ndarray, final: float) -> float:
+    if not np.isfinite(final) or final <= 0:
+        return math.nan
+    above10 = np.nonzero(y >= 0.1 * final)[0]
+    above90 = np.nonzero(y >= 0.9 * final)[0]
+    if above10.size == 0 or above90.size == 0:
+        return math.nan
+    return float(t[above90[0]] - t[above10[0]])
+
+
+def linear_metrics(K: control.StateSpace, rig: CartPendulum, horizon_s: float) -> LinearMetrics:
+    """Reference-step rise time and force-step cart excursion of ``K`` on the linearised rig."""
+    T = analysis_plant(rig).closed_loop(K)
+    t = np.linspace(0.0, horizon_s, 4001)
+    e_r = control.forced_response(T[0, 0], t, np.ones_like(t)).outputs
+    x_r = 1.0 + np.asarray(e_r).reshape(-1)
+    final = 1.0 + float(np.real(control.dcgain(T[0, 0])))
+    x_f = np.asarray(control.forced_response(T[0, 1], t, np.ones_like(t)).outputs).reshape(-1)
+    return LinearMetrics(_rise_time(t, x_r, final), abs(1.0 - final), float(np.max(np.abs(x_f))))
+
+
+# --------------------------------------------------------------------------------------------
+# Nonlinear simulation
+
+
+def _limit_cycle_mm(traj: Any, settle_fraction: float = 0.5) -> float:
+    """Peak-to-peak cart position over the last part of a trajectory [mm]."""
+    t = np.asarray(traj.t)
+    x = np.asarray(traj.x)[:, 2]
+    tail = t >= t[0] + settle_fraction * (t[-1] - t[0])
+    return float(1e3 * (np.max(x[tail]) - np.min(x[tail])))
+
+
+def _simulate(rig: CartPendulum, controller: Controller, t_final: float, alpha0: float) -> Any:
+    import plants
+
+    x0 = np.zeros(rig.n_states)
+    x0[0] = alpha0
+    return plants.simulate(rig, controller, t_final, x0=x0)
+
+
+def _classic_fixes(
+    inner_factory: Any, rig: CartPendulum, c: PendulumDesignChoices
+) -> dict[str, Controller]:
+    k_u = rig.params.force_gain_n_per_v
+    return {
+        "tracking_dither": Dither(inner_factory(), c.dither_amplitude_v, c.dither_frequency_hz),
+        "tracking_coulomb_comp": CoulombCompensation(
+            inner_factory(),
+            rig.params.coulomb_force_n,
+            velocity_index=MEASUREMENTS.index("x_dot"),
+            n_outputs=len(MEASUREMENTS),
+            band_m_s=c.coulomb_band_m_s,
+            input_per_newton=1.0 / k_u,
+        ),
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# The reproduction
+
+
+_BRACKETS: dict[str, tuple[float, float]] = {
+    "tracking": (5e-3, 0.5),
+    "disturbance": (0.1, 1e3),
+    "combined": (5e-3, 0.5),
+}
+
+
+def _search(
+    design: DesignName,
+    rig: CartPendulum,
+    c: PendulumDesignChoices,
+    *,
+    method: Literal["lmi", "riccati"],
+    rtol: float,
+    want_design: bool = True,
+) -> WeightSearchResult:
+    lo, hi = _BRACKETS[design]
+    return largest_weight_parameter(
+        lambda th: design_plant(design, th, rig=rig, choices=c, for_riccati=method == "riccati"),
+        lo,
+        hi,
+        rtol=rtol,
+        method=method,
+        design=want_design,
+    )
+
+
+def _riccati_theta(
+    design: DesignName, rig: CartPendulum, c: PendulumDesignChoices, rtol: float
+) -> tuple[float | None, str]:
+    """θ* by the Riccati path, or ``None`` with the reason when Riccati cannot solve."""
+    from lmi_design.errors import LmiDesignError
+
+    try:
+        res = _search(design, rig, c, method="riccati", rtol=rtol, want_design=False)
+    except (LmiDesignError, WeightSearchError, ValueError, np.linalg.LinAlgError) as exc:
+        _log.info("Riccati cannot solve the %s design: %s", design, exc)
+        return None, f"{type(exc).__name__}: {exc}"
+    return res.theta, "solved"
+
+
+def find_design(
+    design: DesignName,
+    *,
+    rig: CartPendulum | None = None,
+    choices: PendulumDesignChoices | None = None,
+    method: Literal["lmi", "riccati"] = "lmi",
+    rtol: float = 1e-3,
+) -> WeightSearchResult:
+    """Largest θ and its certified controller for one of the paper's designs.
+
+    Parameters
+    ----------
+    design : {"tracking", "disturbance", "combined"}
+    rig : CartPendulum, optional
+    choices : PendulumDesignChoices, optional
+    method : {"lmi", "riccati"}
+    rtol : float
+        Relative precision of θ*.
+
+    Returns
+    -------
+    WeightSearchResult
+        With ``controller`` (``u = K y``, y = (α, x, ẋ)) certified at ``theta_design``.
+    """
+    rig = rig if rig is not None else CartPendulum()
+    c = choices if choices is not None else PendulumDesignChoices()
+    return _search(design, rig, c, method=method, rtol=rtol)
+
+
+def _row(
+    quantity: str, paper: Any, ours: Any, unit: str, holds: bool | None, note: str
+) -> dict[str, Any]:
+    return {
+        "quantity": quantity,
+        "paper": paper,
+        "ours": ours,
+        "unit": unit,
+        "holds": holds,
+        "note": note,
+    }
+
+
+def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Reproduce the pendulum paper; a JSON-ready result with a ``"comparison"`` table.
+
+    Parameters
+    ----------
+    quick : bool
+        Coarser θ precision (1e-2 instead of 1e-3) and shorter nonlinear simulations (12 s
+        instead of 40 s).
+    artifacts : dict, optional
+        Receives the simulated :class:`plants.Trajectory` objects by key
+        (``"<controller>_limit_cycle"``).
+
+    Returns
+    -------
+    dict
+        Keys ``gamma_tracking``, ``gamma_disturbance``, ``gamma_combined`` (LMI θ*),
+        ``riccati`` (the same three, ``None`` where Riccati cannot solve),
+        ``force_excursion_m`` and ``force_excursion_ratio`` (tracking / combined),
+        ``limit_cycle_mm`` (``tracking``, ``combined``, ``disturbance``, ``tracking_dither``,
+        ``tracking_coulomb_comp``), ``rise_time_s`` per design, ``closed_loop_norm`` per
+        design, ``controller_order``, ``choices`` (the assumed values with reasons), timings
+        and ``comparison``.
+    """
+    t_start = time.perf_counter()
+    rig = CartPendulum()
+    c = PendulumDesignChoices()
+    rtol = 1e-2 if quick else 1e-3
+    t_sim = 12.0 if quick else 40.0
+
+    searches = {d: find_design(d, rig=rig, choices=c, rtol=rtol) for d in DESIGNS}
+    riccati: dict[str, float | None] = {}
+    riccati_notes: dict[str, str] = {}
+    for d in DESIGNS:
+        riccati[d], riccati_notes[d] = _riccati_theta(d, rig, c, rtol)
+
+    metrics: dict[str, LinearMetrics] = {}
+    discrete: dict[str, control.StateSpace] = {}
+    for d, res in searches.items():
+        if res.controller is None or not res.certified:
+            raise WeightSearchError(f"no certified {d} controller (θ* = {res.theta:.4g})")
+        metrics[d] = linear_metrics(res.controller, rig, horizon_s=15.0)
+        discrete[d] = discretize_controller(res.controller, c.sample_time_s)
+
+    controllers: dict[str, Controller] = {
+        d: LTIController(discrete[d], name=f"hinf_{d}") for d in DESIGNS
+    }
+    controllers.update(
+        _classic_fixes(lambda: LTIController(discrete["tracking"], name="hinf_tracking"), rig, c)
+    )
+    limit_cycle: dict[str, float] = {}
+    for name, ctrl in controllers.items():
+        traj = _simulate(rig, ctrl, t_sim, c.initial_angle_rad)
+        limit_cycle[name] = _limit_cycle_mm(traj)
+        if artifacts is not None:
+            artifacts[f"{name}_limit_cycle"] = traj
+
+    excursion = {d: metrics[d].force_excursion_m for d in DESIGNS}
+    ratio = excursion["tracking"] / excursion["combined"]
+    result: dict[str, Any] = {
+        "paper": "van der Linden & Lambrechts 1993, H∞ control of an inverted pendulum with "
+        "dry friction",
+        "quick": quick,
+        "gamma_tracking": searches["tracking"].theta,
+        "gamma_disturbance": searches["disturbance"].theta,
+        "gamma_combined": searches["combined"].theta,
+        "riccati": riccati,
+        "riccati_notes": riccati_notes,
+        "bandwidth_tracking_rad_s": c.reference_dc_gain * searches["tracking"].theta,
+        "closed_loop_norm": {d: searches[d].closed_loop_norm for d in DESIGNS},
+        "theta_design": {d: searches[d].theta_design for d in DESIGNS},
+        "controller_order": {d: int(searches[d].controller.nstates) for d in DESIGNS},
+        "rise_time_s": {d: metrics[d].rise_time_s for d in DESIGNS},
+        "static_error": {d: metrics[d].static_error for d in DESIGNS},
+        "force_excursion_m": excursion,
+        "force_excursion_ratio": ratio,
+        "limit_cycle_mm": limit_cycle,
+        "search_steps": {d: searches[d].iterations for d in DESIGNS},
+        "search_solve_time_s": {d: float(sum(searches[d].solve_times_s)) for d in DESIGNS},
+        "choices": c.describe(),
+        "elapsed_s": time.perf_counter() - t_start,
+    }
+    result["comparison"] = _comparison(result)
+    return result
+
+
+def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
+    lc = r["limit_cycle_mm"]
+    rows = []
+    for d in DESIGNS:
+        paper, ours = PAPER[f"gamma_{d}"], r[f"gamma_{d}"]
+        within = abs(math.log(ours / paper)) < math.log(2.0)
+        rows.append(
+            _row(
+                f"largest θ, {d} design (LMI)",
+                paper,
+                ours,
+                "rad/s" if d != "disturbance" else "N",
+                within,
+                "within a factor 2 of the paper"
+                if within
+                else "our rig model and the unreadable weights differ from the paper's: the "
+                "force weight's θ scales with the actuator gain (N/V) and the effort weight",
+            )
+        )
+    keep = r["gamma_combined"] / r["gamma_tracking"]
+    rows.append(
+        _row(
+            "θ combined / θ tracking (bandwidth kept)",
+            PAPER["gamma_combined"] / PAPER["gamma_tracking"],
+            keep,
+            "1",
+            keep > 0.9,
+            "adding W_f = 1 barely costs bandwidth, as in the paper",
+        )
+    )
+    rise = r["rise_time_s"]["tracking"]
+    rows.append(
+        _row(
+            "rise time, tracking design",
+            PAPER["rise_time_tracking_s"],
+            rise,
+            "s",
+            bool(np.isfinite(rise) and rise <= PAPER["rise_time_tracking_s"]),
+            "paper: at most 2 s from the 1.5 rad/s bandwidth",
+        )
+    )
+    ratio = r["force_excursion_ratio"]
+    rows.append(
+        _row(
+            "cart excursion under a unit force step, tracking / combined",
+            PAPER["force_excursion_ratio"],
+            ratio,
+            "1",
+            ratio >= 10.0,
+            "an order of magnitude or more counts as reproduced",
+        )
+    )
+    rows.append(
+        _row(
+            "limit cycle, tracking controller (simulated)",
+            PAPER["limit_cycle_tracking_mm"],
+            lc["tracking"],
+            "mm",
+            None,
+            "absolute size depends on our assumed friction levels and force gain",
+        )
+    )
+    red = lc["tracking"] / max(lc["combined"], 1e-6)
+    rows.append(
+        _row(
+            "limit cycle reduction, tracking / combined",
+            PAPER["limit_cycle_tracking_mm"] / PAPER["limit_cycle_combined_mm"],
+            red,
+            "1",
+            red >= 5.0,
+            "paper: 180 mm simulated vs 5 mm measured (different sources); ours: both simulated",
+        )
+    )
+    for fix in ("tracking_dither", "tracking_coulomb_comp"):
+        gain = lc["tracking"] / max(lc[fix], 1e-6)
+        rows.append(
+            _row(
+                f"limit cycle reduction by {fix.removeprefix('tracking_')}",
+                PAPER["classic_fix_improvement"],
+                gain,
+                "1",
+                gain < red / 2,
+                "paper: the classic fixes gave only about a factor 2, far less than the "
+                "combined redesign; holds when the fix gains at most half the redesign's factor",
+            )
+        )
+    return rows
