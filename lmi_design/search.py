@@ -36,11 +36,12 @@ from typing import Any, Literal
 import control
 import cvxpy as cp
 import numpy as np
-import scipy.linalg
 
 from lmi_design.errors import AssumptionViolation, LmiDesignError, NotStabilizable
 from lmi_design.hinf_lmi import build_hinf_feasibility
+from lmi_design.norms import hinfnorm
 from lmi_design.partition import PlantPartition, partition
+from lmi_design.scaling import balancing_scaling
 from lmi_design.solvers import solve
 from lmi_design.standard_plant import GeneralizedPlant
 
@@ -208,10 +209,9 @@ class WeightSearchResult:
 # Scaling and the affine decomposition
 
 
-def _state_scaling(A: np.ndarray) -> np.ndarray:
-    """Diagonal similarity ``d`` (``x = diag(d) x̃``) balancing ``A``; the H∞ norm is invariant."""
-    _, (d, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
-    return np.asarray(d, dtype=float)
+def _state_scaling(b: PlantPartition) -> np.ndarray:
+    """Diagonal similarity ``t`` (``x = diag(t) x̃``) balancing ``P``; ‖T‖∞ is invariant."""
+    return balancing_scaling(b)
 
 
 def _scaled(b: PlantPartition, d: np.ndarray) -> dict[str, np.ndarray]:
@@ -248,7 +248,7 @@ def _affine_decomposition(build: PlantBuilder, lo: float, hi: float) -> _AffineP
     for th in (lo, hi, mid):
         gp = build(th)
         parts.append(partition(gp.P, gp.nmeas, gp.ncon))
-    d = _state_scaling(parts[2].A)
+    d = _state_scaling(parts[2])
     s_lo, s_hi, s_mid = (_scaled(p, d) for p in parts)
     for name in s_lo:
         if not (s_lo[name].shape == s_hi[name].shape == s_mid[name].shape):
@@ -291,7 +291,7 @@ class _RebuildLevel:
         t0 = time.perf_counter()
         gp = self.build(theta)
         b = partition(gp.P, gp.nmeas, gp.ncon)
-        s = _scaled(b, _state_scaling(b.A))
+        s = _scaled(b, _state_scaling(b))
         lmi = build_hinf_feasibility(
             s["A"], s["B1"], s["B2"], s["C1"], s["C2"], s["D11"], s["D12"], s["D21"], gamma=None
         )
@@ -399,10 +399,7 @@ def closed_loop_norm(gp: GeneralizedPlant, K: control.StateSpace) -> float:
     float
         The H∞ norm of the closed loop (``math.inf`` if a pole has ``Re s ≥ 0``).
     """
-    T = gp.closed_loop(K)
-    if T.nstates and np.max(np.linalg.eigvals(T.A).real) >= 0:
-        return math.inf
-    return float(control.linfnorm(T)[0])
+    return float(hinfnorm(gp.closed_loop(K)).norm)
 
 
 # --------------------------------------------------------------------------------------------
