@@ -26,6 +26,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import control
 import numpy as np
@@ -40,7 +41,7 @@ __all__ = [
 ]
 
 #: A weight: a static gain or a SISO continuous-time LTI system.
-Weight = float | control.StateSpace | control.TransferFunction
+Weight: TypeAlias = float | control.StateSpace | control.TransferFunction
 
 
 class Injection(enum.Enum):

@@ -82,8 +82,10 @@ def run_design(args: argparse.Namespace) -> int:
             D=np.asarray(K.D),
             inputs=np.array(K.input_labels),
             outputs=np.array(K.output_labels),
-            theta=res.theta_design,
-            closed_loop_norm=res.closed_loop_norm,
+            theta=float(res.theta_design if res.theta_design is not None else np.nan),
+            closed_loop_norm=float(
+                res.closed_loop_norm if res.closed_loop_norm is not None else np.nan
+            ),
             design=args.design,
             method=args.method,
         )

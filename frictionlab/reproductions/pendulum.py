@@ -449,9 +449,11 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
 
     metrics: dict[str, LinearMetrics] = {}
     discrete: dict[str, control.StateSpace] = {}
+    designed: dict[str, control.StateSpace] = {}
     for d, res in searches.items():
         if res.controller is None or not res.certified:
             raise WeightSearchError(f"no certified {d} controller (θ* = {res.theta:.4g})")
+        designed[d] = res.controller
         metrics[d] = linear_metrics(res.controller, rig, horizon_s=15.0)
         discrete[d] = discretize_controller(res.controller, c.sample_time_s)
 
@@ -482,7 +484,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         "bandwidth_tracking_rad_s": c.reference_dc_gain * searches["tracking"].theta,
         "closed_loop_norm": {d: searches[d].closed_loop_norm for d in DESIGNS},
         "theta_design": {d: searches[d].theta_design for d in DESIGNS},
-        "controller_order": {d: int(searches[d].controller.nstates) for d in DESIGNS},
+        "controller_order": {d: int(designed[d].nstates) for d in DESIGNS},
         "rise_time_s": {d: metrics[d].rise_time_s for d in DESIGNS},
         "static_error": {d: metrics[d].static_error for d in DESIGNS},
         "force_excursion_m": excursion,
