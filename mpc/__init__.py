@@ -6,7 +6,9 @@ feedforward (:class:`FrictionFeedforward`, :class:`AdaptiveFrictionEstimator`) a
 to the :class:`controllers.Controller` protocol (:class:`MPCController`).
 """
 
+from mpc.adaptive import AdaptiveFrictionEstimator, EstimateHistory
 from mpc.condensed import CondensedQP, condense
+from mpc.controller import MPCController
 from mpc.errors import (
     DimensionMismatch,
     InfeasibleConstraints,
@@ -20,7 +22,11 @@ from mpc.errors import (
     NotStabilizable,
     RegionTableError,
 )
+from mpc.explicit import ExplicitMPC, ExplicitSolution
+from mpc.friction_ff import Dither, FrictionFeedforward
 from mpc.lqr import LQRSolution, solve_lqr
+from mpc.mpqp import CriticalRegion, ExplorationStatus, Partition, explore
+from mpc.observer import DisturbanceKalmanFilter, StateEstimate
 from mpc.online import MPCSolution, OnlineMPC
 from mpc.osqp_ import OSQPSettings
 from mpc.spec import MPCSpec
@@ -29,15 +35,25 @@ from mpc.status import CommandSource, SolveStatus
 from mpc.target import SteadyState, TargetCalculator
 
 __all__ = [
+    "AdaptiveFrictionEstimator",
     "CommandSource",
     "CondensedQP",
+    "CriticalRegion",
     "DimensionMismatch",
+    "DisturbanceKalmanFilter",
+    "Dither",
+    "EstimateHistory",
+    "ExplicitMPC",
+    "ExplicitSolution",
+    "ExplorationStatus",
     "FallbackEvent",
+    "FrictionFeedforward",
     "InfeasibleConstraints",
     "InfeasibleState",
     "InfeasibleTarget",
     "InvalidParameter",
     "LQRSolution",
+    "MPCController",
     "MPCError",
     "MPCSolution",
     "MPCSpec",
@@ -47,11 +63,14 @@ __all__ = [
     "NotStabilizable",
     "OSQPSettings",
     "OnlineMPC",
+    "Partition",
     "RegionTableError",
     "SolveStatistics",
     "SolveStatus",
+    "StateEstimate",
     "SteadyState",
     "TargetCalculator",
     "condense",
+    "explore",
     "solve_lqr",
 ]

@@ -1,0 +1,472 @@
+"""Explicit MPC: the piecewise-affine law of the mp-QP, evaluated by point location.
+
+Offline, :meth:`ExplicitMPC.build` condenses the problem (:mod:`mpc.condensed`) with the
+parameter ``θ = (x, u_prev, r)`` and explores its critical regions inside a box
+(:func:`mpc.mpqp.explore`). Online, :meth:`ExplicitMPC.step` finds the region containing ``θ``
+and applies ``u = K_i θ + k_i``: first the region of the previous step is tested (a state
+moves little between samples), then every region at once with one stacked matrix-vector
+product and a segmented maximum. A parameter outside every region (infeasible, or outside the
+explored box) gets the status ``OUTSIDE_REGIONS`` and the saturated LQR law; never garbage.
+The region table is saved to / loaded from ``.npz`` with the problem data that produced it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import control
+import numpy as np
+
+from mpc.condensed import CondensedQP, condense
+from mpc.errors import DimensionMismatch, InvalidParameter, NonFiniteInput, RegionTableError
+from mpc.mpqp import ExplorationStatus, Partition, explore
+from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost, _build
+from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
+from mpc.status import CommandSource, SolveStatus
+from mpc.target import SteadyState, TargetCalculator
+from mpc.validation import FloatArray, as_vector
+
+_log = logging.getLogger(__name__)
+
+_FORMAT = "frictionlab.explicit_mpc/1"
+_INSIDE_TOL = 1e-9  # [θ units] slack of the point-location test
+_SPEC_ARRAYS = ("A", "B", "C_r", "D_r", "Q", "R", "P_N", "u_min", "u_max", "du_min", "du_max")
+_SPEC_ARRAYS += ("x_min", "x_max", "soft_penalty")
+
+
+@dataclass(frozen=True)
+class ExplicitSolution:
+    """One explicit-MPC step.
+
+    Attributes
+    ----------
+    u : ndarray, shape (n_u,)
+    region : int
+        Index of the region used (−1 when outside every region).
+    status : SolveStatus
+        ``OPTIMAL`` inside a region, ``OUTSIDE_REGIONS`` otherwise.
+    source : CommandSource
+        ``QP`` (the explicit law) or ``LQR``.
+    """
+
+    u: FloatArray
+    region: int
+    status: SolveStatus
+    source: CommandSource
+
+
+class ExplicitMPC:
+    """Explicit MPC with the same ``step`` interface as :class:`mpc.OnlineMPC`.
+
+    Build it with :meth:`build` or :meth:`load`.
+
+    Attributes
+    ----------
+    spec : MPCSpec
+    n_regions : int
+    offline_s : float
+        Time the exploration took [s].
+    exploration_status : ExplorationStatus
+    theta_min, theta_max : ndarray
+        Explored parameter box.
+    """
+
+    def __init__(
+        self,
+        spec: MPCSpec,
+        *,
+        A: FloatArray,
+        b: FloatArray,
+        starts: np.ndarray,
+        K: FloatArray,
+        k: FloatArray,
+        theta_min: FloatArray,
+        theta_max: FloatArray,
+        offline_s: float,
+        exploration_status: ExplorationStatus,
+        name: str = "ExplicitMPC",
+    ) -> None:
+        self.spec = spec
+        self.name = name
+        self._cqp_layout = condense(spec)
+        self._A, self._b = np.ascontiguousarray(A), np.ascontiguousarray(b)
+        self._starts = np.asarray(starts, dtype=np.intp)
+        self._ends = np.append(self._starts[1:], self._A.shape[0])
+        self._K, self._k = K, k
+        self.theta_min, self.theta_max = theta_min, theta_max
+        self.offline_s = float(offline_s)
+        self.exploration_status = exploration_status
+        self._targets = TargetCalculator(spec)
+        self._recorder = StatisticsRecorder()
+        self._theta = np.zeros(self.n_theta)
+        self.reset()
+
+    # ---- construction -------------------------------------------------------------------
+    @classmethod
+    def build(
+        cls,
+        model: control.StateSpace,
+        horizon: int,
+        Q: object,
+        R: object,
+        *,
+        x_explore_min: object,
+        x_explore_max: object,
+        reference_min: object | None = None,
+        reference_max: object | None = None,
+        terminal: TerminalCost | object = "dare",
+        u_min: object = -np.inf,
+        u_max: object = np.inf,
+        du_min: object = -np.inf,
+        du_max: object = np.inf,
+        x_min: object = -np.inf,
+        x_max: object = np.inf,
+        state_constraints: StateConstraintKind = "hard",
+        tracked_outputs: object | None = None,
+        control_inputs: object | None = None,
+        max_regions: int = 20_000,
+        name: str = "ExplicitMPC",
+    ) -> ExplicitMPC:
+        """Solve the mp-QP offline over the box of states (and references, previous inputs).
+
+        Parameters
+        ----------
+        model, horizon, Q, R, terminal, u_min, u_max, du_min, du_max, x_min, x_max,
+        tracked_outputs, control_inputs
+            As for :class:`mpc.OnlineMPC`; state bounds must be hard.
+        x_explore_min, x_explore_max : array_like, shape (n_x,)
+            The state box to cover [state units].
+        reference_min, reference_max : array_like, shape (n_r,), optional
+            The reference box (required with tracked outputs).
+        max_regions : int
+            Safety stop of the exploration.
+
+        Raises
+        ------
+        InvalidParameter
+            For soft state constraints or a missing/invalid box.
+        RegionTableError
+            If the exploration finds no feasible starting region.
+        """
+        spec = MPCSpec.from_model(
+            model,
+            horizon,
+            Q,
+            R,
+            terminal=terminal,
+            u_min=u_min,
+            u_max=u_max,
+            du_min=du_min,
+            du_max=du_max,
+            x_min=x_min,
+            x_max=x_max,
+            state_constraints=state_constraints,
+            tracked_outputs=tracked_outputs,
+            control_inputs=control_inputs,
+        )
+        cqp = condense(spec)
+        lo = [as_vector(x_explore_min, spec.n_x, "x_explore_min")]
+        hi = [as_vector(x_explore_max, spec.n_x, "x_explore_max")]
+        if cqp.has_u_prev:
+            lo.append(np.where(np.isfinite(spec.u_min), spec.u_min, -1e3))
+            hi.append(np.where(np.isfinite(spec.u_max), spec.u_max, 1e3))
+        if spec.n_r:
+            if reference_min is None or reference_max is None:
+                raise InvalidParameter(
+                    "reference_min/reference_max", f"vectors of length {spec.n_r}", None
+                )
+            lo.append(as_vector(reference_min, spec.n_r, "reference_min"))
+            hi.append(as_vector(reference_max, spec.n_r, "reference_max"))
+        start = _start_parameter(cqp, np.concatenate(lo), np.concatenate(hi))
+        partition = explore(
+            cqp, np.concatenate(lo), np.concatenate(hi), max_regions=max_regions, start=start
+        )
+        return cls.from_partition(spec, partition, name=name)
+
+    @classmethod
+    def from_partition(
+        cls, spec: MPCSpec, partition: Partition, *, name: str = "ExplicitMPC"
+    ) -> ExplicitMPC:
+        """Stack the regions of ``partition`` into a point-location table."""
+        regions = partition.regions
+        if not regions:
+            raise RegionTableError("the partition has no regions")
+        sizes = np.array([r.A.shape[0] for r in regions])
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        return cls(
+            spec,
+            A=np.vstack([r.A for r in regions]),
+            b=np.concatenate([r.b for r in regions]),
+            starts=starts,
+            K=np.stack([r.K for r in regions]),
+            k=np.stack([r.k for r in regions]),
+            theta_min=partition.theta_min,
+            theta_max=partition.theta_max,
+            offline_s=partition.offline_s,
+            exploration_status=partition.status,
+            name=name,
+        )
+
+    # ---- persistence -----------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        """Write the region table and the problem data to ``path`` (.npz)."""
+        path = Path(path)
+        spec = self.spec
+        meta = {
+            "format": _FORMAT,
+            "horizon": spec.horizon,
+            "sample_time_s": spec.sample_time_s,
+            "state_constraints": spec.state_constraints,
+            "soft_quadratic": spec.soft_quadratic,
+            "terminal": spec.terminal,
+            "offline_s": self.offline_s,
+            "exploration_status": self.exploration_status.value,
+            "name": self.name,
+        }
+        arrays = {f"spec_{n}": getattr(spec, n) for n in _SPEC_ARRAYS}
+        np.savez(
+            path,
+            meta=np.array(json.dumps(meta)),
+            A=self._A,
+            b=self._b,
+            starts=self._starts,
+            K=self._K,
+            k=self._k,
+            theta_min=self.theta_min,
+            theta_max=self.theta_max,
+            **arrays,
+        )
+        return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
+
+    @classmethod
+    def load(cls, path: str | Path) -> ExplicitMPC:
+        """Read a table written by :meth:`save`.
+
+        Raises
+        ------
+        RegionTableError
+            If the file is missing, of another format, or inconsistent.
+        """
+        path = Path(path)
+        if not path.exists():
+            raise RegionTableError(f"no region table at {path}")
+        with np.load(path, allow_pickle=False) as data:
+            try:
+                meta = json.loads(str(data["meta"]))
+            except (KeyError, ValueError) as exc:
+                raise RegionTableError(f"{path} has no readable metadata") from exc
+            if meta.get("format") != _FORMAT:
+                raise RegionTableError(f"{path}: format {meta.get('format')!r}, expected {_FORMAT}")
+            s = {n: np.array(data[f"spec_{n}"]) for n in _SPEC_ARRAYS}
+            terminal: object = s["P_N"] if meta["terminal"] == "matrix" else meta["terminal"]
+            spec = _build(
+                s["A"],
+                s["B"],
+                s["C_r"],
+                s["D_r"],
+                meta["sample_time_s"],
+                horizon=int(meta["horizon"]),
+                Q=s["Q"],
+                R=s["R"],
+                terminal=terminal,
+                u_min=s["u_min"],
+                u_max=s["u_max"],
+                du_min=s["du_min"],
+                du_max=s["du_max"],
+                x_min=s["x_min"],
+                x_max=s["x_max"],
+                state_constraints=meta["state_constraints"],
+                soft_penalty=s["soft_penalty"],
+                soft_quadratic=meta["soft_quadratic"],
+            )
+            return cls(
+                spec,
+                A=np.array(data["A"]),
+                b=np.array(data["b"]),
+                starts=np.array(data["starts"]),
+                K=np.array(data["K"]),
+                k=np.array(data["k"]),
+                theta_min=np.array(data["theta_min"]),
+                theta_max=np.array(data["theta_max"]),
+                offline_s=float(meta["offline_s"]),
+                exploration_status=ExplorationStatus(meta["exploration_status"]),
+                name=str(meta["name"]),
+            )
+
+    # ---- properties --------------------------------------------------------------------
+    @property
+    def n_regions(self) -> int:
+        """Number of critical regions."""
+        return int(self._starts.size)
+
+    @property
+    def n_theta(self) -> int:
+        """Length of the parameter θ = (x, u_prev, r)."""
+        return self._cqp_layout.n_theta
+
+    @property
+    def sample_time(self) -> float:
+        """Model sample time [s]."""
+        return self.spec.sample_time_s
+
+    @property
+    def n_x(self) -> int:
+        """Number of states."""
+        return self.spec.n_x
+
+    @property
+    def n_u(self) -> int:
+        """Number of inputs."""
+        return self.spec.n_u
+
+    @property
+    def n_r(self) -> int:
+        """Length of the reference."""
+        return self.spec.n_r
+
+    @property
+    def target(self) -> SteadyState:
+        """Steady state of the current reference."""
+        return self._target
+
+    @property
+    def condensed(self) -> CondensedQP:
+        """The condensed QP the table solves (for peers and checks)."""
+        return self._cqp_layout
+
+    # ---- online ------------------------------------------------------------------------------
+    def reset(self, *, u_prev: object | None = None) -> None:
+        """Forget the previous input, the reference and the statistics."""
+        self._u_prev = (
+            np.zeros(self.n_u) if u_prev is None else as_vector(u_prev, self.n_u, "u_prev")
+        )
+        self._reference = np.zeros(self.n_r)
+        self._target = self._targets.compute(self._reference)
+        self._last_region = 0
+        self._recorder.reset()
+
+    def locate(self, theta: FloatArray) -> int:
+        """Index of a region containing ``θ``, or −1."""
+        i = self._last_region
+        s, e = self._starts[i], self._ends[i]
+        if np.all(self._A[s:e] @ theta <= self._b[s:e] + _INSIDE_TOL):
+            return int(i)
+        slack = self._A @ theta - self._b
+        worst = np.maximum.reduceat(slack, self._starts)
+        inside = np.flatnonzero(worst <= _INSIDE_TOL)
+        return int(inside[0]) if inside.size else -1
+
+    def step(
+        self,
+        x: object,
+        reference: object | None = None,
+        *,
+        u_prev: object | None = None,
+        disturbance: object | None = None,
+    ) -> FloatArray:
+        """Evaluate the explicit law at ``x``; same arguments as :meth:`OnlineMPC.step`.
+
+        ``disturbance`` must be None or zero: the table has no disturbance parameter.
+        """
+        return self.solve(x, reference, u_prev=u_prev, disturbance=disturbance).u
+
+    def solve(
+        self,
+        x: object,
+        reference: object | None = None,
+        *,
+        u_prev: object | None = None,
+        disturbance: object | None = None,
+    ) -> ExplicitSolution:
+        """Like :meth:`step`, returning the region, status and source."""
+        t0 = time.perf_counter()
+        xv = self._vector(x, self.n_x, "x")
+        if disturbance is not None and np.any(np.asarray(disturbance, dtype=float) != 0):
+            raise InvalidParameter(
+                "disturbance",
+                "None or 0 (the explicit table has no disturbance parameter)",
+                disturbance,
+            )
+        if u_prev is not None:
+            self._u_prev = self._vector(u_prev, self.n_u, "u_prev").copy()
+        if reference is not None:
+            r = self._vector(reference, self.n_r, "reference")
+            if not np.array_equal(r, self._reference):
+                self._target = self._targets.compute(r)
+                self._reference = r.copy()
+        theta = self._theta
+        theta[: self.n_x] = xv
+        offset = self.n_x
+        if self._cqp_layout.has_u_prev:
+            theta[offset : offset + self.n_u] = self._u_prev
+            offset += self.n_u
+        theta[offset:] = self._reference
+        region = self.locate(theta)
+        if region >= 0:
+            u = self._K[region] @ theta + self._k[region]
+            self._last_region = region
+            status, source = SolveStatus.OPTIMAL, CommandSource.QP
+        else:
+            u = self._lqr(xv)
+            status, source = SolveStatus.OUTSIDE_REGIONS, CommandSource.LQR
+            _log.warning("%s: θ = %s outside every region; LQR fallback", self.name, theta)
+        if not np.isfinite(u).all():
+            u = self._saturate(self._target.u_s.copy())
+            source = CommandSource.LQR
+        self._u_prev = u
+        self._recorder.record(time.perf_counter() - t0, 0.0, 0, status, source)
+        return ExplicitSolution(u=u.copy(), region=region, status=status, source=source)
+
+    def statistics(self) -> SolveStatistics:
+        """Summary of the evaluation times and statuses."""
+        return self._recorder.summary()
+
+    @property
+    def events(self) -> tuple[FallbackEvent, ...]:
+        """Every step that fell back to the LQR law."""
+        return self._recorder.summary().events
+
+    # ---- internals ---------------------------------------------------------------------------
+    def _vector(self, value: object, n: int, argument: str) -> FloatArray:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+        if arr.shape != (n,):
+            raise DimensionMismatch(argument, (n,), np.shape(value))
+        if not np.isfinite(arr).all():
+            raise NonFiniteInput(argument, arr)
+        return arr
+
+    def _saturate(self, u: FloatArray) -> FloatArray:
+        spec = self.spec
+        lo = np.maximum(spec.u_min, self._u_prev + spec.du_min)
+        hi = np.minimum(spec.u_max, self._u_prev + spec.du_max)
+        return np.minimum(np.maximum(u, lo), hi)
+
+    def _lqr(self, x: FloatArray) -> FloatArray:
+        u = self._target.u_s.copy()
+        if self.spec.lqr is not None:
+            u -= self.spec.lqr.K @ (x - self._target.x_s)
+        return self._saturate(u)
+
+
+def _start_parameter(cqp: CondensedQP, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """A parameter in the box where the QP is feasible: the centre, else a seeded sample."""
+    import daqp
+
+    rng = np.random.default_rng(0)
+    candidates = [0.5 * (lo + hi)] + [rng.uniform(lo, hi) for _ in range(200)]
+    for theta in candidates:
+        b = cqp.w + cqp.S @ theta
+        _, _, exitflag, _ = daqp.solve(
+            np.ascontiguousarray(cqp.H),
+            cqp.F @ theta,
+            np.ascontiguousarray(cqp.G),
+            b,
+            np.full(b.size, -1e30),
+        )
+        if exitflag == 1:
+            return theta
+    raise RegionTableError("no feasible parameter found in the exploration box")

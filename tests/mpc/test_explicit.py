@@ -1,0 +1,159 @@
+"""ExplicitMPC: MPT3 reference, agreement with OnlineMPC, save/load, outside-region fallback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mpc import CommandSource, OnlineMPC, OSQPSettings, RegionTableError, SolveStatus
+from mpc.explicit import ExplicitMPC
+from mpc.mpqp import ExplorationStatus
+from tests.mpc.models import cart_pendulum, double_integrator
+from tests.mpc.peers import daqp_peer
+from tests.solver_tolerances import tol
+
+PENDULUM_BOX = (np.array([-0.25, -1.5, -0.5, -1.0]), np.array([0.25, 1.5, 0.5, 1.0]))
+
+
+@pytest.fixture(scope="module")
+def mpt3_explicit() -> ExplicitMPC:
+    return ExplicitMPC.build(
+        double_integrator(),
+        5,
+        np.eye(2),
+        1.0,
+        terminal="none",
+        u_min=-1,
+        u_max=1,
+        x_min=-5,
+        x_max=5,
+        x_explore_min=[-5, -5],
+        x_explore_max=[5, 5],
+    )
+
+
+@pytest.fixture(scope="module")
+def pendulum_explicit() -> ExplicitMPC:
+    return ExplicitMPC.build(
+        cart_pendulum(),
+        6,
+        np.diag([10.0, 1.0, 10.0, 1.0]),
+        0.01,
+        u_min=-20,
+        u_max=20,
+        tracked_outputs=[1],
+        x_explore_min=PENDULUM_BOX[0],
+        x_explore_max=PENDULUM_BOX[1],
+        reference_min=[-0.3],
+        reference_max=[0.3],
+    )
+
+
+def test_mpt3_first_move_and_complete_partition(mpt3_explicit: ExplicitMPC) -> None:
+    sol = mpt3_explicit.solve(np.array([4.0, 0.0]))
+    assert sol.status is SolveStatus.OPTIMAL
+    assert sol.u[0] == pytest.approx(-1.0, abs=1e-4)  # MPT3: U = [−1, −1, 0.1393, …]
+    assert mpt3_explicit.exploration_status is ExplorationStatus.COMPLETE
+    assert mpt3_explicit.n_regions > 1
+
+
+def _feasible_states(spec_mpc: ExplicitMPC, lo: np.ndarray, hi: np.ndarray, n: int) -> list:
+    import daqp
+
+    cqp = spec_mpc.condensed
+    rng = np.random.default_rng(7)
+    out = []
+    while len(out) < n:
+        x = rng.uniform(lo, hi)
+        theta = cqp.theta(x)
+        b = cqp.w + cqp.S @ theta
+        *_, flag, _ = daqp.solve(cqp.H, cqp.F @ theta, cqp.G, b, np.full(b.size, -1e30))
+        if flag == 1:
+            out.append(x)
+    return out
+
+
+def test_mpt3_explicit_matches_exact_peer_on_random_feasible_states(
+    mpt3_explicit: ExplicitMPC,
+) -> None:
+    states = _feasible_states(mpt3_explicit, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 60)
+    for x in states:
+        sol = mpt3_explicit.solve(x)
+        assert sol.status is SolveStatus.OPTIMAL, x
+        _, U = daqp_peer(mpt3_explicit.spec, x)
+        assert sol.u[0] == pytest.approx(U[0, 0], abs=tol("DAQP", "u_abs") * 100)
+
+
+def test_pendulum_explicit_matches_online_mpc(pendulum_explicit: ExplicitMPC) -> None:
+    """max |u_explicit − u_online| ≤ 1e-6 on random states and references (OSQP tight)."""
+    online = OnlineMPC(
+        cart_pendulum(),
+        6,
+        np.diag([10.0, 1.0, 10.0, 1.0]),
+        0.01,
+        u_min=-20,
+        u_max=20,
+        tracked_outputs=[1],
+        settings=OSQPSettings.tight(),
+    )
+    rng = np.random.default_rng(3)
+    diffs = []
+    saturated = 0
+    for _ in range(80):
+        x = rng.uniform(*PENDULUM_BOX)
+        r = rng.uniform(-0.3, 0.3, size=1)
+        u_e = pendulum_explicit.step(x, r)
+        u_o = online.step(x, r)
+        diffs.append(float(np.max(np.abs(u_e - u_o))))
+        saturated += int(abs(u_o[0]) > 20 - 1e-6)
+    assert max(diffs) <= tol("OSQP", "u_abs_tight")
+    assert saturated > 5  # the sample exercises the constrained regions too
+    assert pendulum_explicit.statistics().source_counts == {"qp": 80}
+
+
+def test_save_load_roundtrip(pendulum_explicit: ExplicitMPC, tmp_path: Path) -> None:
+    path = pendulum_explicit.save(tmp_path / "table.npz")
+    loaded = ExplicitMPC.load(path)
+    assert loaded.n_regions == pendulum_explicit.n_regions
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        x, r = rng.uniform(*PENDULUM_BOX), rng.uniform(-0.3, 0.3, size=1)
+        np.testing.assert_array_equal(loaded.step(x, r), pendulum_explicit.step(x, r))
+    np.testing.assert_allclose(loaded.spec.P_N, pendulum_explicit.spec.P_N)
+
+
+def test_load_rejects_bad_files(tmp_path: Path) -> None:
+    with pytest.raises(RegionTableError, match="no region table"):
+        ExplicitMPC.load(tmp_path / "missing.npz")
+    bogus = tmp_path / "bogus.npz"
+    np.savez(bogus, meta=np.array('{"format": "something else"}'))
+    with pytest.raises(RegionTableError, match="format"):
+        ExplicitMPC.load(bogus)
+
+
+def test_outside_regions_falls_back_to_saturated_lqr(pendulum_explicit: ExplicitMPC) -> None:
+    pendulum_explicit.reset()
+    sol = pendulum_explicit.solve(np.array([0.6, 0.0, 0.0, 0.0]), [0.0])  # α beyond the box
+    assert sol.status is SolveStatus.OUTSIDE_REGIONS
+    assert sol.source is CommandSource.LQR and sol.region == -1
+    assert np.isfinite(sol.u).all() and abs(sol.u[0]) <= 20.0
+    assert pendulum_explicit.events[-1].status is SolveStatus.OUTSIDE_REGIONS
+
+
+def test_soft_constraints_rejected() -> None:
+    from mpc import InvalidParameter
+
+    with pytest.raises(InvalidParameter, match="hard"):
+        ExplicitMPC.build(
+            double_integrator(),
+            3,
+            np.eye(2),
+            1.0,
+            x_min=-5,
+            x_max=5,
+            state_constraints="soft",
+            x_explore_min=[-1, -1],
+            x_explore_max=[1, 1],
+        )
