@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any
 
 from viz.errors import BadArgument, UnknownRig
@@ -175,7 +177,9 @@ def _from_plant(rig: str, source: Any) -> dict[str, Any]:
     return changes
 
 
-def geometry_for(rig: str, plant: Any = None) -> RigGeometry:
+def geometry_for(
+    rig: str, plant: Any = None, *, params: Mapping[str, Any] | None = None
+) -> RigGeometry:
     """Return the drawing dimensions of ``rig``, taken from ``plant`` where it provides them.
 
     Parameters
@@ -187,6 +191,9 @@ def geometry_for(rig: str, plant: Any = None) -> RigGeometry:
         (``CartPendulumGeometry.track_half_length_m``, ``MachaGeometry.drive_lever_m``,
         ``ToraGeometry.arm_length_m``, ``cart_size_m``, ...) replace the defaults where they hold
         positive finite numbers.
+    params : mapping, optional
+        A run's parameter record (``Trajectory.meta["params"]``: ``rod_length_m``,
+        ``track_half_length_m``, ``d_m``, ``h_m``, ...), applied last.
 
     Returns
     -------
@@ -198,15 +205,38 @@ def geometry_for(rig: str, plant: Any = None) -> RigGeometry:
     1.44
     """
     base = default_geometry(rig)
-    if plant is None:
-        return base
     changes: dict[str, Any] = {}
-    for source in (getattr(plant, "params", None), getattr(plant, "geometry", None)):
+    sources = (
+        getattr(plant, "params", None),
+        getattr(plant, "geometry", None),
+        SimpleNamespace(**params) if isinstance(params, Mapping) else None,
+    )
+    for source in sources:
         if source is not None:
             changes.update(_from_plant(rig, source))
     if changes:
         logger.debug("geometry of %s from the plant: %s", rig, changes)
     return dataclasses.replace(base, **changes)
+
+
+def plant_geometry(rig: str, meta: Mapping[str, Any] | None = None) -> RigGeometry:
+    """Drawing dimensions of ``rig`` as :mod:`plants` builds it, with a run's ``meta`` applied.
+
+    Falls back to the defaults (with a debug log) when :mod:`plants` cannot build the rig.
+    """
+    plant = None
+    try:
+        import plants
+
+        kwargs = {}
+        variant = (meta or {}).get("variant")
+        if rig == "tora" and isinstance(variant, str):
+            kwargs["variant"] = variant
+        plant = plants.get_rig(rig, **kwargs)
+    except Exception as exc:  # plants missing or refusing: draw with the defaults
+        logger.debug("plants.get_rig(%r) unavailable for drawing: %s", rig, exc)
+    params = (meta or {}).get("params")
+    return geometry_for(rig, plant, params=params if isinstance(params, Mapping) else None)
 
 
 def check_positive(argument: str, value: float) -> float:

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from viz.errors import BadArgument, RunLogError, StateShapeError, UnknownRig
-from viz.geometry import RigGeometry, check_positive, geometry_for, rig_names
+from viz.geometry import RigGeometry, check_positive, plant_geometry, rig_names
 from viz.poses import STATE_SIZES, STRETCHED_BODIES, FloatArray, body_poses, split_scale
 
 logger = logging.getLogger(__name__)
@@ -62,12 +63,16 @@ class RunRecord:
         positions and angles).
     source : str
         Where it came from (file name or artifact key), for titles.
+    meta : mapping
+        The run's description (``Trajectory.meta`` / run-log meta: rig parameters, ...), used
+        to draw the rig with the run's dimensions.
     """
 
     rig: str
     t: FloatArray
     x: FloatArray
     source: str = ""
+    meta: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.rig not in STATE_NAMES:
@@ -201,7 +206,8 @@ def as_run_record(run: Any, *, rig: str | None = None, source: str = "") -> RunR
         if y is None or not output_names:
             raise RunLogError(label, "neither a state history x nor named outputs y")
         X = states_from_outputs(name, y, output_names)
-    return RunRecord(rig=name, t=np.asarray(t, dtype=float), x=X, source=label)
+    meta_dict = dict(meta) if isinstance(meta, Mapping) else {}
+    return RunRecord(rig=name, t=np.asarray(t, dtype=float), x=X, source=label, meta=meta_dict)
 
 
 def load_run(path: str | Path, *, rig: str | None = None) -> RunRecord:
@@ -336,13 +342,14 @@ def replay(
 ) -> ReplayAnimation:
     """Draw the rig of ``record`` in ``vis`` at its first state and load the animation.
 
-    Works on a live server's visualizer and on :func:`viz.offline.offline_visualizer`.
+    Works on a live server's visualizer and on :func:`viz.offline.offline_visualizer`. The rig
+    is drawn with ``geometry``, or else with the dimensions of the rig :mod:`plants` builds
+    (with the run's ``meta["params"]`` applied).
     """
     from viz.scenes import build_scene, draw_state
 
-    scene = build_scene(
-        vis, record.rig, geometry if geometry is not None else geometry_for(record.rig)
-    )
+    g = geometry if geometry is not None else plant_geometry(record.rig, record.meta)
+    scene = build_scene(vis, record.rig, g)
     draw_state(vis, scene, record.x[0])
     anim = build_animation(scene, record, fps=fps, max_frames=max_frames)
     vis.set_animation(anim.animation, play=play, repetitions=int(repetitions))

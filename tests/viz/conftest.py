@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Iterator
 
 import pytest
+
+with warnings.catch_warnings():
+    # meshcat 0.3.2's server module imports zmq.eventloop.ioloop, deprecated since pyzmq 17;
+    # importing it once here keeps that known, harmless warning out of every test report.
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import meshcat  # noqa: F401
 
 from viz.server import MeshcatServer
 
