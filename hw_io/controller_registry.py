@@ -1,0 +1,403 @@
+"""Controllers by name, for ``frictionlab run`` and the benchmarks, with parameters from a file.
+
+Each entry knows its rig, the modules it needs (imported only when built, so an entry whose
+package is not there yet is listed as unavailable with the reason), and its parameters with
+defaults; unknown parameters are refused by name. A config file (TOML, read with
+:mod:`tomllib`, or JSON) looks like::
+
+    [controller]
+    name = "pendulum-lqg"
+    rate_hz = 500.0
+
+    [controller.params]
+    Q = [100.0, 1.0, 50.0, 1.0]
+    R = [0.1]
+
+Registered now: ``pendulum-lqg`` (LQR + Kalman filter from the rig's linearisation, see
+:mod:`hw_io.lqg_design`), ``lti`` (any discrete state-space controller given by its matrices),
+``pendulum-mpc`` (:class:`mpc.OnlineMPC` with a disturbance Kalman filter behind
+:class:`mpc.MPCController`), ``macha-sliding-mode``
+(:class:`controllers.macha_sliding_mode.MachaSlidingMode`), ``macha-adaptive``
+(``controllers.macha_adaptive``, when it exists) and ``tora-regulator``
+(:class:`controllers.tora_regulator.ToraOutputRegulator`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from controllers import Controller
+from hw_io.errors import ControllerConfigError, UnknownController
+
+Factory = Callable[[float, Mapping[str, Any]], Controller]
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A registered controller.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (``"pendulum-lqg"``).
+    rig : str or None
+        The rig it is designed for; ``None`` for rig-independent entries.
+    description : str
+        One line for ``--help`` and error messages.
+    requires : tuple of str
+        Modules (``"mpc"`` or ``"module:attribute"``) that must import for it to be available.
+    defaults : mapping
+        Parameter names and default values.
+    factory : callable
+        ``factory(sample_time_s, params) -> Controller``.
+    """
+
+    name: str
+    rig: str | None
+    description: str
+    requires: tuple[str, ...]
+    defaults: Mapping[str, Any]
+    factory: Factory = field(repr=False)
+
+    def unavailable_reason(self) -> str | None:
+        """``None`` if every requirement imports, else why not."""
+        for req in self.requires:
+            module, _, attr = req.partition(":")
+            try:
+                mod = importlib.import_module(module)
+            except ImportError as exc:
+                return f"cannot import {module}: {exc}"
+            if attr and not hasattr(mod, attr):
+                return f"{module}.{attr} does not exist yet"
+        return None
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """A controller choice read from a file or the command line.
+
+    Attributes
+    ----------
+    name : str
+        Registry name.
+    rate_hz : float or None
+        Loop rate [Hz], if the file gives one.
+    params : mapping
+        Parameters for the factory.
+    source : str
+        Where it came from (file path or ``"<cli>"``).
+    """
+
+    name: str
+    rate_hz: float | None = None
+    params: Mapping[str, Any] = field(default_factory=dict)
+    source: str = "<cli>"
+
+
+# ---------------------------------------------------------------------------------- factories
+def _pendulum_lqg(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+    import plants
+    from hw_io.lqg_design import design_lqg
+
+    plant = plants.get_rig("pendulum")
+    design = design_lqg(
+        plant,
+        sample_time_s,
+        Q=p["Q"],
+        R=p["R"],
+        V=p["V"],
+        disturbance_std=float(p["disturbance_std_n"]),
+        name="pendulum-lqg",
+    )
+    if design.spectral_radius >= 1.0:
+        raise ControllerConfigError(
+            "<params>", "Q/R/V", f"closed loop unstable (ρ = {design.spectral_radius:.4f})"
+        )
+    return design.controller
+
+
+def _lti(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+    import control
+
+    from controllers import LTIController
+
+    try:
+        A, B, C, D = (np.atleast_2d(np.asarray(p[k], dtype=float)) for k in ("A", "B", "C", "D"))
+    except (TypeError, ValueError) as exc:
+        raise ControllerConfigError("<params>", "A/B/C/D", f"not numeric matrices: {exc}") from exc
+    if any(v is None for v in (p["A"], p["B"], p["C"], p["D"])):
+        raise ControllerConfigError(
+            "<params>", "A/B/C/D", "the lti controller needs all four matrices"
+        )
+    K = control.ss(A, B, C, D, sample_time_s)
+    return LTIController(K, u_offset=p["u_offset"], y_offset=p["y_offset"], name="lti")
+
+
+def _pendulum_mpc(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+    import control
+
+    import plants
+    from mpc import MPCController, OnlineMPC
+    from mpc.observer import DisturbanceKalmanFilter
+
+    plant = plants.get_rig("pendulum")
+    lin = plant.linearize(plant.default_x0, np.zeros(plant.n_inputs))
+    n_u = plant.n_inputs
+    model = control.c2d(
+        control.ss(lin.A, np.asarray(lin.B)[:, :n_u], lin.C, np.zeros((lin.C.shape[0], n_u))),
+        sample_time_s,
+    )
+    lo, hi = plant.input_limits
+    x_lo = np.full(plant.n_states, -np.inf)
+    x_hi = np.full(plant.n_states, np.inf)
+    for name, (a, b) in plant.state_limits.items():
+        i = plant.state_names.index(name)
+        x_lo[i], x_hi[i] = a, b
+    law = OnlineMPC(
+        model,
+        int(p["horizon"]),
+        np.diag(np.asarray(p["Q"], dtype=float)),
+        np.diag(np.asarray(p["R"], dtype=float)),
+        u_min=lo,
+        u_max=hi,
+        x_min=x_lo,
+        x_max=x_hi,
+        tracked_outputs=[plant.output_names.index("x")],
+        name="pendulum-mpc",
+    )
+    observer = DisturbanceKalmanFilter(
+        model,
+        float(p["process_noise"]),
+        np.diag(np.asarray(p["V"], dtype=float)),
+        disturbance_noise=float(p["disturbance_noise"]),
+    )
+    return MPCController(
+        law, observer=observer, reference=float(p["reference_m"]), name="pendulum-mpc"
+    )
+
+
+def _macha_sliding_mode(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+    from controllers.macha_sliding_mode import MachaSlidingMode
+    from controllers.reference import FilteredStep
+
+    ref = FilteredStep(float(p["start_m"]), float(p["target_m"]), float(p["time_constant_s"]))
+    return MachaSlidingMode(ref, sample_time=sample_time_s)
+
+
+def _macha_adaptive(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+    module = importlib.import_module("controllers.macha_adaptive")
+    from controllers.reference import FilteredStep
+
+    ref = FilteredStep(float(p["start_m"]), float(p["target_m"]), float(p["time_constant_s"]))
+    return module.MachaAdaptive(ref, sample_time=sample_time_s)
+
+
+def _tora_regulator(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+    from controllers.tora_regulator import PAPER_K, ToraOutputRegulator
+
+    K = PAPER_K if p["K"] is None else p["K"]
+    return ToraOutputRegulator(
+        K,
+        w0=(0.0, float(p["amplitude_n"])),
+        sample_time=sample_time_s,
+        switch_on_time_s=float(p["switch_on_time_s"]),
+    )
+
+
+_SPECS = (
+    ControllerSpec(
+        "pendulum-lqg",
+        "pendulum",
+        "LQR + current-form Kalman filter balancing the pendulum upright",
+        ("plants",),
+        {
+            "Q": [100.0, 1.0, 50.0, 1.0],
+            "R": [0.1],
+            # Measurement noise: RVDT 1e-3 rad, position 1e-4 m, tacho 1e-2 m/s (1 σ).
+            "V": [1e-6, 1e-8, 1e-4],
+            "disturbance_std_n": 1.0,
+        },
+        _pendulum_lqg,
+    ),
+    ControllerSpec(
+        "lti",
+        None,
+        "any discrete state-space controller u = K y given by A, B, C, D",
+        (),
+        {"A": None, "B": None, "C": None, "D": None, "u_offset": None, "y_offset": None},
+        _lti,
+    ),
+    ControllerSpec(
+        "pendulum-mpc",
+        "pendulum",
+        "online OSQP MPC with observer (mpc.MPCController)",
+        ("mpc:MPCController", "mpc.observer:DisturbanceKalmanFilter", "plants"),
+        {
+            "horizon": 20,
+            "Q": [100.0, 1.0, 50.0, 1.0],
+            "R": [0.1],
+            "V": [1e-6, 1e-8, 1e-4],
+            "process_noise": 1e-6,
+            # Drift of the input disturbance (friction in volts) per sample, squared.
+            "disturbance_noise": 1e-2,
+            "reference_m": 0.0,
+        },
+        _pendulum_mpc,
+    ),
+    ControllerSpec(
+        "macha-sliding-mode",
+        "macha",
+        "the MACHA paper's sliding-mode position controller",
+        ("controllers.macha_sliding_mode",),
+        {"start_m": 1.1, "target_m": 1.9, "time_constant_s": 1.5},
+        _macha_sliding_mode,
+    ),
+    ControllerSpec(
+        "macha-adaptive",
+        "macha",
+        "the MACHA paper's adaptive controller with friction compensation",
+        ("controllers.macha_adaptive:MachaAdaptive",),
+        {"start_m": 1.1, "target_m": 1.9, "time_constant_s": 1.5},
+        _macha_adaptive,
+    ),
+    ControllerSpec(
+        "tora-regulator",
+        "tora",
+        "the TORA paper's nonlinear output regulator",
+        ("controllers.tora_regulator",),
+        {"K": None, "amplitude_n": 15.0, "switch_on_time_s": 0.0},
+        _tora_regulator,
+    ),
+)
+
+#: Every registered controller, by name.
+REGISTRY: Mapping[str, ControllerSpec] = MappingProxyType({s.name: s for s in _SPECS})
+
+
+def available_controllers(rig: str | None = None) -> tuple[str, ...]:
+    """Names that can be built here (dependencies importable), optionally for one rig."""
+    return tuple(
+        sorted(
+            name
+            for name, spec in REGISTRY.items()
+            if (rig is None or spec.rig in (None, rig)) and spec.unavailable_reason() is None
+        )
+    )
+
+
+def _unknown(name: str, rig: str | None) -> UnknownController:
+    unavailable = {
+        n: reason
+        for n, spec in REGISTRY.items()
+        if (reason := spec.unavailable_reason()) is not None
+        and (rig is None or spec.rig in (None, rig))
+    }
+    return UnknownController(name, available_controllers(rig), unavailable)
+
+
+def build_controller(
+    name: str,
+    *,
+    sample_time_s: float,
+    params: Mapping[str, Any] | None = None,
+    rig: str | None = None,
+    source: str = "<params>",
+) -> Controller:
+    """Build the registered controller ``name``.
+
+    Parameters
+    ----------
+    name : str
+        Registry name (see :func:`available_controllers`).
+    sample_time_s : float
+        Loop period [s].
+    params : mapping, optional
+        Overrides of the entry's defaults; unknown keys are refused.
+    rig : str, optional
+        The rig it will run on; an entry for another rig is refused.
+    source : str
+        Where ``params`` came from, for error messages.
+
+    Raises
+    ------
+    UnknownController
+        If ``name`` is not registered or its dependencies are missing (lists what is available).
+    ControllerConfigError
+        On an unknown parameter, a rig mismatch or an invalid value.
+    """
+    spec = REGISTRY.get(name)
+    if spec is None or spec.unavailable_reason() is not None:
+        raise _unknown(name, rig)
+    if rig is not None and spec.rig not in (None, rig):
+        raise ControllerConfigError(
+            source, "name", f"{name!r} is for rig {spec.rig!r}, not {rig!r}"
+        )
+    if not (math.isfinite(sample_time_s) and sample_time_s > 0):
+        raise ControllerConfigError(
+            source, "rate_hz", f"sample time must be > 0 s; got {sample_time_s!r}"
+        )
+    merged = dict(spec.defaults)
+    for key, value in (params or {}).items():
+        if key not in spec.defaults:
+            raise ControllerConfigError(
+                source, key, f"unknown parameter of {name!r}; known: {sorted(spec.defaults)}"
+            )
+        merged[key] = value
+    try:
+        return spec.factory(float(sample_time_s), MappingProxyType(merged))
+    except ControllerConfigError:
+        raise
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ControllerConfigError(source, name, str(exc)) from exc
+
+
+def load_controller_config(path: str | Path) -> ControllerConfig:
+    """Read a controller config from a TOML (``.toml``) or JSON file.
+
+    The file holds a ``controller`` table with ``name`` (required), ``rate_hz`` (optional) and
+    ``params`` (optional table).
+
+    Raises
+    ------
+    ControllerConfigError
+        If the file cannot be parsed or lacks ``controller.name``.
+    """
+    p = Path(path)
+    try:
+        text = p.read_bytes()
+        data = (
+            tomllib.loads(text.decode("utf-8")) if p.suffix.lower() == ".toml" else json.loads(text)
+        )
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+        raise ControllerConfigError(str(p), "<file>", f"cannot read: {exc}") from exc
+    table = data.get("controller") if isinstance(data, dict) else None
+    if not isinstance(table, dict) or not isinstance(table.get("name"), str):
+        raise ControllerConfigError(
+            str(p), "controller.name", "missing; expected a [controller] table with a name"
+        )
+    extra = set(table) - {"name", "rate_hz", "params"}
+    if extra:
+        raise ControllerConfigError(
+            str(p), sorted(extra)[0], "unknown key in [controller]; known: name, rate_hz, params"
+        )
+    rate = table.get("rate_hz")
+    if rate is not None and not (isinstance(rate, int | float) and rate > 0):
+        raise ControllerConfigError(
+            str(p), "controller.rate_hz", f"must be a positive number; got {rate!r}"
+        )
+    params = table.get("params", {})
+    if not isinstance(params, dict):
+        raise ControllerConfigError(
+            str(p), "controller.params", f"must be a table; got {type(params).__name__}"
+        )
+    return ControllerConfig(table["name"], None if rate is None else float(rate), params, str(p))

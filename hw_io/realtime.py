@@ -1,0 +1,188 @@
+"""Real-time loop helpers: absolute deadlines, sleep-then-spin, GC out of the loop, SCHED_FIFO.
+
+The loop period is kept against absolute deadlines ``t_k = t_0 + k·T`` on the monotonic clock, so
+lateness never accumulates. :meth:`DeadlineClock.wait` sleeps until ``spin_s`` before the deadline
+(the OS wakes threads late by tens of µs, more under load) and spins for the rest. An overrun (the
+work of one period ending after the next deadline) is counted and its deadlines are skipped —
+never caught up with a burst of late iterations.
+
+:func:`realtime_context` disables and freezes the garbage collector (so no collection pause
+hits the loop; objects allocated before the loop are moved out of the GC's generations) and, when
+permitted, switches the process to ``SCHED_FIFO`` and pins it to chosen CPUs, restoring all of
+it afterwards. When the OS refuses, it logs a clear note and goes on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import logging
+import os
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RealtimeSettings:
+    """How hard to try for real-time behaviour.
+
+    Attributes
+    ----------
+    fifo_priority : int or None
+        ``SCHED_FIFO`` priority (1–99) to request (a logged note if the OS refuses); ``None``
+        keeps the normal scheduler.
+    cpus : frozenset of int or None
+        CPUs to pin the process to; ``None`` leaves the affinity alone.
+    freeze_gc : bool
+        Disable and freeze the garbage collector for the loop's duration.
+    spin_s : float
+        Busy-wait this long before each deadline [s] instead of sleeping.
+    """
+
+    fifo_priority: int | None = 50
+    cpus: frozenset[int] | None = None
+    freeze_gc: bool = True
+    spin_s: float = 2e-4
+
+    def __post_init__(self) -> None:
+        if self.fifo_priority is not None and not 1 <= self.fifo_priority <= 99:
+            raise ValueError(f"fifo_priority must be in [1, 99] or None; got {self.fifo_priority}")
+        if not 0.0 <= self.spin_s <= 0.01:
+            raise ValueError(f"spin_s must be in [0, 0.01] s; got {self.spin_s!r}")
+        if self.cpus is not None and not self.cpus:
+            raise ValueError("cpus must be None or a non-empty set of CPU numbers")
+
+
+@dataclass(frozen=True)
+class RealtimeReport:
+    """What :func:`realtime_context` obtained.
+
+    Attributes
+    ----------
+    fifo : bool
+        ``SCHED_FIFO`` was applied.
+    affinity : frozenset of int or None
+        The CPU set applied, ``None`` if unchanged.
+    gc_frozen : bool
+        The garbage collector was disabled and frozen.
+    notes : tuple of str
+        Why something requested was not applied.
+    """
+
+    fifo: bool
+    affinity: frozenset[int] | None
+    gc_frozen: bool
+    notes: tuple[str, ...]
+
+
+@contextlib.contextmanager
+def realtime_context(settings: RealtimeSettings) -> Iterator[RealtimeReport]:
+    """Apply ``settings`` for the duration of a ``with`` block and restore afterwards."""
+    notes: list[str] = []
+    fifo = False
+    old_policy = old_param = None
+    if settings.fifo_priority is not None:
+        try:
+            old_policy = os.sched_getscheduler(0)
+            old_param = os.sched_getparam(0)
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(settings.fifo_priority))
+            fifo = True
+        except (AttributeError, PermissionError, OSError) as exc:
+            notes.append(
+                f"SCHED_FIFO priority {settings.fifo_priority} not permitted ({exc}); running "
+                "with the normal scheduler (grant CAP_SYS_NICE or an rtprio limit to enable it)"
+            )
+    affinity = None
+    old_affinity = None
+    if settings.cpus is not None:
+        try:
+            old_affinity = os.sched_getaffinity(0)
+            os.sched_setaffinity(0, settings.cpus)
+            affinity = frozenset(settings.cpus)
+        except (AttributeError, PermissionError, OSError) as exc:
+            notes.append(f"CPU affinity {sorted(settings.cpus)} not applied ({exc})")
+    gc_was_enabled = gc.isenabled()
+    if settings.freeze_gc:
+        gc.collect()
+        gc.disable()
+        gc.freeze()
+    for note in notes:
+        _log.warning("%s", note)
+    report = RealtimeReport(fifo, affinity, settings.freeze_gc, tuple(notes))
+    _log.info("real-time settings: %s", report)
+    try:
+        yield report
+    finally:
+        if settings.freeze_gc:
+            gc.unfreeze()
+            if gc_was_enabled:
+                gc.enable()
+        if old_affinity is not None:
+            with contextlib.suppress(OSError):
+                os.sched_setaffinity(0, old_affinity)
+        if fifo and old_policy is not None and old_param is not None:
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, old_policy, old_param)
+
+
+class DeadlineClock:
+    """Absolute-deadline ticks at a fixed period on :func:`time.monotonic_ns`.
+
+    Parameters
+    ----------
+    period_s : float
+        Loop period [s].
+    spin_s : float
+        Busy-wait window before each deadline [s].
+    start_ns : int or None
+        First deadline [ns, monotonic]; default now.
+
+    Attributes
+    ----------
+    ticks : int
+        Deadlines served.
+    missed : int
+        Deadlines skipped because an iteration overran.
+    """
+
+    def __init__(
+        self, period_s: float, *, spin_s: float = 2e-4, start_ns: int | None = None
+    ) -> None:
+        if not period_s > 0:
+            raise ValueError(f"period_s must be > 0; got {period_s!r}")
+        self.period_ns = round(period_s * 1e9)
+        self.spin_ns = round(spin_s * 1e9)
+        self.deadline_ns = time.monotonic_ns() if start_ns is None else int(start_ns)
+        self.ticks = 0
+        self.missed = 0
+
+    def wait(self) -> int:
+        """Sleep then spin until the current deadline; return the lateness [ns] (>= 0)."""
+        target = self.deadline_ns
+        now = time.monotonic_ns()
+        sleep_ns = target - now - self.spin_ns
+        if sleep_ns > 0:
+            time.sleep(sleep_ns * 1e-9)
+        now = time.monotonic_ns()
+        while now < target:
+            now = time.monotonic_ns()
+        return now - target
+
+    def advance(self) -> int:
+        """Move to the next deadline after finishing an iteration; return deadlines skipped.
+
+        If the iteration ended after the next deadline, that deadline (and any later ones
+        already passed) is skipped and counted in :attr:`missed`.
+        """
+        self.ticks += 1
+        self.deadline_ns += self.period_ns
+        now = time.monotonic_ns()
+        if now <= self.deadline_ns:
+            return 0
+        skipped = (now - self.deadline_ns) // self.period_ns + 1
+        self.deadline_ns += skipped * self.period_ns
+        self.missed += skipped
+        return int(skipped)

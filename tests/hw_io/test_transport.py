@@ -1,0 +1,58 @@
+"""Transports through pyserial (loop://, a real pty) and the USB latency-timer check."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import pytest
+
+from hw_io.errors import LinkClosed
+from hw_io.pseudo_terminal import PtyEndpoint
+from hw_io.transport import SerialLink, usb_latency_timer_ms, warn_if_high_latency_timer
+
+
+def test_pty_passes_every_byte_value_both_ways_in_raw_mode() -> None:
+    payload = bytes(range(256)) * 8  # includes XON/XOFF, CR, LF, ^C, ^D, 0x00
+    with PtyEndpoint() as device, SerialLink(device.slave_path) as host:
+        device.write(payload)
+        got = b""
+        while len(got) < len(payload) and host.wait_readable(1.0):
+            got += host.read_available()
+        assert got == payload
+        host.write(payload)
+        got = b""
+        while len(got) < len(payload) and device.wait_readable(1.0):
+            got += device.read_available()
+        assert got == payload
+
+
+def test_reads_do_not_block_and_wait_times_out() -> None:
+    with PtyEndpoint() as device, SerialLink(device.slave_path) as host:
+        assert host.read_available() == b""
+        assert host.wait_readable(0.01) is False
+    with SerialLink("loop://") as loop:
+        assert loop.wait_readable(0.01) is False
+        loop.write(b"\x01\x02")
+        assert loop.wait_readable(0.5) and loop.read_available() == b"\x01\x02"
+
+
+def test_opening_a_missing_port_raises_link_closed() -> None:
+    with pytest.raises(LinkClosed, match="/dev/does-not-exist"):
+        SerialLink("/dev/does-not-exist")
+    with pytest.raises(ValueError, match="url"):
+        SerialLink("")
+
+
+def test_latency_timer_is_read_from_sysfs_and_warned_about(tmp_path: Path) -> None:
+    (tmp_path / "ttyUSB7").mkdir()
+    (tmp_path / "ttyUSB7" / "latency_timer").write_text("16\n")
+    assert usb_latency_timer_ms("/dev/ttyUSB7", sysfs_root=tmp_path) == 16
+    with pytest.warns(RuntimeWarning, match="latency timer of /dev/ttyUSB7 is 16 ms"):
+        warn_if_high_latency_timer("/dev/ttyUSB7", sysfs_root=tmp_path)
+    (tmp_path / "ttyUSB7" / "latency_timer").write_text("1\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert warn_if_high_latency_timer("/dev/ttyUSB7", sysfs_root=tmp_path) == 1
+    assert usb_latency_timer_ms("/dev/pts/3", sysfs_root=tmp_path) is None
+    assert usb_latency_timer_ms("socket://localhost:1", sysfs_root=tmp_path) is None
