@@ -5,6 +5,7 @@ parameter dataclass whose fields state their source, exact linearisation to a
 ``control.StateSpace``, and a fixed-step simulator with exact stick–slip friction.
 """
 
+from plants.batch import BatchTrajectory, simulate_batch
 from plants.closed_loop import simulate
 from plants.errors import (
     InvalidParameter,
@@ -27,6 +28,7 @@ from plants.trajectory import Trajectory
 
 __all__ = [
     "RIGS",
+    "BatchTrajectory",
     "CartPendulum",
     "CartPendulumGeometry",
     "CartPendulumParams",
@@ -54,4 +56,5 @@ __all__ = [
     "get_rig",
     "ideal_sensors",
     "simulate",
+    "simulate_batch",
 ]

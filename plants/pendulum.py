@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any, ClassVar, Literal
@@ -254,6 +255,60 @@ class CartPendulum(Rig):
         m00, m01, m11 = c.Mt * inv_det, -mc * inv_det, c.J * inv_det
         a0 = [m00 * r_a + m01 * r_x, m01 * r_a + m11 * r_x]
         return a0, [[m00, m01], [m01, m11]]
+
+    def _fused_rk4(
+        self, c: Any, u: Sequence[float], d: Sequence[float], dirs: list[int], stuck: list[bool]
+    ) -> Callable[[list[float], float], list[float]] | None:
+        """RK4 of the equations in :meth:`_accelerations`, fused into scalar code.
+
+        The simulator's hot loop: constants are bound once per step, no lists are built inside
+        the stages. With the cart stuck its acceleration is exactly zero and the holding force
+        :math:`-a_{0,x} / (M^{-1})_{xx}` enters the pendulum's equation; sliding, the Coulomb
+        force :math:`-\\operatorname{sgn}(v) F_c` does.
+        """
+        if c is not self._c:
+            return None
+        J, Mt, mlc, g, bx, ba = c.J, c.Mt, c.mlc, c.g, c.bx, c.ba
+        mlcg = mlc * g
+        JMt = J * Mt
+        force = c.ku * u[0] + d[0]
+        held = bool(stuck[0]) if stuck else False
+        friction = -dirs[0] * c.fc if dirs and not held else 0.0
+        sin, cos = math.sin, math.cos
+
+        def acc(al: float, ald: float, xd: float) -> tuple[float, float]:
+            s = sin(al)
+            mc = mlc * cos(al)
+            inv = 1.0 / (JMt - mc * mc)
+            r_a = mlcg * s - ba * ald
+            r_x = force + mlc * s * ald * ald - bx * xd
+            m01 = -mc * inv
+            if held:
+                m11 = J * inv
+                a0x = m01 * r_a + m11 * r_x
+                return Mt * inv * r_a + m01 * r_x + m01 * (-a0x / m11), 0.0
+            r_x += friction
+            return Mt * inv * r_a + m01 * r_x, m01 * r_a + J * inv * r_x
+
+        def integrate(x: list[float], h: float) -> list[float]:
+            al, ald, xp, xd = x
+            hh = 0.5 * h
+            a1, b1 = acc(al, ald, xd)
+            a2, b2 = acc(al + hh * ald, ald + hh * a1, xd + hh * b1)
+            al3, ald3, xd3 = al + hh * (ald + hh * a1), ald + hh * a2, xd + hh * b2
+            a3, b3 = acc(al3, ald3, xd3)
+            ald2, xd2 = ald + hh * a1, xd + hh * b1
+            al4, ald4, xd4 = al + h * ald3, ald + h * a3, xd + h * b3
+            a4, b4 = acc(al4, ald4, xd4)
+            h6 = h / 6.0
+            return [
+                al + h6 * (ald + 2.0 * ald2 + 2.0 * ald3 + ald4),
+                ald + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+                xp + h6 * (xd + 2.0 * xd2 + 2.0 * xd3 + xd4),
+                xd + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+            ]
+
+        return integrate
 
     def _kinetic_magnitude(self, c: Any, j: int, speed: Any, ops: _ops.Ops) -> Any:
         return c.fc + 0.0 * speed

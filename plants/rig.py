@@ -17,7 +17,7 @@ coordinate (``_kinetic_magnitude``, ``_breakaway``); the exact stick–slip step
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import SimpleNamespace
 from typing import Any, ClassVar
 
@@ -137,6 +137,16 @@ class Rig:
         this with their smooth counterpart.
         """
         return self._accelerations(c, x, u, d, ops)
+
+    def _fused_rk4(
+        self, c: Any, u: Sequence[float], d: Sequence[float], dirs: list[int], stuck: list[bool]
+    ) -> Callable[[list[float], float], list[float]] | None:
+        """Optional fused scalar RK4 step ``(x, h) -> x_next`` with the friction modes frozen.
+
+        ``None`` (the default) makes the stepper use the generic path built on
+        ``_accelerations``. A rig may override it for speed; it must compute the same thing.
+        """
+        return None
 
     def frictionless(self) -> Rig:
         """The same rig with every friction coefficient (dry and viscous) set to zero."""

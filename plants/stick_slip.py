@@ -131,6 +131,23 @@ class StickSlipStepper:
         self, t: float, x: list[float], u: Sequence[float], d: Sequence[float], landed: int
     ) -> tuple[list[int], list[bool]]:
         nf = self._nf
+        if nf == 1:
+            v = x[self._fv[0]]
+            if v != 0.0:  # the common case: one joint, moving
+                self._stuck[0] = False
+                return [1 if v > 0.0 else -1], [False]
+            a0, Minv = self._accel(self._c, x, u, d, _ops.SCALAR)
+            q0 = self._fq[0]
+            hold = -a0[q0] / Minv[q0][q0]
+            if abs(hold) - self._breakaway[0] > 0.0:
+                kind = EventKind.REVERSAL if landed == 0 else EventKind.SLIP
+                self._record(t, 0, kind, x, hold)
+                self._stuck[0] = False
+                return [-1 if hold > 0.0 else 1], [False]
+            if landed == 0 or self._stuck[0] is False:
+                self._record(t, 0, EventKind.STICK, x, hold)
+            self._stuck[0] = True
+            return [0], [True]
         dirs = [0] * nf
         stuck = [False] * nf
         for j in range(nf):
@@ -163,55 +180,102 @@ class StickSlipStepper:
         return dirs, stuck
 
     def _record(self, t: float, j: int, kind: EventKind, x: Sequence[float], f: float) -> None:
-        if kind is EventKind.SLIP and self._stuck[j] is None:
-            kind = EventKind.SLIP  # released from the initial rest state
         self.events.append(StickSlipEvent(t, self._names[j], kind, float(x[self._fx[j]]), float(f)))
         _log.debug("t=%.6f s %s %s", t, self._names[j], kind.value)
 
     # ------------------------------------------------------------ integration
-    def _rhs(
-        self,
-        x: list[float],
-        u: Sequence[float],
-        d: Sequence[float],
-        dirs: list[int],
-        stuck: list[bool],
-    ) -> list[float]:
-        a0, Minv = self._accel(self._c, x, u, d, _ops.SCALAR)
-        xdot = [0.0] * self._n
-        if self._nf:
+    def _make_rhs(
+        self, u: Sequence[float], d: Sequence[float], dirs: list[int], stuck: list[bool]
+    ) -> Callable[[list[float]], list[float]]:
+        """The state derivative with the friction modes, ``u`` and ``d`` frozen.
+
+        A closure specialised to the modes: the hot loop of the simulator, so it avoids
+        allocations and generic loops where it can (one friction joint is the common case).
+        """
+        accel, c, ops = self._accel, self._c, _ops.SCALAR
+        n, nq, qi, vi = self._n, self._nq, self._qi, self._vi
+        pairs = tuple(zip(qi, vi, strict=True))
+        if not self._nf:
+
+            def rhs_free(x: list[float]) -> list[float]:
+                a0, _ = accel(c, x, u, d, ops)
+                xdot = [0.0] * n
+                for i, (p, v) in enumerate(pairs):
+                    xdot[p] = x[v]
+                    xdot[v] = a0[i]
+                return xdot
+
+            return rhs_free
+        if self._nf == 1:
+            j0, v0 = self._fq[0], self._fv[0]
+            if stuck[0]:
+
+                def rhs_stuck(x: list[float]) -> list[float]:
+                    a0, Minv = accel(c, x, u, d, ops)
+                    f = -a0[j0] / Minv[j0][j0]
+                    xdot = [0.0] * n
+                    for i, (p, v) in enumerate(pairs):
+                        xdot[p] = x[v]
+                        xdot[v] = a0[i] + Minv[i][j0] * f
+                    xdot[v0] = 0.0
+                    return xdot
+
+                return rhs_stuck
+            kinetic, sign = self._kinetic[0], dirs[0]
+
+            def rhs_slip(x: list[float]) -> list[float]:
+                a0, Minv = accel(c, x, u, d, ops)
+                f = -sign * kinetic(abs(x[v0]))
+                xdot = [0.0] * n
+                for i, (p, v) in enumerate(pairs):
+                    xdot[p] = x[v]
+                    xdot[v] = a0[i] + Minv[i][j0] * f
+                return xdot
+
+            return rhs_slip
+        fq, fv, nf = self._fq, self._fv, self._nf
+
+        def rhs(x: list[float]) -> list[float]:
+            a0, Minv = accel(c, x, u, d, ops)
             f = self._forces(x, a0, Minv, dirs, stuck)
-            fq = self._fq
-            for i in range(self._nq):
+            xdot = [0.0] * n
+            for i in range(nq):
                 row = Minv[i]
                 acc = a0[i]
-                for j in range(self._nf):
+                for j in range(nf):
                     acc += row[fq[j]] * f[j]
-                xdot[self._vi[i]] = acc
-                xdot[self._qi[i]] = x[self._vi[i]]
-            for j in range(self._nf):
+                xdot[vi[i]] = acc
+                xdot[qi[i]] = x[vi[i]]
+            for j in range(nf):
                 if stuck[j]:
-                    xdot[self._fv[j]] = 0.0
-        else:
-            for i in range(self._nq):
-                xdot[self._vi[i]] = a0[i]
-                xdot[self._qi[i]] = x[self._vi[i]]
-        return xdot
+                    xdot[fv[j]] = 0.0
+            return xdot
 
-    def _rk4(
-        self,
-        x: list[float],
-        u: Sequence[float],
-        d: Sequence[float],
-        dirs: list[int],
-        stuck: list[bool],
-        h: float,
-    ) -> list[float]:
-        f = self._rhs
-        k1 = f(x, u, d, dirs, stuck)
-        k2 = f([a + 0.5 * h * b for a, b in zip(x, k1, strict=True)], u, d, dirs, stuck)
-        k3 = f([a + 0.5 * h * b for a, b in zip(x, k2, strict=True)], u, d, dirs, stuck)
-        k4 = f([a + h * b for a, b in zip(x, k3, strict=True)], u, d, dirs, stuck)
+        return rhs
+
+    def _integrator(
+        self, u: Sequence[float], d: Sequence[float], dirs: list[int], stuck: list[bool]
+    ) -> Callable[[list[float], float], list[float]]:
+        """``integrate(x, h)``: one RK4 step of length ``h`` with the modes frozen.
+
+        A rig may provide a fused scalar RK4 (``_fused_rk4``, the pendulum does) for speed; it
+        must agree with the generic path to rounding (tested).
+        """
+        fused = self.rig._fused_rk4(self._c, u, d, dirs, stuck)
+        if fused is not None:
+            return fused
+        rhs = self._make_rhs(u, d, dirs, stuck)
+        rk4 = self._rk4
+        return lambda x, h: rk4(rhs, x, h)
+
+    @staticmethod
+    def _rk4(f: Callable[[list[float]], list[float]], x: list[float], h: float) -> list[float]:
+        """One classical Runge–Kutta step of length ``h`` for ``x' = f(x)``."""
+        hh = 0.5 * h
+        k1 = f(x)
+        k2 = f([a + hh * b for a, b in zip(x, k1, strict=True)])
+        k3 = f([a + hh * b for a, b in zip(x, k2, strict=True)])
+        k4 = f([a + h * b for a, b in zip(x, k3, strict=True)])
         h6 = h / 6.0
         return [
             a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
@@ -220,11 +284,9 @@ class StickSlipStepper:
 
     def _locate(
         self,
+        integrate: Callable[[list[float], float], list[float]],
         x: list[float],
-        u: Sequence[float],
-        d: Sequence[float],
         dirs: list[int],
-        stuck: list[bool],
         h: float,
         j: int,
         v_end: float,
@@ -237,7 +299,7 @@ class StickSlipStepper:
         tau, xt = 1.0, []
         for _ in range(_CROSSING_ITERATIONS):
             tau = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
-            xt = self._rk4(x, u, d, dirs, stuck, tau * h)
+            xt = integrate(x, tau * h)
             gt = s * xt[vi]
             if abs(gt) <= _CROSSING_TOL or b - a <= 1e-14:
                 break
@@ -262,14 +324,15 @@ class StickSlipStepper:
             The state at ``t + dt``.
         """
         if not self._nf:
-            xn = self._rk4(x, u, d, [], [], self.dt)
+            xn = self._integrator(u, d, [], [])(x, self.dt)
             if not all(map(math.isfinite, xn)):
                 raise StepperFailure(t, x)
             return xn
         remaining, landed = self.dt, -1
         for _ in range(_MAX_EVENTS_PER_STEP):
             dirs, stuck = self._select_modes(t, x, u, d, landed)
-            xn = self._rk4(x, u, d, dirs, stuck, remaining)
+            integrate = self._integrator(u, d, dirs, stuck)
+            xn = integrate(x, remaining)
             if not all(map(math.isfinite, xn)):
                 raise StepperFailure(t, x)
             first_tau, first_j, first_x = 2.0, -1, xn
@@ -283,7 +346,7 @@ class StickSlipStepper:
                     # Released from rest this step and already back at zero: it barely moved.
                     xn[vi] = 0.0
                     continue
-                tau, xt = self._locate(x, u, d, dirs, stuck, remaining, j, xn[vi])
+                tau, xt = self._locate(integrate, x, dirs, remaining, j, xn[vi])
                 if tau < first_tau:
                     first_tau, first_j, first_x = tau, j, xt
             if first_j < 0:
@@ -300,4 +363,4 @@ class StickSlipStepper:
         _log.warning(
             "more than %d stick-slip events in one step at t=%.6f s", _MAX_EVENTS_PER_STEP, t
         )
-        return self._rk4(x, u, d, dirs, stuck, remaining)
+        return self._integrator(u, d, dirs, stuck)(x, remaining)

@@ -106,3 +106,17 @@ def test_events_are_in_time_order_and_reversals_keep_moving():
     times = [e.t for e in sim.events]
     assert times == sorted(times)
     assert any(e.kind is EventKind.REVERSAL for e in sim.events)
+
+
+@pytest.mark.parametrize(("dirs", "stuck"), [([1], [False]), ([-1], [False]), ([0], [True])])
+def test_fused_pendulum_rk4_equals_the_generic_path(dirs, stuck):
+    from plants.stick_slip import StickSlipStepper
+
+    rig = plants.CartPendulum()
+    stepper = StickSlipStepper(rig, 1e-3)
+    x = [0.4, -1.2, 0.05, 0.0 if stuck[0] else 0.3 * dirs[0]]
+    u, d = [2.0], [0.7]
+    fused = rig._fused_rk4(rig._c, u, d, dirs, stuck)
+    assert fused is not None
+    generic = stepper._rk4(stepper._make_rhs(u, d, dirs, stuck), x, 1e-3)
+    np.testing.assert_allclose(fused(x, 1e-3), generic, rtol=1e-13, atol=1e-15)

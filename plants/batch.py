@@ -1,0 +1,323 @@
+"""``simulate_batch()``: many parameter / initial-condition variations of one rig at once.
+
+Designed for Monte-Carlo studies: build the variations as a list of parameter sets (e.g.
+``dataclasses.replace(rig.params, coulomb_force_n=f)`` for sampled ``f``) and/or a matrix of
+initial states, pick one controller that can run a batch (``step_batch``/``reset_batch``, as
+:class:`controllers.state_feedback.StateFeedbackController`), a list of ordinary controllers
+(one per trajectory, e.g. :class:`controllers.LTIController`), or an open-loop command, and read
+the statistics off the arrays of :class:`BatchTrajectory` (leading axis = trajectory).
+
+>>> import numpy as np, dataclasses, plants
+>>> rig = plants.CartPendulum(input_form="force")
+>>> params = [dataclasses.replace(rig.params, coulomb_force_n=f, breakaway_force_n=f)
+...           for f in (1.0, 2.0, 3.0)]
+>>> x0 = np.tile([np.pi, 0.0, 0.0, 0.0], (3, 1))   # hanging, at rest
+>>> res = plants.simulate_batch(rig, 0.5, u=[2.5], params_batch=params, x0_batch=x0)
+>>> (res.x[:, -1, 2] > 0).tolist()   # only the carts with break-away below 2.5 N move
+[True, True, False]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from plants._validation import FloatArray, check_step
+from plants.batch_stepper import BatchStickSlipStepper
+from plants.closed_loop import controller_steps, rig_meta
+from plants.errors import InvalidSignal
+from plants.events import StickSlipEvent
+from plants.rig import Rig
+from plants.sensors import SensorChannel, SensorSuite, resolve_sensors
+from plants.trajectory import Trajectory
+
+
+@dataclass(frozen=True, eq=False)
+class BatchTrajectory:
+    """Results of :func:`simulate_batch`; arrays have a leading batch axis ``B``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Sample times [s] (shared).
+    x : ndarray, shape (B, N, n_states)
+    u, u_requested : ndarray, shape (B, N, n_inputs)
+    y : ndarray, shape (B, N, n_outputs)
+    d : ndarray, shape (B, N, n_disturbances)
+    events : tuple of tuple of StickSlipEvent
+        Per trajectory.
+    params : tuple
+        The parameter set of each trajectory.
+    state_names, input_names, output_names, disturbance_names : tuple of str
+    meta : dict
+    """
+
+    t: FloatArray
+    x: FloatArray
+    u: FloatArray
+    u_requested: FloatArray
+    y: FloatArray
+    d: FloatArray
+    events: tuple[tuple[StickSlipEvent, ...], ...]
+    params: tuple[Any, ...]
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    disturbance_names: tuple[str, ...]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.x.shape[0])
+
+    @property
+    def final_states(self) -> FloatArray:
+        """``x`` at the last sample, shape (B, n_states)."""
+        return self.x[:, -1].copy()
+
+    def trajectory(self, i: int) -> Trajectory:
+        """Trajectory ``i`` as a :class:`Trajectory`."""
+        meta = {**self.meta, "batch_index": i, "params": dataclasses.asdict(self.params[i])}
+        return Trajectory(
+            t=self.t.copy(),
+            x=self.x[i].copy(),
+            u=self.u[i].copy(),
+            u_requested=self.u_requested[i].copy(),
+            y=self.y[i].copy(),
+            d=self.d[i].copy(),
+            events=self.events[i],
+            state_names=self.state_names,
+            input_names=self.input_names,
+            output_names=self.output_names,
+            disturbance_names=self.disturbance_names,
+            meta=meta,
+        )
+
+
+def _batch_rows(value: object, B: int, n: int, argument: str) -> FloatArray:
+    """``value`` as a finite (B, n) array; a single (n,) vector is repeated."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidSignal(argument, f"shape ({n},) or ({B}, {n})", repr(value)) from exc
+    if arr.shape == (n,):
+        arr = np.tile(arr, (B, 1))
+    if arr.shape != (B, n):
+        raise InvalidSignal(argument, f"shape ({n},) or ({B}, {n})", f"shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidSignal(argument, "finite", "non-finite entries")
+    return arr
+
+
+def _batch_size(params_batch: Sequence[Any] | None, x0_batch: object, controllers: Any) -> int:
+    sizes = {}
+    if params_batch is not None:
+        sizes["params_batch"] = len(params_batch)
+    if x0_batch is not None and np.ndim(x0_batch) == 2:
+        sizes["x0_batch"] = int(np.shape(x0_batch)[0])
+    if isinstance(controllers, Sequence):
+        sizes["controller"] = len(controllers)
+    if not sizes:
+        raise InvalidSignal(
+            "params_batch/x0_batch/controller", "at least one of them with a batch axis", "none"
+        )
+    if len(set(sizes.values())) != 1:
+        raise InvalidSignal("batch sizes", "equal batch sizes", str(sizes))
+    B = next(iter(sizes.values()))
+    if B < 1:
+        raise InvalidSignal("batch size", ">= 1", str(B))
+    return B
+
+
+def simulate_batch(
+    plant: Rig,
+    t_final: float,
+    *,
+    controller: Any = None,
+    u: object | Callable[[float], object] | None = None,
+    params_batch: Sequence[Any] | None = None,
+    x0_batch: object = None,
+    sample_time: float = 0.01,
+    dt: float = 1e-3,
+    disturbance: object | Callable[[float, FloatArray], object] | None = None,
+    sensors: SensorSuite | str | Sequence[SensorChannel] | None = None,
+    seed: int | np.random.Generator | None = None,
+    saturate: bool = True,
+    friction: bool = True,
+) -> BatchTrajectory:
+    """Simulate ``B`` variations of a rig in one vectorised run.
+
+    Each trajectory follows exactly the single-trajectory algorithm of :func:`plants.simulate`
+    (RK4 with exact stick–slip, ZOH controller, saturation, sensors), vectorised over a leading
+    batch axis; trajectories with a velocity zero crossing inside a step are re-stepped
+    individually for the exact event location.
+
+    Parameters
+    ----------
+    plant : Rig
+        The rig (its class, variant / input form and default parameters).
+    t_final : float
+        Duration [s].
+    controller : optional
+        One of: an object with ``sample_time``, ``reset_batch(B)`` and ``step_batch(t, Y) -> U``
+        (``Y`` shape (B, n_outputs), ``U`` (B, n_inputs)), e.g. a
+        :class:`~controllers.state_feedback.StateFeedbackController` whose ``K`` may be (B, m, n);
+        a sequence of ``B`` ordinary controllers (stepped one by one); or None for open loop.
+    u : array_like or callable, optional
+        Open-loop command when ``controller`` is None: (m,), (B, m), or ``u(t)`` returning one
+        of those. Zero if omitted.
+    params_batch : sequence of parameter dataclasses, optional
+        One parameter set per trajectory (default: ``plant.params`` for all).
+    x0_batch : array_like, shape (B, n_states) or (n_states,), optional
+        Initial states (default ``plant.default_x0``).
+    sample_time : float
+        Sample time [s] of the open-loop command (a controller brings its own).
+    dt : float
+        Physics step [s].
+    disturbance : array_like or callable, optional
+        (q,), (B, q), or ``d(t, X)`` with ``X`` of shape (B, n_states) returning (q,) or (B, q);
+        evaluated every physics step.
+    sensors, seed, saturate, friction
+        As in :func:`plants.simulate`; noise has shape (B, n_outputs) per sample.
+
+    Returns
+    -------
+    BatchTrajectory
+    """
+    if not isinstance(plant, Rig):
+        raise TypeError(f"plant must be a plants.Rig; got {type(plant).__name__}")
+    dt = check_step(dt)
+    controllers = controller if isinstance(controller, Sequence) else None
+    B = _batch_size(params_batch, x0_batch, controllers)
+    rigs = (
+        [plant] * B
+        if params_batch is None
+        else [plant.with_params(**_fields(p, type(plant.params))) for p in params_batch]
+    )
+    models = [r if friction else r.frictionless() for r in rigs]
+    n, m, p, q = plant.n_states, plant.n_inputs, plant.n_outputs, plant.n_disturbances
+    X = _batch_rows(plant.default_x0 if x0_batch is None else x0_batch, B, n, "x0_batch")
+    lo = np.stack([r.input_limits[0] for r in rigs])
+    hi = np.stack([r.input_limits[1] for r in rigs])
+    suite = resolve_sensors(sensors, plant)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+
+    if controller is None:
+        ts_source = sample_time
+    elif controllers is not None:
+        ts_values = {float(c.sample_time) for c in controllers}
+        if len(ts_values) != 1:
+            raise InvalidSignal("controller", "one common sample_time", str(sorted(ts_values)))
+        ts_source = ts_values.pop()
+    else:
+        for attr in ("sample_time", "step_batch", "reset_batch"):
+            if not hasattr(controller, attr):
+                raise TypeError(
+                    f"controller must have sample_time, reset_batch() and step_batch() (or be a "
+                    f"sequence of controllers); {type(controller).__name__} has no {attr!r}"
+                )
+        ts_source = controller.sample_time
+    per_sample = controller_steps(ts_source, dt)
+    ts = per_sample * dt
+    tf = check_step(t_final, "t_final") if t_final != 0 else 0.0
+    n_samples = math.floor(tf / ts + 1e-9)
+    rows = n_samples + 1
+
+    from controllers.protocol import checked_command  # runtime import: controllers may use plants
+
+    def command(k: int, t: float, Y: FloatArray) -> FloatArray:
+        if controllers is not None:
+            return np.stack(
+                [
+                    checked_command(c.step(t, Y[i].copy()), m, source=type(c).__name__)
+                    for i, c in enumerate(controllers)
+                ]
+            )
+        if controller is not None:
+            U = np.asarray(controller.step_batch(t, Y.copy()), dtype=float)
+            if U.shape != (B, m):
+                raise InvalidSignal("controller.step_batch()", f"shape ({B}, {m})", str(U.shape))
+            for i in range(B):
+                checked_command(U[i], m, source=type(controller).__name__)
+            return U
+        value = np.zeros(m) if u is None else (u(t) if callable(u) else u)
+        return _batch_rows(value, B, m, "u")
+
+    def disturbance_at(t: float, Xs: FloatArray) -> FloatArray:
+        if disturbance is None:
+            return np.zeros((B, q))
+        value = disturbance(t, Xs.copy()) if callable(disturbance) else disturbance
+        return _batch_rows(value, B, q, "disturbance")
+
+    if controllers is not None:
+        for c in controllers:
+            c.reset()
+    elif controller is not None:
+        controller.reset_batch(B)
+
+    stepper = BatchStickSlipStepper(models, dt)
+    T = np.empty(rows)
+    Xo = np.empty((B, rows, n))
+    Yo = np.empty((B, rows, p))
+    Do = np.empty((B, rows, q))
+    Uo = np.empty((B, rows, m))
+    Ur = np.empty((B, rows, m))
+    out_idx = list(plant.output_state_index)
+    step_count = 0
+    for k in range(rows):
+        t = step_count * dt
+        T[k] = t
+        Xo[:, k] = X
+        Y = X[:, out_idx]
+        if not suite.is_ideal:
+            Y = suite.measure(Y, rng)
+        Yo[:, k] = Y
+        Do[:, k] = disturbance_at(t, X)
+        Ur[:, k] = command(k, t, Y)
+        Uo[:, k] = np.clip(Ur[:, k], lo, hi) if saturate else Ur[:, k]
+        if k == n_samples:
+            break
+        for _ in range(per_sample):
+            tt = step_count * dt
+            D = Do[:, k] if not callable(disturbance) else disturbance_at(tt, X)
+            X = stepper.step(tt, X, Uo[:, k], D)
+            step_count += 1
+    meta = {
+        **rig_meta(plant),
+        "batch_size": B,
+        "dt": dt,
+        "sample_time": ts,
+        "t_final": tf,
+        "seed": seed if isinstance(seed, int) else None,
+        "friction": friction,
+        "saturate": saturate,
+        "controller": None if controller is None else type(controller).__name__,
+    }
+    meta.pop("params")
+    return BatchTrajectory(
+        t=T,
+        x=Xo,
+        u=Uo,
+        u_requested=Ur,
+        y=Yo,
+        d=Do,
+        events=tuple(tuple(e) for e in stepper.events),
+        params=tuple(r.params for r in rigs),
+        state_names=plant.state_names,
+        input_names=plant.input_names,
+        output_names=plant.output_names,
+        disturbance_names=plant.disturbance_names,
+        meta=meta,
+    )
+
+
+def _fields(params: Any, expected: type) -> dict[str, Any]:
+    if not isinstance(params, expected):
+        raise InvalidSignal(
+            "params_batch", f"a sequence of {expected.__name__}", type(params).__name__
+        )
+    return {f.name: getattr(params, f.name) for f in dataclasses.fields(params)}
