@@ -190,7 +190,7 @@ def render_index(
         [
             f'<td><a href="#{_e(o.reproduction.name)}">{_e(o.reproduction.name)}</a></td>',
             f'<td class="{o.status.value}">{_e(o.status.value)}</td>',
-            _cell(o.duration_s, True),
+            _cell(o.duration_s or None, True),
             _cell(o.error or ""),
         ]
         for o in outcomes

@@ -409,6 +409,9 @@ def comparison_figure(
         )
     ax.set_yticks(range(len(drawn)), [q for q, *_ in drawn], fontsize="small")
     ax.set_xscale("log")
+    ratios = [ours / paper for _, paper, ours, _ in drawn] or [1.0]
+    # Room on the right for the value labels.
+    ax.set_xlim(min(min(ratios), 1.0) / 1.5, max(max(ratios), 1.0) * 4.0)
     ax.axvline(1.0, color="k", lw=1)
     ax.invert_yaxis()
     ax.set_xlabel("ours / paper [-]")

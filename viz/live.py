@@ -10,15 +10,22 @@ the meshcat server is already a process of its own.
 
 Examples
 --------
-::
+Watch a stepped simulation (or, identically, the states a rig run reports)::
 
+    import plants
     from viz.live import LiveView
 
-    with LiveView("pendulum") as view:       # starts a meshcat server, stopped on exit
-        print(view.web_url)                  # open it; in Jupyter: view.jupyter_cell()
-        for t, x in samples:                 # e.g. inside the simulation loop
-            view.push(t, x)
+    rig = plants.get_rig("pendulum")
+    sim = plants.RigSimulation(rig, x0=[0.05, 0.0, 0.0, 0.0])
+    with LiveView("pendulum") as view:       # starts a meshcat server, stopped (by pid) on exit
+        print(view.web_url)                  # open it in a browser tab
+        for _ in range(2000):
+            sim.advance([0.0], 0.005)
+            view.push(sim.t, sim.x)          # returns at once, whatever the browser does
     print(view.stats())
+
+In Jupyter, make ``view.jupyter_cell()`` the last line of a cell to embed the live viewer; a
+recorded run plays with ``view.play(traj.t, traj.x)``.
 """
 
 from __future__ import annotations
@@ -175,6 +182,38 @@ class LiveView:
                 self._counts["dropped"] += 1
             self._frames.append((float(t), state))
         self._wake.set()
+
+    def play(self, t: ArrayLike, x: ArrayLike, *, realtime_factor: float = 1.0) -> int:
+        """Push a recorded history ``(t, x)`` paced at ``realtime_factor`` × real time.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Sample times [s], non-decreasing.
+        x : array_like, shape (N, n)
+            States.
+        realtime_factor : float
+            2.0 plays twice as fast.
+
+        Returns
+        -------
+        int
+            Samples pushed (stops early if the view is closed).
+        """
+        factor = check_positive("realtime_factor", realtime_factor)
+        times = np.asarray(t, dtype=float).reshape(-1)
+        states = np.asarray(x, dtype=float)
+        if states.ndim != 2 or states.shape[0] != times.shape[0]:
+            raise StateShapeError("x", f"shape ({times.shape[0]}, n) to match t", str(states.shape))
+        start = time.monotonic()
+        for k in range(times.shape[0]):
+            if self._stop.is_set():
+                return k
+            delay = (times[k] - times[0]) / factor - (time.monotonic() - start)
+            if delay > 0:
+                self._stop.wait(delay)
+            self.push(float(times[k]), states[k])
+        return int(times.shape[0])
 
     def callback(self) -> Callable[[float, ArrayLike], None]:
         """Return :meth:`push` as a plain ``(t, x) -> None`` hook for simulators and runners."""

@@ -131,3 +131,14 @@ def test_live_view_draws_on_a_real_meshcat_server(meshcat_server: Any) -> None:
     ]
     matrix = np.array(cart[-1]["matrix"]).reshape(4, 4).T
     np.testing.assert_allclose(matrix, body_poses("tora", [0.02, 0, 0.3, 0])["cart_to_world"])
+
+
+def test_play_pushes_a_recorded_history_in_order() -> None:
+    gate, entered = threading.Event(), threading.Event()
+    gate.set()
+    t = np.linspace(0.0, 0.2, 21)
+    x = np.column_stack([0 * t, 0 * t, t, 0 * t])
+    with LiveView("pendulum", visualizer_factory=lambda: _GatedVisualizer(gate, entered)) as view:
+        assert view.play(t, x, realtime_factor=4.0) == 21
+        assert _wait_until(lambda: view.last_drawn is not None and view.last_drawn[0] == 0.2)
+    assert view.stats().frames_pushed == 21

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from viz.errors import RunLogError, StateShapeError, UnknownRig
+from viz.geometry import plant_geometry
 from viz.offline import offline_visualizer
 from viz.poses import body_poses
 from viz.replay import (
@@ -18,6 +19,7 @@ from viz.replay import (
     export_replay_html,
     infer_rig,
     load_run,
+    replay,
     resample,
 )
 from viz.scenes import build_scene
@@ -130,3 +132,18 @@ def test_rig_inference_and_refusals(tmp_path: Path) -> None:
         load_run(junk)
     with pytest.raises(RunLogError, match="no such file"):
         load_run(tmp_path / "missing.fllog")
+
+
+def test_a_real_simulated_trajectory_saved_by_plants_replays(tmp_path: Path) -> None:
+    plants = pytest.importorskip("plants", reason="plants not available")
+    rig = plants.get_rig("tora", variant="hbridge")
+    traj = plants.simulate(rig, plants.OpenLoop([0.05]), 1.0, x0=[0.02, 0, 0, 0, 0, 0])
+    path = traj.save(tmp_path / "tora.npz")
+    record = load_run(path)
+    assert record.rig == "tora" and record.x.shape == (traj.t.size, 6)
+    assert record.meta["rig"] == "tora"
+    anim = replay(offline_visualizer(), record, fps=20.0)
+    assert anim.frames == 21
+    # Drawn with the plant's own dimensions (plants.ToraGeometry.arm_length_m).
+    scene_geometry = plant_geometry("tora", record.meta)
+    assert scene_geometry.arm_length_m == pytest.approx(rig.geometry.arm_length_m)
