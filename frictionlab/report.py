@@ -252,72 +252,68 @@ def _is_state_space(value: Any) -> bool:
     return all(hasattr(value, m) for m in ("A", "B", "C", "D")) and hasattr(value, "dt")
 
 
-def _figures_for(outcome: ReproductionOutcome, directory: Path) -> tuple[list[Asset], list[str]]:
-    """Draw the figures of one reproduction; return the assets and what failed."""
+#: Figure for an artifact: ``draw(value, label, png_path)``.
+_Draw = Callable[[Any, str, Path], Any]
+
+
+def _artifact_figure(key: str, value: Any) -> tuple[str, _Draw] | None:
+    """Which figure an artifact gets (by its type and key), or ``None``."""
     import numpy as np
 
+    from viz import figures
+
+    if _is_trajectory(value):
+        if "limit_cycle" in key:
+            return "cart position and phase plot", lambda v, k, p: figures.limit_cycle_figure(
+                v, title=k, path=p
+            )
+        if "disturbance" in key:
+            return "response to a force disturbance", (
+                lambda v, k, p: figures.disturbance_response_figure(v, title=k, path=p)
+            )
+        return "time response", lambda v, k, p: figures.time_response_figure(v, title=k, path=p)
+    if _is_state_space(value):
+        return "singular values", lambda v, k, p: figures.singular_value_figure(v, title=k, path=p)
+    if isinstance(value, np.ndarray | list) and ("solve" in key or key.endswith("_us")):
+        return "solve-time histogram [µs]", lambda v, k, p: figures.solve_time_histogram(
+            np.asarray(v, dtype=float), label=k, title=k, path=p
+        )
+    return None
+
+
+def _figures_for(outcome: ReproductionOutcome, directory: Path) -> tuple[list[Asset], list[str]]:
+    """Draw the figures of one reproduction; return the assets and what failed."""
+    from frictionlab.report_tables import comparison_rows
     from viz import figures
 
     name = outcome.reproduction.name
     assets: list[Asset] = []
     problems: list[str] = []
 
-    def attempt(key: str, caption: str, draw: Callable[[Path], Any]) -> None:
+    def attempt(key: str, caption: str, draw: _Draw, value: Any, label: str) -> None:
         rel = f"figures/{name}_{_slug(key)}.png"
         try:
-            draw(directory / rel)
+            draw(value, label, directory / rel)
         except Exception as exc:  # one bad figure must not cost the report
             problems.append(f"{name}: figure {key!r} failed: {type(exc).__name__}: {exc}")
             logger.warning("%s", problems[-1])
             return
         assets.append(Asset("figure", key, rel, caption))
 
-    from frictionlab.report_tables import comparison_rows
-
     rows = comparison_rows(outcome.result)
     if rows:
         attempt(
             "comparison",
             "Our numbers relative to the paper's (1 = equal).",
-            lambda p: figures.comparison_figure(rows, title=f"{name}: paper vs ours", path=p),
+            lambda v, k, p: figures.comparison_figure(v, title=k, path=p),
+            rows,
+            f"{name}: paper vs ours",
         )
     for key, value in outcome.artifacts.items():
-        label = key.replace("_", " ")
-        if _is_trajectory(value):
-            if "limit_cycle" in key or "limit cycle" in label:
-                attempt(
-                    key,
-                    f"{label}: cart position and phase plot.",
-                    lambda p, v=value, k=label: figures.limit_cycle_figure(v, title=k, path=p),
-                )
-            elif "disturbance" in key:
-                attempt(
-                    key,
-                    f"{label}: response to a force disturbance.",
-                    lambda p, v=value, k=label: figures.disturbance_response_figure(
-                        v, title=k, path=p
-                    ),
-                )
-            else:
-                attempt(
-                    key,
-                    f"{label}: time response.",
-                    lambda p, v=value, k=label: figures.time_response_figure(v, title=k, path=p),
-                )
-        elif _is_state_space(value):
-            attempt(
-                key,
-                f"{label}: singular values.",
-                lambda p, v=value, k=label: figures.singular_value_figure(v, title=k, path=p),
-            )
-        elif isinstance(value, np.ndarray | list) and ("solve" in key or key.endswith("_us")):
-            attempt(
-                key,
-                f"{label}: solve-time histogram [µs].",
-                lambda p, v=value, k=label: figures.solve_time_histogram(
-                    np.asarray(v, dtype=float), label=k, title=k, path=p
-                ),
-            )
+        choice = _artifact_figure(key, value)
+        if choice is not None:
+            label = key.replace("_", " ")
+            attempt(key, f"{label}: {choice[0]}.", choice[1], value, label)
     return assets, problems
 
 

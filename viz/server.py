@@ -69,7 +69,7 @@ class ZmqWindow:
         self._zmq = zmq
         self.zmq_url = zmq_url
         self.timeout_s = check_positive("timeout_s", timeout_s)
-        self._context = zmq.Context.instance()
+        self._context: Any = zmq.Context.instance()
         self._socket: Any = None
         self._connect()
         self.web_url = web_url if web_url is not None else self._request([b"url"]).decode()
