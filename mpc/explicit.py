@@ -94,6 +94,7 @@ class ExplicitMPC:
         self.name = name
         self._cqp_layout = condense(spec)
         self._A, self._b = np.ascontiguousarray(A), np.ascontiguousarray(b)
+        self._b_tol = self._b + _INSIDE_TOL
         self._starts = np.asarray(starts, dtype=np.intp)
         self._ends = np.append(self._starts[1:], self._A.shape[0])
         self._K, self._k = K, k
@@ -102,7 +103,11 @@ class ExplicitMPC:
         self.exploration_status = exploration_status
         self._targets = TargetCalculator(spec)
         self._recorder = StatisticsRecorder()
+        if not (np.isfinite(K).all() and np.isfinite(k).all() and np.isfinite(self._A).all()):
+            raise RegionTableError("the region table has non-finite entries")
+        self._nx, self._nu, self._nr = spec.n_x, spec.n_u, spec.n_r
         self._theta = np.zeros(self.n_theta)
+        self._has_u_prev = self._cqp_layout.has_u_prev
         self.reset()
 
     # ---- construction -------------------------------------------------------------------
@@ -316,21 +321,25 @@ class ExplicitMPC:
     @property
     def n_x(self) -> int:
         """Number of states."""
-        return self.spec.n_x
+        return self._nx
 
     @property
     def n_u(self) -> int:
         """Number of inputs."""
-        return self.spec.n_u
+        return self._nu
 
     @property
     def n_r(self) -> int:
         """Length of the reference."""
-        return self.spec.n_r
+        return self._nr
 
     @property
     def target(self) -> SteadyState:
-        """Steady state of the current reference."""
+        """Steady state of the current reference (computed on demand)."""
+        r = self._theta[self.n_theta - self.n_r :].copy() if self.n_r else np.zeros(0)
+        if self._target_reference is None or not np.array_equal(r, self._target_reference):
+            self._target = self._targets.compute(r)
+            self._target_reference = r
         return self._target
 
     @property
@@ -344,8 +353,9 @@ class ExplicitMPC:
         self._u_prev = (
             np.zeros(self.n_u) if u_prev is None else as_vector(u_prev, self.n_u, "u_prev")
         )
-        self._reference = np.zeros(self.n_r)
-        self._target = self._targets.compute(self._reference)
+        self._theta[:] = 0.0
+        self._target_reference: FloatArray | None = None
+        self._target = self._targets.compute(np.zeros(self.n_r))
         self._last_region = 0
         self._recorder.reset()
 
@@ -353,11 +363,10 @@ class ExplicitMPC:
         """Index of a region containing ``θ``, or −1."""
         i = self._last_region
         s, e = self._starts[i], self._ends[i]
-        if np.all(self._A[s:e] @ theta <= self._b[s:e] + _INSIDE_TOL):
-            return int(i)
-        slack = self._A @ theta - self._b
-        worst = np.maximum.reduceat(slack, self._starts)
-        inside = np.flatnonzero(worst <= _INSIDE_TOL)
+        if (self._A[s:e] @ theta <= self._b_tol[s:e]).all():
+            return i
+        worst = np.maximum.reduceat(self._A @ theta - self._b_tol, self._starts)
+        inside = np.flatnonzero(worst <= 0.0)
         return int(inside[0]) if inside.size else -1
 
     def step(
@@ -372,7 +381,7 @@ class ExplicitMPC:
 
         ``disturbance`` must be None or zero: the table has no disturbance parameter.
         """
-        return self.solve(x, reference, u_prev=u_prev, disturbance=disturbance).u
+        return self._evaluate(x, reference, u_prev, disturbance)[0]
 
     def solve(
         self,
@@ -383,28 +392,38 @@ class ExplicitMPC:
         disturbance: object | None = None,
     ) -> ExplicitSolution:
         """Like :meth:`step`, returning the region, status and source."""
+        u, region, status, source = self._evaluate(x, reference, u_prev, disturbance)
+        return ExplicitSolution(u=u.copy(), region=region, status=status, source=source)
+
+    def _evaluate(
+        self,
+        x: object,
+        reference: object | None,
+        u_prev: object | None,
+        disturbance: object | None,
+    ) -> tuple[FloatArray, int, SolveStatus, CommandSource]:
         t0 = time.perf_counter()
-        xv = self._vector(x, self.n_x, "x")
+        n_x, n_u = self._nx, self._nu
+        theta = self._theta
+        theta[:n_x] = self._shaped(x, n_x, "x")
         if disturbance is not None and np.any(np.asarray(disturbance, dtype=float) != 0):
             raise InvalidParameter(
                 "disturbance",
                 "None or 0 (the explicit table has no disturbance parameter)",
                 disturbance,
             )
-        if u_prev is not None:
-            self._u_prev = self._vector(u_prev, self.n_u, "u_prev").copy()
+        offset = n_x
+        if self._has_u_prev:
+            if u_prev is not None:
+                self._u_prev = self._shaped(u_prev, n_u, "u_prev").copy()
+            theta[offset : offset + n_u] = self._u_prev
+            offset += n_u
         if reference is not None:
-            r = self._vector(reference, self.n_r, "reference")
-            if not np.array_equal(r, self._reference):
-                self._target = self._targets.compute(r)
-                self._reference = r.copy()
-        theta = self._theta
-        theta[: self.n_x] = xv
-        offset = self.n_x
-        if self._cqp_layout.has_u_prev:
-            theta[offset : offset + self.n_u] = self._u_prev
-            offset += self.n_u
-        theta[offset:] = self._reference
+            # The target enters the law through θ; (x_s, u_s) are computed lazily (fallback).
+            theta[offset:] = self._shaped(reference, self._nr, "reference")
+        if not np.isfinite(theta).all():
+            self._raise_non_finite(x, u_prev, reference)
+        xv = theta[:n_x]
         region = self.locate(theta)
         if region >= 0:
             u = self._K[region] @ theta + self._k[region]
@@ -414,12 +433,10 @@ class ExplicitMPC:
             u = self._lqr(xv)
             status, source = SolveStatus.OUTSIDE_REGIONS, CommandSource.LQR
             _log.warning("%s: θ = %s outside every region; LQR fallback", self.name, theta)
-        if not np.isfinite(u).all():
-            u = self._saturate(self._target.u_s.copy())
-            source = CommandSource.LQR
-        self._u_prev = u
+        if self._has_u_prev:
+            self._u_prev = u.copy()
         self._recorder.record(time.perf_counter() - t0, 0.0, 0, status, source)
-        return ExplicitSolution(u=u.copy(), region=region, status=status, source=source)
+        return u, region, status, source
 
     def statistics(self) -> SolveStatistics:
         """Summary of the evaluation times and statuses."""
@@ -431,13 +448,20 @@ class ExplicitMPC:
         return self._recorder.summary().events
 
     # ---- internals ---------------------------------------------------------------------------
-    def _vector(self, value: object, n: int, argument: str) -> FloatArray:
-        arr = np.asarray(value, dtype=float).reshape(-1)
+    @staticmethod
+    def _shaped(value: object, n: int, argument: str) -> FloatArray:
+        arr = np.asarray(value, dtype=float)
         if arr.shape != (n,):
-            raise DimensionMismatch(argument, (n,), np.shape(value))
-        if not np.isfinite(arr).all():
-            raise NonFiniteInput(argument, arr)
+            arr = arr.reshape(-1)
+            if arr.shape != (n,):
+                raise DimensionMismatch(argument, (n,), np.shape(value))
         return arr
+
+    @staticmethod
+    def _raise_non_finite(x: object, u_prev: object | None, reference: object | None) -> None:
+        for argument, value in (("x", x), ("u_prev", u_prev), ("reference", reference)):
+            if value is not None and not np.isfinite(np.asarray(value, dtype=float)).all():
+                raise NonFiniteInput(argument, value)
 
     def _saturate(self, u: FloatArray) -> FloatArray:
         spec = self.spec
@@ -446,9 +470,10 @@ class ExplicitMPC:
         return np.minimum(np.maximum(u, lo), hi)
 
     def _lqr(self, x: FloatArray) -> FloatArray:
-        u = self._target.u_s.copy()
+        target = self.target
+        u = target.u_s.copy()
         if self.spec.lqr is not None:
-            u -= self.spec.lqr.K @ (x - self._target.x_s)
+            u -= self.spec.lqr.K @ (x - target.x_s)
         return self._saturate(u)
 
 

@@ -453,7 +453,7 @@ class OnlineMPC:
             source = CommandSource.QP
         else:
             u, source = self._fallback(xv, raw)
-        self._u_prev = u
+        self._u_prev = u.copy()
         return u, raw, source
 
     def _fallback(self, x: FloatArray, raw: RawSolve) -> tuple[FloatArray, CommandSource]:
