@@ -4,18 +4,29 @@ from controllers.baselines import CoulombCompensation, Dither, PIDController
 from controllers.errors import ControllerError, NonFiniteCommand
 from controllers.law_errors import ExosystemAmplitudeTooLarge, InvalidParameter
 from controllers.lti import LTIController
+from controllers.macha_adaptive import MachaAdaptive
+from controllers.macha_sliding_mode import MachaSlidingMode, VariableRho
 from controllers.protocol import Controller, check_measurement, checked_command
+from controllers.reference import FilteredStep
+from controllers.tora_low_level import ArmFrictionCompensation
+from controllers.tora_regulator import ToraOutputRegulator
 
 __all__ = [
+    "ArmFrictionCompensation",
     "Controller",
     "ControllerError",
     "CoulombCompensation",
     "Dither",
     "ExosystemAmplitudeTooLarge",
+    "FilteredStep",
     "InvalidParameter",
     "LTIController",
+    "MachaAdaptive",
+    "MachaSlidingMode",
     "NonFiniteCommand",
     "PIDController",
+    "ToraOutputRegulator",
+    "VariableRho",
     "check_measurement",
     "checked_command",
 ]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from controllers import Controller, ExosystemAmplitudeTooLarge, InvalidParameter
+from controllers.tora_low_level import ArmFrictionCompensation
 from controllers.tora_regulator import (
     PAPER_K,
     PAPER_OMEGA_RAD_S,
@@ -161,3 +162,17 @@ def test_bad_arguments_raise_clear_errors() -> None:
     reg = ToraOutputRegulator(w0=[0.0, 15.0], sample_time=0.001)
     with pytest.raises(ValueError, match=r"shape \(4,\)"):
         reg.step(0.0, [0.0, 0.0])
+
+
+def test_arm_friction_compensation_scales_the_identified_torque() -> None:
+    reg = ToraOutputRegulator(w0=[0.0, 15.0], sample_time=0.001, switch_on_time_s=math.inf)
+    comp = ArmFrictionCompensation(reg, 0.8, 0.35, band_rad_s=0.02)
+    assert isinstance(comp, Controller) and comp.sample_time == 0.001
+    y = np.array([0.001, 0.0, 0.02, 0.01])  # inside the band: half the Coulomb level
+    expected = float(np.asarray(PAPER_K) @ y) + 1.5 * (0.8 * 0.5 + 0.35 * 0.01)
+    assert float(comp.step(0.0, y)[0]) == pytest.approx(expected, abs=1e-12)
+    y_fast = np.array([0.0, 0.0, 0.0, -2.0])
+    expected_fast = float(np.asarray(PAPER_K) @ y_fast) + 1.5 * (-0.8 - 0.7)
+    assert float(comp.step(0.001, y_fast)[0]) == pytest.approx(expected_fast, abs=1e-12)
+    with pytest.raises(InvalidParameter, match="coulomb_nm"):
+        ArmFrictionCompensation(reg, -0.8, 0.35)
