@@ -385,7 +385,7 @@ def write_report(
     quick: bool = False,
     progress: Progress | None = None,
     replay_fps: float = 30.0,
-    max_replays_per_reproduction: int = 4,
+    max_replays_per_reproduction: int = 6,
 ) -> ReportSummary:
     """Run ``reproductions`` and write the report into ``directory`` (created if needed).
 

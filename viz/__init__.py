@@ -12,6 +12,12 @@ this package costs only numpy.
 - :mod:`viz.replay`: any run (trajectory or rig log) as a meshcat animation / static page.
 - :mod:`viz.figures`: matplotlib (Agg) figures: responses, limit cycles, singular values,
   solve-time histograms, the papers' comparisons.
+
+In a browser tab: start a :class:`MeshcatServer` (or a :class:`LiveView`, which starts one) and
+open its ``web_url``. In Jupyter, the same objects work; end a cell with ``vis.jupyter_cell()``
+(``vis = server.visualizer()``) or ``view.jupyter_cell()`` to embed the viewer, or with
+``IPython.display.HTML(vis.static_html())`` for a snapshot that needs no server. A recorded run
+becomes a page of its own with :func:`export_replay_html` (``frictionlab view LOG --html OUT``).
 """
 
 from viz.errors import (

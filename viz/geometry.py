@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any
 
-from viz.errors import BadArgument, UnknownRig
+from viz.errors import UnknownRig
 
 logger = logging.getLogger(__name__)
 
@@ -237,17 +237,3 @@ def plant_geometry(rig: str, meta: Mapping[str, Any] | None = None) -> RigGeomet
         logger.debug("plants.get_rig(%r) unavailable for drawing: %s", rig, exc)
     params = (meta or {}).get("params")
     return geometry_for(rig, plant, params=params if isinstance(params, Mapping) else None)
-
-
-def check_positive(argument: str, value: float) -> float:
-    """Return ``value`` as a float if it is a positive finite number, else raise.
-
-    Raises
-    ------
-    BadArgument
-        Naming ``argument``.
-    """
-    v = float(value)
-    if not (v > 0 and v < float("inf")):
-        raise BadArgument(argument, "a positive finite number", value)
-    return v

@@ -43,8 +43,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from viz._validation import check_positive
 from viz.errors import BadArgument, StateShapeError
-from viz.geometry import RigGeometry, check_positive, geometry_for
+from viz.geometry import RigGeometry, geometry_for
 from viz.poses import STATE_SIZES
 
 logger = logging.getLogger(__name__)

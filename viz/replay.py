@@ -33,8 +33,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from viz._validation import check_positive
 from viz.errors import BadArgument, RunLogError, StateShapeError, UnknownRig
-from viz.geometry import RigGeometry, check_positive, plant_geometry, rig_names
+from viz.geometry import RigGeometry, plant_geometry, rig_names
 from viz.poses import STATE_SIZES, STRETCHED_BODIES, FloatArray, body_poses, split_scale
 
 logger = logging.getLogger(__name__)

@@ -40,7 +40,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from viz.errors import UnknownRig
+from viz.errors import BadArgument, UnknownRig
 from viz.geometry import (
     MachaGeometry,
     PendulumGeometry,
@@ -274,7 +274,7 @@ def scene_parts(rig: str, geometry: RigGeometry | None = None) -> tuple[PartSpec
         return tuple(_tora_parts(g))
     if rig not in rig_names():
         raise UnknownRig(rig, rig_names())
-    raise UnknownRig(f"{rig} with {type(g).__name__}", rig_names())
+    raise BadArgument("geometry", f"the {rig} geometry dataclass", type(g).__name__)
 
 
 def _meshcat_object(part: PartSpec) -> Any:

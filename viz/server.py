@@ -40,8 +40,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
+from viz._validation import check_positive
 from viz.errors import MeshcatServerError, MeshcatTimeout
-from viz.geometry import check_positive
 
 logger = logging.getLogger(__name__)
 
