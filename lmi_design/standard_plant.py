@@ -26,7 +26,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TypeAlias
+from typing import Any, TypeAlias
 
 import control
 import numpy as np
@@ -35,9 +35,11 @@ __all__ = [
     "ExogenousInput",
     "GeneralizedPlant",
     "Injection",
+    "MixsynResult",
     "PerformanceOutput",
     "augw",
     "build_generalized_plant",
+    "mixsyn",
 ]
 
 #: A weight: a static gain or a SISO continuous-time LTI system.
@@ -465,3 +467,64 @@ def augw(
     )
     P = control.ss(ic.A, ic.B, ic.C, ic.D, inputs=w + u, outputs=z + e, name="P_augw")
     return GeneralizedPlant(P, tuple(w), tuple(z), tuple(e), tuple(u))
+
+
+@dataclass(frozen=True)
+class MixsynResult:
+    """A mixed-sensitivity design: the augmented plant and its certified H∞ synthesis.
+
+    Attributes
+    ----------
+    plant : GeneralizedPlant
+        ``augw(G, W1, W2, W3)``.
+    synthesis : lmi_design.HinfResult
+        The synthesis on ``plant.P`` (``K``, certified ``gamma``, ``closed_loop``, ...).
+    """
+
+    plant: GeneralizedPlant
+    synthesis: Any
+
+    @property
+    def K(self) -> control.StateSpace:
+        """The controller, ``u = K e`` with ``e = w − G u`` (negative feedback on G's output)."""
+        return self.synthesis.K
+
+    @property
+    def gamma(self) -> float:
+        """Certified ``‖[W1 S; W2 K S; W3 T]‖∞``."""
+        return float(self.synthesis.gamma)
+
+
+def mixsyn(
+    G: control.StateSpace | control.TransferFunction,
+    W1: object | None = None,
+    W2: object | None = None,
+    W3: object | None = None,
+    *,
+    method: str = "lmi",
+    gamma: float | None = None,
+) -> MixsynResult:
+    """Mixed-sensitivity H∞ design (MATLAB/python-control ``mixsyn``) on :func:`augw`.
+
+    Minimises ``‖[W1 S; W2 K S; W3 T]‖∞`` over stabilising ``K`` (or meets ``gamma``) with
+    :func:`lmi_design.hinfsyn`.
+
+    Parameters
+    ----------
+    G : LTI
+        Plant, ``ny × nu``.
+    W1, W2, W3 : None, scalar or LTI
+        Weights as in :func:`augw`.
+    method : {"lmi", "riccati"}
+        Synthesis method.
+    gamma : float, optional
+        Requested level; ``None`` for the optimum.
+
+    Returns
+    -------
+    MixsynResult
+    """
+    from lmi_design import hinfsyn  # type: ignore[attr-defined]  # beside this module
+
+    gp = augw(G, W1, W2, W3)
+    return MixsynResult(gp, hinfsyn(gp.P, gp.nmeas, gp.ncon, method=method, gamma=gamma))

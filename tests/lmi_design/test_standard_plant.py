@@ -13,6 +13,7 @@ from lmi_design.standard_plant import (
     PerformanceOutput,
     augw,
     build_generalized_plant,
+    mixsyn,
 )
 from lmi_design.weights import first_order_weight, reference_weight
 
@@ -182,3 +183,22 @@ def test_augw_mimo_scalar_weight_is_identity_times_scalar() -> None:
         assert np.allclose(ours.P(1j * w), ref(1j * w), rtol=1e-10)
     with pytest.raises(ValueError, match="at least one"):
         augw(G)
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_mixsyn_skogestad_example_2_11() -> None:
+    import lmi_design
+
+    if not hasattr(lmi_design, "hinfsyn"):
+        pytest.skip("lmi_design.hinfsyn is not available yet (built by the synthesis core)")
+    # Skogestad & Postlethwaite, Multivariable Feedback Control, Example 2.11 (S/KS):
+    # optimal γ ≈ 1.37 (± 0.01, shared/reference/README.md).
+    G = control.tf([200.0], np.polymul([10.0, 1.0], np.polymul([0.05, 1.0], [0.05, 1.0])))
+    M, wb, A = 1.5, 10.0, 1e-4
+    W1 = control.tf([1.0 / M, wb], [1.0, wb * A])
+    res = mixsyn(G, W1, 1.0)
+    assert res.gamma == pytest.approx(1.37, abs=0.01)
+    S = control.feedback(1, control.ss(G) * res.K)
+    assert np.all(np.linalg.eigvals(control.ss(S).A).real < 0)
+    for w in (0.01, 1.0, 10.0):
+        assert abs(complex(W1(1j * w)) * complex(S(1j * w))) <= res.gamma * (1 + 1e-6)
