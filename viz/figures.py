@@ -404,8 +404,13 @@ def comparison_figure(
         # Bars run from parity (1) to the ratio, so over- and under-shoot read the same way.
         ax.barh(i, ours / paper - 1.0, left=1.0, color=colours.get(row.get("holds"), "0.6"))
         unit = row.get("unit") or ""
+        # Labels sit right of the bar or of the parity line, whichever is further right.
         ax.text(
-            ours / paper, i, f"  {ours:.4g} vs {paper:.4g} {unit}", va="center", fontsize="x-small"
+            max(ours / paper, 1.0),
+            i,
+            f"  {ours:.4g} vs {paper:.4g} {unit}",
+            va="center",
+            fontsize="x-small",
         )
     ax.set_yticks(range(len(drawn)), [q for q, *_ in drawn], fontsize="small")
     ax.set_xscale("log")
