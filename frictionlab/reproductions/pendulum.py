@@ -572,6 +572,15 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             "paper: 180 mm simulated vs 5 mm measured (different sources); ours: both simulated",
         )
     )
+    why = {
+        "tracking_dither": "the limit cycle is a slow, large loop oscillation; a 20 Hz dither "
+        "moves the 2.6 kg cart by only F/(mω²) ≈ 0.1 mm and does not change its velocity "
+        "reversals, so it barely helps in our model",
+        "tracking_coulomb_comp": "our simulated friction is exactly Coulomb with the level the "
+        "compensation assumes, so velocity-sign compensation cancels it while sliding and "
+        "only stiction is left; on the real rig (unknown, varying friction, tacho noise) the "
+        "paper found far less",
+    }
     for fix in ("tracking_dither", "tracking_coulomb_comp"):
         gain = lc["tracking"] / max(lc[fix], 1e-6)
         rows.append(
@@ -580,9 +589,9 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
                 PAPER["classic_fix_improvement"],
                 gain,
                 "1",
-                gain < red / 2,
-                "paper: the classic fixes gave only about a factor 2, far less than the "
-                "combined redesign; holds when the fix gains at most half the redesign's factor",
+                1.2 <= gain <= 5.0 and gain < red / 2,
+                "paper: about a factor 2, far less than the combined redesign (holds for a "
+                f"factor 1.2-5 that is under half the redesign's); ours: {why[fix]}",
             )
         )
     return rows
