@@ -28,7 +28,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -165,12 +165,12 @@ class _Problem:
         _, radius = self.chebyshev(A_r, b_r)
         if radius <= _RADIUS_TOL:
             return None
-        facets = self._facets(A_r, b_r)
         n_u = cqp.n_u
+        # All rows are kept here; explore() drops those that turn out not to be facets.
         return CriticalRegion(
             active_set=tuple(sorted(idx)),
-            A=A_r[facets],
-            b=b_r[facets],
+            A=A_r,
+            b=b_r,
             K=K[:n_u].copy(),
             k=k[:n_u].copy(),
             chebyshev_radius=radius,
@@ -203,23 +203,6 @@ class _Problem:
         if res.status != 0:
             return np.zeros(n), 0.0
         return res.x[:n], float(res.x[n])
-
-    def _facets(self, A: FloatArray, b: FloatArray) -> np.ndarray:
-        keep = []
-        for i in range(A.shape[0]):
-            others = np.delete(np.arange(A.shape[0]), i)
-            # Redundant if max a_iᵀθ over the other rows stays strictly below b_i.
-            self.lp_solves += 1
-            res = scipy.optimize.linprog(
-                c=-A[i],
-                A_ub=A[others],
-                b_ub=b[others],
-                bounds=[(None, None)] * A.shape[1],
-                method="highs",
-            )
-            if res.status != 0 or -res.fun > b[i] + 1e-9:
-                keep.append(i)
-        return np.asarray(keep, dtype=int)
 
 
 def _strictly_active(lam: FloatArray) -> tuple[int, ...]:
@@ -278,45 +261,26 @@ def explore(
     status = ExplorationStatus.COMPLETE
     while queue:
         region = queue.popleft()
+        facet_rows = []
         for i in range(region.A.shape[0]):
             a, b = region.A[i], region.b[i]
-            on_box = _is_box_row(a, b, lo, hi)
-            if on_box:
+            if _is_box_row(a, b, lo, hi):
+                facet_rows.append(i)  # kept (cheap, harmless if redundant); nothing beyond
                 continue
             center, radius = prob.chebyshev(
                 np.delete(region.A, i, axis=0), np.delete(region.b, i), eq=(a, b)
             )
             if radius <= _RADIUS_TOL:
-                continue
-            resolved = False
-            for scale in (1.0, 10.0, 100.0):
-                theta = center + scale * step * a
-                if np.any(theta < lo) or np.any(theta > hi):
-                    resolved = True  # outside the box: nothing to explore
-                    break
-                if np.all(region.A @ theta <= region.b + 1e-12):
-                    continue  # the step did not leave the region: take a longer one
-                sol = prob.solve_qp(theta)
-                if sol is None:
-                    resolved = True  # boundary of the feasible set
-                    break
-                key = _strictly_active(sol[1])
-                if key in regions:
-                    resolved = True
-                    break
-                neighbour = _region_near(prob, theta, sol[1], step)
-                if neighbour is not None:
-                    if neighbour.active_set not in regions:
-                        regions[neighbour.active_set] = neighbour
-                        queue.append(neighbour)
-                    resolved = True
-                    break
-            if not resolved:
+                continue  # not a facet: redundant or a lower-dimensional face
+            facet_rows.append(i)
+            if not _cross_facet(prob, region, center, a, step, lo, hi, regions, queue):
                 unresolved += 1
             if len(regions) >= max_regions:
                 status = ExplorationStatus.REGION_LIMIT
                 queue.clear()
                 break
+        rows = np.asarray(facet_rows, dtype=int)
+        regions[region.active_set] = replace(region, A=region.A[rows], b=region.b[rows])
     if status is ExplorationStatus.COMPLETE and unresolved:
         status = ExplorationStatus.UNRESOLVED_FACETS
     elapsed = time.perf_counter() - t0
@@ -338,6 +302,38 @@ def explore(
         theta_min=lo,
         theta_max=hi,
     )
+
+
+def _cross_facet(
+    prob: _Problem,
+    region: CriticalRegion,
+    center: FloatArray,
+    a: FloatArray,
+    step: float,
+    lo: FloatArray,
+    hi: FloatArray,
+    regions: dict[tuple[int, ...], CriticalRegion],
+    queue: deque[CriticalRegion],
+) -> bool:
+    """Step across the facet at ``center`` (normal ``a``); queue a new neighbour. Resolved?"""
+    for scale in (1.0, 10.0, 100.0):
+        theta = center + scale * step * a
+        if np.any(theta < lo) or np.any(theta > hi):
+            return True  # outside the box: nothing to explore
+        if np.all(region.A @ theta <= region.b + 1e-12):
+            continue  # the step did not leave the region: take a longer one
+        sol = prob.solve_qp(theta)
+        if sol is None:
+            return True  # boundary of the feasible set
+        if _strictly_active(sol[1]) in regions:
+            return True
+        neighbour = _region_near(prob, theta, sol[1], step)
+        if neighbour is not None:
+            if neighbour.active_set not in regions:
+                regions[neighbour.active_set] = neighbour
+                queue.append(neighbour)
+            return True
+    return False
 
 
 def _is_box_row(a: FloatArray, b: float, lo: FloatArray, hi: FloatArray) -> bool:

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+
 import control
 import numpy as np
+
+from mpc import ExplicitMPC
 
 
 def double_integrator() -> control.StateSpace:
@@ -35,3 +39,24 @@ def cart_pendulum(dt: float = 0.01) -> control.StateSpace:
     B = np.array([[0.0], [-1.0 / (M * l)], [0.0], [1.0 / M]])
     C = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
     return control.c2d(control.ss(A, B, C, np.zeros((3, 1))), dt)
+
+
+@functools.cache
+def mpt3_explicit() -> ExplicitMPC:
+    """Explicit MPC of the MPT3 double-integrator problem over |x_i| ≤ 5 (built once per run).
+
+    Shared by several tests because the exploration takes seconds; callers ``reset()`` it.
+    """
+    return ExplicitMPC.build(
+        double_integrator(),
+        5,
+        np.eye(2),
+        1.0,
+        terminal="none",
+        u_min=-1,
+        u_max=1,
+        x_min=-5,
+        x_max=5,
+        x_explore_min=[-5, -5],
+        x_explore_max=[5, 5],
+    )

@@ -10,28 +10,18 @@ import pytest
 from mpc import CommandSource, OnlineMPC, OSQPSettings, RegionTableError, SolveStatus
 from mpc.explicit import ExplicitMPC
 from mpc.mpqp import ExplorationStatus
-from tests.mpc.models import cart_pendulum, double_integrator
+from tests.mpc.models import cart_pendulum, double_integrator, mpt3_explicit
 from tests.mpc.peers import daqp_peer
 from tests.solver_tolerances import tol
 
 PENDULUM_BOX = (np.array([-0.25, -1.5, -0.5, -1.0]), np.array([0.25, 1.5, 0.5, 1.0]))
 
 
-@pytest.fixture(scope="module")
-def mpt3_explicit() -> ExplicitMPC:
-    return ExplicitMPC.build(
-        double_integrator(),
-        5,
-        np.eye(2),
-        1.0,
-        terminal="none",
-        u_min=-1,
-        u_max=1,
-        x_min=-5,
-        x_max=5,
-        x_explore_min=[-5, -5],
-        x_explore_max=[5, 5],
-    )
+@pytest.fixture()
+def mpt3_law() -> ExplicitMPC:
+    law = mpt3_explicit()
+    law.reset()
+    return law
 
 
 @pytest.fixture(scope="module")
@@ -51,12 +41,12 @@ def pendulum_explicit() -> ExplicitMPC:
     )
 
 
-def test_mpt3_first_move_and_complete_partition(mpt3_explicit: ExplicitMPC) -> None:
-    sol = mpt3_explicit.solve(np.array([4.0, 0.0]))
+def test_mpt3_first_move_and_complete_partition(mpt3_law: ExplicitMPC) -> None:
+    sol = mpt3_law.solve(np.array([4.0, 0.0]))
     assert sol.status is SolveStatus.OPTIMAL
     assert sol.u[0] == pytest.approx(-1.0, abs=1e-4)  # MPT3: U = [−1, −1, 0.1393, …]
-    assert mpt3_explicit.exploration_status is ExplorationStatus.COMPLETE
-    assert mpt3_explicit.n_regions > 1
+    assert mpt3_law.exploration_status is ExplorationStatus.COMPLETE
+    assert mpt3_law.n_regions > 1
 
 
 def _feasible_states(spec_mpc: ExplicitMPC, lo: np.ndarray, hi: np.ndarray, n: int) -> list:
@@ -76,13 +66,13 @@ def _feasible_states(spec_mpc: ExplicitMPC, lo: np.ndarray, hi: np.ndarray, n: i
 
 
 def test_mpt3_explicit_matches_exact_peer_on_random_feasible_states(
-    mpt3_explicit: ExplicitMPC,
+    mpt3_law: ExplicitMPC,
 ) -> None:
-    states = _feasible_states(mpt3_explicit, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 60)
+    states = _feasible_states(mpt3_law, np.array([-5.0, -5.0]), np.array([5.0, 5.0]), 60)
     for x in states:
-        sol = mpt3_explicit.solve(x)
+        sol = mpt3_law.solve(x)
         assert sol.status is SolveStatus.OPTIMAL, x
-        _, U = daqp_peer(mpt3_explicit.spec, x)
+        _, U = daqp_peer(mpt3_law.spec, x)
         assert sol.u[0] == pytest.approx(U[0, 0], abs=tol("DAQP", "u_abs") * 100)
 
 
