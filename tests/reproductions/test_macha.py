@@ -1,0 +1,75 @@
+"""The MACHA reproduction: the paper's scenarios on our model, within the paper's tolerances."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from controllers import FilteredStep, MachaSlidingMode, VariableRho
+from frictionlab.reproductions import macha
+
+
+@pytest.fixture(scope="module")
+def quick_run() -> dict[str, Any]:
+    artifacts: dict[str, Any] = {}
+    result = macha.run(quick=True, artifacts=artifacts)
+    result["_artifacts"] = artifacts
+    return result
+
+
+def test_friction_calibration_inverts_the_dead_band() -> None:
+    ref = FilteredStep(1.1, 1.9, 1.5)
+    for eps in (0.003, 0.015):
+        fs = macha.breakaway_for_static_error(eps)
+        assert MachaSlidingMode(ref).dead_band_m(fs) == pytest.approx(eps, rel=1e-9)
+    # Hand value: 2.86·(5·0.003 + 0.52·10·0.003/(10·0.003 + 0.5)) = 0.12708 N.
+    assert macha.breakaway_for_static_error(0.003) == pytest.approx(0.127081, rel=1e-5)
+
+
+def test_sliding_mode_simulation_within_the_papers_tolerances(quick_run: dict[str, Any]) -> None:
+    smc = quick_run["smc"]
+    assert smc["static_error_mm"] <= 3.0  # paper: ≈ 3 mm
+    assert smc["beam_peak_rad"] == pytest.approx(0.17, rel=0.25)  # paper: 0.17 rad
+    assert smc["force_peak_n"] <= 350.0  # paper's limit (its peak: 200 N)
+    assert quick_run["smc_variable_rho"]["static_error_mm"] <= 3.0
+
+
+def test_experiment_like_case_sticks_and_variable_rho_helps(quick_run: dict[str, Any]) -> None:
+    ex = quick_run["experiment"]
+    fixed, variable = ex["smc"]["static_error_mm"], ex["smc_variable_rho"]["static_error_mm"]
+    assert 1.0 < fixed <= 15.0  # stiction leaves an error; calibrated to the paper's 15 mm band
+    assert variable < fixed
+    band = quick_run["friction"]["experiment_variable_rho_dead_band_mm"]
+    assert variable <= band + 1e-6  # a stuck cart is inside its dead band
+    ref = FilteredStep(0.22, 1.22, 1.5)
+    fs = quick_run["friction"]["experiment_cart_breakaway_n"]
+    assert band == pytest.approx(
+        MachaSlidingMode(ref, variable_rho=VariableRho()).dead_band_m(fs) * 1e3
+    )
+
+
+def test_adaptive_learns_and_approaches(quick_run: dict[str, Any]) -> None:
+    traj = quick_run["_artifacts"]["adaptive"]
+    target = 1.9
+    err = np.abs(target - traj.x[:, 0])
+    assert err[-1] < 0.5 * err[int(5.0 / 0.01)]  # still closing in
+    assert quick_run["adaptive"]["fs_estimate_final"] > 0.0  # the estimate moved from zero
+    assert quick_run["adaptive"]["beam_peak_rad"] < 0.5
+
+
+def test_artifacts_and_comparison(quick_run: dict[str, Any]) -> None:
+    assert set(quick_run["_artifacts"]) == {
+        "smc",
+        "smc_variable_rho",
+        "adaptive",
+        "experiment_smc",
+        "experiment_smc_variable_rho",
+    }
+    rows = quick_run["comparison"]
+    assert len(rows) >= 8
+    for row in rows:
+        assert set(row) == {"quantity", "paper", "ours", "unit", "holds", "note"}
+        assert row["holds"] in (True, False, None) and row["note"]
+    assert rows[0]["holds"] is True and rows[1]["holds"] is True
