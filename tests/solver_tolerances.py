@@ -14,6 +14,9 @@ TOLERANCES: dict[str, dict[str, float]] = {
         "certificate_rel": 1e-3,
         "lmi_eig_abs": 1e-7,
         "lmi_eig_rel": 1e-9,
+        # H∞ LMI optimum vs the Riccati optimum: the optimal face is degenerate (singular
+        # coupling), so interior-point accuracy there is ~sqrt(tol_gap); measured ≤ 1.4e-4.
+        "gamma_lmi_vs_riccati_rel": 3e-4,
     },
     # First-order conic solver: much looser.
     "SCS": {
@@ -22,6 +25,7 @@ TOLERANCES: dict[str, dict[str, float]] = {
         "certificate_rel": 1e-2,
         "lmi_eig_abs": 1e-4,
         "lmi_eig_rel": 1e-5,
+        "gamma_lmi_vs_riccati_rel": 5e-3,
     },
     # QP (MPC) solvers.
     "OSQP": {"u_abs": 1e-4, "cost_rel": 1e-4, "u_abs_tight": 1e-6},

@@ -1,0 +1,207 @@
+"""H∞ output-feedback synthesis by LMIs: optimal level, back-off, rebuild, certificate.
+
+1. Checks: partition, finiteness, ``(A, B2)`` stabilisable and ``(C2, A)`` detectable.
+2. Scaling: diagonal state balancing (:mod:`lmi_design.scaling`).
+3. Optimal level: one solve of the projected LMIs (:func:`build_hinf_feasibility`, γ a variable).
+   A solve without a bound on ``X, Y`` is tried first (singular problems need large ones), then
+   bounded ones if the backend fails.
+4. Rebuild: the plant's performance output is divided by the optimum (level ≈ 1), the level is
+   backed off by ``δ`` and the linearised full LMI (:mod:`lmi_design.reconstruct`) is solved
+   maximising the coupling margin of ``[[X, I], [I, Y]]`` under a bound on ``X, Y``; the
+   controller follows from explicit formulas.
+5. Certificate: ``lft(P, K)`` is closed on the **original** plant, checked for stability and its
+   ``‖·‖∞`` recomputed; it must be ``≤ γ(1 + δ)(1 + 1e-3)``.  On failure ``δ`` is widened ×4.
+
+``D22 ≠ 0`` is handled by a loop shift: the design runs on ``D22 = 0`` and
+``K = K̃ (I + D22 K̃)⁻¹``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+
+import control
+import numpy as np
+
+from lmi_design.assumptions import check_stabilizable, riccati_violations
+from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
+from lmi_design.errors import CertificateFailed, InfeasibleLMI
+from lmi_design.hinf_lmi import build_hinf_feasibility
+from lmi_design.partition import PlantPartition, partition
+from lmi_design.reconstruct import build_rebuild_problem, controller_from_variables
+from lmi_design.result import Diagnostics, HinfResult, SynthesisStatus
+from lmi_design.scaling import balancing_scaling, scale_performance, scale_states
+from lmi_design.solvers import SolveStatus, solve
+
+_log = logging.getLogger(__name__)
+
+_LEVEL_BOUNDS: tuple[float | None, ...] = (None, 1e6, 1e4)
+"""Bounds on ``X, Y`` tried, in order, for the optimal-level solve."""
+
+
+@dataclasses.dataclass
+class _Clock:
+    build_s: float = 0.0
+    solve_s: float = 0.0
+
+    def add(self, total_s: float, solve_s: float) -> None:
+        self.solve_s += solve_s
+        self.build_s += max(total_s - solve_s, 0.0)
+
+
+def _optimal_level(
+    bs: PlantPartition, solver: str, clock: _Clock
+) -> tuple[float, SolveStatus, np.ndarray, np.ndarray]:
+    status = SolveStatus.SOLVER_ERROR
+    for bound in _LEVEL_BOUNDS:
+        t0 = time.perf_counter()
+        lmi = build_hinf_feasibility(
+            bs.A, bs.B1, bs.B2, bs.C1, bs.C2, bs.D11, bs.D12, bs.D21,
+            gamma=None, discrete=bs.is_discrete, bound=bound,
+        )  # fmt: skip
+        report = solve(lmi.problem, solver)
+        clock.add(time.perf_counter() - t0, report.solve_time_s)
+        status = report.status
+        if status.has_solution:
+            return lmi.gamma_value, status, np.asarray(lmi.X.value), np.asarray(lmi.Y.value)
+        _log.info("optimal-level solve with bound %s: %s", bound, report.raw_status)
+    raise InfeasibleLMI(None, status.value, solver)
+
+
+def _loop_shift(K: control.StateSpace, D22: np.ndarray) -> control.StateSpace:
+    """Controller for the plant with ``D22``: ``u = K̃ (y − D22 u)``."""
+    if not np.any(D22):
+        return K
+    return control.feedback(K, control.ss([], [], [], D22, K.dt), sign=-1)
+
+
+def hinfsyn_lmi(
+    P: control.StateSpace,
+    nmeas: int,
+    ncon: int,
+    *,
+    gamma: float | None = None,
+    solver: str = "CLARABEL",
+    backoff: float = 3e-4,
+    max_retries: int = 6,
+) -> HinfResult:
+    """H∞ synthesis by LMIs (see the module doc for the steps); use :func:`lmi_design.hinfsyn`.
+
+    Parameters
+    ----------
+    P : control.StateSpace
+        Generalized plant, continuous or discrete.
+    nmeas, ncon : int
+        Numbers of measurements (last outputs) and controls (last inputs).
+    gamma : float, optional
+        Requested level (suboptimal design); ``None`` for the optimum.
+    solver : str
+        Conic backend.
+    backoff : float
+        First relative back-off ``δ`` from the optimal level (ignored for a requested level).
+    max_retries : int
+        Number of widenings of ``δ`` (×4 each) before :class:`CertificateFailed`.
+
+    Raises
+    ------
+    PartitionError, NonFiniteData, NotStabilizable
+        Bad plant.
+    InfeasibleLMI
+        The requested ``gamma`` is below the optimum (or the solver failed).
+    CertificateFailed
+        No rebuilt controller passed the closed-loop certificate.
+    """
+    if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
+        raise ValueError(f"gamma: expected a finite level > 0 or None; got {gamma!r}")
+    b = partition(P, nmeas, ncon)
+    check_stabilizable(b)
+    violations = tuple(riccati_violations(b))
+    b0 = dataclasses.replace(b, D22=np.zeros_like(b.D22))
+    t = balancing_scaling(b0)
+    bs = scale_states(b0, t)
+    clock = _Clock()
+
+    if gamma is None:
+        level, level_status, X1, Y1 = _optimal_level(bs, solver, clock)
+        deltas = [backoff * 4.0**k for k in range(max_retries + 1)]
+        size = max(np.linalg.eigvalsh(X1)[-1], np.linalg.eigvalsh(Y1)[-1])
+        bound = 10.0 * size * max(level, 1.0 / level)
+    else:
+        level, level_status = float(gamma), SolveStatus.OPTIMAL
+        deltas = [0.0]
+        bound = 1e6
+    bp = scale_performance(bs, level)
+
+    last_norm, attempts = np.inf, 0
+    # A bound too tight for the backed-off level shows as a failed certificate at every δ: the
+    # whole ladder is repeated once with a looser bound.
+    ladder = [(f, d) for f in (1.0, 1e3) for d in deltas]
+    rebuild, rebuild_bound = None, 0.0
+    for attempt, (factor, delta) in enumerate(ladder):
+        attempts = attempt + 1
+        if rebuild is None or rebuild_bound != bound * factor:
+            rebuild_bound = bound * factor
+            t0 = time.perf_counter()
+            rebuild = build_rebuild_problem(bp, bound=rebuild_bound)
+            clock.add(time.perf_counter() - t0, 0.0)
+        rebuild.gamma.value = 1.0 + delta
+        t0 = time.perf_counter()
+        report = solve(rebuild.problem, solver)
+        clock.add(time.perf_counter() - t0, report.solve_time_s)
+        if not report.status.has_solution or rebuild.margin.value <= 0:
+            if gamma is not None:
+                raise InfeasibleLMI(float(gamma), report.raw_status, solver)
+            _log.info(
+                "rebuild at δ = %.2e: %s, margin %s", delta, report.raw_status, rebuild.margin.value
+            )
+            continue
+        values = rebuild.variables.values()
+        cm = controller_from_variables(bp, values)
+        K = _loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
+        cert = certify_hinf(P, K, level * (1.0 + delta))
+        last_norm = cert.norm
+        _log.info(
+            "δ = %.2e: stable %s, ‖T‖∞/γ_lmi − 1 = %.3e, cond(I − XY) = %.2e",
+            delta, cert.stable, cert.norm / level - 1.0, cm.cond_I_minus_XY,
+        )  # fmt: skip
+        if not cert.passed:
+            continue
+        if gamma is not None:
+            status = SynthesisStatus.SUBOPTIMAL
+        elif level_status is SolveStatus.OPTIMAL_INACCURATE:
+            status = SynthesisStatus.OPTIMAL_INACCURATE
+        elif violations:
+            status = SynthesisStatus.SUBOPTIMAL_SINGULAR
+        else:
+            status = SynthesisStatus.OPTIMAL
+        # Back to the original plant: the performance scaling z' = z/level maps a closed-loop
+        # Lyapunov matrix 𝒳' to level·𝒳' (so X = X'/level, Y = level·Y'), and the state
+        # similarity x = T x̃ maps X̃ to T X̃ Tᵀ and Ỹ to T⁻ᵀ Ỹ T⁻¹.
+        X = values["X"] * np.outer(t, t) / level
+        Y = values["Y"] / np.outer(t, t) * level
+        return HinfResult(
+            K=K,
+            gamma=float(cert.norm),
+            gamma_lmi=float(level),
+            closed_loop=cert.closed_loop,
+            status=status,
+            method="lmi",
+            X=X,
+            Y=Y,
+            solver=solver.upper(),
+            build_time_s=clock.build_s,
+            solve_time_s=clock.solve_s,
+            diagnostics=Diagnostics(
+                backoff=delta,
+                certification_retries=attempt,
+                cond_rebuild=cm.cond_I_minus_XY,
+                coupling_margin=float(rebuild.margin.value),
+                solver_status=level_status.value,
+                assumptions_violated=violations,
+            ),
+        )
+    raise CertificateFailed(
+        level * (1.0 + deltas[-1]) * (1 + CERTIFICATE_RTOL), last_norm, attempts
+    )

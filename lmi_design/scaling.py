@@ -1,0 +1,70 @@
+"""Plant scaling before an LMI solve: diagonal state balancing and performance normalisation.
+
+State balancing (a diagonal similarity ``x = T x̃``, powers of two so it is exact in floating
+point) equalises the row and column norms of ``[[A, B], [C, 0]]`` over the states, as MATLAB's
+``ssbal`` does: the LMI variables then have comparable entries and the solver's absolute
+tolerances mean the same thing for every state.  The controller ``u = K y`` is unchanged by a
+state similarity of the plant.  Performance normalisation divides ``z`` by the expected level so
+that the LMI level is of order one (the strictness margin is absolute, see
+:mod:`lmi_design.solvers`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from lmi_design.partition import PlantPartition
+
+
+def balancing_scaling(b: PlantPartition, *, sweeps: int = 20) -> np.ndarray:
+    """Diagonal ``T`` (as a vector ``t``, powers of 2) balancing ``[[A, B], [C, 0]]``.
+
+    Osborne iteration on the state rows/columns: each state ``i`` is rescaled by
+    ``√(‖col_i‖/‖row_i‖)`` (rounded to a power of 2), off-diagonal parts only.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``t`` with ``x = diag(t) x̃``.
+    """
+    B = np.hstack([b.B1, b.B2])
+    C = np.vstack([b.C1, b.C2])
+    n = b.n
+    t = np.ones(n)
+    for _ in range(sweeps):
+        changed = False
+        for i in range(n):
+            A_s = b.A * t[None, :] / t[:, None]
+            row = np.hypot(np.linalg.norm(np.delete(A_s[i], i)), np.linalg.norm(B[i] / t[i]))
+            col = np.hypot(np.linalg.norm(np.delete(A_s[:, i], i)), np.linalg.norm(C[:, i] * t[i]))
+            if row == 0.0 or col == 0.0:
+                continue
+            f = 2.0 ** np.round(0.5 * np.log2(row / col))
+            if f != 1.0:
+                t[i] *= f
+                changed = True
+        if not changed:
+            break
+    return t
+
+
+def scale_states(b: PlantPartition, t: np.ndarray) -> PlantPartition:
+    """The plant in ``x̃ = diag(t)⁻¹ x``: ``Ã = T⁻¹AT``, ``B̃ = T⁻¹B``, ``C̃ = CT``."""
+    Tinv = 1.0 / t
+    return dataclasses.replace(
+        b,
+        A=b.A * t[None, :] * Tinv[:, None],
+        B1=b.B1 * Tinv[:, None],
+        B2=b.B2 * Tinv[:, None],
+        C1=b.C1 * t[None, :],
+        C2=b.C2 * t[None, :],
+    )
+
+
+def scale_performance(b: PlantPartition, level: float) -> PlantPartition:
+    """Divide the performance output ``z`` by ``level`` (so a level ``γ`` becomes ``γ/level``)."""
+    if not (np.isfinite(level) and level > 0):
+        raise ValueError(f"level: expected a finite positive number; got {level!r}")
+    return dataclasses.replace(b, C1=b.C1 / level, D11=b.D11 / level, D12=b.D12 / level)

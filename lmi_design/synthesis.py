@@ -1,0 +1,80 @@
+"""Entry points: :func:`hinfsyn` dispatches to the LMI or the Riccati method."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import control
+
+from lmi_design.lmi_synthesis import hinfsyn_lmi
+from lmi_design.result import HinfResult
+from lmi_design.riccati import hinfsyn_riccati
+
+Method = Literal["lmi", "riccati"]
+
+
+def hinfsyn(
+    P: control.StateSpace,
+    nmeas: int,
+    ncon: int,
+    *,
+    method: Method = "lmi",
+    gamma: float | None = None,
+    solver: str = "CLARABEL",
+    backoff: float | None = None,
+    max_retries: int | None = None,
+) -> HinfResult:
+    """H∞ output-feedback synthesis ``min_K ‖lft(P, K)‖∞``, certified.
+
+    The partition and sign convention are python-control's / MATLAB's: the last ``nmeas``
+    outputs of ``P`` are measured, the last ``ncon`` inputs are controls, ``u = K y`` and the
+    closed loop is ``P.lft(K)`` (``control.hinfsyn`` returns the same closed loop).
+
+    Parameters
+    ----------
+    P : control.StateSpace
+        Generalized plant (continuous; discrete with ``method="lmi"``).
+    nmeas, ncon : int
+        Numbers of measurements and controls.
+    method : {"lmi", "riccati"}
+        Gahinet–Apkarian LMIs with a conditioning-aware rebuild (handles singular problems,
+        ``D11 ≠ 0``, ``D22 ≠ 0``, discrete plants), or the Glover–Doyle γ-iteration (regular
+        continuous problems with ``D11 = 0``, ``D22 = 0``).
+    gamma : float, optional
+        ``None``: optimal level; a float: suboptimal design at that level.
+    solver : str
+        Conic backend for ``method="lmi"`` (``"CLARABEL"``, ``"SCS"``, ``"MOSEK"``).
+    backoff : float, optional
+        First relative back-off from the optimum (defaults: 3e-4 LMI, 1e-6 Riccati).
+    max_retries : int, optional
+        Number of back-off widenings before :class:`CertificateFailed`.
+
+    Returns
+    -------
+    HinfResult
+        ``gamma`` is the recomputed closed-loop norm of the returned controller.
+
+    Raises
+    ------
+    PartitionError, NonFiniteData, NotStabilizable, AssumptionViolation, InfeasibleLMI,
+    CertificateFailed, SolverUnavailable
+
+    Examples
+    --------
+    >>> import control
+    >>> P = control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [0.0], [1.0]],
+    ...                [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+    >>> result = hinfsyn(P, nmeas=1, ncon=1, method="riccati")
+    >>> result.gamma <= result.gamma_lmi * (1 + 1e-3)
+    True
+    """
+    kwargs = {}
+    if backoff is not None:
+        kwargs["backoff"] = backoff
+    if max_retries is not None:
+        kwargs["max_retries"] = max_retries
+    if method == "lmi":
+        return hinfsyn_lmi(P, nmeas, ncon, gamma=gamma, solver=solver, **kwargs)
+    if method == "riccati":
+        return hinfsyn_riccati(P, nmeas, ncon, gamma=gamma, **kwargs)
+    raise ValueError(f"method: expected 'lmi' or 'riccati'; got {method!r}")

@@ -1,0 +1,86 @@
+"""hinfnorm / h2norm / sigma against closed forms, dense sweeps and python-control."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from lmi_design.norms import h2norm, hinfnorm, sigma
+
+
+def _random_stable(order: int, seed: int, dt: float = 0.0) -> control.StateSpace:
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((order, order))
+    A -= (np.max(np.linalg.eigvals(A).real) + 0.3) * np.eye(order)
+    sys = control.ss(A, rng.standard_normal((order, 2)), rng.standard_normal((3, order)),
+                     rng.standard_normal((3, 2)))  # fmt: skip
+    return control.c2d(sys, dt) if dt else sys
+
+
+def test_second_order_resonance_closed_form() -> None:
+    """``1/(s² + 2ζs + 1)``: peak ``1/(2ζ√(1 − ζ²))`` at ``ω = √(1 − 2ζ²)`` (ζ < 1/√2)."""
+    zeta = 0.1
+    result = hinfnorm(control.ss(control.tf([1.0], [1.0, 2 * zeta, 1.0])))
+    assert result.norm == pytest.approx(1 / (2 * zeta * np.sqrt(1 - zeta**2)), rel=1e-9)
+    assert result.peak_frequency_rad_s == pytest.approx(np.sqrt(1 - 2 * zeta**2), rel=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_continuous_norm_bounds_a_dense_sweep_and_matches_python_control(seed: int) -> None:
+    sys = _random_stable(6, seed)
+    result = hinfnorm(sys)
+    omega = np.concatenate([[0.0], np.logspace(-3, 3, 4000)])
+    sweep = sigma(sys, omega)[:, 0].max()
+    # The sweep is a lower bound; the level-set iteration is accurate to 1e-9.
+    assert sweep <= result.norm * (1 + 1e-9)
+    assert result.norm == pytest.approx(sweep, rel=1e-4)
+    assert sigma(sys, [result.peak_frequency_rad_s])[0, 0] == pytest.approx(result.norm, rel=1e-8)
+    assert result.norm == pytest.approx(control.norm(sys, "inf"), rel=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_discrete_norm_bounds_a_sweep_up_to_nyquist(seed: int) -> None:
+    dt = 0.1
+    sysd = _random_stable(5, seed, dt)
+    result = hinfnorm(sysd)
+    omega = np.linspace(0.0, np.pi / dt, 20001)
+    sweep = sigma(sysd, omega)[:, 0].max()
+    assert sweep <= result.norm * (1 + 1e-9)
+    assert result.norm == pytest.approx(sweep, rel=1e-4)
+    assert 0.0 <= result.peak_frequency_rad_s <= np.pi / dt + 1e-9
+
+
+def test_discrete_norm_of_tustin_map_equals_continuous_norm() -> None:
+    """The bilinear map preserves the H∞ norm exactly (frequency is only warped)."""
+    sys = _random_stable(5, 11)
+    assert hinfnorm(control.c2d(sys, 0.05, "tustin")).norm == pytest.approx(
+        hinfnorm(sys).norm, rel=1e-8
+    )
+
+
+def test_unstable_system_has_infinite_norms() -> None:
+    sys = control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]])
+    assert hinfnorm(sys).norm == np.inf
+    assert np.isnan(hinfnorm(sys).peak_frequency_rad_s)
+    assert h2norm(sys) == np.inf
+    assert hinfnorm(control.ss([[1.5]], [[1.0]], [[1.0]], [[0.0]], 0.1)).norm == np.inf
+
+
+def test_h2_norm_closed_forms() -> None:
+    """``1/(s + a)``: ‖·‖₂ = 1/√(2a); ``b/(z − p)``: ‖·‖₂ = |b|/√(1 − p²)."""
+    a = 3.0
+    assert h2norm(control.ss([[-a]], [[1.0]], [[1.0]], [[0.0]])) == pytest.approx(
+        1 / np.sqrt(2 * a), rel=1e-12
+    )
+    p, bval = 0.6, 2.0
+    assert h2norm(control.ss([[p]], [[bval]], [[1.0]], [[0.0]], 1.0)) == pytest.approx(
+        abs(bval) / np.sqrt(1 - p**2), rel=1e-12
+    )
+    assert h2norm(control.ss([[-1.0]], [[1.0]], [[1.0]], [[1.0]])) == np.inf
+
+
+def test_h2_norm_matches_python_control() -> None:
+    sys = _random_stable(6, 3)
+    sys = control.ss(sys.A, sys.B, sys.C, np.zeros_like(sys.D))
+    assert h2norm(sys) == pytest.approx(control.norm(sys, 2), rel=1e-8)

@@ -1,0 +1,201 @@
+"""hinfsyn: published optima, LMI vs Riccati (ours and SLICOT), certificates, bad input."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg
+
+from lmi_design import (
+    AssumptionViolation,
+    InfeasibleLMI,
+    NonFiniteData,
+    NotStabilizable,
+    PartitionError,
+    SynthesisStatus,
+    hinfnorm,
+    hinfsyn,
+    partition,
+)
+from lmi_design.hinf_lmi import null_space_bases, projected_lmis
+from tests.lmi_design.problems import compleib_plant, random_plant, sgc_example7, sp_example_2_11
+from tests.solver_tolerances import tol
+
+CERT = tol("CLARABEL", "certificate_rel")
+# LMI optimum vs the Riccati optimum: the optimal face of the H∞ SDP is degenerate (the coupling
+# [[X, I], [I, Y]] becomes singular), so interior-point accuracy there is ~√tol_gap, not tol_gap.
+LMI_VS_RICCATI = tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
+
+
+def assert_certified(P: control.StateSpace, result) -> None:
+    """Independent closed-loop check: stable and ‖lft(P, K)‖∞ = result.gamma ≤ target."""
+    cl = P.lft(result.K)
+    assert np.max(np.linalg.eigvals(cl.A).real) < 0
+    norm = hinfnorm(cl).norm
+    assert norm == pytest.approx(result.gamma, rel=1e-8)
+    target = result.gamma_lmi * (1 + result.diagnostics.backoff)
+    assert norm <= target * (1 + CERT)
+    assert np.all(np.isfinite(result.K.A)) and np.all(np.isfinite(result.K.D))
+
+
+def assert_lmi_certificate(P: control.StateSpace, nmeas: int, ncon: int, result) -> None:
+    """The returned X, Y satisfy the projected H∞ LMIs and the coupling condition (numpy)."""
+    b = partition(P, nmeas, ncon)
+    N_X, N_Y = null_space_bases(b.B2, b.C2, b.D12, b.D21)
+    level = result.gamma_lmi * (1 + result.diagnostics.backoff)
+    F_X, F_Y = projected_lmis(
+        b.A, b.B1, b.C1, b.D11, N_X, N_Y, result.X, result.Y, level, discrete=b.is_discrete
+    )
+    n = b.n
+    coupling = np.block([[result.X, np.eye(n)], [np.eye(n), result.Y]])
+    rel = tol("CLARABEL", "lmi_eig_rel")
+    for F in (F_X, F_Y):
+        assert np.linalg.eigvalsh(F).max() <= rel * np.linalg.norm(F, 2)
+    assert np.linalg.eigvalsh(coupling).min() >= -rel * np.linalg.norm(coupling, 2)
+
+
+def test_sgc_example7_lmi_riccati_and_slicot_agree() -> None:
+    """Scherer–Gahinet–Chilali 1997, Example 7: γ_opt ≈ 9.508 (reference README)."""
+    P = sgc_example7("hinf")
+    lmi = hinfsyn(P, 1, 1, method="lmi")
+    ric = hinfsyn(P, 1, 1, method="riccati")
+    assert lmi.gamma_lmi == pytest.approx(9.508, abs=1e-3)
+    assert ric.gamma_lmi == pytest.approx(9.508, abs=1e-3)
+    assert lmi.gamma_lmi <= ric.gamma_lmi * (1 + LMI_VS_RICCATI)
+    assert lmi.gamma_lmi == pytest.approx(ric.gamma_lmi, rel=LMI_VS_RICCATI)
+    assert lmi.status is SynthesisStatus.OPTIMAL and ric.status is SynthesisStatus.OPTIMAL
+    assert_certified(P, lmi)
+    assert_certified(P, ric)
+    assert_lmi_certificate(P, 1, 1, lmi)
+    pytest.importorskip("slycot", reason="SLICOT peer (python-control hinfsyn) not installed")
+    _, _, gamma_slicot, _ = control.hinfsyn(P, 1, 1)
+    assert ric.gamma_lmi == pytest.approx(gamma_slicot, rel=1e-6)
+
+
+def test_riccati_controller_matches_closed_loop_convention_of_python_control() -> None:
+    """u = K y and closed loop P.lft(K), exactly as python-control's hinfsyn returns CL."""
+    pytest.importorskip("slycot", reason="SLICOT peer (python-control hinfsyn) not installed")
+    P = random_plant(4, 0)
+    K, CL, _, _ = control.hinfsyn(P, 1, 1)
+    for w in (0.1, 1.0, 10.0):
+        assert np.allclose(control.evalfr(CL, 1j * w), control.evalfr(P.lft(K), 1j * w))
+
+
+def test_skogestad_postlethwaite_example_2_11_mixed_sensitivity() -> None:
+    """S/KS design of S&P Example 2.11: γ_opt ≈ 1.37 ± 0.01 (D11 ≠ 0: LMI path only)."""
+    P = sp_example_2_11()
+    result = hinfsyn(P, 1, 1)
+    assert result.gamma == pytest.approx(1.37, abs=0.01)
+    assert_certified(P, result)
+    assert_lmi_certificate(P, 1, 1, result)
+    with pytest.raises(AssumptionViolation, match="D11"):
+        hinfsyn(P, 1, 1, method="riccati")
+
+
+@pytest.mark.parametrize(("order", "seed"), [(4, 0), (6, 2), (8, 4), (10, 6)])
+def test_random_plants_lmi_at_most_riccati(order: int, seed: int) -> None:
+    P = random_plant(order, seed)
+    lmi = hinfsyn(P, 1, 1)
+    ric = hinfsyn(P, 1, 1, method="riccati")
+    assert_certified(P, lmi)
+    assert_certified(P, ric)
+    assert lmi.gamma_lmi <= ric.gamma_lmi * (1 + LMI_VS_RICCATI)
+    assert lmi.gamma_lmi == pytest.approx(ric.gamma_lmi, rel=LMI_VS_RICCATI)
+
+
+# Singular COMPleib problems (D21 = 0): a representative subset; runtime bounded.
+COMPLEIB_SINGULAR = ("AC2", "HE2", "REA1", "DIS2", "NN2", "NN4")
+
+
+@pytest.mark.parametrize("name", COMPLEIB_SINGULAR)
+def test_compleib_singular_problems_give_certified_controllers(compleib, name: str) -> None:
+    P, nmeas, ncon = compleib_plant(compleib[name])
+    result = hinfsyn(P, nmeas, ncon)
+    assert result.status is SynthesisStatus.SUBOPTIMAL_SINGULAR
+    assert "D21" in " ".join(result.diagnostics.assumptions_violated)
+    assert_certified(P, result)
+    with pytest.raises(AssumptionViolation, match="D21"):
+        hinfsyn(P, nmeas, ncon, method="riccati")
+
+
+def test_compleib_ac4_regular_with_d11(compleib) -> None:
+    """AC4 (D12, D21 full rank, D11 ≠ 0): certified, and within the certificate tolerance of
+    SLICOT's level when SLICOT's own controller is certified (measured: LMI 4.8e-4 above it; the
+    optimum needs controller poles near -2e8, i.e. very large LMI variables)."""
+    P, nmeas, ncon = compleib_plant(compleib["AC4"])
+    result = hinfsyn(P, nmeas, ncon)
+    assert result.status is SynthesisStatus.OPTIMAL
+    assert_certified(P, result)
+    assert_lmi_certificate(P, nmeas, ncon, result)
+    pytest.importorskip("slycot", reason="SLICOT peer (python-control hinfsyn) not installed")
+    K, _, _, _ = control.hinfsyn(P, nmeas, ncon)
+    cl = P.lft(K)
+    if np.max(np.linalg.eigvals(cl.A).real) < 0:
+        assert result.gamma_lmi <= hinfnorm(cl).norm * (1 + CERT)
+
+
+def test_suboptimal_level_is_met_and_infeasible_level_is_reported() -> None:
+    P = sgc_example7("hinf")
+    result = hinfsyn(P, 1, 1, gamma=12.0)
+    assert result.status is SynthesisStatus.SUBOPTIMAL
+    assert result.gamma <= 12.0 * (1 + CERT)
+    assert_certified(P, result)
+    with pytest.raises(InfeasibleLMI) as info:
+        hinfsyn(P, 1, 1, gamma=9.0)
+    assert info.value.gamma == 9.0
+    with pytest.raises(InfeasibleLMI):
+        hinfsyn(P, 1, 1, gamma=9.0, method="riccati")
+
+
+def test_discrete_synthesis_matches_continuous_under_tustin() -> None:
+    """Tustin preserves the optimal level; the discrete LMIs (not a bilinear map) reach it."""
+    Pd = control.c2d(sgc_example7("hinf"), 0.05, "tustin")
+    result = hinfsyn(Pd, 1, 1)
+    assert result.K.dt == pytest.approx(0.05)
+    assert result.gamma_lmi == pytest.approx(9.508, abs=2e-3)
+    cl = Pd.lft(result.K)
+    assert np.max(np.abs(np.linalg.eigvals(cl.A))) < 1
+    assert hinfnorm(cl).norm <= result.gamma_lmi * (1 + result.diagnostics.backoff) * (1 + CERT)
+    assert_lmi_certificate(Pd, 1, 1, result)
+
+
+def test_nonzero_d22_is_loop_shifted() -> None:
+    P0 = sgc_example7("hinf")
+    D = np.array(P0.D, dtype=float)
+    D[-1, -1] = 0.5
+    P = control.ss(P0.A, P0.B, P0.C, D)
+    result = hinfsyn(P, 1, 1)
+    assert result.gamma_lmi == pytest.approx(9.508, abs=2e-3)  # D22 does not change the optimum
+    assert_certified(P, result)
+
+
+def test_bad_input_is_rejected_with_the_argument_named() -> None:
+    P = sgc_example7("hinf")
+    with pytest.raises(PartitionError, match="nmeas"):
+        hinfsyn(P, 3, 1)
+    with pytest.raises(PartitionError, match="ncon"):
+        hinfsyn(P, 1, 0)
+    with pytest.raises(PartitionError, match="P"):
+        hinfsyn(control.tf([1.0], [1.0, 1.0]), 1, 1)
+    with pytest.raises(ValueError, match="method"):
+        hinfsyn(P, 1, 1, method="newton")
+    A = np.array(P.A, dtype=float)
+    A[0, 0] = np.nan
+    with pytest.raises(NonFiniteData, match="A"):
+        hinfsyn(control.ss(A, P.B, P.C, P.D), 1, 1)
+
+
+def test_unstabilizable_and_undetectable_plants_are_rejected() -> None:
+    P = sgc_example7("hinf")
+    A = scipy.linalg.block_diag(np.array(P.A), [[1.0]])  # an unstable mode nothing touches
+    B = np.vstack([np.array(P.B), [[1.0, 0.0]]])  # driven by w only
+    C = np.hstack([np.array(P.C), [[0.0], [0.0], [1.0]]])
+    with pytest.raises(NotStabilizable) as info:
+        hinfsyn(control.ss(A, B, C, P.D), 1, 1)
+    assert info.value.pair == "(A, B2)" and info.value.modes == [1.0]
+    B = np.vstack([np.array(P.B), [[0.0, 1.0]]])
+    C = np.hstack([np.array(P.C), [[1.0], [0.0], [0.0]]])  # seen by z only
+    with pytest.raises(NotStabilizable) as info:
+        hinfsyn(control.ss(A, B, C, P.D), 1, 1)
+    assert info.value.pair == "(C2, A)"
