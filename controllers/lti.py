@@ -64,6 +64,7 @@ class LTIController:
         self.y_offset = self._vector(y_offset, self.n_outputs, "y_offset")
         self.name = name
         self._xk = np.zeros(self.A.shape[0])
+        self._xb = np.zeros((1, self.A.shape[0]))
 
     @staticmethod
     def _vector(value: object | None, n: int, name: str) -> FloatArray:
@@ -84,3 +85,23 @@ class LTIController:
         u = self.C @ self._xk + self.D @ dy + self.u_offset
         self._xk = self.A @ self._xk + self.B @ dy
         return u
+
+    def reset_batch(self, batch_size: int) -> None:
+        """Prepare ``batch_size`` independent copies of the controller state (all zero)."""
+        if int(batch_size) < 1:
+            raise ValueError(f"batch_size must be >= 1; got {batch_size}")
+        self._xb = np.zeros((int(batch_size), self.A.shape[0]))
+
+    def step_batch(self, t: float, Y: FloatArray) -> FloatArray:
+        """:meth:`step` for a batch: ``Y`` shape (B, n_outputs) → ``U`` shape (B, n_inputs)."""
+        Y = np.asarray(Y, dtype=float)
+        if Y.ndim != 2 or Y.shape != (self._xb.shape[0], self.n_outputs):
+            raise ValueError(
+                f"Y must have shape ({self._xb.shape[0]}, {self.n_outputs}); got {Y.shape}"
+            )
+        if not np.all(np.isfinite(Y)):
+            raise ValueError("Y must be finite")
+        dY = Y - self.y_offset
+        U = self._xb @ self.C.T + dY @ self.D.T + self.u_offset
+        self._xb = self._xb @ self.A.T + dY @ self.B.T
+        return U
