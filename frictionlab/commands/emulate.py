@@ -1,0 +1,114 @@
+"""``frictionlab emulate``: serve a simulated rig on a pseudo-terminal (or a port) in real time.
+
+Examples
+--------
+``frictionlab emulate pendulum --pty``   prints the pty path (e.g. ``/dev/pts/7``), then runs
+until Ctrl-C; point ``frictionlab run pendulum --port /dev/pts/7 ...`` at it.
+``frictionlab emulate pendulum --rate-hz 1000 --corrupt-rate 1e-3 --log device.fllog``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import threading
+from typing import Any
+
+RIGS = ("pendulum", "macha", "tora")
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``emulate`` and its options on the CLI's subparsers."""
+    parser = subparsers.add_parser(
+        "emulate",
+        help="serve a simulated rig on a pseudo-terminal, as its firmware would",
+        description=(
+            "Run the rig's nonlinear simulator in real time behind a serial link: sensor samples "
+            "at the rig rate, commands applied with zero-order hold, device-side watchdog and "
+            "soft limits. Prints the pty path to connect to."
+        ),
+    )
+    parser.add_argument("rig", choices=RIGS, help="which rig")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--pty", action="store_true", help="create a pseudo-terminal (default)")
+    where.add_argument("--port", metavar="URL", help="serve on this port / pyserial URL instead")
+    parser.add_argument("--rate-hz", type=float, default=500.0, help="sample rate [Hz]")
+    parser.add_argument(
+        "--watchdog-periods", type=float, default=3.0, help="command watchdog in sample periods"
+    )
+    parser.add_argument("--duration-s", type=float, default=math.inf, help="stop after [s]")
+    parser.add_argument(
+        "--x0", type=float, nargs="+", metavar="X", help="initial state (SI, state order)"
+    )
+    parser.add_argument("--seed", type=int, default=None, help="seed of noise and faults")
+    parser.add_argument("--no-sensors", action="store_true", help="noise-free measurements")
+    parser.add_argument("--log", metavar="FILE", help="device-side log of what was applied")
+    parser.add_argument("--fifo-priority", type=int, default=60, help="SCHED_FIFO priority")
+    parser.add_argument("--no-fifo", action="store_true", help="normal scheduler")
+    faults = parser.add_argument_group("fault injection")
+    faults.add_argument("--corrupt-rate", type=float, default=0.0, help="per-byte corruption")
+    faults.add_argument("--drop-rate", type=float, default=0.0, help="per-frame loss")
+    faults.add_argument("--latency-s", type=float, default=0.0, help="added send delay [s]")
+    faults.add_argument("--stall-at-s", type=float, default=math.nan, help="firmware stall [s]")
+    faults.add_argument("--stall-s", type=float, default=0.0, help="stall length [s]")
+    faults.add_argument(
+        "--disconnect-at-s", type=float, default=math.nan, help="cut the link at [s]"
+    )
+    parser.add_argument("--json", action="store_true", help="print the final report as JSON")
+    parser.set_defaults(func=run_emulate)
+    return parser
+
+
+def run_emulate(args: argparse.Namespace) -> int:
+    """Run the emulator until Ctrl-C / SIGTERM or ``--duration-s``; print its report."""
+    from dataclasses import asdict
+
+    from frictionlab.output import print_json
+    from hw_io.emulator import EmulatorConfig, FaultInjection, RigEmulator
+
+    config = EmulatorConfig(
+        rig=args.rig,
+        rate_hz=args.rate_hz,
+        watchdog_periods=args.watchdog_periods,
+        x0=None if args.x0 is None else tuple(args.x0),
+        seed=args.seed,
+        sensors=not args.no_sensors,
+        applied_log=args.log,
+        fifo_priority=None if args.no_fifo else args.fifo_priority,
+        faults=FaultInjection(
+            corrupt_rate=args.corrupt_rate,
+            drop_rate=args.drop_rate,
+            latency_s=args.latency_s,
+            stall_at_s=args.stall_at_s,
+            stall_s=args.stall_s,
+            disconnect_at_s=args.disconnect_at_s,
+        ),
+    )
+    if args.port:
+        from hw_io.transport import SerialLink
+
+        channel: Any = SerialLink(args.port)
+        where = args.port
+    else:
+        from hw_io.pseudo_terminal import PtyEndpoint
+
+        channel = PtyEndpoint()
+        where = channel.slave_path
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        emulator = RigEmulator(config, channel)
+        print(f"emulating {args.rig} at {args.rate_hz:g} Hz on {where}", flush=True)
+        report = emulator.run(stop=stop, duration_s=args.duration_s)
+    finally:
+        channel.close()
+    if args.json:
+        print_json(asdict(report))
+    else:
+        for key, value in asdict(report).items():
+            print(f"{key:>18}: {value}")
+    sys.stdout.flush()
+    return 0

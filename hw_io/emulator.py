@@ -1,0 +1,670 @@
+"""A rig emulator: the nonlinear simulator behind a serial link, in real time, as firmware.
+
+:class:`RigEmulator` runs :class:`plants.RigSimulation` against the wall clock. Every
+``1/rate_hz`` seconds it samples the sensor models and sends a
+:class:`hw_io.messages.SensorSample`; between samples it waits on the link and applies each
+valid :class:`hw_io.messages.ActuatorCommand` the moment it arrives (zero-order hold, quantised
+to the physics step). Safety is the firmware's (:class:`hw_io.device_safety.DeviceSafety`):
+command watchdog, soft limits ⇒ e-stop, commands refused while disarmed. Faults can be injected
+(:class:`FaultInjection`) and everything the "hardware" did is written to a device-side run log
+(:data:`APPLIED_LOG_COLUMNS_DOC`).
+
+:class:`EmulatorProcess` runs an emulator in its own process behind a fresh pseudo-terminal and
+stops it cleanly.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+import multiprocessing as mp
+import os
+import signal
+import time
+from collections import deque
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hw_io.device_safety import DeviceSafety, SoftLimit
+from hw_io.errors import EmulatorError, LinkClosed
+from hw_io.messages import (
+    SCHEMA_HASH,
+    ActuatorCommand,
+    Arm,
+    ChannelInfo,
+    Disarm,
+    EStop,
+    FaultReport,
+    Heartbeat,
+    Hello,
+    HelloRequest,
+    Message,
+    SensorSample,
+    TimeSyncReply,
+    TimeSyncRequest,
+)
+from hw_io.protocol import PROTOCOL_VERSION, StreamDecoder, encode_frame
+from hw_io.realtime import RealtimeSettings, realtime_context
+from hw_io.runlog import Column, RunLogWriter
+from hw_io.transport import ByteChannel
+
+_log = logging.getLogger(__name__)
+
+
+class AppliedEvent(enum.IntEnum):
+    """Value of the ``aux.event`` column of the device-side log."""
+
+    SAMPLE = 0
+    COMMAND = 1
+    SAFETY_ZERO = 2
+    ARM = 3
+    DISARM = 4
+    REFUSED = 5
+
+
+APPLIED_LOG_COLUMNS_DOC = """Device-side log columns: ``t`` (device clock [s]), ``aux.event``
+(:class:`AppliedEvent`), ``aux.seq`` (sequence number of the sample sent or command received),
+``aux.flags`` (:class:`DeviceFlags` after the event), ``u.<input>`` (actuator value applied
+from this instant), ``x.<state>`` (true state), ``y.<output>`` (measurement sent; NaN on rows
+that are not samples)."""
+
+
+@dataclass(frozen=True)
+class FaultInjection:
+    """Faults the emulator injects, for tests of the host's robustness.
+
+    Attributes
+    ----------
+    corrupt_rate : float
+        Probability that each byte, in either direction, is replaced by a random other byte.
+    drop_rate : float
+        Probability that a frame, in either direction, is lost.
+    latency_s : float
+        Extra delay of every frame the device sends [s].
+    stall_at_s, stall_s : float
+        Time after the first arm [s] at which the firmware freezes, and for how long [s] (no
+        samples sent, no input processed; physics goes on with the actuator held). ``nan`` for
+        none.
+    disconnect_at_s : float
+        Time after the first arm [s] at which the link is cut for good (``nan`` for never); the
+        device then runs on with its watchdog until stopped.
+
+    Fault times count from the first arm, so a test can place them in the host's run.
+    """
+
+    corrupt_rate: float = 0.0
+    drop_rate: float = 0.0
+    latency_s: float = 0.0
+    stall_at_s: float = math.nan
+    stall_s: float = 0.0
+    disconnect_at_s: float = math.nan
+
+    def __post_init__(self) -> None:
+        for name in ("corrupt_rate", "drop_rate"):
+            value = getattr(self, name)
+            if not 0.0 <= value < 1.0:
+                raise ValueError(f"{name} must be in [0, 1); got {value!r}")
+        if not (self.latency_s >= 0 and self.stall_s >= 0):
+            raise ValueError(
+                f"latency_s and stall_s must be >= 0; got {self.latency_s!r}, {self.stall_s!r}"
+            )
+
+
+@dataclass(frozen=True)
+class EmulatorConfig:
+    """What to emulate and how.
+
+    Attributes
+    ----------
+    rig : str
+        ``"pendulum"``, ``"macha"`` or ``"tora"`` (:func:`plants.get_rig`).
+    rate_hz : float
+        Sensor sample rate [Hz].
+    watchdog_periods : float
+        Watchdog timeout in sample periods (no valid command for longer ⇒ actuators zero).
+    physics_dt_s : float or None
+        Physics step [s]; default ``min(period / 2, 5e-4)``.
+    x0 : tuple of float or None
+        Initial state (SI); default the rig's ``default_x0``.
+    hold_until_armed : bool
+        Keep the rig at ``x0`` until the first arm (an operator holding the pendulum up).
+    seed : int or None
+        Seed of the sensor noise and of the fault injection.
+    sensors : bool
+        Apply the sensor models (noise, quantisation) of :class:`plants.RigSimulation`.
+    applied_log : str or None
+        Path of the device-side log (see :data:`APPLIED_LOG_COLUMNS_DOC`).
+    faults : FaultInjection
+        Injected faults.
+    rig_options : dict
+        Keyword arguments of :func:`plants.get_rig`.
+    fifo_priority : int or None
+        ``SCHED_FIFO`` priority of the emulator loop when permitted (firmware does not get
+        preempted by the host's other work); ``None`` for the normal scheduler.
+    """
+
+    rig: str
+    rate_hz: float = 500.0
+    watchdog_periods: float = 3.0
+    physics_dt_s: float | None = None
+    x0: tuple[float, ...] | None = None
+    hold_until_armed: bool = True
+    seed: int | None = None
+    sensors: bool = True
+    applied_log: str | None = None
+    faults: FaultInjection = field(default_factory=FaultInjection)
+    rig_options: dict[str, Any] = field(default_factory=dict)
+    fifo_priority: int | None = 60
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 20_000.0):
+            raise ValueError(f"rate_hz must be in [1, 20000] Hz; got {self.rate_hz!r}")
+        if not self.watchdog_periods >= 1.0:
+            raise ValueError(f"watchdog_periods must be >= 1; got {self.watchdog_periods!r}")
+        if self.physics_dt_s is not None and not 0 < self.physics_dt_s <= 1.0 / self.rate_hz:
+            raise ValueError(
+                f"physics_dt_s must be in (0, 1/rate_hz = {1.0 / self.rate_hz:g}] s; "
+                f"got {self.physics_dt_s!r}"
+            )
+
+    @property
+    def period_s(self) -> float:
+        """Sample period [s]."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def watchdog_timeout_s(self) -> float:
+        """Watchdog timeout [s]."""
+        return self.watchdog_periods / self.rate_hz
+
+
+@dataclass(frozen=True)
+class EmulatorReport:
+    """What an emulator run did.
+
+    Attributes
+    ----------
+    samples_sent, commands_applied, commands_refused : int
+        Counts over the run.
+    faults : tuple of str
+        Fault codes raised, in order.
+    overruns : int
+        Sample instants the emulator missed (it was late by more than a period).
+    dropped_writes : int
+        Frames lost because nobody read the link.
+    rx_crc_errors, rx_resyncs : int
+        Receive-side decoder statistics.
+    duration_s : float
+        Device time at the end [s].
+    """
+
+    samples_sent: int
+    commands_applied: int
+    commands_refused: int
+    faults: tuple[str, ...]
+    overruns: int
+    dropped_writes: int
+    rx_crc_errors: int
+    rx_resyncs: int
+    duration_s: float
+
+
+def _soft_limits(plant: Any) -> tuple[SoftLimit, ...]:
+    names = tuple(plant.state_names)
+    return tuple(
+        SoftLimit(names.index(name), name, float(lo), float(hi))
+        for name, (lo, hi) in sorted(plant.state_limits.items())
+    )
+
+
+class RigEmulator:
+    """Serve one simulated rig on a byte channel in real time.
+
+    Parameters
+    ----------
+    config : EmulatorConfig
+        What to emulate.
+    channel : ByteChannel
+        The device end of the link (:class:`hw_io.pseudo_terminal.PtyEndpoint` or a
+        :class:`hw_io.transport.SerialLink`).
+    """
+
+    def __init__(self, config: EmulatorConfig, channel: ByteChannel) -> None:
+        import plants  # the emulator is the only part of hw_io that needs the rig models
+
+        self.config = config
+        self.channel: ByteChannel | None = channel
+        self.plant = plants.get_rig(config.rig, **config.rig_options)
+        period = config.period_s
+        self.physics_dt_s = config.physics_dt_s or min(period / 2.0, 5e-4)
+        x0 = None if config.x0 is None else np.asarray(config.x0, dtype=float)
+        self.sim = plants.RigSimulation(
+            self.plant,
+            x0=x0,
+            dt=self.physics_dt_s,
+            seed=config.seed,
+            sensors="default" if config.sensors else None,
+        )
+        lo, hi = self.plant.input_limits
+        self.safety = DeviceSafety(
+            np.asarray(lo, dtype=float),
+            np.asarray(hi, dtype=float),
+            watchdog_timeout_s=config.watchdog_timeout_s,
+            soft_limits=_soft_limits(self.plant),
+        )
+        self.hello = Hello(
+            protocol_version=PROTOCOL_VERSION,
+            schema_hash=SCHEMA_HASH,
+            rig=config.rig,
+            sample_rate_hz=config.rate_hz,
+            watchdog_timeout_s=config.watchdog_timeout_s,
+            sensors=tuple(
+                ChannelInfo(n, u)
+                for n, u in zip(self.plant.output_names, self.plant.output_units, strict=True)
+            ),
+            actuators=tuple(
+                ChannelInfo(n, u, float(a), float(b))
+                for n, u, a, b in zip(
+                    self.plant.input_names, self.plant.input_units, lo, hi, strict=True
+                )
+            ),
+        )
+        self._rng = np.random.default_rng(None if config.seed is None else config.seed + 1)
+        self._decoder = StreamDecoder()
+        self._tx_seq = 0
+        self._outbox: deque[tuple[float, bytes]] = deque()
+        self._t0_ns = 0
+        self._held = config.hold_until_armed
+        self._first_arm_s = math.inf
+        self._physics_t = 0.0
+        self._counts = {"samples": 0, "applied": 0, "refused": 0, "overruns": 0}
+        self._faults: list[str] = []
+        self._log: RunLogWriter | None = None
+        self._row = np.empty(0)
+
+    # ------------------------------------------------------------------ clock and physics
+    def now_s(self) -> float:
+        """Device clock [s] since :meth:`run` started."""
+        return (time.monotonic_ns() - self._t0_ns) * 1e-9
+
+    def _advance_to(self, t: float) -> None:
+        """Integrate the physics up to device time ``t`` with the actuator held (whole steps)."""
+        n_steps = math.floor((t - self._physics_t) / self.physics_dt_s + 1e-9)
+        if n_steps <= 0:
+            return
+        duration = n_steps * self.physics_dt_s
+        if not self._held:  # held: the operator keeps the rig at x0 until the first arm
+            self.sim.advance(self.safety.u, duration)
+        self._physics_t += duration
+
+    # ------------------------------------------------------------------ transmit
+    def _send(self, message: Message, t: float) -> None:
+        frame = encode_frame(message, seq=self._tx_seq, timestamp_us=round(t * 1e6))
+        self._tx_seq = (self._tx_seq + 1) & 0xFFFF
+        faults = self.config.faults
+        if faults.drop_rate and self._rng.random() < faults.drop_rate:
+            return
+        frame = self._corrupt(frame)
+        self._outbox.append((t + faults.latency_s, frame))
+        self._flush_outbox(t)
+
+    def _flush_outbox(self, t: float) -> None:
+        while self._outbox and self._outbox[0][0] <= t + 1e-6:
+            _, frame = self._outbox.popleft()
+            if self.channel is not None:
+                try:
+                    self.channel.write(frame)
+                except LinkClosed:
+                    _log.warning("emulator link closed by the host side")
+                    self._disconnect()
+
+    def _corrupt(self, data: bytes) -> bytes:
+        rate = self.config.faults.corrupt_rate
+        if not rate:
+            return data
+        buf = np.frombuffer(data, dtype=np.uint8).copy()
+        hit = self._rng.random(buf.size) < rate
+        if hit.any():
+            buf[hit] ^= self._rng.integers(1, 256, size=int(hit.sum()), dtype=np.uint8)
+        return buf.tobytes()
+
+    def _disconnect(self) -> None:
+        if self.channel is not None:
+            self.channel.close()
+            self.channel = None
+            self._event(self.now_s(), "disconnect")
+
+    # ------------------------------------------------------------------ log
+    def _open_log(self) -> None:
+        if self.config.applied_log is None:
+            return
+        p = self.plant
+        columns = [
+            Column("t", "t", "s"),
+            Column("event", "aux"),
+            Column("seq", "aux"),
+            Column("flags", "aux"),
+            *(Column(n, "u", u) for n, u in zip(p.input_names, p.input_units, strict=True)),
+            *(Column(n, "x", u) for n, u in zip(p.state_names, p.state_units, strict=True)),
+            *(Column(n, "y", u) for n, u in zip(p.output_names, p.output_units, strict=True)),
+        ]
+        self._log = RunLogWriter(
+            self.config.applied_log,
+            columns,
+            config=_config_dict(self.config),
+            handshake=asdict(self.hello),
+            meta={"side": "device", "rig": self.config.rig, "physics_dt_s": self.physics_dt_s},
+            chunk_rows=512,
+            flush_interval_s=0.1,
+        )
+        self._row = np.full(len(columns), math.nan)
+
+    def _record(self, t: float, event: AppliedEvent, seq: int, y: np.ndarray | None = None) -> None:
+        if self._log is None:
+            return
+        n_u, n_x = self.safety.u.size, self.plant.n_states
+        row = self._row
+        row[:4] = (t, int(event), seq, int(self.safety.flags))
+        row[4 : 4 + n_u] = self.safety.u
+        row[4 + n_u : 4 + n_u + n_x] = self.sim.x
+        row[4 + n_u + n_x :] = math.nan if y is None else y
+        self._log.append(row)
+
+    def _event(self, t: float, kind: str, **detail: Any) -> None:
+        if self._log is not None:
+            self._log.event(t, kind, **detail)
+
+    def _fault(self, t: float, report: FaultReport | None) -> None:
+        if report is None:
+            return
+        self._send(report, t)
+        if report.code.name != "COMMAND_WHILE_DISARMED":
+            self._faults.append(report.code.name)
+            self._record(t, AppliedEvent.SAFETY_ZERO, 0)
+            self._event(
+                t, "fault", code=report.code.name, channel=report.channel, value=report.value
+            )
+
+    # ------------------------------------------------------------------ receive
+    def _handle(self, t: float, seq: int, message: Message) -> None:
+        if isinstance(message, ActuatorCommand):
+            report = self.safety.on_command(t, message.values)
+            if report is None:
+                self._counts["applied"] += 1
+                self._record(t, AppliedEvent.COMMAND, seq)
+            else:
+                self._counts["refused"] += 1
+                self._record(t, AppliedEvent.REFUSED, seq)
+                if self._counts["refused"] <= 3 or self._counts["refused"] % 100 == 0:
+                    self._fault(t, report)
+        elif isinstance(message, HelloRequest):
+            self._send(self.hello, t)
+        elif isinstance(message, Arm):
+            self._held = False
+            self._first_arm_s = min(self._first_arm_s, t)
+            self._fault(t, self.safety.on_arm(t, self.sim.x))
+            self._record(t, AppliedEvent.ARM, seq)
+            self._event(t, "arm", armed=self.safety.armed)
+        elif isinstance(message, Disarm):
+            self.safety.on_disarm()
+            self._record(t, AppliedEvent.DISARM, seq)
+            self._event(t, "disarm")
+        elif isinstance(message, EStop):
+            self._fault(t, self.safety.on_estop())
+        elif isinstance(message, TimeSyncRequest):
+            self._send(TimeSyncReply(message.host_time_us, round(t * 1e6)), t)
+        elif isinstance(message, Heartbeat):
+            self._send(Heartbeat(self.safety.flags), t)
+
+    def _receive(self) -> None:
+        if self.channel is None:
+            return
+        try:
+            data = self.channel.read_available()
+        except LinkClosed:
+            self._disconnect()
+            return
+        if not data:
+            return
+        frames = self._decoder.feed(self._corrupt(data))
+        t = self.now_s()
+        self._advance_to(t)
+        drop = self.config.faults.drop_rate
+        for frame in frames:
+            if drop and self._rng.random() < drop:
+                continue
+            self._handle(t, frame.seq, frame.message)
+
+    # ------------------------------------------------------------------ main loop
+    def _sample(self, t: float) -> None:
+        self._advance_to(t)
+        self._fault(t, self.safety.check(t, self.sim.x))
+        y = np.asarray(self.sim.measure(), dtype=float)
+        seq = self._tx_seq
+        self._send(SensorSample(self.safety.flags, tuple(y.tolist())), t)
+        self._counts["samples"] += 1
+        self._record(t, AppliedEvent.SAMPLE, seq, y)
+
+    def run(self, *, stop: Any = None, duration_s: float = math.inf) -> EmulatorReport:
+        """Serve the rig until ``stop`` (an object with ``is_set()``) is set or ``duration_s``.
+
+        Returns
+        -------
+        EmulatorReport
+            Counts of the run.
+        """
+        cfg = self.config
+        period = cfg.period_s
+        faults = cfg.faults
+        self._open_log()
+        if self.channel is not None:
+            self.channel.write(b"\x00")
+        self._event(0.0, "start", rate_hz=cfg.rate_hz)
+        next_tick = 0.0
+        realtime = realtime_context(
+            RealtimeSettings(fifo_priority=cfg.fifo_priority, spin_s=0.0, freeze_gc=True)
+        )
+        try:
+            realtime.__enter__()
+            self._t0_ns = time.monotonic_ns()
+            while not (stop is not None and stop.is_set()):
+                t = self.now_s()
+                if t >= duration_s:
+                    break
+                since_arm = t - self._first_arm_s
+                if faults.stall_at_s <= since_arm < faults.stall_at_s + faults.stall_s:
+                    time.sleep(min(0.01, faults.stall_at_s + faults.stall_s - since_arm))
+                    continue
+                if since_arm >= faults.disconnect_at_s and self.channel is not None:
+                    self._disconnect()
+                watchdog_s = self.safety.watchdog_deadline()
+                wake = min(next_tick, watchdog_s + 1e-5)
+                if self._outbox:
+                    wake = min(wake, self._outbox[0][0])
+                if wake - t > 0:
+                    if self.channel is not None:
+                        if self.channel.wait_readable(wake - t):
+                            self._receive()
+                            continue
+                    else:
+                        time.sleep(wake - t)
+                    t = self.now_s()
+                self._flush_outbox(t)
+                if t > watchdog_s:
+                    # The watchdog trips at its own deadline, not at the next sample instant.
+                    self._receive()
+                    self._advance_to(t)
+                    self._fault(t, self.safety.check(t, self.sim.x))
+                if t < next_tick:
+                    continue
+                self._receive()
+                self._sample(t)  # stamped with the instant the state was really sampled
+                next_tick += period
+                if t - next_tick > 0:
+                    missed = math.floor((t - next_tick) / period) + 1
+                    self._counts["overruns"] += missed
+                    next_tick += missed * period
+        finally:
+            realtime.__exit__(None, None, None)
+            t = self.now_s()
+            self.safety.on_disarm()
+            self._record(t, AppliedEvent.DISARM, 0)
+            report = self._report(t)
+            if self._log is not None:
+                self._log.close(asdict(report))
+        return report
+
+    def _report(self, t: float) -> EmulatorReport:
+        stats = self._decoder.stats
+        dropped = getattr(self.channel, "dropped_writes", 0) if self.channel is not None else 0
+        return EmulatorReport(
+            samples_sent=self._counts["samples"],
+            commands_applied=self._counts["applied"],
+            commands_refused=self._counts["refused"],
+            faults=tuple(self._faults),
+            overruns=self._counts["overruns"],
+            dropped_writes=int(dropped),
+            rx_crc_errors=stats.crc_errors,
+            rx_resyncs=stats.resyncs,
+            duration_s=t,
+        )
+
+
+def _config_dict(config: EmulatorConfig) -> dict[str, Any]:
+    d = asdict(config)
+    d["faults"] = asdict(config.faults)
+    return d
+
+
+def _process_main(config: EmulatorConfig, conn: Any, stop: Any) -> None:
+    """Entry point of :class:`EmulatorProcess`'s child."""
+    from hw_io.pseudo_terminal import PtyEndpoint
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        endpoint = PtyEndpoint()
+        emulator = RigEmulator(config, endpoint)
+    except Exception as exc:  # reported to the parent, which raises EmulatorError
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        conn.close()
+        return
+    conn.send(("ready", endpoint.slave_path))
+    try:
+        report = emulator.run(stop=stop)
+        conn.send(("done", report))
+    finally:
+        endpoint.close()
+        conn.close()
+
+
+class EmulatorProcess:
+    """A :class:`RigEmulator` in its own process behind a new pseudo-terminal.
+
+    Parameters
+    ----------
+    config : EmulatorConfig
+        What to emulate.
+    start_timeout_s : float
+        How long :meth:`start` waits for the child to report its pty [s].
+    start_method : str
+        :mod:`multiprocessing` start method. The default ``"forkserver"`` imports the rig models
+        once in a server process and forks each emulator from it (fast restarts, no inherited
+        threads); ``"spawn"`` starts from scratch every time.
+
+    Examples
+    --------
+    ::
+
+        with EmulatorProcess(EmulatorConfig("pendulum")) as emu:
+            with SerialLink(emu.port) as link:
+                ...
+        print(emu.report)
+    """
+
+    def __init__(
+        self,
+        config: EmulatorConfig,
+        *,
+        start_timeout_s: float = 30.0,
+        start_method: str = "forkserver",
+    ) -> None:
+        self.config = config
+        self.start_timeout_s = start_timeout_s
+        self.port: str | None = None
+        self.report: EmulatorReport | None = None
+        ctx = mp.get_context(start_method)
+        if start_method == "forkserver":
+            ctx.set_forkserver_preload(["plants", "hw_io.emulator", "hw_io.pseudo_terminal"])
+        self._stop = ctx.Event()
+        self._parent, child = ctx.Pipe()
+        self._process = ctx.Process(
+            target=_process_main,
+            args=(config, child, self._stop),
+            name=f"emulator-{config.rig}",
+            daemon=True,
+        )
+        self._child_conn = child
+
+    @property
+    def pid(self) -> int | None:
+        """Process id of the child once started."""
+        return self._process.pid
+
+    def start(self) -> str:
+        """Start the child and return the pty path the host should open.
+
+        Raises
+        ------
+        EmulatorError
+            If the child fails to start or does not report within ``start_timeout_s``.
+        """
+        self._process.start()
+        self._child_conn.close()
+        if not self._parent.poll(self.start_timeout_s):
+            self._kill()
+            raise EmulatorError(self.config.rig, f"did not start within {self.start_timeout_s} s")
+        try:
+            kind, value = self._parent.recv()
+        except EOFError:
+            self._process.join(5.0)
+            raise EmulatorError(
+                self.config.rig, f"child exited with code {self._process.exitcode} before starting"
+            ) from None
+        if kind != "ready":
+            self._process.join(5.0)
+            raise EmulatorError(self.config.rig, str(value))
+        self.port = str(value)
+        _log.info("emulator %s (pid %s) serving on %s", self.config.rig, self.pid, self.port)
+        return self.port
+
+    def stop(self, timeout_s: float = 5.0) -> EmulatorReport | None:
+        """Ask the child to stop, wait up to ``timeout_s`` [s], kill it if it does not."""
+        self._stop.set()
+        if self._parent.poll(timeout_s):
+            try:
+                kind, value = self._parent.recv()
+                if kind == "done":
+                    self.report = value
+            except EOFError:
+                pass
+        self._process.join(timeout_s)
+        if self._process.is_alive():
+            _log.warning("emulator did not stop within %g s; killing it", timeout_s)
+            self._kill()
+        return self.report
+
+    def _kill(self) -> None:
+        if self._process.is_alive():
+            os.kill(self._process.pid, signal.SIGKILL)  # type: ignore[arg-type]
+            self._process.join(5.0)
+
+    def __enter__(self) -> EmulatorProcess:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

@@ -1,0 +1,491 @@
+"""The real-time runner: a Controller against a rig (or the emulator) over a serial link.
+
+:func:`run` does the handshake, arms the device, then runs the control loop at fixed absolute
+deadlines (:class:`hw_io.realtime.DeadlineClock`) with the garbage collector out of the way and
+``SCHED_FIFO``/CPU affinity when permitted (:func:`hw_io.realtime.realtime_context`). Each tick:
+
+1. **read** every frame that arrived; take the newest sensor sample;
+2. **update** ``u = controller.step(t, y)``, checked by :func:`controllers.checked_command`;
+3. **write** the :class:`hw_io.messages.ActuatorCommand`, and append a row to the run log.
+
+An overrun is counted (``deadline_misses``) and its deadlines skipped, never caught up.
+Host-side safety: rig silence (no sample for ``silence_timeout_s``), a lost link, a device fault,
+a controller exception, a non-finite or out-of-range command, or SIGINT/SIGTERM ⇒ zero command,
+disarm, and an orderly stop whose reason is in :class:`RunSummary`. A non-finite command is never
+sent. Run this in its own process (``frictionlab run``), away from plotting and viewers.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import enum
+import logging
+import math
+import signal
+import threading
+import time
+from array import array
+from collections.abc import Iterator, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from controllers import Controller, NonFiniteCommand, checked_command
+from hw_io.errors import LinkClosed, RigLinkError
+from hw_io.messages import DeviceFlags, FaultCode, FaultReport, SensorSample
+from hw_io.protocol import Frame
+from hw_io.realtime import DeadlineClock, RealtimeReport, RealtimeSettings, realtime_context
+from hw_io.runlog import Column, RunLogWriter
+from hw_io.session import RigSession
+from hw_io.transport import ByteChannel, SerialLink
+
+_log = logging.getLogger(__name__)
+
+
+class StopReason(enum.Enum):
+    """Why a run ended."""
+
+    COMPLETED = "completed"
+    INTERRUPTED = "interrupted"
+    RIG_SILENT = "rig_silent"
+    LINK_LOST = "link_lost"
+    DEVICE_FAULT = "device_fault"
+    CONTROLLER_ERROR = "controller_error"
+    NON_FINITE_COMMAND = "non_finite_command"
+    COMMAND_OUT_OF_RANGE = "command_out_of_range"
+
+
+class OutOfRange(enum.Enum):
+    """What the host does with a command outside the actuator range of the handshake."""
+
+    STOP = "stop"
+    CLIP = "clip"
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Options of :func:`run`.
+
+    Attributes
+    ----------
+    duration_s : float
+        Run length [s] from the first control tick.
+    rate_hz : float or None
+        Loop rate [Hz]; default ``1 / controller.sample_time`` (they must agree).
+    silence_timeout_s : float or None
+        Stop if no sensor sample arrives for this long [s]; default
+        ``max(5 / device_rate, 0.02)``.
+    out_of_range : OutOfRange
+        Stop (default) or clip when a command leaves the actuator range.
+    realtime : RealtimeSettings
+        Scheduler, affinity and GC settings for the loop.
+    phase_s : float or None
+        Control ticks are placed this long after a sample's arrival [s] (default 40 % of a
+        period), so each tick finds a fresh sample.
+    handshake_timeout_s, arm_timeout_s : float
+        Timeouts of the start-up exchanges [s].
+    expected_rig : str or None
+        Refuse a device announcing another rig.
+    log_path : str or None
+        Run log to write as the run goes (:mod:`hw_io.runlog`).
+    config : mapping
+        Configuration stored in the log header (controller name, parameters, ...).
+    """
+
+    duration_s: float = 10.0
+    rate_hz: float | None = None
+    silence_timeout_s: float | None = None
+    out_of_range: OutOfRange = OutOfRange.STOP
+    realtime: RealtimeSettings = field(default_factory=RealtimeSettings)
+    phase_s: float | None = None
+    handshake_timeout_s: float = 2.0
+    arm_timeout_s: float = 1.0
+    expected_rig: str | None = None
+    log_path: str | None = None
+    config: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise ValueError(f"duration_s must be finite and > 0; got {self.duration_s!r}")
+        if self.rate_hz is not None and not (0 < self.rate_hz <= 20_000):
+            raise ValueError(f"rate_hz must be in (0, 20000] Hz; got {self.rate_hz!r}")
+        if self.silence_timeout_s is not None and not self.silence_timeout_s > 0:
+            raise ValueError(f"silence_timeout_s must be > 0; got {self.silence_timeout_s!r}")
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """End-of-run summary.
+
+    Attributes
+    ----------
+    samples : int
+        Sensor samples the controller processed.
+    deadline_misses : int
+        Deadlines skipped because an iteration overran.
+    lateness_p50_us, lateness_p99_us : float
+        Median and 99th percentile of the wake-up lateness after each deadline [µs].
+    crc_errors, resyncs, seq_gaps : int
+        Receive statistics of the link (:class:`hw_io.protocol.DecoderStats`).
+    faults : tuple of str
+        Device fault codes reported during the run.
+    stop_reason : StopReason
+        Why the run ended.
+    stop_detail : str
+        Human-readable detail of the stop.
+    ticks : int
+        Control ticks served.
+    ticks_without_sample : int
+        Ticks at which no new sample arrived within 30 % of a period (no command sent).
+    samples_waited_for : int
+        Ticks whose sample arrived after the tick but within 30 % of a period.
+    samples_superseded : int
+        Samples that arrived but were replaced by a newer one before a tick used them.
+    commands_sent : int
+        Actuator commands sent (the final zero command not included).
+    duration_s : float
+        Time from the first tick to the stop [s].
+    rate_hz : float
+        Loop rate [Hz].
+    realtime : RealtimeReport
+        What the real-time settings obtained.
+    log_path : str or None
+        The run log.
+    """
+
+    samples: int
+    deadline_misses: int
+    lateness_p50_us: float
+    lateness_p99_us: float
+    crc_errors: int
+    resyncs: int
+    seq_gaps: int
+    faults: tuple[str, ...]
+    stop_reason: StopReason
+    stop_detail: str
+    ticks: int
+    ticks_without_sample: int
+    samples_waited_for: int
+    samples_superseded: int
+    commands_sent: int
+    duration_s: float
+    rate_hz: float
+    realtime: RealtimeReport
+    log_path: str | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (enums by value)."""
+        d = asdict(self)
+        d["stop_reason"] = self.stop_reason.value
+        d["faults"] = list(self.faults)
+        d["realtime"]["affinity"] = (
+            None if self.realtime.affinity is None else sorted(self.realtime.affinity)
+        )
+        d["realtime"]["notes"] = list(self.realtime.notes)
+        return d
+
+
+class _Stop(Exception):
+    """Internal: leave the loop with a reason."""
+
+    def __init__(self, reason: StopReason, detail: str) -> None:
+        self.reason = reason
+        self.detail = detail
+        super().__init__(detail)
+
+
+@contextlib.contextmanager
+def _stop_signals(flag: threading.Event) -> Iterator[None]:
+    """Turn SIGINT/SIGTERM into ``flag`` for the block (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def handler(signum: int, _frame: object) -> None:
+        flag.set()
+
+    for s in previous:
+        signal.signal(s, handler)
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+class _TimestampUnwrapper:
+    """Unwrap the 32-bit µs device timestamps into seconds."""
+
+    def __init__(self) -> None:
+        self._last: int | None = None
+        self._offset = 0
+
+    def __call__(self, stamp_us: int) -> float:
+        if self._last is not None and stamp_us < self._last and self._last - stamp_us > 2**31:
+            self._offset += 2**32
+        self._last = stamp_us
+        return (stamp_us + self._offset) * 1e-6
+
+
+def _percentile_us(values_ns: array, q: float) -> float:
+    if not len(values_ns):
+        return math.nan
+    return float(np.percentile(np.frombuffer(values_ns, dtype=np.int64), q) * 1e-3)
+
+
+def run(
+    controller: Controller, link: ByteChannel | str, options: RunOptions | None = None
+) -> RunSummary:
+    """Run ``controller`` against the rig on ``link`` until done or a safety stop.
+
+    Parameters
+    ----------
+    controller : Controller
+        Sampled control law; ``y`` and ``u`` follow the handshake's sensor/actuator order.
+    link : ByteChannel or str
+        An open link, or a port path / pyserial URL to open (and close afterwards).
+    options : RunOptions, optional
+        Duration, rate, safety, real-time and log options.
+
+    Returns
+    -------
+    RunSummary
+        Counts, lateness percentiles and the stop reason.
+
+    Raises
+    ------
+    LinkTimeout, HandshakeMismatch
+        If the handshake or arming fails (nothing was commanded).
+    ValueError
+        If the controller's sample time disagrees with ``rate_hz`` or its sizes with the rig.
+    """
+    opts = options or RunOptions()
+    if isinstance(link, str):
+        with SerialLink(link) as opened:
+            return run(controller, opened, opts)
+    rate_hz = opts.rate_hz or 1.0 / float(controller.sample_time)
+    period_s = 1.0 / rate_hz
+    if not math.isclose(float(controller.sample_time), period_s, rel_tol=1e-6):
+        raise ValueError(
+            f"controller.sample_time is {controller.sample_time} s but the loop runs at "
+            f"{rate_hz:g} Hz ({period_s:g} s); design the controller for the loop rate"
+        )
+    name = str(getattr(controller, "name", type(controller).__name__))
+    session = RigSession(link)
+    hello = session.handshake(timeout_s=opts.handshake_timeout_s, expected_rig=opts.expected_rig)
+    n_u, n_y = len(hello.actuators), len(hello.sensors)
+    for attr, expected in (("n_inputs", n_u), ("n_outputs", n_y)):
+        value = getattr(controller, attr, None)
+        if value is not None and int(value) != expected:
+            raise ValueError(
+                f"controller {name} has {attr}={value} but rig {hello.rig!r} has {expected}"
+            )
+    if not math.isclose(hello.sample_rate_hz, rate_hz, rel_tol=1e-6):
+        _log.warning("device samples at %g Hz, loop runs at %g Hz", hello.sample_rate_hz, rate_hz)
+    lo = np.array([c.lo for c in hello.actuators])
+    hi = np.array([c.hi for c in hello.actuators])
+    silence_s = opts.silence_timeout_s or max(5.0 / hello.sample_rate_hz, 0.02)
+    phase_s = period_s * 0.4 if opts.phase_s is None else opts.phase_s
+
+    columns = [
+        Column("t", "t", "s"),
+        Column("t_device", "aux", "s"),
+        Column("lateness", "aux", "s"),
+        Column("seq", "aux"),
+        Column("flags", "aux"),
+        *(Column(c.name, "y", c.unit) for c in hello.sensors),
+        *(Column(c.name, "u", c.unit) for c in hello.actuators),
+    ]
+    writer = None
+    if opts.log_path is not None:
+        config = {
+            "controller": name,
+            "rate_hz": rate_hz,
+            "duration_s": opts.duration_s,
+            "silence_timeout_s": silence_s,
+            "out_of_range": opts.out_of_range.value,
+            "realtime": asdict(opts.realtime),
+            **dict(opts.config),
+        }
+        writer = RunLogWriter(
+            opts.log_path,
+            columns,
+            config=config,
+            handshake=asdict(hello),
+            meta={"side": "host", "rig": hello.rig},
+        )
+    row = np.zeros(len(columns))
+    lateness_ns = array("q")
+    faults: list[str] = []
+    counts = {"samples": 0, "no_sample": 0, "superseded": 0, "commands": 0, "waited": 0}
+    late_wait_s = 0.3 * period_s
+    unwrap = _TimestampUnwrapper()
+    stop_flag = threading.Event()
+    reason, detail = StopReason.COMPLETED, "duration reached"
+
+    controller.reset()
+    clock = DeadlineClock(period_s, spin_s=opts.realtime.spin_s)
+    rt_report = RealtimeReport(False, None, False, ())
+    start_ns = time.monotonic_ns()
+    armed = False
+    try:
+        with _stop_signals(stop_flag), realtime_context(opts.realtime) as rt_report:
+            # Arm inside the real-time context: the GC freeze and scheduler change happen
+            # before the device's watchdog starts counting.
+            first = session.arm(timeout_s=opts.arm_timeout_s)
+            armed = True
+            t_dev0 = unwrap(first.timestamp_us)
+            start_ns = time.monotonic_ns() + round(phase_s * 1e9)
+            end_ns = start_ns + round(opts.duration_s * 1e9)
+            last_sample_ns = time.monotonic_ns()
+            clock.deadline_ns = start_ns
+            if writer is not None:
+                writer.event(0.0, "armed", device_time_s=t_dev0)
+            while True:
+                late = clock.wait()
+                now_ns = time.monotonic_ns()
+                lateness_ns.append(late)
+                if stop_flag.is_set():
+                    raise _Stop(StopReason.INTERRUPTED, "SIGINT/SIGTERM")
+                if now_ns >= end_ns:
+                    break
+                sample_frame = _newest_sample(session, faults, counts, writer, now_ns - start_ns)
+                if sample_frame is None and session.link.wait_readable(late_wait_s):
+                    # A sample a little late (device jitter) is still used in this period.
+                    sample_frame = _newest_sample(
+                        session, faults, counts, writer, now_ns - start_ns
+                    )
+                    counts["waited"] += sample_frame is not None
+                if sample_frame is None:
+                    if (now_ns - last_sample_ns) * 1e-9 > silence_s:
+                        raise _Stop(
+                            StopReason.RIG_SILENT,
+                            f"no sensor sample for {(now_ns - last_sample_ns) * 1e-9:.4f} s "
+                            f"(limit {silence_s:g} s)",
+                        )
+                    counts["no_sample"] += 1
+                    clock.advance()
+                    continue
+                last_sample_ns = now_ns
+                sample = sample_frame.message
+                assert isinstance(sample, SensorSample)
+                if (
+                    DeviceFlags.ARMED not in sample.flags
+                    or DeviceFlags.FAULT_LATCHED in sample.flags
+                ):
+                    raise _Stop(StopReason.DEVICE_FAULT, f"device state {sample.flags!r}")
+                t = unwrap(sample_frame.timestamp_us) - t_dev0
+                y = np.asarray(sample.values, dtype=float)
+                try:
+                    raw = controller.step(t, y)
+                except Exception as exc:
+                    raise _Stop(StopReason.CONTROLLER_ERROR, f"{name}.step raised {exc!r}") from exc
+                try:
+                    u = checked_command(raw, n_u, source=name)
+                except NonFiniteCommand as exc:
+                    raise _Stop(StopReason.NON_FINITE_COMMAND, str(exc)) from exc
+                except ValueError as exc:
+                    raise _Stop(StopReason.CONTROLLER_ERROR, str(exc)) from exc
+                if np.any(u < lo) or np.any(u > hi):
+                    if opts.out_of_range is OutOfRange.STOP:
+                        raise _Stop(
+                            StopReason.COMMAND_OUT_OF_RANGE,
+                            f"{name} commanded {u.tolist()} outside [{lo.tolist()}, {hi.tolist()}]",
+                        )
+                    u = np.clip(u, lo, hi)
+                session.command(u.tolist(), reply_to_seq=sample_frame.seq)
+                counts["samples"] += 1
+                counts["commands"] += 1
+                if writer is not None:
+                    row[0] = (now_ns - start_ns) * 1e-9
+                    row[1] = t
+                    row[2] = late * 1e-9
+                    row[3] = sample_frame.seq
+                    row[4] = int(sample.flags)
+                    row[5 : 5 + n_y] = y
+                    row[5 + n_y :] = u
+                    writer.append(row)
+                clock.advance()
+    except _Stop as stop:
+        reason, detail = stop.reason, stop.detail
+    except RigLinkError as exc:
+        if not armed:
+            if writer is not None:
+                writer.close({"stop_reason": "arm_failed", "stop_detail": str(exc)})
+            raise
+        reason, detail = StopReason.LINK_LOST, str(exc)
+    finally:
+        _safe_stop(session, n_u)
+    stats = session.stats
+    summary = RunSummary(
+        samples=counts["samples"],
+        deadline_misses=clock.missed,
+        lateness_p50_us=_percentile_us(lateness_ns, 50),
+        lateness_p99_us=_percentile_us(lateness_ns, 99),
+        crc_errors=stats.crc_errors,
+        resyncs=stats.resyncs,
+        seq_gaps=stats.seq_gaps,
+        faults=tuple(faults),
+        stop_reason=reason,
+        stop_detail=detail,
+        ticks=clock.ticks,
+        ticks_without_sample=counts["no_sample"],
+        samples_waited_for=counts["waited"],
+        samples_superseded=counts["superseded"],
+        commands_sent=counts["commands"],
+        duration_s=max(0.0, (time.monotonic_ns() - start_ns) * 1e-9),
+        rate_hz=rate_hz,
+        realtime=rt_report,
+        log_path=opts.log_path,
+    )
+    level = logging.INFO if reason is StopReason.COMPLETED else logging.WARNING
+    _log.log(level, "run stopped: %s (%s)", reason.value, detail)
+    if writer is not None:
+        writer.event(summary.duration_s, "stop", reason=reason.value, detail=detail)
+        writer.close(summary.to_dict())
+    return summary
+
+
+def _newest_sample(
+    session: RigSession,
+    faults: list[str],
+    counts: dict[str, int],
+    writer: RunLogWriter | None,
+    t_ns: int,
+) -> Frame | None:
+    """Read what arrived; return the newest sensor sample, raise ``_Stop`` on a device fault."""
+    try:
+        frames = session.poll()
+    except LinkClosed as exc:
+        raise _Stop(StopReason.LINK_LOST, str(exc)) from exc
+    sample_frame = None
+    for frame in frames:
+        msg = frame.message
+        if isinstance(msg, SensorSample):
+            if sample_frame is not None:
+                counts["superseded"] += 1
+            sample_frame = frame
+        elif isinstance(msg, FaultReport):
+            faults.append(msg.code.name)
+            if writer is not None:
+                writer.event(
+                    t_ns * 1e-9,
+                    "device_fault",
+                    code=msg.code.name,
+                    channel=msg.channel,
+                    value=msg.value,
+                )
+            if msg.code is not FaultCode.COMMAND_WHILE_DISARMED:
+                raise _Stop(StopReason.DEVICE_FAULT, f"device reported {msg.code.name}")
+    return sample_frame
+
+
+def _safe_stop(session: RigSession, n_u: int) -> None:
+    """Zero command and disarm; a dead link is logged, not raised."""
+    try:
+        session.command([0.0] * n_u, reply_to_seq=0)
+        session.disarm()
+    except RigLinkError as exc:
+        _log.warning("could not send the safe stop (%s); the device watchdog will zero it", exc)

@@ -1,0 +1,243 @@
+"""The host side of the rig protocol over one link: handshake, arm, commands, time sync.
+
+:class:`RigSession` owns the sequence numbers and the :class:`hw_io.protocol.StreamDecoder` of a
+link and offers the few exchanges the runner and the benchmarks need. It does no timing of its
+own beyond the explicit timeouts of the waiting calls.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from hw_io.errors import HandshakeMismatch, LinkTimeout
+from hw_io.messages import (
+    SCHEMA_HASH,
+    ActuatorCommand,
+    Arm,
+    DeviceFlags,
+    Disarm,
+    EStop,
+    EStopReason,
+    Hello,
+    HelloRequest,
+    Message,
+    SensorSample,
+    TimeSyncReply,
+    TimeSyncRequest,
+)
+from hw_io.protocol import PROTOCOL_VERSION, DecoderStats, Frame, StreamDecoder, encode_frame
+from hw_io.transport import ByteChannel
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TimeSyncResult:
+    """One time-sync exchange (Cristian's algorithm).
+
+    Attributes
+    ----------
+    round_trip_s : float
+        Host send → host receive of the reply [s].
+    offset_s : float
+        Device clock minus host clock at the midpoint of the exchange [s].
+    """
+
+    round_trip_s: float
+    offset_s: float
+
+
+class RigSession:
+    """Protocol session of the host with one rig.
+
+    Parameters
+    ----------
+    link : ByteChannel
+        An open transport (:class:`hw_io.transport.SerialLink`).
+    clock_ns : callable
+        Monotonic clock [ns] used for frame timestamps and timeouts.
+
+    Attributes
+    ----------
+    hello : Hello or None
+        The device's handshake once :meth:`handshake` succeeded.
+    """
+
+    def __init__(
+        self, link: ByteChannel, *, clock_ns: Callable[[], int] = time.monotonic_ns
+    ) -> None:
+        self.link = link
+        self.hello: Hello | None = None
+        self._clock_ns = clock_ns
+        self._t0_ns = clock_ns()
+        self._seq = 0
+        self._decoder = StreamDecoder()
+        self._pending: list[Frame] = []
+        # Start with a delimiter so whatever partial bytes the device holds end there.
+        self.link.write(b"\x00")
+
+    @property
+    def stats(self) -> DecoderStats:
+        """Decoder statistics of the received stream."""
+        return self._decoder.stats
+
+    def now_us(self) -> int:
+        """Host clock since the session started [µs]."""
+        return (self._clock_ns() - self._t0_ns) // 1000
+
+    def send(self, message: Message) -> None:
+        """Frame and send ``message`` with the next sequence number and the host timestamp."""
+        self.link.write(encode_frame(message, seq=self._seq, timestamp_us=self.now_us()))
+        self._seq = (self._seq + 1) & 0xFFFF
+
+    def poll(self) -> list[Frame]:
+        """Return the frames received since the last call (non-blocking).
+
+        Frames that arrived behind the one a :meth:`wait_for` returned come first.
+        """
+        data = self.link.read_available()
+        frames = self._decoder.feed(data) if data else []
+        if self._pending:
+            frames = self._pending + frames
+            self._pending = []
+        return frames
+
+    def wait_for(
+        self, accept: Callable[[Frame], bool], *, timeout_s: float, what: str
+    ) -> tuple[Frame, list[Frame]]:
+        """Poll until a frame satisfies ``accept``.
+
+        Returns
+        -------
+        (Frame, list of Frame)
+            The accepted frame and the frames received before it while waiting; frames
+            received after it are returned by the next :meth:`poll`.
+
+        Raises
+        ------
+        LinkTimeout
+            If none arrives within ``timeout_s`` [s].
+        """
+        deadline = self._clock_ns() + int(timeout_s * 1e9)
+        others: list[Frame] = []
+        while True:
+            frames = self.poll()
+            for i, frame in enumerate(frames):
+                if accept(frame):
+                    self._pending = frames[i + 1 :]
+                    return frame, others
+                others.append(frame)
+            left_s = (deadline - self._clock_ns()) * 1e-9
+            if left_s <= 0:
+                raise LinkTimeout(what, timeout_s)
+            self.link.wait_readable(min(left_s, 0.05))
+
+    def handshake(
+        self,
+        *,
+        timeout_s: float = 2.0,
+        retry_s: float = 0.2,
+        expected_rig: str | None = None,
+        expected_sensors: Sequence[str] | None = None,
+        expected_actuators: Sequence[str] | None = None,
+    ) -> Hello:
+        """Exchange :class:`HelloRequest` / :class:`Hello` and check the answer.
+
+        Raises
+        ------
+        LinkTimeout
+            No :class:`Hello` within ``timeout_s`` [s] (requests are repeated every ``retry_s``).
+        HandshakeMismatch
+            Different protocol version, schema hash, rig or channel names.
+        """
+        deadline = self._clock_ns() + int(timeout_s * 1e9)
+        hello: Hello | None = None
+        while hello is None:
+            self.send(HelloRequest(PROTOCOL_VERSION, SCHEMA_HASH))
+            left_s = (deadline - self._clock_ns()) * 1e-9
+            if left_s <= 0:
+                raise LinkTimeout("Hello", timeout_s)
+            try:
+                frame, _ = self.wait_for(
+                    lambda f: isinstance(f.message, Hello),
+                    timeout_s=min(retry_s, left_s),
+                    what="Hello",
+                )
+            except LinkTimeout:
+                continue
+            hello = frame.message  # type: ignore[assignment]
+        assert isinstance(hello, Hello)
+        checks = [
+            ("protocol_version", PROTOCOL_VERSION, hello.protocol_version),
+            ("schema_hash", SCHEMA_HASH, hello.schema_hash),
+        ]
+        if expected_rig is not None:
+            checks.append(("rig", expected_rig, hello.rig))
+        if expected_sensors is not None:
+            checks.append(
+                ("sensors", tuple(expected_sensors), tuple(c.name for c in hello.sensors))
+            )
+        if expected_actuators is not None:
+            checks.append(
+                ("actuators", tuple(expected_actuators), tuple(c.name for c in hello.actuators))
+            )
+        for field, expected, received in checks:
+            if expected != received:
+                raise HandshakeMismatch(field, expected, received)
+        self.hello = hello
+        self._decoder.reset_sequence()
+        _log.info(
+            "handshake with %s: %d sensors, %d actuators at %g Hz",
+            hello.rig,
+            len(hello.sensors),
+            len(hello.actuators),
+            hello.sample_rate_hz,
+        )
+        return hello
+
+    def arm(self, *, timeout_s: float = 1.0) -> Frame:
+        """Arm the device and wait for a sensor sample that shows it armed without a fault."""
+        self.send(Arm())
+
+        def armed(frame: Frame) -> bool:
+            msg = frame.message
+            return (
+                isinstance(msg, SensorSample)
+                and DeviceFlags.ARMED in msg.flags
+                and DeviceFlags.FAULT_LATCHED not in msg.flags
+            )
+
+        frame, _ = self.wait_for(armed, timeout_s=timeout_s, what="armed sensor sample")
+        return frame
+
+    def command(self, values: Sequence[float], *, reply_to_seq: int) -> None:
+        """Send an actuator command (values must be finite; see :class:`ActuatorCommand`)."""
+        self.send(ActuatorCommand(reply_to_seq & 0xFFFF, tuple(values)))
+
+    def disarm(self) -> None:
+        """Send :class:`Disarm` (actuators to zero, commands refused until re-armed)."""
+        self.send(Disarm())
+
+    def estop(self, reason: EStopReason = EStopReason.HOST_SAFETY) -> None:
+        """Send an emergency stop."""
+        self.send(EStop(reason))
+
+    def time_sync(self, *, timeout_s: float = 0.5) -> TimeSyncResult:
+        """One time-sync exchange; returns the round trip and the clock offset."""
+        sent_us = self.now_us()
+        self.send(TimeSyncRequest(sent_us))
+        frame, _ = self.wait_for(
+            lambda f: isinstance(f.message, TimeSyncReply) and f.message.host_time_us == sent_us,
+            timeout_s=timeout_s,
+            what="TimeSyncReply",
+        )
+        received_us = self.now_us()
+        reply = frame.message
+        assert isinstance(reply, TimeSyncReply)
+        return TimeSyncResult(
+            round_trip_s=(received_us - sent_us) * 1e-6,
+            offset_s=(reply.device_time_us - (sent_us + received_us) / 2) * 1e-6,
+        )
