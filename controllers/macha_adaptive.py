@@ -66,6 +66,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from controllers._checks import finite_vector, nonnegative_float, positive_float
 from controllers.law_errors import InvalidParameter
@@ -196,8 +197,8 @@ class MachaAdaptive:
         params: MachaParams | None = None,
         cart_gains: AdaptiveLoopGains = PAPER_CART_GAINS,
         beam_gains: AdaptiveLoopGains = PAPER_BEAM_GAINS,
-        initial_cart_estimate: FloatArray | None = None,
-        initial_beam_estimate: FloatArray | None = None,
+        initial_cart_estimate: ArrayLike | None = None,
+        initial_beam_estimate: ArrayLike | None = None,
         sample_time: float = 0.01,
         regressor_velocity: RegressorVelocity | str = RegressorVelocity.REFERENCE,
     ) -> None:

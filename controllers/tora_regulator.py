@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from controllers._checks import finite_float, finite_vector, positive_float
 from controllers.law_errors import ExosystemAmplitudeTooLarge
@@ -62,7 +63,7 @@ def _check_amplitude(w: FloatArray, ml_kg_m: float, omega_rad_s: float) -> float
     return a
 
 
-def regulator_state(w: FloatArray, *, ml_kg_m: float, omega_rad_s: float) -> FloatArray:
+def regulator_state(w: ArrayLike, *, ml_kg_m: float, omega_rad_s: float) -> FloatArray:
     """The steady-state TORA state π(w) = (0, 0, π3, π4) [m, m/s, rad, rad/s].
 
     Parameters
@@ -92,7 +93,7 @@ def regulator_state(w: FloatArray, *, ml_kg_m: float, omega_rad_s: float) -> Flo
 
 
 def regulator_feedforward(
-    w: FloatArray, *, ml_kg_m: float, J_kg_m2: float, omega_rad_s: float
+    w: ArrayLike, *, ml_kg_m: float, J_kg_m2: float, omega_rad_s: float
 ) -> float:
     """The steady-state arm torque c(w) [N·m] (paper eq. 6).
 
@@ -148,7 +149,7 @@ class ToraLinearModel:
         B = np.array([[0.0], [-ml_kg_m / delta], [0.0], [M_bar_kg / delta]])
         return cls(A=A, B=B)
 
-    def closed_loop_eigenvalues(self, K: FloatArray) -> np.ndarray:
+    def closed_loop_eigenvalues(self, K: ArrayLike) -> np.ndarray:
         """Eigenvalues of A + B·K [1/s], sorted by real then imaginary part."""
         Kv = finite_vector(K, 4, "K")
         eig = np.linalg.eigvals(self.A + self.B @ Kv[None, :])
@@ -204,9 +205,9 @@ class ToraOutputRegulator:
 
     def __init__(
         self,
-        K: FloatArray | tuple[float, ...] = PAPER_K,
+        K: ArrayLike = PAPER_K,
         *,
-        w0: FloatArray | tuple[float, float],
+        w0: ArrayLike,
         sample_time: float,
         omega_rad_s: float = PAPER_OMEGA_RAD_S,
         ml_kg_m: float = PAPER_TUNED_ML_KG_M,

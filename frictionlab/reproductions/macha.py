@@ -95,7 +95,10 @@ def breakaway_for_static_error(static_error_m: float) -> float:
 def calibrated_rig(static_error_m: float, choices: MachaReproductionChoices) -> plants.Macha:
     """MACHA with the cart friction calibrated from a fixed-ρ static error (module docstring)."""
     fs = breakaway_for_static_error(static_error_m)
-    return plants.Macha().with_params(cart_fs_n=fs, cart_fc_n=choices.kinetic_to_breakaway * fs)
+    params = dataclasses.replace(
+        plants.MachaParams(), cart_fs_n=fs, cart_fc_n=choices.kinetic_to_breakaway * fs
+    )
+    return plants.Macha(params)
 
 
 @dataclass(frozen=True)
@@ -229,7 +232,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         for name, one in runs.items():
             artifacts[name] = one.trajectory
     default_fs = plants.MachaParams().cart_fs_n
-    adaptive = runs["adaptive"].summary()
+    adaptive: dict[str, Any] = dict(runs["adaptive"].summary())
     adaptive.update(
         fs_estimate_final=adaptive_ctl.fs_estimate_final,
         fs_true=sim_rig.params.cart_fs_n,
