@@ -107,9 +107,11 @@ def _simulate_ideal_tora(ts: float, switch_on: float, amplitude_n: float) -> np.
 
     def f(x: np.ndarray, tu: float, fd: float) -> np.ndarray:
         e, e_dot, th, th_dot = x
-        Mm = np.array([[M_BAR, ML * math.cos(th)], [ML * math.cos(th), J]])
-        rhs = np.array([fd - K_SPRING * e + ML * th_dot**2 * math.sin(th), tu])
-        e_ddot, th_ddot = np.linalg.solve(Mm, rhs)
+        # The 2×2 mass matrix [[M̄, ml·cosθ], [ml·cosθ, J]] of eqs. (1), inverted by hand.
+        mc = ML * math.cos(th)
+        r_e, r_t = fd - K_SPRING * e + ML * th_dot**2 * math.sin(th), tu
+        det = M_BAR * J - mc * mc
+        e_ddot, th_ddot = (J * r_e - mc * r_t) / det, (M_BAR * r_t - mc * r_e) / det
         return np.array([e_dot, e_ddot, th_dot, th_ddot])
 
     def d(s: float) -> float:
