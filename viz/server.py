@@ -29,6 +29,7 @@ Live scene in a browser tab or a Jupyter cell::
 
 from __future__ import annotations
 
+import atexit
 import collections
 import logging
 import subprocess
@@ -219,6 +220,8 @@ class MeshcatServer:
                 stderr=tail,
             )
         self.zmq_url, self.web_url = urls["zmq_url"], urls["web_url"]
+        # The server runs in its own session, so it would outlive us; stop it at exit too.
+        atexit.register(self.stop)
         logger.info("meshcat server pid %d at %s (viewer %s)", self.pid, self.zmq_url, self.web_url)
         return self
 
@@ -239,6 +242,7 @@ class MeshcatServer:
     def stop(self) -> None:
         """Stop the server by its pid: terminate, wait ``stop_timeout_s``, then kill."""
         proc, self._proc = self._proc, None
+        atexit.unregister(self.stop)
         if proc is not None:
             if proc.poll() is None:
                 proc.terminate()
