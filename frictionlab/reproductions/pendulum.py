@@ -344,10 +344,12 @@ def _search(
     method: Literal["lmi", "riccati"],
     rtol: float,
     want_design: bool = True,
+    tiny_force_weight: bool | None = None,
 ) -> WeightSearchResult:
     lo, hi = _BRACKETS[design]
+    tiny = method == "riccati" if tiny_force_weight is None else tiny_force_weight
     return largest_weight_parameter(
-        lambda th: design_plant(design, th, rig=rig, choices=c, for_riccati=method == "riccati"),
+        lambda th: design_plant(design, th, rig=rig, choices=c, for_riccati=tiny),
         lo,
         hi,
         rtol=rtol,
@@ -357,13 +359,26 @@ def _search(
 
 
 def _riccati_theta(
-    design: DesignName, rig: CartPendulum, c: PendulumDesignChoices, rtol: float
+    design: DesignName,
+    rig: CartPendulum,
+    c: PendulumDesignChoices,
+    rtol: float,
+    *,
+    tiny_force_weight: bool = True,
 ) -> tuple[float | None, str]:
     """θ* by the Riccati path, or ``None`` with the reason when Riccati cannot solve."""
     from lmi_design.errors import LmiDesignError
 
     try:
-        res = _search(design, rig, c, method="riccati", rtol=rtol, want_design=False)
+        res = _search(
+            design,
+            rig,
+            c,
+            method="riccati",
+            rtol=rtol,
+            want_design=False,
+            tiny_force_weight=tiny_force_weight,
+        )
     except (LmiDesignError, WeightSearchError, ValueError, np.linalg.LinAlgError) as exc:
         _log.info("Riccati cannot solve the %s design: %s", design, exc)
         return None, f"{type(exc).__name__}: {exc}"
@@ -418,8 +433,8 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     Parameters
     ----------
     quick : bool
-        Coarser θ precision (1e-2 instead of 1e-3) and shorter nonlinear simulations (12 s
-        instead of 40 s).
+        Coarser θ precision (1e-2 instead of 1e-3) and shorter nonlinear simulations (8 s
+        instead of 30 s; the limit cycle settles within 3 s, period ≈ 1.2 s).
     artifacts : dict, optional
         Receives the simulated :class:`plants.Trajectory` objects by key
         (``"<controller>_limit_cycle"``).
@@ -429,6 +444,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     dict
         Keys ``gamma_tracking``, ``gamma_disturbance``, ``gamma_combined`` (LMI θ*),
         ``riccati`` (the same three, ``None`` where Riccati cannot solve),
+        ``riccati_tracking_without_force_weight`` (θ and the reason, the paper's point),
         ``force_excursion_m`` and ``force_excursion_ratio`` (tracking / combined),
         ``limit_cycle_mm`` (``tracking``, ``combined``, ``disturbance``, ``tracking_dither``,
         ``tracking_coulomb_comp``), ``rise_time_s`` per design, ``closed_loop_norm`` per
@@ -439,13 +455,15 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     rig = CartPendulum()
     c = PendulumDesignChoices()
     rtol = 1e-2 if quick else 1e-3
-    t_sim = 12.0 if quick else 40.0
+    t_sim = 8.0 if quick else 30.0
 
     searches = {d: find_design(d, rig=rig, choices=c, rtol=rtol) for d in DESIGNS}
     riccati: dict[str, float | None] = {}
     riccati_notes: dict[str, str] = {}
     for d in DESIGNS:
         riccati[d], riccati_notes[d] = _riccati_theta(d, rig, c, rtol)
+    # The paper's reason for the tiny force weight: without it Riccati cannot solve tracking.
+    bare_theta, bare_note = _riccati_theta("tracking", rig, c, rtol, tiny_force_weight=False)
 
     metrics: dict[str, LinearMetrics] = {}
     discrete: dict[str, control.StateSpace] = {}
@@ -481,6 +499,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         "gamma_combined": searches["combined"].theta,
         "riccati": riccati,
         "riccati_notes": riccati_notes,
+        "riccati_tracking_without_force_weight": {"theta": bare_theta, "note": bare_note},
         "bandwidth_tracking_rad_s": c.reference_dc_gain * searches["tracking"].theta,
         "closed_loop_norm": {d: searches[d].closed_loop_norm for d in DESIGNS},
         "theta_design": {d: searches[d].theta_design for d in DESIGNS},
@@ -518,6 +537,17 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
                 "force weight's θ scales with the actuator gain (N/V) and the effort weight",
             )
         )
+    bare = r["riccati_tracking_without_force_weight"]
+    rows.append(
+        _row(
+            "Riccati needs the tiny force weight in the tracking design",
+            True,
+            bare["theta"] is None and r["riccati"]["tracking"] is not None,
+            "bool",
+            bare["theta"] is None and r["riccati"]["tracking"] is not None,
+            f"without W_f: {bare['note']}; the LMI method solves it without (a singular problem)",
+        )
+    )
     keep = r["gamma_combined"] / r["gamma_tracking"]
     rows.append(
         _row(

@@ -61,6 +61,14 @@ def test_result_has_the_contract_keys_and_is_json(quick_run) -> None:
         assert row["holds"] in (True, False, None)
 
 
+def test_riccati_needs_the_tiny_force_weight(quick_run) -> None:
+    # The paper's reason for W_f = "tiny" in the tracking design: P21 has a zero at s = 0.
+    result, _ = quick_run
+    bare = result["riccati_tracking_without_force_weight"]
+    assert bare["theta"] is None and "AssumptionViolation" in bare["note"]
+    assert result["riccati"]["tracking"] == pytest.approx(result["gamma_tracking"], rel=2e-2)
+
+
 def test_every_design_is_certified(quick_run) -> None:
     result, _ = quick_run
     for d in pendulum.DESIGNS:
