@@ -117,3 +117,28 @@ def test_unreachable_scheduler_fails_fast_before_any_task() -> None:
     with pytest.raises(SchedulerUnreachable, match=r"127\.0\.0\.1:9"):
         execute(spec, list(expand(spec)), runner=run_chunk, scheduler="tcp://127.0.0.1:9")
     assert time.monotonic() - started < 60  # bounded by the connect timeout, not a hang
+
+
+def test_friction_weight_sweep_trades_bandwidth_for_friction_rejection() -> None:
+    """The paper's trade-off: a heavier cart-force weight W_f lowers the achievable θ (γ)."""
+    spec = parse_spec(
+        {
+            "study": {"name": "sweep", "rig": "pendulum", "runs": 1},
+            "scenario": {"t_final_s": 0.5, "x0": [0.02, 0.0, 0.0, 0.0], "noise": False},
+            "controllers": [
+                {
+                    "kind": "pendulum-hinf",
+                    "options": {
+                        "design": "combined",
+                        "combined_force_weight_n": {"grid": [0.1, 3.0]},
+                    },
+                }
+            ],
+            "metrics": {"names": ["gamma", "peak_input"]},
+        }
+    )
+    rows = _rows(spec)
+    light, heavy = (rows[f"pendulum-hinf/d{i}/p0/r0"] for i in (0, 1))
+    assert light["status"] == heavy["status"] == "ok"
+    assert light["design.combined_force_weight_n"] == 0.1
+    assert 0.0 < heavy["gamma"] < light["gamma"]
