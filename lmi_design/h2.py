@@ -1,0 +1,211 @@
+"""H2 output-feedback synthesis: LMIs (Scherer–Gahinet–Chilali) and the Riccati reference.
+
+LMI (continuous; SGC 1997 §IV): with the transformed closed loop ``(𝐏, 𝐀, 𝐁, 𝐂, 𝐃)`` of
+:mod:`lmi_design.reconstruct`, ``‖lft(P, K)‖₂² < trace(W)`` for some controller iff
+
+.. math::
+
+    \\begin{bmatrix} \\mathbf{A} + \\mathbf{A}^T & \\mathbf{B} \\\\ \\mathbf{B}^T & -I
+    \\end{bmatrix} \\prec 0,\\quad
+    \\begin{bmatrix} W & \\mathbf{C} \\\\ \\mathbf{C}^T & \\mathbf{P} \\end{bmatrix} \\succ 0,\\quad
+    \\mathbf{D} = D_{11} + D_{12}\\hat D D_{21} = 0 .
+
+As for H∞, one solve gives the optimum ``ν* = min trace W``; the controller is rebuilt at
+``trace W ≤ ν*(1 + δ)`` maximising the coupling margin, and certified by recomputing
+``‖lft(P, K)‖₂``.
+
+Riccati (Zhou, Doyle & Glover 1996, Thm 14.7, with cross terms): ``X₂`` stabilising solution of
+``AᵀX + XA − (XB₂ + C₁ᵀD₁₂)(D₁₂ᵀD₁₂)⁻¹(B₂ᵀX + D₁₂ᵀC₁) + C₁ᵀC₁ = 0``, ``Y₂`` of the dual,
+``F = −(D₁₂ᵀD₁₂)⁻¹(B₂ᵀX₂ + D₁₂ᵀC₁)``, ``L = −(Y₂C₂ᵀ + B₁D₂₁ᵀ)(D₂₁D₂₁ᵀ)⁻¹`` and
+``K = [[A + B₂F + LC₂, −L], [F, 0]]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Literal
+
+import control
+import cvxpy as cp
+import numpy as np
+import scipy.linalg
+
+from lmi_design import _algebra as alg
+from lmi_design.assumptions import check_stabilizable, riccati_violations
+from lmi_design.certify import CERTIFICATE_RTOL, certify_h2
+from lmi_design.errors import AssumptionViolation, CertificateFailed, InfeasibleLMI
+from lmi_design.partition import PlantPartition, partition
+from lmi_design.reconstruct import (
+    LinearisedVariables,
+    closed_loop_blocks,
+    controller_from_variables,
+)
+from lmi_design.result import H2Result, SynthesisStatus
+from lmi_design.scaling import balancing_scaling, scale_states
+from lmi_design.solvers import STRICTNESS, SolveStatus, solve
+
+
+def _h2_constraints(b: PlantPartition, v: LinearisedVariables, W: cp.Variable) -> list:
+    P, A, B, C, D = closed_loop_blocks(b, v)
+    n2, m1, p1 = 2 * b.n, b.m1, b.p1
+    lyap = alg.sym(alg.bmat([[A + A.T, B], [B.T, -np.eye(m1)]]))
+    gram = alg.sym(alg.bmat([[W, C], [C.T, P]]))
+    return [
+        lyap << -STRICTNESS * np.eye(n2 + m1),
+        gram >> STRICTNESS * np.eye(p1 + n2),
+        D == 0,
+    ]
+
+
+def h2syn_lmi(
+    P: control.StateSpace,
+    nmeas: int,
+    ncon: int,
+    *,
+    solver: str = "CLARABEL",
+    backoff: float = 1e-4,
+    max_retries: int = 5,
+) -> H2Result:
+    """H2-optimal controller by LMIs (continuous plants); see the module doc.
+
+    Raises
+    ------
+    AssumptionViolation
+        Discrete plant (not implemented on this path).
+    InfeasibleLMI
+        No controller makes ``D11 + D12 D_K D21 = 0`` (infinite H2 norm) or the solver failed.
+    CertificateFailed
+        No rebuilt controller passed the closed-loop check.
+    """
+    b = partition(P, nmeas, ncon)
+    if b.is_discrete:
+        raise AssumptionViolation("continuous time", f"dt = {b.dt}; the H2 LMI path is continuous")
+    check_stabilizable(b)
+    t = balancing_scaling(b)
+    bs = scale_states(dataclasses.replace(b, D22=np.zeros_like(b.D22)), t)
+    build_s = solve_s = 0.0
+
+    v = LinearisedVariables.create(bs.n, bs.m2, bs.p2)
+    W = cp.Variable((bs.p1, bs.p1), symmetric=True, name="W")
+    t0 = time.perf_counter()
+    first = cp.Problem(cp.Minimize(cp.trace(W)), _h2_constraints(bs, v, W))
+    report = solve(first, solver)
+    build_s += time.perf_counter() - t0 - report.solve_time_s
+    solve_s += report.solve_time_s
+    if not report.status.has_solution:
+        raise InfeasibleLMI(None, report.raw_status, solver)
+    nu = float(first.value)
+    size = max(np.linalg.eigvalsh(v.X.value)[-1], np.linalg.eigvalsh(v.Y.value)[-1])
+
+    v2 = LinearisedVariables.create(bs.n, bs.m2, bs.p2)
+    W2 = cp.Variable((bs.p1, bs.p1), symmetric=True, name="W")
+    level = cp.Parameter(pos=True)
+    margin = cp.Variable()
+    n = bs.n
+    coupling = cp.bmat([[v2.X, np.eye(n)], [np.eye(n), v2.Y]])
+    bound = 10.0 * size
+    second = cp.Problem(
+        cp.Maximize(margin),
+        [
+            *_h2_constraints(bs, v2, W2),
+            cp.trace(W2) <= level,
+            coupling >> margin * np.eye(2 * n),
+            v2.X << bound * np.eye(n),
+            v2.Y << bound * np.eye(n),
+        ],
+    )
+    last = np.inf
+    for attempt in range(max_retries + 1):
+        delta = backoff * 4.0**attempt
+        level.value = nu * (1 + delta)
+        t0 = time.perf_counter()
+        rep = solve(second, solver)
+        build_s += max(time.perf_counter() - t0 - rep.solve_time_s, 0.0)
+        solve_s += rep.solve_time_s
+        if not rep.status.has_solution:
+            continue
+        values = v2.values()
+        # 𝐃 = 0 holds to solver precision only; remove the residual exactly (least squares in
+        # D̂) so the closed loop is strictly proper and its H2 norm finite.
+        residual = bs.D11 + bs.D12 @ values["Dh"] @ bs.D21
+        values["Dh"] = values["Dh"] - np.linalg.pinv(bs.D12) @ residual @ np.linalg.pinv(bs.D21)
+        cm = controller_from_variables(bs, values)
+        K = control.ss(cm.AK, cm.BK, cm.CK, cm.DK)
+        if np.any(b.D22):
+            K = control.feedback(K, control.ss([], [], [], b.D22), sign=-1)
+        cert = certify_h2(P, K, np.sqrt(nu * (1 + delta)))
+        last = cert.norm
+        if cert.passed:
+            status = (
+                SynthesisStatus.OPTIMAL_INACCURATE
+                if report.status is SolveStatus.OPTIMAL_INACCURATE
+                else SynthesisStatus.SUBOPTIMAL_SINGULAR
+                if riccati_violations(b)
+                else SynthesisStatus.OPTIMAL
+            )
+            return H2Result(
+                K, cert.norm, float(np.sqrt(nu)), cert.closed_loop, status, "lmi",
+                solver.upper(), build_s, solve_s,
+            )  # fmt: skip
+    raise CertificateFailed(np.sqrt(nu) * (1 + CERTIFICATE_RTOL), last, max_retries + 1)
+
+
+def h2syn_riccati(P: control.StateSpace, nmeas: int, ncon: int) -> H2Result:
+    """H2-optimal (LQG) controller from two algebraic Riccati equations; see the module doc.
+
+    Raises
+    ------
+    AssumptionViolation
+        D12/D21 rank, imaginary-axis zeros, ``D11 ≠ 0`` or ``D22 ≠ 0``, discrete plant.
+    """
+    start = time.perf_counter()
+    b = partition(P, nmeas, ncon)
+    check_stabilizable(b)
+    violations = riccati_violations(b)
+    if violations:
+        raise AssumptionViolation(violations[0], "; ".join(violations))
+    for name, cond in (("D11 = 0", np.any(b.D11)), ("D22 = 0", np.any(b.D22))):
+        if cond:
+            raise AssumptionViolation(name, "use method='lmi'")
+    if b.is_discrete:
+        raise AssumptionViolation("continuous time", f"dt = {b.dt}")
+    R = b.D12.T @ b.D12
+    X2 = scipy.linalg.solve_continuous_are(b.A, b.B2, b.C1.T @ b.C1, R, s=b.C1.T @ b.D12)
+    F = -np.linalg.solve(R, b.B2.T @ X2 + b.D12.T @ b.C1)
+    Rt = b.D21 @ b.D21.T
+    Y2 = scipy.linalg.solve_continuous_are(b.A.T, b.C2.T, b.B1 @ b.B1.T, Rt, s=b.B1 @ b.D21.T)
+    L = -np.linalg.solve(Rt, (Y2 @ b.C2.T + b.B1 @ b.D21.T).T).T
+    K = control.ss(b.A + b.B2 @ F + L @ b.C2, -L, F, np.zeros((b.m2, b.p2)))
+    cert = certify_h2(P, K, np.inf)
+    if not cert.stable:
+        raise CertificateFailed(np.inf, cert.norm, 1)
+    return H2Result(
+        K, cert.norm, cert.norm, cert.closed_loop, SynthesisStatus.OPTIMAL, "riccati", "scipy",
+        0.0, time.perf_counter() - start,
+    )  # fmt: skip
+
+
+def h2syn(
+    P: control.StateSpace,
+    nmeas: int,
+    ncon: int,
+    *,
+    method: Literal["lmi", "riccati"] = "lmi",
+    solver: str = "CLARABEL",
+) -> H2Result:
+    """H2-optimal output feedback ``min_K ‖lft(P, K)‖₂`` (``u = K y``), certified.
+
+    Examples
+    --------
+    >>> import control
+    >>> P = control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [0.0], [1.0]],
+    ...                [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+    >>> abs(h2syn(P, 1, 1).h2 - h2syn(P, 1, 1, method="riccati").h2) < 1e-3
+    True
+    """
+    if method == "lmi":
+        return h2syn_lmi(P, nmeas, ncon, solver=solver)
+    if method == "riccati":
+        return h2syn_riccati(P, nmeas, ncon)
+    raise ValueError(f"method: expected 'lmi' or 'riccati'; got {method!r}")
