@@ -479,18 +479,23 @@ def largest_weight_parameter(
 
     Examples
     --------
+    A stable resonance the control cannot reach: ``z = θ·w/(s² + 0.2s + 1)``, so
+    ``γ*(θ) = θ·‖·‖∞`` and ``θ* = 2ζ√(1 − ζ²) ≈ 0.199`` for ζ = 0.1:
+
     >>> import control
     >>> from lmi_design.standard_plant import (ExogenousInput, Injection, PerformanceOutput,
     ...                                        build_generalized_plant)
-    >>> G = control.ss([[-1.0]], [[1.0, 1.0]], [[1.0]], [[0.0, 0.0]], inputs=["u", "d"],
-    ...                outputs=["y"])
+    >>> G = control.ss([[0, 1], [-1, -0.2]], [[0, 0], [0, 1]], [[1, 0]], [[0, 0]],
+    ...                inputs=["u", "d"], outputs=["y"])
     >>> def plant(theta):
     ...     return build_generalized_plant(
     ...         G, controls=["u"], measurements=["y"],
     ...         exogenous=[ExogenousInput("w", "d", theta),
     ...                    ExogenousInput("n", "y", 0.1, Injection.MEASUREMENT)],
-    ...         performance=[PerformanceOutput("z", "y"), PerformanceOutput("zu", "u", 0.1)])
-    >>> res = largest_weight_parameter(plant, 0.1, 100.0, design=False)  # doctest: +SKIP
+    ...         performance=[PerformanceOutput("z", "y")])
+    >>> res = largest_weight_parameter(plant, 0.01, 10.0, design=False)
+    >>> round(res.theta, 3), res.path.value, res.status.value
+    (0.199, 'parametric', 'converged')
     """
     lo, hi, rtol = _check_bracket(lo, hi, rtol)
     if method not in ("lmi", "riccati"):
