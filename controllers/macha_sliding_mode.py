@@ -308,7 +308,9 @@ class MachaSlidingMode:
             raise InvalidParameter("y, reference", "values that give a finite F2", (y, ref))
         return np.array([F2])
 
-    def dead_band_m(self, breakaway_force_n: float) -> float:
+    def dead_band_m(
+        self, breakaway_force_n: float, *, beam_breakaway_nm: float = 0.0, x_m: float = 0.0
+    ) -> float:
         r"""Largest tracking error at which a settled cart can stay stuck [m].
 
         At rest with the reference settled (ε̇ = 0, ẍ_d = 0) and the beam at θ_r, the gravity
@@ -316,11 +318,19 @@ class MachaSlidingMode:
         :math:`M_5 g\sin\theta_r = -M_5(K_p\varepsilon + \rho\lambda\varepsilon/
         (\lambda|\varepsilon| + \alpha))`. The cart stays stuck while its magnitude is below
         the break-away force; the function returns the |ε| where they are equal (bisection).
+        A beam that sticks too can rest off θ_r by up to
+        :math:`\Delta\theta = \tau_s/((M_5x^2 + J)\omega_b^2)` (its break-away torque over
+        the beam loop's stiffness), which widens the band by the force
+        :math:`M_5 g\sin\Delta\theta`.
 
         Parameters
         ----------
         breakaway_force_n : float
             Static friction limit of the cart f_s [N].
+        beam_breakaway_nm : float
+            Static friction limit of the beam joint τ_s [N·m] (0: the beam never sticks off θ_r).
+        x_m : float
+            Cart position [m] for the beam inertia M5·x² + J (0 gives the widest band).
 
         Returns
         -------
@@ -328,16 +338,21 @@ class MachaSlidingMode:
             The dead band [m] (``inf`` if even |ε| = 1 m does not break the cart free).
         """
         fs = nonnegative_float(breakaway_force_n, "breakaway_force_n")
-        k, M5 = self.gains, self.params.cart_mass_kg
+        tau_s = nonnegative_float(beam_breakaway_nm, "beam_breakaway_nm")
+        k, p = self.gains, self.params
+        M5 = p.cart_mass_kg
+        inertia = M5 * x_m**2 + p.beam_inertia_kgm2
+        beam_offset_rad = min(tau_s / (inertia * self.beam_bandwidth_rad_s**2), math.pi / 2)
+        limit = fs + M5 * p.gravity_m_s2 * math.sin(beam_offset_rad)
 
         def force(eps: float) -> float:
             rho = self.rho(0.0, 0.0, 0.0, eps)
             return M5 * (k.Kp * eps + rho * k.lam * eps / (k.lam * eps + k.alpha))
 
         lo, hi = 0.0, 1.0
-        if force(hi) <= fs:
+        if force(hi) <= limit:
             return math.inf
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if force(mid) <= fs else (lo, mid)
+            lo, hi = (mid, hi) if force(mid) <= limit else (lo, mid)
         return 0.5 * (lo + hi)

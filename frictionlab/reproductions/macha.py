@@ -257,9 +257,14 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
             "experiment_cart_breakaway_n": exp_rig.params.cart_fs_n,
             "default_cart_breakaway_n": default_fs,
             "default_dead_band_mm": MachaSlidingMode(sim_ref).dead_band_m(default_fs) * 1e3,
+            # Including the beam's own stiction (it can rest slightly off θ_r), at the target.
             "experiment_variable_rho_dead_band_mm": MachaSlidingMode(
-                exp_ref, variable_rho=VariableRho()
-            ).dead_band_m(exp_rig.params.cart_fs_n)
+                exp_ref, params=exp_rig.params, variable_rho=VariableRho()
+            ).dead_band_m(
+                exp_rig.params.cart_fs_n,
+                beam_breakaway_nm=exp_rig.params.beam_fs_nm,
+                x_m=exp_ref.target,
+            )
             * 1e3,
         },
         "choices": asdict(c),

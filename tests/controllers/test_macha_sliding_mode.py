@@ -103,6 +103,15 @@ def test_dead_band_balances_the_break_away_force(fs: float) -> None:
     assert MachaSlidingMode(REF, variable_rho=VariableRho()).dead_band_m(fs) < eps
 
 
+def test_beam_stiction_widens_the_dead_band_by_its_angle_offset() -> None:
+    smc = MachaSlidingMode(REF)
+    # τ_s = 8 N·m at x = 1.9 m: Δθ = 8/((2.86·1.9² + 29.04)·15²) rad, force M5·g·sin Δθ.
+    dtheta = 8.0 / ((2.86 * 1.9**2 + 29.04) * 15.0**2)
+    widened = smc.dead_band_m(0.5, beam_breakaway_nm=8.0, x_m=1.9)
+    assert widened == pytest.approx(smc.dead_band_m(0.5 + 2.86 * 9.81 * math.sin(dtheta)))
+    assert widened > smc.dead_band_m(0.5)
+
+
 def test_dead_band_of_the_papers_numbers() -> None:
     # 3 mm (simulation) and 15 mm (experiment) static errors ⇔ break-away 0.127 N and 0.558 N.
     smc = MachaSlidingMode(REF)

@@ -45,9 +45,8 @@ def test_experiment_like_case_sticks_and_variable_rho_helps(quick_run: dict[str,
     assert variable <= band + 1e-6  # a stuck cart is inside its dead band
     ref = FilteredStep(0.22, 1.22, 1.5)
     fs = quick_run["friction"]["experiment_cart_breakaway_n"]
-    assert band == pytest.approx(
-        MachaSlidingMode(ref, variable_rho=VariableRho()).dead_band_m(fs) * 1e3
-    )
+    cart_only = MachaSlidingMode(ref, variable_rho=VariableRho()).dead_band_m(fs) * 1e3
+    assert cart_only < band < cart_only * 1.2  # the beam's stiction widens it a little
 
 
 def test_adaptive_learns_and_approaches(quick_run: dict[str, Any]) -> None:
