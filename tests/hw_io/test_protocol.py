@@ -236,3 +236,43 @@ def test_decoder_fuzz_never_raises(garbage: bytes, chunks: list[int]) -> None:
     # Whatever came before, a delimited good frame after it is decoded.
     assert out and out[-1].seq == 9 and out[-1].message == Heartbeat()
     assert decoder.stats.bytes_in == len(stream)
+
+
+@pytest.mark.parametrize(
+    ("message", "seq", "timestamp_us", "wire_hex"),
+    [
+        (
+            Heartbeat(DeviceFlags.ARMED),
+            0x1234,
+            0xA1B2C3D4,
+            "0c 01 40 34 12 d4 c3 b2 a1 01 63 34 00",
+        ),
+        (
+            ActuatorCommand(7, (1.5,)),
+            0,
+            1000,
+            "03 01 11 01 03 e8 03 01 02 07 02 01 01 05 c0 3f 10 4b 00",
+        ),
+        (
+            SensorSample(DeviceFlags.ARMED, (0.01, 0.0, -0.25)),
+            1,
+            2000,
+            "04 01 10 01 03 d0 07 01 07 01 03 0a d7 23 3c 01 01 01 01 01 05 80 be e7 59 00",
+        ),
+    ],
+)
+def test_documented_example_frames(message, seq: int, timestamp_us: int, wire_hex: str) -> None:
+    # The examples of docs/protocol.md §6, which firmware authors test against.
+    wire = bytes.fromhex(wire_hex)
+    assert encode_frame(message, seq=seq, timestamp_us=timestamp_us) == wire
+    frame = decode_frame(wire[:-1])
+    assert (frame.seq, frame.timestamp_us) == (seq, timestamp_us)
+    assert (
+        frame.message == SensorSample(message.flags, message.values)
+        if isinstance(message, SensorSample)
+        else frame.message == message
+    )
+
+
+def test_documented_schema_hash() -> None:
+    assert SCHEMA_HASH == 0x5B89B3CA  # docs/protocol.md §2; a change here must bump the docs
