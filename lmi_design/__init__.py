@@ -20,6 +20,7 @@ from lmi_design.partition import PlantPartition, partition
 from lmi_design.regions import LMIRegion, conic_sector, disk, half_plane
 from lmi_design.result import Diagnostics, H2Result, HinfResult, SynthesisStatus
 from lmi_design.search import (
+    NoCertifiedDesign,
     NoFeasibleParameter,
     ParameterNotAffine,
     SearchPath,
@@ -65,6 +66,7 @@ __all__ = [
     "LMIRegion",
     "LmiDesignError",
     "MixsynResult",
+    "NoCertifiedDesign",
     "NoFeasibleParameter",
     "NonFiniteData",
     "NotStabilizable",

@@ -46,6 +46,7 @@ from lmi_design.solvers import solve
 from lmi_design.standard_plant import GeneralizedPlant
 
 __all__ = [
+    "NoCertifiedDesign",
     "NoFeasibleParameter",
     "ParameterNotAffine",
     "SearchPath",
@@ -87,6 +88,31 @@ class NoFeasibleParameter(WeightSearchError):
         super().__init__(
             f"‖T‖∞ ≤ 1 is not achievable even at the lower bound θ = {theta:.6g} "
             f"(optimal level {level:.6g}); lower `lo`"
+        )
+
+
+class NoCertifiedDesign(WeightSearchError):
+    """The search found θ* but no controller below it passed the closed-loop certificate.
+
+    Attributes
+    ----------
+    theta : float
+        θ* of the search.
+    theta_design : float or None
+        The last θ a design was tried at.
+    closed_loop_norm : float or None
+        Its recomputed ``‖lft(P, K)‖∞`` (``inf`` when unstable or the synthesis failed).
+    """
+
+    def __init__(
+        self, theta: float, theta_design: float | None, closed_loop_norm: float | None
+    ) -> None:
+        self.theta = theta
+        self.theta_design = theta_design
+        self.closed_loop_norm = closed_loop_norm
+        super().__init__(
+            f"no certified controller below θ* = {theta:.6g}: the last design (θ = "
+            f"{theta_design}) has closed-loop norm {closed_loop_norm}"
         )
 
 

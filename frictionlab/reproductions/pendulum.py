@@ -31,6 +31,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
@@ -40,7 +41,12 @@ import numpy as np
 from controllers import Controller, LTIController
 from controllers.baselines import CoulombCompensation, Dither
 from lmi_design.discretize import discretize_controller
-from lmi_design.search import WeightSearchError, WeightSearchResult, largest_weight_parameter
+from lmi_design.search import (
+    NoCertifiedDesign,
+    WeightSearchError,
+    WeightSearchResult,
+    largest_weight_parameter,
+)
 from lmi_design.standard_plant import (
     ExogenousInput,
     GeneralizedPlant,
@@ -309,8 +315,9 @@ def _simulate(rig: CartPendulum, controller: Controller, t_final: float, alpha0:
 
 
 def _classic_fixes(
-    inner_factory: Any, rig: CartPendulum, c: PendulumDesignChoices
+    inner_factory: Callable[[], Controller], rig: CartPendulum, c: PendulumDesignChoices
 ) -> dict[str, Controller]:
+    """The tracking controller with dither, and with velocity-sign Coulomb compensation."""
     k_u = rig.params.force_gain_n_per_v
     return {
         "tracking_dither": Dither(inner_factory(), c.dither_amplitude_v, c.dither_frequency_hz),
@@ -470,7 +477,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     designed: dict[str, control.StateSpace] = {}
     for d, res in searches.items():
         if res.controller is None or not res.certified:
-            raise WeightSearchError(f"no certified {d} controller (θ* = {res.theta:.4g})")
+            raise NoCertifiedDesign(res.theta, res.theta_design, res.closed_loop_norm)
         designed[d] = res.controller
         metrics[d] = linear_metrics(res.controller, rig, horizon_s=15.0)
         discrete[d] = discretize_controller(res.controller, c.sample_time_s)

@@ -77,7 +77,11 @@ def test_channels_are_the_intended_products() -> None:
         assert np.allclose(P[2:, 3], g[:, 0], rtol=1e-10)
         assert P[3, 0] == pytest.approx(wr) and P[2, 0] == 0 and P[4, 0] == 0
         assert P[3, 2] == pytest.approx(wn) and P[2, 2] == 0 and P[4, 2] == 0
-    assert gp.channel("z_e", "d_o").nstates == gp.P.nstates
+    ch = gp.channel("z_e", "d_i")
+    assert ch.nstates == gp.P.nstates
+    assert complex(ch(2j)) == pytest.approx(0.7 * complex(np.asarray(G(2j))[1, 1]), rel=1e-10)
+    with pytest.raises(KeyError, match="not one of"):
+        gp.channel("z_e", "nope")
 
 
 def test_reference_parameter_enters_only_A_and_B1_affinely() -> None:
