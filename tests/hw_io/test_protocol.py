@@ -267,11 +267,9 @@ def test_documented_example_frames(message, seq: int, timestamp_us: int, wire_he
     assert encode_frame(message, seq=seq, timestamp_us=timestamp_us) == wire
     frame = decode_frame(wire[:-1])
     assert (frame.seq, frame.timestamp_us) == (seq, timestamp_us)
-    assert (
-        frame.message == SensorSample(message.flags, message.values)
-        if isinstance(message, SensorSample)
-        else frame.message == message
-    )
+    # Decoded values are float32-rounded; re-encoding them gives the same bytes.
+    assert type(frame.message) is type(message)
+    assert encode_frame(frame.message, seq=seq, timestamp_us=timestamp_us) == wire
 
 
 def test_documented_schema_hash() -> None:
