@@ -236,9 +236,10 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     adaptive.update(
         fs_estimate_final=adaptive_ctl.fs_estimate_final,
         fs_true=sim_rig.params.cart_fs_n,
-        fs_estimate_history_n=adaptive_ctl.estimates.cart[:, 0][
-            :: max(1, int(1.0 / c.sample_time_s))
-        ],
+        # Once a second, rounded to 1e-9 N (the early values are vanishingly small).
+        fs_estimate_history_n=np.round(
+            adaptive_ctl.estimates.cart[:: max(1, round(1.0 / c.sample_time_s)), 0], 9
+        ).tolist(),
     )
     result: dict[str, Any] = {
         "paper": "Lucet, Liu, Mechbal & Vergé, sliding mode and adaptive control for an "
