@@ -173,3 +173,12 @@ def test_bench_lists_and_dispatches(bench_package: str, capsys: pytest.CaptureFi
 
 def test_bench_list_of_the_real_package_runs(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["bench", "--list"]) == 0
+
+
+def test_view_follow_shows_a_closed_log_and_returns(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = _run_log(tmp_path)
+    assert cli.main(["view", str(log), "--follow", "--idle-timeout", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "following" in out and "(macha)" in out and "finished: 201 rows, last t = 2.000 s" in out

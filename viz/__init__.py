@@ -9,6 +9,7 @@ this package costs only numpy.
 - :mod:`viz.server`: a meshcat server owned by pid and a client window with timeouts.
 - :mod:`viz.offline`: a serverless window that writes self-contained static HTML.
 - :mod:`viz.live`: the live view, fed at a display rate from a worker thread.
+- :mod:`viz.follow`: a run log followed while a rig run writes it, shown in a live view.
 - :mod:`viz.replay`: any run (trajectory or rig log) as a meshcat animation / static page.
 - :mod:`viz.figures`: matplotlib (Agg) figures: responses, limit cycles, singular values,
   solve-time histograms, the papers' comparisons.
@@ -38,12 +39,14 @@ from viz.figures import (
     step_response_figure,
     time_response_figure,
 )
+from viz.follow import FollowResult, FollowStatus, RunLogTail, follow_run_log
 from viz.geometry import (
     MachaGeometry,
     PendulumGeometry,
     ToraGeometry,
     default_geometry,
     geometry_for,
+    plant_geometry,
     rig_names,
 )
 from viz.live import LiveView, LiveViewStats, LiveViewStatus
@@ -63,6 +66,8 @@ from viz.server import MeshcatServer, ZmqWindow
 __all__ = [
     "PART_COLOURS",
     "BadArgument",
+    "FollowResult",
+    "FollowStatus",
     "LiveView",
     "LiveViewStats",
     "LiveViewStatus",
@@ -74,6 +79,7 @@ __all__ = [
     "PendulumGeometry",
     "RigScene",
     "RunLogError",
+    "RunLogTail",
     "RunRecord",
     "StateShapeError",
     "ToraGeometry",
@@ -89,12 +95,14 @@ __all__ = [
     "disturbance_response_figure",
     "draw_state",
     "export_replay_html",
+    "follow_run_log",
     "geometry_for",
     "limit_cycle_figure",
     "load_run",
     "macha_poses",
     "offline_visualizer",
     "pendulum_poses",
+    "plant_geometry",
     "replay",
     "rig_names",
     "scene_parts",

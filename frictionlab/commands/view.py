@@ -4,6 +4,7 @@ Examples
 --------
 ``frictionlab view run.fllog --html replay.html``   a self-contained page, no server needed
 ``frictionlab view traj.npz``                       live in the browser until Ctrl-C
+``frictionlab view run.fllog --follow``             watch a run log while a rig run writes it
 """
 
 from __future__ import annotations
@@ -34,6 +35,18 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--fps", type=float, default=30.0, help="animation frame rate (30)")
     parser.add_argument(
+        "--follow",
+        action="store_true",
+        help="show a run log live while it is being written (e.g. by 'frictionlab run')",
+    )
+    parser.add_argument(
+        "--idle-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="with --follow: stop after S seconds without new rows (default 30)",
+    )
+    parser.add_argument(
         "--duration",
         type=float,
         default=None,
@@ -49,6 +62,8 @@ def run_view(args: argparse.Namespace) -> int:
     from viz.errors import MeshcatServerError
     from viz.replay import export_replay_html, load_run, replay
 
+    if args.follow:
+        return _follow(args)
     record = load_run(args.log, rig=args.rig)
     print(f"{args.log}: {record.rig}, {record.t.size} samples, {record.duration_s:.2f} s")
     if args.html is not None:
@@ -71,4 +86,21 @@ def run_view(args: argparse.Namespace) -> int:
     except MeshcatServerError as exc:
         print(f"frictionlab view: {exc}", file=sys.stderr)
         return 1
+    return 0
+
+
+def _follow(args: argparse.Namespace) -> int:
+    from viz.errors import MeshcatServerError
+    from viz.follow import follow_run_log, log_rig
+    from viz.live import LiveView
+
+    rig = log_rig(args.log, rig=args.rig, timeout_s=max(args.idle_timeout, 0.1))
+    try:
+        with LiveView(rig, display_rate_hz=min(args.fps, 60.0)) as view:
+            print(f"following {args.log} ({rig}); open {view.web_url}; Ctrl-C to stop", flush=True)
+            result = follow_run_log(args.log, view, rig=rig, idle_timeout_s=args.idle_timeout)
+    except MeshcatServerError as exc:
+        print(f"frictionlab view: {exc}", file=sys.stderr)
+        return 1
+    print(f"{result.status.value}: {result.rows_read} rows, last t = {result.last_t_s:.3f} s")
     return 0
