@@ -397,7 +397,7 @@ def _step(theta: float, level: float, seconds: float, status: str) -> SearchStep
 # Synthesis and certificate
 
 
-def _synthesize(gp: GeneralizedPlant, method: str) -> control.StateSpace:
+def _synthesize(gp: GeneralizedPlant, method: Literal["lmi", "riccati"]) -> control.StateSpace:
     """A controller for ``‖lft(P, K)‖∞ ≤ 1`` from :func:`lmi_design.hinfsyn`.
 
     The suboptimal design at level 1 is asked for (not the optimum): it is the question the

@@ -26,7 +26,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, TypeAlias
+from typing import Any, Literal, TypeAlias
 
 import control
 import numpy as np
@@ -501,7 +501,7 @@ def mixsyn(
     W2: object | None = None,
     W3: object | None = None,
     *,
-    method: str = "lmi",
+    method: Literal["lmi", "riccati"] = "lmi",
     gamma: float | None = None,
 ) -> MixsynResult:
     """Mixed-sensitivity H∞ design (MATLAB/python-control ``mixsyn``) on :func:`augw`.

@@ -55,7 +55,7 @@ from lmi_design.standard_plant import (
     build_generalized_plant,
 )
 from lmi_design.weights import reference_weight
-from plants import CartPendulum
+from plants import CartPendulum, Trajectory, simulate
 
 __all__ = [
     "DESIGNS",
@@ -298,7 +298,7 @@ def linear_metrics(K: control.StateSpace, rig: CartPendulum, horizon_s: float) -
 # Nonlinear simulation
 
 
-def _limit_cycle_mm(traj: Any, settle_fraction: float = 0.5) -> float:
+def _limit_cycle_mm(traj: Trajectory, settle_fraction: float = 0.5) -> float:
     """Peak-to-peak cart position over the last part of a trajectory [mm]."""
     t = np.asarray(traj.t)
     x = np.asarray(traj.x)[:, 2]
@@ -306,12 +306,13 @@ def _limit_cycle_mm(traj: Any, settle_fraction: float = 0.5) -> float:
     return float(1e3 * (np.max(x[tail]) - np.min(x[tail])))
 
 
-def _simulate(rig: CartPendulum, controller: Controller, t_final: float, alpha0: float) -> Any:
-    import plants
-
+def _simulate(
+    rig: CartPendulum, controller: Controller, t_final: float, alpha0: float
+) -> Trajectory:
+    """Nonlinear run (Coulomb + stiction on the cart) from rest at the angle ``alpha0`` [rad]."""
     x0 = np.zeros(rig.n_states)
     x0[0] = alpha0
-    return plants.simulate(rig, controller, t_final, x0=x0)
+    return simulate(rig, controller, t_final, x0=x0)
 
 
 def _classic_fixes(
@@ -564,6 +565,30 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             "1",
             keep > 0.9,
             "adding W_f = 1 barely costs bandwidth, as in the paper",
+        )
+    )
+    bw = r["bandwidth_tracking_rad_s"]
+    rows.append(
+        _row(
+            "guaranteed bandwidth 50·θ, tracking design",
+            PAPER["bandwidth_tracking_rad_s"],
+            bw,
+            "rad/s",
+            1.4 <= bw <= 1.8,
+            "paper: at least 50 × 0.0334 ≈ 1.5–1.7 rad/s; the weight W_r fixes it, the effort "
+            "and noise weights decide how far it can go",
+        )
+    )
+    rise_c = r["rise_time_s"]["combined"]
+    rows.append(
+        _row(
+            "rise time, combined design",
+            PAPER["rise_time_combined_s"],
+            rise_c,
+            "s",
+            bool(np.isfinite(rise_c) and rise_c <= PAPER["rise_time_combined_s"]),
+            "paper: the real setup reaches the reference within 1.5 s; ours is the linear "
+            "10–90 % rise time",
         )
     )
     rise = r["rise_time_s"]["tracking"]
