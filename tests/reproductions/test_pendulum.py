@@ -10,12 +10,15 @@ import json
 import math
 from pathlib import Path
 
+import control
 import numpy as np
 import pytest
 
 from frictionlab.output import to_jsonable
 from frictionlab.reproductions import pendulum
+from lmi_design.discretize import discretize_controller
 from lmi_design.search import SearchPath
+from plants import CartPendulum
 
 GOLDEN = Path(__file__).resolve().parents[1] / "reference" / "pendulum_golden.json"
 #: θ* of the quick run is bisected to 1e-2; the golden values must agree to 3 %.
@@ -133,6 +136,21 @@ def test_tracking_plant_channels_are_the_papers() -> None:
     assert d.exogenous[0] == "d_i" and "d_o" not in d.exogenous
 
 
-def test_search_uses_one_compiled_problem() -> None:
-    res = pendulum.find_design("disturbance", rtol=5e-2)
-    assert res.path is SearchPath.PARAMETRIC and res.certified
+@pytest.fixture(scope="module")
+def disturbance_design():
+    return pendulum.find_design("disturbance", rtol=5e-2)
+
+
+def test_search_uses_one_compiled_problem(disturbance_design) -> None:
+    assert disturbance_design.path is SearchPath.PARAMETRIC and disturbance_design.certified
+
+
+def test_discretised_design_stabilises_the_sampled_linear_rig(disturbance_design) -> None:
+    # Tustin controller against the exact ZOH model of the rig: the sampled loop is stable.
+    c = pendulum.PendulumDesignChoices()
+    dt = c.sample_time_s
+    Kd = discretize_controller(disturbance_design.controller, dt)
+    G = CartPendulum().linearize(np.zeros(4), np.zeros(1))
+    Gd = control.sample_system(G[:, 0], dt, method="zoh")
+    loop = control.feedback(Gd, Kd, sign=1)  # u = K y: positive feedback
+    assert np.max(np.abs(np.linalg.eigvals(loop.A))) < 1.0
