@@ -251,10 +251,12 @@ class RunLogWriter:
             self._write_chunk(rows[lo : lo + step])
         self._sync()
 
-    def event(self, t: float, kind: str, **detail: Any) -> None:
+    def event(
+        self, t: float, kind: str, detail: Mapping[str, Any] | None = None, **more: Any
+    ) -> None:
         """Write an event record (and the rows buffered before it, to keep the order)."""
         self.flush()
-        body = _json_bytes({"t": float(t), "kind": kind, "detail": detail})
+        body = _json_bytes({"t": float(t), "kind": kind, "detail": {**(detail or {}), **more}})
         self._file.write(_record(RecordKind.EVENT, body))
         self._sync()
 
@@ -531,6 +533,16 @@ def _trajectory_block(
     return names, arr
 
 
+def _event_fields(ev: Any) -> tuple[float, str, Any]:
+    """``(t, kind, detail)`` of a trajectory event (a dataclass such as a stick-slip event)."""
+    t = float(getattr(ev, "t", getattr(ev, "time", math.nan)))
+    kind = getattr(ev, "kind", type(ev).__name__)
+    kind = getattr(kind, "name", str(kind))
+    names = getattr(ev, "__dataclass_fields__", {})
+    detail = {k: getattr(ev, k) for k in names if k not in ("t", "kind")} or {"text": str(ev)}
+    return t, str(kind), detail
+
+
 def write_trajectory_log(trajectory: Any, path: str | os.PathLike[str]) -> Path:
     """Write a simulated :class:`plants.Trajectory` as a run log.
 
@@ -564,6 +576,11 @@ def write_trajectory_log(trajectory: Any, path: str | os.PathLike[str]) -> Path:
     ):
         names, arr = _trajectory_block(trajectory, attr, names_attr, n_t)
         blocks.append((group, names, arr))
+    requested = getattr(trajectory, "u_requested", None)
+    if requested is not None:  # the controller's command before actuator saturation
+        u_names = blocks[2][1]
+        _, arr = _trajectory_block(trajectory, "u_requested", "input_names", n_t)
+        blocks.append(("aux", tuple(f"{n}_requested" for n in u_names), arr))
     meta = dict(getattr(trajectory, "meta", None) or {})
     columns = [Column(n, g, "s" if g == "t" else "") for g, names, _ in blocks for n in names]
     rows = np.hstack([arr for _, _, arr in blocks])
@@ -572,7 +589,5 @@ def write_trajectory_log(trajectory: Any, path: str | os.PathLike[str]) -> Path:
     ) as writer:
         writer.append_rows(rows)
         for ev in getattr(trajectory, "events", ()) or ():
-            ev_t = float(getattr(ev, "t", getattr(ev, "time", math.nan)))
-            kind = str(getattr(ev, "kind", type(ev).__name__))
-            writer.event(ev_t, kind, text=str(ev))
+            writer.event(*_event_fields(ev))
     return Path(path)

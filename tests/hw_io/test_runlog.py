@@ -168,3 +168,26 @@ def test_trajectory_log_has_the_same_structure(tmp_path: Path) -> None:
     bad = SimpleNamespace(**{**traj.__dict__, "u": np.zeros((5, 1))})
     with pytest.raises(ValueError, match=r"trajectory\.u"):
         write_trajectory_log(bad, tmp_path / "bad.fllog")
+
+
+def test_simulated_trajectory_and_rig_run_read_the_same_way(tmp_path: Path) -> None:
+    plants = pytest.importorskip("plants", reason="plants package not installed")
+    from hw_io.controller_registry import build_controller
+
+    controller = build_controller("pendulum-lqg", sample_time_s=0.01)
+    traj = plants.simulate(
+        plants.get_rig("pendulum"), controller, 1.0, x0=[0.02, 0.0, 0.0, 0.0], dt=5e-4, seed=1
+    )
+    log = load_run_log(write_trajectory_log(traj, tmp_path / "sim.fllog"))
+    assert log.complete
+    np.testing.assert_array_equal(log.t, traj.t)
+    np.testing.assert_array_equal(log.x, traj.x)
+    np.testing.assert_array_equal(log.u, traj.u)
+    np.testing.assert_array_equal(log.y, traj.y)
+    np.testing.assert_array_equal(
+        log.channels["aux.u_requested"], np.asarray(traj.u_requested)[:, 0]
+    )
+    assert log.state_names == traj.state_names and log.output_names == traj.output_names
+    assert len(log.events) == len(traj.events)
+    for ev, orig in zip(log.events, traj.events, strict=True):
+        assert ev.t == orig.t and ev.kind == orig.kind.name and ev.detail["joint"] == orig.joint
