@@ -11,6 +11,19 @@
 - ``replays/*.html``: a static meshcat replay of each simulated trajectory (no server, no
   network).
 
+Figures are chosen from the artifacts by type and key (:func:`_artifact_figure`):
+
+=================================================  =========================================
+artifact                                           figure
+=================================================  =========================================
+``comparison`` rows of the result                  paper vs ours (:func:`viz.figures.comparison_figure`)
+trajectory whose key contains ``limit_cycle``      cart position and phase plot
+trajectory whose key contains ``disturbance``      force-disturbance response
+any other trajectory (``t``, ``x``)                time response
+``control.StateSpace`` (e.g. a weighted loop)      singular values
+array whose key contains ``solve`` or ends ``_us`` solve-time histogram [µs]
+=================================================  =========================================
+
 The reproductions to run are a parameter (:data:`REPRODUCTIONS` by default), so tests can pass
 small fake ones. Nothing here reads files outside the installed packages.
 """

@@ -202,3 +202,19 @@ def test_tables_from_results() -> None:
     by_name = {r.quantity: r for r in pairs}
     assert by_name["largest θ, tracking"].relative_difference == pytest.approx(0.0002 / 0.0351)
     assert by_name["designs.combined.order"].relative_difference == 0.0
+
+
+def test_environment_names_the_installed_versions() -> None:
+    import datetime as dt
+    import importlib.metadata
+
+    from frictionlab.report_environment import capture_environment
+
+    env = capture_environment(("numpy", "no-such-distribution-xyz"))
+    assert env.packages == {
+        "numpy": importlib.metadata.version("numpy"),
+        "no-such-distribution-xyz": "not installed",
+    }
+    when = dt.datetime.fromisoformat(env.date_utc)
+    assert when.tzinfo is not None and abs((dt.datetime.now(dt.UTC) - when).total_seconds()) < 60
+    assert env.cpu_count >= 1 and env.python.split()[-1].startswith("3.")

@@ -29,6 +29,8 @@ CHROMIUM_FLAGS = (
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
     "--hide-scrollbars",
+    # No host but the local meshcat server resolves: a page needing a CDN would fail the checks.
+    "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
 )
 
 #: meshcat's default camera (``viewer/src/index.js``): vertical field of view [deg].
