@@ -453,6 +453,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         Keys ``gamma_tracking``, ``gamma_disturbance``, ``gamma_combined`` (LMI θ*),
         ``riccati`` (the same three, ``None`` where Riccati cannot solve),
         ``riccati_tracking_without_force_weight`` (θ and the reason, the paper's point),
+        ``effort_bound_theta`` (``k_u/W_u``, the disturbance design's analytic bound),
         ``force_excursion_m`` and ``force_excursion_ratio`` (tracking / combined),
         ``limit_cycle_mm`` (``tracking``, ``combined``, ``disturbance``, ``tracking_dither``,
         ``tracking_coulomb_comp``), ``rise_time_s`` per design, ``closed_loop_norm`` per
@@ -509,6 +510,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         "riccati_notes": riccati_notes,
         "riccati_tracking_without_force_weight": {"theta": bare_theta, "note": bare_note},
         "bandwidth_tracking_rad_s": c.reference_dc_gain * searches["tracking"].theta,
+        "effort_bound_theta": rig.params.force_gain_n_per_v / c.effort_weight_per_v,
         "closed_loop_norm": {d: searches[d].closed_loop_norm for d in DESIGNS},
         "theta_design": {d: searches[d].theta_design for d in DESIGNS},
         "controller_order": {d: int(designed[d].nstates) for d in DESIGNS},
@@ -529,9 +531,19 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
 def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
     lc = r["limit_cycle_mm"]
     rows = []
+    effort_bound = r["effort_bound_theta"]
     for d in DESIGNS:
         paper, ours = PAPER[f"gamma_{d}"], r[f"gamma_{d}"]
         within = abs(math.log(ours / paper)) < math.log(2.0)
+        note = "within a factor 2 of the paper"
+        if d == "disturbance":
+            note = (
+                f"θ* ≈ k_u/W_u = {effort_bound:.3g}: cancelling a static cart force F takes "
+                "u = −F/k_u, so θ·W_u·|u/F| ≤ 1 bounds θ by the force gain over the effort "
+                "weight; both are unknown for the paper's rig (its 4.11 implies k_u/W_u ≈ 4)"
+            )
+        elif not within:
+            note = "our rig model and the effort/noise weights differ from the paper's"
         rows.append(
             _row(
                 f"largest θ, {d} design (LMI)",
@@ -539,10 +551,7 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
                 ours,
                 "rad/s" if d != "disturbance" else "N",
                 within,
-                "within a factor 2 of the paper"
-                if within
-                else "our rig model and the unreadable weights differ from the paper's: the "
-                "force weight's θ scales with the actuator gain (N/V) and the effort weight",
+                note,
             )
         )
     bare = r["riccati_tracking_without_force_weight"]

@@ -91,6 +91,15 @@ def test_combined_design_keeps_bandwidth_and_cuts_force_excursion(quick_run) -> 
     assert result["static_error"]["tracking"] < 0.02
 
 
+def test_disturbance_theta_is_the_effort_bound(quick_run) -> None:
+    # Cancelling a static force F needs u = −F/k_u; with z_u = W_u u and ‖T‖∞ ≤ 1 this bounds
+    # θ ≤ k_u/W_u (5 N/V over 0.2 /V = 25), and the controller reaches it.
+    result, _ = quick_run
+    bound = result["effort_bound_theta"]
+    assert bound == pytest.approx(25.0)
+    assert 0.97 * bound <= result["gamma_disturbance"] <= bound * (1 + 1e-2)
+
+
 def test_limit_cycle_ordering(quick_run) -> None:
     result, artifacts = quick_run
     lc = result["limit_cycle_mm"]
