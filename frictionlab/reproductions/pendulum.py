@@ -354,6 +354,10 @@ def _search(
     want_design: bool = True,
     tiny_force_weight: bool | None = None,
 ) -> WeightSearchResult:
+    if design not in DESIGNS:
+        raise ValueError(f"design must be one of {DESIGNS}; got {design!r}")
+    if method not in ("lmi", "riccati"):
+        raise ValueError(f"method must be 'lmi' or 'riccati'; got {method!r}")
     lo, hi = _BRACKETS[design]
     tiny = method == "riccati" if tiny_force_weight is None else tiny_force_weight
     return largest_weight_parameter(

@@ -163,3 +163,12 @@ def test_discretised_design_stabilises_the_sampled_linear_rig(disturbance_design
     Gd = control.sample_system(G[:, 0], dt, method="zoh")
     loop = control.feedback(Gd, Kd, sign=1)  # u = K y: positive feedback
     assert np.max(np.abs(np.linalg.eigvals(loop.A))) < 1.0
+
+
+def test_bad_design_names_are_rejected_clearly() -> None:
+    with pytest.raises(ValueError, match="design must be one of"):
+        pendulum.find_design("tracknig")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="method must be 'lmi' or 'riccati'"):
+        pendulum.find_design("tracking", method="h2")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="voltage input"):
+        pendulum.design_plant("tracking", 0.03, rig=CartPendulum(input_form="force"))
