@@ -50,14 +50,16 @@ We therefore implement the law as the cascade it is, with the beam loop made exp
    + 2\zeta\omega_b(\dot\theta_r - \dot\theta)]`, :math:`F_2 = \tau_a/(d\cos\theta)`, clipped
    to ±350 N; θ̇_r is a filtered backward difference of θ_r.
 
-The printed law is this cascade with ω_b = √(g/h), ζ = 0 and no θ̇_r. Those settings fail in
-simulation: with the paper's weak cart gains (K_p = 5, K_d = 0.1; the boundary layer adds
-ρ/α·s, so small-signal K_p' = 15.4 s⁻², K_d' = 1.14 s⁻¹) the cart loop crosses over at
-about 4 rad/s with only 16° of phase margin, and an undamped beam loop whose 10 ms hold adds
-negative damping is not tolerated. The defaults ω_b = 15 rad/s, ζ = 0.7 with the θ̇_r
-feedforward keep the beam loop's phase lag at 4 rad/s below 2°, so the cart loop behaves as the
-paper designed it (ẍ ≈ W + ΔW); on the frictionless model the 0.8 m step then peaks at
-0.16 rad of beam angle and 300 N of drive force (the paper: 0.17 rad, 200 N).
+The printed law is this cascade with ω_b = √(g/h) (9.9 rad/s) and ζ = 0, and it diverges in
+simulation even without friction: with the paper's weak cart gains (K_p = 5, K_d = 0.1; the
+boundary layer adds ρ/α·s, so small-signal K_p' = 15.4 s⁻², K_d' = 1.14 s⁻¹) the cart loop
+crosses over at about 4 rad/s with only 16° of phase margin, and the undamped beam mode, which
+the 10 ms hold drives with a little negative damping, grows until F2 saturates. We keep the
+printed stiffness ω_b = √(g/h) and add only the damping ζ = 0.3 (``beam_damping_ratio``), on
+θ̇_r − θ̇ so that the beam loop's phase lag at 4 rad/s stays below 3°. On the frictionless
+model the 0.8 m step then peaks at 0.18 rad of beam angle and 240 N of drive force (the paper:
+0.17 rad, 200 N); a stiffer beam loop (``beam_bandwidth_rad_s``) lowers the beam peak and raises
+the force peak.
 
 Variable ρ (Section VI, eq. 26): :math:`\rho = \rho_{max} - (a_1|\dot q|^2 + a_2\dot\varepsilon^2
 + a_3\varepsilon^2)`, clipped to [ρ_min, ρ_max] (the paper: "ρ is always positive"); ρ is
@@ -207,10 +209,10 @@ class MachaSlidingMode:
         If given, ρ follows eq. 26 instead of the constant ``gains.rho``.
     sample_time : float
         T_s [s] (10 ms in the paper).
-    beam_bandwidth_rad_s : float
-        ω_b [rad/s] > 0 of the beam-angle loop (module docstring; √(g/h) in the printed law).
+    beam_bandwidth_rad_s : float, optional
+        ω_b [rad/s] > 0 of the beam-angle loop; default √(g/h), the printed law's.
     beam_damping_ratio : float
-        ζ >= 0 of the beam-angle loop (0 in the printed law).
+        ζ >= 0 of the beam-angle loop (0 in the printed law, which then diverges; 0.3 default).
     rate_filter_time_s : float
         Time constant [s] >= 0 of the filtered backward difference that gives θ̇_r.
 
@@ -220,7 +222,7 @@ class MachaSlidingMode:
     >>> smc = MachaSlidingMode(FilteredStep(1.1, 1.9, 1.5))
     >>> F2 = smc.step(0.0, [1.1, 0.0, 0.0, 0.0])[0]   # ε = 0, ε̇ = ẋ_d(0⁺) = 0.533 m/s
     >>> round(float(F2), 1)   # holding force 109.7 N plus the start of the tilt
-    127.2
+    117.4
     """
 
     n_outputs = 4
@@ -234,8 +236,8 @@ class MachaSlidingMode:
         gains: SlidingModeGains | None = None,
         variable_rho: VariableRho | None = None,
         sample_time: float = 0.01,
-        beam_bandwidth_rad_s: float = 15.0,
-        beam_damping_ratio: float = 0.7,
+        beam_bandwidth_rad_s: float | None = None,
+        beam_damping_ratio: float = 0.3,
         rate_filter_time_s: float = 0.02,
     ) -> None:
         if not callable(reference):
@@ -251,6 +253,12 @@ class MachaSlidingMode:
             raise InvalidParameter("variable_rho", "a VariableRho or None", variable_rho)
         self.variable_rho = variable_rho
         self.sample_time = positive_float(sample_time, "sample_time")
+        if beam_bandwidth_rad_s is None:
+            if not self.params.h_m > 0:
+                raise InvalidParameter(
+                    "beam_bandwidth_rad_s", "given when params.h_m = 0 (no √(g/h))", None
+                )
+            beam_bandwidth_rad_s = math.sqrt(self.params.gravity_m_s2 / self.params.h_m)
         self.beam_bandwidth_rad_s = positive_float(beam_bandwidth_rad_s, "beam_bandwidth_rad_s")
         self.beam_damping_ratio = nonnegative_float(beam_damping_ratio, "beam_damping_ratio")
         self.rate_filter_time_s = nonnegative_float(rate_filter_time_s, "rate_filter_time_s")

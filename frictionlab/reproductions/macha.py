@@ -259,6 +259,14 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
             "default_cart_breakaway_n": default_fs,
             "default_dead_band_mm": MachaSlidingMode(sim_ref).dead_band_m(default_fs) * 1e3,
             # Including the beam's own stiction (it can rest slightly off θ_r), at the target.
+            "experiment_fixed_rho_dead_band_mm": MachaSlidingMode(
+                exp_ref, params=exp_rig.params
+            ).dead_band_m(
+                exp_rig.params.cart_fs_n,
+                beam_breakaway_nm=exp_rig.params.beam_fs_nm,
+                x_m=exp_ref.target,
+            )
+            * 1e3,
             "experiment_variable_rho_dead_band_mm": MachaSlidingMode(
                 exp_ref, params=exp_rig.params, variable_rho=VariableRho()
             ).dead_band_m(
@@ -312,9 +320,9 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             round(s["force_peak_n"], 1),
             "N",
             _within(s["force_peak_n"], 200.0, 0.25),
-            "the peak is the beam's reversal near t = 1 s; our beam-angle loop (ω_b = 15 rad/s, "
-            "ζ = 0.7, needed for stability, see controllers.macha_sliding_mode) reverses it "
-            "faster than the paper's; the 350 N limit is respected",
+            "prediction, holds within 25 %; the peak is the beam's reversal near t = 1 s, shaped "
+            "by the beam damping ζ = 0.3 that we add to the printed law (without it the loop "
+            "diverges, see controllers.macha_sliding_mode); the 350 N limit is respected",
         ),
         _row(
             "sliding mode (simulation): variable ρ static error",
@@ -357,8 +365,9 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             "mm",
             exv["static_error_mm"] < 5.0 if long_runs else None,
             "at this friction the variable-ρ dead band (ρ = ρ_max = 0.78 near the target) is "
-            f"{fr['experiment_variable_rho_dead_band_mm']:.1f} mm, so < 5 mm needs luck or "
-            "less stiction; our a1..a3 are assumptions (controllers.VariableRho)",
+            f"{fr['experiment_variable_rho_dead_band_mm']:.1f} mm (fixed ρ: "
+            f"{fr['experiment_fixed_rho_dead_band_mm']:.1f} mm), so < 5 mm needs a lucky stop "
+            "or less stiction; our a1..a3 are assumptions (controllers.VariableRho)",
         ),
         _row(
             "sliding mode (experiment-like): variable ρ better than fixed ρ",
@@ -366,7 +375,8 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             exv["static_error_mm"] < ex["static_error_mm"],
             "",
             exv["static_error_mm"] < ex["static_error_mm"] if long_runs else None,
-            "the larger ρ near the target shrinks the stiction dead band",
+            "the larger ρ near the target shrinks the dead band, but where inside its band a "
+            "cart sticks depends on its last approach, so one run can go either way",
         ),
         _row(
             "sliding mode with our default cart friction: dead band",

@@ -34,8 +34,9 @@ def test_first_sample_matches_hand_computation() -> None:
         + 18.0 * g * 0.72 * math.cos(th)
         + p.beam_fv_nms_per_rad * thd
     )
-    # First sample: no θ̇_r yet. Beam loop ω_b = 15 rad/s, ζ = 0.7.
-    theta_ddot = 15.0**2 * (theta_r - th) + 2 * 0.7 * 15.0 * (0.0 - thd)
+    # First sample: no θ̇_r yet. Beam loop ω_b = √(g/h) (the printed law's), ζ = 0.3.
+    wb = math.sqrt(g / h)
+    theta_ddot = wb**2 * (theta_r - th) + 2 * 0.3 * wb * (0.0 - thd)
     tau = Fa + h * Fp + (M5 * x**2 + J) * theta_ddot
     F2 = tau / (1.44 * math.cos(th))
     assert float(smc.step(1.0, [x, th, xd, thd])[0]) == pytest.approx(F2, rel=1e-12)
@@ -62,7 +63,7 @@ def test_beam_row_inversion_is_exact_on_the_plant() -> None:
         F2 = smc.step(2.0, y)
         terms = smc.last_terms
         assert terms is not None and abs(F2[0]) < p.force_limit_n
-        expected = 12.0**2 * (terms.theta_r - y[1]) + 2 * 0.7 * 12.0 * (0.0 - y[3])
+        expected = 12.0**2 * (terms.theta_r - y[1]) + 2 * 0.3 * 12.0 * (0.0 - y[3])
         xdot = rig.dynamics(0.0, y, F2)
         assert xdot[3] == pytest.approx(expected, rel=1e-9, abs=1e-9)
 
@@ -105,8 +106,8 @@ def test_dead_band_balances_the_break_away_force(fs: float) -> None:
 
 def test_beam_stiction_widens_the_dead_band_by_its_angle_offset() -> None:
     smc = MachaSlidingMode(REF)
-    # τ_s = 8 N·m at x = 1.9 m: Δθ = 8/((2.86·1.9² + 29.04)·15²) rad, force M5·g·sin Δθ.
-    dtheta = 8.0 / ((2.86 * 1.9**2 + 29.04) * 15.0**2)
+    # τ_s = 8 N·m at x = 1.9 m: Δθ = 8/((2.86·1.9² + 29.04)·g/h) rad, force M5·g·sin Δθ.
+    dtheta = 8.0 / ((2.86 * 1.9**2 + 29.04) * 9.81 / 0.10)
     widened = smc.dead_band_m(0.5, beam_breakaway_nm=8.0, x_m=1.9)
     assert widened == pytest.approx(smc.dead_band_m(0.5 + 2.86 * 9.81 * math.sin(dtheta)))
     assert widened > smc.dead_band_m(0.5)
@@ -124,7 +125,7 @@ def test_frictionless_step_reaches_the_target() -> None:
     smc = MachaSlidingMode(REF, params=rig.params)
     traj = plants.simulate(rig, smc, 12.0, x0=[1.1, 0.0, 0.0, 0.0], dt=2e-3)
     assert abs(traj.x[-1, 0] - 1.9) < 1e-3
-    assert np.max(np.abs(traj.x[:, 1])) < 0.2  # paper: 0.17 rad peak
+    assert np.max(np.abs(traj.x[:, 1])) == pytest.approx(0.17, rel=0.15)  # paper: 0.17 rad peak
     assert np.max(np.abs(traj.u_requested[:, 0])) <= 350.0
 
 
@@ -144,3 +145,12 @@ def test_bad_arguments() -> None:
     nan_ref = lambda t: ReferenceSample(math.nan, 0.0, 0.0)  # noqa: E731
     with pytest.raises(InvalidParameter, match="finite F2"):
         MachaSlidingMode(nan_ref).step(0.0, [1.0, 0.0, 0.0, 0.0])
+
+
+def test_printed_law_without_beam_damping_diverges() -> None:
+    """ζ = 0 is the paper's printed law (stiffness g/h, no damping): it loses the cart."""
+    rig = plants.Macha().frictionless()
+    smc = MachaSlidingMode(REF, params=rig.params, beam_damping_ratio=0.0)
+    assert smc.beam_bandwidth_rad_s == pytest.approx(math.sqrt(9.81 / 0.10))
+    traj = plants.simulate(rig, smc, 10.0, x0=[1.1, 0.0, 0.0, 0.0], dt=2e-3)
+    assert np.max(traj.x[:, 0]) > rig.params.beam_length_m  # off the end of the beam
