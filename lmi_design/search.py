@@ -41,7 +41,7 @@ from lmi_design.errors import AssumptionViolation, LmiDesignError, NotStabilizab
 from lmi_design.hinf_lmi import build_hinf_feasibility
 from lmi_design.norms import hinfnorm
 from lmi_design.partition import PlantPartition, partition
-from lmi_design.scaling import balancing_scaling
+from lmi_design.scaling import balancing_scaling, scale_states
 from lmi_design.solvers import solve
 from lmi_design.standard_plant import GeneralizedPlant
 
@@ -235,27 +235,18 @@ class WeightSearchResult:
 # Scaling and the affine decomposition
 
 
-def _state_scaling(b: PlantPartition) -> np.ndarray:
-    """Diagonal similarity ``t`` (``x = diag(t) x̃``) balancing ``P``; ‖T‖∞ is invariant."""
-    return balancing_scaling(b)
-
-
-def _scaled(b: PlantPartition, d: np.ndarray) -> dict[str, np.ndarray]:
-    di = 1.0 / d
-    return {
-        "A": di[:, None] * b.A * d[None, :],
-        "B1": di[:, None] * b.B1,
-        "B2": di[:, None] * b.B2,
-        "C1": b.C1 * d[None, :],
-        "C2": b.C2 * d[None, :],
-        "D11": b.D11,
-        "D12": b.D12,
-        "D21": b.D21,
-    }
-
-
 _PARAM_BLOCKS = ("A", "B1", "C1", "D11")
 _FIXED_BLOCKS = ("B2", "C2", "D12", "D21")
+
+
+def _balanced(b: PlantPartition, t: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The blocks of ``P`` in balanced state coordinates (``t`` from :func:`balancing_scaling`).
+
+    A diagonal state similarity leaves ‖lft(P, K)‖∞ unchanged; the LMI variables then have
+    comparable entries, so the solver's absolute tolerances mean the same for every state.
+    """
+    s = scale_states(b, balancing_scaling(b) if t is None else t)
+    return {name: getattr(s, name) for name in (*_PARAM_BLOCKS, *_FIXED_BLOCKS)}
 
 
 @dataclass(frozen=True)
@@ -269,13 +260,14 @@ class _AffinePlant:
 
 def _affine_decomposition(build: PlantBuilder, lo: float, hi: float) -> _AffinePlant:
     """Fit ``P(θ)`` as affine from ``lo`` and ``hi``, verify at the geometric mean, or raise."""
-    mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * (lo + hi)
+    mid = math.sqrt(lo * hi)
     parts = []
     for th in (lo, hi, mid):
         gp = build(th)
         parts.append(partition(gp.P, gp.nmeas, gp.ncon))
-    d = _state_scaling(parts[2])
-    s_lo, s_hi, s_mid = (_scaled(p, d) for p in parts)
+    # One scaling for every θ (that of the mean), so that the scaled blocks stay affine.
+    t = balancing_scaling(parts[2])
+    s_lo, s_hi, s_mid = (_balanced(p, t) for p in parts)
     for name in s_lo:
         if not (s_lo[name].shape == s_hi[name].shape == s_mid[name].shape):
             raise ParameterNotAffine(name, "changes shape with θ")
@@ -317,7 +309,7 @@ class _RebuildLevel:
         t0 = time.perf_counter()
         gp = self.build(theta)
         b = partition(gp.P, gp.nmeas, gp.ncon)
-        s = _scaled(b, _state_scaling(b))
+        s = _balanced(b)
         lmi = build_hinf_feasibility(
             s["A"], s["B1"], s["B2"], s["C1"], s["C2"], s["D11"], s["D12"], s["D21"], gamma=None
         )
