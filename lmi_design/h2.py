@@ -58,6 +58,28 @@ def _h2_constraints(b: PlantPartition, v: LinearisedVariables, W: cp.Variable) -
     ]
 
 
+def _optimal_trace(bs: PlantPartition, solver: str) -> tuple[float, SolveStatus, float, float]:
+    """``(ν*, status, max eig of X and Y, solve time)`` of ``min trace W`` on a scaled plant."""
+    v = LinearisedVariables.create(bs.n, bs.m2, bs.p2)
+    W = cp.Variable((bs.p1, bs.p1), symmetric=True, name="W")
+    first = cp.Problem(cp.Minimize(cp.trace(W)), _h2_constraints(bs, v, W))
+    report = solve(first, solver)
+    if not report.status.has_solution:
+        raise InfeasibleLMI(None, report.raw_status, solver)
+    size = max(np.linalg.eigvalsh(v.X.value)[-1], np.linalg.eigvalsh(v.Y.value)[-1])
+    return float(first.value), report.status, float(size), report.solve_time_s
+
+
+def h2_lmi_optimum(
+    P: control.StateSpace, nmeas: int, ncon: int, *, solver: str = "CLARABEL"
+) -> tuple[float, SolveStatus]:
+    """Optimal H2 level ``sqrt(min trace W)`` of the LMI (no controller rebuilt) and its status."""
+    b = partition(P, nmeas, ncon)
+    bs = scale_states(dataclasses.replace(b, D22=np.zeros_like(b.D22)), balancing_scaling(b))
+    nu, status, _, _ = _optimal_trace(bs, solver)
+    return float(np.sqrt(nu)), status
+
+
 def h2syn_lmi(
     P: control.StateSpace,
     nmeas: int,
@@ -86,17 +108,10 @@ def h2syn_lmi(
     bs = scale_states(dataclasses.replace(b, D22=np.zeros_like(b.D22)), t)
     build_s = solve_s = 0.0
 
-    v = LinearisedVariables.create(bs.n, bs.m2, bs.p2)
-    W = cp.Variable((bs.p1, bs.p1), symmetric=True, name="W")
     t0 = time.perf_counter()
-    first = cp.Problem(cp.Minimize(cp.trace(W)), _h2_constraints(bs, v, W))
-    report = solve(first, solver)
-    build_s += time.perf_counter() - t0 - report.solve_time_s
-    solve_s += report.solve_time_s
-    if not report.status.has_solution:
-        raise InfeasibleLMI(None, report.raw_status, solver)
-    nu = float(first.value)
-    size = max(np.linalg.eigvalsh(v.X.value)[-1], np.linalg.eigvalsh(v.Y.value)[-1])
+    nu, first_status, size, report_solve_s = _optimal_trace(bs, solver)
+    solve_s += report_solve_s
+    build_s += time.perf_counter() - t0 - report_solve_s
 
     v2 = LinearisedVariables.create(bs.n, bs.m2, bs.p2)
     W2 = cp.Variable((bs.p1, bs.p1), symmetric=True, name="W")
@@ -139,7 +154,7 @@ def h2syn_lmi(
         if cert.passed:
             status = (
                 SynthesisStatus.OPTIMAL_INACCURATE
-                if report.status is SolveStatus.OPTIMAL_INACCURATE
+                if first_status is SolveStatus.OPTIMAL_INACCURATE
                 else SynthesisStatus.SUBOPTIMAL_SINGULAR
                 if riccati_violations(b)
                 else SynthesisStatus.OPTIMAL

@@ -1,0 +1,1 @@
+"""Golden data (with the scripts that regenerate them) for solver regression tests."""
