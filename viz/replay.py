@@ -299,7 +299,8 @@ def build_animation(
     max_frames : int
         Upper bound on the frames (the page carries every frame).
     """
-    import meshcat.animation
+    from meshcat.animation import Animation, AnimationClip, AnimationTrack
+    from meshcat.path import Path as MeshcatPath
 
     if scene.rig != record.rig:
         raise BadArgument("record", f"a {scene.rig} run", record.rig)
@@ -307,28 +308,80 @@ def build_animation(
     rate = 1.0 / (times[1] - times[0]) if times.size > 1 else float(fps)
     poses = body_poses(record.rig, states, scene.geometry)
     stretched = STRETCHED_BODIES[record.rig]
-    animation = meshcat.animation.Animation(default_framerate=rate)
-    # A helper visualizer object is only used for its path: animations address nodes by path.
-    root = _PathOnly()
+    animation = Animation(default_framerate=rate)
+    frames = list(range(times.size))
+    # Tracks are built whole (one list per property) rather than frame by frame through
+    # meshcat's AnimationFrameVisualizer: same lowered data, ~50x less Python per frame.
     for body in scene.bodies:
         position, rotation, scale = split_scale(poses[body])
-        rigid = np.tile(np.eye(4), (times.size, 1, 1))
-        rigid[:, :3, :3], rigid[:, :3, 3] = rotation, position
-        for k in range(times.size):
-            node = animation.at_frame(root, k)[scene.body_path(body)]
-            node.set_transform(rigid[k])
-            if body in stretched:
-                node.set_property("scale", "vector3", [float(s) for s in scale[k]])
+        tracks = {
+            "position": AnimationTrack("position", "vector3", frames, position.tolist()),
+            "quaternion": AnimationTrack(
+                "quaternion", "quaternion", frames, quaternions_xyzw(rotation).tolist()
+            ),
+        }
+        if body in stretched:
+            tracks["scale"] = AnimationTrack("scale", "vector3", frames, scale.tolist())
+        path = MeshcatPath(("meshcat",)).append(scene.body_path(body))
+        animation.clips[path] = AnimationClip(tracks=tracks, fps=rate)
     return ReplayAnimation(animation=animation, fps=rate, frames=int(times.size), t0_s=times[0])
 
 
-class _PathOnly:
-    """Stand-in visualizer for ``Animation.at_frame``: paths relative to meshcat's root."""
+def quaternions_xyzw(R: ArrayLike) -> FloatArray:
+    """Unit quaternions ``(x, y, z, w)`` (three.js order) of rotation matrices.
 
-    def __init__(self) -> None:
-        from meshcat.path import Path as MeshcatPath
+    Parameters
+    ----------
+    R : array_like, shape (N, 3, 3)
+        Rotation matrices.
 
-        self.path = MeshcatPath(("meshcat",))
+    Returns
+    -------
+    ndarray, shape (N, 4)
+        With ``w >= 0``. Uses the largest of ``1 + trace`` and ``1 ± 2 R_ii − trace`` as pivot
+        (Shepperd's method), so it is accurate near 180° turns too.
+    """
+    M = np.asarray(R, dtype=float).reshape(-1, 3, 3)
+    trace = np.trace(M, axis1=1, axis2=2)
+    diag = np.diagonal(M, axis1=1, axis2=2)
+    # Candidates 4w², 4x², 4y², 4z²; pick the largest per matrix.
+    cand = np.column_stack([1 + trace, 1 + 2 * diag - trace[:, None]])
+    pick = np.argmax(cand, axis=1)
+    q = np.empty((M.shape[0], 4))  # w, x, y, z
+    r = np.sqrt(np.maximum(cand[np.arange(M.shape[0]), pick], 1e-300))
+    m = M
+    for i, (w, x, y, z) in enumerate(
+        (
+            (
+                r,
+                (m[:, 2, 1] - m[:, 1, 2]) / r,
+                (m[:, 0, 2] - m[:, 2, 0]) / r,
+                (m[:, 1, 0] - m[:, 0, 1]) / r,
+            ),
+            (
+                (m[:, 2, 1] - m[:, 1, 2]) / r,
+                r,
+                (m[:, 0, 1] + m[:, 1, 0]) / r,
+                (m[:, 0, 2] + m[:, 2, 0]) / r,
+            ),
+            (
+                (m[:, 0, 2] - m[:, 2, 0]) / r,
+                (m[:, 0, 1] + m[:, 1, 0]) / r,
+                r,
+                (m[:, 1, 2] + m[:, 2, 1]) / r,
+            ),
+            (
+                (m[:, 1, 0] - m[:, 0, 1]) / r,
+                (m[:, 0, 2] + m[:, 2, 0]) / r,
+                (m[:, 1, 2] + m[:, 2, 1]) / r,
+                r,
+            ),
+        )
+    ):
+        sel = pick == i
+        q[sel] = 0.5 * np.column_stack([w, x, y, z])[sel]
+    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
+    return q[:, [1, 2, 3, 0]]
 
 
 def replay(

@@ -104,3 +104,30 @@ def test_replay_page_renders_the_rig(chromium: str, tmp_path: Path) -> None:
     image = screenshot(page.as_uri(), tmp_path / "replay.png", size=SIZE)
     scene = build_scene(offline_visualizer(), "macha")
     _assert_rig_visible(image, scene, STATES["macha"])
+
+
+def _centroid_column(image: np.ndarray, colour: int) -> float:
+    """Mean column of the pixels shaded like ``colour`` (NaN if none)."""
+    from tests.viz.browser import chromaticity
+
+    target = np.array([(colour >> 16) & 255, (colour >> 8) & 255, colour & 255]) / 255.0
+    close = np.linalg.norm(chromaticity(image) - chromaticity(target), axis=-1) < 0.035
+    mask = close & (image.sum(axis=-1) > 0.33 * target.sum())
+    # The bottom of the sky gradient is saturated blue too: look only at the rig's band.
+    _, cols = np.nonzero(mask[: int(0.75 * mask.shape[0])])
+    return float(cols.mean()) if cols.size else float("nan")
+
+
+def test_replay_animation_plays_in_the_browser(chromium: str, tmp_path: Path) -> None:
+    from viz.scenes import PART_COLOURS
+
+    # The MACHA cart rolls from 0.2 m to 2.2 m along the level beam over 10 s.
+    t = np.linspace(0.0, 10.0, 101)
+    x = np.column_stack([0.2 + 0.2 * t, 0 * t, 0 * t, 0 * t])
+    page = export_replay_html(RunRecord("macha", t, x, "rolling"), tmp_path / "roll.html")
+    early = screenshot(page.as_uri(), tmp_path / "early.png", size=SIZE, virtual_time_ms=1000)
+    late = screenshot(page.as_uri(), tmp_path / "late.png", size=SIZE, virtual_time_ms=6000)
+    blue = PART_COLOURS["macha"]["cart"]
+    moved = _centroid_column(late, blue) - _centroid_column(early, blue)
+    # 5 s of animation = 1 m of beam; on screen that is well over 50 pixels to the right.
+    assert moved > 50, f"cart moved {moved:.0f} px between the two screenshots"

@@ -147,3 +147,23 @@ def test_a_real_simulated_trajectory_saved_by_plants_replays(tmp_path: Path) -> 
     # Drawn with the plant's own dimensions (plants.ToraGeometry.arm_length_m).
     scene_geometry = plant_geometry("tora", record.meta)
     assert scene_geometry.arm_length_m == pytest.approx(rig.geometry.arm_length_m)
+
+
+def test_quaternions_match_meshcats_conversion_including_half_turns() -> None:
+    from meshcat import transformations as tf
+
+    from viz.replay import quaternions_xyzw
+
+    rng = np.random.default_rng(11)
+    quats = rng.standard_normal((200, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    R = [tf.quaternion_matrix(q)[:3, :3] for q in quats]
+    R += [np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1]), np.eye(3)]
+    ours = quaternions_xyzw(np.array(R))
+    for Rk, q in zip(R, ours, strict=True):
+        T = np.eye(4)
+        T[:3, :3] = Rk
+        w, x, y, z = tf.quaternion_from_matrix(T)
+        # q and -q are the same rotation.
+        assert abs(np.dot(q, [x, y, z, w])) == pytest.approx(1.0, abs=1e-12)
+        assert q[3] >= 0
