@@ -17,6 +17,7 @@ Figures are chosen from the artifacts by type and key (:func:`_artifact_figure`)
 artifact                                           figure
 =================================================  =========================================
 ``comparison`` rows of the result                  paper vs ours (:func:`viz.figures.comparison_figure`)
+two or more trajectories                           their cart positions on one axis
 trajectory whose key contains ``limit_cycle``      cart position and phase plot
 trajectory whose key contains ``disturbance``      force-disturbance response
 any other trajectory (``t``, ``x``)                time response
@@ -321,6 +322,15 @@ def _figures_for(outcome: ReproductionOutcome, directory: Path) -> tuple[list[As
             lambda v, k, p: figures.comparison_figure(v, title=k, path=p),
             rows,
             f"{name}: paper vs ours",
+        )
+    trajectories = {k: v for k, v in outcome.artifacts.items() if _is_trajectory(v)}
+    if len(trajectories) >= 2:
+        attempt(
+            "all_trajectories",
+            "The simulated runs side by side (cart position).",
+            lambda v, k, p: figures.trajectory_comparison_figure(v, title=k, path=p),
+            {k.replace("_", " "): v for k, v in trajectories.items()},
+            f"{name}: the simulated runs",
         )
     for key, value in outcome.artifacts.items():
         choice = _artifact_figure(key, value)

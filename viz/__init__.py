@@ -38,6 +38,7 @@ from viz.figures import (
     solve_time_histogram,
     step_response_figure,
     time_response_figure,
+    trajectory_comparison_figure,
 )
 from viz.follow import FollowResult, FollowStatus, RunLogTail, follow_run_log
 from viz.geometry import (
@@ -111,5 +112,6 @@ __all__ = [
     "step_response_figure",
     "time_response_figure",
     "tora_poses",
+    "trajectory_comparison_figure",
     "write_static_html",
 ]

@@ -259,6 +259,46 @@ def limit_cycle_figure(
     return _save(fig, path)
 
 
+def trajectory_comparison_figure(
+    runs: Mapping[str, Any],
+    *,
+    state: str | None = None,
+    title: str = "Comparison",
+    path: str | Path | None = None,
+) -> Any:
+    """One state of several runs on one time axis (e.g. each controller's cart position).
+
+    Parameters
+    ----------
+    runs : mapping of str to trajectory-like
+        Label -> run (as for :func:`time_response_figure`); at least one.
+    state : str, optional
+        State to compare; default the first run's cart position coordinate.
+    path : str or Path, optional
+        Write a PNG there.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One line per run, labelled, in the order given; y axis in the state's SI unit.
+    """
+    if not runs:
+        raise BadArgument("runs", "at least one labelled run", "an empty mapping")
+    signals = {label: _signals(run) for label, run in runs.items()}
+    first = next(iter(signals.values()))
+    name = state or CART_COORDINATES.get(first.rig or "", ("x", "x_dot"))[0]
+    fig = _figure()
+    ax = fig.axes[0]
+    for label, s in signals.items():
+        ax.plot(s.t, _column(s, name), label=label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(_label(name))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    ax.set_title(title, fontsize="medium")
+    return _save(fig, path)
+
+
 def singular_values(sys: Any, omega_rad_s: ArrayLike) -> np.ndarray:
     """Singular values of ``G(jω) = C (jωI − A)⁻¹ B + D`` at each frequency.
 

@@ -137,3 +137,17 @@ def test_comparison_bars_are_ratios_coloured_by_holds() -> None:
     assert bars[0].get_facecolor()[:3] != bars[1].get_facecolor()[:3]
     assert [t.get_text() for t in ax.get_yticklabels()] == ["gamma tracking", "limit cycle"]
     assert "2 of 3 rows" in ax.get_title()
+
+
+def test_trajectory_comparison_puts_each_run_on_one_axis() -> None:
+    from viz.figures import trajectory_comparison_figure
+
+    a, b = _pendulum_run(), _pendulum_run()
+    b.x = 2 * b.x
+    fig = trajectory_comparison_figure({"tracking": a, "combined": b}, title="limit cycles")
+    ax = fig.axes[0]
+    assert [line.get_label() for line in ax.get_lines()] == ["tracking", "combined"]
+    np.testing.assert_array_equal(ax.get_lines()[1].get_ydata(), 2 * a.x[:, 2])
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("time [s]", "x [m]")
+    with pytest.raises(BadArgument, match="runs"):
+        trajectory_comparison_figure({})
