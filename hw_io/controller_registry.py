@@ -163,7 +163,8 @@ def _pendulum_mpc(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     for name, (a, b) in plant.state_limits.items():
         i = plant.state_names.index(name)
         x_lo[i], x_hi[i] = a, b
-    law = OnlineMPC(
+    # Typed as Any: mpc.MPCLaw declares n_x/n_u/n_r as settable, OnlineMPC has properties.
+    law: Any = OnlineMPC(
         model,
         int(p["horizon"]),
         np.diag(np.asarray(p["Q"], dtype=float)),

@@ -596,7 +596,7 @@ class EmulatorProcess:
         self.start_timeout_s = start_timeout_s
         self.port: str | None = None
         self.report: EmulatorReport | None = None
-        ctx = mp.get_context(start_method)
+        ctx: Any = mp.get_context(start_method)
         if start_method == "forkserver":
             ctx.set_forkserver_preload(["plants", "hw_io.emulator", "hw_io.pseudo_terminal"])
         self._stop = ctx.Event()

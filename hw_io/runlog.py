@@ -252,11 +252,15 @@ class RunLogWriter:
         self._sync()
 
     def event(
-        self, t: float, kind: str, detail: Mapping[str, Any] | None = None, **more: Any
+        self, t: float, kind: str, fields: Mapping[str, Any] | None = None, /, **detail: Any
     ) -> None:
-        """Write an event record (and the rows buffered before it, to keep the order)."""
+        """Write an event record (and the rows buffered before it, to keep the order).
+
+        The event's detail is ``fields`` updated with the keyword arguments (any key, ``detail``
+        included).
+        """
         self.flush()
-        body = _json_bytes({"t": float(t), "kind": kind, "detail": {**(detail or {}), **more}})
+        body = _json_bytes({"t": float(t), "kind": kind, "detail": {**(fields or {}), **detail}})
         self._file.write(_record(RecordKind.EVENT, body))
         self._sync()
 
@@ -567,7 +571,9 @@ def write_trajectory_log(trajectory: Any, path: str | os.PathLike[str]) -> Path:
     """
     t = np.asarray(trajectory.t, dtype=float).reshape(-1)
     n_t = t.size
-    blocks = [("t", ("t",), t.reshape(-1, 1))]
+    blocks: list[tuple[str, tuple[str, ...], NDArray[np.float64]]] = [
+        ("t", ("t",), t.reshape(-1, 1))
+    ]
     for group, attr, names_attr in (
         ("x", "x", "state_names"),
         ("u", "u", "input_names"),

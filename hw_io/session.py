@@ -170,7 +170,7 @@ class RigSession:
                 continue
             hello = frame.message  # type: ignore[assignment]
         assert isinstance(hello, Hello)
-        checks = [
+        checks: list[tuple[str, object, object]] = [
             ("protocol_version", PROTOCOL_VERSION, hello.protocol_version),
             ("schema_hash", SCHEMA_HASH, hello.schema_hash),
         ]

@@ -123,7 +123,7 @@ class SerialLink:
         url: str,
         *,
         baudrate: int = 1_000_000,
-        write_timeout_s: float = 0.1,
+        write_timeout_s: float = 0.5,
         exclusive: bool = False,
     ) -> None:
         if not isinstance(url, str) or not url:
@@ -200,6 +200,10 @@ class SerialLink:
     def write(self, data: bytes) -> None:
         """Send ``data``.
 
+        On descriptor-backed ports the bytes go straight to the (non-blocking) descriptor and
+        the call waits for writability only if the kernel buffer is full, so a normal write costs
+        one system call.
+
         Raises
         ------
         LinkTimeout
@@ -207,12 +211,27 @@ class SerialLink:
         LinkClosed
             If the port was closed or the device disconnected.
         """
-        try:
-            self._port.write(data)
-        except self._serial_module.SerialTimeoutException as exc:
-            raise LinkTimeout("write completion", self._write_timeout_s) from exc
-        except (self._serial_module.SerialException, OSError) as exc:
-            raise LinkClosed(self.url, str(exc)) from exc
+        if self._fd is None:
+            try:
+                self._port.write(data)
+            except self._serial_module.SerialTimeoutException as exc:
+                raise LinkTimeout("write completion", self._write_timeout_s) from exc
+            except (self._serial_module.SerialException, OSError) as exc:
+                raise LinkClosed(self.url, str(exc)) from exc
+            return
+        view = memoryview(data)
+        deadline = time.monotonic() + self._write_timeout_s
+        while view:
+            try:
+                view = view[os.write(self._fd, view) :]
+                continue
+            except BlockingIOError:
+                pass
+            except OSError as exc:
+                raise LinkClosed(self.url, f"write failed: {exc}") from exc
+            left_s = deadline - time.monotonic()
+            if left_s <= 0 or not select.select([], [self._fd], [], left_s)[1]:
+                raise LinkTimeout("write completion", self._write_timeout_s)
 
     def close(self) -> None:
         """Close the port; idempotent."""

@@ -4,9 +4,10 @@ The emulator runs in its own process (:class:`hw_io.emulator.EmulatorProcess`) b
 pseudo-terminal; the runner opens the pty with pyserial. The device-side log tells what the
 "hardware" really did; the host-side log what the host saw and sent.
 
-The watchdog here is 25 periods (50 ms), not the default 3: these tests check balancing and
-logging, and a shared CI machine can stall a process for several milliseconds; the watchdog's own
-3-period behaviour is tested in ``test_link_safety.py`` at a rate where it is robust.
+The watchdog here is 125 periods (0.25 s), not the default 3: these tests check balancing and
+logging, and a shared (virtualised, overcommitted) CI machine can stall a process for tens of
+milliseconds; the watchdog's own behaviour is tested in ``test_link_safety.py`` and
+``test_device_safety.py``.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def _balance(tmp_path: Path, controller_name: str, duration_s: float, **faults: 
     config = EmulatorConfig(
         "pendulum",
         rate_hz=RATE_HZ,
-        watchdog_periods=25.0,
+        watchdog_periods=125.0,
         x0=(0.03, 0.0, 0.0, 0.0),  # 1.7° off upright: it falls without control
         seed=11,
         applied_log=str(tmp_path / "device.fllog"),
@@ -44,7 +45,7 @@ def _balance(tmp_path: Path, controller_name: str, duration_s: float, **faults: 
             RunOptions(
                 duration_s=duration_s,
                 log_path=str(tmp_path / "host.fllog"),
-                silence_timeout_s=0.2,
+                silence_timeout_s=0.5,
                 config={"test": controller_name},
             ),
         )
@@ -89,6 +90,11 @@ def test_pendulum_balanced_10_s_at_500_hz_by_lqg_over_the_pty(tmp_path: Path) ->
     _check_balanced_and_logged(summary, report, host, device, duration_s)
     assert summary.crc_errors == 0 and summary.seq_gaps == 0
     assert host.config["test"] == "pendulum-lqg" and host.handshake["rig"] == "pendulum"
+    stop = host.events[-1]
+    assert (stop.kind, stop.detail) == (
+        "stop",
+        {"reason": "completed", "detail": "duration reached"},
+    )
 
 
 @pytest.mark.slow

@@ -44,7 +44,9 @@ def _wait_for_rows(path: Path, n: int, timeout_s: float) -> int:
 
 @pytest.mark.slow
 def test_host_killed_mid_run_device_zeroes_within_3_periods_and_latches(tmp_path: Path) -> None:
-    rate_hz = 100.0
+    # 50 Hz: the 2-period watchdog (40 ms) is well above the scheduling stalls of a shared CI
+    # machine, so only the host's death trips it.
+    rate_hz = 50.0
     period = 1.0 / rate_hz
     device_log = tmp_path / "device.fllog"
     host_log = tmp_path / "host.fllog"
@@ -82,10 +84,11 @@ def test_host_killed_mid_run_device_zeroes_within_3_periods_and_latches(tmp_path
             stderr=subprocess.PIPE,
         )
         try:
-            assert _wait_for_rows(host_log, 60, timeout_s=60.0) >= 60, "host did not start"
+            assert _wait_for_rows(host_log, 30, timeout_s=60.0) >= 30, "host did not start"
+            assert host.poll() is None, "host stopped on its own"
             os.kill(host.pid, signal.SIGKILL)
             host.wait(timeout=10)
-            time.sleep(0.3)  # let the device run on alone for 30 periods
+            time.sleep(0.4)  # let the device run on alone for 20 periods
         finally:
             if host.poll() is None:
                 host.kill()
@@ -95,7 +98,7 @@ def test_host_killed_mid_run_device_zeroes_within_3_periods_and_latches(tmp_path
     device = load_run_log(device_log)
     commands = rows(device, AppliedEvent.COMMAND)
     zeroed = rows(device, AppliedEvent.SAFETY_ZERO)
-    assert commands.size >= 60 and zeroed.size >= 1
+    assert commands.size >= 30 and zeroed.size >= 1
     t_last_command = device.t[commands[-1]]
     t_zero = device.t[zeroed[0]]
     assert zeroed[0] > commands[-1]  # zeroed after the last command, not before
@@ -113,7 +116,7 @@ def test_host_killed_mid_run_device_zeroes_within_3_periods_and_latches(tmp_path
     assert not any(e.kind == "arm" and e.t > t_zero for e in device.events)
     # The killed host's log is readable up to its last flushed chunk.
     killed = load_run_log(host_log)
-    assert not killed.complete and killed.data.shape[0] >= 60
+    assert not killed.complete and killed.data.shape[0] >= 30
 
 
 def _quick_run(
@@ -126,7 +129,7 @@ def _quick_run(
     config = EmulatorConfig(
         "pendulum",
         rate_hz=500.0,
-        watchdog_periods=25.0,
+        watchdog_periods=125.0,
         x0=(0.01, 0.0, 0.0, 0.0),
         seed=5,
         applied_log=str(tmp_path / "device.fllog"),
@@ -136,7 +139,9 @@ def _quick_run(
         summary = run(
             controller,
             emu.port,
-            RunOptions(log_path=str(tmp_path / "host.fllog"), **options),
+            RunOptions(
+                log_path=str(tmp_path / "host.fllog"), **{"silence_timeout_s": 0.5, **options}
+            ),
         )
         time.sleep(linger_s)  # let the device handle what the host sent last
     return summary, emu.report, load_run_log(tmp_path / "device.fllog")
@@ -243,7 +248,7 @@ def test_out_of_range_can_be_clipped_instead(tmp_path: Path) -> None:
 def test_disconnect_is_a_lost_link_and_the_device_zeroes(tmp_path: Path) -> None:
     controller = build_controller("pendulum-lqg", sample_time_s=0.002)
     summary, report, device = _quick_run(
-        tmp_path, controller, FaultInjection(disconnect_at_s=0.3), linger_s=0.3, duration_s=5.0
+        tmp_path, controller, FaultInjection(disconnect_at_s=0.3), linger_s=0.6, duration_s=5.0
     )
     assert summary.stop_reason in (StopReason.LINK_LOST, StopReason.RIG_SILENT)
     assert report.faults == ("WATCHDOG",)

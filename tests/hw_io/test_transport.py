@@ -56,3 +56,14 @@ def test_latency_timer_is_read_from_sysfs_and_warned_about(tmp_path: Path) -> No
         assert warn_if_high_latency_timer("/dev/ttyUSB7", sysfs_root=tmp_path) == 1
     assert usb_latency_timer_ms("/dev/pts/3", sysfs_root=tmp_path) is None
     assert usb_latency_timer_ms("socket://localhost:1", sysfs_root=tmp_path) is None
+
+
+def test_write_blocked_by_a_full_buffer_times_out() -> None:
+    from hw_io.errors import LinkTimeout
+
+    with PtyEndpoint() as device, SerialLink(device.slave_path, write_timeout_s=0.05) as host:
+        with pytest.raises(LinkTimeout) as info:
+            for _ in range(10_000):  # nobody reads the device side: the pty buffer fills
+                host.write(b"\x55" * 1024)
+        assert info.value.timeout_s == 0.05
+        assert len(device.read_available()) > 1024  # what fitted did arrive
