@@ -7,10 +7,12 @@ acceleration are exact derivatives of one another (no numerical differentiation)
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
 from controllers._checks import finite_float, positive_float
+from controllers.law_errors import InvalidParameter
 
 
 @dataclass(frozen=True)
@@ -89,3 +91,73 @@ class FilteredStep:
             velocity=delta / tau * decay,
             acceleration=-delta / tau**2 * decay,
         )
+
+
+@dataclass(frozen=True)
+class FilteredStepSequence:
+    r"""Steps to successive levels, each through the same first-order lag (superposition).
+
+    With levels :math:`x_1, x_2, \dots` reached at the step times :math:`t_1 < t_2 < \dots`,
+    :math:`\Delta_k = x_k - x_{k-1}` (:math:`x_0` = ``start``):
+
+    .. math::
+
+        x_d(t) = x_0 + \sum_{t_k \le t} \Delta_k\big(1 - e^{-(t - t_k)/τ}\big),
+
+    the response of the lag to the staircase, so x_d, ẋ_d, ẍ_d stay consistent across steps
+    even when a step comes before the previous one has settled. The MACHA paper ran its adaptive
+    controller with such "varying commands" (it modified the input every 5–10 s).
+
+    Parameters
+    ----------
+    start : float
+        Value before the first step [m].
+    levels : tuple of float
+        The successive targets [m].
+    step_times_s : tuple of float
+        When each step is applied [s], strictly increasing, one per level.
+    time_constant_s : float
+        τ [s] > 0.
+
+    Examples
+    --------
+    >>> ref = FilteredStepSequence(1.1, (1.4, 0.8), (0.0, 15.0), 1.5)
+    >>> round(ref(15.0).position, 6), round(ref(60.0).position, 6)
+    (1.399986, 0.8)
+    """
+
+    start: float
+    levels: tuple[float, ...]
+    step_times_s: tuple[float, ...]
+    time_constant_s: float
+
+    def __post_init__(self) -> None:
+        finite_float(self.start, "start")
+        positive_float(self.time_constant_s, "time_constant_s")
+        if len(self.levels) != len(self.step_times_s) or not self.levels:
+            raise InvalidParameter(
+                "levels, step_times_s",
+                "two non-empty sequences of the same length",
+                (self.levels, self.step_times_s),
+            )
+        for k, (level, t_k) in enumerate(zip(self.levels, self.step_times_s, strict=True)):
+            finite_float(level, f"levels[{k}]")
+            finite_float(t_k, f"step_times_s[{k}]")
+        if any(b <= a for a, b in itertools.pairwise(self.step_times_s)):
+            raise InvalidParameter("step_times_s", "strictly increasing", self.step_times_s)
+
+    def __call__(self, t: float) -> ReferenceSample:
+        """The reference at time ``t`` [s]."""
+        tau = self.time_constant_s
+        position, velocity, acceleration = float(self.start), 0.0, 0.0
+        previous = float(self.start)
+        for level, t_k in zip(self.levels, self.step_times_s, strict=True):
+            if t < t_k:
+                break
+            delta = level - previous
+            decay = math.exp(-(t - t_k) / tau)
+            position += delta * (1.0 - decay)
+            velocity += delta / tau * decay
+            acceleration -= delta / tau**2 * decay
+            previous = level
+        return ReferenceSample(position, velocity, acceleration)

@@ -36,6 +36,7 @@ import numpy as np
 import plants
 from controllers import FilteredStep, MachaAdaptive, MachaSlidingMode, VariableRho
 from controllers.macha_sliding_mode import SlidingModeGains
+from controllers.reference import FilteredStepSequence
 
 _log = logging.getLogger(__name__)
 
@@ -58,6 +59,10 @@ class MachaReproductionChoices:
         The paper's fixed-ρ static errors (3 mm, 15 mm) that calibrate the cart friction.
     kinetic_to_breakaway : float
         f_c / f_s of the calibrated cart friction (the plant's default 1.0 N / 1.5 N).
+    varying_levels_m, varying_period_s : tuple of float, float
+        The adaptive controller's "varying commands" (paper Section VI: the input was changed
+        every 5–10 s; its Fig. 7 shows ±0.4 m): filtered steps alternating between 1.4 m and
+        0.8 m (mid-beam ± 0.3 m) every 10 s, from mid-beam.
     quick_t_final_s : float
         Run length with ``quick=True`` (the sliding-mode runs have stuck by then).
     dt_s, quick_dt_s : float
@@ -75,7 +80,10 @@ class MachaReproductionChoices:
     simulation_static_error_m: float = 0.003
     experiment_static_error_m: float = 0.015
     kinetic_to_breakaway: float = 2.0 / 3.0
+    varying_levels_m: tuple[float, float] = (1.4, 0.8)
+    varying_period_s: float = 10.0
     quick_t_final_s: float = 20.0
+    quick_varying_t_final_s: float = 40.0
     dt_s: float = 1e-3
     quick_dt_s: float = 2e-3
 
@@ -156,6 +164,39 @@ def simulate_step(
     )
 
 
+def _adaptive_varying_commands(
+    rig: plants.Macha, c: MachaReproductionChoices, *, t_final_s: float, dt_s: float
+) -> dict[str, Any]:
+    """The adaptive controller under the alternating steps; errors at each plateau's end.
+
+    Returns the JSON fields ``plateau_errors_mm`` (|target − x| just before each new step),
+    ``fs_estimate_final``, ``fc_estimate_final`` [N] and, under ``"trajectory"``, the run.
+    """
+    n_steps = max(1, int(t_final_s // c.varying_period_s))
+    levels = tuple(c.varying_levels_m[k % 2] for k in range(n_steps))
+    times = tuple(k * c.varying_period_s for k in range(n_steps))
+    ref = FilteredStepSequence(c.simulation_start_m, levels, times, c.reference_time_constant_s)
+    ctl = MachaAdaptive(ref, params=rig.params, sample_time=c.sample_time_s)
+    traj = plants.simulate(
+        rig,
+        ctl,
+        n_steps * c.varying_period_s,
+        x0=[c.simulation_start_m, 0.0, 0.0, 0.0],
+        dt=dt_s,
+        meta={"reproduction": "macha", "reference": "alternating filtered steps"},
+    )
+    errors = []
+    for k, level in enumerate(levels):
+        i = int(np.searchsorted(traj.t, (k + 1) * c.varying_period_s - 1e-9)) - 1
+        errors.append(float(abs(level - traj.x[i, 0]) * 1e3))
+    return {
+        "plateau_errors_mm": errors,
+        "fs_estimate_final": float(ctl.cart_estimate[0]),
+        "fc_estimate_final": float(ctl.cart_estimate[1]),
+        "trajectory": traj,
+    }
+
+
 def _row(
     quantity: str, paper: Any, ours: Any, unit: str, holds: bool | None, note: str
 ) -> dict[str, Any]:
@@ -178,14 +219,16 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         20 s runs at a 2 ms physics step instead of 90 s / 40 s at 1 ms.
     artifacts : dict, optional
         Receives the trajectories: ``"smc"``, ``"smc_variable_rho"``, ``"adaptive"``,
-        ``"experiment_smc"``, ``"experiment_smc_variable_rho"``.
+        ``"adaptive_varying_commands"``, ``"experiment_smc"``,
+        ``"experiment_smc_variable_rho"``.
 
     Returns
     -------
     dict
         ``smc``, ``smc_variable_rho`` (``static_error_mm``, ``beam_peak_rad``,
         ``force_peak_n``), ``adaptive`` (the same plus ``fs_estimate_final`` [N] and
-        ``fs_true`` [N]), ``experiment`` (``smc``, ``smc_variable_rho``), ``friction`` (the
+        ``fs_true`` [N]), ``adaptive_varying_commands`` (``plateau_errors_mm``, the final
+        f̂_s and f̂_c), ``experiment`` (``smc``, ``smc_variable_rho``), ``friction`` (the
         calibrated break-away forces and the default-friction dead band), ``choices``,
         ``elapsed_s`` and ``comparison``.
     """
@@ -228,9 +271,15 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
             exp_rig, smc(exp_rig, exp_ref, True), dt_s=dt, **exp_kw
         ),
     }
+    varying = _adaptive_varying_commands(
+        sim_rig, c, t_final_s=c.quick_varying_t_final_s if quick else t_sim, dt_s=dt
+    )
     if artifacts is not None:
         for name, one in runs.items():
             artifacts[name] = one.trajectory
+        artifacts["adaptive_varying_commands"] = varying.pop("trajectory")
+    else:
+        varying.pop("trajectory")
     default_fs = plants.MachaParams().cart_fs_n
     adaptive: dict[str, Any] = dict(runs["adaptive"].summary())
     adaptive.update(
@@ -249,6 +298,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         "smc": runs["smc"].summary(),
         "smc_variable_rho": runs["smc_variable_rho"].summary(),
         "adaptive": adaptive,
+        "adaptive_varying_commands": varying,
         "experiment": {
             "smc": runs["experiment_smc"].summary(),
             "smc_variable_rho": runs["experiment_smc_variable_rho"].summary(),
@@ -349,6 +399,21 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             "N",
             None,
             f"true value {a['fs_true']:.3f} N; starts from 0 with Γ = 0.1",
+        ),
+        _row(
+            "adaptive, varying commands (Fig. 7): error at the end of each plateau",
+            "zero static error",
+            [round(e, 1) for e in r["adaptive_varying_commands"]["plateau_errors_mm"]],
+            "mm",
+            (
+                r["adaptive_varying_commands"]["plateau_errors_mm"][-1]
+                < 0.5 * r["adaptive_varying_commands"]["plateau_errors_mm"][0]
+            )
+            if long_runs
+            else None,
+            "holds when the last plateau's error is below half the first's: adaptation helps "
+            "from command to command, as the paper says it needs varying commands, but with "
+            "the paper's gains on our model the error stays far from zero",
         ),
         _row(
             "sliding mode (experiment-like, 0.22 m + 1 m): static error",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -59,8 +60,17 @@ def test_adaptive_learns_and_approaches(quick_run: dict[str, Any]) -> None:
     assert quick_run["adaptive"]["beam_peak_rad"] < 0.5
 
 
+def test_adaptive_improves_from_command_to_command(quick_run: dict[str, Any]) -> None:
+    errors = quick_run["adaptive_varying_commands"]["plateau_errors_mm"]
+    assert len(errors) == 4  # 40 s of 10 s plateaus in the quick run
+    assert all(b < a for a, b in itertools.pairwise(errors))
+    traj = quick_run["_artifacts"]["adaptive_varying_commands"]
+    assert traj.t[-1] == pytest.approx(40.0)
+
+
 def test_artifacts_and_comparison(quick_run: dict[str, Any]) -> None:
     assert set(quick_run["_artifacts"]) == {
+        "adaptive_varying_commands",
         "smc",
         "smc_variable_rho",
         "adaptive",
