@@ -7,7 +7,7 @@ from controllers.lti import LTIController
 from controllers.macha_adaptive import MachaAdaptive
 from controllers.macha_sliding_mode import MachaSlidingMode, VariableRho
 from controllers.protocol import Controller, check_measurement, checked_command
-from controllers.reference import FilteredStep
+from controllers.reference import FilteredStep, FilteredStepSequence
 from controllers.tora_low_level import ArmFrictionCompensation
 from controllers.tora_regulator import ToraOutputRegulator
 
@@ -19,6 +19,7 @@ __all__ = [
     "Dither",
     "ExosystemAmplitudeTooLarge",
     "FilteredStep",
+    "FilteredStepSequence",
     "InvalidParameter",
     "LTIController",
     "MachaAdaptive",
