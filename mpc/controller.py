@@ -8,9 +8,9 @@ At each sample ``step(t, y)``:
 3. the feedforward ``u_ff`` is evaluated at the estimated absolute velocity
    ``v̂ = (x̂ + x_op)[velocity_state]`` (with an adaptive estimator, the estimate is updated
    first from the tracking error ``r = wᵀ(x_s − x̂)``);
-4. with a disturbance-estimating observer, the MPC plans ``δu`` with the disturbance
-   ``d̂ + u_ff`` (what remains of the friction after the feedforward, so that the MPC does not
-   fight the feedforward) and the filter's time update uses ``δu + u_ff`` (what the actuator
+4. with a disturbance-estimating observer, the MPC plans ``δu`` with the known term
+   ``e = B_d d̂ + B u_ff`` (the estimated disturbance and the feedforward, so that the MPC does
+   not fight the feedforward) and the filter's time update uses ``δu + u_ff`` (what the actuator
    receives); without one, the feedforward is assumed to cancel the friction: the MPC plans on
    the friction-free model and a plain filter predicts with ``δu``;
 5. the reference is ``r(t) − r_op``;
@@ -52,6 +52,7 @@ class MPCLaw(Protocol):
         *,
         u_prev: object | None = None,
         disturbance: object | None = None,
+        affine: object | None = None,
     ) -> FloatArray: ...
 
     def reset(self) -> None: ...
@@ -185,7 +186,7 @@ class MPCController:
         if self.adaptive is not None:
             self.adaptive.reset()
         self.last_feedforward = 0.0
-        self.last_disturbance = np.zeros(self.mpc.n_u)
+        self.last_disturbance = np.zeros(0)
 
     def step(self, t: float, y: FloatArray) -> FloatArray:
         """Command [rig input units] for the measurement ``y`` [rig output units] at ``t`` [s]."""
@@ -200,7 +201,7 @@ class MPCController:
             x_hat, d_hat = est.x, est.d
         else:
             assert self._C_inv is not None
-            x_hat, d_hat = self._C_inv @ dy, np.zeros(self.mpc.n_u)
+            x_hat, d_hat = self._C_inv @ dy, np.zeros(0)
         r = np.asarray(self._reference(t), dtype=float).reshape(-1) - self.reference_op
         u_ff_vec = np.zeros(self.mpc.n_u)
         if self.velocity_state is not None:
@@ -214,7 +215,9 @@ class MPCController:
         if self._offset_free:
             # d̂ estimates the whole input disturbance (friction); the MPC sees what the
             # feedforward leaves of it, and the filter predicts with what the actuator gets.
-            du = self.mpc.step(x_hat, r, disturbance=d_hat + u_ff_vec)
+            assert self.observer is not None
+            affine = self.observer.B_d @ d_hat + self.observer.B @ u_ff_vec
+            du = self.mpc.step(x_hat, r, affine=affine)
             applied = du + u_ff_vec
             self.observer.predict(applied)  # type: ignore[union-attr]
         else:

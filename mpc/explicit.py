@@ -376,12 +376,13 @@ class ExplicitMPC:
         *,
         u_prev: object | None = None,
         disturbance: object | None = None,
+        affine: object | None = None,
     ) -> FloatArray:
         """Evaluate the explicit law at ``x``; same arguments as :meth:`OnlineMPC.step`.
 
-        ``disturbance`` must be None or zero: the table has no disturbance parameter.
+        ``disturbance`` and ``affine`` must be None or zero: the table has no such parameter.
         """
-        return self._evaluate(x, reference, u_prev, disturbance)[0]
+        return self._evaluate(x, reference, u_prev, disturbance if affine is None else affine)[0]
 
     def solve(
         self,
@@ -390,9 +391,11 @@ class ExplicitMPC:
         *,
         u_prev: object | None = None,
         disturbance: object | None = None,
+        affine: object | None = None,
     ) -> ExplicitSolution:
         """Like :meth:`step`, returning the region, status and source."""
-        u, region, status, source = self._evaluate(x, reference, u_prev, disturbance)
+        known = disturbance if affine is None else affine
+        u, region, status, source = self._evaluate(x, reference, u_prev, known)
         return ExplicitSolution(u=u.copy(), region=region, status=status, source=source)
 
     def _evaluate(

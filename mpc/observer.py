@@ -11,7 +11,7 @@ disturbance ``d`` [input units]:
     \\qquad y = C x + v,
 
 with ``cov(w) = blkdiag(W_x, W_d)`` and ``cov(v) = V``. The augmented pair is detectable iff
-``(A, C)`` is and ``rank [[A − I, B], [C, 0]] = n_x + n_u`` (no input direction invisible at
+``(A, C)`` is and ``rank [[A − I, B_d], [C, 0]] = n_x + n_d`` (no input direction invisible at
 steady state); :class:`NotDetectable` is raised otherwise. The filter runs in current-estimator
 form: :meth:`DisturbanceKalmanFilter.correct` with ``y_k``, then
 :meth:`DisturbanceKalmanFilter.predict` with the input applied over the next sample.
@@ -37,12 +37,22 @@ class StateEstimate:
     ----------
     x : ndarray, shape (n_x,)
         State estimate (model units).
-    d : ndarray, shape (n_u,)
-        Input-disturbance estimate [input units] (zeros without a disturbance state).
+    d : ndarray, shape (n_d,)
+        Disturbance estimate [units of the disturbance inputs] (zeros without a disturbance
+        state); it enters the model as ``B_d d``.
     """
 
     x: FloatArray
     d: FloatArray
+
+
+def _indices(value: object | None, n: int, argument: str) -> np.ndarray:
+    if value is None:
+        return np.arange(n)
+    idx = np.atleast_1d(np.asarray(value, dtype=int))
+    if idx.ndim != 1 or idx.size == 0 or np.any(idx < 0) or np.any(idx >= n):
+        raise InvalidParameter(argument, f"indices in 0..{n - 1}", value)
+    return idx
 
 
 def unobservable_unstable_modes(A: FloatArray, C: FloatArray, *, tol: float = 1e-9) -> np.ndarray:
@@ -75,6 +85,10 @@ class DisturbanceKalmanFilter:
         False gives a plain Kalman filter (``d ≡ 0``).
     control_inputs : sequence of int, optional
         Manipulated model inputs (as in :class:`mpc.OnlineMPC`).
+    disturbance_inputs : sequence of int, optional
+        Model inputs whose columns ``B_d`` carry the disturbance (default: the manipulated
+        inputs, i.e. an input disturbance). E.g. a rig's ``F_d`` column for a force on an
+        unactuated body; the prediction term is then ``e = B_d d̂``.
 
     Raises
     ------
@@ -102,29 +116,35 @@ class DisturbanceKalmanFilter:
         disturbance_noise: object = 1e-4,
         estimate_disturbance: bool = True,
         control_inputs: object | None = None,
+        disturbance_inputs: object | None = None,
     ) -> None:
         A, B_all, C, D_all, dt = discrete_model(model)
-        inputs = (
-            np.arange(B_all.shape[1])
-            if control_inputs is None
-            else np.atleast_1d(np.asarray(control_inputs, dtype=int))
-        )
+        n_in = B_all.shape[1]
+        inputs = _indices(control_inputs, n_in, "control_inputs")
         B, D = B_all[:, inputs], D_all[:, inputs]
+        dist = (
+            inputs
+            if disturbance_inputs is None
+            else _indices(disturbance_inputs, n_in, "disturbance_inputs")
+        )
+        self.B = B
+        self.B_d = B_all[:, dist]
         if np.any(D != 0):
             raise InvalidParameter(
                 "model.D", "zero on the manipulated inputs (no direct feedthrough)", D.tolist()
             )
         n_x, n_u, n_y = A.shape[0], B.shape[1], C.shape[0]
+        n_d = self.B_d.shape[1]
         self.sample_time = dt
-        self.n_x, self.n_u, self.n_y = n_x, n_u, n_y
+        self.n_x, self.n_u, self.n_y, self.n_d = n_x, n_u, n_y, n_d
         self.estimate_disturbance = bool(estimate_disturbance)
         W_x = symmetric_psd(process_noise, n_x, "process_noise", definite=False)
         V = symmetric_psd(measurement_noise, n_y, "measurement_noise", definite=True)
         if self.estimate_disturbance:
-            W_d = symmetric_psd(disturbance_noise, n_u, "disturbance_noise", definite=True)
-            self.A_a = np.block([[A, B], [np.zeros((n_u, n_x)), np.eye(n_u)]])
-            self.B_a = np.vstack([B, np.zeros((n_u, n_u))])
-            self.C_a = np.hstack([C, np.zeros((n_y, n_u))])
+            W_d = symmetric_psd(disturbance_noise, n_d, "disturbance_noise", definite=True)
+            self.A_a = np.block([[A, self.B_d], [np.zeros((n_d, n_x)), np.eye(n_d)]])
+            self.B_a = np.vstack([B, np.zeros((n_d, n_u))])
+            self.C_a = np.hstack([C, np.zeros((n_y, n_d))])
             W = scipy.linalg.block_diag(W_x, W_d)
             detail = "the input-disturbance augmented model (A_a, C_a)"
         else:
@@ -153,7 +173,7 @@ class DisturbanceKalmanFilter:
         if d0 is not None:
             if not self.estimate_disturbance:
                 raise InvalidParameter("d0", "None (the filter has no disturbance state)", d0)
-            z[self.n_x :] = as_vector(d0, self.n_u, "d0")
+            z[self.n_x :] = as_vector(d0, self.n_d, "d0")
         self._z_prior = z
         self._z_post = z.copy()
 
@@ -181,7 +201,7 @@ class DisturbanceKalmanFilter:
     def estimate(self) -> StateEstimate:
         """The latest filtered estimate."""
         z = self._z_post
-        d = z[self.n_x :].copy() if self.estimate_disturbance else np.zeros(self.n_u)
+        d = z[self.n_x :].copy() if self.estimate_disturbance else np.zeros(self.n_d)
         return StateEstimate(x=z[: self.n_x].copy(), d=d)
 
     def error_dynamics_eigenvalues(self) -> np.ndarray:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from mpc.errors import DimensionMismatch, NonFiniteInput
+from mpc.errors import DimensionMismatch, InfeasibleTarget, InvalidParameter, NonFiniteInput
 from mpc.osqp_ import OSQPSettings, OSQPWorkspace, RawSolve
 from mpc.qp_builder import QPVectors, build_qp, hessian_data
 from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost
@@ -98,6 +98,11 @@ class OnlineMPC:
         rig's linearisation) are left out of the prediction.
     settings : OSQPSettings, optional
         Default :meth:`OSQPSettings.control`.
+    infeasible_target : {"raise", "saturate"}
+        What :meth:`step` does when the reference and the disturbance estimate admit no steady
+        state within the bounds: raise :class:`InfeasibleTarget` (default), or use the
+        saturated target of :meth:`TargetCalculator.saturated` and count it
+        (:attr:`target_saturations`) — for closed loops with an estimated disturbance.
     name : str
         Used in logs.
 
@@ -137,8 +142,12 @@ class OnlineMPC:
         tracked_outputs: object | None = None,
         control_inputs: object | None = None,
         settings: OSQPSettings | None = None,
+        infeasible_target: str = "raise",
         name: str = "OnlineMPC",
     ) -> None:
+        if infeasible_target not in ("raise", "saturate"):
+            raise InvalidParameter("infeasible_target", "'raise' or 'saturate'", infeasible_target)
+        self.infeasible_target = infeasible_target
         self.spec = MPCSpec.from_model(
             model,
             horizon,
@@ -223,7 +232,8 @@ class OnlineMPC:
             np.zeros(self.n_u) if u_prev is None else as_vector(u_prev, self.n_u, "u_prev")
         )
         self._reference = np.zeros(self.n_r)
-        self._disturbance = np.zeros(self.n_u)
+        self._affine_e = np.zeros(self.n_x)
+        self._target_saturations = 0
         self._target = self._targets.compute(self._reference)
         self._vectors.set_target(self._target.x_s, self._target.u_s)
         self._vectors.set_affine(np.zeros(self.n_x))
@@ -250,7 +260,6 @@ class OnlineMPC:
             For a keyword that needs a new setup (e.g. a new horizon) or a bound that would
             add or remove constraint rows.
         """
-        from mpc.errors import InvalidParameter
         from mpc.qp_builder import layout_for
 
         spec = self.spec.replace(**changes)
@@ -266,7 +275,7 @@ class OnlineMPC:
         self._vectors.refresh_weights(spec)
         if weights_changed:
             self._workspace.update_hessian(hessian_data(spec, self.layout))
-        self._target = self._targets.compute(self._reference, self._affine(self._disturbance))
+        self._target = self._compute_target()
         self._vectors.set_target(self._target.x_s, self._target.u_s)
         self._push_all_vectors()
 
@@ -283,6 +292,7 @@ class OnlineMPC:
         *,
         u_prev: object | None = None,
         disturbance: object | None = None,
+        affine: object | None = None,
     ) -> FloatArray:
         """Solve the MPC problem from ``x`` and return the first input.
 
@@ -297,6 +307,9 @@ class OnlineMPC:
         disturbance : array_like, shape (n_u,), optional
             Estimated input disturbance ``d̂`` (the prediction model becomes
             ``x⁺ = A x + B (u + d̂)``); None keeps the previous one (initially 0).
+        affine : array_like, shape (n_x,), optional
+            A general known term ``e`` of ``x⁺ = A x + B u + e`` (e.g. ``B_d d̂`` for a
+            disturbance entering elsewhere than at the input); exclusive with ``disturbance``.
 
         Returns
         -------
@@ -311,7 +324,7 @@ class OnlineMPC:
             If the reference has no admissible steady state.
         """
         t0 = time.perf_counter()
-        u, raw, source = self._advance(x, reference, u_prev, disturbance)
+        u, raw, source = self._advance(x, reference, u_prev, disturbance, affine)
         self._recorder.record(
             time.perf_counter() - t0, raw.solver_time_s, raw.iterations, raw.status, source
         )
@@ -324,10 +337,11 @@ class OnlineMPC:
         *,
         u_prev: object | None = None,
         disturbance: object | None = None,
+        affine: object | None = None,
     ) -> MPCSolution:
         """Like :meth:`step`, returning the whole plan, cost and status."""
         t0 = time.perf_counter()
-        u, raw, source = self._advance(x, reference, u_prev, disturbance)
+        u, raw, source = self._advance(x, reference, u_prev, disturbance, affine)
         self._recorder.record(
             time.perf_counter() - t0, raw.solver_time_s, raw.iterations, raw.status, source
         )
@@ -380,8 +394,24 @@ class OnlineMPC:
         return self._saturate(u)
 
     # ---- internals ----------------------------------------------------------------------------
-    def _affine(self, disturbance: FloatArray) -> FloatArray:
-        return self.spec.B @ disturbance
+    def _compute_target(self) -> SteadyState:
+        try:
+            return self._targets.compute(self._reference, self._affine_e)
+        except InfeasibleTarget:
+            if self.infeasible_target == "raise":
+                raise
+            self._target_saturations += 1
+            _log.warning(
+                "%s: no admissible target for r = %s; using the saturated one",
+                self.name,
+                self._reference.tolist(),
+            )
+            return self._targets.saturated(self._reference, self._affine_e)
+
+    @property
+    def target_saturations(self) -> int:
+        """How many targets were saturated (``infeasible_target="saturate"``) since reset."""
+        return self._target_saturations
 
     def _saturate(self, u: FloatArray) -> FloatArray:
         spec = self.spec
@@ -412,6 +442,7 @@ class OnlineMPC:
         reference: object | None,
         u_prev: object | None,
         disturbance: object | None,
+        affine: object | None,
     ) -> tuple[FloatArray, RawSolve, CommandSource]:
         xv = self._vector(x, self.n_x, "x")
         if u_prev is not None:
@@ -422,14 +453,19 @@ class OnlineMPC:
             if not np.array_equal(r, self._reference):
                 self._reference = r.copy()
                 target_changed = True
-        if disturbance is not None:
-            d = self._vector(disturbance, self.n_u, "disturbance")
-            if not np.array_equal(d, self._disturbance):
-                self._disturbance = d.copy()
-                self._vectors.set_affine(self._affine(d))
+        if disturbance is not None or affine is not None:
+            if disturbance is not None and affine is not None:
+                raise InvalidParameter("affine", "None when disturbance is given", affine)
+            if disturbance is not None:
+                e = self.spec.B @ self._vector(disturbance, self.n_u, "disturbance")
+            else:
+                e = self._vector(affine, self.n_x, "affine")
+            if not np.array_equal(e, self._affine_e):
+                self._affine_e = e.copy()
+                self._vectors.set_affine(e)
                 target_changed = True
         if target_changed:
-            self._target = self._targets.compute(self._reference, self._affine(self._disturbance))
+            self._target = self._compute_target()
             self._vectors.set_target(self._target.x_s, self._target.u_s)
             self._q_dirty = True
         vec = self._vectors

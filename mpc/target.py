@@ -111,3 +111,22 @@ class TargetCalculator:
                 f"the steady state x_s = {x_s.tolist()} violates the state bounds",
             )
         return SteadyState(x_s=x_s.copy(), u_s=u_s.copy())
+
+    def saturated(self, reference: FloatArray, affine: FloatArray | None = None) -> SteadyState:
+        """The closest admissible steady state when :meth:`compute` has none.
+
+        ``u_s`` is the unconstrained target input clipped to the input bounds; ``x_s`` is then
+        the least-squares solution of ``(A − I) x_s = −B u_s − e``, ``C_r x_s = r − D_r u_s``
+        (the equilibrium equations weighted like the tracking ones), clipped to the state
+        bounds. It never raises; the tracked outputs then miss ``r``.
+        """
+        spec = self.spec
+        n_x = spec.n_x
+        rhs = self._rhs
+        rhs[:n_x] = 0.0 if affine is None else -affine
+        rhs[n_x:] = reference
+        u_s = np.clip((self.T_pinv @ rhs)[n_x:], spec.u_min, spec.u_max)
+        M = np.vstack([spec.A - np.eye(n_x), spec.C_r])
+        b = rhs - np.concatenate([spec.B @ u_s, spec.D_r @ u_s])
+        x_s = np.linalg.lstsq(M, b, rcond=None)[0]
+        return SteadyState(x_s=np.clip(x_s, spec.x_min, spec.x_max), u_s=u_s)

@@ -1,0 +1,63 @@
+"""The MPC-on-the-rigs study (frictionlab.reproductions.mpc), quick mode: claims that must hold."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from frictionlab.output import to_jsonable
+
+
+@pytest.fixture(scope="module")
+def study() -> tuple[dict, dict]:
+    from frictionlab.reproductions.mpc import run
+
+    artifacts: dict = {}
+    return run(quick=True, artifacts=artifacts), artifacts
+
+
+def test_result_is_json_ready_with_comparison_rows(study: tuple[dict, dict]) -> None:
+    result, _ = study
+    json.dumps(to_jsonable(result))
+    rows = result["comparison"]
+    assert len(rows) >= 7
+    for row in rows:
+        assert set(row) == {"quantity", "paper", "ours", "unit", "holds", "note"}
+        assert math.isfinite(row["ours"])
+
+
+def test_pendulum_friction_handling_beats_plain_mpc(study: tuple[dict, dict]) -> None:
+    pend = study[0]["pendulum"]
+    plain = pend["plain"]["limit_cycle_mm"]
+    # Offset-free estimation and Coulomb feedforward both shrink the friction limit cycle.
+    assert pend["offset_free"]["limit_cycle_mm"] < 0.25 * plain
+    assert pend["feedforward"]["limit_cycle_mm"] < 0.75 * plain
+    assert pend["offset_free"]["static_error_mm"] < pend["plain"]["static_error_mm"]
+    for variant in ("plain", "offset_free", "feedforward"):
+        assert pend[variant]["alpha_peak_deg"] < 15.0  # the pendulum stays up
+        assert pend[variant]["fallbacks"] == 0
+
+
+def test_tora_exosystem_model_attenuates_the_harmonic_disturbance(study: tuple[dict, dict]) -> None:
+    tora = study[0]["tora"]
+    for amplitude in (15, 25):
+        exo = tora[f"A{amplitude}_exosystem"]
+        blind = tora[f"A{amplitude}_blind"]
+        assert exo["cart_amplitude_mm"] < 0.75 * blind["cart_amplitude_mm"]
+        assert exo["torque_peak_nm"] <= tora["torque_limit_nm"] + 1e-9
+        assert exo["theta_peak_rad"] < 1.0  # no arm spin-up
+
+
+def test_macha_respects_limits_and_artifacts_are_trajectories(study: tuple[dict, dict]) -> None:
+    from plants import Trajectory
+
+    result, artifacts = study
+    macha = result["macha"]
+    for variant in ("plain", "feedforward", "offset_free", "offset_free_feedforward"):
+        assert macha[variant]["force_peak_n"] <= 350.0 + 1e-9
+        assert macha[variant]["theta_peak_rad"] <= 0.5
+        assert math.isfinite(macha[variant]["static_error_mm"])
+    assert "pendulum_mpc_offset_free" in artifacts and "tora_mpc_A25_exosystem" in artifacts
+    assert all(isinstance(t, Trajectory) for t in artifacts.values())
