@@ -7,8 +7,9 @@ partitioned as :func:`lmi_design.hinfsyn` expects (and as python-control and MAT
 ``u = K y`` the closed loop is the lower LFT ``T_zw = lft(P, K)``.
 
 :func:`build_generalized_plant` assembles ``P`` from a plant with named inputs and outputs and a
-list of weighted channels, with :func:`control.interconnect` doing the bookkeeping by signal
-name. Exogenous inputs enter in one of three places (:class:`Injection`):
+list of weighted channels, connected by signal name, in exact matrix arithmetic (it equals the
+:func:`control.interconnect` wiring, which linearises numerically; tested). Exogenous inputs
+enter in one of three places (:class:`Injection`):
 
 - ``PLANT_INPUT``: added to a plant input (a force disturbance on the cart),
   ``p_in = u + W·w``;
@@ -18,7 +19,8 @@ name. Exogenous inputs enter in one of three places (:class:`Injection`):
 - ``MEASUREMENT``: added to a measurement only (sensor noise), ``y = ỹ + W·w``.
 
 Performance outputs are ``z = W·s`` for a signal ``s`` that is a (disturbed) plant output ``ỹ`` or
-a control ``u``. :func:`augw` is the mixed-sensitivity special case with MATLAB's semantics.
+a control ``u``. :func:`augw` is the mixed-sensitivity special case with MATLAB's semantics (wired with
+:func:`control.interconnect`), :func:`mixsyn` its synthesis.
 """
 
 from __future__ import annotations
@@ -296,92 +298,159 @@ def build_generalized_plant(
     _check_unique([e.name for e in exogenous] + controls)
     _check_unique([p.name for p in performance] + measurements)
 
-    systems: list[control.StateSpace] = []
-    to_plant_input: dict[str, list[str]] = {p: [] for p in plant_in}
-    to_output: dict[str, list[str]] = {o: [] for o in plant_out}
-    to_measurement: dict[str, list[str]] = {m: [] for m in measurements}
-    for c in controls:
-        to_plant_input[c].append(c)
+    valid_targets = {
+        Injection.PLANT_INPUT: plant_in,
+        Injection.PLANT_OUTPUT: plant_out,
+        Injection.MEASUREMENT: measurements,
+    }
+    exo_weights: list[control.StateSpace] = []
     for e in exogenous:
         if not isinstance(e, ExogenousInput):
             raise TypeError(f"exogenous entries must be ExogenousInput; got {type(e).__name__}")
-        signal = f"_w__{e.name}"
-        if e.injection is Injection.PLANT_INPUT:
-            table, valid = to_plant_input, plant_in
-        elif e.injection is Injection.PLANT_OUTPUT:
-            table, valid = to_output, plant_out
-        else:
-            table, valid = to_measurement, measurements
-        if e.target not in table:
+        if e.target not in valid_targets[e.injection]:
             raise ValueError(
-                f"exogenous input {e.name!r}: target {e.target!r} is not one of {valid} "
-                f"(injection {e.injection.value})"
+                f"exogenous input {e.name!r}: target {e.target!r} is not one of "
+                f"{valid_targets[e.injection]} (injection {e.injection.value})"
             )
-        table[e.target].append(signal)
-        W = _as_siso(e.weight, f"exogenous input {e.name!r}")
-        systems.append(_renamed(W, [e.name], [signal], f"W_{e.name}"))
-
-    for p, terms in to_plant_input.items():
-        # A plant input nobody drives is left unconnected, i.e. held at zero.
-        if terms:
-            systems.append(control.summing_junction(terms, f"_pin__{p}", name=f"_sum_in__{p}"))
-    # The plant goes first so that P's state vector starts with the plant's states.
-    systems.insert(
-        0,
-        _renamed(
-            plant,
-            [f"_pin__{p}" for p in plant_in],
-            [f"_pout__{o}" for o in plant_out],
-            "G",
-            states=list(plant.state_labels),
-        ),
-    )
-    for o, terms in to_output.items():
-        systems.append(
-            control.summing_junction([f"_pout__{o}", *terms], f"_dout__{o}", name=f"_sum_out__{o}")
-        )
-    for m, terms in to_measurement.items():
-        systems.append(
-            control.summing_junction([f"_dout__{m}", *terms], f"_y__{m}", name=f"_sum_y__{m}")
-        )
+        exo_weights.append(_as_siso(e.weight, f"exogenous input {e.name!r}"))
+    perf_weights: list[control.StateSpace] = []
     for z in performance:
         if not isinstance(z, PerformanceOutput):
             raise TypeError(
                 f"performance entries must be PerformanceOutput; got {type(z).__name__}"
             )
-        if z.source in plant_out:
-            source = f"_dout__{z.source}"
-        elif z.source in controls:
-            source = z.source
-        else:
+        if z.source not in plant_out and z.source not in controls:
             raise ValueError(
                 f"performance output {z.name!r}: source {z.source!r} is neither a plant output "
                 f"{plant_out} nor a control {controls}"
             )
-        W = _as_siso(z.weight, f"performance output {z.name!r}")
-        systems.append(_renamed(W, [source], [f"_z__{z.name}"], f"W_{z.name}"))
+        perf_weights.append(_as_siso(z.weight, f"performance output {z.name!r}"))
+    P = _assemble(plant, controls, measurements, exogenous, exo_weights, performance, perf_weights)
+    return GeneralizedPlant(
+        P,
+        tuple(e.name for e in exogenous),
+        tuple(z.name for z in performance),
+        tuple(measurements),
+        tuple(controls),
+    )
 
-    w_names = [e.name for e in exogenous]
-    z_names = [z.name for z in performance]
-    ic = control.interconnect(
-        systems,
-        inplist=w_names + controls,
-        outlist=[f"_z__{z}" for z in z_names] + [f"_y__{m}" for m in measurements],
-        inputs=w_names + controls,
-        outputs=z_names + measurements,
-        check_unused=False,
-    )
-    P = control.ss(
-        ic.A,
-        ic.B,
-        ic.C,
-        ic.D,
-        inputs=w_names + controls,
-        outputs=z_names + measurements,
-        states=list(ic.state_labels),
+
+class _Signal:
+    """A signal as a linear map of the standard plant's ``(x, w, u)``: ``Cx·x + Dw·w + Du·u``."""
+
+    def __init__(self, Cx: np.ndarray, Dw: np.ndarray, Du: np.ndarray) -> None:
+        self.Cx, self.Dw, self.Du = Cx, Dw, Du
+
+    def __add__(self, other: _Signal) -> _Signal:
+        return _Signal(self.Cx + other.Cx, self.Dw + other.Dw, self.Du + other.Du)
+
+    def scaled(self, M: np.ndarray) -> _Signal:
+        """``M · signal`` for a matrix ``M`` acting on the signal's rows."""
+        return _Signal(M @ self.Cx, M @ self.Dw, M @ self.Du)
+
+    def rows(self, index: list[int]) -> _Signal:
+        return _Signal(self.Cx[index], self.Dw[index], self.Du[index])
+
+
+def _assemble(
+    plant: control.StateSpace,
+    controls: list[str],
+    measurements: list[str],
+    exogenous: Sequence[ExogenousInput],
+    exo_weights: list[control.StateSpace],
+    performance: Sequence[PerformanceOutput],
+    perf_weights: list[control.StateSpace],
+) -> control.StateSpace:
+    """The interconnection of the module docstring, in exact matrix arithmetic.
+
+    Every signal is written as ``Cx x + Dw w + Du u`` with ``x = (x_G, x_W_w..., x_W_z...)``;
+    the weights' state equations then give the rows of ``A, B`` and the outputs those of
+    ``C, D``. (``control.interconnect`` builds the same system but by numerical linearisation
+    of the connected system with a finite-difference step, which is slower and leaves rounding
+    errors of ~1e-10 relative in the matrices; the tests cross-check the two.)
+    """
+    A_G, B_G, C_G, D_G = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
+    plant_in, plant_out = list(plant.input_labels), list(plant.output_labels)
+    n_w, n_u = len(exogenous), len(controls)
+    sizes = [plant.nstates] + [W.nstates for W in exo_weights] + [W.nstates for W in perf_weights]
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    n = int(offsets[-1])
+
+    def block(k: int) -> slice:
+        return slice(int(offsets[k]), int(offsets[k + 1]))
+
+    def zero(rows: int) -> _Signal:
+        return _Signal(np.zeros((rows, n)), np.zeros((rows, n_w)), np.zeros((rows, n_u)))
+
+    # Weighted exogenous signals s_e = C_e x_e + D_e w_e.
+    weighted: list[_Signal] = []
+    for k, W in enumerate(exo_weights):
+        sig = zero(1)
+        sig.Cx[:, block(1 + k)] = np.asarray(W.C, dtype=float)
+        sig.Dw[0, k] = float(np.asarray(W.D)[0, 0])
+        weighted.append(sig)
+    # Plant inputs: controls plus the exogenous signals aimed at them.
+    p_in = zero(len(plant_in))
+    for j, c in enumerate(controls):
+        p_in.Du[plant_in.index(c), j] = 1.0
+    for e, sig in zip(exogenous, weighted, strict=True):
+        if e.injection is Injection.PLANT_INPUT:
+            p_in = p_in + _select(plant_in.index(e.target), len(plant_in), sig)
+    # Disturbed plant outputs ỹ = C_G x_G + D_G p_in + output disturbances.
+    y_tilde = p_in.scaled(D_G)
+    y_tilde.Cx[:, block(0)] += C_G
+    for e, sig in zip(exogenous, weighted, strict=True):
+        if e.injection is Injection.PLANT_OUTPUT:
+            y_tilde = y_tilde + _select(plant_out.index(e.target), len(plant_out), sig)
+    # Measurements y = ỹ[measurements] + noise.
+    y = y_tilde.rows([plant_out.index(m) for m in measurements])
+    for e, sig in zip(exogenous, weighted, strict=True):
+        if e.injection is Injection.MEASUREMENT:
+            y = y + _select(measurements.index(e.target), len(measurements), sig)
+
+    A, B = np.zeros((n, n)), np.zeros((n, n_w + n_u))
+    x_dot = p_in.scaled(B_G)
+    x_dot.Cx[:, block(0)] += A_G
+    A[block(0)], B[block(0)] = x_dot.Cx, np.hstack([x_dot.Dw, x_dot.Du])
+    for k, W in enumerate(exo_weights):
+        A[block(1 + k), block(1 + k)] = np.asarray(W.A, dtype=float)
+        B[block(1 + k), k] = np.asarray(W.B, dtype=float)[:, 0]
+    z_rows: list[_Signal] = []
+    for k, (z, W) in enumerate(zip(performance, perf_weights, strict=True)):
+        if z.source in plant_out:
+            src = y_tilde.rows([plant_out.index(z.source)])
+        else:
+            src = zero(1)
+            src.Du[0, controls.index(z.source)] = 1.0
+        b = block(1 + len(exo_weights) + k)
+        state = src.scaled(np.asarray(W.B, dtype=float))
+        state.Cx[:, b] += np.asarray(W.A, dtype=float)
+        A[b], B[b] = state.Cx, np.hstack([state.Dw, state.Du])
+        out = src.scaled(np.asarray(W.D, dtype=float))
+        out.Cx[:, b] += np.asarray(W.C, dtype=float)
+        z_rows.append(out)
+    outputs = [*z_rows, y]
+    C = np.vstack([o.Cx for o in outputs])
+    D = np.vstack([np.hstack([o.Dw, o.Du]) for o in outputs])
+    states = list(plant.state_labels)
+    states += [f"W_{e.name}_x{i}" for e, W in zip(exogenous, exo_weights, strict=True)
+               for i in range(W.nstates)]  # fmt: skip
+    states += [f"W_{z.name}_x{i}" for z, W in zip(performance, perf_weights, strict=True)
+               for i in range(W.nstates)]  # fmt: skip
+    return control.ss(
+        A, B, C, D,
+        inputs=[e.name for e in exogenous] + controls,
+        outputs=[z.name for z in performance] + measurements,
+        states=states,
         name="P",
-    )
-    return GeneralizedPlant(P, tuple(w_names), tuple(z_names), tuple(measurements), tuple(controls))
+    )  # fmt: skip
+
+
+def _select(row: int, rows: int, sig: _Signal) -> _Signal:
+    """A one-row signal placed in row ``row`` of a ``rows``-row signal."""
+    M = np.zeros((rows, 1))
+    M[row, 0] = 1.0
+    return sig.scaled(M)
 
 
 def _as_weight_matrix(w: object, n: int, what: str) -> control.StateSpace:

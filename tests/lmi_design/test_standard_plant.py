@@ -206,3 +206,34 @@ def test_mixsyn_skogestad_example_2_11() -> None:
     assert np.all(np.linalg.eigvals(control.ss(S).A).real < 0)
     for w in (0.01, 1.0, 10.0):
         assert abs(complex(W1(1j * w)) * complex(S(1j * w))) <= res.gamma * (1 + 1e-6)
+
+
+def test_exact_assembly_equals_python_control_interconnect() -> None:
+    # The same standard plant wired by name with control.interconnect (which linearises the
+    # connected system numerically): equal up to its finite-difference rounding.
+    G = _cart_like()
+    Wr = reference_weight(0.05)
+    Wn = first_order_weight(1e-3, 1e-2, 50.0)
+    parts = [
+        control.ss(G.A, G.B, G.C, G.D, inputs=["p_u", "p_F"], outputs=["g_a", "g_x", "g_v"],
+                   name="G"),
+        control.ss(Wr.A, Wr.B, Wr.C, Wr.D, inputs=["d_o"], outputs=["r"], name="Wr"),
+        control.ss(Wn.A, Wn.B, Wn.C, Wn.D, inputs=["n_x"], outputs=["nx"], name="Wn"),
+        control.summing_junction(["u"], "p_u", name="su"),
+        control.ss([], [], [], [[0.7]], inputs=["d_i"], outputs=["p_F"], name="Wf"),
+        control.summing_junction(["g_x", "r"], "xt", name="sx"),
+        control.summing_junction(["xt", "nx"], "y_x", name="sy"),
+        control.ss([], [], [], [[0.2]], inputs=["u"], outputs=["z_u"], name="Wu"),
+    ]  # fmt: skip
+    ref = control.interconnect(
+        parts,
+        inplist=["d_o", "d_i", "n_x", "u"],
+        outlist=["xt", "z_u", "g_a", "y_x", "g_v"],
+        inputs=["d_o", "d_i", "n_x", "u"],
+        outputs=["z_e", "z_u", "alpha", "x", "x_dot"],
+        check_unused=False,
+    )
+    ours = _pendulum_style(0.05).P
+    assert ours.nstates == ref.nstates
+    for w in FREQS:
+        assert np.allclose(ours(1j * w), ref(1j * w), rtol=1e-8, atol=1e-12)
