@@ -93,6 +93,12 @@ REPRODUCTIONS: tuple[Reproduction, ...] = (
 )
 
 
+#: Top-level packages of this distribution: a missing module among them is a failure.
+OUR_PACKAGES = frozenset(
+    {"frictionlab", "lmi_design", "mpc", "plants", "controllers", "hw_io", "viz"}
+)
+
+
 class OutcomeStatus(enum.Enum):
     """How a reproduction went."""
 
@@ -197,18 +203,23 @@ def run_reproduction(
 ) -> ReproductionOutcome:
     """Import and run one reproduction, turning every failure into an outcome.
 
-    A missing module gives ``UNAVAILABLE``; any exception from the import of something else or
-    from ``run()`` gives ``FAILED`` with the traceback. Never raises (except
-    ``KeyboardInterrupt``).
+    The reproduction's module not being installed, or a third-party package it needs missing,
+    gives ``UNAVAILABLE`` with the reason; any other exception from the import (including a
+    missing module of ours) or from ``run()`` gives ``FAILED`` with the traceback. Never raises
+    (except ``KeyboardInterrupt``).
     """
     say = progress or (lambda _msg: None)
     try:
         module = importlib.import_module(reproduction.module)
     except ModuleNotFoundError as exc:
-        if exc.name is not None and reproduction.module.startswith(exc.name):
+        missing = exc.name or ""
+        if missing and reproduction.module.startswith(missing):
             reason = f"module {reproduction.module} is not installed"
+        elif missing.split(".")[0] in OUR_PACKAGES:
+            # One of our own modules missing is a broken install or a bug, not an option.
+            return _failed(reproduction, exc, 0.0, say, "import failed")
         else:
-            reason = f"importing {reproduction.module} needs {exc.name!r}, which is missing"
+            reason = f"importing {reproduction.module} needs {missing!r}, which is not installed"
         say(f"{reproduction.name}: not available ({reason})")
         return ReproductionOutcome(reproduction, OutcomeStatus.UNAVAILABLE, error=reason)
     except Exception as exc:  # a broken module is reported, the others still run

@@ -218,3 +218,20 @@ def test_environment_names_the_installed_versions() -> None:
     when = dt.datetime.fromisoformat(env.date_utc)
     assert when.tzinfo is not None and abs((dt.datetime.now(dt.UTC) - when).total_seconds()) < 60
     assert env.cpu_count >= 1 and env.python.split()[-1].startswith("3.")
+
+
+@pytest.mark.parametrize(
+    ("missing", "status", "text"),
+    [
+        ("some_optional_solver", OutcomeStatus.UNAVAILABLE, "needs 'some_optional_solver'"),
+        ("mpc.not_written_yet", OutcomeStatus.FAILED, "import failed: ModuleNotFoundError"),
+    ],
+)
+def test_missing_dependencies_third_party_unavailable_ours_failed(
+    missing: str, status: OutcomeStatus, text: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "tests_fake_needs.py").write_text(f"import {missing}\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    outcome = run_reproduction(Reproduction("needs", "N", "tests_fake_needs"))
+    sys.modules.pop("tests_fake_needs", None)
+    assert outcome.status is status and text in outcome.error
