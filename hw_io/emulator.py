@@ -37,6 +37,7 @@ from hw_io.messages import (
     ChannelInfo,
     Disarm,
     EStop,
+    FaultCode,
     FaultReport,
     Heartbeat,
     Hello,
@@ -381,7 +382,7 @@ class RigEmulator:
         if report is None:
             return
         self._send(report, t)
-        if report.code.name != "COMMAND_WHILE_DISARMED":
+        if report.code is not FaultCode.COMMAND_WHILE_DISARMED:
             self._faults.append(report.code.name)
             self._record(t, AppliedEvent.SAFETY_ZERO, 0)
             self._event(
@@ -457,58 +458,18 @@ class RigEmulator:
             Counts of the run.
         """
         cfg = self.config
-        period = cfg.period_s
-        faults = cfg.faults
         self._open_log()
         if self.channel is not None:
             self.channel.write(b"\x00")
         self._event(0.0, "start", rate_hz=cfg.rate_hz)
-        next_tick = 0.0
-        realtime = realtime_context(
-            RealtimeSettings(fifo_priority=cfg.fifo_priority, spin_s=0.0, freeze_gc=True)
-        )
+        settings = RealtimeSettings(fifo_priority=cfg.fifo_priority, spin_s=0.0, freeze_gc=True)
         try:
-            realtime.__enter__()
-            self._t0_ns = time.monotonic_ns()
-            while not (stop is not None and stop.is_set()):
-                t = self.now_s()
-                if t >= duration_s:
-                    break
-                since_arm = t - self._first_arm_s
-                if faults.stall_at_s <= since_arm < faults.stall_at_s + faults.stall_s:
-                    time.sleep(min(0.01, faults.stall_at_s + faults.stall_s - since_arm))
-                    continue
-                if since_arm >= faults.disconnect_at_s and self.channel is not None:
-                    self._disconnect()
-                watchdog_s = self.safety.watchdog_deadline()
-                wake = min(next_tick, watchdog_s + 1e-5)
-                if self._outbox:
-                    wake = min(wake, self._outbox[0][0])
-                if wake - t > 0:
-                    if self.channel is not None:
-                        if self.channel.wait_readable(wake - t):
-                            self._receive()
-                            continue
-                    else:
-                        time.sleep(wake - t)
-                    t = self.now_s()
-                self._flush_outbox(t)
-                if t > watchdog_s:
-                    # The watchdog trips at its own deadline, not at the next sample instant.
-                    self._receive()
-                    self._advance_to(t)
-                    self._fault(t, self.safety.check(t, self.sim.x))
-                if t < next_tick:
-                    continue
-                self._receive()
-                self._sample(t)  # stamped with the instant the state was really sampled
-                next_tick += period
-                if t - next_tick > 0:
-                    missed = math.floor((t - next_tick) / period) + 1
-                    self._counts["overruns"] += missed
-                    next_tick += missed * period
+            with realtime_context(settings):
+                self._t0_ns = time.monotonic_ns()
+                next_tick = 0.0
+                while not (stop is not None and stop.is_set()) and self.now_s() < duration_s:
+                    next_tick = self._iterate(next_tick)
         finally:
-            realtime.__exit__(None, None, None)
             t = self.now_s()
             self.safety.on_disarm()
             self._record(t, AppliedEvent.DISARM, 0)
@@ -516,6 +477,49 @@ class RigEmulator:
             if self._log is not None:
                 self._log.close(asdict(report))
         return report
+
+    def _iterate(self, next_tick: float) -> float:
+        """One pass of the firmware loop; returns the next sample instant [s].
+
+        Waits for whichever comes first — host bytes, the next sample instant, the watchdog's
+        deadline, a delayed frame's release — and handles it.
+        """
+        period = self.config.period_s
+        faults = self.config.faults
+        t = self.now_s()
+        since_arm = t - self._first_arm_s
+        if faults.stall_at_s <= since_arm < faults.stall_at_s + faults.stall_s:
+            time.sleep(min(0.01, faults.stall_at_s + faults.stall_s - since_arm))
+            return next_tick
+        if since_arm >= faults.disconnect_at_s and self.channel is not None:
+            self._disconnect()
+        watchdog_s = self.safety.watchdog_deadline()
+        wake = min(next_tick, watchdog_s + 1e-5)
+        if self._outbox:
+            wake = min(wake, self._outbox[0][0])
+        if wake > t:
+            if self.channel is None:
+                time.sleep(wake - t)
+            elif self.channel.wait_readable(wake - t):
+                self._receive()
+                return next_tick
+            t = self.now_s()
+        self._flush_outbox(t)
+        if t > watchdog_s:
+            # The watchdog trips at its own deadline, not at the next sample instant.
+            self._receive()
+            self._advance_to(t)
+            self._fault(t, self.safety.check(t, self.sim.x))
+        if t < next_tick:
+            return next_tick
+        self._receive()
+        self._sample(t)  # stamped with the instant the state was really sampled
+        next_tick += period
+        if t > next_tick:  # late by more than a period: skip, never catch up
+            missed = math.floor((t - next_tick) / period) + 1
+            self._counts["overruns"] += missed
+            next_tick += missed * period
+        return next_tick
 
     def _report(self, t: float) -> EmulatorReport:
         stats = self._decoder.stats
