@@ -43,3 +43,15 @@ def test_design_json_and_saved_controller_certify(tmp_path, capsys) -> None:
 def test_design_rejects_bad_rtol(capsys) -> None:
     assert main(["design", "pendulum", "--rtol", "2"]) == 2
     assert "--rtol must be in (0, 1)" in capsys.readouterr().err
+
+
+def test_design_riccati_table(capsys) -> None:
+    code = main(
+        ["design", "pendulum", "--design", "combined", "--method", "riccati", "--rtol", "5e-2"]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    rows = dict(line.split(None, 1) for line in out.strip().splitlines())
+    assert rows["method"].strip() == "riccati" and rows["certified"].strip() == "True"
+    assert float(rows["closed_loop_norm"]) <= 1.0
+    assert 0.02 < float(rows["theta"]) < 0.05
