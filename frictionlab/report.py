@@ -11,20 +11,7 @@
 - ``replays/*.html``: a static meshcat replay of each simulated trajectory (no server, no
   network).
 
-Figures are chosen from the artifacts by type and key (:func:`_artifact_figure`):
-
-=================================================  =========================================
-artifact                                           figure
-=================================================  =========================================
-``comparison`` rows of the result                  paper vs ours (:func:`viz.figures.comparison_figure`)
-two or more trajectories                           their cart positions on one axis
-trajectory whose key contains ``limit_cycle``      cart position and phase plot
-trajectory whose key contains ``disturbance``      force-disturbance response
-any other trajectory (``t``, ``x``)                time response
-``control.StateSpace`` (e.g. a weighted loop)      singular values
-array whose key contains ``solve`` or ends ``_us`` solve-time histogram [µs]
-=================================================  =========================================
-
+Figures and replays are made from the artifacts by :mod:`frictionlab.report_assets`.
 The reproductions to run are a parameter (:data:`REPRODUCTIONS` by default), so tests can pass
 small fake ones. Nothing here reads files outside the installed packages.
 """
@@ -35,7 +22,6 @@ import enum
 import importlib
 import json
 import logging
-import re
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -44,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from frictionlab.output import to_jsonable
+from frictionlab.report_assets import Asset, figures_for, replays_for
 from frictionlab.report_environment import Environment, capture_environment
 
 logger = logging.getLogger(__name__)
@@ -136,16 +123,6 @@ class ReproductionOutcome:
     error: str = ""
     traceback: str = ""
     duration_s: float = 0.0
-
-
-@dataclass(frozen=True)
-class Asset:
-    """A file written for a reproduction (figure or replay), relative to the report directory."""
-
-    kind: str
-    key: str
-    path: str
-    caption: str
 
 
 @dataclass(frozen=True)
@@ -265,117 +242,6 @@ def _failed(
     )
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower() or "item"
-
-
-def _is_trajectory(value: Any) -> bool:
-    return hasattr(value, "t") and hasattr(value, "x") and not isinstance(value, Mapping)
-
-
-def _is_state_space(value: Any) -> bool:
-    return all(hasattr(value, m) for m in ("A", "B", "C", "D")) and hasattr(value, "dt")
-
-
-#: Figure for an artifact: ``draw(value, label, png_path)``.
-_Draw = Callable[[Any, str, Path], Any]
-
-
-def _artifact_figure(key: str, value: Any) -> tuple[str, _Draw] | None:
-    """Which figure an artifact gets (by its type and key), or ``None``."""
-    import numpy as np
-
-    from viz import figures
-
-    if _is_trajectory(value):
-        if "limit_cycle" in key:
-            return "cart position and phase plot", lambda v, k, p: figures.limit_cycle_figure(
-                v, title=k, path=p
-            )
-        if "disturbance" in key:
-            return "response to a force disturbance", (
-                lambda v, k, p: figures.disturbance_response_figure(v, title=k, path=p)
-            )
-        return "time response", lambda v, k, p: figures.time_response_figure(v, title=k, path=p)
-    if _is_state_space(value):
-        return "singular values", lambda v, k, p: figures.singular_value_figure(v, title=k, path=p)
-    if isinstance(value, np.ndarray | list) and ("solve" in key or key.endswith("_us")):
-        return "solve-time histogram [µs]", lambda v, k, p: figures.solve_time_histogram(
-            np.asarray(v, dtype=float), label=k, title=k, path=p
-        )
-    return None
-
-
-def _figures_for(outcome: ReproductionOutcome, directory: Path) -> tuple[list[Asset], list[str]]:
-    """Draw the figures of one reproduction; return the assets and what failed."""
-    from frictionlab.report_tables import comparison_rows
-    from viz import figures
-
-    name = outcome.reproduction.name
-    assets: list[Asset] = []
-    problems: list[str] = []
-
-    def attempt(key: str, caption: str, draw: _Draw, value: Any, label: str) -> None:
-        rel = f"figures/{name}_{_slug(key)}.png"
-        try:
-            draw(value, label, directory / rel)
-        except Exception as exc:  # one bad figure must not cost the report
-            problems.append(f"{name}: figure {key!r} failed: {type(exc).__name__}: {exc}")
-            logger.warning("%s", problems[-1])
-            return
-        assets.append(Asset("figure", key, rel, caption))
-
-    rows = comparison_rows(outcome.result)
-    if rows:
-        attempt(
-            "comparison",
-            "Our numbers relative to the paper's (1 = equal).",
-            lambda v, k, p: figures.comparison_figure(v, title=k, path=p),
-            rows,
-            f"{name}: paper vs ours",
-        )
-    trajectories = {k: v for k, v in outcome.artifacts.items() if _is_trajectory(v)}
-    if len(trajectories) >= 2:
-        attempt(
-            "all_trajectories",
-            "The simulated runs side by side (cart position).",
-            lambda v, k, p: figures.trajectory_comparison_figure(v, title=k, path=p),
-            {k.replace("_", " "): v for k, v in trajectories.items()},
-            f"{name}: the simulated runs",
-        )
-    for key, value in outcome.artifacts.items():
-        choice = _artifact_figure(key, value)
-        if choice is not None:
-            label = key.replace("_", " ")
-            attempt(key, f"{label}: {choice[0]}.", choice[1], value, label)
-    return assets, problems
-
-
-def _replays_for(
-    outcome: ReproductionOutcome, directory: Path, *, fps: float, max_replays: int
-) -> tuple[list[Asset], list[str]]:
-    from viz.replay import as_run_record, export_replay_html
-
-    name = outcome.reproduction.name
-    assets: list[Asset] = []
-    problems: list[str] = []
-    for key, value in outcome.artifacts.items():
-        if not _is_trajectory(value) or len(assets) >= max_replays:
-            continue
-        rel = f"replays/{name}_{_slug(key)}.html"
-        try:
-            record = as_run_record(value, source=key)
-            export_replay_html(
-                record, directory / rel, fps=fps, title=f"{name}: {key.replace('_', ' ')}"
-            )
-        except Exception as exc:  # a trajectory we cannot draw is listed, not fatal
-            problems.append(f"{name}: replay {key!r} failed: {type(exc).__name__}: {exc}")
-            logger.warning("%s", problems[-1])
-            continue
-        assets.append(Asset("replay", key, rel, f"{record.rig}, {record.duration_s:.1f} s"))
-    return assets, problems
-
-
 def summary_document(
     outcomes: Sequence[ReproductionOutcome],
     assets: Mapping[str, Sequence[Asset]],
@@ -458,8 +324,8 @@ def write_report(
             continue
         name = outcome.reproduction.name
         say(f"{name}: figures and replays ...")
-        figs, fig_problems = _figures_for(outcome, out)
-        reps, rep_problems = _replays_for(
+        figs, fig_problems = figures_for(outcome, out)
+        reps, rep_problems = replays_for(
             outcome, out, fps=replay_fps, max_replays=max_replays_per_reproduction
         )
         assets[name] = (*figs, *reps)

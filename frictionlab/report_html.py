@@ -21,7 +21,8 @@ from frictionlab.report_tables import (
 )
 
 if TYPE_CHECKING:
-    from frictionlab.report import Asset, ReproductionOutcome
+    from frictionlab.report import ReproductionOutcome
+    from frictionlab.report_assets import Asset
 
 _CSS = """
 body { font-family: system-ui, sans-serif; max-width: 72rem; margin: 2rem auto; padding: 0 1rem;
