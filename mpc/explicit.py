@@ -28,14 +28,14 @@ from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost, _build
 from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
 from mpc.status import CommandSource, SolveStatus
 from mpc.target import SteadyState, TargetCalculator
-from mpc.validation import FloatArray, as_vector
+from mpc.validation import FloatArray, as_vector, shape_of
 
 _log = logging.getLogger(__name__)
 
 _FORMAT = "frictionlab.explicit_mpc/1"
 _INSIDE_TOL = 1e-9  # [θ units] slack of the point-location test
-_SPEC_ARRAYS = ("A", "B", "C_r", "D_r", "Q", "R", "P_N", "u_min", "u_max", "du_min", "du_max")
-_SPEC_ARRAYS += ("x_min", "x_max", "soft_penalty")
+_SPEC_ARRAYS: tuple[str, ...] = ("A", "B", "C_r", "D_r", "Q", "R", "P_N", "u_min", "u_max")
+_SPEC_ARRAYS += ("du_min", "du_max", "x_min", "x_max", "soft_penalty")
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,7 @@ class ExplicitMPC:
             raise RegionTableError("the region table has non-finite entries")
         self._nx, self._nu, self._nr = spec.n_x, spec.n_u, spec.n_r
         self._theta = np.zeros(self.n_theta)
+        self._target_reference: FloatArray | None = None
         self._has_u_prev = self._cqp_layout.has_u_prev
         self.reset()
 
@@ -354,7 +355,7 @@ class ExplicitMPC:
             np.zeros(self.n_u) if u_prev is None else as_vector(u_prev, self.n_u, "u_prev")
         )
         self._theta[:] = 0.0
-        self._target_reference: FloatArray | None = None
+        self._target_reference = None
         self._target = self._targets.compute(np.zeros(self.n_r))
         self._last_region = 0
         self._recorder.reset()
@@ -457,7 +458,7 @@ class ExplicitMPC:
         if arr.shape != (n,):
             arr = arr.reshape(-1)
             if arr.shape != (n,):
-                raise DimensionMismatch(argument, (n,), np.shape(value))
+                raise DimensionMismatch(argument, (n,), shape_of(value))
         return arr
 
     @staticmethod

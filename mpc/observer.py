@@ -26,7 +26,7 @@ import numpy as np
 import scipy.linalg
 
 from mpc.errors import DimensionMismatch, InvalidParameter, NonFiniteInput, NotDetectable
-from mpc.validation import FloatArray, as_vector, discrete_model, symmetric_psd
+from mpc.validation import FloatArray, as_vector, discrete_model, shape_of, symmetric_psd
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,7 @@ class DisturbanceKalmanFilter:
         """Measurement update with ``y_k`` (output deviations); returns the filtered estimate."""
         yv = np.asarray(y, dtype=float).reshape(-1)
         if yv.shape != (self.n_y,):
-            raise DimensionMismatch("y", (self.n_y,), np.shape(y))
+            raise DimensionMismatch("y", (self.n_y,), shape_of(y))
         if not np.isfinite(yv).all():
             raise NonFiniteInput("y", yv)
         z = self._z_prior + self.L @ (yv - self.C_a @ self._z_prior)
@@ -192,7 +192,7 @@ class DisturbanceKalmanFilter:
         """Time update with the input ``u`` applied over the coming sample (model units)."""
         uv = np.asarray(u, dtype=float).reshape(-1)
         if uv.shape != (self.n_u,):
-            raise DimensionMismatch("u", (self.n_u,), np.shape(u))
+            raise DimensionMismatch("u", (self.n_u,), shape_of(u))
         if not np.isfinite(uv).all():
             raise NonFiniteInput("u", uv)
         self._z_prior = self.A_a @ self._z_post + self.B_a @ uv

@@ -23,7 +23,7 @@ from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost
 from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
 from mpc.status import CommandSource, SolveStatus
 from mpc.target import SteadyState, TargetCalculator
-from mpc.validation import FloatArray, as_vector
+from mpc.validation import FloatArray, as_vector, shape_of
 
 _log = logging.getLogger(__name__)
 
@@ -424,7 +424,7 @@ class OnlineMPC:
         if arr.shape != (n,):
             arr = arr.reshape(-1) if arr.size == n else arr
             if arr.shape != (n,):
-                raise DimensionMismatch(argument, (n,), np.shape(value))
+                raise DimensionMismatch(argument, (n,), shape_of(value))
         if not np.isfinite(arr).all():
             raise NonFiniteInput(argument, arr)
         return arr

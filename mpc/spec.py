@@ -320,13 +320,14 @@ def _terminal(
     A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, terminal: object
 ) -> tuple[LQRSolution | None, FloatArray, str]:
     n_x = A.shape[0]
+    lqr: LQRSolution | None
     if isinstance(terminal, str):
         if terminal == "dare":
             lqr = solve_lqr(A, B, Q, R)
             return lqr, lqr.P, "dare"
         if terminal == "none":
             try:
-                lqr: LQRSolution | None = solve_lqr(A, B, Q, R)
+                lqr = solve_lqr(A, B, Q, R)
             except (NotStabilizable, np.linalg.LinAlgError, ValueError):
                 lqr = None
             return lqr, np.zeros((n_x, n_x)), "none"

@@ -6,6 +6,8 @@ the argument, the expected shape and what was received.
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 from numpy.typing import NDArray
@@ -13,6 +15,11 @@ from numpy.typing import NDArray
 from mpc.errors import DimensionMismatch, InvalidParameter, NonFiniteInput, NotDiscreteTime
 
 FloatArray = NDArray[np.float64]
+
+
+def shape_of(value: Any) -> tuple[int, ...]:
+    """``np.shape(value)`` for any input (used in error messages)."""
+    return tuple(np.shape(value))
 
 
 def as_vector(value: object, n: int, argument: str, *, allow_inf: bool = False) -> FloatArray:
@@ -30,7 +37,7 @@ def as_vector(value: object, n: int, argument: str, *, allow_inf: bool = False) 
         arr = np.full(n, float(arr))
     arr = arr.reshape(-1) if arr.size == n else arr
     if arr.shape != (n,):
-        raise DimensionMismatch(argument, (n,), np.shape(value))
+        raise DimensionMismatch(argument, (n,), shape_of(value))
     bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
     if np.any(bad):
         raise NonFiniteInput(argument, arr)
@@ -49,7 +56,7 @@ def as_matrix(value: object, shape: tuple[int, int], argument: str) -> FloatArra
     elif shape[0] == shape[1] and arr.ndim == 1 and arr.shape == (shape[0],):
         arr = np.diag(arr)
     if arr.shape != shape:
-        raise DimensionMismatch(argument, shape, np.shape(value))
+        raise DimensionMismatch(argument, shape, shape_of(value))
     if not np.all(np.isfinite(arr)):
         raise NonFiniteInput(argument, arr)
     return arr.copy()

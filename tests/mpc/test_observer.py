@@ -86,3 +86,22 @@ def test_offset_free_tracking_under_constant_input_disturbance() -> None:
     x_plain, _ = _closed_loop(estimate_disturbance=False)
     # Without the disturbance state the same loop keeps a visible offset.
     assert abs(x_plain[2] - 0.2) > 1e-2
+
+
+def test_disturbance_on_an_unactuated_input_column() -> None:
+    """A force on the second body (model input 1) estimated through B_d = B[:, 1]."""
+    # Two masses: the force u acts on mass 1, the disturbance on mass 2; springs to ground.
+    A_c = np.array([[0, 1, 0, 0], [-20, -1, 10, 0], [0, 0, 0, 1], [10, 0, -20, -1]], float)
+    B_c = np.array([[0, 0], [1, 0], [0, 0], [0, 1]], float)
+    sys = control.c2d(control.ss(A_c, B_c, np.eye(4), np.zeros((4, 2))), 0.01)
+    kf = DisturbanceKalmanFilter(
+        sys, 1e-8, 1e-6, disturbance_noise=1e-2, control_inputs=[0], disturbance_inputs=[1]
+    )
+    np.testing.assert_allclose(kf.B_d, np.asarray(sys.B)[:, 1:])
+    x = np.zeros(4)
+    for _ in range(1500):
+        est = kf.correct(x)
+        kf.predict(np.array([0.5]))
+        x = sys.A @ x + sys.B @ np.array([0.5, -2.0])
+    assert est.d.shape == (1,)
+    assert est.d[0] == pytest.approx(-2.0, abs=1e-3)

@@ -218,3 +218,26 @@ def test_bad_step_arguments() -> None:
         mpc.step(np.zeros(4), [np.inf])
     with pytest.raises(DimensionMismatch, match="reference"):
         mpc.step(np.zeros(4), [0.0, 1.0])
+
+
+def test_affine_term_equals_input_disturbance_form() -> None:
+    sys = cart_pendulum()
+    x0 = np.array([0.02, 0.0, 0.05, 0.0])
+    a = _pendulum_mpc(settings=OSQPSettings.tight()).solve(x0, [0.1], disturbance=[0.8])
+    b = _pendulum_mpc(settings=OSQPSettings.tight()).solve(
+        x0, [0.1], affine=np.asarray(sys.B)[:, 0] * 0.8
+    )
+    np.testing.assert_allclose(a.U, b.U, atol=tol("OSQP", "u_abs_tight"))
+    np.testing.assert_allclose(a.target.u_s, b.target.u_s, atol=1e-12)
+    with pytest.raises(InvalidParameter, match="affine"):
+        _pendulum_mpc().step(x0, [0.1], disturbance=[0.1], affine=np.zeros(4))
+
+
+def test_saturated_target_instead_of_error_when_asked() -> None:
+    mpc = _pendulum_mpc(infeasible_target="saturate")
+    u = mpc.step(np.zeros(4), [0.1], disturbance=[25.0])  # needs u_s = −25 N, bound 20 N
+    assert np.isfinite(u).all()
+    assert mpc.target.u_s[0] == pytest.approx(-20.0)
+    assert mpc.target_saturations == 1
+    with pytest.raises(InvalidParameter, match="infeasible_target"):
+        _pendulum_mpc(infeasible_target="ignore")
