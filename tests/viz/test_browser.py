@@ -91,7 +91,10 @@ def test_live_server_page_shows_the_scene(
     vis.delete()
     scene = build_scene(vis, "pendulum")
     draw_state(vis, scene, STATES["pendulum"])
-    image = screenshot(meshcat_server.web_url, tmp_path / "live.png", size=SIZE)
+    # The scene comes over a websocket in real time: give the page more (virtual) time.
+    image = screenshot(
+        meshcat_server.web_url, tmp_path / "live.png", size=SIZE, virtual_time_ms=6000
+    )
     vis.window.close()
     _assert_rig_visible(image, scene, STATES["pendulum"])
 
