@@ -241,9 +241,9 @@ def simulate_batch(
             U = np.asarray(controller.step_batch(t, Y.copy()), dtype=float)
             if U.shape != (B, m):
                 raise InvalidSignal("controller.step_batch()", f"shape ({B}, {m})", str(U.shape))
-            for i in range(B):
-                checked_command(U[i], m, source=type(controller).__name__)
-            return U
+            # One check of the whole batch (B*m commands) instead of B calls.
+            flat = checked_command(U.reshape(-1), B * m, source=type(controller).__name__)
+            return flat.reshape(B, m)
         value = np.zeros(m) if u is None else (u(t) if callable(u) else u)
         return _batch_rows(value, B, m, "u")
 

@@ -185,7 +185,8 @@ class BatchStickSlipStepper:
             xdot[base.q_index[i]] = X[base.v_index[i]]
         for j in range(self._nf):
             xdot[self._fv[j]] = np.where(stuck[:, j], 0.0, xdot[self._fv[j]])
-        return [np.broadcast_to(v, (self.B,)) for v in xdot]
+        shape = (self.B,)
+        return [v if np.shape(v) == shape else np.broadcast_to(v, shape) for v in xdot]
 
     def _rk4(self, X, U, D, dirs, stuck, h):  # type: ignore[no-untyped-def]
         k1 = self._rhs(X, U, D, dirs, stuck)

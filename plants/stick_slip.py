@@ -95,6 +95,8 @@ class StickSlipStepper:
         #: Mode memory: True stuck, False slipping, None not yet classified (start of run).
         self._stuck: list[bool | None] = [None] * self._nf
         self.events: list[StickSlipEvent] = []
+        self._cached_key: tuple[Any, ...] | None = None
+        self._cached_integrator: Callable[[list[float], float], list[float]] | None = None
 
     # ------------------------------------------------------------------ modes
     def _forces(
@@ -261,12 +263,20 @@ class StickSlipStepper:
         A rig may provide a fused scalar RK4 (``_fused_rk4``, the pendulum does) for speed; it
         must agree with the generic path to rounding (tested).
         """
+        key = (*u, *d, *dirs, *stuck)
+        if key == self._cached_key:
+            return self._cached_integrator
         fused = self.rig._fused_rk4(self._c, u, d, dirs, stuck)
-        if fused is not None:
-            return fused
-        rhs = self._make_rhs(u, d, dirs, stuck)
-        rk4 = self._rk4
-        return lambda x, h: rk4(rhs, x, h)
+        if fused is None:
+            rhs = self._make_rhs(u, d, dirs, stuck)
+            rk4 = self._rk4
+
+            def fused(x: list[float], h: float) -> list[float]:
+                return rk4(rhs, x, h)
+
+        # u and d are held over many steps: reuse the integrator while the modes persist.
+        self._cached_key, self._cached_integrator = key, fused
+        return fused
 
     @staticmethod
     def _rk4(f: Callable[[list[float]], list[float]], x: list[float], h: float) -> list[float]:

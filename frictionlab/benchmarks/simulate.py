@@ -1,0 +1,311 @@
+"""Benchmark: simulated seconds per wall-clock second of the pendulum with friction.
+
+Ours: :func:`plants.simulate` (fixed-step RK4 at 1 kHz with exact stick–slip, LQR at 100 Hz) for
+one trajectory, and :func:`plants.simulate_batch` for a batch (friction levels and initial
+angles varied). Peer, in the same run on the same model: ``scipy.integrate.solve_ivp`` (RK45,
+rtol 1e-6, atol 1e-9) on ``CartPendulum.dynamics`` with ``sign()`` Coulomb friction, restarted at
+every controller sample with the command held (the same ZOH closed loop).
+
+Creep: the hanging pendulum's cart is launched at 0.3 m/s against its 3 N Coulomb friction with a
+constant 2 N push, below the 4 N break-away: it must stop and then stay exactly at rest. We
+report how far each method lets it drift during the stick phase (from the stop until the end),
+and the largest cart speed there: ours, solve_ivp RK45 with sign() friction (which stalls at the
+stop: the discontinuity drives its step size to nothing; each peer run has a wall-time budget),
+and solve_ivp LSODA with the common tanh(v/1e-4 m/s) regularisation (which creeps).
+
+Reported: median wall time over ``--repeats`` runs, simulated seconds per wall second (the
+real-time factor), and ratios to the peer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+#: The stick-phase scenario: hanging pendulum, cart launched against friction, a push below
+#: break-away.
+CREEP_X0 = (np.pi, 0.0, 0.0, 0.3)
+CREEP_FORCE_N = 2.0
+
+
+def _median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)), out
+
+
+class _BudgetExhausted(Exception):
+    """The peer integrator ran out of its wall-clock budget (it stalls at a discontinuity)."""
+
+
+def _budgeted(rhs: Callable[[float, np.ndarray], np.ndarray], budget_s: float) -> Any:
+    """Wrap an ODE right-hand side so that it raises once ``budget_s`` of wall time is used."""
+    deadline = time.perf_counter() + budget_s
+    state = {"evals": 0, "t": 0.0}
+
+    def wrapped(t: float, x: np.ndarray) -> np.ndarray:
+        state["evals"] += 1
+        state["t"] = max(state["t"], t)
+        if state["evals"] % 256 == 0 and time.perf_counter() > deadline:
+            raise _BudgetExhausted
+        return rhs(t, x)
+
+    wrapped.state = state  # type: ignore[attr-defined]
+    return wrapped
+
+
+def _coulomb_model(rig: Any, smoothing_m_s: float | None) -> Callable[..., np.ndarray]:
+    """The rig's dynamics with sign() friction, or tanh(v/eps) friction when smoothing is set."""
+    if smoothing_m_s is None:
+        return rig.dynamics
+    smooth = rig.with_params(coulomb_force_n=0.0, breakaway_force_n=0.0)
+    fc = rig.params.coulomb_force_n
+    p = rig.params
+    J, Mt, mlc = (
+        p.rod_inertia_pivot_kgm2,
+        p.cart_mass_kg + p.rod_mass_kg,
+        p.rod_mass_kg * p.rod_length_m / 2,
+    )
+
+    def dynamics(t: float, x: np.ndarray, u: Any, d: Any = None) -> np.ndarray:
+        xdot = smooth.dynamics(t, x, u, d)
+        f = -fc * np.tanh(x[3] / smoothing_m_s)
+        mc = mlc * np.cos(x[0])
+        det = J * Mt - mc * mc
+        xdot[1] += -mc / det * f
+        xdot[3] += J / det * f
+        return xdot
+
+    return dynamics
+
+
+def _solve_ivp_closed_loop(
+    rig: Any, controller: Any, t_final: float, x0: Any, budget_s: float
+) -> dict[str, Any]:
+    """The ZOH closed loop integrated by solve_ivp between samples (sign() friction)."""
+    from scipy.integrate import solve_ivp
+
+    ts = controller.sample_time
+    controller.reset()
+    x = np.asarray(x0, dtype=float)
+    lo, hi = rig.input_limits
+    n = round(t_final / ts)
+    holder: dict[str, Any] = {"u": np.zeros(1)}
+    rhs = _budgeted(lambda t, s: rig.dynamics(t, s, holder["u"]), budget_s)
+    t0 = time.perf_counter()
+    reached, stalled = 0.0, False
+    try:
+        for k in range(n):
+            holder["u"] = np.clip(controller.step(k * ts, rig.output(x)), lo, hi)
+            sol = solve_ivp(rhs, (k * ts, (k + 1) * ts), x, rtol=1e-6, atol=1e-9)
+            x = sol.y[:, -1]
+            reached = (k + 1) * ts
+    except _BudgetExhausted:
+        stalled = True
+        reached = max(reached, rhs.state["t"])
+    wall = time.perf_counter() - t0
+    return {
+        "sim_s": reached,
+        "wall_s": wall,
+        "stalled": stalled,
+        "x": x,
+        "evals": rhs.state["evals"],
+    }
+
+
+def _creep(rig: Any, t_final: float, budget_s: float) -> dict[str, Any]:
+    """Drift of the cart in the stick phase: ours against solve_ivp (sign() and tanh friction)."""
+    from scipy.integrate import solve_ivp
+
+    import plants
+    from plants.events import EventKind
+
+    sim = plants.RigSimulation(rig, x0=CREEP_X0, dt=1e-3)
+    sim.advance([CREEP_FORCE_N], t_final)
+    sticks = [e for e in sim.events if e.kind is EventKind.STICK]
+    if not sticks:
+        raise RuntimeError("the creep scenario did not stick; check the rig's friction values")
+    t_stop = sticks[0].t
+    out: dict[str, Any] = {
+        "t_stop_s": t_stop,
+        "stick_phase_s": t_final - t_stop,
+        "ours": {
+            "drift_m": float(abs(sim.x[2] - sticks[0].position)),
+            "max_speed_m_s": float(abs(sim.x[3])),
+            "stalled": False,
+            "reached_s": t_final,
+        },
+    }
+    # sign() with RK45 (the classic explicit choice); tanh(v/1e-4) is stiff, so LSODA.
+    variants = (("solve_ivp_sign", None, "RK45"), ("solve_ivp_tanh_1e-4", 1e-4, "LSODA"))
+    for label, eps, method in variants:
+        model = _coulomb_model(rig, eps)
+        rhs = _budgeted(lambda t, s, model=model: model(t, s, [CREEP_FORCE_N]), budget_s)
+        stalled = False
+        try:
+            sol = solve_ivp(
+                rhs,
+                (0.0, t_final),
+                np.asarray(CREEP_X0, float),
+                method=method,
+                rtol=1e-6,
+                atol=1e-9,
+                dense_output=True,
+            )
+            reached = t_final
+        except _BudgetExhausted:
+            stalled, reached, sol = True, rhs.state["t"], None
+        entry: dict[str, Any] = {
+            "method": method,
+            "stalled": stalled,
+            "reached_s": reached,
+            "evals": rhs.state["evals"],
+        }
+        if sol is not None and reached > t_stop:
+            t_eval = np.linspace(t_stop, reached, 400)
+            xs = sol.sol(t_eval)
+            entry["drift_m"] = float(abs(xs[2, -1] - xs[2, 0]))
+            entry["max_speed_m_s"] = float(np.abs(xs[3]).max())
+        out[label] = entry
+    return out
+
+
+def run(
+    *,
+    t_final: float = 5.0,
+    batch: int = 1000,
+    batch_t_final: float = 1.0,
+    repeats: int = 3,
+    budget_s: float = 20.0,
+) -> dict[str, Any]:
+    """Measure everything; returns a JSON-ready dict."""
+    import plants
+    from controllers.state_feedback import pendulum_lqr
+
+    rig = plants.CartPendulum()
+    design = pendulum_lqr(rig)
+    ctrl = design.controller
+    x0 = np.array([0.05, 0.0, 0.0, 0.0])
+
+    ours_s, _ = _median_time(lambda: plants.simulate(rig, ctrl, t_final, x0=x0), repeats)
+    peer = _solve_ivp_closed_loop(rig, ctrl, t_final, x0, budget_s)
+    rng = np.random.default_rng(0)
+    fc = rng.uniform(1.0, 5.0, batch)
+    params = [
+        dataclasses.replace(rig.params, coulomb_force_n=f, breakaway_force_n=1.3 * f) for f in fc
+    ]
+    X0 = np.zeros((batch, 4))
+    X0[:, 0] = rng.uniform(-0.05, 0.05, batch)
+    batch_s, res = _median_time(
+        lambda: plants.simulate_batch(
+            rig, batch_t_final, controller=ctrl, params_batch=params, x0_batch=X0
+        ),
+        repeats,
+    )
+    creep = _creep(plants.CartPendulum(input_form="force"), 3.0, budget_s)
+    rows = [
+        {
+            "method": "plants.simulate (RK4 1 kHz, exact stick-slip)",
+            "trajectories": 1,
+            "sim_s": t_final,
+            "wall_s": ours_s,
+            "realtime_factor": t_final / ours_s,
+            "stalled": False,
+        },
+        {
+            "method": "solve_ivp RK45 + sign() friction, ZOH restarts",
+            "trajectories": 1,
+            "sim_s": peer["sim_s"],
+            "wall_s": peer["wall_s"],
+            "realtime_factor": peer["sim_s"] / peer["wall_s"],
+            "stalled": peer["stalled"],
+        },
+        {
+            "method": f"plants.simulate_batch (B={batch})",
+            "trajectories": batch,
+            "sim_s": batch * batch_t_final,
+            "wall_s": batch_s,
+            "realtime_factor": batch * batch_t_final / batch_s,
+            "stalled": False,
+        },
+    ]
+    peer_rate = rows[1]["realtime_factor"]
+    for row in rows:
+        row["ratio_to_solve_ivp"] = row["realtime_factor"] / peer_rate
+    return {
+        "benchmark": "simulate",
+        "rig": "pendulum (voltage input, Coulomb 3 N, break-away 4 N), LQR at 100 Hz",
+        "repeats": repeats,
+        "rows": rows,
+        "peer_budget_s": budget_s,
+        "peer_rhs_evaluations": peer["evals"],
+        "batch_events_median": float(np.median([len(e) for e in res.events])),
+        "creep": creep,
+        "goals": {"single_realtime_factor": 1000.0, "batch_aggregate_realtime_factor": 1e5},
+    }
+
+
+def _print_table(result: dict[str, Any]) -> None:
+    print(f"simulate benchmark: {result['rig']}; medians of {result['repeats']} runs")
+    print(f"{'method':<50}{'traj':>6}{'sim s':>9}{'wall s':>10}{'x real time':>13}{'ratio':>9}")
+    for r in result["rows"]:
+        note = "  (stalled: wall budget spent)" if r["stalled"] else ""
+        print(
+            f"{r['method']:<50}{r['trajectories']:>6}{r['sim_s']:>9.2f}{r['wall_s']:>10.3f}"
+            f"{r['realtime_factor']:>13.1f}{r['ratio_to_solve_ivp']:>9.1f}{note}"
+        )
+    c = result["creep"]
+    print(f"stick phase: the cart stops at {c['t_stop_s']:.3f} s and must stay put to 3 s")
+    for label in ("ours", "solve_ivp_sign", "solve_ivp_tanh_1e-4"):
+        e = c[label]
+        if "drift_m" in e:
+            text = f"drift {e['drift_m']:.3g} m, max speed {e['max_speed_m_s']:.3g} m/s"
+        else:
+            text = "no result in the stick phase"
+        stall = f" (stalled at t = {e['reached_s']:.4f} s)" if e["stalled"] else ""
+        print(f"  {label:<22}{text}{stall}")
+    g = result["goals"]
+    print(
+        f"goals: single >= {g['single_realtime_factor']:.0f}x, "
+        f"batch aggregate >= {g['batch_aggregate_realtime_factor']:.0e}x real time"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print a table (or JSON with ``--json``)."""
+    parser = argparse.ArgumentParser(prog="bench simulate", description=__doc__.split("\n")[0])
+    parser.add_argument("--t-final", type=float, default=5.0, help="single run length [s]")
+    parser.add_argument("--batch", type=int, default=1000, help="batch size")
+    parser.add_argument("--batch-t-final", type=float, default=1.0, help="batch run length [s]")
+    parser.add_argument("--repeats", type=int, default=3, help="timed repeats (median)")
+    parser.add_argument(
+        "--peer-budget", type=float, default=20.0, help="wall-time budget of each solve_ivp run [s]"
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    args = parser.parse_args(argv)
+    if args.batch < 1 or args.repeats < 1:
+        parser.error("--batch and --repeats must be >= 1")
+    if min(args.t_final, args.batch_t_final, args.peer_budget) <= 0:
+        parser.error("--t-final, --batch-t-final and --peer-budget must be > 0")
+    result = run(
+        t_final=args.t_final,
+        batch=args.batch,
+        batch_t_final=args.batch_t_final,
+        repeats=args.repeats,
+        budget_s=args.peer_budget,
+    )
+    if args.json:
+        from frictionlab.output import print_json
+
+        print_json(result)
+    else:
+        _print_table(result)
+    return 0

@@ -1,0 +1,26 @@
+"""The simulate benchmark runs end to end and its stick-phase claims hold (no timing asserted)."""
+
+from __future__ import annotations
+
+import json
+
+from frictionlab.benchmarks.simulate import main
+
+
+def test_benchmark_json_and_stick_phase_creep(capsys):
+    argv = ["--t-final", "0.3", "--batch", "4", "--batch-t-final", "0.1", "--repeats", "1"]
+    assert main([*argv, "--peer-budget", "1", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    methods = [r["method"] for r in result["rows"]]
+    assert methods[0].startswith("plants.simulate") and methods[1].startswith("solve_ivp")
+    assert all(r["realtime_factor"] > 0 for r in result["rows"])
+    creep = result["creep"]
+    # Ours: exactly at rest through the stick phase.
+    assert creep["ours"]["drift_m"] == 0.0 and creep["ours"]["max_speed_m_s"] == 0.0
+    # The regularised peer creeps (tanh friction cannot hold a body still under 2 N) ...
+    assert creep["solve_ivp_tanh_1e-4"]["drift_m"] > 1e-6
+    # ... and sign() friction either stalls at the stop or creeps as well.
+    sign = creep["solve_ivp_sign"]
+    assert sign["stalled"] or sign["drift_m"] > 0.0
+    # The stop time agrees with the block-on-a-rough-rail estimate M v0 / (F_c - F) ~ 0.78 s.
+    assert 0.6 < creep["t_stop_s"] < 0.9
