@@ -3,7 +3,7 @@
 Figures are chosen from the artifacts by type and key (:func:`artifact_figure`):
 
 - the result's ``comparison`` rows: paper vs ours (:func:`viz.figures.comparison_figure`);
-- two or more trajectories: their cart positions on one axis;
+- two or more trajectories of one rig: their cart positions on one axis;
 - a trajectory whose key contains ``limit_cycle``: cart position and phase plot;
 - a trajectory whose key contains ``disturbance``: force-disturbance response;
 - any other trajectory (``t``, ``x``): time response;
@@ -50,6 +50,21 @@ def _is_trajectory(value: Any) -> bool:
 
 def _is_state_space(value: Any) -> bool:
     return all(hasattr(value, m) for m in ("A", "B", "C", "D")) and hasattr(value, "dt")
+
+
+def _trajectories_by_rig(artifacts: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Trajectory artifacts grouped by rig (from ``meta["rig"]`` or the state names)."""
+    from viz.replay import infer_rig
+
+    groups: dict[str, dict[str, Any]] = {}
+    for key, value in artifacts.items():
+        if not _is_trajectory(value):
+            continue
+        meta = getattr(value, "meta", None) or {}
+        rig = meta.get("rig") if isinstance(meta, Mapping) else None
+        rig = rig or infer_rig(tuple(getattr(value, "state_names", ()) or ())) or "unknown"
+        groups.setdefault(str(rig), {})[key] = value
+    return groups
 
 
 #: Figure for an artifact: ``draw(value, label, png_path)``.
@@ -109,15 +124,15 @@ def figures_for(outcome: ReproductionOutcome, directory: Path) -> tuple[list[Ass
             rows,
             f"{name}: paper vs ours",
         )
-    trajectories = {k: v for k, v in outcome.artifacts.items() if _is_trajectory(v)}
-    if len(trajectories) >= 2:
-        attempt(
-            "all_trajectories",
-            "The simulated runs side by side (cart position).",
-            lambda v, k, p: figures.trajectory_comparison_figure(v, title=k, path=p),
-            {k.replace("_", " "): v for k, v in trajectories.items()},
-            f"{name}: the simulated runs",
-        )
+    for rig, runs in _trajectories_by_rig(outcome.artifacts).items():
+        if len(runs) >= 2:
+            attempt(
+                f"{rig}_runs",
+                f"The simulated {rig} runs side by side (cart position).",
+                lambda v, k, p: figures.trajectory_comparison_figure(v, title=k, path=p),
+                {k.replace("_", " "): v for k, v in runs.items()},
+                f"{name}: the simulated {rig} runs",
+            )
     for key, value in outcome.artifacts.items():
         choice = artifact_figure(key, value)
         if choice is not None:

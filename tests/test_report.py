@@ -235,3 +235,31 @@ def test_missing_dependencies_third_party_unavailable_ours_failed(
     outcome = run_reproduction(Reproduction("needs", "N", "tests_fake_needs"))
     sys.modules.pop("tests_fake_needs", None)
     assert outcome.status is status and text in outcome.error
+
+
+def test_runs_of_different_rigs_are_compared_per_rig(tmp_path: Path) -> None:
+    def tora_run() -> types.SimpleNamespace:
+        t = np.linspace(0.0, 1.0, 11)
+        return types.SimpleNamespace(
+            t=t,
+            x=np.zeros((11, 4)),
+            meta={"rig": "tora"},
+            state_names=("e", "e_dot", "theta", "theta_dot"),
+        )
+
+    def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict[str, Any]:
+        assert artifacts is not None
+        artifacts.update(p1=_trajectory(), p2=_trajectory(), t1=tora_run(), t2=tora_run())
+        return {"comparison": []}
+
+    module = types.ModuleType("tests_fake_multi")
+    module.run = run  # type: ignore[attr-defined]
+    sys.modules["tests_fake_multi"] = module
+    try:
+        summary = write_report(
+            tmp_path, reproductions=[Reproduction("multi", "M", "tests_fake_multi")], replay_fps=5.0
+        )
+    finally:
+        sys.modules.pop("tests_fake_multi")
+    keys = {a.key for a in summary.assets["multi"] if a.kind == "figure"}
+    assert {"pendulum_runs", "tora_runs"} <= keys and not summary.problems
