@@ -284,7 +284,23 @@ def _rise_time(t: np.ndarray, y: np.ndarray, final: float) -> float:
 
 
 def linear_metrics(K: control.StateSpace, rig: CartPendulum, horizon_s: float) -> LinearMetrics:
-    """Reference-step rise time and force-step cart excursion of ``K`` on the linearised rig."""
+    """Reference-step rise time and force-step cart excursion of ``K`` on the linearised rig.
+
+    Parameters
+    ----------
+    K : control.StateSpace
+        Continuous controller ``u = K y`` (1 × 3, y = (α, x, ẋ)).
+    rig : CartPendulum
+        The rig, linearised upright at rest (viscous friction and back-EMF kept).
+    horizon_s : float
+        Length of the step responses [s] (4001 samples).
+
+    Returns
+    -------
+    LinearMetrics
+        From the loop of :func:`analysis_plant`: ``x`` after a unit reference step ``r``
+        (``x = r + e``) and after a unit force step ``F`` [N] on the cart.
+    """
     T = analysis_plant(rig).closed_loop(K)
     t = np.linspace(0.0, horizon_s, 4001)
     e_r = control.forced_response(T[0, 0], t, np.ones_like(t)).outputs
@@ -410,9 +426,14 @@ def find_design(
     Parameters
     ----------
     design : {"tracking", "disturbance", "combined"}
+        Which of the paper's designs.
     rig : CartPendulum, optional
+        The rig (voltage input); default parameters when omitted.
     choices : PendulumDesignChoices, optional
+        The weights the paper does not give (defaults documented there).
     method : {"lmi", "riccati"}
+        LMI optimum per bisection step (one compiled problem) or a Riccati design per step (the
+        tracking plant then carries the tiny force weight the Riccati method needs).
     rtol : float
         Relative precision of θ*.
 
