@@ -33,7 +33,7 @@ import numpy as np
 
 from controllers import Controller, NonFiniteCommand, checked_command
 from hw_io.errors import LinkClosed, RigLinkError
-from hw_io.messages import DeviceFlags, FaultCode, FaultReport, SensorSample
+from hw_io.messages import DeviceFlags, FaultCode, FaultReport, Hello, SensorSample
 from hw_io.protocol import Frame
 from hw_io.realtime import DeadlineClock, RealtimeReport, RealtimeSettings, realtime_context
 from hw_io.runlog import Column, RunLogWriter
@@ -260,192 +260,236 @@ def run(
         If the handshake or arming fails (nothing was commanded).
     ValueError
         If the controller's sample time disagrees with ``rate_hz`` or its sizes with the rig.
+
+    Examples
+    --------
+    ::
+
+        from hw_io import EmulatorConfig, EmulatorProcess, RunOptions, build_controller, run
+
+        with EmulatorProcess(EmulatorConfig("pendulum", rate_hz=500)) as emu:
+            lqg = build_controller("pendulum-lqg", sample_time_s=0.002)
+            summary = run(lqg, emu.port, RunOptions(duration_s=5, log_path="run.fllog"))
+        print(summary.stop_reason, summary.lateness_p99_us)
     """
     opts = options or RunOptions()
     if isinstance(link, str):
         with SerialLink(link) as opened:
             return run(controller, opened, opts)
     rate_hz = opts.rate_hz or 1.0 / float(controller.sample_time)
-    period_s = 1.0 / rate_hz
-    if not math.isclose(float(controller.sample_time), period_s, rel_tol=1e-6):
+    if not math.isclose(float(controller.sample_time), 1.0 / rate_hz, rel_tol=1e-6):
         raise ValueError(
             f"controller.sample_time is {controller.sample_time} s but the loop runs at "
-            f"{rate_hz:g} Hz ({period_s:g} s); design the controller for the loop rate"
+            f"{rate_hz:g} Hz ({1.0 / rate_hz:g} s); design the controller for the loop rate"
         )
-    name = str(getattr(controller, "name", type(controller).__name__))
     session = RigSession(link)
     hello = session.handshake(timeout_s=opts.handshake_timeout_s, expected_rig=opts.expected_rig)
-    n_u, n_y = len(hello.actuators), len(hello.sensors)
-    for attr, expected in (("n_inputs", n_u), ("n_outputs", n_y)):
-        value = getattr(controller, attr, None)
-        if value is not None and int(value) != expected:
-            raise ValueError(
-                f"controller {name} has {attr}={value} but rig {hello.rig!r} has {expected}"
-            )
-    if not math.isclose(hello.sample_rate_hz, rate_hz, rel_tol=1e-6):
-        _log.warning("device samples at %g Hz, loop runs at %g Hz", hello.sample_rate_hz, rate_hz)
-    lo = np.array([c.lo for c in hello.actuators])
-    hi = np.array([c.hi for c in hello.actuators])
-    silence_s = opts.silence_timeout_s or max(5.0 / hello.sample_rate_hz, 0.02)
-    phase_s = period_s * 0.4 if opts.phase_s is None else opts.phase_s
+    loop = _ControlLoop(controller, session, hello, rate_hz, opts)
+    return loop.run()
 
-    columns = [
-        Column("t", "t", "s"),
-        Column("t_device", "aux", "s"),
-        Column("lateness", "aux", "s"),
-        Column("seq", "aux"),
-        Column("flags", "aux"),
-        *(Column(c.name, "y", c.unit) for c in hello.sensors),
-        *(Column(c.name, "u", c.unit) for c in hello.actuators),
-    ]
-    writer = None
-    if opts.log_path is not None:
+
+class _ControlLoop:
+    """State of one run: the controller, the session, counters, the log writer."""
+
+    def __init__(
+        self,
+        controller: Controller,
+        session: RigSession,
+        hello: Hello,
+        rate_hz: float,
+        opts: RunOptions,
+    ) -> None:
+        self.controller = controller
+        self.session = session
+        self.hello = hello
+        self.opts = opts
+        self.rate_hz = rate_hz
+        self.period_s = 1.0 / rate_hz
+        self.name = str(getattr(controller, "name", type(controller).__name__))
+        self.n_u, self.n_y = len(hello.actuators), len(hello.sensors)
+        for attr, expected in (("n_inputs", self.n_u), ("n_outputs", self.n_y)):
+            value = getattr(controller, attr, None)
+            if value is not None and int(value) != expected:
+                raise ValueError(
+                    f"controller {self.name} has {attr}={value} but rig {hello.rig!r} has {expected}"
+                )
+        if not math.isclose(hello.sample_rate_hz, rate_hz, rel_tol=1e-6):
+            _log.warning(
+                "device samples at %g Hz, loop runs at %g Hz", hello.sample_rate_hz, rate_hz
+            )
+        self.lo = np.array([c.lo for c in hello.actuators])
+        self.hi = np.array([c.hi for c in hello.actuators])
+        self.silence_s = opts.silence_timeout_s or max(5.0 / hello.sample_rate_hz, 0.02)
+        self.phase_s = self.period_s * 0.4 if opts.phase_s is None else opts.phase_s
+        self.late_wait_s = 0.3 * self.period_s
+        self.writer = self._open_log()
+        self.row = np.zeros(5 + self.n_y + self.n_u)
+        self.lateness_ns = array("q")
+        self.faults: list[str] = []
+        self.counts = {"samples": 0, "no_sample": 0, "superseded": 0, "commands": 0, "waited": 0}
+        self.unwrap = _TimestampUnwrapper()
+        self.clock = DeadlineClock(self.period_s, spin_s=opts.realtime.spin_s)
+        self.start_ns = time.monotonic_ns()
+        self.last_sample_ns = self.start_ns
+        self.t_dev0 = 0.0
+
+    def _open_log(self) -> RunLogWriter | None:
+        if self.opts.log_path is None:
+            return None
+        columns = [
+            Column("t", "t", "s"),
+            Column("t_device", "aux", "s"),
+            Column("lateness", "aux", "s"),
+            Column("seq", "aux"),
+            Column("flags", "aux"),
+            *(Column(c.name, "y", c.unit) for c in self.hello.sensors),
+            *(Column(c.name, "u", c.unit) for c in self.hello.actuators),
+        ]
         config = {
-            "controller": name,
-            "rate_hz": rate_hz,
-            "duration_s": opts.duration_s,
-            "silence_timeout_s": silence_s,
-            "out_of_range": opts.out_of_range.value,
-            "realtime": asdict(opts.realtime),
-            **dict(opts.config),
+            "controller": self.name,
+            "rate_hz": self.rate_hz,
+            "duration_s": self.opts.duration_s,
+            "silence_timeout_s": self.silence_s,
+            "out_of_range": self.opts.out_of_range.value,
+            "realtime": asdict(self.opts.realtime),
+            **dict(self.opts.config),
         }
-        writer = RunLogWriter(
-            opts.log_path,
+        return RunLogWriter(
+            self.opts.log_path,
             columns,
             config=config,
-            handshake=asdict(hello),
-            meta={"side": "host", "rig": hello.rig},
+            handshake=asdict(self.hello),
+            meta={"side": "host", "rig": self.hello.rig},
         )
-    row = np.zeros(len(columns))
-    lateness_ns = array("q")
-    faults: list[str] = []
-    counts = {"samples": 0, "no_sample": 0, "superseded": 0, "commands": 0, "waited": 0}
-    late_wait_s = 0.3 * period_s
-    unwrap = _TimestampUnwrapper()
-    stop_flag = threading.Event()
-    reason, detail = StopReason.COMPLETED, "duration reached"
 
-    controller.reset()
-    clock = DeadlineClock(period_s, spin_s=opts.realtime.spin_s)
-    rt_report = RealtimeReport(False, None, False, ())
-    start_ns = time.monotonic_ns()
-    armed = False
-    try:
-        with _stop_signals(stop_flag), realtime_context(opts.realtime) as rt_report:
-            # Arm inside the real-time context: the GC freeze and scheduler change happen
-            # before the device's watchdog starts counting.
-            first = session.arm(timeout_s=opts.arm_timeout_s)
-            armed = True
-            t_dev0 = unwrap(first.timestamp_us)
-            start_ns = time.monotonic_ns() + round(phase_s * 1e9)
-            end_ns = start_ns + round(opts.duration_s * 1e9)
-            last_sample_ns = time.monotonic_ns()
-            clock.deadline_ns = start_ns
-            if writer is not None:
-                writer.event(0.0, "armed", device_time_s=t_dev0)
-            while True:
-                late = clock.wait()
-                now_ns = time.monotonic_ns()
-                lateness_ns.append(late)
-                if stop_flag.is_set():
-                    raise _Stop(StopReason.INTERRUPTED, "SIGINT/SIGTERM")
-                if now_ns >= end_ns:
-                    break
-                sample_frame = _newest_sample(session, faults, counts, writer, now_ns - start_ns)
-                if sample_frame is None and session.link.wait_readable(late_wait_s):
-                    # A sample a little late (device jitter) is still used in this period.
-                    sample_frame = _newest_sample(
-                        session, faults, counts, writer, now_ns - start_ns
-                    )
-                    counts["waited"] += sample_frame is not None
-                if sample_frame is None:
-                    if (now_ns - last_sample_ns) * 1e-9 > silence_s:
-                        raise _Stop(
-                            StopReason.RIG_SILENT,
-                            f"no sensor sample for {(now_ns - last_sample_ns) * 1e-9:.4f} s "
-                            f"(limit {silence_s:g} s)",
-                        )
-                    counts["no_sample"] += 1
-                    clock.advance()
-                    continue
-                last_sample_ns = now_ns
-                sample = sample_frame.message
-                assert isinstance(sample, SensorSample)
-                if (
-                    DeviceFlags.ARMED not in sample.flags
-                    or DeviceFlags.FAULT_LATCHED in sample.flags
-                ):
-                    raise _Stop(StopReason.DEVICE_FAULT, f"device state {sample.flags!r}")
-                t = unwrap(sample_frame.timestamp_us) - t_dev0
-                y = np.asarray(sample.values, dtype=float)
-                try:
-                    raw = controller.step(t, y)
-                except Exception as exc:
-                    raise _Stop(StopReason.CONTROLLER_ERROR, f"{name}.step raised {exc!r}") from exc
-                try:
-                    u = checked_command(raw, n_u, source=name)
-                except NonFiniteCommand as exc:
-                    raise _Stop(StopReason.NON_FINITE_COMMAND, str(exc)) from exc
-                except ValueError as exc:
-                    raise _Stop(StopReason.CONTROLLER_ERROR, str(exc)) from exc
-                if np.any(u < lo) or np.any(u > hi):
-                    if opts.out_of_range is OutOfRange.STOP:
-                        raise _Stop(
-                            StopReason.COMMAND_OUT_OF_RANGE,
-                            f"{name} commanded {u.tolist()} outside [{lo.tolist()}, {hi.tolist()}]",
-                        )
-                    u = np.clip(u, lo, hi)
-                session.command(u.tolist(), reply_to_seq=sample_frame.seq)
-                counts["samples"] += 1
-                counts["commands"] += 1
-                if writer is not None:
-                    row[0] = (now_ns - start_ns) * 1e-9
-                    row[1] = t
-                    row[2] = late * 1e-9
-                    row[3] = sample_frame.seq
-                    row[4] = int(sample.flags)
-                    row[5 : 5 + n_y] = y
-                    row[5 + n_y :] = u
-                    writer.append(row)
-                clock.advance()
-    except _Stop as stop:
-        reason, detail = stop.reason, stop.detail
-    except RigLinkError as exc:
-        if not armed:
-            if writer is not None:
-                writer.close({"stop_reason": "arm_failed", "stop_detail": str(exc)})
-            raise
-        reason, detail = StopReason.LINK_LOST, str(exc)
-    finally:
-        _safe_stop(session, n_u)
-    stats = session.stats
-    summary = RunSummary(
-        samples=counts["samples"],
-        deadline_misses=clock.missed,
-        lateness_p50_us=_percentile_us(lateness_ns, 50),
-        lateness_p99_us=_percentile_us(lateness_ns, 99),
-        crc_errors=stats.crc_errors,
-        resyncs=stats.resyncs,
-        seq_gaps=stats.seq_gaps,
-        faults=tuple(faults),
-        stop_reason=reason,
-        stop_detail=detail,
-        ticks=clock.ticks,
-        ticks_without_sample=counts["no_sample"],
-        samples_waited_for=counts["waited"],
-        samples_superseded=counts["superseded"],
-        commands_sent=counts["commands"],
-        duration_s=max(0.0, (time.monotonic_ns() - start_ns) * 1e-9),
-        rate_hz=rate_hz,
-        realtime=rt_report,
-        log_path=opts.log_path,
-    )
-    level = logging.INFO if reason is StopReason.COMPLETED else logging.WARNING
-    _log.log(level, "run stopped: %s (%s)", reason.value, detail)
-    if writer is not None:
-        writer.event(summary.duration_s, "stop", reason=reason.value, detail=detail)
-        writer.close(summary.to_dict())
-    return summary
+    def run(self) -> RunSummary:
+        """Arm, loop until the end or a stop, stop safely, summarise."""
+        reason, detail = StopReason.COMPLETED, "duration reached"
+        stop_flag = threading.Event()
+        rt_report = RealtimeReport(False, None, False, ())
+        armed = False
+        self.controller.reset()
+        try:
+            with _stop_signals(stop_flag), realtime_context(self.opts.realtime) as rt_report:
+                # Arm inside the real-time context: the GC freeze and scheduler change happen
+                # before the device's watchdog starts counting.
+                first = self.session.arm(timeout_s=self.opts.arm_timeout_s)
+                armed = True
+                self.t_dev0 = self.unwrap(first.timestamp_us)
+                self.start_ns = time.monotonic_ns() + round(self.phase_s * 1e9)
+                self.last_sample_ns = time.monotonic_ns()
+                self.clock.deadline_ns = self.start_ns
+                end_ns = self.start_ns + round(self.opts.duration_s * 1e9)
+                if self.writer is not None:
+                    self.writer.event(0.0, "armed", device_time_s=self.t_dev0)
+                while True:
+                    late = self.clock.wait()
+                    now_ns = time.monotonic_ns()
+                    self.lateness_ns.append(late)
+                    if stop_flag.is_set():
+                        raise _Stop(StopReason.INTERRUPTED, "SIGINT/SIGTERM")
+                    if now_ns >= end_ns:
+                        break
+                    self._tick(now_ns, late)
+                    self.clock.advance()
+        except _Stop as stop:
+            reason, detail = stop.reason, stop.detail
+        except RigLinkError as exc:
+            if not armed:
+                if self.writer is not None:
+                    self.writer.close({"stop_reason": "arm_failed", "stop_detail": str(exc)})
+                raise
+            reason, detail = StopReason.LINK_LOST, str(exc)
+        finally:
+            _safe_stop(self.session, self.n_u)
+        return self._summarise(reason, detail, rt_report)
+
+    def _tick(self, now_ns: int, late_ns: int) -> None:
+        """Read → update → write for one deadline; raises ``_Stop`` on any safety stop."""
+        t_ns = now_ns - self.start_ns
+        frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
+        if frame is None and self.session.link.wait_readable(self.late_wait_s):
+            # A sample a little late (device jitter) is still used in this period.
+            frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
+            self.counts["waited"] += frame is not None
+        if frame is None:
+            silent_s = (now_ns - self.last_sample_ns) * 1e-9
+            if silent_s > self.silence_s:
+                raise _Stop(
+                    StopReason.RIG_SILENT,
+                    f"no sensor sample for {silent_s:.4f} s (limit {self.silence_s:g} s)",
+                )
+            self.counts["no_sample"] += 1
+            return
+        self.last_sample_ns = now_ns
+        sample = frame.message
+        assert isinstance(sample, SensorSample)
+        if DeviceFlags.ARMED not in sample.flags or DeviceFlags.FAULT_LATCHED in sample.flags:
+            raise _Stop(StopReason.DEVICE_FAULT, f"device state {sample.flags!r}")
+        t = self.unwrap(frame.timestamp_us) - self.t_dev0
+        y = np.asarray(sample.values, dtype=float)
+        u = self._command(t, y)
+        self.session.command(u.tolist(), reply_to_seq=frame.seq)
+        self.counts["samples"] += 1
+        self.counts["commands"] += 1
+        if self.writer is not None:
+            row = self.row
+            row[:5] = (t_ns * 1e-9, t, late_ns * 1e-9, frame.seq, int(sample.flags))
+            row[5 : 5 + self.n_y] = y
+            row[5 + self.n_y :] = u
+            self.writer.append(row)
+
+    def _command(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The controller's command, checked: finite, right size, inside the actuator range."""
+        try:
+            raw = self.controller.step(t, y)
+        except Exception as exc:
+            raise _Stop(StopReason.CONTROLLER_ERROR, f"{self.name}.step raised {exc!r}") from exc
+        try:
+            u = checked_command(raw, self.n_u, source=self.name)
+        except NonFiniteCommand as exc:
+            raise _Stop(StopReason.NON_FINITE_COMMAND, str(exc)) from exc
+        except ValueError as exc:
+            raise _Stop(StopReason.CONTROLLER_ERROR, str(exc)) from exc
+        if np.any(u < self.lo) or np.any(u > self.hi):
+            if self.opts.out_of_range is OutOfRange.STOP:
+                raise _Stop(
+                    StopReason.COMMAND_OUT_OF_RANGE,
+                    f"{self.name} commanded {u.tolist()} outside "
+                    f"[{self.lo.tolist()}, {self.hi.tolist()}]",
+                )
+            u = np.clip(u, self.lo, self.hi)
+        return u
+
+    def _summarise(self, reason: StopReason, detail: str, rt_report: RealtimeReport) -> RunSummary:
+        stats = self.session.stats
+        summary = RunSummary(
+            samples=self.counts["samples"],
+            deadline_misses=self.clock.missed,
+            lateness_p50_us=_percentile_us(self.lateness_ns, 50),
+            lateness_p99_us=_percentile_us(self.lateness_ns, 99),
+            crc_errors=stats.crc_errors,
+            resyncs=stats.resyncs,
+            seq_gaps=stats.seq_gaps,
+            faults=tuple(self.faults),
+            stop_reason=reason,
+            stop_detail=detail,
+            ticks=self.clock.ticks,
+            ticks_without_sample=self.counts["no_sample"],
+            samples_waited_for=self.counts["waited"],
+            samples_superseded=self.counts["superseded"],
+            commands_sent=self.counts["commands"],
+            duration_s=max(0.0, (time.monotonic_ns() - self.start_ns) * 1e-9),
+            rate_hz=self.rate_hz,
+            realtime=rt_report,
+            log_path=self.opts.log_path,
+        )
+        level = logging.INFO if reason is StopReason.COMPLETED else logging.WARNING
+        _log.log(level, "run stopped: %s (%s)", reason.value, detail)
+        if self.writer is not None:
+            self.writer.event(summary.duration_s, "stop", reason=reason.value, detail=detail)
+            self.writer.close(summary.to_dict())
+        return summary
 
 
 def _newest_sample(
