@@ -58,3 +58,11 @@ def null_basis(M: np.ndarray, *, rtol: float = 1e-10) -> np.ndarray:
     scale = max(float(s[0]) if s.size else 0.0, 1.0)
     rank = int(np.sum(s > rtol * scale))
     return vh[rank:].T.copy()
+
+
+def value(expr: Any) -> np.ndarray:
+    """Numeric value of a solved cvxpy expression as a float array (``nan`` if unsolved)."""
+    v = expr.value
+    if v is None:
+        return np.full(expr.shape, np.nan)
+    return np.asarray(v, dtype=float)

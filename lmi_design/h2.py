@@ -66,7 +66,7 @@ def _optimal_trace(bs: PlantPartition, solver: str) -> tuple[float, SolveStatus,
     report = solve(first, solver)
     if not report.status.has_solution:
         raise InfeasibleLMI(None, report.raw_status, solver)
-    size = max(np.linalg.eigvalsh(v.X.value)[-1], np.linalg.eigvalsh(v.Y.value)[-1])
+    size = max(np.linalg.eigvalsh(alg.value(v.X))[-1], np.linalg.eigvalsh(alg.value(v.Y))[-1])
     return float(first.value), report.status, float(size), report.solve_time_s
 
 

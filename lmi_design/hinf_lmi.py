@@ -90,7 +90,7 @@ class HinfFeasibilityProblem:
     def gamma_value(self) -> float:
         """Numeric value of γ after a solve (or the fixed value)."""
         g = self.gamma
-        return float(g.value) if isinstance(g, cp.Expression) else float(g)
+        return float(alg.value(g)) if isinstance(g, cp.Expression) else float(g)
 
 
 def projected_lmis(

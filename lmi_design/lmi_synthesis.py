@@ -25,6 +25,7 @@ import time
 import control
 import numpy as np
 
+from lmi_design import _algebra as alg
 from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
 from lmi_design.errors import CertificateFailed, InfeasibleLMI
@@ -150,12 +151,11 @@ def hinfsyn_lmi(
         t0 = time.perf_counter()
         report = solve(rebuild.problem, solver)
         clock.add(time.perf_counter() - t0, report.solve_time_s)
-        if not report.status.has_solution or rebuild.margin.value <= 0:
+        margin = float(alg.value(rebuild.margin))
+        if not report.status.has_solution or not margin > 0:
             if gamma is not None:
                 raise InfeasibleLMI(float(gamma), report.raw_status, solver)
-            _log.info(
-                "rebuild at δ = %.2e: %s, margin %s", delta, report.raw_status, rebuild.margin.value
-            )
+            _log.info("rebuild at δ = %.2e: %s, margin %s", delta, report.raw_status, margin)
             continue
         values = rebuild.variables.values()
         cm = controller_from_variables(bp, values)
@@ -197,7 +197,7 @@ def hinfsyn_lmi(
                 backoff=delta,
                 certification_retries=attempt,
                 cond_rebuild=cm.cond_I_minus_XY,
-                coupling_margin=float(rebuild.margin.value),
+                coupling_margin=margin,
                 solver_status=level_status.value,
                 assumptions_violated=violations,
             ),

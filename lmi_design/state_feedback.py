@@ -170,7 +170,7 @@ def mixed_state_feedback(
     if bi is not None:
         if gamma is None:
             g_var = cp.Variable(nonneg=True, name="gamma")
-            level = g_var
+            level: cp.Variable | float = g_var
             objective_terms.append(g_var)
         else:
             level = float(gamma)
@@ -195,7 +195,7 @@ def mixed_state_feedback(
     build_s = max(time.perf_counter() - t0 - report.solve_time_s, 0.0)
     if not report.status.has_solution:
         raise InfeasibleLMI(gamma, report.raw_status, solver)
-    K = np.linalg.solve(X.value.T, W.value.T).T
+    K = np.linalg.solve(alg.value(X).T, alg.value(W).T).T
     Acl = ref.A + ref.B2 @ K
     dt = ref.dt
     gamma_cert = np.nan
@@ -205,8 +205,8 @@ def mixed_state_feedback(
     h2_cert = h2_bound = np.nan
     if b2 is not None and Z is not None:
         h2_cert = h2norm(control.ss(Acl, b2.B1, b2.C1 + b2.D12 @ K, b2.D11, dt))
-        h2_bound = float(np.sqrt(max(np.trace(Z.value), 0.0)))
-    gamma_lmi = float(g_var.value) if g_var is not None else float(gamma or np.nan)
+        h2_bound = float(np.sqrt(max(np.trace(alg.value(Z)), 0.0)))
+    gamma_lmi = float(alg.value(g_var)) if g_var is not None else float(gamma or np.nan)
     status = (
         SynthesisStatus.OPTIMAL_INACCURATE
         if report.status.value == "optimal_inaccurate"

@@ -68,13 +68,16 @@ def hinfsyn(
     >>> result.gamma <= result.gamma_lmi * (1 + 1e-3)
     True
     """
-    kwargs = {}
-    if backoff is not None:
-        kwargs["backoff"] = backoff
-    if max_retries is not None:
-        kwargs["max_retries"] = max_retries
     if method == "lmi":
-        return hinfsyn_lmi(P, nmeas, ncon, gamma=gamma, solver=solver, **kwargs)
+        return hinfsyn_lmi(
+            P, nmeas, ncon, gamma=gamma, solver=solver,
+            backoff=3e-4 if backoff is None else backoff,
+            max_retries=6 if max_retries is None else max_retries,
+        )  # fmt: skip
     if method == "riccati":
-        return hinfsyn_riccati(P, nmeas, ncon, gamma=gamma, **kwargs)
+        return hinfsyn_riccati(
+            P, nmeas, ncon, gamma=gamma,
+            backoff=1e-6 if backoff is None else backoff,
+            max_retries=8 if max_retries is None else max_retries,
+        )  # fmt: skip
     raise ValueError(f"method: expected 'lmi' or 'riccati'; got {method!r}")
