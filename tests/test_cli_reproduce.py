@@ -182,3 +182,22 @@ def test_view_follow_shows_a_closed_log_and_returns(
     assert cli.main(["view", str(log), "--follow", "--idle-timeout", "5"]) == 0
     out = capsys.readouterr().out
     assert "following" in out and "(macha)" in out and "finished: 201 rows, last t = 2.000 s" in out
+
+
+def test_reproduce_all_without_failures_tolerates_a_missing_one(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    module = types.ModuleType("tests_cli_ok2")
+    module.run = _run  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "tests_cli_ok2", module)
+    monkeypatch.setattr(
+        report,
+        "REPRODUCTIONS",
+        (
+            report.Reproduction("pendulum", "Fake pendulum", "tests_cli_ok2"),
+            report.Reproduction("macha", "Fake MACHA", "tests_cli_not_there"),
+        ),
+    )
+    assert cli.main(["reproduce", "all", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["pendulum"]["status"] == "ok" and out["macha"]["status"] == "unavailable"

@@ -5,6 +5,10 @@ Examples
 ``frictionlab reproduce pendulum``            the comparison table (paper beside ours)
 ``frictionlab reproduce tora --json``         the full result as JSON
 ``frictionlab reproduce all --report report`` every reproduction, written to ``report/``
+
+Exit status: 1 if a reproduction raised (after everything else ran and, with ``--report``, was
+written); 2 if the one reproduction asked for by name is not installed; 0 otherwise. With
+``all``, a reproduction that is not installed is reported but does not fail the command.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ def _progress(message: str) -> None:
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
-    """Run the command; 0 on success, 1 if a reproduction failed, 2 if it is unavailable."""
+    """Run the command; the exit status is described in the module docstring."""
     from frictionlab import report
     from frictionlab.output import print_json
     from frictionlab.report_tables import comparison_rows, format_comparison_text
@@ -66,7 +70,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
             print(f"report: {summary.index_html}")
         for problem in summary.problems:
             print(f"warning: {problem}", file=sys.stderr)
-        return summary.exit_code
+        return _exit_status(args.name, [o.status for o in summary.outcomes])
     outcomes = [report.run_reproduction(r, quick=args.quick, progress=_progress) for r in chosen]
     if args.json:
         if args.name == "all":
@@ -85,10 +89,17 @@ def run_reproduce(args: argparse.Namespace) -> int:
                 f"frictionlab reproduce: {o.reproduction.name} {o.status.value}: {o.error}",
                 file=sys.stderr,
             )
-    statuses = {o.status for o in outcomes}
-    if report.OutcomeStatus.FAILED in statuses:
+    return _exit_status(args.name, [o.status for o in outcomes])
+
+
+def _exit_status(name: str, statuses: list[Any]) -> int:
+    from frictionlab.report import OutcomeStatus
+
+    if OutcomeStatus.FAILED in statuses:
         return 1
-    return 2 if report.OutcomeStatus.UNAVAILABLE in statuses else 0
+    if name != "all" and OutcomeStatus.UNAVAILABLE in statuses:
+        return 2
+    return 0
 
 
 def _json_entry(outcome: Any) -> dict[str, Any]:
