@@ -14,11 +14,12 @@ defaults; unknown parameters are refused by name. A config file (TOML, read with
     R = [0.1]
 
 Registered now: ``pendulum-lqg`` (LQR + Kalman filter from the rig's linearisation, see
-:mod:`hw_io.lqg_design`), ``lti`` (any discrete state-space controller given by its matrices),
+:mod:`hw_io.lqg_design`), ``pendulum-lqr`` (:func:`controllers.state_feedback.pendulum_lqr`:
+LQR on a dirty-derivative state estimate), ``lti`` (any discrete state-space controller given by its matrices),
 ``pendulum-mpc`` (:class:`mpc.OnlineMPC` with a disturbance Kalman filter behind
 :class:`mpc.MPCController`), ``macha-sliding-mode``
 (:class:`controllers.macha_sliding_mode.MachaSlidingMode`), ``macha-adaptive``
-(``controllers.macha_adaptive``, when it exists) and ``tora-regulator``
+(:class:`controllers.macha_adaptive.MachaAdaptive`) and ``tora-regulator``
 (:class:`controllers.tora_regulator.ToraOutputRegulator`).
 """
 
@@ -126,6 +127,18 @@ def _pendulum_lqg(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     return design.controller
 
 
+def _pendulum_lqr(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+    from controllers.state_feedback import pendulum_lqr
+
+    design = pendulum_lqr(
+        sample_time=sample_time_s,
+        Q=None if p["Q"] is None else np.diag(np.asarray(p["Q"], dtype=float)),
+        R=None if p["R"] is None else np.diag(np.asarray(p["R"], dtype=float)),
+        derivative_filter_hz=float(p["derivative_filter_hz"]),
+    )
+    return design.controller
+
+
 def _lti(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     import control
 
@@ -229,6 +242,14 @@ _SPECS = (
             "disturbance_std_n": 1.0,
         },
         _pendulum_lqg,
+    ),
+    ControllerSpec(
+        "pendulum-lqr",
+        "pendulum",
+        "state-feedback LQR with a dirty derivative for the pendulum rate (controllers)",
+        ("controllers.state_feedback:pendulum_lqr",),
+        {"Q": None, "R": None, "derivative_filter_hz": 20.0},
+        _pendulum_lqr,
     ),
     ControllerSpec(
         "lti",
