@@ -5,6 +5,7 @@ parameter dataclass whose fields state their source, exact linearisation to a
 ``control.StateSpace``, and a fixed-step simulator with exact stick–slip friction.
 """
 
+from plants import friction
 from plants.batch import BatchTrajectory, simulate_batch
 from plants.closed_loop import simulate
 from plants.errors import (
@@ -53,6 +54,7 @@ __all__ = [
     "Trajectory",
     "UnknownRig",
     "default_sensors",
+    "friction",
     "get_rig",
     "ideal_sensors",
     "simulate",

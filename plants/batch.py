@@ -117,8 +117,9 @@ def _batch_size(params_batch: Sequence[Any] | None, x0_batch: object, controller
     sizes = {}
     if params_batch is not None:
         sizes["params_batch"] = len(params_batch)
-    if x0_batch is not None and np.ndim(x0_batch) == 2:
-        sizes["x0_batch"] = int(np.shape(x0_batch)[0])
+    x0_shape = np.shape(np.asarray(x0_batch, dtype=float)) if x0_batch is not None else ()
+    if len(x0_shape) == 2:
+        sizes["x0_batch"] = int(x0_shape[0])
     if isinstance(controllers, Sequence):
         sizes["controller"] = len(controllers)
     if not sizes:
@@ -320,4 +321,5 @@ def _fields(params: Any, expected: type) -> dict[str, Any]:
         raise InvalidSignal(
             "params_batch", f"a sequence of {expected.__name__}", type(params).__name__
         )
-    return {f.name: getattr(params, f.name) for f in dataclasses.fields(params)}
+    fields = dataclasses.fields(params)  # type: ignore[arg-type]
+    return {f.name: getattr(params, f.name) for f in fields}

@@ -81,8 +81,8 @@ class BatchStickSlipStepper:
         X: list[FloatArray],
         a0: list[Any],
         Minv: list[list[Any]],
-        dirs: FloatArray,
-        stuck: FloatArray,
+        dirs: Any,
+        stuck: Any,
     ) -> list[FloatArray]:
         """Kinetic friction on slipping joints, holding forces on stuck ones (vectorised).
 
@@ -98,8 +98,8 @@ class BatchStickSlipStepper:
         if nf == 1:
             s = stuck[:, 0]
             return [np.where(s, -a0[fq[0]] / Minv[fq[0]][fq[0]], kin[0])]
-        A = [[None] * nf for _ in range(nf)]
-        b = [None] * nf
+        A: list[list[Any]] = [[0.0] * nf for _ in range(nf)]
+        b: list[Any] = [0.0] * nf
         for j in range(nf):
             s = stuck[:, j]
             for k in range(nf):
@@ -130,7 +130,7 @@ class BatchStickSlipStepper:
 
     def _select_modes(
         self, t: float, X: list[FloatArray], U: list[FloatArray], D: list[FloatArray]
-    ) -> tuple[FloatArray, FloatArray]:
+    ) -> tuple[Any, Any]:
         nf = self._nf
         V = np.stack([X[i] for i in self._fv], axis=-1)
         dirs = np.sign(V)
@@ -170,8 +170,8 @@ class BatchStickSlipStepper:
         X: list[FloatArray],
         U: list[FloatArray],
         D: list[FloatArray],
-        dirs: FloatArray,
-        stuck: FloatArray,
+        dirs: Any,
+        stuck: Any,
     ) -> list[FloatArray]:
         base = self.base
         a0, Minv = base._accelerations(self._c, X, U, D, _ops.ARRAY)
@@ -188,7 +188,15 @@ class BatchStickSlipStepper:
         shape = (self.B,)
         return [v if np.shape(v) == shape else np.broadcast_to(v, shape) for v in xdot]
 
-    def _rk4(self, X, U, D, dirs, stuck, h):  # type: ignore[no-untyped-def]
+    def _rk4(
+        self,
+        X: list[FloatArray],
+        U: list[FloatArray],
+        D: list[FloatArray],
+        dirs: Any,
+        stuck: Any,
+        h: float,
+    ) -> list[FloatArray]:
         k1 = self._rhs(X, U, D, dirs, stuck)
         k2 = self._rhs([x + 0.5 * h * k for x, k in zip(X, k1, strict=True)], U, D, dirs, stuck)
         k3 = self._rhs([x + 0.5 * h * k for x, k in zip(X, k2, strict=True)], U, D, dirs, stuck)

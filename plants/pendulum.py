@@ -22,7 +22,8 @@ break-away force :math:`F_s` when stuck) and :math:`F` the drive force. With
 ``input_form="voltage"`` (default) :math:`F = k_u u - b_{emf} \\dot x` (voltage-driven amplifier:
 the motor's back-EMF acts as viscous damping); with ``input_form="force"`` :math:`F = u`.
 The energy :math:`E = \\tfrac12 (M_c+m)\\dot x^2 + m l_c \\cos\\alpha\\,\\dot x\\dot\\alpha
-+ \\tfrac12 J_p \\dot\\alpha^2 + m g l_c (1 + \\cos\\alpha)` is conserved without friction and input.
++ \\tfrac12 J_p \\dot\\alpha^2 + m g l_c (1 + \\cos\\alpha)` is conserved without friction
+and input.
 """
 
 from __future__ import annotations

@@ -112,6 +112,7 @@ def default_sensors(rig: Rig) -> SensorSuite:
     -------
     SensorSuite
     """
+    channels: tuple[SensorChannel, ...]
     if rig.name == "pendulum":
         channels = (
             SensorChannel(1e-3, 0.6 / 4096, note="RVDT + 12-bit ADC over +-0.3 rad"),

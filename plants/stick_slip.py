@@ -57,6 +57,16 @@ def solve_holding_forces(Minv_SS: Sequence[Sequence[float]], rhs: Sequence[float
     return [float(v) for v in np.linalg.solve(np.asarray(Minv_SS), np.asarray(rhs))]
 
 
+def _kinetic_law(rig: Rig, j: int) -> Callable[[float], float]:
+    """Dry kinetic friction magnitude of friction joint ``j`` as a function of speed."""
+    c = rig._c
+
+    def magnitude(speed: float) -> float:
+        return float(rig._kinetic_magnitude(c, j, speed, _ops.SCALAR))
+
+    return magnitude
+
+
 class StickSlipStepper:
     """Advance one rig state by fixed physics steps with exact stick–slip.
 
@@ -88,9 +98,7 @@ class StickSlipStepper:
         self._nf = len(self._fq)
         self._names = rig.friction_joint_names
         self._breakaway = [float(rig._breakaway(c, j)) for j in range(self._nf)]
-        self._kinetic: list[Callable[[float], float]] = [
-            (lambda s, j=j: rig._kinetic_magnitude(c, j, s, _ops.SCALAR)) for j in range(self._nf)
-        ]
+        self._kinetic = [_kinetic_law(rig, j) for j in range(self._nf)]
         self._accel = rig._accelerations
         #: Mode memory: True stuck, False slipping, None not yet classified (start of run).
         self._stuck: list[bool | None] = [None] * self._nf
@@ -264,7 +272,7 @@ class StickSlipStepper:
         must agree with the generic path to rounding (tested).
         """
         key = (*u, *d, *dirs, *stuck)
-        if key == self._cached_key:
+        if key == self._cached_key and self._cached_integrator is not None:
             return self._cached_integrator
         fused = self.rig._fused_rk4(self._c, u, d, dirs, stuck)
         if fused is None:

@@ -20,7 +20,8 @@ H-bridge cart's low-level loop :math:`F_m = \\hat F_f(\\dot e) - \\hat F_c(e) - 
 on a cart that has its real friction :math:`F_f` (viscous + dry, with stiction) and cogging
 :math:`F_c(e)`; the friction estimate is 90 % of the identified one and fades to zero below
 :math:`|\\dot e| = 0.035` m/s (the paper's setting), the cogging estimate holds only the first
-harmonic of the true cogging. The arm is driven through a planetary gear with backlash:
+harmonic of the true cogging; the motor force saturates at :math:`\\pm k_F \\cdot 10` V.
+The arm is driven through a planetary gear with backlash:
 the motor side (inertia :math:`J_m` referred to the output, angle :math:`\\varphi`, gearhead dry
 friction) pushes the arm (inertia :math:`J - J_m`) through a dead zone of width
 ``backlash_rad`` with a stiff, damped contact. States
@@ -77,6 +78,13 @@ class ToraParams:
     )
     cart_force_gain_n_per_v: float = field(
         default=74.4, metadata={"source": f"{_PAPER}: linear motor k_F", "unit": "N/V"}
+    )
+    cart_amplifier_limit_v: float = field(
+        default=10.0,
+        metadata={
+            "source": "assumption: +-10 V command of the linear motor's amplifier",
+            "unit": "V",
+        },
     )
     cart_coulomb_n: float = field(
         default=6.0,
@@ -156,6 +164,7 @@ class ToraParams:
                 "k_n_per_m",
                 "torque_limit_nm",
                 "cart_force_gain_n_per_v",
+                "cart_amplifier_limit_v",
                 "cart_compensation_fade_m_s",
                 "cogging_period_m",
                 "gear_ratio",
@@ -307,6 +316,7 @@ class Tora(Rig):
             b_gear=p.gear_viscous_nms_per_rad,
             fc_gear=p.gear_coulomb_nm,
             fs_gear=p.gear_breakaway_nm,
+            fmax=p.cart_force_gain_n_per_v * p.cart_amplifier_limit_v,
             gap=p.backlash_rad / 2.0,
             kg=p.gear_stiffness_nm_per_rad,
             cg=p.gear_contact_damping_nms_per_rad,
@@ -358,7 +368,11 @@ class Tora(Rig):
             sgn = where(ed > 0, 1.0, where(ed < 0, -1.0, 0.0))
             dry_estimate = c.fc_cart * sgn
         comp = c.comp * (dry_estimate + c.be * ed) * fade
-        r_e = d[0] - c.k * e + comp - cog_comp + cog_true - c.be * ed + c.ml * s * thd * thd
+        motor = d[0] - c.k * e + comp - cog_comp
+        if not smooth:  # the linear motor's amplifier saturates at k_F * 10 V
+            r_m = ops.real(motor)
+            motor = where(r_m > c.fmax, c.fmax, where(r_m < -c.fmax, -c.fmax, motor))
+        r_e = motor + cog_true - c.be * ed + c.ml * s * thd * thd
         # Gear contact torque through the backlash dead zone (engaged and linear when smooth).
         rel, rel_dot = phi - th, phid - thd
         if smooth:

@@ -136,12 +136,20 @@ class Trajectory:
         """Read a file written by :meth:`save`."""
         with np.load(Path(path), allow_pickle=False) as data:
             header = json.loads(str(data["header"]))
-            arrays = {n: np.array(data[n]) for n in _ARRAYS}
+            a = {n: np.array(data[n], dtype=float) for n in _ARRAYS}
         if header.get("format") != "frictionlab.trajectory/1":
             raise ValueError(f"{path} is not a frictionlab trajectory file")
         return cls(
-            **arrays,
+            t=a["t"],
+            x=a["x"],
+            u=a["u"],
+            u_requested=a["u_requested"],
+            y=a["y"],
+            d=a["d"],
             events=tuple(StickSlipEvent.from_dict(e) for e in header["events"]),
-            **{n: tuple(header[n]) for n in _NAMES},
+            state_names=tuple(header["state_names"]),
+            input_names=tuple(header["input_names"]),
+            output_names=tuple(header["output_names"]),
+            disturbance_names=tuple(header["disturbance_names"]),
             meta=header["meta"],
         )

@@ -25,6 +25,7 @@ def test_pendulum_json_summary_matches_a_direct_simulation(capsys):
     lc = out["limit_cycle_amplitude"]
     assert lc["x_m"] == pytest.approx(np.ptp(traj.x[traj.t >= 1.0, 2]) / 2)
     assert abs(out["final_state"]["alpha"]) < 0.05  # stabilised
+    assert out["soft_limits_exceeded"] == {"alpha": False, "x": False}
 
 
 def test_tora_hbridge_text_summary_and_save(capsys, tmp_path):
@@ -41,6 +42,14 @@ def test_macha_open_loop_holds_the_beam(capsys):
     assert main(["simulate", "macha", "--t-final", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["final_state"] == {"x": 1.1, "theta": 0.0, "x_dot": 0.0, "theta_dot": 0.0}
+
+
+def test_macha_open_loop_from_a_tilted_moving_beam_leaves_its_soft_limits(capsys):
+    # Start tilted by 0.2 rad and turning: the cart slides down off the beam end (x < 0) and
+    # the beam passes 0.5 rad; the summary must say so.
+    assert main(["simulate", "macha", "--t-final", "2", "--x0", "0.3", "0.2", "0", "0.5"]) == 0
+    text = capsys.readouterr().out
+    assert "soft limits exceeded: x, theta" in text
 
 
 def test_bad_x0_length_is_a_clear_error(capsys):

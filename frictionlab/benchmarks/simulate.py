@@ -87,6 +87,15 @@ def _coulomb_model(rig: Any, smoothing_m_s: float | None) -> Callable[..., np.nd
     return dynamics
 
 
+def _held(model: Callable[..., np.ndarray], u: list[float]) -> Callable[..., np.ndarray]:
+    """``f(t, x) = model(t, x, u)`` with the input held."""
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return model(t, x, u)
+
+    return rhs
+
+
 def _solve_ivp_closed_loop(
     rig: Any, controller: Any, t_final: float, x0: Any, budget_s: float
 ) -> dict[str, Any]:
@@ -148,7 +157,7 @@ def _creep(rig: Any, t_final: float, budget_s: float) -> dict[str, Any]:
     variants = (("solve_ivp_sign", None, "RK45"), ("solve_ivp_tanh_1e-4", 1e-4, "LSODA"))
     for label, eps, method in variants:
         model = _coulomb_model(rig, eps)
-        rhs = _budgeted(lambda t, s, model=model: model(t, s, [CREEP_FORCE_N]), budget_s)
+        rhs = _budgeted(_held(model, [CREEP_FORCE_N]), budget_s)
         stalled = False
         try:
             sol = solve_ivp(

@@ -65,9 +65,10 @@ def _setup(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         x0 = rig.default_x0.tolist()
     if len(x0) != rig.n_states:
         raise ValueError(f"--x0 must have {rig.n_states} values {rig.state_names}; got {len(x0)}")
+    controller: Any
     if args.rig == "pendulum":
         controller = pendulum_lqr(rig, sample_time=args.sample_time).controller
-    elif args.rig == "macha":
+    elif isinstance(rig, plants.Macha):
         controller = plants.OpenLoop([rig.holding_force(x0)], args.sample_time)
     else:
         controller = plants.OpenLoop([0.0], args.sample_time)
@@ -89,6 +90,12 @@ def summarize(traj: Any, rig: Any) -> dict[str, Any]:
         "peak_abs": dict(zip(names, np.abs(traj.x).max(axis=0).tolist(), strict=True)),
         "peak_abs_input": float(np.abs(traj.u).max()),
         "events": {k.value: sum(e.kind is k for e in traj.events) for k in EventKind},
+        "soft_limits_exceeded": {
+            name: bool(
+                np.any((traj.x[:, names.index(name)] < lo) | (traj.x[:, names.index(name)] > hi))
+            )
+            for name, (lo, hi) in rig.state_limits.items()
+        },
     }
     if rig.name == "pendulum":
         half = traj.t >= traj.t[-1] / 2
@@ -129,6 +136,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"peak |input|: {summary['peak_abs_input']:.6g}")
     ev = summary["events"]
     print(f"events: {ev['stick']} stick, {ev['slip']} slip, {ev['reversal']} reversal")
+    exceeded = [k for k, v in summary["soft_limits_exceeded"].items() if v]
+    print(f"soft limits exceeded: {', '.join(exceeded) if exceeded else 'none'}")
     if "limit_cycle_amplitude" in summary:
         lc = summary["limit_cycle_amplitude"]
         print(

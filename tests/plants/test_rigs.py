@@ -118,3 +118,25 @@ def test_bad_signals_are_rejected_naming_the_argument():
         plants.CartPendulum(input_form="current")
     with pytest.raises(TypeError, match="MachaParams"):
         plants.Macha(params=CartPendulumParams())
+
+
+def test_hbridge_low_level_loop_terms():
+    rig = plants.Tora(variant="hbridge")
+    p = rig.params
+    x = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    # The linear motor saturates at k_F * 10 V = 744 N: more disturbance force adds nothing.
+    limit = p.cart_force_gain_n_per_v * p.cart_amplifier_limit_v
+    np.testing.assert_array_equal(
+        rig.dynamics(0, x, [0.0], [5000.0]), rig.dynamics(0, x, [0.0], [limit])
+    )
+    assert not np.array_equal(
+        rig.dynamics(0, x, [0.0], [700.0]), rig.dynamics(0, x, [0.0], [limit])
+    )
+    # At a quarter cogging pitch the residual (true minus compensated) cogging is the second
+    # harmonic, sin(pi) = 0 there; at an eighth pitch it is its peak 0.3 N.
+    e8 = p.cogging_period_m / 8
+    ideal_spring = rig.with_params(cogging_amplitude_n=0.0, cogging_second_harmonic_n=0.0)
+    xa = np.array([e8, 0, 0, 0, 0, 0])
+    diff = rig.dynamics(0, xa, [0.0]) - ideal_spring.dynamics(0, xa, [0.0])
+    _a0, Minv = rig._accelerations(rig._c, xa.tolist(), [0.0], [0.0], plants._ops.SCALAR)
+    np.testing.assert_allclose(diff[1], Minv[0][0] * p.cogging_second_harmonic_n, rtol=1e-9)
