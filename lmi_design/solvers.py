@@ -6,10 +6,15 @@ Every LMI here is solved on a plant scaled so that the state matrices are balanc
 performance level is of order one (see :mod:`lmi_design.scaling`).  A strict inequality
 ``F ≺ 0`` is imposed as ``F ⪯ −ε I`` with ``ε = STRICTNESS`` (dimensionless, on that scale).
 The margin must sit well above what the solver resolves, otherwise the "strict" LMI proves
-nothing: Clarabel is run with feasibility / gap tolerances ``1e-9`` (``ε / tol = 1e3``), SCS with
-``1e-7`` (SCS is first order: its answers are checked, not trusted, see
-:mod:`lmi_design.certify`).  Numeric equality of a solution is never taken from the solver: the
-closed loop is rebuilt and its norm recomputed.
+nothing: Clarabel is run with feasibility / gap tolerances ``1e-8`` (``ε / tol = 100``; tighter
+tolerances stall its KKT solves on these degenerate SDPs), SCS with ``1e-7`` (SCS is first
+order: its answers are checked, not trusted).  Interior-point residuals scale with the size of
+``X, Y``, so certificate checks of an LMI solution are relative to the matrix norm
+(``tests/solver_tolerances.py``: ``lmi_eig_rel``).  Near the optimum the H∞ SDP is degenerate
+(the coupling ``[[X, I], [I, Y]]`` turns singular), so the optimal level is accurate to about
+``√tol`` (measured ≤ 1.4e-4 relative against the Riccati optimum), not to ``tol``.  No level is
+taken from the solver alone: the controller is rebuilt and its closed-loop norm recomputed
+(:mod:`lmi_design.certify`).
 """
 
 from __future__ import annotations
