@@ -144,14 +144,24 @@ def figures_for(outcome: ReproductionOutcome, directory: Path) -> tuple[list[Ass
 def replays_for(
     outcome: ReproductionOutcome, directory: Path, *, fps: float, max_replays: int
 ) -> tuple[list[Asset], list[str]]:
+    """Write a static meshcat replay per trajectory artifact, at least one per rig.
+
+    The first run of every rig comes first, then the others in artifact order, until
+    ``max_replays`` pages (or one per rig, if there are more rigs than that) are written.
+    """
     from viz.replay import as_run_record, export_replay_html
 
     name = outcome.reproduction.name
     assets: list[Asset] = []
     problems: list[str] = []
-    for key, value in outcome.artifacts.items():
-        if not _is_trajectory(value) or len(assets) >= max_replays:
-            continue
+    groups = _trajectories_by_rig(outcome.artifacts)
+    firsts = [next(iter(runs)) for runs in groups.values()]
+    rest = [k for runs in groups.values() for k in runs if k not in firsts]
+    order = sorted(firsts, key=list(outcome.artifacts).index) + sorted(
+        rest, key=list(outcome.artifacts).index
+    )
+    for key in order[: max(max_replays, len(firsts))]:
+        value = outcome.artifacts[key]
         rel = f"replays/{name}_{_slug(key)}.html"
         try:
             record = as_run_record(value, source=key)

@@ -263,3 +263,5 @@ def test_runs_of_different_rigs_are_compared_per_rig(tmp_path: Path) -> None:
         sys.modules.pop("tests_fake_multi")
     keys = {a.key for a in summary.assets["multi"] if a.kind == "figure"}
     assert {"pendulum_runs", "tora_runs"} <= keys and not summary.problems
+    replays = [a.key for a in summary.assets["multi"] if a.kind == "replay"]
+    assert replays == ["p1", "t1", "p2", "t2"]  # every rig's first run comes first
