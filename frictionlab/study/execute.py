@@ -100,9 +100,25 @@ def connect_dask(address: str, *, timeout_s: float = 10.0) -> Any:
             timeout_s,
             "dask.distributed is not installed (pip install 'frictionlab[study]')",
         ) from exc
+    _probe(address, timeout_s)
     try:
         return Client(address, timeout=timeout_s)
     except (OSError, TimeoutError) as exc:
+        raise SchedulerUnreachable(address, timeout_s, str(exc)) from exc
+
+
+def _probe(address: str, timeout_s: float) -> None:
+    """Fail at once on a refused TCP connection (the Dask client would retry until its timeout)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme not in ("tcp", "tls") or parts.hostname is None:
+        return  # inproc:// and other transports: let the client decide
+    try:
+        with socket.create_connection((parts.hostname, parts.port or 8786), timeout=timeout_s):
+            pass
+    except OSError as exc:
         raise SchedulerUnreachable(address, timeout_s, str(exc)) from exc
 
 
@@ -145,6 +161,7 @@ def execute(
     scheduler: str | None = None,
     client: Any = None,
     chunk_size: int | None = None,
+    scheduler_timeout_s: float = 10.0,
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
     on_progress: Callable[[Progress], None] | None = None,
 ) -> Progress:
@@ -158,6 +175,8 @@ def execute(
         Address of an existing Dask scheduler (``tcp://host:8786``).
     client : distributed.Client, optional
         An already connected client (e.g. of a ``LocalCluster``); takes precedence.
+    scheduler_timeout_s : float
+        How long to wait for ``scheduler`` to answer before :class:`SchedulerUnreachable`.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1; got {workers}")
@@ -165,7 +184,7 @@ def execute(
     n_parallel = workers
     own_client = None
     if client is None and scheduler is not None:
-        client = own_client = connect_dask(scheduler)
+        client = own_client = connect_dask(scheduler, timeout_s=scheduler_timeout_s)
     if client is not None:
         n_parallel = max(1, len(client.scheduler_info().get("workers", {})))
     size = chunk_size or default_chunk_size(len(tasks), n_parallel)

@@ -115,8 +115,14 @@ def test_unreachable_scheduler_fails_fast_before_any_task() -> None:
     spec = _spec(runs=1)
     started = time.monotonic()
     with pytest.raises(SchedulerUnreachable, match=r"127\.0\.0\.1:9"):
-        execute(spec, list(expand(spec)), runner=run_chunk, scheduler="tcp://127.0.0.1:9")
-    assert time.monotonic() - started < 60  # bounded by the connect timeout, not a hang
+        execute(
+            spec,
+            list(expand(spec)),
+            runner=run_chunk,
+            scheduler="tcp://127.0.0.1:9",
+            scheduler_timeout_s=2.0,
+        )
+    assert time.monotonic() - started < 30  # bounded by the connect timeout, not a hang
 
 
 def test_friction_weight_sweep_trades_bandwidth_for_friction_rejection() -> None:
