@@ -29,6 +29,7 @@ from controllers._checks import (
     nonnegative_float,
     positive_float,
 )
+from controllers.errors import NonFiniteCommand
 from controllers.law_errors import InvalidParameter
 from controllers.protocol import Controller, FloatArray, check_measurement
 
@@ -196,7 +197,10 @@ def _unit_wave(waveform: Waveform, phase_rad: float) -> float:
 
 
 def _inner_command(inner: Controller, t: float, y: FloatArray) -> FloatArray:
+    """The wrapped controller's command as a float vector; a wrapper never forwards NaN/inf."""
     u = np.array(inner.step(t, y), dtype=float).reshape(-1)
+    if not np.all(np.isfinite(u)):
+        raise NonFiniteCommand(getattr(inner, "name", type(inner).__name__), u)
     return u
 
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers import Controller
+from controllers import Controller, NonFiniteCommand
 from controllers.baselines import CoulombCompensation, Dither, PIDController
 from controllers.law_errors import InvalidParameter
 
@@ -181,3 +181,11 @@ def test_wrappers_compose_into_a_controller() -> None:
     assert isinstance(stack, Controller)
     # t = 0.025 s is a quarter period of 10 Hz: 1·(1 − 0) + 0.1 + 0.5·sign(0.2).
     assert float(stack.step(0.025, [0.0, 0.2])[0]) == pytest.approx(1.6)
+
+
+def test_wrappers_refuse_to_forward_a_non_finite_inner_command() -> None:
+    bad = _Constant([math.nan])
+    with pytest.raises(NonFiniteCommand):
+        Dither(bad, 0.1, 5.0).step(0.0, np.zeros(1))
+    with pytest.raises(NonFiniteCommand):
+        CoulombCompensation(bad, 1.0, velocity_index=0, n_outputs=1).step(0.0, [0.1])
