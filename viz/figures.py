@@ -454,9 +454,16 @@ def comparison_figure(
         )
     ax.set_yticks(range(len(drawn)), [q for q, *_ in drawn], fontsize="small")
     ax.set_xscale("log")
+    from matplotlib.ticker import NullFormatter
+
     ratios = [ours / paper for _, paper, ours, _ in drawn] or [1.0]
     # Room on the right for the value labels.
-    ax.set_xlim(min(min(ratios), 1.0) / 1.5, max(max(ratios), 1.0) * 4.0)
+    lo, hi = min(min(ratios), 1.0) / 1.5, max(max(ratios), 1.0) * 4.0
+    ax.set_xlim(lo, hi)
+    # Plain 1-2-5 ticks read better than powers of ten on a span of a decade or two.
+    ticks = [m * 10.0**e for e in range(-4, 5) for m in (1, 2, 5) if lo <= m * 10.0**e <= hi]
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.axvline(1.0, color="k", lw=1)
     ax.invert_yaxis()
     ax.set_xlabel("ours / paper [-]")
