@@ -18,8 +18,9 @@ from viz.replay import STATE_NAMES
 
 pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::UserWarning")]
 
-#: Cheapest first (measured quick-run times; the pendulum's θ searches take ~20 s).
-PREFERENCE = ("tora", "macha", "pendulum", "mpc")
+#: Cheapest first: quick runs measured at 17:02 on the shared 2-core machine took tora 7.2 s,
+#: pendulum 8.0 s, macha 14.8 s, mpc 16.8 s.
+PREFERENCE = ("tora", "pendulum", "macha", "mpc")
 
 
 def _installed() -> list[str]:
