@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers._checks import nonnegative_float, positive_float
+from controllers.errors import NonFiniteCommand
 from controllers.protocol import Controller, FloatArray, check_measurement
 
 #: The paper's over-compensation factor of the arm friction torque.
@@ -89,4 +90,6 @@ class ArmFrictionCompensation:
         """T_u of the inner controller plus the compensation, shape (1,)."""
         meas = check_measurement(y, self.n_outputs)
         u = np.array(self.inner.step(t, meas), dtype=float).reshape(-1)
+        if not np.all(np.isfinite(u)):
+            raise NonFiniteCommand(type(self.inner).__name__, u)
         return u + self.compensation_nm(meas[3])
