@@ -116,7 +116,18 @@ class OfflineWindow:
         self.n_commands = 0
 
     def send(self, command: Any) -> None:
-        """Record one meshcat command (``SetObject``, ``SetTransform``, ...)."""
+        """Record one meshcat command.
+
+        Parameters
+        ----------
+        command : meshcat.commands.SetObject, SetTransform, SetProperty, SetAnimation or Delete
+            As ``meshcat.Visualizer`` builds them; stored msgpack-encoded, as the server does.
+
+        Raises
+        ------
+        MeshcatServerError
+            For a command kind a static page cannot hold (e.g. ``capture_image``).
+        """
         import umsgpack
 
         data = command.lower()
