@@ -10,6 +10,9 @@ Scenarios:
 - **simulation** (the paper's Section V): start mid-beam (x = 1.1 m from the pivot A), beam
   level, at rest; a 0.8 m step filtered by a 1.5 s first-order lag; T_s = 10 ms; 90 s.
 - **experiment-like** (Section VI): start at 0.22 m, a 1 m step, judged after 35 s (we run 40 s).
+- **varying commands** for the adaptive law (Section VI: adaptation "depends on the frequency of
+  control modification", the input was changed every 5–10 s): filtered steps alternating
+  between mid-beam ± 0.3 m every 10 s, judged by the error at the end of each plateau.
 
 The cart friction is the one number that decides the sliding-mode static error, and the paper
 does not give it (identified by a genetic algorithm). A settled sliding-mode loop leaves the cart
@@ -390,7 +393,7 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             a["static_error_mm"] < 1.0,
             "with the paper's weak cart loop (k1c = 2, λ = 0.1: a 10 s error time constant) and "
             "Γ = 0.1 the cart creeps at the friction limit and the estimates grow slowly; the "
-            "paper's Fig. 7 used a different, varying reference (not given)",
+            "paper's Fig. 7 used varying commands instead (next rows)",
         ),
         _row(
             "adaptive (simulation): cart stiction estimate f_s",
