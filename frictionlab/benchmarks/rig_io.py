@@ -113,19 +113,28 @@ def _bare_loop(rate_hz: float, duration_s: float, settings: Any) -> dict[str, fl
 
 
 def _controlled_loop(
-    rate_hz: float, duration_s: float, controller_name: str, settings: Any
+    rate_hz: float, duration_s: float, controller_name: str, settings: Any, watchdog_periods: float
 ) -> dict[str, Any]:
     from hw_io.controller_registry import build_controller
     from hw_io.emulator import EmulatorConfig, EmulatorProcess
     from hw_io.runner import RunOptions, run
 
     controller = build_controller(controller_name, sample_time_s=1.0 / rate_hz)
-    config = EmulatorConfig("pendulum", rate_hz=rate_hz, x0=(0.02, 0.0, 0.0, 0.0), seed=1)
+    config = EmulatorConfig(
+        "pendulum",
+        rate_hz=rate_hz,
+        x0=(0.02, 0.0, 0.0, 0.0),
+        seed=1,
+        watchdog_periods=watchdog_periods,
+    )
     emu = EmulatorProcess(config, start_timeout_s=60.0)
     try:
         emu.start()
         assert emu.port is not None
-        summary = run(controller, emu.port, RunOptions(duration_s=duration_s, realtime=settings))
+        # A long silence timeout: a scheduling stall of the shared machine shows up as misses
+        # in the measurement instead of ending it.
+        options = RunOptions(duration_s=duration_s, realtime=settings, silence_timeout_s=0.25)
+        summary = run(controller, emu.port, options)
     finally:
         emu.stop()
     return {
@@ -140,7 +149,12 @@ def _controlled_loop(
 
 
 def measure(
-    *, duration_s: float, rates_hz: list[float], round_trips: int, controller: str | None
+    *,
+    duration_s: float,
+    rates_hz: list[float],
+    round_trips: int,
+    controller: str | None,
+    watchdog_periods: float = 25.0,
 ) -> dict[str, Any]:
     """Run every measurement and return the JSON-ready result."""
     from hw_io.controller_registry import available_controllers
@@ -170,11 +184,12 @@ def measure(
         },
         "loops": [],
         "controller": controller,
+        "watchdog_periods": watchdog_periods,
         "load_average_1min": os.getloadavg()[0],
     }
     for rate in rates_hz:
         bare = _bare_loop(rate, duration_s, settings)
-        ctrl = _controlled_loop(rate, duration_s, controller, settings)
+        ctrl = _controlled_loop(rate, duration_s, controller, settings, watchdog_periods)
         ratio = ctrl["p99_us"] / bare["p99_us"] if bare["p99_us"] > 0 else float("nan")
         result["loops"].append(
             {
@@ -203,7 +218,7 @@ def _print_table(result: dict[str, Any]) -> None:
         print(f"  {label:<30} {s['median_us']:>11.1f} {s['p99_us']:>10.1f} {s['n']:>6d}")
     print(f"  ratio protocol / echo          {rt['ratio_median']:>11.2f} {rt['ratio_p99']:>10.2f}")
     print()
-    print("loop lateness   rate [Hz]  p50 [µs]  p99 [µs]  misses  ratio p99  goal")
+    print("loop lateness   rate [Hz]  p50 [µs]  p99 [µs]  misses  ratio p99  goal  samples  stop")
     for row in result["loops"]:
         for key, label in (("bare", "bare loop"), ("controlled", "run+ctrl")):
             s = row[key]
@@ -212,7 +227,10 @@ def _print_table(result: dict[str, Any]) -> None:
                 goals = [row["goal_p99_within_1_5x"]] + (
                     [row["goal_zero_misses"]] if row["goal_zero_misses"] is not None else []
                 )
-                extra = f"{row['ratio_p99']:>9.2f}  {'met' if all(goals) else 'MISSED'}"
+                extra = (
+                    f"{row['ratio_p99']:>9.2f}  {'met' if all(goals) else 'MISSED':<6}"
+                    f"{s['samples']:>7d}  {s['stop_reason']}"
+                )
             print(
                 f"  {label:<12} {row['rate_hz']:>10.0f} {s['p50_us']:>9.1f} {s['p99_us']:>9.1f}"
                 f" {s['misses']:>7d}  {extra}"
@@ -226,6 +244,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rates-hz", type=float, nargs="+", default=[500.0, 1000.0])
     parser.add_argument("--round-trips", type=int, default=1000)
     parser.add_argument("--controller", default=None, help="registry name (default MPC)")
+    parser.add_argument(
+        "--watchdog-periods",
+        type=float,
+        default=25.0,
+        help="emulator watchdog (generous by default so a stall of a shared machine is measured "
+        "as misses rather than ending the run; 3 is firmware-like)",
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     result = measure(
@@ -233,6 +258,7 @@ def main(argv: list[str] | None = None) -> int:
         rates_hz=args.rates_hz,
         round_trips=args.round_trips,
         controller=args.controller,
+        watchdog_periods=args.watchdog_periods,
     )
     if args.json:
         print(json.dumps(result, indent=2))

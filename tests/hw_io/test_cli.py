@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import select
 import signal
 import subprocess
 import sys
@@ -36,6 +37,8 @@ def test_sigint_to_run_stops_safely_and_prints_the_summary(tmp_path: Path) -> No
     )  # fmt: skip
     host = None
     try:
+        ready, _, _ = select.select([emu.stdout], [], [], 60.0)  # never block forever
+        assert ready, "emulator printed nothing within 60 s"
         first = emu.stdout.readline()  # "emulating pendulum at 200 Hz on /dev/pts/N"
         assert first.startswith("emulating pendulum at 200 Hz on /dev/"), first
         port = first.split(" on ", 1)[1].strip()

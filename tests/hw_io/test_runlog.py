@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -118,6 +119,8 @@ def test_log_survives_kill_9_of_the_writer(tmp_path: Path) -> None:
         reported = 0
         deadline = time.monotonic() + 30.0
         while reported < 1000 and time.monotonic() < deadline:
+            if not select.select([proc.stdout], [], [], 5.0)[0]:
+                continue  # no output yet; the deadline bounds the wait
             line = proc.stdout.readline()
             if not line:
                 break
