@@ -79,6 +79,21 @@ class ToraParams:
     cart_force_gain_n_per_v: float = field(
         default=74.4, metadata={"source": f"{_PAPER}: linear motor k_F", "unit": "N/V"}
     )
+    arm_length_m: float = field(
+        default=0.2,
+        metadata={
+            "source": "assumption for drawing only (the dynamics use m*l alone): centre of mass "
+            "0.2 m from the shaft, i.e. m = 6.3 kg",
+            "unit": "m",
+        },
+    )
+    travel_half_length_m: float = field(
+        default=0.25,
+        metadata={
+            "source": "assumption: usable stroke of the H-bridge X-axis, +-0.25 m",
+            "unit": "m",
+        },
+    )
     cart_amplifier_limit_v: float = field(
         default=10.0,
         metadata={
@@ -165,6 +180,8 @@ class ToraParams:
                 "torque_limit_nm",
                 "cart_force_gain_n_per_v",
                 "cart_amplifier_limit_v",
+                "arm_length_m",
+                "travel_half_length_m",
                 "cart_compensation_fade_m_s",
                 "cogging_period_m",
                 "gear_ratio",
@@ -225,11 +242,11 @@ class ToraParams:
 
 @dataclass(frozen=True)
 class ToraGeometry:
-    """Sizes for drawing the TORA [m] (arm length assumed: ``ml`` with an assumed 1 kg arm)."""
+    """Sizes for drawing the TORA [m]."""
 
     arm_length_m: float
+    travel_half_length_m: float
     cart_size_m: tuple[float, float, float] = (0.40, 0.30, 0.10)
-    travel_half_length_m: float = 0.25
 
 
 class Tora(Rig):
@@ -291,8 +308,8 @@ class Tora(Rig):
             self.friction_coordinates, self.friction_joint_names = (0, 2), ("cart", "gear")
         super().__init__(p)
         self.input_limits = (np.array([-p.torque_limit_nm]), np.array([p.torque_limit_nm]))
-        self.state_limits = {}
-        self.geometry = ToraGeometry(arm_length_m=p.ml_kgm / 1.0)
+        self.state_limits = {"e": (-p.travel_half_length_m, p.travel_half_length_m)}
+        self.geometry = ToraGeometry(p.arm_length_m, p.travel_half_length_m)
 
     def _constants(self, params: ToraParams) -> SimpleNamespace:
         p = params

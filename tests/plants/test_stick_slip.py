@@ -120,3 +120,20 @@ def test_fused_pendulum_rk4_equals_the_generic_path(dirs, stuck):
     assert fused is not None
     generic = stepper._rk4(stepper._make_rhs(u, d, dirs, stuck), x, 1e-3)
     np.testing.assert_allclose(fused(x, 1e-3), generic, rtol=1e-13, atol=1e-15)
+
+
+def test_hbridge_gear_backlash_lets_the_motor_cross_the_gap_before_the_arm_moves():
+    rig = plants.Tora(variant="hbridge")
+    p = rig.params
+    sim = plants.RigSimulation(rig)  # all at rest, teeth centred in the gap
+    torque = 3.0  # above the gearhead's 1 N m break-away
+    sim.advance([torque], 0.01)
+    # No contact yet: the arm (and the stuck cart) have not moved at all.
+    assert sim.x[2] == 0.0 and sim.x[3] == 0.0 and sim.x[0] == 0.0
+    assert 0.0 < sim.x[4] < p.backlash_rad / 2
+    # Free flight of the motor side through the half gap: J_m phi'' ~ T - T_c (viscous small).
+    Jm = p.motor_inertia_output_kgm2
+    t_contact = np.sqrt(2 * (p.backlash_rad / 2) * Jm / (torque - p.gear_coulomb_nm))
+    sim.advance([torque], 0.1)
+    assert sim.x[2] > 0.0  # after contact the arm turns
+    assert 0.005 < t_contact < 0.1
