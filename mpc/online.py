@@ -16,7 +16,15 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from mpc.condensed_qp import (
+    CondensedLayout,
+    CondensedVectors,
+    build_condensed,
+    condensed_hessian_data,
+    condensed_maps,
+)
 from mpc.errors import DimensionMismatch, InfeasibleTarget, InvalidParameter, NonFiniteInput
+from mpc.indexing import QPLayout
 from mpc.osqp_ import OSQPSettings, OSQPWorkspace, RawSolve
 from mpc.qp_builder import QPVectors, build_qp, hessian_data
 from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost
@@ -98,6 +106,11 @@ class OnlineMPC:
         rig's linearisation) are left out of the prediction.
     settings : OSQPSettings, optional
         Default :meth:`OSQPSettings.control`.
+    formulation : {"sparse", "condensed"}
+        ``"sparse"`` (default): states and inputs as variables (:mod:`mpc.qp_builder`), soft
+        constraints available, cost linear in N. ``"condensed"``: inputs only
+        (:mod:`mpc.condensed_qp`), a dense but much smaller QP, faster for single-input rigs
+        at long horizons; hard state constraints only.
     infeasible_target : {"raise", "saturate"}
         What :meth:`step` does when the reference and the disturbance estimate admit no steady
         state within the bounds: raise :class:`InfeasibleTarget` (default), or use the
@@ -142,6 +155,7 @@ class OnlineMPC:
         tracked_outputs: object | None = None,
         control_inputs: object | None = None,
         settings: OSQPSettings | None = None,
+        formulation: str = "sparse",
         infeasible_target: str = "raise",
         name: str = "OnlineMPC",
     ) -> None:
@@ -168,17 +182,23 @@ class OnlineMPC:
         )
         self.name = name
         self.settings = settings if settings is not None else OSQPSettings.control()
-        self.qp = build_qp(self.spec)
-        self.layout = self.qp.layout
-        self._vectors = QPVectors(self.spec, self.layout)
+        if formulation not in ("sparse", "condensed"):
+            raise InvalidParameter("formulation", "'sparse' or 'condensed'", formulation)
+        self.formulation = formulation
+        self._condensed = formulation == "condensed"
+        self._vectors: QPVectors | CondensedVectors
+        self.layout: QPLayout | CondensedLayout
+        if self._condensed:
+            P, A, self.layout, maps = build_condensed(self.spec)
+            self._vectors = CondensedVectors(self.spec, maps)
+            self._vectors.refresh()
+        else:
+            qp = build_qp(self.spec)
+            P, A, self.layout = qp.P, qp.A, qp.layout
+            self._vectors = QPVectors(self.spec, qp.layout)
         self._targets = TargetCalculator(self.spec)
         self._workspace = OSQPWorkspace(
-            self.qp.P,
-            self._vectors.q,
-            self.qp.A,
-            self._vectors.l,
-            self._vectors.u,
-            self.settings,
+            P, self._vectors.q, A, self._vectors.l, self._vectors.u, self.settings
         )
         self._infinity = self._workspace.infinity
         self._recorder = StatisticsRecorder()
@@ -263,7 +283,16 @@ class OnlineMPC:
         from mpc.qp_builder import layout_for
 
         spec = self.spec.replace(**changes)
-        if layout_for(spec) != self.layout:
+        same_rows = (
+            condensed_maps(spec).G.shape == (self.layout.n_constraints, self.layout.n_variables)
+            and spec.bounded_states.tolist() == self.spec.bounded_states.tolist()
+            and spec.has_rate_bounds == self.spec.has_rate_bounds
+            and np.array_equal(np.isfinite(spec.u_max), np.isfinite(self.spec.u_max))
+            and np.array_equal(np.isfinite(spec.u_min), np.isfinite(self.spec.u_min))
+            if isinstance(self._vectors, CondensedVectors)
+            else layout_for(spec) == self.layout
+        )
+        if not same_rows:
             raise InvalidParameter(
                 "update()",
                 "bounds with the same finite/infinite pattern (same QP rows)",
@@ -274,7 +303,11 @@ class OnlineMPC:
         self._targets = TargetCalculator(spec)
         self._vectors.refresh_weights(spec)
         if weights_changed:
-            self._workspace.update_hessian(hessian_data(spec, self.layout))
+            if isinstance(self._vectors, CondensedVectors):
+                self._workspace.update_hessian(condensed_hessian_data(self._vectors.maps))
+            else:
+                assert isinstance(self.layout, QPLayout)
+                self._workspace.update_hessian(hessian_data(spec, self.layout))
         self._target = self._compute_target()
         self._vectors.set_target(self._target.x_s, self._target.u_s)
         self._push_all_vectors()
@@ -350,10 +383,14 @@ class OnlineMPC:
         z = raw.z if usable else None
         if z is not None:
             U = z[lay.inputs].reshape(N, self.n_u).copy()
-            X = z[lay.states].reshape(N + 1, self.n_x).copy()
+            if isinstance(self._vectors, CondensedVectors):
+                X = self._vectors.states(z[lay.inputs])
+            else:
+                assert isinstance(self.layout, QPLayout)
+                X = z[self.layout.states].reshape(N + 1, self.n_x).copy()
             slack = (
-                z[lay.slacks].reshape(N, lay.n_bounded).copy()
-                if lay.has_slacks
+                z[self.layout.slacks].reshape(N, lay.n_bounded).copy()
+                if isinstance(self.layout, QPLayout) and lay.has_slacks
                 else np.zeros((N, lay.n_bounded))
             )
             cost = raw.objective + self._vectors.constant()
@@ -471,7 +508,12 @@ class OnlineMPC:
         vec = self._vectors
         vec.set_state(xv)
         vec.set_u_prev(self._u_prev)
-        if self._q_dirty or target_changed:
+        if self._condensed:
+            vec.refresh()  # type: ignore[union-attr]
+            np.clip(vec.u, -self._infinity, self._infinity, out=self._u_clipped)
+            self._workspace.update_vectors(q=vec.q, u=self._u_clipped)
+            self._q_dirty = False
+        elif self._q_dirty or target_changed:
             self._push_all_vectors()
         else:
             inf = self._infinity

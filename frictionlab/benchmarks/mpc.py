@@ -13,7 +13,8 @@ Peers, solving the *same* QP (input bounds only, so that all three solve the ide
 * DAQP: the condensed dense QP (:func:`mpc.condense`) solved by ``daqp.solve`` each step
   (dual active set; it sets up its factorisation on each call).
 
-A second OSQP row adds soft state bounds (|α| ≤ 15°, |x| ≤ 0.45 m) to show their cost.
+Further OSQP rows: the same problem in the condensed formulation (``formulation="condensed"``,
+inputs only), and the sparse one with soft state bounds (|α| ≤ 15°, |x| ≤ 0.45 m) added.
 Reported: medians, p99 and max in µs, iteration median, and ratios.
 """
 
@@ -120,6 +121,9 @@ def run(*, horizon: int = 50, steps: int = 2000, naive_steps: int = 50, seed: in
     )
     _closed_loop_states(sysd, soft, steps, seed)
     soft_stats = soft.statistics()
+    condensed = OnlineMPC(sysd, horizon, Q, R, formulation="condensed", **common)
+    _closed_loop_states(sysd, condensed, steps, seed)
+    cond_stats = condensed.statistics()
     targets = TargetCalculator(mpc.spec)
     pick = np.linspace(0, steps - 1, naive_steps).astype(int)
     naive = _naive_cvxpy_us(
@@ -142,6 +146,11 @@ def run(*, horizon: int = 50, steps: int = 2000, naive_steps: int = 50, seed: in
         "solver_median_us": stats.solver_median_s * 1e6,
         "statuses": stats.status_counts,
         "fallbacks": stats.n_fallbacks,
+        "condensed_median_us": cond_stats.step_median_s * 1e6,
+        "condensed_p99_us": cond_stats.step_p99_s * 1e6,
+        "condensed_max_us": cond_stats.step_max_s * 1e6,
+        "condensed_iterations_median": cond_stats.iterations_median,
+        "condensed_speedup_vs_naive": naive_median / (cond_stats.step_median_s * 1e6),
         "soft_state_median_us": soft_stats.step_median_s * 1e6,
         "soft_state_p99_us": soft_stats.step_p99_s * 1e6,
         "soft_state_iterations_median": soft_stats.iterations_median,
@@ -162,6 +171,13 @@ def _table(res: dict) -> str:
             res["median_us"],
             res["p99_us"],
             res["max_us"],
+            res["steps"],
+        ),
+        (
+            "OnlineMPC condensed (OSQP)",
+            res["condensed_median_us"],
+            res["condensed_p99_us"],
+            res["condensed_max_us"],
             res["steps"],
         ),
         (
@@ -195,7 +211,8 @@ def _table(res: dict) -> str:
         lines.append(f"{name:34s} {med:10.1f} {p99:10.1f} {mx:10.1f} {n:6d}")
     lines.append(
         f"iterations (median): {res['iterations_median']:.0f}; speed-up vs naive: "
-        f"{res['speedup_vs_naive']:.0f}×; DAQP/OSQP median ratio: {res['ratio_vs_daqp']:.2f}"
+        f"{res['speedup_vs_naive']:.0f}× (condensed {res['condensed_speedup_vs_naive']:.0f}×); "
+        f"DAQP/OSQP median ratio: {res['ratio_vs_daqp']:.2f}"
     )
     lines.append(f"goal: {res['goal']}")
     return "\n".join(lines)

@@ -241,3 +241,31 @@ def test_saturated_target_instead_of_error_when_asked() -> None:
     assert mpc.target_saturations == 1
     with pytest.raises(InvalidParameter, match="infeasible_target"):
         _pendulum_mpc(infeasible_target="ignore")
+
+
+def test_condensed_and_sparse_closed_loops_agree() -> None:
+    """Same problem (hard state bounds, rate limits, tracking, disturbance) in both forms."""
+    sys = cart_pendulum()
+    kw: dict[str, object] = dict(
+        state_constraints="hard", du_min=-4.0, du_max=4.0, settings=OSQPSettings.tight()
+    )
+    sparse = _pendulum_mpc(**kw)
+    condensed = _pendulum_mpc(formulation="condensed", **kw)
+    x_a = x_b = np.array([0.05, 0.0, 0.0, 0.0])
+    for k in range(60):
+        r, d = [0.2 if k < 30 else 0.0], [0.5]
+        u_a = sparse.step(x_a, r, disturbance=d)
+        u_b = condensed.step(x_b, r, disturbance=d)
+        np.testing.assert_allclose(u_b, u_a, atol=tol("OSQP", "u_abs_tight"))
+        x_a = sys.A @ x_a + sys.B @ (u_a + 0.5)
+        x_b = sys.A @ x_b + sys.B @ (u_b + 0.5)
+    a, b = sparse.solve(x_a, [0.0]), condensed.solve(x_b, [0.0])
+    assert b.cost == pytest.approx(a.cost, rel=tol("OSQP", "cost_rel"))
+    np.testing.assert_allclose(b.X, a.X, atol=1e-6)
+    condensed.update(R=0.1, u_max=10.0, u_min=-10.0)
+    sparse.update(R=0.1, u_max=10.0, u_min=-10.0)
+    np.testing.assert_allclose(
+        condensed.step(x_b, [0.1]), sparse.step(x_a, [0.1]), atol=tol("OSQP", "u_abs_tight")
+    )
+    with pytest.raises(InvalidParameter, match="formulation"):
+        _pendulum_mpc(formulation="condensed")  # soft state bounds need the sparse form

@@ -102,3 +102,30 @@ def test_rate_limit_variant_against_peers() -> None:
     moves = np.diff(np.concatenate([u_prev, sol.U.ravel()]))
     assert np.all(np.abs(moves) <= 0.5 + 1e-9)
     assert moves[0] == pytest.approx(-0.5, abs=1e-9)
+
+
+def test_condensed_formulation_solves_the_reference_problems() -> None:
+    mpc = _mpt3(OSQPSettings.tight(), state_constraints="hard", formulation="condensed")
+    sol = mpc.solve(np.array([4.0, 0.0]))
+    assert sol.status is SolveStatus.OPTIMAL
+    np.testing.assert_allclose(sol.U.ravel(), MPT3_U, atol=MPT3_ATOL)
+    assert sol.cost == pytest.approx(MPT3_COST, abs=MPT3_ATOL)
+    assert sol.X.shape == (6, 2) and np.all(np.abs(sol.X) <= 5.0 + 1e-9)
+    rate = OnlineMPC(
+        double_integrator(),
+        20,
+        np.eye(2),
+        1.0,
+        terminal="none",
+        u_min=-5,
+        u_max=5,
+        du_min=-0.5,
+        du_max=0.5,
+        settings=OSQPSettings.tight(),
+        formulation="condensed",
+    )
+    x0, u_prev = np.array([10.0, 1.0]), np.zeros(1)
+    sol = rate.solve(x0, u_prev=u_prev)
+    cost_daqp, U_daqp = daqp_peer(rate.spec, x0, u_prev=u_prev)
+    assert sol.cost == pytest.approx(cost_daqp, rel=tol("DAQP", "cost_rel"))
+    np.testing.assert_allclose(sol.U, U_daqp, atol=tol("OSQP", "u_abs_tight"))
