@@ -1,0 +1,96 @@
+"""Host session and runner start-up against hand-made devices on a real pty."""
+
+from __future__ import annotations
+
+import threading
+
+import control
+import pytest
+
+from controllers import LTIController
+from hw_io.emulator import EmulatorConfig, RigEmulator
+from hw_io.errors import HandshakeMismatch, LinkTimeout
+from hw_io.messages import SCHEMA_HASH, ChannelInfo, Hello, HelloRequest, SensorSample
+from hw_io.protocol import PROTOCOL_VERSION, StreamDecoder, encode_frame
+from hw_io.pseudo_terminal import PtyEndpoint
+from hw_io.runner import RunOptions, run
+from hw_io.session import RigSession
+from hw_io.transport import SerialLink
+
+
+def _fake_device(endpoint: PtyEndpoint, hello: Hello, stop: threading.Event) -> None:
+    """Answer every HelloRequest with ``hello`` (a firmware built from another schema)."""
+    decoder = StreamDecoder()
+    seq = 0
+    while not stop.is_set():
+        if endpoint.wait_readable(0.05):
+            for frame in decoder.feed(endpoint.read_available()):
+                if isinstance(frame.message, HelloRequest):
+                    endpoint.write(encode_frame(hello, seq=seq, timestamp_us=seq))
+                    seq += 1
+
+
+def test_handshake_refuses_a_device_with_another_schema() -> None:
+    other = Hello(
+        PROTOCOL_VERSION,
+        SCHEMA_HASH ^ 0x1,
+        "pendulum",
+        500.0,
+        0.006,
+        (ChannelInfo("alpha", "rad"),),
+        (ChannelInfo("u", "V", -10.0, 10.0),),
+    )
+    stop = threading.Event()
+    with PtyEndpoint() as device:
+        thread = threading.Thread(target=_fake_device, args=(device, other, stop), daemon=True)
+        thread.start()
+        try:
+            with SerialLink(device.slave_path) as link:
+                with pytest.raises(HandshakeMismatch) as info:
+                    RigSession(link).handshake(timeout_s=2.0)
+        finally:
+            stop.set()
+            thread.join(5.0)
+    assert info.value.field == "schema_hash"
+    assert (info.value.expected, info.value.received) == (SCHEMA_HASH, SCHEMA_HASH ^ 0x1)
+
+
+def test_silent_device_times_out_the_handshake() -> None:
+    with PtyEndpoint() as device, SerialLink(device.slave_path) as link:
+        with pytest.raises(LinkTimeout) as info:
+            RigSession(link).handshake(timeout_s=0.3, retry_s=0.1)
+        requests = StreamDecoder().feed(device.read_available())
+    assert info.value.waiting_for == "Hello" and info.value.timeout_s == 0.3
+    assert len(requests) >= 2 and all(isinstance(f.message, HelloRequest) for f in requests)
+
+
+def test_controller_sample_time_must_match_the_loop_rate() -> None:
+    K = control.ss([[0.0]], [[0.0]], [[0.0]], [[1.0]], 0.01)
+    with pytest.raises(ValueError, match=r"sample_time is 0\.01 s but the loop runs at 500 Hz"):
+        run(LTIController(K), "loop://", RunOptions(rate_hz=500.0, duration_s=1.0))
+
+
+def test_emulator_serves_through_a_pyserial_port_too() -> None:
+    pytest.importorskip("plants", reason="the emulator needs the plants package")
+    # The device end opened by URL, as `frictionlab emulate --port URL` does; the host end is
+    # the pty master here.
+    with PtyEndpoint() as host_end:
+        device_link = SerialLink(host_end.slave_path)
+        config = EmulatorConfig("tora", rate_hz=200.0, fifo_priority=None)
+        emulator = RigEmulator(config, device_link)
+        stop = threading.Event()
+        thread = threading.Thread(target=lambda: emulator.run(stop=stop), daemon=True)
+        thread.start()
+        try:
+            session = RigSession(host_end)
+            hello = session.handshake(timeout_s=5.0, expected_rig="tora")
+            sync = session.time_sync(timeout_s=1.0)
+            sample, _ = session.wait_for(
+                lambda f: isinstance(f.message, SensorSample), timeout_s=2.0, what="sample"
+            )
+        finally:
+            stop.set()
+            thread.join(10.0)
+            device_link.close()
+    assert [c.name for c in hello.sensors] == ["e", "e_dot", "theta", "theta_dot"]
+    assert len(sample.message.values) == 4 and sync.round_trip_s > 0
