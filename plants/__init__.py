@@ -3,6 +3,13 @@
 The three rigs of the lab papers (``CartPendulum``, ``Macha``, ``Tora``), each with a frozen
 parameter dataclass whose fields state their source, exact linearisation to a
 ``control.StateSpace``, and a fixed-step simulator with exact stick–slip friction.
+
+>>> import numpy as np, plants
+>>> rig = plants.get_rig("pendulum")
+>>> sys = rig.linearize(np.zeros(4), [0.0])          # inputs: u [V], then F_d [N]
+>>> traj = plants.simulate(rig, plants.OpenLoop([0.0], 0.01), 0.5, x0=[np.pi, 0, 0, 0.1])
+>>> [e.kind.value for e in traj.events]               # the sliding cart stops and sticks
+['stick']
 """
 
 from plants import friction

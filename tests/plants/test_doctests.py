@@ -14,6 +14,7 @@ MODULES = [
     *sorted(
         m.name for m in pkgutil.walk_packages(plants.__path__, prefix="plants.") if not m.ispkg
     ),
+    "plants",
     "plants.friction",
 ]
 
