@@ -33,7 +33,13 @@ from lmi_design.hinf_lmi import build_hinf_feasibility
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.reconstruct import build_rebuild_problem, controller_from_variables
 from lmi_design.result import Diagnostics, HinfResult, SynthesisStatus
-from lmi_design.scaling import balancing_scaling, scale_performance, scale_states
+from lmi_design.scaling import (
+    balancing_scaling,
+    pair_balancing,
+    scale_performance,
+    scale_states,
+    transform_states,
+)
 from lmi_design.solvers import SolveStatus, solve
 
 _log = logging.getLogger(__name__)
@@ -71,6 +77,18 @@ def _optimal_level(
     raise InfeasibleLMI(None, status.value, solver)
 
 
+def _variable_balancing(X: np.ndarray, Y: np.ndarray) -> np.ndarray | None:
+    """The balancing similarity of the pair, or ``None`` if it is not usable (X, Y not SPD)."""
+    try:
+        T, sigma = pair_balancing(X, Y)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > 1e10:
+        return None
+    _log.info("variable balancing: σ in [%.3g, %.3g]", sigma.min(), sigma.max())
+    return T
+
+
 def _loop_shift(K: control.StateSpace, D22: np.ndarray) -> control.StateSpace:
     """Controller for the plant with ``D22``: ``u = K̃ (y − D22 u)``."""
     if not np.any(D22):
@@ -87,6 +105,7 @@ def hinfsyn_lmi(
     solver: str = "CLARABEL",
     backoff: float = 3e-4,
     max_retries: int = 6,
+    balance_variables: bool = True,
 ) -> HinfResult:
     """H∞ synthesis by LMIs (see the module doc for the steps); use :func:`lmi_design.hinfsyn`.
 
@@ -104,6 +123,10 @@ def hinfsyn_lmi(
         First relative back-off ``δ`` from the optimal level (ignored for a requested level).
     max_retries : int
         Number of widenings of ``δ`` (×4 each) before :class:`CertificateFailed`.
+    balance_variables : bool
+        Before the rebuild, apply the state similarity that makes the optimal-level ``X`` and
+        ``Y`` equal and diagonal (:func:`lmi_design.scaling.pair_balancing`), so the rebuild
+        SDP has variables of comparable size.
 
     Raises
     ------
@@ -124,16 +147,27 @@ def hinfsyn_lmi(
     bs = scale_states(b0, t)
     clock = _Clock()
 
+    S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
     if gamma is None:
         level, level_status, X1, Y1 = _optimal_level(bs, solver, clock)
         deltas = [backoff * 4.0**k for k in range(max_retries + 1)]
-        size = max(np.linalg.eigvalsh(X1)[-1], np.linalg.eigvalsh(Y1)[-1])
-        bound = 10.0 * size * max(level, 1.0 / level)
+        bp = scale_performance(bs, level)
+        # In the performance-scaled plant the level-one variables are level·X1 and Y1/level.
+        T = _variable_balancing(level * X1, Y1 / level) if balance_variables else None
+        if T is not None:
+            bp = transform_states(bp, T)
+            S = S @ T
+            Xb = np.linalg.solve(T, np.linalg.solve(T, level * X1).T)
+            Yb = T.T @ (Y1 / level) @ T
+        else:
+            Xb, Yb = level * X1, Y1 / level
+        size = max(np.linalg.eigvalsh((Xb + Xb.T) / 2)[-1], np.linalg.eigvalsh((Yb + Yb.T) / 2)[-1])
+        bound = 10.0 * size
     else:
         level, level_status = float(gamma), SolveStatus.OPTIMAL
         deltas = [0.0]
         bound = 1e6
-    bp = scale_performance(bs, level)
+        bp = scale_performance(bs, level)
 
     last_norm, attempts = np.inf, 0
     # A bound too tight for the backed-off level shows as a failed certificate at every δ: the
@@ -178,9 +212,10 @@ def hinfsyn_lmi(
             status = SynthesisStatus.OPTIMAL
         # Back to the original plant: the performance scaling z' = z/level maps a closed-loop
         # Lyapunov matrix 𝒳' to level·𝒳' (so X = X'/level, Y = level·Y'), and the state
-        # similarity x = T x̃ maps X̃ to T X̃ Tᵀ and Ỹ to T⁻ᵀ Ỹ T⁻¹.
-        X = values["X"] * np.outer(t, t) / level
-        Y = values["Y"] / np.outer(t, t) * level
+        # similarity x = S x̃ maps X̃ to S X̃ Sᵀ and Ỹ to S⁻ᵀ Ỹ S⁻¹.
+        S_inv = np.linalg.inv(S)
+        X = S @ values["X"] @ S.T / level
+        Y = S_inv.T @ values["Y"] @ S_inv * level
         return HinfResult(
             K=K,
             gamma=float(cert.norm),

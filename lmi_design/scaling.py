@@ -68,3 +68,28 @@ def scale_performance(b: PlantPartition, level: float) -> PlantPartition:
     if not (np.isfinite(level) and level > 0):
         raise ValueError(f"level: expected a finite positive number; got {level!r}")
     return dataclasses.replace(b, C1=b.C1 / level, D11=b.D11 / level, D12=b.D12 / level)
+
+
+def transform_states(b: PlantPartition, T: np.ndarray) -> PlantPartition:
+    """The plant in ``x̃ = T⁻¹ x`` for a general invertible ``T``: ``(T⁻¹AT, T⁻¹B, CT)``."""
+    Tinv = np.linalg.inv(T)
+    return dataclasses.replace(
+        b, A=Tinv @ b.A @ T, B1=Tinv @ b.B1, B2=Tinv @ b.B2, C1=b.C1 @ T, C2=b.C2 @ T
+    )
+
+
+def pair_balancing(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``T`` with ``T⁻¹ X T⁻ᵀ = Tᵀ Y T = Σ`` (diagonal), for SPD ``X, Y``; and ``diag Σ``.
+
+    The similarity that makes the two LMI variables equal and diagonal, as balanced truncation
+    does for Gramians: ``X = LLᵀ``, ``LᵀYL = UΣ²Uᵀ``, ``T = LUΣ^{-1/2}``.  Their eigenvalues
+    become ``σ_i = √λ_i(XY)`` and the variables of a solve on the transformed plant have
+    comparable sizes.
+    """
+    Xs = (X + X.T) / 2
+    Ys = (Y + Y.T) / 2
+    L = np.linalg.cholesky(Xs)
+    w, U = np.linalg.eigh(L.T @ Ys @ L)
+    sigma = np.sqrt(np.maximum(w, np.finfo(float).tiny))
+    T = (L @ U) / np.sqrt(sigma)[None, :]
+    return T, sigma

@@ -104,18 +104,25 @@ def test_random_plants_lmi_at_most_riccati(order: int, seed: int) -> None:
     assert lmi.gamma_lmi == pytest.approx(ric.gamma_lmi, rel=LMI_VS_RICCATI)
 
 
-# Singular COMPleib problems (D21 = 0): a representative subset; runtime bounded.
-COMPLEIB_SINGULAR = ("AC2", "HE2", "REA1", "DIS2", "NN2", "NN4")
+# Every COMPleib problem of the shared set except AC4 is singular (D12/D21 rank-deficient).
+COMPLEIB_SINGULAR = (
+    "AC1", "AC2", "AC3", "AC6", "HE1", "HE2", "REA1", "REA2", "DIS1", "DIS2",
+    "DIS3", "DIS4", "NN1", "NN2", "NN3", "NN4", "NN5", "NN8", "NN9",
+)  # fmt: skip
 
 
 @pytest.mark.parametrize("name", COMPLEIB_SINGULAR)
 def test_compleib_singular_problems_give_certified_controllers(compleib, name: str) -> None:
     P, nmeas, ncon = compleib_plant(compleib[name])
     result = hinfsyn(P, nmeas, ncon)
-    assert result.status is SynthesisStatus.SUBOPTIMAL_SINGULAR
-    assert "D21" in " ".join(result.diagnostics.assumptions_violated)
+    # Singular: the optimum is an infimum; an inaccurate optimal-level solve is said so first.
+    assert result.status in (
+        SynthesisStatus.SUBOPTIMAL_SINGULAR,
+        SynthesisStatus.OPTIMAL_INACCURATE,
+    )
+    assert "rank" in " ".join(result.diagnostics.assumptions_violated)
     assert_certified(P, result)
-    with pytest.raises(AssumptionViolation, match="D21"):
+    with pytest.raises(AssumptionViolation, match="rank"):
         hinfsyn(P, nmeas, ncon, method="riccati")
 
 
