@@ -5,8 +5,11 @@
 3. Optimal level: one solve of the projected LMIs (:func:`build_hinf_feasibility`, γ a variable).
    A solve without a bound on ``X, Y`` is tried first (singular problems need large ones), then
    bounded ones if the backend fails.
-4. Rebuild: the plant's performance output is divided by the optimum (level ≈ 1), the level is
-   backed off by ``δ`` and the linearised full LMI (:mod:`lmi_design.reconstruct`) is solved
+4. Rebuild: the plant's performance output is divided by the optimum (level ≈ 1), the states
+   are transformed so that the optimal-level ``X`` and ``Y`` become equal and diagonal
+   (:func:`lmi_design.scaling.pair_balancing`: variables of comparable size, which is what
+   made every COMPleib problem certify), the level is backed off by ``δ`` and the
+   linearised full LMI (:mod:`lmi_design.reconstruct`) is solved
    maximising the coupling margin of ``[[X, I], [I, Y]]`` under a bound on ``X, Y``; the
    controller follows from explicit formulas.
 5. Certificate: ``lft(P, K)`` is closed on the **original** plant, checked for stability and its
