@@ -311,7 +311,7 @@ def build_animation(
     animation = Animation(default_framerate=rate)
     frames = list(range(times.size))
     # Tracks are built whole (one list per property) rather than frame by frame through
-    # meshcat's AnimationFrameVisualizer: same lowered data, ~50x less Python per frame.
+    # meshcat's AnimationFrameVisualizer: the same keyframes, 11-26x faster (frictionlab bench replay).
     for body in scene.bodies:
         position, rotation, scale = split_scale(poses[body])
         tracks = {

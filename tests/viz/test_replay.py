@@ -167,3 +167,18 @@ def test_quaternions_match_meshcats_conversion_including_half_turns() -> None:
         # q and -q are the same rotation.
         assert abs(np.dot(q, [x, y, z, w])) == pytest.approx(1.0, abs=1e-12)
         assert q[3] >= 0
+
+
+@pytest.mark.parametrize("rig", ["pendulum", "macha", "tora"])
+def test_fast_tracks_equal_meshcats_per_frame_animation(rig: str) -> None:
+    # The benchmark's peer is meshcat's own AnimationFrameVisualizer path.
+    from frictionlab.benchmarks.replay import _keyframes, _peer_animation, _record
+
+    scene = build_scene(offline_visualizer(), rig)
+    record = _record(rig, 2.0)
+    ours = build_animation(scene, record, fps=15.0)
+    peer = _keyframes(_peer_animation(scene, record, ours.fps))
+    mine = _keyframes(ours.animation)
+    assert mine.keys() == peer.keys()
+    for key, values in mine.items():
+        np.testing.assert_allclose(values, peer[key], atol=1e-12, err_msg=str(key))
