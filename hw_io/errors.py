@@ -109,6 +109,26 @@ class HandshakeMismatch(RigLinkError):
         )
 
 
+class DeviceFault(RigLinkError):
+    """The device reported a fault (or refused to arm).
+
+    Attributes
+    ----------
+    code : str
+        The :class:`hw_io.messages.FaultCode` name (``"SOFT_LIMIT"``, ``"WATCHDOG"``, ...).
+    channel : int
+        Index of the limit or channel involved (255 if none).
+    value : float
+        The offending value in SI units (NaN if none).
+    """
+
+    def __init__(self, code: str, channel: int, value: float) -> None:
+        self.code = code
+        self.channel = channel
+        self.value = value
+        super().__init__(f"device fault {code} (channel {channel}, value {value:g})")
+
+
 class LinkClosed(RigLinkError):
     """The transport was closed or disconnected while in use.
 

@@ -155,8 +155,6 @@ def decode_frame(encoded: bytes | bytearray | memoryview) -> Frame:
     try:
         message = MESSAGE_CLASSES[message_type].unpack(body[HEADER_BYTES:])
     except (struct.error, ValueError) as exc:
-        if isinstance(exc, PayloadError):
-            raise
         raise PayloadError(message_type, f"{message_type.name}: {exc}") from exc
     return Frame(seq, timestamp_us, message, version)
 

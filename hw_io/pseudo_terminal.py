@@ -94,10 +94,6 @@ class PtyEndpoint:
             except BlockingIOError:
                 pass
 
-    def discard_input(self) -> None:
-        """Drop bytes queued towards the host (stale samples nobody read)."""
-        termios.tcflush(self._slave, termios.TCIFLUSH)
-
     def close(self) -> None:
         """Close both descriptors; idempotent."""
         for fd in (self._master, self._slave):

@@ -256,8 +256,9 @@ def run(
 
     Raises
     ------
-    LinkTimeout, HandshakeMismatch
-        If the handshake or arming fails (nothing was commanded).
+    LinkTimeout, HandshakeMismatch, DeviceFault
+        If the handshake or arming fails (nothing was commanded); ``DeviceFault`` when the
+        device refuses to arm (e.g. a soft limit is violated).
     ValueError
         If the controller's sample time disagrees with ``rate_hz`` or its sizes with the rig.
 

@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from hw_io.errors import HandshakeMismatch, LinkTimeout
+from hw_io.errors import DeviceFault, HandshakeMismatch, LinkTimeout
 from hw_io.messages import (
     SCHEMA_HASH,
     ActuatorCommand,
@@ -21,6 +21,8 @@ from hw_io.messages import (
     Disarm,
     EStop,
     EStopReason,
+    FaultCode,
+    FaultReport,
     Hello,
     HelloRequest,
     Message,
@@ -105,16 +107,12 @@ class RigSession:
             self._pending = []
         return frames
 
-    def wait_for(
-        self, accept: Callable[[Frame], bool], *, timeout_s: float, what: str
-    ) -> tuple[Frame, list[Frame]]:
-        """Poll until a frame satisfies ``accept``.
+    def wait_for(self, accept: Callable[[Frame], bool], *, timeout_s: float, what: str) -> Frame:
+        """Poll until a frame satisfies ``accept`` and return it.
 
-        Returns
-        -------
-        (Frame, list of Frame)
-            The accepted frame and the frames received before it while waiting; frames
-            received after it are returned by the next :meth:`poll`.
+        ``accept`` sees every frame in order (it may raise to abort the wait, e.g. on a fault
+        report); frames before the accepted one are consumed, frames after it are returned by
+        the next :meth:`poll`.
 
         Raises
         ------
@@ -122,14 +120,12 @@ class RigSession:
             If none arrives within ``timeout_s`` [s].
         """
         deadline = self._clock_ns() + int(timeout_s * 1e9)
-        others: list[Frame] = []
         while True:
             frames = self.poll()
             for i, frame in enumerate(frames):
                 if accept(frame):
                     self._pending = frames[i + 1 :]
-                    return frame, others
-                others.append(frame)
+                    return frame
             left_s = (deadline - self._clock_ns()) * 1e-9
             if left_s <= 0:
                 raise LinkTimeout(what, timeout_s)
@@ -161,7 +157,7 @@ class RigSession:
             if left_s <= 0:
                 raise LinkTimeout("Hello", timeout_s)
             try:
-                frame, _ = self.wait_for(
+                frame = self.wait_for(
                     lambda f: isinstance(f.message, Hello),
                     timeout_s=min(retry_s, left_s),
                     what="Hello",
@@ -199,19 +195,28 @@ class RigSession:
         return hello
 
     def arm(self, *, timeout_s: float = 1.0) -> Frame:
-        """Arm the device and wait for a sensor sample that shows it armed without a fault."""
+        """Arm the device and wait for a sensor sample that shows it armed without a fault.
+
+        Raises
+        ------
+        DeviceFault
+            If the device refuses (e.g. a soft limit is violated) or reports a fault meanwhile.
+        LinkTimeout
+            If no armed sample arrives within ``timeout_s`` [s].
+        """
         self.send(Arm())
 
         def armed(frame: Frame) -> bool:
             msg = frame.message
+            if isinstance(msg, FaultReport) and msg.code is not FaultCode.COMMAND_WHILE_DISARMED:
+                raise DeviceFault(msg.code.name, msg.channel, msg.value)
             return (
                 isinstance(msg, SensorSample)
                 and DeviceFlags.ARMED in msg.flags
                 and DeviceFlags.FAULT_LATCHED not in msg.flags
             )
 
-        frame, _ = self.wait_for(armed, timeout_s=timeout_s, what="armed sensor sample")
-        return frame
+        return self.wait_for(armed, timeout_s=timeout_s, what="armed sensor sample")
 
     def command(self, values: Sequence[float], *, reply_to_seq: int) -> None:
         """Send an actuator command (values must be finite; see :class:`ActuatorCommand`)."""
@@ -229,7 +234,7 @@ class RigSession:
         """One time-sync exchange; returns the round trip and the clock offset."""
         sent_us = self.now_us()
         self.send(TimeSyncRequest(sent_us))
-        frame, _ = self.wait_for(
+        frame = self.wait_for(
             lambda f: isinstance(f.message, TimeSyncReply) and f.message.host_time_us == sent_us,
             timeout_s=timeout_s,
             what="TimeSyncReply",

@@ -59,17 +59,17 @@ def test_commands_refused_while_disarmed_and_watchdog_latches_after_arm_grace() 
             session = RigSession(link)
             session.handshake()
             session.send(ActuatorCommand(0, (1.0,)))
-            refused, _ = session.wait_for(
+            refused = session.wait_for(
                 lambda f: isinstance(f.message, FaultReport), timeout_s=2.0, what="refusal"
             )
             assert refused.message.code is FaultCode.COMMAND_WHILE_DISARMED
             session.arm()
             # No command after arming: the arm grace (0.25 s) runs out.
-            tripped, _ = session.wait_for(
+            tripped = session.wait_for(
                 lambda f: isinstance(f.message, FaultReport), timeout_s=2.0, what="watchdog"
             )
             assert tripped.message.code is FaultCode.WATCHDOG
-            latched, _ = session.wait_for(
+            latched = session.wait_for(
                 lambda f: isinstance(f.message, SensorSample), timeout_s=1.0, what="sample"
             )
             assert DeviceFlags.FAULT_LATCHED in latched.message.flags
@@ -95,3 +95,18 @@ def test_injected_latency_and_drops_are_seen_by_the_host() -> None:
     assert min(rtts) >= 0.005  # every reply waited for the injected latency
     lost = stats.seq_gaps / (stats.seq_gaps + stats.frames_ok)
     assert 0.05 < lost < 0.2  # about the 10 % drop rate
+
+
+def test_arming_beyond_a_soft_limit_is_refused() -> None:
+    from hw_io.errors import DeviceFault
+
+    # 17° off upright: beyond the ±15° limit, held there until the arm attempt.
+    config = EmulatorConfig("pendulum", rate_hz=200.0, x0=(np.deg2rad(17.0), 0.0, 0.0, 0.0))
+    with emulator(config) as emu:
+        with SerialLink(emu.port) as link:
+            session = RigSession(link)
+            session.handshake()
+            with pytest.raises(DeviceFault) as info:
+                session.arm(timeout_s=2.0)
+    assert info.value.code == "SOFT_LIMIT"
+    assert info.value.value == pytest.approx(np.deg2rad(17.0), rel=1e-6)

@@ -85,7 +85,7 @@ def test_emulator_serves_through_a_pyserial_port_too() -> None:
             session = RigSession(host_end)
             hello = session.handshake(timeout_s=5.0, expected_rig="tora")
             sync = session.time_sync(timeout_s=1.0)
-            sample, _ = session.wait_for(
+            sample = session.wait_for(
                 lambda f: isinstance(f.message, SensorSample), timeout_s=2.0, what="sample"
             )
         finally:
