@@ -24,7 +24,8 @@ import numpy as np
 
 from lmi_design import _algebra as alg
 from lmi_design.assumptions import uncontrollable_modes
-from lmi_design.errors import InfeasibleLMI, NotStabilizable, PartitionError
+from lmi_design.certify import CERTIFICATE_RTOL
+from lmi_design.errors import CertificateFailed, InfeasibleLMI, NotStabilizable, PartitionError
 from lmi_design.norms import h2norm, hinfnorm
 from lmi_design.partition import PlantPartition, sample_time
 from lmi_design.regions import LMIRegion
@@ -134,6 +135,8 @@ def mixed_state_feedback(
 
     Raises
     ------
+    CertificateFailed
+        The recomputed closed loop is unstable or misses the LMI's H∞ level or H2 bound.
     PartitionError
         No plant, mismatched ``A``/``B₂``, or missing ``gamma`` for the mixed problem.
     NotStabilizable
@@ -207,6 +210,7 @@ def mixed_state_feedback(
         h2_cert = h2norm(control.ss(Acl, b2.B1, b2.C1 + b2.D12 @ K, b2.D11, dt))
         h2_bound = float(np.sqrt(max(np.trace(alg.value(Z)), 0.0)))
     gamma_lmi = float(alg.value(g_var)) if g_var is not None else float(gamma or np.nan)
+    _certify(Acl, dt, gamma_cert, gamma_lmi, h2_cert, h2_bound)
     status = (
         SynthesisStatus.OPTIMAL_INACCURATE
         if report.status.value == "optimal_inaccurate"
@@ -216,6 +220,20 @@ def mixed_state_feedback(
         K, float(gamma_cert), float(h2_cert), h2_bound, gamma_lmi, np.linalg.eigvals(Acl),
         status, solver.upper(), build_s, report.solve_time_s,
     )  # fmt: skip
+
+
+def _certify(
+    Acl: np.ndarray, dt: float, gamma: float, gamma_lmi: float, h2: float, h2_bound: float
+) -> None:
+    """Raise :class:`CertificateFailed` unless the recomputed norms meet the LMI's claims."""
+    poles = np.linalg.eigvals(Acl)
+    stable = np.max(np.abs(poles)) < 1 if dt > 0 else np.max(poles.real) < 0
+    if not stable:
+        raise CertificateFailed(gamma_lmi, np.inf, 1)
+    if np.isfinite(gamma) and not gamma <= gamma_lmi * (1 + CERTIFICATE_RTOL):
+        raise CertificateFailed(gamma_lmi, gamma, 1)
+    if np.isfinite(h2) and not h2 <= h2_bound * (1 + CERTIFICATE_RTOL):
+        raise CertificateFailed(h2_bound, h2, 1)
 
 
 def hinfsyn_state_feedback(
