@@ -1,4 +1,5 @@
-"""``frictionlab emulate`` and ``frictionlab run`` as separate processes over a pty; Ctrl-C."""
+"""``frictionlab emulate`` and ``frictionlab run`` (with a TOML controller config) as separate
+processes over a pty; Ctrl-C."""
 
 from __future__ import annotations
 
@@ -42,9 +43,13 @@ def test_sigint_to_run_stops_safely_and_prints_the_summary(tmp_path: Path) -> No
         first = emu.stdout.readline()  # "emulating pendulum at 200 Hz on /dev/pts/N"
         assert first.startswith("emulating pendulum at 200 Hz on /dev/"), first
         port = first.split(" on ", 1)[1].strip()
+        config = tmp_path / "lqg.toml"
+        config.write_text(
+            '[controller]\nname = "pendulum-lqg"\nrate_hz = 200\n[controller.params]\nR = [0.2]\n'
+        )
         host = subprocess.Popen(
-            [*CLI, "run", "pendulum", "--port", port, "--controller", "pendulum-lqg",
-             "--rate-hz", "200", "--duration-s", "60", "--silence-timeout-s", "0.5",
+            [*CLI, "run", "pendulum", "--port", port, "--config", str(config),
+             "--duration-s", "60", "--silence-timeout-s", "0.5",
              "--log", str(host_log), "--json"],
             cwd=REPO, stdout=subprocess.PIPE, text=True,
         )  # fmt: skip
@@ -82,4 +87,5 @@ def test_sigint_to_run_stops_safely_and_prints_the_summary(tmp_path: Path) -> No
     assert device.t[rows(device, AppliedEvent.DISARM)[0]] >= device.t[applied[-1]]
     host_run = load_run_log(host_log)
     assert host_run.complete and host_run.summary["stop_reason"] == "interrupted"
+    assert host_run.config["rate_hz"] == 200.0 and host_run.config["params"] == {"R": [0.2]}
     assert host_run.data.shape[0] == summary["samples"]
