@@ -19,6 +19,34 @@ from frictionlab import __version__
 COMMANDS = ("reproduce", "design", "simulate", "emulate", "run", "view", "bench", "study")
 
 
+class _OncePerMessage(logging.Filter):
+    """Let each distinct warning through once; count the repeats for a closing line.
+
+    The libraries log every inaccurate solve (that is honest and right for a log file); a user
+    at the terminal needs to see each kind once, not a wall of identical lines.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.repeats: dict[tuple[str, str], int] = {}
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno >= logging.ERROR:
+            return True
+        key = (record.name, str(record.msg))
+        count = self.repeats.get(key, 0)
+        self.repeats[key] = count + 1
+        return count == 0
+
+    def report(self) -> None:
+        for (name, msg), count in self.repeats.items():
+            if count > 1:
+                print(
+                    f"({name}: a message like {msg!r} was repeated {count - 1} more times)",
+                    file=sys.stderr,
+                )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every available subcommand."""
     parser = argparse.ArgumentParser(
@@ -47,6 +75,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    once = _OncePerMessage()
+    handlers = list(logging.getLogger().handlers) if args.verbose < 2 else []
+    for handler in handlers:
+        handler.addFilter(once)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
@@ -61,6 +93,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"frictionlab {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        for handler in handlers:
+            handler.removeFilter(once)
+        once.report()
 
 
 if __name__ == "__main__":
