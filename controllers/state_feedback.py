@@ -105,6 +105,10 @@ class StateFeedbackController:
         self._a = (2.0 - wT) / (2.0 + wT)
         self._b = 2.0 * (2.0 * np.pi * fc) / (2.0 + wT)
         self._direct, self._derived = self._state_map(state_names, output_names)
+        self._direct_states = [i for i, _ in self._direct]
+        self._direct_outputs = [j for _, j in self._direct]
+        self._derived_states = [i for i, _ in self._derived]
+        self._derived_outputs = [j for _, j in self._derived]
         self.n_outputs = len(output_names) if output_names is not None else self.n
         self.name = name
         self.reset()
@@ -153,8 +157,22 @@ class StateFeedbackController:
         """Command for the measurement ``y`` (n_outputs,); see the class docstring."""
         if self.K.ndim == 3:
             raise InvalidParameter("K", "shape (m, n) for step(); use step_batch()", self.K.shape)
-        Y = np.asarray(y, dtype=float).reshape(1, -1)
-        return self.step_batch(t, Y)[0]
+        yv = np.asarray(y, dtype=float).reshape(-1)
+        if yv.shape != (self.n_outputs,):
+            raise InvalidParameter("y", f"shape ({self.n_outputs},)", yv.shape)
+        if not np.isfinite(yv).all():
+            raise InvalidParameter("y", "finite measurements", yv.tolist())
+        # The same formulas as step_batch() on one row, without the batch bookkeeping.
+        x = np.empty(self.n)
+        x[self._direct_states] = yv[self._direct_outputs]
+        if self._derived:
+            now = yv[self._derived_outputs]
+            prev = now if self._prev is None else self._prev[0]
+            rates = self._a * self._rates[0] + self._b * (now - prev)
+            self._rates = rates[None, :]
+            self._prev = now[None, :].copy()
+            x[self._derived_states] = rates
+        return self.u_ref - self.K @ (x - self.x_ref)
 
     # ------------------------------------------------------------------ batch
     def reset_batch(self, batch_size: int) -> None:

@@ -140,18 +140,23 @@ def simulate(
     U, U_req = np.empty((rows, m)), np.empty((rows, m))
     source = getattr(controller, "name", type(controller).__name__)
     controller.reset()
-    if disturbance is not None and not callable(disturbance):
-        disturbance = as_vector(disturbance, q, "disturbance")
+    if callable(disturbance):
+        held: Any = disturbance
+    else:
+        held = as_vector(disturbance, q, "disturbance", allow_none=True).tolist()
+    lo, hi = plant.input_limits
     for k in range(rows):
         t = sim.t
         T[k] = t
-        X[k] = sim.x
-        Y[k] = sim.measure()
-        D[k] = sim.disturbance_at(disturbance, t, X[k].tolist())
-        U_req[k] = checked_command(controller.step(t, Y[k].copy()), m, source=source)
-        U[k] = sim.apply_limits(U_req[k])
+        X[k] = sim._x
+        y = sim.measure()
+        Y[k] = y
+        D[k] = sim.disturbance_at(held, t, sim._x) if callable(held) else held
+        u_req = checked_command(controller.step(t, y), m, source=source)
+        U_req[k] = u_req
+        U[k] = np.minimum(np.maximum(u_req, lo), hi) if saturate else u_req
         if k < n_samples:
-            sim.advance(U[k], ts, d=disturbance)
+            sim._integrate(U[k].copy(), per_sample, held)
     info = {
         **rig_meta(plant),
         "dt": dt,

@@ -67,6 +67,8 @@ class RigSimulation:
         self.friction = friction
         self.saturate = saturate
         self.sensors = resolve_sensors(sensors, plant)
+        self._ideal_sensors = self.sensors.is_ideal
+        self._output_index = plant.output_state_index
         self._rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         start = plant.default_x0 if x0 is None else x0
         self._x = as_vector(start, plant.n_states, "x0").tolist()
@@ -121,10 +123,15 @@ class RigSimulation:
             and held over it.
         """
         uv = self.apply_limits(u)
-        self.u_applied = uv
         n = self.steps_for(duration_s)
-        us = uv.tolist()
-        q = self.plant.n_disturbances
+        if not callable(d):
+            d = as_vector(d, self.plant.n_disturbances, "d", allow_none=True).tolist()
+        self._integrate(uv, n, d)
+
+    def _integrate(self, u: FloatArray, n: int, d: Callable[..., Any] | list[float]) -> None:
+        """``n`` physics steps with the checked command ``u`` and disturbance list or callable."""
+        self.u_applied = u
+        us = u.tolist()
         step = self._stepper.step
         dt = self.dt
         if callable(d):
@@ -134,10 +141,9 @@ class RigSimulation:
                 self._x = step(t, self._x, us, ds)
                 self._steps += 1
             return
-        ds = as_vector(d, q, "d", allow_none=True).tolist()
         x = self._x
         for k in range(n):
-            x = step((self._steps + k) * dt, x, us, ds)
+            x = step((self._steps + k) * dt, x, us, d)
         self._x = x
         self._steps += n
 
@@ -151,7 +157,7 @@ class RigSimulation:
 
     def measure(self) -> FloatArray:
         """The measured outputs (n_outputs,) with the sensor models applied."""
-        y = np.array([self._x[i] for i in self.plant.output_state_index])
-        if self.sensors.is_ideal:
+        y = np.array([self._x[i] for i in self._output_index])
+        if self._ideal_sensors:
             return y
         return self.sensors.measure(y, self._rng)
