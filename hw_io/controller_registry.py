@@ -356,6 +356,13 @@ def build_controller(
         If ``name`` is not registered or its dependencies are missing (lists what is available).
     ControllerConfigError
         On an unknown parameter, a rig mismatch or an invalid value.
+
+    Examples
+    --------
+    >>> K = {"A": [[0.5]], "B": [[1.0]], "C": [[2.0]], "D": [[0.0]]}
+    >>> c = build_controller("lti", sample_time_s=0.1, params=K)
+    >>> [float(c.step(0.1 * k, [1.0])[0]) for k in range(3)]
+    [0.0, 2.0, 3.0]
     """
     spec = REGISTRY.get(name)
     if spec is None or spec.unavailable_reason() is not None:

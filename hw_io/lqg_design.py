@@ -133,6 +133,14 @@ def design_lqg(
     ------
     ValueError
         On badly shaped or indefinite weights, or if the DAREs have no stabilising solution.
+
+    Examples
+    --------
+    >>> import plants
+    >>> d = design_lqg(plants.get_rig("pendulum"), 0.002, Q=[100, 1, 50, 1], R=[0.1],
+    ...                V=[1e-6, 1e-8, 1e-4])
+    >>> d.spectral_radius < 1.0, d.L.shape
+    (True, (5, 3))
     """
     if not (np.isfinite(sample_time_s) and sample_time_s > 0):
         raise ValueError(f"sample_time_s must be > 0; got {sample_time_s!r}")
