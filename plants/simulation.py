@@ -124,9 +124,12 @@ class RigSimulation:
         """
         uv = self.apply_limits(u)
         n = self.steps_for(duration_s)
-        if not callable(d):
-            d = as_vector(d, self.plant.n_disturbances, "d", allow_none=True).tolist()
-        self._integrate(uv, n, d)
+        held: Callable[..., Any] | list[float]
+        if callable(d):
+            held = d
+        else:
+            held = as_vector(d, self.plant.n_disturbances, "d", allow_none=True).tolist()
+        self._integrate(uv, n, held)
 
     def _integrate(self, u: FloatArray, n: int, d: Callable[..., Any] | list[float]) -> None:
         """``n`` physics steps with the checked command ``u`` and disturbance list or callable."""
