@@ -7,7 +7,11 @@ valid :class:`hw_io.messages.ActuatorCommand` the moment it arrives (zero-order 
 to the physics step). Safety is the firmware's (:class:`hw_io.device_safety.DeviceSafety`):
 command watchdog, soft limits ⇒ e-stop, commands refused while disarmed. Faults can be injected
 (:class:`FaultInjection`) and everything the "hardware" did is written to a device-side run log
-(:data:`APPLIED_LOG_COLUMNS_DOC`).
+(:mod:`hw_io.runlog` format) with one row per event: ``t`` (device clock [s]), ``aux.event``
+(:class:`AppliedEvent`), ``aux.seq`` (sequence number of the sample sent or of the command
+received), ``aux.flags`` (:class:`hw_io.messages.DeviceFlags` after the event), ``u.<input>``
+(actuator value applied from this instant), ``x.<state>`` (true state), ``y.<output>``
+(measurement sent; NaN on rows that are not samples).
 
 :class:`EmulatorProcess` runs an emulator in its own process behind a fresh pseudo-terminal and
 stops it cleanly.
@@ -64,13 +68,6 @@ class AppliedEvent(enum.IntEnum):
     ARM = 3
     DISARM = 4
     REFUSED = 5
-
-
-APPLIED_LOG_COLUMNS_DOC = """Device-side log columns: ``t`` (device clock [s]), ``aux.event``
-(:class:`AppliedEvent`), ``aux.seq`` (sequence number of the sample sent or command received),
-``aux.flags`` (:class:`DeviceFlags` after the event), ``u.<input>`` (actuator value applied
-from this instant), ``x.<state>`` (true state), ``y.<output>`` (measurement sent; NaN on rows
-that are not samples)."""
 
 
 @dataclass(frozen=True)
@@ -137,7 +134,7 @@ class EmulatorConfig:
     sensors : bool
         Apply the sensor models (noise, quantisation) of :class:`plants.RigSimulation`.
     applied_log : str or None
-        Path of the device-side log (see :data:`APPLIED_LOG_COLUMNS_DOC`).
+        Path of the device-side log (columns in the module docstring).
     faults : FaultInjection
         Injected faults.
     rig_options : dict
