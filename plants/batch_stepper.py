@@ -73,6 +73,7 @@ class BatchStickSlipStepper:
         self._scalar: dict[int, StickSlipStepper] = {}
         #: Events of the current step, committed unless the trajectory is re-stepped exactly.
         self._pending: dict[int, list[StickSlipEvent]] = {}
+        self._parts: tuple[list[Any], list[list[Any]]] | None = None
         self.events: list[list[StickSlipEvent]] = [[] for _ in range(self.B)]
 
     # -------------------------------------------------------------- forces
@@ -135,8 +136,10 @@ class BatchStickSlipStepper:
         V = np.stack([X[i] for i in self._fv], axis=-1)
         dirs = np.sign(V)
         stuck = V == 0.0
+        self._parts = None
         if stuck.any():
             a0, Minv = self.base._accelerations(self._c, X, U, D, _ops.ARRAY)
+            self._parts = (a0, Minv)  # the first RK4 stage is at the same point: reuse
             for _ in range(nf):
                 f = np.stack(self._forces(X, a0, Minv, dirs, stuck), axis=-1)
                 excess = np.where(stuck, np.abs(f) - np.stack(self._breakaway, -1), -np.inf)
@@ -172,9 +175,10 @@ class BatchStickSlipStepper:
         D: list[FloatArray],
         dirs: Any,
         stuck: Any,
+        parts: tuple[list[Any], list[list[Any]]] | None = None,
     ) -> list[FloatArray]:
         base = self.base
-        a0, Minv = base._accelerations(self._c, X, U, D, _ops.ARRAY)
+        a0, Minv = parts or base._accelerations(self._c, X, U, D, _ops.ARRAY)
         xdot: list[Any] = [None] * base.n_states
         f = self._forces(X, a0, Minv, dirs, stuck) if self._nf else []
         for i in range(base.n_q):
@@ -196,8 +200,9 @@ class BatchStickSlipStepper:
         dirs: Any,
         stuck: Any,
         h: float,
+        parts: tuple[list[Any], list[list[Any]]] | None = None,
     ) -> list[FloatArray]:
-        k1 = self._rhs(X, U, D, dirs, stuck)
+        k1 = self._rhs(X, U, D, dirs, stuck, parts)
         k2 = self._rhs([x + 0.5 * h * k for x, k in zip(X, k1, strict=True)], U, D, dirs, stuck)
         k3 = self._rhs([x + 0.5 * h * k for x, k in zip(X, k2, strict=True)], U, D, dirs, stuck)
         k4 = self._rhs([x + h * k for x, k in zip(X, k3, strict=True)], U, D, dirs, stuck)
@@ -226,7 +231,7 @@ class BatchStickSlipStepper:
         memory_before = self._memory.copy()
         self._pending = {}
         dirs, stuck = self._select_modes(t, Xc, Uc, Dc)
-        out = np.stack(self._rk4(Xc, Uc, Dc, dirs, stuck, self.dt), axis=-1)
+        out = np.stack(self._rk4(Xc, Uc, Dc, dirs, stuck, self.dt, self._parts), axis=-1)
         V_new = out[:, list(self._fv)]
         crossed = (~stuck) & (dirs * V_new <= 0.0)
         redo = np.nonzero(crossed.any(axis=1) | ~np.isfinite(out).all(axis=1))[0].tolist()
