@@ -38,6 +38,7 @@ from plants import _ops
 from plants._validation import FloatArray, as_vector, check_fields
 from plants.errors import InvalidParameter
 from plants.rig import Rig
+from plants.sensors import SensorChannel, SensorSuite
 
 _PAPER = "Lucet et al., MACHA paper Table 1 (seeds/001)"
 _STRIBECK = "assumption (identified by a genetic algorithm in the paper, values not given): "
@@ -270,6 +271,22 @@ class Macha(Rig):
         c = self._c
         grav = c.g * (c.M5 * xc * math.cos(th) - c.M5 * c.h * math.sin(th) + c.M3L1 * math.cos(th))
         return grav / (c.d * math.cos(th))
+
+    def default_sensors(self) -> SensorSuite:
+        """Sensor models (assumptions): two magnetostrictive sensors as in the paper.
+
+        Cart position with 10 µm resolution and 0.1 mm noise; the beam angle from the B
+        position over d = 1.44 m; velocities by differentiation (noisier).
+        """
+        d = self.params.d_m
+        return SensorSuite(
+            (
+                SensorChannel(1e-4, 1e-5, note="magnetostrictive cart position"),
+                SensorChannel(1e-4 / d, 1e-5 / d, note="angle from the B position / d"),
+                SensorChannel(2e-3, 0.0, note="differentiated position"),
+                SensorChannel(2e-3 / d, 0.0, note="differentiated angle"),
+            )
+        )
 
     def frictionless(self) -> Macha:
         """The same rig without friction on either joint."""

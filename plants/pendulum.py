@@ -41,6 +41,7 @@ from plants import _ops
 from plants._validation import FloatArray, as_vector, check_fields
 from plants.errors import InvalidParameter
 from plants.rig import Rig
+from plants.sensors import SensorChannel, SensorSuite
 
 _PAPER = "van der Linden & Lambrechts 1993 (seeds/000)"
 
@@ -321,6 +322,21 @@ class CartPendulum(Rig):
     def default_x0(self) -> FloatArray:
         """Upright at rest at the track centre."""
         return np.zeros(4)
+
+    def default_sensors(self) -> SensorSuite:
+        """Sensor models (assumptions; the paper: all < 1 % error, bandwidth > 100 Hz).
+
+        RVDT angle through a 12-bit ADC over ±0.3 rad with 1 mrad noise; magnetostrictive
+        position with 10 µm resolution and 0.1 mm noise; tacho on the motor with 5 mm/s noise
+        (its > 100 Hz bandwidth is not modelled as a lag).
+        """
+        return SensorSuite(
+            (
+                SensorChannel(1e-3, 0.6 / 4096, note="RVDT + 12-bit ADC over +-0.3 rad"),
+                SensorChannel(1e-4, 1e-5, note="magnetostrictive position"),
+                SensorChannel(5e-3, 0.0, note="tacho on the motor"),
+            )
+        )
 
     def frictionless(self) -> CartPendulum:
         """The same rig without dry or viscous friction.

@@ -26,6 +26,7 @@ import numpy as np
 
 from plants import _ops
 from plants._validation import FloatArray, as_vector
+from plants.sensors import SensorSuite, ideal_sensors
 
 #: Complex-step increment: the derivative error is O(h²) with no cancellation, so any tiny h works.
 _COMPLEX_STEP = 1e-30
@@ -147,6 +148,10 @@ class Rig:
         ``_accelerations``. A rig may override it for speed; it must compute the same thing.
         """
         return None
+
+    def default_sensors(self) -> SensorSuite:
+        """The rig's realistic sensor models (default: ideal sensors)."""
+        return ideal_sensors(self.n_outputs)
 
     def frictionless(self) -> Rig:
         """The same rig with every friction coefficient (dry and viscous) set to zero."""

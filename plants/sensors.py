@@ -4,7 +4,7 @@ A channel maps the true value :math:`y` to :math:`\\tilde y = q\\,\\mathrm{round
 \\big((g y + o + n)/q\\big)` with gain :math:`g`, offset :math:`o`, noise
 :math:`n \\sim \\mathcal N(0, \\sigma^2)` drawn from a :class:`numpy.random.Generator`, and
 quantisation step :math:`q` (no quantisation when ``q = 0``). The rigs' realistic sensor sets
-are :func:`default_sensors`; the numbers are our assumptions, written next to each channel.
+are :func:`default_sensors` (``rig.default_sensors()``, in each rig's module).
 """
 
 from __future__ import annotations
@@ -12,12 +12,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from plants._validation import FloatArray, check_fields
 from plants.errors import InvalidSignal
-from plants.rig import Rig
+
+if TYPE_CHECKING:
+    from plants.rig import Rig
 
 
 @dataclass(frozen=True)
@@ -93,15 +96,10 @@ def ideal_sensors(n_outputs: int) -> SensorSuite:
 
 
 def default_sensors(rig: Rig) -> SensorSuite:
-    """Realistic sensor models of a rig (our assumptions; the papers give no noise figures).
+    """Realistic sensor models of a rig: ``rig.default_sensors()``.
 
-    - pendulum: RVDT angle through a 12-bit ADC over ±0.3 rad and 1 mrad noise; magnetostrictive
-      position with 10 µm resolution and 0.1 mm noise; tacho 5 mm/s noise (the paper: all < 1 %
-      error, bandwidth > 100 Hz);
-    - MACHA: magnetostrictive cart and beam-end positions (0.1 mm noise; the angle from the B
-      position over d = 1.44 m), velocities by differentiation (noisier);
-    - TORA: incremental encoders (1 µm linear scale; 500-count motor encoder ×4 ×113 gear at the
-      arm), velocities from encoder differences.
+    The numbers are assumptions (the papers give no noise figures) and live in each rig's
+    module beside its other assumptions.
 
     Parameters
     ----------
@@ -112,31 +110,7 @@ def default_sensors(rig: Rig) -> SensorSuite:
     -------
     SensorSuite
     """
-    channels: tuple[SensorChannel, ...]
-    if rig.name == "pendulum":
-        channels = (
-            SensorChannel(1e-3, 0.6 / 4096, note="RVDT + 12-bit ADC over +-0.3 rad"),
-            SensorChannel(1e-4, 1e-5, note="magnetostrictive position"),
-            SensorChannel(5e-3, 0.0, note="tacho on the motor"),
-        )
-    elif rig.name == "macha":
-        channels = (
-            SensorChannel(1e-4, 1e-5, note="magnetostrictive cart position"),
-            SensorChannel(1e-4 / 1.44, 1e-5 / 1.44, note="angle from the B position / d"),
-            SensorChannel(2e-3, 0.0, note="differentiated position"),
-            SensorChannel(2e-3 / 1.44, 0.0, note="differentiated angle"),
-        )
-    elif rig.name == "tora":
-        arm_count = 2.0 * math.pi / (500 * 4 * 113)
-        channels = (
-            SensorChannel(0.0, 1e-6, note="linear encoder 1 um"),
-            SensorChannel(1e-3, 0.0, note="encoder difference"),
-            SensorChannel(0.0, arm_count, note="motor encoder 500 cpt x4 x113"),
-            SensorChannel(5e-3, 0.0, note="encoder difference"),
-        )
-    else:
-        return ideal_sensors(rig.n_outputs)
-    return SensorSuite(channels)
+    return rig.default_sensors()
 
 
 def resolve_sensors(

@@ -44,6 +44,7 @@ from plants import _ops
 from plants._validation import FloatArray, as_vector, check_fields, check_positive
 from plants.errors import InvalidParameter
 from plants.rig import Rig
+from plants.sensors import SensorChannel, SensorSuite
 
 _PAPER = "Pavlov et al., TORA paper (seeds/002)"
 _ASSUMED = "assumption (paper shows the identified curve only): "
@@ -426,6 +427,22 @@ class Tora(Rig):
     def default_x0(self) -> FloatArray:
         """At rest at the spring's neutral position."""
         return np.zeros(self.n_states)
+
+    def default_sensors(self) -> SensorSuite:
+        """Sensor models (assumptions): incremental encoders.
+
+        A 1 µm linear scale on the cart; the Maxon motor encoder (500 counts, ×4 quadrature,
+        through the 113:1 gear) on the arm; velocities from encoder differences.
+        """
+        arm_count = 2.0 * math.pi / (500 * 4 * self.params.gear_ratio)
+        return SensorSuite(
+            (
+                SensorChannel(0.0, 1e-6, note="linear encoder 1 um"),
+                SensorChannel(1e-3, 0.0, note="encoder difference"),
+                SensorChannel(0.0, arm_count, note="motor encoder 500 cpt x4 x113"),
+                SensorChannel(5e-3, 0.0, note="encoder difference"),
+            )
+        )
 
     def frictionless(self) -> Tora:
         """The same rig without dry or viscous friction (cogging and backlash kept)."""
