@@ -61,23 +61,49 @@ class _Clock:
         self.build_s += max(total_s - solve_s, 0.0)
 
 
-def _optimal_level(
-    bs: PlantPartition, solver: str, clock: _Clock
+def _level_solve(
+    b: PlantPartition, bound: float | None, solver: str, clock: _Clock
 ) -> tuple[float, SolveStatus, np.ndarray, np.ndarray]:
+    t0 = time.perf_counter()
+    lmi = build_hinf_feasibility(
+        b.A, b.B1, b.B2, b.C1, b.C2, b.D11, b.D12, b.D21,
+        gamma=None, discrete=b.is_discrete, bound=bound,
+    )  # fmt: skip
+    report = solve(lmi.problem, solver)
+    clock.add(time.perf_counter() - t0, report.solve_time_s)
+    if not report.status.has_solution:
+        _log.info("optimal-level solve with bound %s: %s", bound, report.raw_status)
+        return np.inf, report.status, np.empty((0, 0)), np.empty((0, 0))
+    return lmi.gamma_value, report.status, alg.value(lmi.X), alg.value(lmi.Y)
+
+
+def _optimal_level(
+    bs: PlantPartition, solver: str, clock: _Clock, *, refine: bool
+) -> tuple[float, SolveStatus, np.ndarray, np.ndarray]:
+    """Optimal level with its ``X, Y`` (coordinates of ``bs``).
+
+    The first solve that succeeds (bounds of :data:`_LEVEL_BOUNDS` in turn) is refined once on
+    the plant transformed by the pair-balancing similarity of its ``X, Y``; the lower of the two
+    levels is kept (both are feasible points). Measured: S&P 2.11 from 8.4e-4 to 1.1e-4 above
+    SLICOT's certified level, a 11-state random plant from 1.4e-4 to 2.5e-5.  Only for regular
+    problems (``refine``): for singular ones the optimum is an infimum, and a level closer to it
+    made the rebuild need a back-off up to 100× wider (COMPleib DIS4, HE1).
+    """
     status = SolveStatus.SOLVER_ERROR
     for bound in _LEVEL_BOUNDS:
-        t0 = time.perf_counter()
-        lmi = build_hinf_feasibility(
-            bs.A, bs.B1, bs.B2, bs.C1, bs.C2, bs.D11, bs.D12, bs.D21,
-            gamma=None, discrete=bs.is_discrete, bound=bound,
-        )  # fmt: skip
-        report = solve(lmi.problem, solver)
-        clock.add(time.perf_counter() - t0, report.solve_time_s)
-        status = report.status
+        level, status, X, Y = _level_solve(bs, bound, solver, clock)
         if status.has_solution:
-            return lmi.gamma_value, status, np.asarray(lmi.X.value), np.asarray(lmi.Y.value)
-        _log.info("optimal-level solve with bound %s: %s", bound, report.raw_status)
-    raise InfeasibleLMI(None, status.value, solver)
+            break
+    else:
+        raise InfeasibleLMI(None, status.value, solver)
+    T = _variable_balancing(X, Y) if refine else None
+    if T is None:
+        return level, status, X, Y
+    level2, status2, X2, Y2 = _level_solve(transform_states(bs, T), bound, solver, clock)
+    if status2.has_solution and level2 < level:
+        T_inv = np.linalg.inv(T)
+        return level2, status2, T @ X2 @ T.T, T_inv.T @ Y2 @ T_inv
+    return level, status, X, Y
 
 
 def _variable_balancing(X: np.ndarray, Y: np.ndarray) -> np.ndarray | None:
@@ -152,7 +178,7 @@ def hinfsyn_lmi(
 
     S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
     if gamma is None:
-        level, level_status, X1, Y1 = _optimal_level(bs, solver, clock)
+        level, level_status, X1, Y1 = _optimal_level(bs, solver, clock, refine=not violations)
         deltas = [backoff * 4.0**k for k in range(max_retries + 1)]
         bp = scale_performance(bs, level)
         # In the performance-scaled plant the level-one variables are level·X1 and Y1/level.

@@ -13,7 +13,9 @@ TOLERANCES: dict[str, dict[str, float]] = {
         "h2_rel": 1e-4,
         "certificate_rel": 1e-3,
         "lmi_eig_abs": 1e-7,
-        "lmi_eig_rel": 1e-9,
+        # LMI eigenvalues relative to the matrix norm: solver residuals scale with X, Y, and
+        # mapping them back from balanced coordinates amplifies rounding by cond(T)^2.
+        "lmi_eig_rel": 1e-8,
         # H∞ LMI optimum vs the Riccati optimum: the optimal face is degenerate (singular
         # coupling), so interior-point accuracy there is ~sqrt(tol_gap); measured ≤ 1.4e-4.
         "gamma_lmi_vs_riccati_rel": 3e-4,
