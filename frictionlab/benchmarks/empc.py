@@ -23,14 +23,27 @@ BOX_LO = np.array([-0.25, -1.5, -0.45, -1.0])
 BOX_HI = np.array([0.25, 1.5, 0.45, 1.0])
 
 
-def run(*, horizon: int = 10, samples: int = 2000, seed: int = 0) -> dict:
-    """Build the explicit law and measure it; returns the JSON-ready result."""
-    from mpc import ExplicitMPC, OnlineMPC, OSQPSettings
+def run(
+    *, horizon: int = 10, samples: int = 2000, seed: int = 0, state_bounds: bool = False
+) -> dict:
+    """Build the explicit law and measure it; returns the JSON-ready result.
+
+    ``state_bounds`` adds hard bounds |α| ≤ 0.25 rad, |x| ≤ 0.45 m (many more regions: use a
+    short horizon, e.g. 5); the accuracy check then uses only states where both laws are
+    feasible.
+    """
+    from mpc import ExplicitMPC, OnlineMPC, OSQPSettings, SolveStatus
 
     _, sysd = pendulum_model()
     Q = np.diag([10.0, 0.1, 20.0, 0.1])
     R = np.array([[0.05]])
-    common = dict(u_min=-10.0, u_max=10.0, tracked_outputs=[1], control_inputs=[0])
+    common: dict = dict(u_min=-10.0, u_max=10.0, tracked_outputs=[1], control_inputs=[0])
+    if state_bounds:
+        common.update(
+            x_min=[-0.25, -np.inf, -0.45, -np.inf],
+            x_max=[0.25, np.inf, 0.45, np.inf],
+            state_constraints="hard",
+        )
     t0 = time.perf_counter()
     empc = ExplicitMPC.build(
         sysd,
@@ -75,10 +88,13 @@ def run(*, horizon: int = 10, samples: int = 2000, seed: int = 0) -> dict:
         results[f"eval_{label}_median_us"] = float(np.median(t_e) * 1e6)
         results[f"eval_{label}_p99_us"] = float(np.percentile(t_e, 99) * 1e6)
         results[f"online_{label}_median_us"] = float(np.median(t_o) * 1e6)
+    compared = 0
     for th in independent[:200]:
-        u_e = empc.solve(th[:4], th[4:]).u
-        u_t = tight.step(th[:4], th[4:])
-        max_diff = max(max_diff, float(np.max(np.abs(u_e - u_t))))
+        sol_e = empc.solve(th[:4], th[4:])
+        sol_t = tight.solve(th[:4], th[4:])
+        if sol_e.status is SolveStatus.OPTIMAL and sol_t.status is SolveStatus.OPTIMAL:
+            max_diff = max(max_diff, float(np.max(np.abs(sol_e.u - sol_t.u))))
+            compared += 1
     return {
         "benchmark": "empc",
         "horizon": horizon,
@@ -91,7 +107,8 @@ def run(*, horizon: int = 10, samples: int = 2000, seed: int = 0) -> dict:
         "online_osqp_median_us": results["online_walk_median_us"],
         "speedup_vs_online": results["online_walk_median_us"] / results["eval_walk_median_us"],
         "max_abs_diff_vs_online": max_diff,
-        "diff_samples": 200,
+        "diff_samples": compared,
+        "state_bounds": state_bounds,
         "samples": samples,
         "goal": "evaluation ≤ 10 µs median; max |Δu| ≤ 1e-6",
     }
@@ -100,7 +117,8 @@ def run(*, horizon: int = 10, samples: int = 2000, seed: int = 0) -> dict:
 def _table(res: dict) -> str:
     return "\n".join(
         [
-            f"Explicit MPC, pendulum, N = {res['horizon']}: {res['regions']} regions "
+            f"Explicit MPC, pendulum, N = {res['horizon']}"
+            f"{' with hard state bounds' if res['state_bounds'] else ''}: {res['regions']} regions "
             f"({res['exploration_status']}), offline {res['offline_s']:.1f} s",
             f"{'evaluation':40s} {'median µs':>10s}",
             f"{'ExplicitMPC.step, closed-loop-like':40s} {res['eval_median_us']:10.1f}",
@@ -122,8 +140,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--horizon", type=int, default=10)
     parser.add_argument("--samples", type=int, default=2000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--state-bounds", action="store_true", help="add hard angle/track bounds (use N ≈ 5)"
+    )
     args = parser.parse_args(argv)
-    res = run(horizon=args.horizon, samples=args.samples, seed=args.seed)
+    res = run(
+        horizon=args.horizon, samples=args.samples, seed=args.seed, state_bounds=args.state_bounds
+    )
     if args.json:
         from frictionlab.output import print_json
 
