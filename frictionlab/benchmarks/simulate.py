@@ -13,7 +13,8 @@ and the largest cart speed there: ours, solve_ivp RK45 with sign() friction (whi
 stop: the discontinuity drives its step size to nothing; each peer run has a wall-time budget),
 and solve_ivp LSODA with the common tanh(v/1e-4 m/s) regularisation (which creeps).
 
-Reported: median wall time over ``--repeats`` runs, simulated seconds per wall second (the
+Reported: median wall time over ``--repeats`` runs after one warm-up run (the solve_ivp peer:
+one run, within its wall-time budget), simulated seconds per wall second (the
 real-time factor), and ratios to the peer.
 """
 
@@ -34,7 +35,9 @@ CREEP_FORCE_N = 2.0
 
 
 def _median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    times, out = [], None
+    """Median wall time of ``repeats`` calls after one untimed warm-up call."""
+    out = fn()
+    times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = fn()
@@ -192,7 +195,7 @@ def run(
     t_final: float = 5.0,
     batch: int = 1000,
     batch_t_final: float = 1.0,
-    repeats: int = 3,
+    repeats: int = 5,
     budget_s: float = 20.0,
 ) -> dict[str, Any]:
     """Measure everything; returns a JSON-ready dict."""
@@ -294,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--t-final", type=float, default=5.0, help="single run length [s]")
     parser.add_argument("--batch", type=int, default=1000, help="batch size")
     parser.add_argument("--batch-t-final", type=float, default=1.0, help="batch run length [s]")
-    parser.add_argument("--repeats", type=int, default=3, help="timed repeats (median)")
+    parser.add_argument("--repeats", type=int, default=5, help="timed repeats (median)")
     parser.add_argument(
         "--peer-budget", type=float, default=20.0, help="wall-time budget of each solve_ivp run [s]"
     )
