@@ -89,9 +89,9 @@ def test_named_signals():
 def test_tora_paper_closed_loop_eigenvalues():
     """Pavlov et al. (seeds/002): A + B K with the CAD parameters and K = [29, -1.5, -11, -1.9]."""
     sys = Tora().linearize(np.zeros(4), [0.0])
-    p = ToraParamsCAD = plants.ToraParams()
+    p = plants.ToraParams()  # the defaults are the paper's CAD estimates
     assert (p.M_bar_kg, p.ml_kgm, p.J_kgm2, p.k_n_per_m) == (20.965, 1.2514, 0.5405, 500.0)
-    delta = ToraParamsCAD.delta
+    delta = p.M_bar_kg * p.J_kgm2 - p.ml_kgm**2
     np.testing.assert_allclose(
         sys.B[:, 0], [0.0, -p.ml_kgm / delta, 0.0, p.M_bar_kg / delta], rtol=1e-12
     )
