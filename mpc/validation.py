@@ -74,8 +74,11 @@ def symmetric_psd(value: object, n: int, argument: str, *, definite: bool) -> Fl
     if not np.allclose(M, M.T, atol=1e-12 * max(1.0, float(np.abs(M).max(initial=0.0)))):
         raise InvalidParameter(argument, "a symmetric matrix", M.tolist())
     M = 0.5 * (M + M.T)
-    lam_min = float(np.linalg.eigvalsh(M).min()) if n else 1.0
-    if lam_min < 0.0 or (definite and lam_min <= 0.0):
+    eig = np.linalg.eigvalsh(M) if n else np.ones(1)
+    lam_min = float(eig.min())
+    # Rounding leaves ~1e-16·‖M‖ negative eigenvalues on exactly singular PSD matrices.
+    round_off = 1e-12 * max(1.0, float(np.abs(eig).max()))
+    if lam_min < -round_off or (definite and lam_min <= round_off):
         kind = "positive definite" if definite else "positive semidefinite"
         raise InvalidParameter(argument, f"{kind} (smallest eigenvalue {lam_min:.3g})", "")
     return M

@@ -45,7 +45,7 @@ def test_tora_exosystem_model_attenuates_the_harmonic_disturbance(study: tuple[d
     for amplitude in (15, 25):
         exo = tora[f"A{amplitude}_exosystem"]
         blind = tora[f"A{amplitude}_blind"]
-        assert exo["cart_amplitude_mm"] < 0.75 * blind["cart_amplitude_mm"]
+        assert exo["cart_amplitude_mm"] < 0.3 * blind["cart_amplitude_mm"]
         assert exo["torque_peak_nm"] <= tora["torque_limit_nm"] + 1e-9
         assert exo["theta_peak_rad"] < 1.0  # no arm spin-up
 
@@ -61,3 +61,20 @@ def test_macha_respects_limits_and_artifacts_are_trajectories(study: tuple[dict,
         assert math.isfinite(macha[variant]["static_error_mm"])
     assert "pendulum_mpc_offset_free" in artifacts and "tora_mpc_A25_exosystem" in artifacts
     assert all(isinstance(t, Trajectory) for t in artifacts.values())
+
+
+def test_regulator_manifold_solves_the_discrete_francis_equations() -> None:
+    import numpy as np
+
+    import plants
+    from frictionlab.reproductions.mpc import _tora_models, regulator_manifold
+
+    _, aug = _tora_models(plants.Tora(), 0.01, 2.0 * math.pi)
+    Pi = regulator_manifold(aug, n_x=4, tracked_state=0)
+    A_full, B_full = np.asarray(aug.A), np.asarray(aug.B)
+    A, E, S, B = A_full[:4, :4], A_full[:4, 4:], A_full[4:, 4:], B_full[:4]
+    # Γ from the residual of Π S = A Π + B Γ + E must exist: the residual lies in span(B).
+    residual = Pi @ S - A @ Pi - E
+    Gamma = np.linalg.lstsq(B, residual, rcond=None)[0]
+    np.testing.assert_allclose(B @ Gamma, residual, atol=1e-10)
+    np.testing.assert_allclose(Pi[0], 0.0, atol=1e-12)  # zero cart error on the manifold
