@@ -106,3 +106,40 @@ def test_observer_required_for_partial_measurements() -> None:
         ctrl.step(0.01, np.zeros(4))
     with pytest.raises(InvalidParameter, match="velocity_state"):
         MPCController(mpc, observer=kf, feedforward=FrictionFeedforward(CoulombFriction(1.0)))
+
+
+def test_adaptive_friction_estimate_inside_the_controller() -> None:
+    """The MACHA-style adaptive estimate as the feedforward's model learns the Coulomb level.
+
+    Judged against the friction-free loop: the deviation that friction causes shrinks.
+    """
+    from mpc.adaptive import AdaptiveFrictionEstimator
+
+    def loop(adaptive: AdaptiveFrictionEstimator | None, coulomb_n: float) -> np.ndarray:
+        ff = FrictionFeedforward(adaptive) if adaptive is not None else None
+        ctrl = MPCController(
+            _mpc(),
+            output_matrix=np.eye(2),
+            reference=lambda t: [0.2 * np.sin(2.0 * t)],
+            feedforward=ff,
+            adaptive=adaptive,
+            velocity_state=1 if adaptive is not None else None,
+            error_weights=[5.0, 1.0] if adaptive is not None else None,
+        )
+        friction = CoulombFriction(coulomb_n)
+        x, xs = np.zeros(2), []
+        for k in range(800):
+            u = ctrl.step(k * DT, x)
+            for _ in range(10):
+                force = float(u[0]) + float(friction.force(x[1]))
+                x = x + (DT / 10) * (_A_C @ x + _B_C[:, 0] * force)
+            xs.append(x[0])
+        return np.asarray(xs)
+
+    ideal = loop(None, 0.0)
+    est = AdaptiveFrictionEstimator(0.01, 2.0, gain=[5.0, 5.0, 0.0])
+    dev_adaptive = np.abs(loop(est, 2.0) - ideal)
+    dev_plain = np.abs(loop(None, 2.0) - ideal)
+    assert est.history().P.shape == (800, 3)
+    assert 0.5 < est.parameters[0] + est.parameters[1] < 4.0  # towards the true 2 N
+    assert np.mean(dev_adaptive[-300:]) < 0.5 * np.mean(dev_plain[-300:])
