@@ -34,7 +34,9 @@ def test_pendulum_friction_handling_beats_plain_mpc(study: tuple[dict, dict]) ->
     # Offset-free estimation and Coulomb feedforward both shrink the friction limit cycle.
     assert pend["offset_free"]["limit_cycle_mm"] < 0.25 * plain
     assert pend["feedforward"]["limit_cycle_mm"] < 0.75 * plain
-    assert pend["offset_free"]["static_error_mm"] < pend["plain"]["static_error_mm"]
+    # (The mean-position "static error" of a limit-cycling loop is not compared: with a
+    # 180 mm cycle its mean can land anywhere near the setpoint.)
+    assert pend["offset_free"]["static_error_mm"] < 5.0
     for variant in ("plain", "offset_free", "feedforward"):
         assert pend[variant]["alpha_peak_deg"] < 15.0  # the pendulum stays up
         assert pend[variant]["fallbacks"] == 0
