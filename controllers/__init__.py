@@ -3,11 +3,18 @@
 from controllers.baselines import CoulombCompensation, Dither, PIDController
 from controllers.errors import ControllerError, NonFiniteCommand
 from controllers.law_errors import ExosystemAmplitudeTooLarge, InvalidParameter
+from controllers.lqg import LQGDesign, design_lqg
 from controllers.lti import LTIController
 from controllers.macha_adaptive import MachaAdaptive
 from controllers.macha_sliding_mode import MachaSlidingMode, VariableRho
 from controllers.protocol import Controller, check_measurement, checked_command
 from controllers.reference import FilteredStep, FilteredStepSequence
+from controllers.state_feedback import (
+    LqrDesign,
+    LqrStatus,
+    StateFeedbackController,
+    pendulum_lqr,
+)
 from controllers.tora_low_level import ArmFrictionCompensation
 from controllers.tora_regulator import ToraOutputRegulator
 
@@ -21,13 +28,19 @@ __all__ = [
     "FilteredStep",
     "FilteredStepSequence",
     "InvalidParameter",
+    "LQGDesign",
     "LTIController",
+    "LqrDesign",
+    "LqrStatus",
     "MachaAdaptive",
     "MachaSlidingMode",
     "NonFiniteCommand",
     "PIDController",
+    "StateFeedbackController",
     "ToraOutputRegulator",
     "VariableRho",
     "check_measurement",
     "checked_command",
+    "design_lqg",
+    "pendulum_lqr",
 ]

@@ -17,14 +17,6 @@ if TYPE_CHECKING:
         cobs_decode,
         cobs_encode,
     )
-    from hw_io.controller_registry import (
-        REGISTRY,
-        ControllerConfig,
-        ControllerSpec,
-        available_controllers,
-        build_controller,
-        load_controller_config,
-    )
     from hw_io.crc import (
         crc16_ccitt_false,
     )
@@ -42,7 +34,6 @@ if TYPE_CHECKING:
     )
     from hw_io.errors import (
         CobsDecodeError,
-        ControllerConfigError,
         CrcMismatch,
         DeviceFault,
         EmulatorError,
@@ -53,11 +44,6 @@ if TYPE_CHECKING:
         PayloadError,
         RigLinkError,
         RunLogError,
-        UnknownController,
-    )
-    from hw_io.lqg_design import (
-        LQGDesign,
-        design_lqg,
     )
     from hw_io.messages import (
         SCHEMA_HASH,
@@ -126,12 +112,6 @@ if TYPE_CHECKING:
 _EXPORTS: dict[str, str] = {
     "cobs_decode": "hw_io.cobs",
     "cobs_encode": "hw_io.cobs",
-    "REGISTRY": "hw_io.controller_registry",
-    "ControllerConfig": "hw_io.controller_registry",
-    "ControllerSpec": "hw_io.controller_registry",
-    "available_controllers": "hw_io.controller_registry",
-    "build_controller": "hw_io.controller_registry",
-    "load_controller_config": "hw_io.controller_registry",
     "crc16_ccitt_false": "hw_io.crc",
     "DeviceSafety": "hw_io.device_safety",
     "SoftLimit": "hw_io.device_safety",
@@ -142,7 +122,6 @@ _EXPORTS: dict[str, str] = {
     "FaultInjection": "hw_io.emulator",
     "RigEmulator": "hw_io.emulator",
     "CobsDecodeError": "hw_io.errors",
-    "ControllerConfigError": "hw_io.errors",
     "CrcMismatch": "hw_io.errors",
     "DeviceFault": "hw_io.errors",
     "EmulatorError": "hw_io.errors",
@@ -153,9 +132,6 @@ _EXPORTS: dict[str, str] = {
     "PayloadError": "hw_io.errors",
     "RigLinkError": "hw_io.errors",
     "RunLogError": "hw_io.errors",
-    "UnknownController": "hw_io.errors",
-    "LQGDesign": "hw_io.lqg_design",
-    "design_lqg": "hw_io.lqg_design",
     "SCHEMA_HASH": "hw_io.messages",
     "ActuatorCommand": "hw_io.messages",
     "Arm": "hw_io.messages",
@@ -207,7 +183,6 @@ _EXPORTS: dict[str, str] = {
 __all__ = [
     "MAX_FRAME_BYTES",
     "PROTOCOL_VERSION",
-    "REGISTRY",
     "SCHEMA_HASH",
     "ActuatorCommand",
     "AppliedEvent",
@@ -216,9 +191,6 @@ __all__ = [
     "ChannelInfo",
     "CobsDecodeError",
     "Column",
-    "ControllerConfig",
-    "ControllerConfigError",
-    "ControllerSpec",
     "CrcMismatch",
     "DeadlineClock",
     "DecoderStats",
@@ -241,7 +213,6 @@ __all__ = [
     "Heartbeat",
     "Hello",
     "HelloRequest",
-    "LQGDesign",
     "LinkClosed",
     "LinkTimeout",
     "MessageType",
@@ -267,16 +238,11 @@ __all__ = [
     "TimeSyncReply",
     "TimeSyncRequest",
     "TimeSyncResult",
-    "UnknownController",
-    "available_controllers",
-    "build_controller",
     "cobs_decode",
     "cobs_encode",
     "crc16_ccitt_false",
     "decode_frame",
-    "design_lqg",
     "encode_frame",
-    "load_controller_config",
     "load_run_log",
     "realtime_context",
     "run",

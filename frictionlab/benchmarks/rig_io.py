@@ -115,7 +115,7 @@ def _bare_loop(rate_hz: float, duration_s: float, settings: Any) -> dict[str, fl
 def _controlled_loop(
     rate_hz: float, duration_s: float, controller_name: str, settings: Any, watchdog_periods: float
 ) -> dict[str, Any]:
-    from hw_io.controller_registry import build_controller
+    from frictionlab.controller_registry import build_controller
     from hw_io.emulator import EmulatorConfig, EmulatorProcess
     from hw_io.runner import RunOptions, run
 
@@ -157,7 +157,7 @@ def measure(
     watchdog_periods: float = 25.0,
 ) -> dict[str, Any]:
     """Run every measurement and return the JSON-ready result."""
-    from hw_io.controller_registry import available_controllers
+    from frictionlab.controller_registry import available_controllers
     from hw_io.emulator import EmulatorConfig, EmulatorProcess
     from hw_io.messages import TimeSyncRequest
     from hw_io.protocol import encode_frame

@@ -49,14 +49,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run_rig(args: argparse.Namespace) -> int:
     """Run the loop; exit code 0 if it completed, 1 after a safety stop."""
-    from frictionlab.output import print_json
-    from hw_io.controller_registry import (
+    from frictionlab.controller_registry import (
         REGISTRY,
         ControllerConfig,
         available_controllers,
         build_controller,
         load_controller_config,
     )
+    from frictionlab.output import print_json
     from hw_io.realtime import RealtimeSettings
     from hw_io.runner import OutOfRange, RunOptions, StopReason, run
 

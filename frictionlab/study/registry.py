@@ -2,7 +2,7 @@
 
 Two sources, one table:
 
-- every controller of the run registry (:mod:`hw_io.controller_registry`; its parameters are
+- every controller of the run registry (:mod:`frictionlab.controller_registry`; its parameters are
   the study options), so a study compares exactly the controllers ``frictionlab run`` puts on
   a rig;
 - study kinds that need a design step per design point: ``pendulum-lqr`` (batchable state
@@ -87,7 +87,7 @@ _STUDY_KINDS: dict[
 
 def controller_option_names(rig: str) -> dict[str, tuple[str, ...]]:
     """Kinds usable on ``rig`` and the options each takes."""
-    from hw_io.controller_registry import REGISTRY, available_controllers
+    from frictionlab.controller_registry import REGISTRY, available_controllers
 
     kinds = {
         name: (*REGISTRY[name].defaults, "sample_time_s")
@@ -107,7 +107,7 @@ def _build_cached(rig: str, kind: str, options_json: str) -> BuiltController:
     if kind in _STUDY_KINDS:
         _, defaults, factory = _STUDY_KINDS[kind]
         return factory(rig, {**defaults, **options})
-    from hw_io.controller_registry import REGISTRY, build_controller
+    from frictionlab.controller_registry import REGISTRY, build_controller
 
     ts = float(options.pop("sample_time_s"))
     controller = build_controller(kind, sample_time_s=ts, params=options, rig=rig, source="study")

@@ -117,7 +117,7 @@ def run_task(spec: StudySpec, task: Task) -> dict[str, Any]:
             x0=_x0(spec, rig),
             dt=spec.scenario.dt_s,
             disturbance=_disturbance(spec, rig),
-            sensors=None if spec.scenario.noise else "ideal",
+            sensors="default" if spec.scenario.noise else "ideal",
             seed=task.noise_seed,
         )
         row.update(_record(spec, rig, traj.t, traj.x, traj.u, built))

@@ -13,8 +13,8 @@ MODULES = [
     "hw_io.protocol",
     "hw_io.runlog",
     "hw_io.transport",
-    "hw_io.controller_registry",
-    "hw_io.lqg_design",
+    "frictionlab.controller_registry",
+    "controllers.lqg",
 ]
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hw_io.controller_registry import build_controller
+from frictionlab.controller_registry import build_controller
 from hw_io.emulator import AppliedEvent, EmulatorConfig, FaultInjection
 from hw_io.runlog import load_run_log
 from hw_io.runner import RunOptions, StopReason, run

@@ -175,7 +175,7 @@ def test_trajectory_log_has_the_same_structure(tmp_path: Path) -> None:
 
 def test_simulated_trajectory_and_rig_run_read_the_same_way(tmp_path: Path) -> None:
     plants = pytest.importorskip("plants", reason="plants package not installed")
-    from hw_io.controller_registry import build_controller
+    from frictionlab.controller_registry import build_controller
 
     controller = build_controller("pendulum-lqg", sample_time_s=0.01)
     traj = plants.simulate(

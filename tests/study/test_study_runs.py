@@ -148,3 +148,12 @@ def test_friction_weight_sweep_trades_bandwidth_for_friction_rejection() -> None
     assert light["status"] == heavy["status"] == "ok"
     assert light["design.combined_force_weight_n"] == 0.1
     assert 0.0 < heavy["gamma"] < light["gamma"]
+
+
+def test_noise_scenario_really_adds_sensor_noise_and_seeds_repeat_it() -> None:
+    quiet = _rows(_spec(runs=2), chunk_size=1)
+    noisy = _rows(_spec(runs=2, noise=True), chunk_size=1)
+    again = _rows(_spec(runs=2, noise=True), chunk_size=2)  # chunked differently: same rows
+    _same(noisy, again)
+    for key in quiet:
+        assert noisy[key]["peak_input"] != pytest.approx(quiet[key]["peak_input"], rel=1e-9)

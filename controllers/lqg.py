@@ -40,7 +40,7 @@ import scipy.linalg
 import scipy.signal
 from numpy.typing import NDArray
 
-from controllers import LTIController
+from controllers.lti import LTIController
 
 FloatArray = NDArray[np.float64]
 

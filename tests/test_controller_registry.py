@@ -8,13 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hw_io.controller_registry import (
+from frictionlab.controller_registry import (
     REGISTRY,
+    ControllerConfigError,
+    UnknownController,
     available_controllers,
     build_controller,
     load_controller_config,
 )
-from hw_io.errors import ControllerConfigError, UnknownController
 
 
 def test_unknown_name_lists_available_controllers() -> None:
@@ -58,7 +59,7 @@ def test_lti_entry_runs_the_given_matrices() -> None:
 
 def test_pendulum_lqg_design_is_stable_and_balances_the_linear_model() -> None:
     import plants
-    from hw_io.lqg_design import design_lqg
+    from controllers.lqg import design_lqg
 
     plant = plants.get_rig("pendulum")
     d = design_lqg(plant, 0.002, Q=[100, 1, 50, 1], R=[0.1], V=[1e-6, 1e-8, 1e-4])

@@ -14,7 +14,7 @@ defaults; unknown parameters are refused by name. A config file (TOML, read with
     R = [0.1]
 
 Registered now: ``pendulum-lqg`` (LQR + Kalman filter from the rig's linearisation, see
-:mod:`hw_io.lqg_design`), ``pendulum-lqr`` (:func:`controllers.state_feedback.pendulum_lqr`:
+:mod:`controllers.lqg`), ``pendulum-lqr`` (:func:`controllers.state_feedback.pendulum_lqr`:
 LQR on a dirty-derivative state estimate), ``lti`` (any discrete state-space controller given by its matrices),
 ``pendulum-mpc`` (:class:`mpc.OnlineMPC` with a disturbance Kalman filter behind
 :class:`mpc.MPCController`), ``macha-sliding-mode``
@@ -38,7 +38,55 @@ from typing import Any
 import numpy as np
 
 from controllers import Controller
-from hw_io.errors import ControllerConfigError, UnknownController
+
+
+class ControllerRegistryError(Exception):
+    """Base class of the errors of the controller registry."""
+
+
+class UnknownController(ControllerRegistryError, KeyError):
+    """No controller is registered under the requested name.
+
+    Attributes
+    ----------
+    name : str
+        The requested name.
+    available : tuple of str
+        Names that can be built in this installation.
+    unavailable : dict
+        Registered names whose dependencies are missing, mapped to the reason.
+    """
+
+    def __init__(self, name: str, available: tuple[str, ...], unavailable: dict[str, str]) -> None:
+        self.name = name
+        self.available = available
+        self.unavailable = dict(unavailable)
+        missing = "; ".join(f"{k} ({v})" for k, v in sorted(self.unavailable.items()))
+        message = f"controller {name!r} is not available; available: {', '.join(available)}"
+        if missing:
+            message += f"; registered but not installed: {missing}"
+        super().__init__(message)
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+class ControllerConfigError(ControllerRegistryError, ValueError):
+    """A controller configuration file or parameter set is invalid.
+
+    Attributes
+    ----------
+    source : str
+        The file (or ``"<params>"``) the bad value came from.
+    key : str
+        The offending key.
+    """
+
+    def __init__(self, source: str, key: str, message: str) -> None:
+        self.source = source
+        self.key = key
+        super().__init__(f"{source}: {key}: {message}")
+
 
 Factory = Callable[[float, Mapping[str, Any]], Controller]
 
@@ -108,7 +156,7 @@ class ControllerConfig:
 # ---------------------------------------------------------------------------------- factories
 def _pendulum_lqg(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     import plants
-    from hw_io.lqg_design import design_lqg
+    from controllers.lqg import design_lqg
 
     plant = plants.get_rig("pendulum")
     design = design_lqg(
