@@ -539,7 +539,10 @@ def _comparison(r: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any]]:
             None,
             "paper: sliding mode in simulation (dry friction neglected in the design); ours: "
             "MPC, cart Stribeck stiction creates a dead band: the cart stops wherever the tilt "
-            "the MPC asks for stays below the break-away angle",
+            "the MPC asks for stays below the break-away angle (≈ 0.053 rad for 1.5 N); where "
+            "in the band it stops depends on the approach (the beam-feedforward variant stops "
+            f"{macha['feedforward']['static_error_mm']:.0f} mm short), so the agreement with "
+            "the paper's 3 mm is not a property of the law",
         )
     )
     best = min(
