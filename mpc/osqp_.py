@@ -270,9 +270,3 @@ class OSQPWorkspace:
             solver_time_s=float(info.run_time),
             objective=float(info.obj_val),
         )
-
-    def dual(self) -> FloatArray:
-        """The dual iterate of the last solve."""
-        if self._ext is not None:
-            return np.array(self._ext.solution.y)
-        return np.array(self._solver._derivative_cache["results"].y)
