@@ -46,3 +46,16 @@ def test_cli_help_runs() -> None:
         [sys.executable, "-m", "frictionlab", "--help"], capture_output=True, text=True, check=True
     )
     assert "frictionlab" in out.stdout
+
+
+def test_readme_python_example_runs_and_lmi_matches_riccati() -> None:
+    text = (REPO_ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)\n```", text, flags=re.S)
+    assert blocks, "the README shows a design example"
+    out = subprocess.run(
+        [sys.executable, "-c", blocks[0]], capture_output=True, text=True, check=True, timeout=300
+    )
+    gamma_lmi, gamma_riccati = (float(v) for v in out.stdout.split()[:2])
+    # Both are certified closed-loop norms at the same suboptimal θ: the optimal levels agree.
+    assert gamma_lmi <= 1.0 and gamma_riccati <= 1.0
+    assert abs(gamma_lmi - gamma_riccati) <= 1e-2 * gamma_riccati
