@@ -96,13 +96,17 @@ def _optimal_level(
             break
     else:
         raise InfeasibleLMI(None, status.value, solver)
-    T = _variable_balancing(X, Y) if refine else None
+    # Refinement plant: performance scaled by the first level (so γ ≈ 1 and the strictness
+    # margin means the same at every level) and states pair-balanced; its level-one variables
+    # are level·X and Y/level.
+    T = _variable_balancing(level * X, Y / level) if refine else None
     if T is None:
         return level, status, X, Y
-    level2, status2, X2, Y2 = _level_solve(transform_states(bs, T), bound, solver, clock)
-    if status2.has_solution and level2 < level:
+    refined = transform_states(scale_performance(bs, level), T)
+    ratio, status2, X2, Y2 = _level_solve(refined, bound, solver, clock)
+    if status2.has_solution and ratio < 1.0:
         T_inv = np.linalg.inv(T)
-        return level2, status2, T @ X2 @ T.T, T_inv.T @ Y2 @ T_inv
+        return level * ratio, status2, T @ X2 @ T.T / level, T_inv.T @ Y2 @ T_inv * level
     return level, status, X, Y
 
 
