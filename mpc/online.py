@@ -201,10 +201,16 @@ class OnlineMPC:
             P, self._vectors.q, A, self._vectors.l, self._vectors.u, self.settings
         )
         self._infinity = self._workspace.infinity
+        self._has_rate = self.spec.has_rate_bounds
         self._recorder = StatisticsRecorder()
+        # Hot-loop constants: slices and clipped bound copies kept in sync with the templates.
         self._u_index = self.layout.u(0)
-        self._l_clipped = np.empty(self.layout.n_constraints)
-        self._u_clipped = np.empty(self.layout.n_constraints)
+        self._inputs = self.layout.inputs
+        self._l_clipped = self._workspace.clip(self._vectors.l)
+        self._u_clipped = self._workspace.clip(self._vectors.u)
+        if isinstance(self.layout, QPLayout):
+            self._rows_x0 = self.layout.rows_initial
+            self._rows_rate0 = self.layout.rows_rate_k(0) if self.layout.has_rate_rows else None
         self.reset()
         _log.info(
             "%s: QP with %d variables, %d constraints, horizon %d, set up once",
@@ -452,6 +458,8 @@ class OnlineMPC:
 
     def _saturate(self, u: FloatArray) -> FloatArray:
         spec = self.spec
+        if not self._has_rate:
+            return np.minimum(np.maximum(u, spec.u_min), spec.u_max)
         lo = np.maximum(spec.u_min, self._u_prev + spec.du_min)
         hi = np.minimum(spec.u_max, self._u_prev + spec.du_max)
         return np.minimum(np.maximum(u, lo), hi)
@@ -468,9 +476,10 @@ class OnlineMPC:
 
     def _push_all_vectors(self) -> None:
         v = self._vectors
-        self._workspace.update_vectors(
-            q=v.q, l=self._workspace.clip(v.l), u=self._workspace.clip(v.u)
-        )
+        inf = self._infinity
+        np.clip(v.l, -inf, inf, out=self._l_clipped)
+        np.clip(v.u, -inf, inf, out=self._u_clipped)
+        self._workspace.update_vectors(q=v.q, l=self._l_clipped, u=self._u_clipped)
         self._q_dirty = False
 
     def _advance(
@@ -487,7 +496,7 @@ class OnlineMPC:
         target_changed = False
         if reference is not None:
             r = self._vector(reference, self.n_r, "reference")
-            if not np.array_equal(r, self._reference):
+            if not (r == self._reference).all():
                 self._reference = r.copy()
                 target_changed = True
         if disturbance is not None or affine is not None:
@@ -497,7 +506,7 @@ class OnlineMPC:
                 e = self.spec.B @ self._vector(disturbance, self.n_u, "disturbance")
             else:
                 e = self._vector(affine, self.n_x, "affine")
-            if not np.array_equal(e, self._affine_e):
+            if not (e == self._affine_e).all():
                 self._affine_e = e.copy()
                 self._vectors.set_affine(e)
                 target_changed = True
@@ -516,9 +525,15 @@ class OnlineMPC:
         elif self._q_dirty or target_changed:
             self._push_all_vectors()
         else:
-            inf = self._infinity
-            np.clip(vec.l, -inf, inf, out=self._l_clipped)
-            np.clip(vec.u, -inf, inf, out=self._u_clipped)
+            # Only the initial-state rows (finite x) and the first rate rows changed.
+            rows = self._rows_x0
+            self._l_clipped[rows] = xv
+            self._u_clipped[rows] = xv
+            rate = self._rows_rate0
+            if rate is not None:
+                inf = self._infinity
+                np.clip(vec.l[rate], -inf, inf, out=self._l_clipped[rate])
+                np.clip(vec.u[rate], -inf, inf, out=self._u_clipped[rate])
             self._workspace.update_vectors(l=self._l_clipped, u=self._u_clipped)
         raw = self._workspace.solve()
         u = raw.z[self._u_index]
@@ -526,7 +541,7 @@ class OnlineMPC:
             if raw.status is SolveStatus.OPTIMAL_INACCURATE:
                 _log.warning("%s: OSQP returned an inaccurate solution; using it", self.name)
             u = self._saturate(u)
-            self._last_plan = raw.z[self.layout.inputs].reshape(self.spec.horizon, self.n_u)
+            self._last_plan = raw.z[self._inputs].reshape(self.spec.horizon, self.n_u)
             self._plan_age = 0
             source = CommandSource.QP
         else:

@@ -167,8 +167,8 @@ class RawSolve:
     z : ndarray
         The primal iterate (a copy-free view owned by this object).
     status : SolveStatus
-    raw_status : str
-        OSQP's status string.
+    status_val : int
+        OSQP's status code (``raw_status`` gives its name).
     iterations : int
     solver_time_s : float
         OSQP's ``run_time`` (update + solve + polish) [s].
@@ -178,10 +178,20 @@ class RawSolve:
 
     z: FloatArray
     status: SolveStatus
-    raw_status: str
+    status_val: int
     iterations: int
     solver_time_s: float
     objective: float
+
+    @property
+    def raw_status(self) -> str:
+        """OSQP's name of the status (e.g. ``"OSQP_MAX_ITER_REACHED"``)."""
+        import osqp
+
+        try:
+            return osqp.SolverStatus(self.status_val).name
+        except ValueError:
+            return f"unknown OSQP status {self.status_val}"
 
 
 class OSQPWorkspace:
@@ -265,7 +275,7 @@ class OSQPWorkspace:
         return RawSolve(
             z=z,
             status=map_status(info.status_val),
-            raw_status=str(info.status),
+            status_val=int(info.status_val),
             iterations=int(info.iter),
             solver_time_s=float(info.run_time),
             objective=float(info.obj_val),
