@@ -40,10 +40,17 @@ Reference = Callable[[float], object]
 class MPCLaw(Protocol):
     """What :class:`MPCController` needs from :class:`mpc.OnlineMPC` / :class:`mpc.ExplicitMPC`."""
 
-    sample_time: float
-    n_x: int
-    n_u: int
-    n_r: int
+    @property
+    def sample_time(self) -> float: ...
+
+    @property
+    def n_x(self) -> int: ...
+
+    @property
+    def n_u(self) -> int: ...
+
+    @property
+    def n_r(self) -> int: ...
 
     def step(
         self,
