@@ -149,11 +149,15 @@ def hinfsyn_lmi(
     nmeas, ncon : int
         Numbers of measurements (last outputs) and controls (last inputs).
     gamma : float, optional
-        Requested level (suboptimal design); ``None`` for the optimum.
+        Requested level (suboptimal design); ``None`` for the optimum. The optimum is computed
+        first (a level below it raises :class:`InfeasibleLMI` with both numbers); the rebuild
+        then backs off from the optimum towards the requested level (well conditioned even
+        when the two are close, as in a largest-weight search) and the controller is certified
+        against the requested level. ``gamma_lmi`` of the result is the optimum.
     solver : str
         Conic backend.
     backoff : float
-        First relative back-off ``δ`` from the optimal level (ignored for a requested level).
+        First relative back-off ``δ`` from the optimal level (capped by a requested level).
     max_retries : int
         Number of widenings of ``δ`` (×4 each) before :class:`CertificateFailed`.
     balance_variables : bool
@@ -181,26 +185,28 @@ def hinfsyn_lmi(
     clock = _Clock()
 
     S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
-    if gamma is None:
-        level, level_status, X1, Y1 = _optimal_level(bs, solver, clock, refine=not violations)
-        deltas = [backoff * 4.0**k for k in range(max_retries + 1)]
-        bp = scale_performance(bs, level)
-        # In the performance-scaled plant the level-one variables are level·X1 and Y1/level.
-        T = _variable_balancing(level * X1, Y1 / level) if balance_variables else None
-        if T is not None:
-            bp = transform_states(bp, T)
-            S = S @ T
-            Xb = np.linalg.solve(T, np.linalg.solve(T, level * X1).T)
-            Yb = T.T @ (Y1 / level) @ T
-        else:
-            Xb, Yb = level * X1, Y1 / level
-        size = max(np.linalg.eigvalsh((Xb + Xb.T) / 2)[-1], np.linalg.eigvalsh((Yb + Yb.T) / 2)[-1])
-        bound = 10.0 * size
+    level, level_status, X1, Y1 = _optimal_level(bs, solver, clock, refine=not violations)
+    if gamma is not None and level > gamma:
+        raise InfeasibleLMI(
+            float(gamma), f"optimal level {level:.9g} is above the requested one", solver
+        )
+    # Relative back-offs from the optimum; a requested level caps them (it is the last rung).
+    deltas = [backoff * 4.0**k for k in range(max_retries + 1)]
+    if gamma is not None:
+        cap = float(gamma) / level - 1.0
+        deltas = sorted({min(d, cap) for d in deltas})
+    bp = scale_performance(bs, level)
+    # In the performance-scaled plant the level-one variables are level·X1 and Y1/level.
+    T = _variable_balancing(level * X1, Y1 / level) if balance_variables else None
+    if T is not None:
+        bp = transform_states(bp, T)
+        S = S @ T
+        Xb = np.linalg.solve(T, np.linalg.solve(T, level * X1).T)
+        Yb = T.T @ (Y1 / level) @ T
     else:
-        level, level_status = float(gamma), SolveStatus.OPTIMAL
-        deltas = [0.0]
-        bound = 1e6
-        bp = scale_performance(bs, level)
+        Xb, Yb = level * X1, Y1 / level
+    size = max(np.linalg.eigvalsh((Xb + Xb.T) / 2)[-1], np.linalg.eigvalsh((Yb + Yb.T) / 2)[-1])
+    bound = 10.0 * size
 
     last_norm, attempts = np.inf, 0
     # A bound too tight for the backed-off level shows as a failed certificate at every δ: the
@@ -220,14 +226,13 @@ def hinfsyn_lmi(
         clock.add(time.perf_counter() - t0, report.solve_time_s)
         margin = float(alg.value(rebuild.margin))
         if not report.status.has_solution or not margin > 0:
-            if gamma is not None:
-                raise InfeasibleLMI(float(gamma), report.raw_status, solver)
             _log.info("rebuild at δ = %.2e: %s, margin %s", delta, report.raw_status, margin)
             continue
         values = rebuild.variables.values()
         cm = controller_from_variables(bp, values)
         K = _loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
-        cert = certify_hinf(P, K, level * (1.0 + delta))
+        # A requested level is what the controller must meet; otherwise the backed-off one.
+        cert = certify_hinf(P, K, level * (1.0 + delta) if gamma is None else float(gamma))
         last_norm = cert.norm
         _log.info(
             "δ = %.2e: stable %s, ‖T‖∞/γ_lmi − 1 = %.3e, cond(I − XY) = %.2e",

@@ -146,8 +146,15 @@ def test_suboptimal_level_is_met_and_infeasible_level_is_reported() -> None:
     P = sgc_example7("hinf")
     result = hinfsyn(P, 1, 1, gamma=12.0)
     assert result.status is SynthesisStatus.SUBOPTIMAL
+    assert result.gamma_lmi == pytest.approx(9.508, abs=1e-3)  # the optimum is reported too
+    cl = P.lft(result.K)
+    assert np.max(np.linalg.eigvals(cl.A).real) < 0
+    assert hinfnorm(cl).norm == pytest.approx(result.gamma, rel=1e-8)
     assert result.gamma <= 12.0 * (1 + CERT)
-    assert_certified(P, result)
+    assert_lmi_certificate(P, 1, 1, result)
+    # A level a hair above the optimum (what a largest-weight search asks for) still works.
+    tight = hinfsyn(P, 1, 1, gamma=result.gamma_lmi * (1 + 2e-4))
+    assert tight.gamma <= result.gamma_lmi * (1 + 2e-4) * (1 + CERT)
     with pytest.raises(InfeasibleLMI) as info:
         hinfsyn(P, 1, 1, gamma=9.0)
     assert info.value.gamma == 9.0
