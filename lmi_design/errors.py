@@ -95,16 +95,26 @@ class InfeasibleLMI(LmiDesignError):
         The raw status the backend reported (e.g. cvxpy's ``"infeasible"``).
     solver : str
         The backend name.
+    optimal_level : float or None
+        The optimal level, when it was computed and lies above ``gamma``.
     """
 
-    def __init__(self, gamma: float | None, solver_status: str, solver: str = "") -> None:
+    def __init__(
+        self,
+        gamma: float | None,
+        solver_status: str,
+        solver: str = "",
+        optimal_level: float | None = None,
+    ) -> None:
         self.gamma = gamma
         self.solver_status = solver_status
         self.solver = solver
+        self.optimal_level = optimal_level
         level = "the optimal level" if gamma is None else f"gamma = {gamma:.6g}"
-        super().__init__(
-            f"LMIs infeasible at {level}: {solver or 'solver'} status {solver_status!r}"
-        )
+        why = f"{solver or 'solver'} status {solver_status!r}"
+        if optimal_level is not None:
+            why += f"; the optimal level is {optimal_level:.9g}"
+        super().__init__(f"LMIs infeasible at {level}: {why}")
 
 
 class SolverUnavailable(LmiDesignError):

@@ -187,9 +187,7 @@ def hinfsyn_lmi(
     S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
     level, level_status, X1, Y1 = _optimal_level(bs, solver, clock, refine=not violations)
     if gamma is not None and level > gamma:
-        raise InfeasibleLMI(
-            float(gamma), f"optimal level {level:.9g} is above the requested one", solver
-        )
+        raise InfeasibleLMI(float(gamma), "infeasible", solver, optimal_level=level)
     # Relative back-offs from the optimum; a requested level caps them (it is the last rung).
     deltas = [backoff * 4.0**k for k in range(max_retries + 1)]
     if gamma is not None:

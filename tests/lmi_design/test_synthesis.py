@@ -158,6 +158,7 @@ def test_suboptimal_level_is_met_and_infeasible_level_is_reported() -> None:
     with pytest.raises(InfeasibleLMI) as info:
         hinfsyn(P, 1, 1, gamma=9.0)
     assert info.value.gamma == 9.0
+    assert info.value.optimal_level == pytest.approx(9.508, abs=1e-3)
     with pytest.raises(InfeasibleLMI):
         hinfsyn(P, 1, 1, gamma=9.0, method="riccati")
 
