@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from plants import _compiled_pendulum
 from plants._validation import FloatArray, check_step
 from plants.batch_stepper import BatchStickSlipStepper
 from plants.closed_loop import controller_steps, rig_meta
@@ -149,6 +150,7 @@ def simulate_batch(
     seed: int | np.random.Generator | None = None,
     saturate: bool = True,
     friction: bool = True,
+    compiled: bool | None = None,
 ) -> BatchTrajectory:
     """Simulate ``B`` variations of a rig in one vectorised run.
 
@@ -184,6 +186,12 @@ def simulate_batch(
         evaluated every physics step.
     sensors, seed, saturate, friction
         As in :func:`plants.simulate`; noise has shape (B, n_outputs) per sample.
+    compiled : bool or None
+        Physics engine. None: for the :class:`~plants.CartPendulum`, the numba kernel that
+        advances all ``B`` trajectories between controller samples when numba is installed
+        (:mod:`plants._compiled_pendulum`), else the vectorised reference
+        :class:`~plants.batch_stepper.BatchStickSlipStepper`; False: always the reference;
+        True: compiled or raise.
 
     Returns
     -------
@@ -260,7 +268,12 @@ def simulate_batch(
     elif controller is not None:
         controller.reset_batch(B)
 
-    stepper = BatchStickSlipStepper(models, dt)
+    module = _compiled_pendulum.resolve(compiled, plant)
+    stepper: BatchStickSlipStepper | _compiled_pendulum.CompiledPendulumBatch = (
+        BatchStickSlipStepper(models, dt)
+        if module is None
+        else _compiled_pendulum.CompiledPendulumBatch(models, dt, module)
+    )
     T = np.empty(rows)
     Xo = np.empty((B, rows, n))
     Yo = np.empty((B, rows, p))
@@ -282,10 +295,14 @@ def simulate_batch(
         Uo[:, k] = np.clip(Ur[:, k], lo, hi) if saturate else Ur[:, k]
         if k == n_samples:
             break
+        if not callable(disturbance):
+            # Inputs held over the sample: one call advances every trajectory through it.
+            X = stepper.advance(step_count, X, Uo[:, k], Do[:, k], per_sample)
+            step_count += per_sample
+            continue
         for _ in range(per_sample):
             tt = step_count * dt
-            D = Do[:, k] if not callable(disturbance) else disturbance_at(tt, X)
-            X = stepper.step(tt, X, Uo[:, k], D)
+            X = stepper.step(tt, X, Uo[:, k], disturbance_at(tt, X))
             step_count += 1
     meta = {
         **rig_meta(plant),

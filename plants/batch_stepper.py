@@ -217,6 +217,18 @@ class BatchStickSlipStepper:
             self._scalar[i] = StickSlipStepper(self.rigs[i], self.dt)
         return self._scalar[i]
 
+    def advance(
+        self, step0: int, X: FloatArray, U: FloatArray, D: FloatArray, n_steps: int
+    ) -> FloatArray:
+        """``n_steps`` steps from step index ``step0`` (``t = (step0 + k) dt``), inputs held.
+
+        ``X`` (batch, n_states), ``U`` (batch, m), ``D`` (batch, q); returns the new states. The
+        compiled pendulum batch (:mod:`plants._compiled_pendulum`) offers the same method.
+        """
+        for k in range(n_steps):
+            X = self.step((step0 + k) * self.dt, X, U, D)
+        return X
+
     def step(self, t: float, X: FloatArray, U: FloatArray, D: FloatArray) -> FloatArray:
         """Advance ``X`` (batch, n_states) by one step with ``U`` (batch, m), ``D`` (batch, q)."""
         Xc = [np.ascontiguousarray(X[:, k]) for k in range(X.shape[1])]

@@ -59,6 +59,7 @@ def simulate(
     saturate: bool = True,
     friction: bool = True,
     meta: dict[str, Any] | None = None,
+    compiled: bool | None = None,
 ) -> Trajectory:
     """Simulate a sampled controller on a rig.
 
@@ -95,6 +96,9 @@ def simulate(
         False simulates the rig without friction.
     meta : dict, optional
         Extra entries for ``Trajectory.meta``.
+    compiled : bool or None
+        Physics engine (:class:`RigSimulation`): None uses the numba-compiled pendulum stepper
+        when available, False forces the pure-Python reference, True requires the compiled one.
 
     Returns
     -------
@@ -131,7 +135,14 @@ def simulate(
     tf = check_step(t_final, "t_final") if t_final != 0 else 0.0
     n_samples = math.floor(tf / ts + 1e-9)
     sim = RigSimulation(
-        plant, x0=x0, dt=dt, seed=seed, sensors=sensors, friction=friction, saturate=saturate
+        plant,
+        x0=x0,
+        dt=dt,
+        seed=seed,
+        sensors=sensors,
+        friction=friction,
+        saturate=saturate,
+        compiled=compiled,
     )
     n, m, p, q = plant.n_states, plant.n_inputs, plant.n_outputs, plant.n_disturbances
     rows = n_samples + 1

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from plants import _compiled_pendulum
 from plants._validation import FloatArray, as_vector, check_step
 from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
@@ -38,6 +39,12 @@ class RigSimulation:
         False removes every friction term (dry and viscous) from the model.
     saturate : bool
         Clip commands to ``plant.input_limits`` (the actuator's saturation).
+    compiled : bool or None
+        Physics engine. None (default): the numba-compiled stepper for the
+        :class:`~plants.CartPendulum` when numba is installed, else the pure-Python reference
+        :class:`~plants.stick_slip.StickSlipStepper` (same algorithm, equal to rounding);
+        False: always the reference; True: compiled or raise
+        (:func:`plants._compiled_pendulum.resolve`).
 
     Examples
     --------
@@ -58,6 +65,7 @@ class RigSimulation:
         sensors: SensorSuite | str | Sequence[SensorChannel] | None = None,
         friction: bool = True,
         saturate: bool = True,
+        compiled: bool | None = None,
     ) -> None:
         if not isinstance(plant, Rig):
             raise TypeError(f"plant must be a plants.Rig; got {type(plant).__name__}")
@@ -73,7 +81,13 @@ class RigSimulation:
         start = plant.default_x0 if x0 is None else x0
         self._x = as_vector(start, plant.n_states, "x0").tolist()
         self._steps = 0
-        self._stepper = StickSlipStepper(self.model, self.dt)
+        module = _compiled_pendulum.resolve(compiled, self.model)
+        self._stepper: StickSlipStepper | _compiled_pendulum.CompiledPendulumStepper = (
+            StickSlipStepper(self.model, self.dt)
+            if module is None
+            else _compiled_pendulum.CompiledPendulumStepper(self.model, self.dt, module)
+        )
+        self.compiled = module is not None
         self._lo, self._hi = (v.tolist() for v in plant.input_limits)
         self.u_applied = np.zeros(plant.n_inputs)
 
@@ -144,10 +158,7 @@ class RigSimulation:
                 self._x = step(t, self._x, us, ds)
                 self._steps += 1
             return
-        x = self._x
-        for k in range(n):
-            x = step((self._steps + k) * dt, x, us, d)
-        self._x = x
+        self._x = self._stepper.advance(self._steps, self._x, us, d, n)
         self._steps += n
 
     def disturbance_at(self, d: Disturbance, t: float, x: Sequence[float]) -> list[float]:

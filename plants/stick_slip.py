@@ -333,6 +333,42 @@ class StickSlipStepper:
                 side = -1
         return tau, xt
 
+    def advance(
+        self,
+        step0: int,
+        x: list[float],
+        u: Sequence[float],
+        d: Sequence[float],
+        n_steps: int,
+    ) -> list[float]:
+        """``n_steps`` physics steps from step index ``step0`` with ``u`` and ``d`` held.
+
+        Step ``k`` starts at ``t = (step0 + k) dt`` [s]. The compiled pendulum stepper
+        (:mod:`plants._compiled_pendulum`) offers the same method.
+
+        Parameters
+        ----------
+        step0 : int
+            Index of the first step.
+        x : list of float, length n_states
+            The state (SI units).
+        u : sequence of float, length n_inputs
+            Held input.
+        d : sequence of float, length n_disturbances
+            Held disturbance.
+        n_steps : int
+            Number of steps.
+
+        Returns
+        -------
+        list of float
+            The state after the steps.
+        """
+        dt = self.dt
+        for k in range(n_steps):
+            x = self.step((step0 + k) * dt, x, u, d)
+        return x
+
     def step(self, t: float, x: list[float], u: Sequence[float], d: Sequence[float]) -> list[float]:
         """Advance the state ``x`` (list of floats) from time ``t`` by one physics step.
 
