@@ -2,7 +2,11 @@
 
 Ours: :func:`plants.simulate` (fixed-step RK4 at 1 kHz with exact stick–slip, LQR at 100 Hz) for
 one trajectory, and :func:`plants.simulate_batch` for a batch (friction levels and initial
-angles varied). Peer, in the same run on the same model: ``scipy.integrate.solve_ivp`` (RK45,
+angles varied), each twice: with the numba-compiled pendulum physics
+(:mod:`plants._compiled_pendulum`, when numba is installed) and with the pure-Python reference
+stepper (``compiled=False``), so the speed-up is visible. The controller runs in Python in both
+(once per sample; vectorised over the batch); a physics-only row (``RigSimulation.advance`` in
+10 ms chunks, no controller) shows what the controller costs. Peer, in the same run on the same model: ``scipy.integrate.solve_ivp`` (RK45,
 rtol 1e-6, atol 1e-9) on ``CartPendulum.dynamics`` with ``sign()`` Coulomb friction, restarted at
 every controller sample with the command held (the same ZOH closed loop).
 
@@ -15,13 +19,19 @@ and solve_ivp LSODA with the common tanh(v/1e-4 m/s) regularisation (which creep
 
 Reported: median wall time over ``--repeats`` runs after one warm-up run (the solve_ivp peer:
 one run, within its wall-time budget), simulated seconds per wall second (the
-real-time factor), and ratios to the peer.
+real-time factor), and ratios to the peer. The JIT cost is kept out of the timings and reported
+on its own: the warm-up (import numba, load the kernels from numba's disk cache or compile
+them) and, with ``--cold-jit``, a compile from scratch in a subprocess with an empty cache.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
@@ -190,6 +200,35 @@ def _creep(rig: Any, t_final: float, budget_s: float) -> dict[str, Any]:
     return out
 
 
+def _cold_jit_seconds() -> float | None:
+    """Compile time of the kernels from scratch [s]: a subprocess with an empty numba cache."""
+    code = (
+        "import time; t0 = time.perf_counter(); from plants import _compiled_pendulum as c; "
+        "ok = c.warm_up() is not None; print(time.perf_counter() - t0 if ok else -1.0)"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
+    seconds = float(out.stdout.strip().splitlines()[-1])
+    return None if seconds < 0 else seconds
+
+
+def _physics_only(rig: Any, t_final: float, x0: Any, repeats: int, compiled: bool) -> float:
+    """Median wall time of ``RigSimulation.advance`` over ``t_final`` in 10 ms chunks."""
+    import plants
+
+    chunks = round(t_final / 0.01)
+
+    def go() -> None:
+        sim = plants.RigSimulation(rig, x0=x0, compiled=compiled)
+        for _ in range(chunks):
+            sim.advance([0.0], 0.01)
+
+    return _median_time(go, repeats)[0]
+
+
 def run(
     *,
     t_final: float = 5.0,
@@ -197,17 +236,36 @@ def run(
     batch_t_final: float = 1.0,
     repeats: int = 5,
     budget_s: float = 20.0,
+    cold_jit: bool = False,
 ) -> dict[str, Any]:
     """Measure everything; returns a JSON-ready dict."""
     import plants
     from controllers.state_feedback import pendulum_lqr
+    from plants import _compiled_pendulum
 
     rig = plants.CartPendulum()
     design = pendulum_lqr(rig)
     ctrl = design.controller
     x0 = np.array([0.05, 0.0, 0.0, 0.0])
 
-    ours_s, _ = _median_time(lambda: plants.simulate(rig, ctrl, t_final, x0=x0), repeats)
+    # The JIT cost stays out of every timing below.
+    warm_up_s = _compiled_pendulum.warm_up()
+    jit = {
+        "available": warm_up_s is not None,
+        "warm_up_s": warm_up_s,
+        "cache_hits": _compiled_pendulum.compile_cache_hits(),
+        "cold_compile_s": _cold_jit_seconds() if cold_jit and warm_up_s is not None else None,
+    }
+    fast = "compiled" if jit["available"] else "reference: numba not installed"
+
+    def single(compiled: bool | None) -> float:
+        return _median_time(
+            lambda: plants.simulate(rig, ctrl, t_final, x0=x0, compiled=compiled), repeats
+        )[0]
+
+    ours_s = single(None)
+    ref_s = single(False)
+    physics_s = _physics_only(rig, t_final, x0, repeats, compiled=jit["available"])
     peer = _solve_ivp_closed_loop(rig, ctrl, t_final, x0, budget_s)
     rng = np.random.default_rng(0)
     fc = rng.uniform(1.0, 5.0, batch)
@@ -216,47 +274,69 @@ def run(
     ]
     X0 = np.zeros((batch, 4))
     X0[:, 0] = rng.uniform(-0.05, 0.05, batch)
-    batch_s, res = _median_time(
-        lambda: plants.simulate_batch(
-            rig, batch_t_final, controller=ctrl, params_batch=params, x0_batch=X0
-        ),
-        repeats,
-    )
+
+    def in_batch(compiled: bool | None) -> tuple[float, Any]:
+        return _median_time(
+            lambda: plants.simulate_batch(
+                rig,
+                batch_t_final,
+                controller=ctrl,
+                params_batch=params,
+                x0_batch=X0,
+                compiled=compiled,
+            ),
+            repeats,
+        )
+
+    batch_s, res = in_batch(None)
+    batch_ref_s, res_ref = in_batch(False)
     creep = _creep(plants.CartPendulum(input_form="force"), 3.0, budget_s)
+
+    def row(
+        method: str, trajectories: int, sim_s: float, wall_s: float, stalled: bool = False
+    ) -> dict[str, Any]:
+        return {
+            "method": method,
+            "trajectories": trajectories,
+            "sim_s": sim_s,
+            "wall_s": wall_s,
+            "realtime_factor": sim_s / wall_s,
+            "stalled": stalled,
+        }
+
     rows = [
-        {
-            "method": "plants.simulate (RK4 1 kHz, exact stick-slip)",
-            "trajectories": 1,
-            "sim_s": t_final,
-            "wall_s": ours_s,
-            "realtime_factor": t_final / ours_s,
-            "stalled": False,
-        },
-        {
-            "method": "solve_ivp RK45 + sign() friction, ZOH restarts",
-            "trajectories": 1,
-            "sim_s": peer["sim_s"],
-            "wall_s": peer["wall_s"],
-            "realtime_factor": peer["sim_s"] / peer["wall_s"],
-            "stalled": peer["stalled"],
-        },
-        {
-            "method": f"plants.simulate_batch (B={batch})",
-            "trajectories": batch,
-            "sim_s": batch * batch_t_final,
-            "wall_s": batch_s,
-            "realtime_factor": batch * batch_t_final / batch_s,
-            "stalled": False,
-        },
+        row(f"plants.simulate ({fast}; RK4 1 kHz, exact stick-slip)", 1, t_final, ours_s),
+        row(
+            "solve_ivp RK45 + sign() friction, ZOH restarts",
+            1,
+            peer["sim_s"],
+            peer["wall_s"],
+            peer["stalled"],
+        ),
+        row("plants.simulate (reference: pure Python)", 1, t_final, ref_s),
+        row(f"RigSimulation.advance ({fast}; physics only)", 1, t_final, physics_s),
+        row(f"plants.simulate_batch ({fast}; B={batch})", batch, batch * batch_t_final, batch_s),
+        row(
+            f"plants.simulate_batch (reference; B={batch})",
+            batch,
+            batch * batch_t_final,
+            batch_ref_s,
+        ),
     ]
     peer_rate = rows[1]["realtime_factor"]
-    for row in rows:
-        row["ratio_to_solve_ivp"] = row["realtime_factor"] / peer_rate
+    for r in rows:
+        r["ratio_to_solve_ivp"] = r["realtime_factor"] / peer_rate
+    # The engines must agree (tested to 1e-10 in tests/plants/test_compiled_pendulum.py).
+    batch_difference = float(np.max(np.abs(res.x - res_ref.x)))
     return {
         "benchmark": "simulate",
         "rig": "pendulum (voltage input, Coulomb 3 N, break-away 4 N), LQR at 100 Hz",
         "repeats": repeats,
         "rows": rows,
+        "jit": jit,
+        "speedup_single": ref_s / ours_s,
+        "speedup_batch": batch_ref_s / batch_s,
+        "batch_max_state_difference": batch_difference,
         "peer_budget_s": budget_s,
         "peer_rhs_evaluations": peer["evals"],
         "batch_events_median": float(np.median([len(e) for e in res.events])),
@@ -267,13 +347,26 @@ def run(
 
 def _print_table(result: dict[str, Any]) -> None:
     print(f"simulate benchmark: {result['rig']}; medians of {result['repeats']} runs")
-    print(f"{'method':<50}{'traj':>6}{'sim s':>9}{'wall s':>10}{'x real time':>13}{'ratio':>9}")
+    print(f"{'method':<62}{'traj':>6}{'sim s':>9}{'wall s':>10}{'x real time':>13}{'ratio':>9}")
     for r in result["rows"]:
         note = "  (stalled: wall budget spent)" if r["stalled"] else ""
         print(
-            f"{r['method']:<50}{r['trajectories']:>6}{r['sim_s']:>9.2f}{r['wall_s']:>10.3f}"
+            f"{r['method']:<62}{r['trajectories']:>6}{r['sim_s']:>9.2f}{r['wall_s']:>10.4f}"
             f"{r['realtime_factor']:>13.1f}{r['ratio_to_solve_ivp']:>9.1f}{note}"
         )
+    jit = result["jit"]
+    if jit["available"]:
+        cold = jit["cold_compile_s"]
+        cold_text = f"; compile from scratch {cold:.1f} s" if cold is not None else ""
+        print(
+            f"JIT (not in the timings): warm-up {jit['warm_up_s']:.2f} s "
+            f"({jit['cache_hits']} kernel(s) from numba's disk cache){cold_text}; "
+            f"compiled vs reference: x{result['speedup_single']:.1f} single, "
+            f"x{result['speedup_batch']:.1f} batch (max state difference "
+            f"{result['batch_max_state_difference']:.1e})"
+        )
+    else:
+        print("numba not installed: both engines are the pure-Python reference")
     c = result["creep"]
     print(f"stick phase: the cart stops at {c['t_stop_s']:.3f} s and must stay put to 3 s")
     for label in ("ours", "solve_ivp_sign", "solve_ivp_tanh_1e-4"):
@@ -301,6 +394,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--peer-budget", type=float, default=20.0, help="wall-time budget of each solve_ivp run [s]"
     )
+    parser.add_argument(
+        "--cold-jit",
+        action="store_true",
+        help="also time a compile of the kernels from scratch (subprocess, empty numba cache)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON")
     args = parser.parse_args(argv)
     if args.batch < 1 or args.repeats < 1:
@@ -313,6 +411,7 @@ def main(argv: list[str] | None = None) -> int:
         batch_t_final=args.batch_t_final,
         repeats=args.repeats,
         budget_s=args.peer_budget,
+        cold_jit=args.cold_jit,
     )
     if args.json:
         from frictionlab.output import print_json
