@@ -18,6 +18,10 @@ of a float64 event buffer; :mod:`plants._compiled_pendulum` turns them into
 :class:`~plants.events.StickSlipEvent`. This module imports numba at import time: import it
 through :func:`plants._compiled_pendulum.kernels`, which falls back when numba is missing.
 
+Kernels use ``error_model="numpy"`` (no Python zero-division checks, about 15 % faster): no
+division here can meet zero for a physical pendulum (:math:`J M_t > m^2 l_c^2` for a rod on a
+cart, and the regula falsi guards its denominator).
+
 Constants ``p`` (float64, shape (10,)): ``J`` [kg m²], ``Mt`` [kg], ``mlc`` [kg m],
 ``mlc g`` [N m], ``J Mt`` [kg² m²], ``bx`` [N s/m], ``ba`` [N m s/rad], ``ku`` [N per input
 unit], ``Fc`` [N], ``Fs`` [N] (the order of :data:`plants._compiled_pendulum.CONSTANT_NAMES`).
@@ -46,7 +50,7 @@ EVENTS_PER_STEP_BOUND = MAX_EVENTS_PER_STEP + 2
 EVENT_COLUMNS = 5
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _acc(c, force, friction, held, al, ald, xd):  # pragma: no cover - compiled
     """Accelerations ``(alpha_ddot, x_ddot)`` with the mode frozen (``_fused_rk4``'s ``acc``).
 
@@ -68,7 +72,7 @@ def _acc(c, force, friction, held, al, ald, xd):  # pragma: no cover - compiled
     return Mt * inv * r_a + m01 * r_x, m01 * r_a + J * inv * r_x
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rk4(c, force, friction, held, al, ald, xp, xd, h):  # pragma: no cover - compiled
     """One RK4 step of length ``h`` [s] from ``(alpha, alpha_dot, x, x_dot)``, mode frozen."""
     hh = 0.5 * h
@@ -88,7 +92,7 @@ def _rk4(c, force, friction, held, al, ald, xp, xd, h):  # pragma: no cover - co
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _holding_force(c, al, ald, xd, force):  # pragma: no cover - compiled
     """Force [N] that holds the cart at rest: ``-a0[x] / Minv[x][x]`` (``_accelerations``)."""
     J, Mt, mlc, mlcg, bx, ba = c[0], c[1], c[2], c[3], c[5], c[6]
@@ -102,7 +106,7 @@ def _holding_force(c, al, ald, xd, force):  # pragma: no cover - compiled
     return -a0x / m11
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _select(c, al, ald, xd, force, landed, mem):  # pragma: no cover - compiled
     """Mode selection (``StickSlipStepper._select_modes`` for one joint).
 
@@ -120,7 +124,7 @@ def _select(c, al, ald, xd, force, landed, mem):  # pragma: no cover - compiled
     return 0.0, True, STUCK, kind, hold
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _record(ev, ne, i, t, kind, position, hold):  # pragma: no cover - compiled
     """Write one event row (if ``kind >= 0``); the new event count."""
     if kind < 0:
@@ -133,12 +137,12 @@ def _record(ev, ne, i, t, kind, position, hold):  # pragma: no cover - compiled
     return ne + 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _finite(al, ald, xp, xd):  # pragma: no cover - compiled
     return math.isfinite(al) and math.isfinite(ald) and math.isfinite(xp) and math.isfinite(xd)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _step(c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i):  # pragma: no cover - compiled
     """One physics step of trajectory ``i`` from ``(al, ald, xp, xd)`` at ``t`` [s].
 
@@ -198,7 +202,7 @@ def _step(c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i):  # pragma: no cover
     return n0, n1, n2, n3, mem, ne, TOO_MANY_EVENTS, t
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _grow(ev, ne):  # pragma: no cover - compiled
     """A copy of the event buffer's first ``ne`` rows with room for many more."""
     bigger = np.empty((2 * ev.shape[0] + EVENTS_PER_STEP_BOUND, EVENT_COLUMNS))
@@ -206,7 +210,7 @@ def _grow(ev, ne):  # pragma: no cover - compiled
     return bigger
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def advance_batch(P, X, U, D, t0, step0, n_steps, dt, mem, status):  # pragma: no cover
     """Advance ``B`` trajectories by ``n_steps`` physics steps with their inputs held.
 

@@ -44,7 +44,8 @@ class RigSimulation:
         :class:`~plants.CartPendulum` when numba is installed, else the pure-Python reference
         :class:`~plants.stick_slip.StickSlipStepper` (same algorithm, equal to rounding);
         False: always the reference; True: compiled or raise
-        (:func:`plants._compiled_pendulum.resolve`).
+        (:func:`plants._compiled_pendulum.resolve`). The attribute ``compiled`` tells which
+        one runs.
 
     Examples
     --------
