@@ -102,7 +102,9 @@ def resolve(compiled: bool | None, rig: Rig) -> ModuleType | None:
         return None
     module = kernels()
     if module is None and compiled:
-        raise ImportError("compiled=True needs numba: pip install 'numba>=0.59'")
+        raise ImportError(
+            "compiled=True needs numba: pip install 'numba>=0.60' (or frictionlab[fast])"
+        )
     return module
 
 
