@@ -101,6 +101,19 @@ def test_stick_then_slip_across_advance_calls():
 
 
 @needs_numba
+def test_many_events_in_one_call_match_the_reference():
+    # A swinging rod drags a lightly braked cart to and fro: one advance() call holds more
+    # events than the kernel's first event buffer (16 rows, grown on demand).
+    rig = plants.CartPendulum(input_form="force").with_params(
+        coulomb_force_n=0.2, breakaway_force_n=0.25, pivot_viscous_nms_per_rad=0.0
+    )
+    fast, ref = _both(rig, [np.pi - 1.5, 0.0, 0.0, 0.0], [0.0], 10.0)
+    assert np.max(np.abs(fast.x - ref.x)) <= TOL
+    _assert_same_events(fast.events, ref.events)
+    assert len(ref.events) > 7
+
+
+@needs_numba
 def test_callable_disturbance_matches_the_reference():
     rig = plants.CartPendulum()
 
