@@ -120,6 +120,17 @@ def pendulum_constants(rig: Rig) -> FloatArray:
     )
 
 
+_WARM = False
+
+
+def _warm_once() -> None:
+    """:func:`warm_up` the first time it is called in this process."""
+    global _WARM
+    if not _WARM:
+        warm_up()
+        _WARM = True
+
+
 def warm_up() -> float | None:
     """Import numba and compile (or load from cache) the kernels; the wall time it took [s].
 
@@ -196,6 +207,9 @@ class CompiledPendulumStepper:
     """
 
     def __init__(self, rig: Rig, dt: float, module: ModuleType) -> None:
+        # Compile (or load from numba's cache) now, at construction: the first advance() must
+        # not stall a real-time loop (the rig emulator) for the JIT's 0.7-14 s.
+        _warm_once()
         self.rig = rig
         self.dt = dt
         self.events: list[StickSlipEvent] = []

@@ -34,7 +34,7 @@ def test_core_packages_do_not_import_optional_heavy_modules() -> None:
         "import sys\n"
         "import plants, lmi_design, mpc, controllers, hw_io, viz\n"
         # matplotlib is not checked: python-control itself imports it at import time.
-        "bad = [m for m in ('meshcat', 'serial', 'zmq') if m in sys.modules]\n"
+        "bad = [m for m in ('meshcat', 'serial', 'zmq', 'numba', 'distributed') if m in sys.modules]\n"
         "print(','.join(bad))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
