@@ -151,13 +151,12 @@ def hinfsyn_lmi(
     gamma : float, optional
         Requested level (suboptimal design); ``None`` for the optimum. The optimum is computed
         first (a level below it raises :class:`InfeasibleLMI` with both numbers); the rebuild
-        then backs off from the optimum towards the requested level (well conditioned even
-        when the two are close, as in a largest-weight search) and the controller is certified
-        against the requested level. ``gamma_lmi`` of the result is the optimum.
+        then rebuilds the controller at the requested level (all of its slack; smaller back-offs
+        from the optimum only if that fails) and certifies it against the requested level. ``gamma_lmi`` of the result is the optimum.
     solver : str
         Conic backend.
     backoff : float
-        First relative back-off ``δ`` from the optimal level (capped by a requested level).
+        First relative back-off ``δ`` from the optimal level (a requested level is tried first).
     max_retries : int
         Number of widenings of ``δ`` (×4 each) before :class:`CertificateFailed`.
     balance_variables : bool
@@ -188,11 +187,14 @@ def hinfsyn_lmi(
     level, level_status, X1, Y1 = _optimal_level(bs, solver, clock, refine=not violations)
     if gamma is not None and level > gamma:
         raise InfeasibleLMI(float(gamma), "infeasible", solver, optimal_level=level)
-    # Relative back-offs from the optimum; a requested level caps them (it is the last rung).
+    # Relative back-offs from the optimum. A requested level is a suboptimal design: rebuild at
+    # that level first, using all the slack it gives (near the optimum the controller's poles
+    # run off to infinity: a barely backed-off rebuild can put them far above any sampling
+    # rate), and fall back to smaller back-offs only if that rebuild fails to certify.
     deltas = [backoff * 4.0**k for k in range(max_retries + 1)]
     if gamma is not None:
         cap = float(gamma) / level - 1.0
-        deltas = sorted({min(d, cap) for d in deltas})
+        deltas = [cap, *sorted((d for d in deltas if d < cap), reverse=True)]
     bp = scale_performance(bs, level)
     # In the performance-scaled plant the level-one variables are level·X1 and Y1/level.
     T = _variable_balancing(level * X1, Y1 / level) if balance_variables else None

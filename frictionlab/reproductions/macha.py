@@ -40,6 +40,7 @@ import plants
 from controllers import FilteredStep, MachaAdaptive, MachaSlidingMode, VariableRho
 from controllers.macha_sliding_mode import SlidingModeGains
 from controllers.reference import FilteredStepSequence
+from frictionlab.reproductions.comparison import comparison_row as _row
 
 _log = logging.getLogger(__name__)
 
@@ -197,19 +198,6 @@ def _adaptive_varying_commands(
         "fs_estimate_final": float(ctl.cart_estimate[0]),
         "fc_estimate_final": float(ctl.cart_estimate[1]),
         "trajectory": traj,
-    }
-
-
-def _row(
-    quantity: str, paper: Any, ours: Any, unit: str, holds: bool | None, note: str
-) -> dict[str, Any]:
-    return {
-        "quantity": quantity,
-        "paper": paper,
-        "ours": ours,
-        "unit": unit,
-        "holds": holds,
-        "note": note,
     }
 
 

@@ -35,6 +35,8 @@ from typing import Any
 import control
 import numpy as np
 
+from frictionlab.reproductions.comparison import comparison_row as _row
+
 __all__ = ["PAPER", "MPCStudyChoices", "run"]
 
 _log = logging.getLogger(__name__)
@@ -467,19 +469,6 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     result["elapsed_s"] = time.perf_counter() - t0
     result["comparison"] = _comparison(result, c)
     return result
-
-
-def _row(
-    quantity: str, paper: float | None, ours: float, unit: str, holds: bool | None, note: str
-) -> dict[str, Any]:
-    return {
-        "quantity": quantity,
-        "paper": paper,
-        "ours": ours,
-        "unit": unit,
-        "holds": holds,
-        "note": note,
-    }
 
 
 def _comparison(r: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any]]:

@@ -40,6 +40,7 @@ import numpy as np
 
 from controllers import Controller, LTIController
 from controllers.baselines import CoulombCompensation, Dither
+from frictionlab.reproductions.comparison import comparison_row as _row
 from lmi_design.discretize import discretize_controller
 from lmi_design.search import (
     NoCertifiedDesign,
@@ -445,19 +446,6 @@ def find_design(
     rig = rig if rig is not None else CartPendulum()
     c = choices if choices is not None else PendulumDesignChoices()
     return _search(design, rig, c, method=method, rtol=rtol)
-
-
-def _row(
-    quantity: str, paper: Any, ours: Any, unit: str, holds: bool | None, note: str
-) -> dict[str, Any]:
-    return {
-        "quantity": quantity,
-        "paper": paper,
-        "ours": ours,
-        "unit": unit,
-        "holds": holds,
-        "note": note,
-    }
 
 
 def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict[str, Any]:

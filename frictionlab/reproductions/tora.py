@@ -40,6 +40,7 @@ from controllers.tora_regulator import (
     PAPER_TUNED_ML_KG_M,
     ToraLinearModel,
 )
+from frictionlab.reproductions.comparison import comparison_row as _row
 
 _log = logging.getLogger(__name__)
 
@@ -164,19 +165,6 @@ def simulate_switch_on(
         "theta_peak_regulated_rad": float(np.max(np.abs(traj.x[mask_last, 2]))),
     }
     return SwitchOnRun(trajectory=traj, metrics=metrics)
-
-
-def _row(
-    quantity: str, paper: Any, ours: Any, unit: str, holds: bool | None, note: str
-) -> dict[str, Any]:
-    return {
-        "quantity": quantity,
-        "paper": paper,
-        "ours": ours,
-        "unit": unit,
-        "holds": holds,
-        "note": note,
-    }
 
 
 def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict[str, Any]:
