@@ -266,7 +266,8 @@ def run(
     --------
     ::
 
-        from hw_io import EmulatorConfig, EmulatorProcess, RunOptions, build_controller, run
+        from frictionlab.controller_registry import build_controller
+        from hw_io import EmulatorConfig, EmulatorProcess, RunOptions, run
 
         with EmulatorProcess(EmulatorConfig("pendulum", rate_hz=500)) as emu:
             lqg = build_controller("pendulum-lqg", sample_time_s=0.002)
