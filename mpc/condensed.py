@@ -97,6 +97,66 @@ def prediction_matrices(A: FloatArray, B: FloatArray, N: int) -> tuple[FloatArra
     return Phi, Gamma
 
 
+def hard_constraint_rows(
+    spec: MPCSpec,
+    Gamma: FloatArray,
+    free_response: FloatArray,
+    u_prev_map: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The hard constraints of a condensed MPC as ``G U ≤ w + S θ``.
+
+    With the predicted states ``X = Γ U + free_response · θ``, the rows are the input bounds,
+    the rate bounds ``|u_k − u_{k−1}|`` (``u_{−1} = u_prev_map · θ``) and the hard state bounds;
+    rows whose bound is infinite are dropped.
+
+    Parameters
+    ----------
+    spec : MPCSpec
+        Bounds and horizon.
+    Gamma : ndarray, shape (N n_x, N n_u)
+        Input-to-state prediction matrix.
+    free_response : ndarray, shape (N n_x, n_θ)
+        The stacked states' dependence on the parameter θ.
+    u_prev_map : ndarray, shape (n_u, n_θ), or None
+        Where ``u_prev`` sits in θ; ``None`` when there are no rate bounds.
+
+    Returns
+    -------
+    G : ndarray, shape (m, N n_u)
+    w : ndarray, shape (m,)
+    S : ndarray, shape (m, n_θ)
+    """
+    N, n_x, n_u = spec.horizon, spec.n_x, spec.n_u
+    n_theta = free_response.shape[1]
+    rows_G: list[FloatArray] = []
+    rows_w: list[FloatArray] = []
+    rows_S: list[FloatArray] = []
+
+    def add(G: FloatArray, w: FloatArray, S: FloatArray) -> None:
+        keep = np.isfinite(w)
+        rows_G.append(G[keep])
+        rows_w.append(w[keep])
+        rows_S.append(S[keep])
+
+    I_U = np.eye(N * n_u)
+    zero_S = np.zeros((N * n_u, n_theta))
+    add(I_U, np.tile(spec.u_max, N), zero_S)
+    add(-I_U, -np.tile(spec.u_min, N), zero_S)
+    if u_prev_map is not None:
+        D = I_U - np.eye(N * n_u, k=-n_u)
+        S_up = np.zeros((N * n_u, n_theta))
+        S_up[:n_u] = u_prev_map
+        add(D, np.tile(spec.du_max, N), S_up)
+        add(-D, -np.tile(spec.du_min, N), -S_up)
+    J = spec.bounded_states
+    if J.size:
+        sel = np.kron(np.eye(N), np.eye(n_x)[J])
+        SG, S_free = sel @ Gamma, sel @ free_response
+        add(SG, np.tile(spec.x_max[J], N), -S_free)
+        add(-SG, -np.tile(spec.x_min[J], N), S_free)
+    return np.vstack(rows_G), np.concatenate(rows_w), np.vstack(rows_S)
+
+
 def condense(spec: MPCSpec) -> CondensedQP:
     """Condense ``spec`` into a :class:`CondensedQP`.
 
@@ -138,39 +198,14 @@ def condense(spec: MPCSpec) -> CondensedQP:
     H = 0.5 * (H + H.T)
     F = 2.0 * (Gamma.T @ Qbar @ Xdev - Rbar @ Us)
     Y = Xdev.T @ Qbar @ Xdev + Us.T @ Rbar @ Us + x0_err.T @ spec.Q @ x0_err
-    rows_G: list[FloatArray] = []
-    rows_w: list[FloatArray] = []
-    rows_S: list[FloatArray] = []
-
-    def add(G: FloatArray, w: FloatArray, S: FloatArray) -> None:
-        keep = np.isfinite(w)
-        rows_G.append(G[keep])
-        rows_w.append(w[keep])
-        rows_S.append(S[keep])
-
-    I_U = np.eye(N * n_u)
-    zero_S = np.zeros((N * n_u, n_theta))
-    add(I_U, np.tile(spec.u_max, N), zero_S)
-    add(-I_U, -np.tile(spec.u_min, N), zero_S)
-    if has_u_prev:
-        D = I_U - np.eye(N * n_u, k=-n_u)
-        S_up = np.zeros((N * n_u, n_theta))
-        S_up[:n_u] = Eup
-        add(D, np.tile(spec.du_max, N), S_up)
-        add(-D, -np.tile(spec.du_min, N), -S_up)
-    J = spec.bounded_states
-    if J.size:
-        sel = np.kron(np.eye(N), np.eye(n_x)[J])
-        SG, SPhi = sel @ Gamma, sel @ Phi @ Ex
-        add(SG, np.tile(spec.x_max[J], N), -SPhi)
-        add(-SG, -np.tile(spec.x_min[J], N), SPhi)
+    G, w, S = hard_constraint_rows(spec, Gamma, Phi @ Ex, Eup if has_u_prev else None)
     return CondensedQP(
         H=H,
         F=F,
         Y=0.5 * (Y + Y.T),
-        G=np.vstack(rows_G),
-        w=np.concatenate(rows_w),
-        S=np.vstack(rows_S),
+        G=G,
+        w=w,
+        S=S,
         n_x=n_x,
         n_u=n_u,
         n_r=n_r,

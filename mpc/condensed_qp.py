@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from mpc.condensed import prediction_matrices
+from mpc.condensed import hard_constraint_rows, prediction_matrices
 from mpc.errors import InvalidParameter
 from mpc.spec import MPCSpec
 from mpc.validation import FloatArray
@@ -119,38 +119,20 @@ def condensed_maps(spec: MPCSpec) -> CondensedMaps:
     )
     H = 2.0 * (GQ @ Gamma + Rbar)
     n_theta = 3 * n_x + 2 * n_u
-    rows_G, rows_w, rows_S = [], [], []
-
-    def add(G: FloatArray, w: FloatArray, S: FloatArray) -> None:
-        keep = np.isfinite(w)
-        rows_G.append(G[keep])
-        rows_w.append(w[keep])
-        rows_S.append(S[keep])
-
-    I_U = np.eye(N * n_u)
-    zero = np.zeros((N * n_u, n_theta))
-    add(I_U, np.tile(spec.u_max, N), zero)
-    add(-I_U, -np.tile(spec.u_min, N), zero)
+    free_response = np.zeros((N * n_x, n_theta))
+    free_response[:, :n_x] = Phi
+    free_response[:, n_theta - n_x :] = Lam
+    u_prev_map = None
     if spec.has_rate_bounds:
-        D = I_U - np.eye(N * n_u, k=-n_u)
-        S_up = np.zeros((N * n_u, n_theta))
-        S_up[:n_u, n_x : n_x + n_u] = np.eye(n_u)
-        add(D, np.tile(spec.du_max, N), S_up)
-        add(-D, -np.tile(spec.du_min, N), -S_up)
-    J = spec.bounded_states
-    if J.size:
-        sel = np.kron(np.eye(N), np.eye(n_x)[J])
-        S_x = np.zeros((sel.shape[0], n_theta))
-        S_x[:, :n_x] = -sel @ Phi
-        S_x[:, n_theta - n_x :] = -sel @ Lam
-        add(sel @ Gamma, np.tile(spec.x_max[J], N), S_x)
-        add(-sel @ Gamma, -np.tile(spec.x_min[J], N), -S_x)
+        u_prev_map = np.zeros((n_u, n_theta))
+        u_prev_map[:, n_x : n_x + n_u] = np.eye(n_u)
+    G, w, S = hard_constraint_rows(spec, Gamma, free_response, u_prev_map)
     return CondensedMaps(
         H=0.5 * (H + H.T),
         F=F,
-        G=np.vstack(rows_G),
-        w=np.concatenate(rows_w),
-        S=np.vstack(rows_S),
+        G=G,
+        w=w,
+        S=S,
         Phi=Phi,
         Gamma=Gamma,
         Lam=Lam,
