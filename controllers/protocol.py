@@ -78,7 +78,7 @@ def checked_command(u: object, n_inputs: int, *, source: str) -> FloatArray:
     arr = np.asarray(u, dtype=float).reshape(-1)
     if arr.shape != (n_inputs,):
         raise ValueError(
-            f"{source}.step() returned a command of shape {np.shape(u)}; expected ({n_inputs},)"
+            f"{source}.step() returned a command of shape {np.asarray(u).shape}; expected ({n_inputs},)"
         )
     if not np.all(np.isfinite(arr)):
         raise NonFiniteCommand(source, arr)
@@ -95,7 +95,7 @@ def check_measurement(y: object, n_outputs: int, *, name: str = "y") -> FloatArr
     """
     arr = np.asarray(y, dtype=float).reshape(-1)
     if arr.shape != (n_outputs,):
-        raise ValueError(f"{name} must have shape ({n_outputs},); got shape {np.shape(y)}")
+        raise ValueError(f"{name} must have shape ({n_outputs},); got shape {np.asarray(y).shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite; got {arr.tolist()}")
     return arr
