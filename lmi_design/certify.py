@@ -46,13 +46,19 @@ def close_loop(P: control.StateSpace, K: control.StateSpace) -> control.StateSpa
     return P.lft(K)
 
 
+def _finite(sys: control.StateSpace) -> bool:
+    """Whether every matrix of ``sys`` is finite (a near-singular rebuild can give NaN)."""
+    return all(
+        np.all(np.isfinite(np.asarray(m, dtype=float))) for m in (sys.A, sys.B, sys.C, sys.D)
+    )
+
+
 def certify_hinf(
     P: control.StateSpace, K: control.StateSpace, target: float, *, rtol: float = CERTIFICATE_RTOL
 ) -> Certificate:
     """Check that ``K`` stabilises ``P`` with ``‖lft(P, K)‖∞ ≤ target·(1 + rtol)``."""
     cl = close_loop(P, K)
-    mats = (cl.A, cl.B, cl.C, cl.D)
-    if not all(np.all(np.isfinite(np.asarray(m, dtype=float))) for m in mats):
+    if not _finite(cl):
         return Certificate(False, False, np.inf, target, cl)
     stable = is_stable(cl)
     norm = hinfnorm(cl).norm if stable else np.inf
@@ -64,6 +70,8 @@ def certify_h2(
 ) -> Certificate:
     """Check that ``K`` stabilises ``P`` with ``‖lft(P, K)‖₂ ≤ target·(1 + rtol)``."""
     cl = close_loop(P, K)
+    if not _finite(cl):
+        return Certificate(False, False, np.inf, target, cl)
     stable = is_stable(cl)
     norm = h2norm(cl) if stable else np.inf
     return Certificate(stable and norm <= target * (1 + rtol), stable, norm, target, cl)

@@ -75,6 +75,8 @@ def h2_lmi_optimum(
 ) -> tuple[float, SolveStatus]:
     """Optimal H2 level ``sqrt(min trace W)`` of the LMI (no controller rebuilt) and its status."""
     b = partition(P, nmeas, ncon)
+    if b.is_discrete:
+        raise AssumptionViolation("continuous time", f"dt = {b.dt}; the H2 LMI path is continuous")
     bs = scale_states(dataclasses.replace(b, D22=np.zeros_like(b.D22)), balancing_scaling(b))
     nu, status, _, _ = _optimal_trace(bs, solver)
     return float(np.sqrt(nu)), status

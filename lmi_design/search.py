@@ -256,6 +256,8 @@ class _AffinePlant:
     offset: dict[str, np.ndarray]
     slope: dict[str, np.ndarray]
     fixed: dict[str, np.ndarray]
+    #: Discrete-time plant family (the discrete bounded-real LMIs are used).
+    discrete: bool = False
 
 
 def _affine_decomposition(build: PlantBuilder, lo: float, hi: float) -> _AffinePlant:
@@ -289,7 +291,7 @@ def _affine_decomposition(build: PlantBuilder, lo: float, hi: float) -> _AffineP
         if not np.allclose(predicted, s_mid[name], rtol=0, atol=_AFFINE_RTOL * scale):
             raise ParameterNotAffine(name, "is not affine in θ")
         offset[name], slope[name] = m0, m1
-    return _AffinePlant(offset, slope, fixed)
+    return _AffinePlant(offset, slope, fixed, discrete=parts[2].is_discrete)
 
 
 # --------------------------------------------------------------------------------------------
@@ -311,8 +313,9 @@ class _RebuildLevel:
         b = partition(gp.P, gp.nmeas, gp.ncon)
         s = _balanced(b)
         lmi = build_hinf_feasibility(
-            s["A"], s["B1"], s["B2"], s["C1"], s["C2"], s["D11"], s["D12"], s["D21"], gamma=None
-        )
+            s["A"], s["B1"], s["B2"], s["C1"], s["C2"], s["D11"], s["D12"], s["D21"],
+            gamma=None, discrete=b.is_discrete,
+        )  # fmt: skip
         report = solve(lmi.problem, self.solver)
         level = lmi.gamma_value if report.status.has_solution else math.inf
         return _step(theta, level, time.perf_counter() - t0, report.status.value)
@@ -340,6 +343,7 @@ class _ParametricLevel:
             affine.fixed["D12"],
             affine.fixed["D21"],
             gamma=None,
+            discrete=affine.discrete,
         )
         self.solver = solver
 

@@ -505,6 +505,14 @@ def augw(
     if W1 is None and W2 is None and W3 is None:
         raise ValueError("augw needs at least one of W1, W2, W3; got all None")
     Gs = control.ss(G)
+    if Gs.dt not in (0, None):
+        raise ValueError(
+            f"G must be continuous-time (augw builds a continuous plant); got dt={Gs.dt!r}"
+        )
+    for name, W in (("W1", W1), ("W2", W2), ("W3", W3)):
+        dt = getattr(W, "dt", 0)
+        if dt not in (0, None):
+            raise ValueError(f"{name} must be continuous-time; got dt={dt!r}")
     ny, nu = Gs.noutputs, Gs.ninputs
     w = [f"w[{i}]" for i in range(ny)]
     u = [f"u[{j}]" for j in range(nu)]

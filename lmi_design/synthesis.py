@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 import control
+import numpy as np
 
 from lmi_design.lmi_synthesis import hinfsyn_lmi
 from lmi_design.result import HinfResult
@@ -68,6 +69,12 @@ def hinfsyn(
     >>> result.gamma <= result.gamma_lmi * (1 + 1e-3)
     True
     """
+    if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
+        raise ValueError(f"gamma: expected a finite level > 0 or None; got {gamma!r}")
+    if backoff is not None and not (np.isfinite(backoff) and backoff > 0):
+        raise ValueError(f"backoff: expected a finite relative back-off > 0; got {backoff!r}")
+    if max_retries is not None and not (isinstance(max_retries, int) and max_retries >= 0):
+        raise ValueError(f"max_retries: expected an integer >= 0; got {max_retries!r}")
     if method == "lmi":
         return hinfsyn_lmi(
             P, nmeas, ncon, gamma=gamma, solver=solver,

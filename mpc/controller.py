@@ -29,6 +29,7 @@ from mpc.adaptive import AdaptiveFrictionEstimator
 from mpc.errors import InvalidParameter, NonFiniteInput
 from mpc.friction_ff import FrictionFeedforward
 from mpc.observer import DisturbanceKalmanFilter
+from mpc.spec import MPCSpec
 from mpc.target import SteadyState
 from mpc.validation import FloatArray, as_vector
 
@@ -66,6 +67,9 @@ class MPCLaw(Protocol):
 
     @property
     def target(self) -> SteadyState: ...
+
+    #: The problem definition (input bounds used to clip the command with feedforward).
+    spec: MPCSpec
 
 
 class MPCController:
@@ -219,20 +223,24 @@ class MPCController:
                 self.adaptive.update(t, v=v_hat, r=signal, dt=self.sample_time)
             if self.feedforward is not None:
                 u_ff_vec[self.feedforward_input] = self.feedforward.command(v_hat, t)
+        # The MPC keeps δu within the input bounds; the feedforward on top must not push the
+        # command past them (the actuator would saturate and the filter would learn the
+        # saturation as friction), so the sum is clipped to the same bounds.
+        lo, hi = self.mpc.spec.u_min, self.mpc.spec.u_max
         if self._offset_free:
             # d̂ estimates the whole input disturbance (friction); the MPC sees what the
             # feedforward leaves of it, and the filter predicts with what the actuator gets.
             assert self.observer is not None
             affine = self.observer.B_d @ d_hat + self.observer.B @ u_ff_vec
             du = self.mpc.step(x_hat, r, affine=affine)
-            applied = du + u_ff_vec
+            applied = np.clip(du + u_ff_vec, lo, hi)
             self.observer.predict(applied)  # type: ignore[union-attr]
         else:
             # No disturbance model: the feedforward is assumed to cancel the friction.
             du = self.mpc.step(x_hat, r)
-            applied = du + u_ff_vec
+            applied = np.clip(du + u_ff_vec, lo, hi)
             if self.observer is not None:
-                self.observer.predict(du)
+                self.observer.predict(applied - u_ff_vec)
         self.last_feedforward = float(u_ff_vec[self.feedforward_input])
         self.last_disturbance = d_hat
         u = self.u_op + applied

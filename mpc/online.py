@@ -289,12 +289,17 @@ class OnlineMPC:
         from mpc.qp_builder import layout_for
 
         spec = self.spec.replace(**changes)
-        same_rows = (
+        # The QP rows select particular bounded entries: every bound must keep its own pattern of
+        # finite entries (counting rows is not enough — bounds moved to another state, or from
+        # the upper to the lower side, would silently constrain the wrong thing).
+        same_pattern = all(
+            np.array_equal(np.isfinite(getattr(spec, name)), np.isfinite(getattr(self.spec, name)))
+            for name in ("u_min", "u_max", "du_min", "du_max", "x_min", "x_max")
+        )
+        same_rows = same_pattern and (
             condensed_maps(spec).G.shape == (self.layout.n_constraints, self.layout.n_variables)
             and spec.bounded_states.tolist() == self.spec.bounded_states.tolist()
             and spec.has_rate_bounds == self.spec.has_rate_bounds
-            and np.array_equal(np.isfinite(spec.u_max), np.isfinite(self.spec.u_max))
-            and np.array_equal(np.isfinite(spec.u_min), np.isfinite(self.spec.u_min))
             if isinstance(self._vectors, CondensedVectors)
             else layout_for(spec) == self.layout
         )
@@ -305,8 +310,15 @@ class OnlineMPC:
                 sorted(changes),
             )
         weights_changed = any(k in changes for k in ("Q", "R", "soft_quadratic"))
+        previous = (self.spec, self._targets)
         self.spec = spec
         self._targets = TargetCalculator(spec)
+        try:
+            target = self._compute_target()
+        except Exception:
+            # An infeasible target leaves the controller exactly as it was.
+            self.spec, self._targets = previous
+            raise
         self._vectors.refresh_weights(spec)
         if weights_changed:
             if isinstance(self._vectors, CondensedVectors):
@@ -314,7 +326,7 @@ class OnlineMPC:
             else:
                 assert isinstance(self.layout, QPLayout)
                 self._workspace.update_hessian(hessian_data(spec, self.layout))
-        self._target = self._compute_target()
+        self._target = target
         self._vectors.set_target(self._target.x_s, self._target.u_s)
         self._push_all_vectors()
 
@@ -494,6 +506,7 @@ class OnlineMPC:
         if u_prev is not None:
             self._u_prev = self._vector(u_prev, self.n_u, "u_prev").copy()
         target_changed = False
+        saved = (self._reference, self._affine_e)
         if reference is not None:
             r = self._vector(reference, self.n_r, "reference")
             if not (r == self._reference).all():
@@ -511,7 +524,14 @@ class OnlineMPC:
                 self._vectors.set_affine(e)
                 target_changed = True
         if target_changed:
-            self._target = self._compute_target()
+            try:
+                self._target = self._compute_target()
+            except Exception:
+                # Roll back, so that repeating the call raises again instead of silently
+                # reusing the previous target.
+                self._reference, self._affine_e = saved
+                self._vectors.set_affine(self._affine_e)
+                raise
             self._vectors.set_target(self._target.x_s, self._target.u_s)
             self._q_dirty = True
         vec = self._vectors

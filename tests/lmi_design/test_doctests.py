@@ -16,6 +16,10 @@ MODULES = (
     "lmi_design.h2",
     "lmi_design.state_feedback",
     "lmi_design.reference_plants",
+    "lmi_design.search",
+    "lmi_design.weights",
+    "lmi_design.standard_plant",
+    "lmi_design.discretize",
 )
 
 
