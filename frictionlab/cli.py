@@ -47,6 +47,29 @@ class _OncePerMessage(logging.Filter):
                 )
 
 
+def _package_errors() -> tuple[type[BaseException], ...]:
+    """The exception base classes of frictionlab's packages (for one-line CLI errors)."""
+    from controllers.errors import ControllerError
+    from frictionlab.controller_registry import ControllerRegistryError
+    from frictionlab.study.errors import StudyError
+    from hw_io.errors import RigLinkError
+    from lmi_design.errors import LmiDesignError
+    from mpc.errors import MPCError
+    from plants.errors import PlantError
+    from viz.errors import VizError
+
+    return (
+        ControllerError,
+        ControllerRegistryError,
+        LmiDesignError,
+        MPCError,
+        PlantError,
+        RigLinkError,
+        StudyError,
+        VizError,
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every available subcommand."""
     parser = argparse.ArgumentParser(
@@ -87,8 +110,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, TypeError, OSError) as exc:
-        # Bad input reaches the user as one clear line, not a traceback.
+    except (ValueError, TypeError, OSError, *_package_errors()) as exc:
+        # Bad input and the packages' own errors reach the user as one clear line, not a
+        # traceback (exit 2; exit 1 is kept for "ran, but stopped/failed").
         if args.verbose >= 2:
             raise
         print(f"frictionlab {args.command}: error: {exc}", file=sys.stderr)

@@ -229,6 +229,11 @@ class RunLogWriter:
 
     def append(self, row: Sequence[float] | NDArray[np.float64]) -> None:
         """Buffer one row (``len(columns)`` floats); writes a chunk when one is due."""
+        if np.shape(row) != (self._buffer.shape[1],):
+            raise ValueError(
+                f"row must have {self._buffer.shape[1]} values (one per column: "
+                f"{', '.join(c.channel for c in self.columns)}); got shape {np.shape(row)}"
+            )
         if self._n == 0:
             self._oldest_s = time.monotonic()
         self._buffer[self._n] = row

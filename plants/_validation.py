@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,7 +36,7 @@ def as_vector(value: object, n: int, argument: str, *, allow_none: bool = False)
 
 def check_positive(owner: str, field: str, value: float, *, allow_zero: bool = False) -> None:
     """Raise :class:`InvalidParameter` unless ``value`` is finite and > 0 (or >= 0)."""
-    ok = isinstance(value, int | float) and math.isfinite(value)
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
     ok = ok and (value >= 0 if allow_zero else value > 0)
     if not ok:
         raise InvalidParameter(owner, field, value, ">= 0" if allow_zero else "> 0 and finite")

@@ -370,6 +370,21 @@ class StickSlipStepper:
         return x
 
     def step(self, t: float, x: list[float], u: Sequence[float], d: Sequence[float]) -> list[float]:
+        """Advance the state ``x`` by one physics step; see :meth:`_step`.
+
+        Raises
+        ------
+        StepperFailure
+            If the state stops being finite (also when a stage overflows inside ``math``).
+        """
+        try:
+            return self._step(t, x, u, d)
+        except (ValueError, OverflowError) as exc:
+            raise StepperFailure(t, x) from exc
+
+    def _step(
+        self, t: float, x: list[float], u: Sequence[float], d: Sequence[float]
+    ) -> list[float]:
         """Advance the state ``x`` (list of floats) from time ``t`` by one physics step.
 
         Returns

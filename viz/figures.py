@@ -316,8 +316,11 @@ def singular_values(sys: Any, omega_rad_s: ArrayLike) -> np.ndarray:
     """
     A, B, C, D = (np.asarray(getattr(sys, m), dtype=float) for m in ("A", "B", "C", "D"))
     w = np.asarray(omega_rad_s, dtype=float).reshape(-1)
-    dt = getattr(sys, "dt", 0) or 0
-    points = np.exp(1j * w * dt) if dt not in (0, None, True) else 1j * w
+    dt = getattr(sys, "dt", 0)
+    if dt is True:  # python-control's "discrete, unspecified sample time": T = 1
+        dt = 1.0
+    continuous = dt is None or float(dt) == 0.0
+    points = 1j * w if continuous else np.exp(1j * w * float(dt))
     n = A.shape[0]
     out = np.empty((w.size, min(C.shape[0], B.shape[1])))
     for k, s in enumerate(points):

@@ -46,7 +46,7 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool) -> d
             lmi_solve_s=lmi.solve_time_s,
             lmi_gamma_opt=lmi.gamma_lmi,
             lmi_gamma_certified=lmi.gamma,
-            lmi_certified=True,
+            lmi_certified=certify_hinf(P, lmi.K, lmi.gamma_lmi * (1 + 1e-3)).passed,
             lmi_status=lmi.status.value,
             lmi_backoff=lmi.diagnostics.backoff,
         )
@@ -58,7 +58,7 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool) -> d
             row.update(
                 riccati_gamma_opt=ric.gamma_lmi,
                 riccati_gamma_certified=ric.gamma,
-                riccati_certified=True,
+                riccati_certified=certify_hinf(P, ric.K, ric.gamma_lmi * (1 + 1e-3)).passed,
             )
             if "lmi_gamma_opt" in row:
                 row["gamma_rel_lmi_vs_riccati"] = row["lmi_gamma_opt"] / ric.gamma_lmi - 1.0
@@ -68,7 +68,7 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool) -> d
             row.update(slicot_error=type(out).__name__, slicot_certified=False)
         else:
             K, _, gamma, _ = out
-            cert = certify_hinf(P, K, float(gamma))
+            cert = certify_hinf(P, K, float(gamma) * (1 + 1e-3))
             row.update(
                 slicot_gamma_claimed=float(gamma),
                 slicot_gamma_certified=cert.norm,

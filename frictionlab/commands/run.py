@@ -10,6 +10,7 @@ Examples
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 RIGS = ("pendulum", "macha", "tora")
@@ -77,7 +78,11 @@ def run_rig(args: argparse.Namespace) -> int:
         chosen = ControllerConfig(args.controller)
     else:
         raise ValueError("--controller NAME or --config FILE is required")
-    rate_hz = args.rate_hz or chosen.rate_hz or 500.0
+    rate_hz = next(r for r in (args.rate_hz, chosen.rate_hz, 500.0) if r is not None)
+    if not (isinstance(rate_hz, int | float) and not isinstance(rate_hz, bool)) or not (
+        math.isfinite(rate_hz) and rate_hz > 0
+    ):
+        raise ValueError(f"--rate-hz: expected a finite rate > 0 Hz; got {rate_hz!r}")
     controller = build_controller(
         chosen.name,
         sample_time_s=1.0 / rate_hz,

@@ -131,7 +131,9 @@ def _parse_scenario(table: Mapping[str, Any]) -> Scenario:
                 raise SpecError("scenario.x0", f"expected a list of numbers; got {value!r}")
             values[key] = tuple(float(v) for v in value)
         elif key == "noise":
-            values[key] = bool(value)
+            if not isinstance(value, bool):
+                raise SpecError("scenario.noise", f"expected true or false; got {value!r}")
+            values[key] = value
         else:
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise SpecError(f"scenario.{key}", f"expected a number; got {value!r}")

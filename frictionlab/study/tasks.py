@@ -2,9 +2,10 @@
 
 Each task is one simulation: a controller, one point of its design grid, one point of the plant
 parameter grid, and one Monte-Carlo draw. Seeds come from :class:`numpy.random.SeedSequence`
-keyed by the task's coordinates, so a task can be re-run alone and gives the same answer, and
-the plant draw depends only on (grid point, run) — every controller meets the same plants
-(common random numbers, which makes controller comparisons paired).
+keyed by the task's coordinates, so a task can be re-run alone and gives the same answer. The
+plant draw and the sensor-noise seed depend only on (grid point, run): every controller and
+design point meets the same plants and the same noise (common random numbers, which makes
+comparisons paired).
 """
 
 from __future__ import annotations
@@ -92,7 +93,8 @@ def expand(spec: StudySpec) -> Iterator[Task]:
                 for run in range(spec.runs):
                     rng = np.random.default_rng(_seed(spec.seed, _PLANT_STREAM, p_index, run))
                     drawn = {k: random_params[k].sample(rng) for k in sorted(random_params)}
-                    noise = _seed(spec.seed, _NOISE_STREAM, c_index, d_index, p_index, run)
+                    # Paired: every controller and design point meets the same noise too.
+                    noise = _seed(spec.seed, _NOISE_STREAM, p_index, run)
                     yield Task(
                         task_id=f"{controller.name}/d{d_index}/p{p_index}/r{run}",
                         controller=controller.name,

@@ -53,7 +53,9 @@ def test_expansion_is_reproducible_and_plants_are_shared_across_controllers() ->
     hinf = [t for t in a if t.controller == "hinf"]
     for t in hinf:  # common random numbers: same plant draw for the same (grid, run)
         assert t.parameters == lqr[t.task_id.split("/", 2)[2]]
-    assert len({t.noise_seed for t in a}) == len(a)
+    noise = {t.task_id.split("/", 2)[2]: t.noise_seed for t in a if t.controller == "lqr"}
+    assert all(t.noise_seed == noise[t.task_id.split("/", 2)[2]] for t in hinf)  # paired noise
+    assert len(set(noise.values())) == len(noise)  # but a fresh draw per run
 
 
 def test_draws_follow_the_distribution() -> None:

@@ -3,7 +3,6 @@ runs only what is missing, failures are rows, bad specs and schedulers fail befo
 
 from __future__ import annotations
 
-import math
 import time
 
 import pytest
@@ -107,7 +106,7 @@ def test_a_failing_run_is_recorded_with_its_error() -> None:
     spec = _spec(runs=2, x0=[0.05, 0.0])  # wrong state length: every run fails
     rows = _rows(spec, chunk_size=2)
     assert all(r["status"] == "failed" and "x0" in r["error"] for r in rows.values())
-    assert all(math.isnan(r.get("limit_cycle_pp_m") or math.nan) for r in rows.values())
+    assert all(r.get("limit_cycle_pp_m") is None for r in rows.values())
 
 
 def test_unreachable_scheduler_fails_fast_before_any_task() -> None:
