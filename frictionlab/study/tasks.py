@@ -81,7 +81,7 @@ def expand(spec: StudySpec) -> Iterator[Task]:
     """
     param_grid = _grid_points(spec.parameters)
     random_params = {k: e for k, e in spec.parameters.items() if not isinstance(e, Grid)}
-    for c_index, controller in enumerate(spec.controllers):
+    for controller in spec.controllers:
         fixed_options = {
             k: e.sample(np.random.default_rng(0))  # Fixed / single Choice: the rng is unused
             for k, e in controller.options.items()
