@@ -142,6 +142,12 @@ class EmulatorConfig:
     fifo_priority : int or None
         ``SCHED_FIFO`` priority of the emulator loop when permitted (firmware does not get
         preempted by the host's other work); ``None`` for the normal scheduler.
+    disturbance_amplitude : float
+        Amplitude of a harmonic external disturbance ``d = A sin(ω (t − t_arm))`` on the rig's
+        disturbance input (the TORA exosystem force F_d = w₁ with ``w(0) = (0, A)``) [N], from
+        the first arm — as the H-bridge's low-level loop produces it on the real TORA. 0: none.
+    disturbance_omega_rad_s : float
+        Its angular frequency ω [rad/s] (the TORA paper: 2π).
     """
 
     rig: str
@@ -156,8 +162,18 @@ class EmulatorConfig:
     faults: FaultInjection = field(default_factory=FaultInjection)
     rig_options: dict[str, Any] = field(default_factory=dict)
     fifo_priority: int | None = 60
+    disturbance_amplitude: float = 0.0
+    disturbance_omega_rad_s: float = 2.0 * math.pi
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.disturbance_amplitude) and self.disturbance_amplitude >= 0):
+            raise ValueError(
+                f"disturbance_amplitude must be finite and >= 0; got {self.disturbance_amplitude!r}"
+            )
+        if not (math.isfinite(self.disturbance_omega_rad_s) and self.disturbance_omega_rad_s > 0):
+            raise ValueError(
+                f"disturbance_omega_rad_s must be finite and > 0; got {self.disturbance_omega_rad_s!r}"
+            )
         if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 20_000.0):
             raise ValueError(f"rate_hz must be in [1, 20000] Hz; got {self.rate_hz!r}")
         if not self.watchdog_periods >= 1.0:
@@ -276,6 +292,14 @@ class RigEmulator:
         self._outbox: deque[tuple[float, bytes]] = deque()
         self._t0_ns = 0
         self._held = config.hold_until_armed
+        self._disturbance: Any = None
+        if config.disturbance_amplitude > 0:
+            if self.plant.n_disturbances == 0:
+                raise ValueError(
+                    f"rig {config.rig!r} has no disturbance input for disturbance_amplitude"
+                )
+            if not config.hold_until_armed:
+                self._disturbance = self._harmonic_disturbance(0.0)
         self._first_arm_s = math.inf
         self._physics_t = 0.0
         self._counts = {"samples": 0, "applied": 0, "refused": 0, "overruns": 0}
@@ -288,6 +312,17 @@ class RigEmulator:
         """Device clock [s] since :meth:`run` started."""
         return (time.monotonic_ns() - self._t0_ns) * 1e-9
 
+    def _harmonic_disturbance(self, t_start: float) -> Any:
+        """``d(t, x) = A sin(ω (t − t_start))`` on every disturbance input of the rig."""
+        amplitude = self.config.disturbance_amplitude
+        omega = self.config.disturbance_omega_rad_s
+        n = self.plant.n_disturbances
+
+        def disturbance(t: float, x: Any) -> list[float]:
+            return [amplitude * math.sin(omega * (t - t_start))] * n
+
+        return disturbance
+
     def _advance_to(self, t: float) -> None:
         """Integrate the physics up to device time ``t`` with the actuator held (whole steps)."""
         n_steps = math.floor((t - self._physics_t) / self.physics_dt_s + 1e-9)
@@ -295,7 +330,7 @@ class RigEmulator:
             return
         duration = n_steps * self.physics_dt_s
         if not self._held:  # held: the operator keeps the rig at x0 until the first arm
-            self.sim.advance(self.safety.u, duration)
+            self.sim.advance(self.safety.u, duration, self._disturbance)
         self._physics_t += duration
 
     # ------------------------------------------------------------------ transmit
@@ -401,6 +436,8 @@ class RigEmulator:
         elif isinstance(message, HelloRequest):
             self._send(self.hello, t)
         elif isinstance(message, Arm):
+            if self._held and self.config.disturbance_amplitude > 0:
+                self._disturbance = self._harmonic_disturbance(self.sim.t)
             self._held = False
             self._first_arm_s = min(self._first_arm_s, t)
             self._fault(t, self.safety.on_arm(t, self.sim.x))

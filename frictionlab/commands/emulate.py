@@ -56,6 +56,21 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     faults.add_argument(
         "--disconnect-at-s", type=float, default=math.nan, help="cut the link at [s]"
     )
+    parser.add_argument(
+        "--disturbance-amplitude",
+        type=float,
+        default=0.0,
+        metavar="A",
+        help="harmonic disturbance A·sin(ωt) on the rig's disturbance input from the first arm "
+        "(the TORA exosystem force F_d [N]); 0: none",
+    )
+    parser.add_argument(
+        "--disturbance-omega",
+        type=float,
+        default=2.0 * math.pi,
+        metavar="W",
+        help="its angular frequency [rad/s] (default 2π: the TORA paper's 1 Hz)",
+    )
     parser.add_argument("--json", action="store_true", help="print the final report as JSON")
     parser.set_defaults(func=run_emulate)
     return parser
@@ -77,6 +92,8 @@ def run_emulate(args: argparse.Namespace) -> int:
         sensors=not args.no_sensors,
         applied_log=args.log,
         fifo_priority=None if args.no_fifo else args.fifo_priority,
+        disturbance_amplitude=args.disturbance_amplitude,
+        disturbance_omega_rad_s=args.disturbance_omega,
         faults=FaultInjection(
             corrupt_rate=args.corrupt_rate,
             drop_rate=args.drop_rate,
