@@ -22,7 +22,13 @@ import control
 import numpy as np
 
 from mpc.condensed import CondensedQP, condense
-from mpc.errors import DimensionMismatch, InvalidParameter, NonFiniteInput, RegionTableError
+from mpc.errors import (
+    DimensionMismatch,
+    InfeasibleTarget,
+    InvalidParameter,
+    NonFiniteInput,
+    RegionTableError,
+)
 from mpc.mpqp import ExplorationStatus, Partition, explore
 from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost, _build
 from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
@@ -339,7 +345,15 @@ class ExplicitMPC:
         """Steady state of the current reference (computed on demand)."""
         r = self._theta[self.n_theta - self.n_r :].copy() if self.n_r else np.zeros(0)
         if self._target_reference is None or not np.array_equal(r, self._target_reference):
-            self._target = self._targets.compute(r)
+            try:
+                self._target = self._targets.compute(r)
+            except InfeasibleTarget:
+                # A reference outside the table's box: the fallback law aims at the closest
+                # admissible steady state, as the module promises, instead of raising mid-run.
+                _log.warning(
+                    "%s: no admissible target for r = %s; saturated", self.name, r.tolist()
+                )
+                self._target = self._targets.saturated(r)
             self._target_reference = r
         return self._target
 

@@ -50,3 +50,16 @@ def test_feedforward_never_pushes_the_command_past_the_input_bounds() -> None:
     )
     u = ctrl.step(0.0, np.array([0.0, 0.5]))  # moving: the feedforward adds +2 N
     assert float(u[0]) == pytest.approx(40.0)
+
+
+def test_explicit_mpc_falls_back_when_the_reference_is_outside_the_table() -> None:
+    from mpc import CommandSource, ExplicitMPC, SolveStatus
+
+    law = ExplicitMPC.build(
+        double_integrator(), 3, np.eye(2), 1.0, u_min=-1, u_max=1, x_min=-5, x_max=5,
+        tracked_outputs=[0], x_explore_min=[-5, -5], x_explore_max=[5, 5],
+        reference_min=[-4], reference_max=[4],
+    )  # fmt: skip
+    sol = law.solve(np.array([1.0, 0.0]), [6.0])  # r = 6 is outside |x| <= 5: no target
+    assert sol.status is SolveStatus.OUTSIDE_REGIONS and sol.source is CommandSource.LQR
+    assert np.isfinite(sol.u).all() and abs(float(sol.u[0])) <= 1.0
