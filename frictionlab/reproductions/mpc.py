@@ -326,7 +326,7 @@ def tora_study(
             out[key] = {
                 "cart_amplitude_mm": _limit_cycle_mm(traj.x[tail, 0]),
                 "theta_peak_rad": float(np.max(np.abs(traj.x[tail, 2]))),
-                "torque_peak_nm": float(np.max(np.abs(traj.u[:, 0]))),
+                "torque_peak_nm": float(np.max(np.abs(traj.u_requested[:, 0]))),
                 "step_median_us": stats.step_median_s * 1e6,
                 "fallbacks": stats.n_fallbacks,
             }
@@ -426,7 +426,7 @@ def macha_study(
             "static_error_mm": float(1e3 * abs(np.mean(traj.x[tail, 0]) - target)),
             "cart_ripple_mm": _limit_cycle_mm(traj.x[tail, 0]),
             "theta_peak_rad": float(np.max(np.abs(traj.x[:, 1]))),
-            "force_peak_n": float(np.max(np.abs(traj.u[:, 0]))),
+            "force_peak_n": float(np.max(np.abs(traj.u_requested[:, 0]))),
             "step_median_us": stats.step_median_s * 1e6,
             "fallbacks": stats.n_fallbacks,
         }
