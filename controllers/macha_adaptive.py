@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
@@ -173,6 +174,9 @@ class MachaAdaptive:
         T_s [s] (10 ms in the paper).
     regressor_velocity : RegressorVelocity or str
         ``"reference"`` (default) or ``"measured"`` (the paper's literal law); module docstring.
+    max_history : int or None
+        Keep only the newest ``max_history`` samples of the estimate history (≈ 300 B each) —
+        set it for long runs on a rig; ``None`` keeps everything (offline analysis).
 
     Attributes
     ----------
@@ -201,6 +205,7 @@ class MachaAdaptive:
         initial_beam_estimate: ArrayLike | None = None,
         sample_time: float = 0.01,
         regressor_velocity: RegressorVelocity | str = RegressorVelocity.REFERENCE,
+        max_history: int | None = None,
     ) -> None:
         if not callable(reference):
             raise InvalidParameter("reference", "a callable t -> ReferenceSample", reference)
@@ -235,6 +240,9 @@ class MachaAdaptive:
             nonnegative=True,
         )
         self.sample_time = positive_float(sample_time, "sample_time")
+        if max_history is not None and not (isinstance(max_history, int) and max_history >= 1):
+            raise InvalidParameter("max_history", "an integer >= 1 or None", max_history)
+        self.max_history = max_history
         self._use_reference = self.regressor_velocity is RegressorVelocity.REFERENCE
         self.reset()
 
@@ -244,9 +252,9 @@ class MachaAdaptive:
         self.beam_estimate = self.initial_beam_estimate.copy()
         self._cart_integral = 0.0
         self._beam_integral = 0.0
-        self._history_t: list[float] = []
-        self._history_cart: list[FloatArray] = []
-        self._history_beam: list[FloatArray] = []
+        self._history_t: deque[float] = deque(maxlen=self.max_history)
+        self._history_cart: deque[FloatArray] = deque(maxlen=self.max_history)
+        self._history_beam: deque[FloatArray] = deque(maxlen=self.max_history)
         self.last_height_reference_m = math.nan
 
     @property

@@ -261,7 +261,9 @@ def _macha_adaptive(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     from controllers.reference import FilteredStep
 
     ref = FilteredStep(float(p["start_m"]), float(p["target_m"]), float(p["time_constant_s"]))
-    return module.MachaAdaptive(ref, sample_time=sample_time_s)
+    # On a rig the history is bounded: the newest 10 minutes of estimates at the loop rate.
+    keep = max(1, round(600.0 / sample_time_s))
+    return module.MachaAdaptive(ref, sample_time=sample_time_s, max_history=keep)
 
 
 def _tora_regulator(sample_time_s: float, p: Mapping[str, Any]) -> Controller:

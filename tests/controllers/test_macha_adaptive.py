@@ -141,3 +141,16 @@ def test_reset_restores_estimates_and_clears_history() -> None:
     assert len(ctl.estimates.t) == 5
     ctl.reset()
     assert ctl.cart_estimate.tolist() == [0.5, 0.5, 0.0] and len(ctl.estimates.t) == 0
+
+
+def test_history_can_be_bounded_for_long_rig_runs() -> None:
+    from controllers.macha_adaptive import MachaAdaptive
+    from controllers.reference import FilteredStep
+
+    law = MachaAdaptive(FilteredStep(1.1, 1.9, 1.5), max_history=5)
+    y = np.array([1.1, 0.0, 0.0, 0.0])
+    for k in range(12):
+        law.step(0.01 * k, y)
+    est = law.estimates
+    assert est.t.tolist() == pytest.approx([0.07, 0.08, 0.09, 0.10, 0.11])
+    assert est.cart.shape == (5, 3)
