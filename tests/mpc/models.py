@@ -7,7 +7,7 @@ import functools
 import control
 import numpy as np
 
-from mpc import ExplicitMPC
+from mpc import ExplicitMPC, OnlineMPC, OSQPSettings
 
 
 def double_integrator() -> control.StateSpace:
@@ -59,4 +59,23 @@ def mpt3_explicit() -> ExplicitMPC:
         x_max=5,
         x_explore_min=[-5, -5],
         x_explore_max=[5, 5],
+    )
+
+
+def rate_limited_double_integrator(settings: OSQPSettings) -> OnlineMPC:
+    """The MPT3 rate-limit variant: N = 20, Q = I, R = 1, |u| ≤ 5, |Δu| ≤ 0.5, no terminal cost.
+
+    One definition for the reference test and the golden-data script that regenerates it.
+    """
+    return OnlineMPC(
+        double_integrator(),
+        20,
+        np.eye(2),
+        1.0,
+        terminal="none",
+        u_min=-5,
+        u_max=5,
+        du_min=-0.5,
+        du_max=0.5,
+        settings=settings,
     )

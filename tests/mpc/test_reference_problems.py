@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mpc import OnlineMPC, OSQPSettings, SolveStatus
-from tests.mpc.models import double_integrator
+from tests.mpc.models import double_integrator, rate_limited_double_integrator
 from tests.mpc.peers import cvxpy_peer, daqp_peer, rollout_cost
 from tests.solver_tolerances import tol
 
@@ -67,18 +67,7 @@ def test_mpt3_against_daqp_exact_peer() -> None:
 
 
 def _rate_problem(settings: OSQPSettings) -> OnlineMPC:
-    return OnlineMPC(
-        double_integrator(),
-        20,
-        np.eye(2),
-        1.0,
-        terminal="none",
-        u_min=-5,
-        u_max=5,
-        du_min=-0.5,
-        du_max=0.5,
-        settings=settings,
-    )
+    return rate_limited_double_integrator(settings)
 
 
 def test_rate_limit_variant_against_peers() -> None:

@@ -18,7 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from mpc import OnlineMPC, OSQPSettings
-from tests.mpc.models import cart_pendulum, double_integrator, mpt3_explicit
+from tests.mpc.models import (
+    cart_pendulum,
+    double_integrator,
+    mpt3_explicit,
+    rate_limited_double_integrator,
+)
 
 HERE = Path(__file__).resolve().parent
 
@@ -55,18 +60,7 @@ def _pendulum_online() -> OnlineMPC:
 
 
 def _rate_limited_online() -> OnlineMPC:
-    return OnlineMPC(
-        double_integrator(),
-        20,
-        np.eye(2),
-        1.0,
-        terminal="none",
-        u_min=-5,
-        u_max=5,
-        du_min=-0.5,
-        du_max=0.5,
-        settings=OSQPSettings.tight(),
-    )
+    return rate_limited_double_integrator(OSQPSettings.tight())
 
 
 SCENARIOS = (
