@@ -496,7 +496,11 @@ class RigEmulator:
         if self.channel is not None:
             self.channel.write(b"\x00")
         self._event(0.0, "start", rate_hz=cfg.rate_hz)
-        settings = RealtimeSettings(fifo_priority=cfg.fifo_priority, spin_s=0.0, freeze_gc=True)
+        # No mlockall: the emulator stands in for firmware, and locking would make every
+        # emulator process of a test session resident at its full mapped size.
+        settings = RealtimeSettings(
+            fifo_priority=cfg.fifo_priority, spin_s=0.0, freeze_gc=True, lock_memory=False
+        )
         try:
             with realtime_context(settings):
                 self._t0_ns = time.monotonic_ns()

@@ -8,13 +8,17 @@ never caught up with a burst of late iterations.
 
 :func:`realtime_context` disables and freezes the garbage collector (so no collection pause
 hits the loop; objects allocated before the loop are moved out of the GC's generations) and, when
-permitted, switches the process to ``SCHED_FIFO`` and pins it to chosen CPUs, restoring all of
-it afterwards. When the OS refuses, it logs a clear note and goes on.
+permitted, locks the process's memory (``mlockall(MCL_CURRENT | MCL_FUTURE)``: every mapped page
+is faulted in and pinned, so the loop never waits on a page fault or a page-out), switches the
+process to ``SCHED_FIFO`` and pins it to chosen CPUs, restoring all of it afterwards. When the OS
+refuses, it logs a clear note (kept in :attr:`RealtimeReport.notes`) and goes on.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import ctypes.util
 import gc
 import logging
 import os
@@ -23,6 +27,12 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 _log = logging.getLogger(__name__)
+
+#: ``mlockall`` flags of Linux on x86, ARM and RISC-V (``<sys/mman.h>``); other
+#: architectures (PowerPC, SPARC, Alpha) use other values and get a note instead of a lock.
+MCL_CURRENT = 1
+MCL_FUTURE = 2
+_LINUX_MCL_MACHINES = ("x86_64", "i686", "i386", "aarch64", "armv7l", "armv6l", "riscv64")
 
 
 @dataclass(frozen=True)
@@ -40,12 +50,18 @@ class RealtimeSettings:
         Disable and freeze the garbage collector for the loop's duration.
     spin_s : float
         Busy-wait this long before each deadline [s] instead of sleeping.
+    lock_memory : bool
+        ``mlockall(MCL_CURRENT | MCL_FUTURE)`` for the block (a logged note if the OS refuses:
+        it needs ``CAP_IPC_LOCK`` or an ``RLIMIT_MEMLOCK`` above the process size). Every mapped
+        page is made resident, so the resident size grows to the mapped size (hundreds of MB for
+        a process that imports SciPy and the solvers).
     """
 
     fifo_priority: int | None = 50
     cpus: frozenset[int] | None = None
     freeze_gc: bool = True
     spin_s: float = 2e-4
+    lock_memory: bool = True
 
     def __post_init__(self) -> None:
         if self.fifo_priority is not None and not 1 <= self.fifo_priority <= 99:
@@ -70,12 +86,63 @@ class RealtimeReport:
         The garbage collector was disabled and frozen.
     notes : tuple of str
         Why something requested was not applied.
+    memory_locked : bool
+        ``mlockall`` succeeded.
     """
 
     fifo: bool
     affinity: frozenset[int] | None
     gc_frozen: bool
     notes: tuple[str, ...]
+    memory_locked: bool = False
+
+
+def _libc() -> ctypes.CDLL | None:
+    name = ctypes.util.find_library("c")
+    try:
+        return ctypes.CDLL(name, use_errno=True)
+    except OSError:
+        return None
+
+
+def lock_memory() -> str | None:
+    """``mlockall(MCL_CURRENT | MCL_FUTURE)``; return ``None`` on success or why it failed.
+
+    Returns
+    -------
+    str or None
+        A note for the run summary when the lock was not applied (not Linux, no libc, an
+        architecture with other flag values, or the OS refused, e.g. ``EPERM``/``ENOMEM``
+        without ``CAP_IPC_LOCK`` and with a small ``RLIMIT_MEMLOCK``).
+    """
+    machine = os.uname().machine
+    if os.uname().sysname != "Linux" or machine not in _LINUX_MCL_MACHINES:
+        return f"memory not locked: mlockall flags unknown on {os.uname().sysname}/{machine}"
+    libc = _libc()
+    if libc is None or not hasattr(libc, "mlockall"):
+        return "memory not locked: no mlockall in the C library"
+    if libc.mlockall(MCL_CURRENT | MCL_FUTURE) == 0:
+        return None
+    err = ctypes.get_errno()
+    return (
+        f"memory not locked: mlockall(MCL_CURRENT|MCL_FUTURE) failed with "
+        f"{errno_name(err)} ({os.strerror(err)}); page faults may delay the loop (grant "
+        "CAP_IPC_LOCK or raise the memlock limit, e.g. 'ulimit -l unlimited')"
+    )
+
+
+def unlock_memory() -> None:
+    """``munlockall()``: undo :func:`lock_memory` (pages stay resident until reclaimed)."""
+    libc = _libc()
+    if libc is not None and hasattr(libc, "munlockall"):
+        libc.munlockall()
+
+
+def errno_name(err: int) -> str:
+    """Symbolic name of an ``errno`` value (``"EPERM"``), or its number as text."""
+    import errno
+
+    return errno.errorcode.get(err, str(err))
 
 
 @contextlib.contextmanager
@@ -109,9 +176,15 @@ def realtime_context(settings: RealtimeSettings) -> Iterator[RealtimeReport]:
         gc.collect()
         gc.disable()
         gc.freeze()
+    memory_locked = False
+    if settings.lock_memory:
+        note = lock_memory()
+        memory_locked = note is None
+        if note is not None:
+            notes.append(note)
     for note in notes:
         _log.warning("%s", note)
-    report = RealtimeReport(fifo, affinity, settings.freeze_gc, tuple(notes))
+    report = RealtimeReport(fifo, affinity, settings.freeze_gc, tuple(notes), memory_locked)
     _log.info("real-time settings: %s", report)
     try:
         yield report
@@ -120,6 +193,8 @@ def realtime_context(settings: RealtimeSettings) -> Iterator[RealtimeReport]:
             gc.unfreeze()
             if gc_was_enabled:
                 gc.enable()
+        if memory_locked:
+            unlock_memory()
         if old_affinity is not None:
             with contextlib.suppress(OSError):
                 os.sched_setaffinity(0, old_affinity)

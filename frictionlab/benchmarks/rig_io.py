@@ -35,7 +35,7 @@ def _echo_main(conn: Any, stop: Any) -> None:
     from hw_io.realtime import RealtimeSettings, realtime_context
 
     # The same scheduling as the emulator gets, so the comparison is of the software only.
-    rt = realtime_context(RealtimeSettings(fifo_priority=60, spin_s=0.0))
+    rt = realtime_context(RealtimeSettings(fifo_priority=60, spin_s=0.0, lock_memory=False))
     with PtyEndpoint() as endpoint, rt:
         conn.send(endpoint.slave_path)
         while not stop.is_set():

@@ -42,6 +42,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--fifo-priority", type=int, default=50, help="SCHED_FIFO priority")
     parser.add_argument("--no-fifo", action="store_true", help="normal scheduler")
     parser.add_argument("--cpu", type=int, action="append", help="pin to this CPU (repeatable)")
+    parser.add_argument(
+        "--no-mlock", action="store_true", help="do not lock the process memory (mlockall)"
+    )
     parser.add_argument("--list-controllers", action="store_true", help="list and exit")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.set_defaults(func=run_rig)
@@ -98,6 +101,7 @@ def run_rig(args: argparse.Namespace) -> int:
         realtime=RealtimeSettings(
             fifo_priority=None if args.no_fifo else args.fifo_priority,
             cpus=None if not args.cpu else frozenset(args.cpu),
+            lock_memory=not args.no_mlock,
         ),
         expected_rig=args.rig,
         log_path=args.log,
@@ -118,4 +122,8 @@ def run_rig(args: argparse.Namespace) -> int:
         d = summary.to_dict()
         for key in keys:
             print(f"{key:>16}: {d[key]}")
+        rt = d["realtime"]
+        print(f"{'realtime':>16}: fifo={rt['fifo']} memory_locked={rt['memory_locked']}")
+        for note in rt["notes"]:
+            print(f"{'note':>16}: {note}")
     return 0 if summary.stop_reason is StopReason.COMPLETED else 1

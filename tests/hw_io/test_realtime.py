@@ -46,3 +46,48 @@ def test_realtime_context_freezes_gc_and_restores_everything() -> None:
     assert os.sched_getscheduler(0) == policy
     with pytest.raises(ValueError, match="fifo_priority"):
         RealtimeSettings(fifo_priority=0)
+
+
+def _locked_kib() -> int:
+    for line in open("/proc/self/status"):
+        if line.startswith("VmLck:"):
+            return int(line.split()[1])
+    raise AssertionError("no VmLck line in /proc/self/status")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs Linux /proc")
+def test_memory_lock_is_real_when_reported_and_undone_afterwards() -> None:
+    settings = RealtimeSettings(fifo_priority=None, freeze_gc=False, lock_memory=True)
+    with realtime_context(settings) as report:
+        locked_kib = _locked_kib()
+        if report.memory_locked:  # the kernel's own count of locked memory agrees
+            assert locked_kib > 10_000
+        else:  # refused here: the summary says so and why
+            assert locked_kib == 0
+            assert any(n.startswith("memory not locked") for n in report.notes)
+    assert _locked_kib() == 0
+
+
+def test_memory_lock_refused_is_reported_with_the_errno(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ctypes
+    import errno
+
+    import hw_io.realtime as rt
+
+    class RefusingLibc:
+        def mlockall(self, flags: int) -> int:
+            assert flags == rt.MCL_CURRENT | rt.MCL_FUTURE
+            ctypes.set_errno(errno.EPERM)
+            return -1
+
+        def munlockall(self) -> int:  # pragma: no cover - must not be called after a refusal
+            raise AssertionError("munlockall after a refused mlockall")
+
+    monkeypatch.setattr(rt, "_libc", RefusingLibc)
+    settings = RealtimeSettings(fifo_priority=None, freeze_gc=False, lock_memory=True)
+    with realtime_context(settings) as report:
+        assert not report.memory_locked
+    (note,) = report.notes
+    assert note.startswith("memory not locked") and "EPERM" in note and "CAP_IPC_LOCK" in note
+    with realtime_context(RealtimeSettings(fifo_priority=None, lock_memory=False)) as report:
+        assert not report.memory_locked and report.notes == ()
