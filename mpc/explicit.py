@@ -3,9 +3,10 @@
 Offline, :meth:`ExplicitMPC.build` condenses the problem (:mod:`mpc.condensed`) with the
 parameter ``θ = (x, u_prev, r)`` and explores its critical regions inside a box
 (:func:`mpc.mpqp.explore`). Online, :meth:`ExplicitMPC.step` finds the region containing ``θ``
-and applies ``u = K_i θ + k_i``: first the region of the previous step is tested (a state
-moves little between samples), then every region at once with one stacked matrix-vector
-product and a segmented maximum. A parameter outside every region (infeasible, or outside the
+and applies ``u = K_i θ + k_i`` (:class:`mpc.point_location.RegionTable`): first the region of
+the previous step is tested (a state moves little between samples), then the regions in order,
+each rejected at its first violated half-space, in one compiled call (numba; a NumPy search
+without it) that also assembles θ, checks it is finite and evaluates the law. A parameter outside every region (infeasible, or outside the
 explored box) gets the status ``OUTSIDE_REGIONS`` and the saturated LQR law; never garbage.
 The region table is saved to / loaded from ``.npz`` with the problem data that produced it.
 """
@@ -30,6 +31,7 @@ from mpc.errors import (
     RegionTableError,
 )
 from mpc.mpqp import ExplorationStatus, Partition, explore
+from mpc.point_location import RegionTable
 from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost, _build
 from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
 from mpc.status import CommandSource, SolveStatus
@@ -39,7 +41,6 @@ from mpc.validation import FloatArray, as_vector, shape_of
 _log = logging.getLogger(__name__)
 
 _FORMAT = "frictionlab.explicit_mpc/1"
-_INSIDE_TOL = 1e-9  # [θ units] slack of the point-location test
 _SPEC_ARRAYS: tuple[str, ...] = ("A", "B", "C_r", "D_r", "Q", "R", "P_N", "u_min", "u_max")
 _SPEC_ARRAYS += ("du_min", "du_max", "x_min", "x_max", "soft_penalty")
 
@@ -68,11 +69,15 @@ class ExplicitSolution:
 class ExplicitMPC:
     """Explicit MPC with the same ``step`` interface as :class:`mpc.OnlineMPC`.
 
-    Build it with :meth:`build` or :meth:`load`.
+    Build it with :meth:`build` or :meth:`load`. ``compiled`` (keyword of the constructor,
+    :meth:`from_partition` and :meth:`load`) chooses the point location as for
+    :class:`mpc.point_location.RegionTable` (None: numba when it imports).
 
     Attributes
     ----------
     spec : MPCSpec
+    table : RegionTable
+        The regions and their laws, with the point location.
     n_regions : int
     offline_s : float
         Time the exploration took [s].
@@ -95,27 +100,31 @@ class ExplicitMPC:
         offline_s: float,
         exploration_status: ExplorationStatus,
         name: str = "ExplicitMPC",
+        compiled: bool | None = None,
     ) -> None:
         self.spec = spec
         self.name = name
         self._cqp_layout = condense(spec)
-        self._A, self._b = np.ascontiguousarray(A), np.ascontiguousarray(b)
-        self._b_tol = self._b + _INSIDE_TOL
-        self._starts = np.asarray(starts, dtype=np.intp)
-        self._ends = np.append(self._starts[1:], self._A.shape[0])
-        self._K, self._k = K, k
+        self.table = RegionTable(A, b, starts, K, k, compiled=compiled)
         self.theta_min, self.theta_max = theta_min, theta_max
         self.offline_s = float(offline_s)
         self.exploration_status = exploration_status
         self._targets = TargetCalculator(spec)
         self._recorder = StatisticsRecorder()
-        if not (np.isfinite(K).all() and np.isfinite(k).all() and np.isfinite(self._A).all()):
-            raise RegionTableError("the region table has non-finite entries")
         self._nx, self._nu, self._nr = spec.n_x, spec.n_u, spec.n_r
+        if self.table.n_theta != self.n_theta or self.table.n_u != self._nu:
+            raise RegionTableError(
+                f"the table has n_θ = {self.table.n_theta}, n_u = {self.table.n_u}; the problem "
+                f"needs n_θ = {self.n_theta}, n_u = {self._nu}"
+            )
         self._theta = np.zeros(self.n_theta)
-        self._target_reference: FloatArray | None = None
         self._has_u_prev = self._cqp_layout.has_u_prev
+        # The reference part of θ: kept from the previous step when step() gets none.
+        self._theta_r = self._theta[self.n_theta - self._nr :]
+        self._no_u_prev = np.zeros(0)
+        self._target_reference: FloatArray | None = None
         self.reset()
+        self.table.warm_up()  # compile or load the kernels now, never inside a control loop
 
     # ---- construction -------------------------------------------------------------------
     @classmethod
@@ -201,7 +210,12 @@ class ExplicitMPC:
 
     @classmethod
     def from_partition(
-        cls, spec: MPCSpec, partition: Partition, *, name: str = "ExplicitMPC"
+        cls,
+        spec: MPCSpec,
+        partition: Partition,
+        *,
+        name: str = "ExplicitMPC",
+        compiled: bool | None = None,
     ) -> ExplicitMPC:
         """Stack the regions of ``partition`` into a point-location table."""
         regions = partition.regions
@@ -221,6 +235,7 @@ class ExplicitMPC:
             offline_s=partition.offline_s,
             exploration_status=partition.status,
             name=name,
+            compiled=compiled,
         )
 
     # ---- persistence -----------------------------------------------------------------------
@@ -243,11 +258,11 @@ class ExplicitMPC:
         np.savez(
             path,
             meta=np.array(json.dumps(meta)),
-            A=self._A,
-            b=self._b,
-            starts=self._starts,
-            K=self._K,
-            k=self._k,
+            A=self.table.A,
+            b=self.table.b,
+            starts=self.table.starts,
+            K=self.table.K,
+            k=self.table.k,
             theta_min=self.theta_min,
             theta_max=self.theta_max,
             **arrays,
@@ -255,7 +270,7 @@ class ExplicitMPC:
         return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
 
     @classmethod
-    def load(cls, path: str | Path) -> ExplicitMPC:
+    def load(cls, path: str | Path, *, compiled: bool | None = None) -> ExplicitMPC:
         """Read a table written by :meth:`save`.
 
         Raises
@@ -307,13 +322,14 @@ class ExplicitMPC:
                 offline_s=float(meta["offline_s"]),
                 exploration_status=ExplorationStatus(meta["exploration_status"]),
                 name=str(meta["name"]),
+                compiled=compiled,
             )
 
     # ---- properties --------------------------------------------------------------------
     @property
     def n_regions(self) -> int:
         """Number of critical regions."""
-        return int(self._starts.size)
+        return self.table.n_regions
 
     @property
     def n_theta(self) -> int:
@@ -375,14 +391,8 @@ class ExplicitMPC:
         self._recorder.reset()
 
     def locate(self, theta: FloatArray) -> int:
-        """Index of a region containing ``θ``, or −1."""
-        i = self._last_region
-        s, e = self._starts[i], self._ends[i]
-        if (self._A[s:e] @ theta <= self._b_tol[s:e]).all():
-            return i
-        worst = np.maximum.reduceat(self._A @ theta - self._b_tol, self._starts)
-        inside = np.flatnonzero(worst <= 0.0)
-        return int(inside[0]) if inside.size else -1
+        """Index of a region containing ``θ`` (the previous step's region tried first), or −1."""
+        return self.table.locate(np.ascontiguousarray(theta, dtype=float), self._last_region)
 
     def step(
         self,
@@ -421,36 +431,33 @@ class ExplicitMPC:
         disturbance: object | None,
     ) -> tuple[FloatArray, int, SolveStatus, CommandSource]:
         t0 = time.perf_counter()
-        n_x, n_u = self._nx, self._nu
-        theta = self._theta
-        theta[:n_x] = self._shaped(x, n_x, "x")
         if disturbance is not None and np.any(np.asarray(disturbance, dtype=float) != 0):
             raise InvalidParameter(
                 "disturbance",
                 "None or 0 (the explicit table has no disturbance parameter)",
                 disturbance,
             )
-        offset = n_x
+        xv = self._shaped(x, self._nx, "x")
         if self._has_u_prev:
             if u_prev is not None:
-                self._u_prev = self._shaped(u_prev, n_u, "u_prev").copy()
-            theta[offset : offset + n_u] = self._u_prev
-            offset += n_u
-        if reference is not None:
-            # The target enters the law through θ; (x_s, u_s) are computed lazily (fallback).
-            theta[offset:] = self._shaped(reference, self._nr, "reference")
-        if not np.isfinite(theta).all():
-            self._raise_non_finite(x, u_prev, reference)
-        xv = theta[:n_x]
-        region = self.locate(theta)
+                self._u_prev = self._shaped(u_prev, self._nu, "u_prev").copy()
+            up = self._u_prev
+        else:
+            up = self._no_u_prev
+        # The target enters the law through θ; (x_s, u_s) are computed lazily (fallback).
+        r = self._theta_r if reference is None else self._shaped(reference, self._nr, "reference")
+        u = np.empty(self._nu)
+        region = self.table.evaluate(xv, up, r, self._theta, u, self._last_region)
         if region >= 0:
-            u = self._K[region] @ theta + self._k[region]
             self._last_region = region
             status, source = SolveStatus.OPTIMAL, CommandSource.QP
-        else:
+        elif region == -1:
             u = self._lqr(xv)
             status, source = SolveStatus.OUTSIDE_REGIONS, CommandSource.LQR
-            _log.warning("%s: θ = %s outside every region; LQR fallback", self.name, theta)
+            _log.warning("%s: θ = %s outside every region; LQR fallback", self.name, self._theta)
+        else:
+            self._raise_non_finite(x, u_prev, reference)
+            raise NonFiniteInput("x", x)  # unreachable: the check above names the argument
         if self._has_u_prev:
             self._u_prev = u.copy()
         self._recorder.record(time.perf_counter() - t0, 0.0, 0, status, source)
@@ -468,7 +475,15 @@ class ExplicitMPC:
     # ---- internals ---------------------------------------------------------------------------
     @staticmethod
     def _shaped(value: object, n: int, argument: str) -> FloatArray:
-        arr = np.asarray(value, dtype=float)
+        """``value`` as a contiguous float64 vector of length ``n`` (no copy when it is one)."""
+        if (
+            type(value) is np.ndarray
+            and value.dtype == np.float64
+            and value.shape == (n,)
+            and value.flags.c_contiguous
+        ):
+            return value
+        arr = np.ascontiguousarray(value, dtype=float)
         if arr.shape != (n,):
             arr = arr.reshape(-1)
             if arr.shape != (n,):

@@ -5,9 +5,13 @@ The pendulum linearisation (``plants.CartPendulum``, voltage input, 100 Hz ZOH) 
 |α| ≤ 0.25 rad, |α̇| ≤ 1.5 rad/s, |x| ≤ 0.45 m, |ẋ| ≤ 1 m/s, |r| ≤ 0.3 m. Measured in the same
 run on the same random states (a closed-loop-like sequence, so that consecutive states are
 near each other as in a real loop, and independent random states, the worst case for the
-previous-region shortcut): ``ExplicitMPC.step`` and ``OnlineMPC.step`` (real-time OSQP
-settings) wall-clock times, and ``max |u_explicit − u_online|`` against OnlineMPC with tight
-OSQP tolerances and polishing.
+previous-region shortcut): ``ExplicitMPC.step`` (compiled point location), the same table
+through the NumPy point location (``compiled=False``: previous region, then one stacked
+matrix-vector product, as before the compiled path), the bare exhaustive search (every
+half-space of every region, then the law; no ``step`` overhead) and ``OnlineMPC.step``
+(real-time OSQP settings) wall-clock times, and ``max |u_explicit − u_online|`` against
+OnlineMPC with tight OSQP tolerances and polishing. ``offline_s`` is the mp-QP exploration;
+the kernels' compile/cache-load time is ``warm_up_s``, apart.
 """
 
 from __future__ import annotations
@@ -44,7 +48,6 @@ def run(
             x_max=[0.25, np.inf, 0.45, np.inf],
             state_constraints="hard",
         )
-    t0 = time.perf_counter()
     empc = ExplicitMPC.build(
         sysd,
         horizon,
@@ -56,7 +59,22 @@ def run(
         reference_max=[0.3],
         **common,
     )
-    offline_s = time.perf_counter() - t0
+    offline_s = empc.offline_s
+    t = empc.table
+    warm_up_s = t.warm_up()
+    numpy_empc = ExplicitMPC(
+        empc.spec,
+        A=t.A,
+        b=t.b,
+        starts=t.starts,
+        K=t.K,
+        k=t.k,
+        theta_min=empc.theta_min,
+        theta_max=empc.theta_max,
+        offline_s=offline_s,
+        exploration_status=empc.exploration_status,
+        compiled=False,
+    )
     tight = OnlineMPC(sysd, horizon, Q, R, settings=OSQPSettings.tight(), **common)
     online = OnlineMPC(sysd, horizon, Q, R, **common)
     rng = np.random.default_rng(seed)
@@ -75,19 +93,27 @@ def run(
     max_diff = 0.0
     for label, thetas in (("walk", walk), ("random", independent)):
         empc.reset()
+        numpy_empc.reset()
         online.reset()
-        t_e, t_o = [], []
+        times: dict[str, list[float]] = {"eval": [], "numpy": [], "exhaustive": [], "online": []}
         for th in thetas:
             x, r = th[:4], th[4:]
             s = time.perf_counter()
             empc.step(x, r)
-            t_e.append(time.perf_counter() - s)
+            times["eval"].append(time.perf_counter() - s)
+            s = time.perf_counter()
+            numpy_empc.step(x, r)
+            times["numpy"].append(time.perf_counter() - s)
+            s = time.perf_counter()
+            region = t.locate_exhaustive(th)
+            t.law(region, th)
+            times["exhaustive"].append(time.perf_counter() - s)
             s = time.perf_counter()
             online.step(x, r, u_prev=[0.0])
-            t_o.append(time.perf_counter() - s)
-        results[f"eval_{label}_median_us"] = float(np.median(t_e) * 1e6)
-        results[f"eval_{label}_p99_us"] = float(np.percentile(t_e, 99) * 1e6)
-        results[f"online_{label}_median_us"] = float(np.median(t_o) * 1e6)
+            times["online"].append(time.perf_counter() - s)
+        for name, values in times.items():
+            results[f"{name}_{label}_median_us"] = float(np.median(values) * 1e6)
+            results[f"{name}_{label}_p99_us"] = float(np.percentile(values, 99) * 1e6)
     compared = 0
     for th in independent[:200]:
         sol_e = empc.solve(th[:4], th[4:])
@@ -101,10 +127,22 @@ def run(
         "regions": empc.n_regions,
         "exploration_status": empc.exploration_status.value,
         "offline_s": offline_s,
+        "warm_up_s": warm_up_s,
+        "compiled": t.compiled,
         "eval_median_us": results["eval_walk_median_us"],
         "eval_p99_us": results["eval_walk_p99_us"],
         "eval_random_median_us": results["eval_random_median_us"],
+        "eval_random_p99_us": results["eval_random_p99_us"],
+        "numpy_step_median_us": results["numpy_walk_median_us"],
+        "numpy_step_p99_us": results["numpy_walk_p99_us"],
+        "numpy_step_random_median_us": results["numpy_random_median_us"],
+        "exhaustive_median_us": results["exhaustive_walk_median_us"],
+        "exhaustive_p99_us": results["exhaustive_walk_p99_us"],
+        "exhaustive_random_median_us": results["exhaustive_random_median_us"],
         "online_osqp_median_us": results["online_walk_median_us"],
+        "speedup_vs_numpy_step": results["numpy_walk_median_us"] / results["eval_walk_median_us"],
+        "speedup_vs_exhaustive": results["exhaustive_walk_median_us"]
+        / results["eval_walk_median_us"],
         "speedup_vs_online": results["online_walk_median_us"] / results["eval_walk_median_us"],
         "max_abs_diff_vs_online": max_diff,
         "diff_samples": compared,
@@ -120,15 +158,40 @@ def _table(res: dict) -> str:
             f"Explicit MPC, pendulum, N = {res['horizon']}"
             f"{' with hard state bounds' if res['state_bounds'] else ''}: {res['regions']} regions "
             f"({res['exploration_status']}), offline {res['offline_s']:.1f} s",
-            f"{'evaluation':40s} {'median µs':>10s}",
-            f"{'ExplicitMPC.step, closed-loop-like':40s} {res['eval_median_us']:10.1f}",
-            f"{'ExplicitMPC.step, independent random':40s} {res['eval_random_median_us']:10.1f}",
-            f"{'OnlineMPC.step (OSQP, peer)':40s} {res['online_osqp_median_us']:10.1f}",
-            f"speed-up vs online: {res['speedup_vs_online']:.1f}×; max |u_explicit − u_online| "
+            f"{'evaluation':44s} {'median µs':>10s} {'p99 µs':>8s} {'random median µs':>17s}",
+            _row(
+                "ExplicitMPC.step (compiled)",
+                res,
+                "eval_median_us",
+                "eval_p99_us",
+                "eval_random_median_us",
+            ),
+            _row(
+                "ExplicitMPC.step (NumPy, peer)",
+                res,
+                "numpy_step_median_us",
+                "numpy_step_p99_us",
+                "numpy_step_random_median_us",
+            ),
+            _row(
+                "exhaustive search + law (peer)",
+                res,
+                "exhaustive_median_us",
+                "exhaustive_p99_us",
+                "exhaustive_random_median_us",
+            ),
+            f"{'OnlineMPC.step (OSQP, peer)':44s} {res['online_osqp_median_us']:10.1f}",
+            f"speed-up: {res['speedup_vs_numpy_step']:.1f}× vs NumPy step, "
+            f"{res['speedup_vs_exhaustive']:.1f}× vs exhaustive, "
+            f"{res['speedup_vs_online']:.1f}× vs online; max |u_explicit − u_online| "
             f"= {res['max_abs_diff_vs_online']:.2e} on {res['diff_samples']} random states",
             f"goal: {res['goal']}",
         ]
     )
+
+
+def _row(label: str, res: dict, median: str, p99: str, random: str) -> str:
+    return f"{label:44s} {res[median]:10.1f} {res[p99]:8.1f} {res[random]:17.1f}"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,215 @@
+"""Point location in a table of critical regions: which region holds ``θ``, and its law.
+
+A :class:`RegionTable` stacks the regions ``{θ : A_i θ ≤ b_i}`` of an explicit MPC with their
+laws ``u = K_i θ + k_i``. :meth:`RegionTable.locate` tests the hinted region first (the
+region of the previous sample: a closed-loop state moves little between samples), then the
+regions in order, stopping at the first violated half-space of each; with numba this runs
+compiled (:mod:`mpc._point_location_kernels`, loaded on first use, never at import), without
+it a NumPy version does the same search with one stacked matrix-vector product.
+:meth:`RegionTable.locate_exhaustive` is the reference: every half-space of every region
+evaluated, the first region that holds ``θ`` returned. On a shared boundary both neighbours
+hold ``θ`` (to the tolerance) and the laws agree there: the explicit MPC law is continuous.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from mpc.errors import RegionTableError
+from mpc.validation import FloatArray
+
+_log = logging.getLogger(__name__)
+
+INSIDE_TOL = 1e-9  # [θ units] slack of the point-location test (rows have unit normals)
+
+_UNLOADED: Any = object()
+_kernels: Any = _UNLOADED
+
+
+def kernels() -> ModuleType | None:
+    """The compiled kernel module, or None when numba cannot be imported (logged at debug)."""
+    global _kernels
+    if _kernels is _UNLOADED:
+        try:
+            from mpc import _point_location_kernels
+        except ImportError as exc:  # numba missing or broken: the NumPy search serves
+            _log.debug("numba unavailable (%s): NumPy point location", exc)
+            _kernels = None
+        else:
+            _kernels = _point_location_kernels
+    return _kernels
+
+
+class RegionTable:
+    """Critical regions stacked for fast point location.
+
+    Parameters
+    ----------
+    A : ndarray, shape (m, n_θ)
+        All regions' half-space normals, region after region.
+    b : ndarray, shape (m,)
+    starts : ndarray of int, shape (n_regions,)
+        First row of each region in ``A``.
+    K : ndarray, shape (n_regions, n_u, n_θ)
+    k : ndarray, shape (n_regions, n_u)
+    tol : float
+        Slack of the inside test ``A_i θ ≤ b_i + tol`` [θ units].
+    compiled : bool or None
+        None: the numba kernels when numba imports; False: always NumPy; True: numba or
+        :class:`RegionTableError`.
+
+    Raises
+    ------
+    RegionTableError
+        On inconsistent shapes or non-finite entries.
+    """
+
+    def __init__(
+        self,
+        A: FloatArray,
+        b: FloatArray,
+        starts: np.ndarray,
+        K: FloatArray,
+        k: FloatArray,
+        *,
+        tol: float = INSIDE_TOL,
+        compiled: bool | None = None,
+    ) -> None:
+        A = np.ascontiguousarray(A, dtype=float)
+        b = np.ascontiguousarray(b, dtype=float).reshape(-1)
+        starts = np.asarray(starts, dtype=np.intp).reshape(-1)
+        K = np.asarray(K, dtype=float)
+        k = np.asarray(k, dtype=float)
+        n_regions = starts.size
+        if A.ndim != 2 or b.shape != (A.shape[0],):
+            raise RegionTableError(
+                f"A, b: shapes (m, n_θ), (m,) expected, got {A.shape}, {b.shape}"
+            )
+        if K.ndim != 3 or K.shape[0] != n_regions or K.shape[2] != A.shape[1]:
+            raise RegionTableError(
+                f"K: shape ({n_regions}, n_u, {A.shape[1]}) expected, got {K.shape}"
+            )
+        if k.shape != K.shape[:2]:
+            raise RegionTableError(f"k: shape {K.shape[:2]} expected, got {k.shape}")
+        if (
+            n_regions == 0
+            or starts[0] != 0
+            or np.any(np.diff(starts) <= 0)
+            or starts[-1] >= A.shape[0]
+        ):
+            raise RegionTableError(
+                f"starts: increasing from 0 below {A.shape[0]} (every region has a row) "
+                f"expected, got {starts}"
+            )
+        if not all(np.isfinite(v).all() for v in (A, b, K, k)):
+            raise RegionTableError("the region table has non-finite entries")
+        self.A, self.b, self.K, self.k = A, b, K, k
+        self.starts = starts
+        self.tol = float(tol)
+        self._bounds = np.append(starts, A.shape[0]).astype(np.intp)
+        self._b_tol = b + self.tol
+        self.halfspaces = np.ascontiguousarray(np.hstack([A, self._b_tol[:, None]]))
+        self.gains = np.ascontiguousarray(np.concatenate([K, k[:, :, None]], axis=2))
+        if compiled is False:
+            self._kern: ModuleType | None = None
+        else:
+            self._kern = kernels()
+            if compiled and self._kern is None:
+                raise RegionTableError(
+                    "compiled=True needs numba: pip install 'numba>=0.60' (or frictionlab[fast])"
+                )
+
+    @property
+    def n_regions(self) -> int:
+        """Number of regions."""
+        return int(self.starts.size)
+
+    @property
+    def n_theta(self) -> int:
+        """Length of the parameter θ."""
+        return int(self.A.shape[1])
+
+    @property
+    def n_u(self) -> int:
+        """Length of the law's output."""
+        return int(self.K.shape[1])
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the numba kernels serve :meth:`locate` and :meth:`evaluate`."""
+        return self._kern is not None
+
+    def warm_up(self) -> float:
+        """Compile (or load from numba's cache) the kernels now; the wall time it took [s]."""
+        t0 = time.perf_counter()
+        theta = np.zeros(self.n_theta)
+        self.locate(theta)
+        u = np.zeros(self.n_u)
+        self.evaluate(theta, np.zeros(0), np.zeros(0), theta.copy(), u, 0)
+        return time.perf_counter() - t0
+
+    # ---- point location ------------------------------------------------------------------
+    def locate(self, theta: FloatArray, hint: int = -1) -> int:
+        """Index of a region containing ``θ`` (shape (n_θ,)), the ``hint`` tried first; or −1."""
+        if self._kern is not None:
+            return int(self._kern.locate(self.halfspaces, self._bounds, theta, hint))
+        return self._locate_numpy(theta, hint)
+
+    def _locate_numpy(self, theta: FloatArray, hint: int) -> int:
+        if 0 <= hint < self.n_regions:
+            s, e = self._bounds[hint], self._bounds[hint + 1]
+            if (self.A[s:e] @ theta <= self._b_tol[s:e]).all():
+                return hint
+        return self.locate_exhaustive(theta)
+
+    def locate_exhaustive(self, theta: FloatArray) -> int:
+        """The first region containing ``θ``, every half-space evaluated (the reference); or −1."""
+        inside = self.containing(theta)
+        return int(inside[0]) if inside.size else -1
+
+    def containing(self, theta: FloatArray) -> np.ndarray:
+        """Indices of every region containing ``θ`` to the tolerance (sorted)."""
+        violation = self.A @ np.asarray(theta, dtype=float) - self._b_tol
+        return np.flatnonzero(np.maximum.reduceat(violation, self.starts) <= 0.0)
+
+    def law(self, region: int, theta: FloatArray) -> FloatArray:
+        """``u = K_i θ + k_i`` of region ``region``, shape (n_u,)."""
+        return self.K[region] @ theta + self.k[region]
+
+    def evaluate(
+        self,
+        x: FloatArray,
+        u_prev: FloatArray,
+        reference: FloatArray,
+        theta: FloatArray,
+        u_out: FloatArray,
+        hint: int,
+    ) -> int:
+        """Write ``θ = (x, u_prev, r)`` into ``theta``, locate it, write the law into ``u_out``.
+
+        All arrays float64, contiguous, 1-D; ``u_prev``/``reference`` empty when not in θ.
+        Returns the region, −1 outside every region (``u_out`` untouched), −2 for a
+        non-finite θ.
+        """
+        if self._kern is not None:
+            return int(
+                self._kern.evaluate(
+                    self.halfspaces, self._bounds, self.gains, x, u_prev, reference, theta,
+                    u_out, hint,
+                )
+            )  # fmt: skip
+        n_x, n_p = x.size, u_prev.size
+        theta[:n_x] = x
+        theta[n_x : n_x + n_p] = u_prev
+        theta[n_x + n_p :] = reference
+        if not np.isfinite(theta).all():
+            return -2
+        region = self._locate_numpy(theta, hint)
+        if region >= 0:
+            u_out[:] = self.law(region, theta)
+        return region
