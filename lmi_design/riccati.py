@@ -1,22 +1,41 @@
 """Glover–Doyle H∞ synthesis by γ-iteration on two Hamiltonians (the Riccati reference).
 
-Zhou, Doyle & Glover, *Robust and Optimal Control* (1996), Thm 16.4 and §17.1, for
-``D11 = 0`` with ``D12ᵀD12 = I``, ``D21D21ᵀ = I`` (reached by scaling ``u`` and ``y``) and cross
-terms allowed: a controller with ``‖lft(P, K)‖∞ < γ`` exists iff the stabilising solutions
+Zhou, Doyle & Glover, *Robust and Optimal Control* (1996), Thm 17.1 (the general case,
+``D11 ≠ 0`` allowed), on the plant normalised to ``D12 = [0; I]``, ``D21 = [0, I]`` (scaling of
+``u`` and ``y``, orthogonal changes of ``z`` and ``w`` that leave every norm unchanged).  With
+``B = [B1, B2]``, ``C = [C1; C2]``, ``D1• = [D11, D12]``, ``D•1 = [D11; D21]``,
+``R = D1•ᵀD1• − diag(γ²I, 0)``, ``R̃ = D•1D•1ᵀ − diag(γ²I, 0)``, a controller with
+``‖lft(P, K)‖∞ < γ`` exists iff ``γ > max(σ̄[D1111, D1112], σ̄[D1111ᵀ, D1121ᵀ])`` and the
+stabilising solutions
 
 .. math::
 
-    X_∞ = \\mathrm{Ric}\\begin{bmatrix} A - B_2D_{12}^TC_1 & γ^{-2}B_1B_1^T - B_2B_2^T \\\\
-    -C_1^T(I - D_{12}D_{12}^T)C_1 & -(A - B_2D_{12}^TC_1)^T \\end{bmatrix},\\quad
-    Y_∞ = \\mathrm{Ric}\\begin{bmatrix} (A - B_1D_{21}^TC_2)^T & γ^{-2}C_1^TC_1 - C_2^TC_2 \\\\
-    -B_1(I - D_{21}^TD_{21})B_1^T & -(A - B_1D_{21}^TC_2) \\end{bmatrix}
+    X_∞ = \\mathrm{Ric}\\Big(\\begin{bmatrix} A & 0 \\\\ -C_1^TC_1 & -A^T \\end{bmatrix} -
+    \\begin{bmatrix} B \\\\ -C_1^TD_{1•} \\end{bmatrix} R^{-1} [D_{1•}^TC_1,\\ B^T]\\Big),\\quad
+    Y_∞ = \\mathrm{Ric}\\Big(\\begin{bmatrix} A^T & 0 \\\\ -B_1B_1^T & -A \\end{bmatrix} -
+    \\begin{bmatrix} C^T \\\\ -B_1D_{•1}^T \\end{bmatrix} \\tilde R^{-1} [D_{•1}B_1^T,\\ C]\\Big)
 
-exist, are positive semidefinite and ``ρ(X∞Y∞) < γ²``.  The central controller (``u = K y``) is
-``K = [[Â, −Z L], [F, 0]]`` with ``F = −(B2ᵀX∞ + D12ᵀC1)``, ``L = −(Y∞C2ᵀ + B1D21ᵀ)``,
-``Z = (I − γ⁻²Y∞X∞)⁻¹``, ``Â = A + γ⁻²B1B1ᵀX∞ + B2F + ZL(C2 + γ⁻²D21B1ᵀX∞)``.
-Ric is computed from the ordered real Schur form (stable invariant subspace).
-Continuous time; ``D11 ≠ 0`` is not handled (the LMI path is) and raises
-:class:`AssumptionViolation`.
+exist, are positive semidefinite and ``ρ(X∞Y∞) < γ²``.  With ``F = −R⁻¹(D1•ᵀC1 + BᵀX∞)``
+(rows ``[F11; F12; F2]`` split as ``w = (w1, w2)``, ``u``), ``L = −(B1D•1ᵀ + Y∞Cᵀ)R̃⁻¹``
+(columns ``[L11, L12, L2]`` split as ``z = (z1, z2)``, ``y``), ``Z = (I − γ⁻²Y∞X∞)⁻¹`` and
+``D̂11 = −D1121D1111ᵀ(γ²I − D1111D1111ᵀ)⁻¹D1112 − D1122``, the central controller (``u = K y``,
+``Q = 0`` in the theorem's parametrisation, the factors ``D̂12``, ``D̂21`` cancelling) is
+
+.. math::
+
+    K = \\left[\\begin{array}{c|c} A + BF − \\hat B_1(C_2 + F_{12}) & \\hat B_1 \\\\ \\hline
+    F_2 − \\hat D_{11}(C_2 + F_{12}) & \\hat D_{11} \\end{array}\\right],\\quad
+    \\hat B_1 = −Z L_2 + Z(B_2 + L_{12})\\hat D_{11} .
+
+For ``D11 = 0`` this is Thm 16.4's ``K = [[A + γ⁻²B1B1ᵀX∞ + B2F + ZL(C2 + γ⁻²D21B1ᵀX∞), −ZL],
+[F, 0]]``.  Ric is computed from the ordered real Schur form (stable invariant subspace).
+``D22 ≠ 0`` is handled by a loop shift (design for ``D22 = 0``, then ``K = K̃(I + D22K̃)⁻¹``).
+
+Discrete plants are mapped to continuous time by the bilinear transform of
+:mod:`lmi_design.bilinear` (H∞ norms and interconnections are preserved; the image has
+``D11 ≠ 0`` in general), solved there, and the controller is mapped back and certified on the
+discrete plant.  Continuous plants with ``D11 ≠ 0`` are refused for now (the public contract of
+``method="riccati"``; the LMI path handles them), although the algebra covers them.
 """
 
 from __future__ import annotations
@@ -24,11 +43,13 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from collections.abc import Callable
 
 import control
 import numpy as np
 import scipy.linalg
 
+from lmi_design import bilinear
 from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
 from lmi_design.errors import AssumptionViolation, CertificateFailed, InfeasibleLMI
@@ -66,42 +87,76 @@ def stabilizing_solution(H: np.ndarray) -> np.ndarray | None:
 
 @dataclasses.dataclass(frozen=True)
 class _Normalised:
+    """The plant with ``D12 = [0; I]``, ``D21 = [0, I]``; ``u = R_u u'``, ``y' = R_y y``."""
+
     b: PlantPartition
     R_u: np.ndarray
     R_y: np.ndarray
 
 
 def _normalise(b: PlantPartition) -> _Normalised:
-    violations = riccati_violations(b)
-    if violations:
-        raise AssumptionViolation(violations[0], "; ".join(violations))
-    if np.any(b.D11):
-        raise AssumptionViolation("D11 = 0", f"max |D11| = {np.max(np.abs(b.D11)):.3g}")
-    if b.is_discrete:
-        raise AssumptionViolation("continuous time", f"dt = {b.dt}")
+    """Scale ``u``, ``y`` and rotate ``z``, ``w`` (orthogonally) to the normalised plant.
+
+    ``D12 R_u`` has orthonormal columns and ``Θ_z = [D12⊥ᵀ; (D12R_u)ᵀ]`` maps it to ``[0; I]``;
+    likewise ``R_y D21`` and ``Θ_w = [D21⊥ᵀ; R_yD21]`` give ``R_y D21 Θ_wᵀ = [0, I]``.  The
+    closed loop becomes ``Θ_z T Θ_wᵀ``, with the same norms.
+    """
     R_u = scipy.linalg.fractional_matrix_power(b.D12.T @ b.D12, -0.5).real
     R_y = scipy.linalg.fractional_matrix_power(b.D21 @ b.D21.T, -0.5).real
-    nb = dataclasses.replace(b, B2=b.B2 @ R_u, D12=b.D12 @ R_u, C2=R_y @ b.C2, D21=R_y @ b.D21)
+    D12 = b.D12 @ R_u
+    D21 = R_y @ b.D21
+    theta_z = np.vstack([scipy.linalg.null_space(D12.T).T, D12.T])
+    theta_w = np.vstack([scipy.linalg.null_space(D21).T, D21])
+    nb = dataclasses.replace(
+        b,
+        B1=b.B1 @ theta_w.T,
+        B2=b.B2 @ R_u,
+        C1=theta_z @ b.C1,
+        C2=R_y @ b.C2,
+        D11=theta_z @ b.D11 @ theta_w.T,
+        D12=np.vstack([np.zeros((b.p1 - b.m2, b.m2)), np.eye(b.m2)]),
+        D21=np.hstack([np.zeros((b.p2, b.m1 - b.p2)), np.eye(b.p2)]),
+        D22=np.zeros((b.p2, b.m2)),
+    )
     return _Normalised(nb, R_u, R_y)
 
 
+def _d11_blocks(b: PlantPartition) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``D1111, D1112, D1121, D1122`` of the normalised plant (rows z1 | z2, columns w1 | w2)."""
+    r, c = b.p1 - b.m2, b.m1 - b.p2
+    D = b.D11
+    return D[:r, :c], D[:r, c:], D[r:, :c], D[r:, c:]
+
+
+def level_lower_bound(b: PlantPartition) -> float:
+    """``max(σ̄[D1111, D1112], σ̄[D1111ᵀ, D1121ᵀ])``: every feasible γ lies strictly above it."""
+    D1111, D1112, D1121, _ = _d11_blocks(b)
+    top = np.hstack([D1111, D1112])
+    left = np.vstack([D1111, D1121])
+    norms = [np.linalg.norm(M, 2) if M.size else 0.0 for M in (top, left)]
+    return float(max(norms))
+
+
 def _riccati_pair(b: PlantPartition, gamma: float) -> tuple[np.ndarray, np.ndarray] | None:
-    g2 = gamma**-2
-    A, B1, B2, C1, C2, D12, D21 = b.A, b.B1, b.B2, b.C1, b.C2, b.D12, b.D21
-    Ax = A - B2 @ D12.T @ C1
-    Hx = np.block(
-        [
-            [Ax, g2 * B1 @ B1.T - B2 @ B2.T],
-            [-C1.T @ (np.eye(b.p1) - D12 @ D12.T) @ C1, -Ax.T],
-        ]
-    )
-    Ay = A - B1 @ D21.T @ C2
-    Hy = np.block(
-        [
-            [Ay.T, g2 * C1.T @ C1 - C2.T @ C2],
-            [-B1 @ (np.eye(b.m1) - D21.T @ D21) @ B1.T, -Ay],
-        ]
-    )
+    if not gamma > level_lower_bound(b):
+        return None
+    n, m1, p1 = b.n, b.m1, b.p1
+    g2 = gamma**2
+    B = np.hstack([b.B1, b.B2])
+    C = np.vstack([b.C1, b.C2])
+    D1 = np.hstack([b.D11, b.D12])
+    Dc = np.vstack([b.D11, b.D21])
+    R = D1.T @ D1
+    R[:m1, :m1] -= g2 * np.eye(m1)
+    Rt = Dc @ Dc.T
+    Rt[:p1, :p1] -= g2 * np.eye(p1)
+    Z = np.zeros((n, n))
+    Hx = np.block([[b.A, Z], [-b.C1.T @ b.C1, -b.A.T]]) - np.vstack(
+        [B, -b.C1.T @ D1]
+    ) @ np.linalg.solve(R, np.hstack([D1.T @ b.C1, B.T]))
+    Hy = np.block([[b.A.T, Z], [-b.B1 @ b.B1.T, -b.A]]) - np.vstack(
+        [C.T, -b.B1 @ Dc.T]
+    ) @ np.linalg.solve(Rt.T, np.hstack([Dc @ b.B1.T, C]))
     X = stabilizing_solution(Hx)
     Y = stabilizing_solution(Hy)
     if X is None or Y is None:
@@ -122,14 +177,14 @@ def _feasible(b: PlantPartition, gamma: float) -> bool:
 
 def optimal_level(b: PlantPartition) -> float:
     """Smallest feasible γ of the normalised plant ``b`` by bisection (relative tolerance 1e-9)."""
-    hi = 1.0
+    lo = level_lower_bound(b)
+    hi = max(1.0, 2.0 * lo)
     for _ in range(200):
         if _feasible(b, hi):
             break
         hi *= 2.0
     else:
         raise InfeasibleLMI(None, "no feasible level below 2^200", "riccati")
-    lo = 0.0
     while hi - lo > _BISECTION_RTOL * hi:
         mid = (lo + hi) / 2.0
         if _feasible(b, mid):
@@ -147,14 +202,65 @@ def central_controller(
     if pair is None:
         raise InfeasibleLMI(gamma, "Hamiltonian has imaginary-axis eigenvalues", "riccati")
     X, Y = pair
-    g2 = gamma**-2
-    F = -(b.B2.T @ X + b.D12.T @ b.C1)
-    L = -(Y @ b.C2.T + b.B1 @ b.D21.T)
-    W = np.eye(b.n) - g2 * Y @ X
+    n, m1, p1, m2, p2 = b.n, b.m1, b.p1, b.m2, b.p2
+    g2 = gamma**2
+    B = np.hstack([b.B1, b.B2])
+    C = np.vstack([b.C1, b.C2])
+    D1 = np.hstack([b.D11, b.D12])
+    Dc = np.vstack([b.D11, b.D21])
+    R = D1.T @ D1
+    R[:m1, :m1] -= g2 * np.eye(m1)
+    Rt = Dc @ Dc.T
+    Rt[:p1, :p1] -= g2 * np.eye(p1)
+    F = -np.linalg.solve(R, D1.T @ b.C1 + B.T @ X)
+    L = -np.linalg.solve(Rt.T, (b.B1 @ Dc.T + Y @ C.T).T).T
+    F12, F2 = F[m1 - p2 : m1], F[m1:]
+    L12, L2 = L[:, p1 - m2 : p1], L[:, p1:]
+    D1111, D1112, D1121, D1122 = _d11_blocks(b)
+    r = D1111.shape[0]
+    Dh11 = -D1121 @ D1111.T @ np.linalg.solve(g2 * np.eye(r) - D1111 @ D1111.T, D1112) - D1122
+    W = np.eye(n) - Y @ X / g2
     Z = np.linalg.inv(W)
-    Ah = b.A + g2 * b.B1 @ b.B1.T @ X + b.B2 @ F + Z @ L @ (b.C2 + g2 * b.D21 @ b.B1.T @ X)
-    K = control.ss(Ah, -Z @ L, F, np.zeros((b.m2, b.p2)))
+    Bh1 = -Z @ L2 + Z @ (b.B2 + L12) @ Dh11
+    Ch1 = F2 - Dh11 @ (b.C2 + F12)
+    Ah = b.A + B @ F - Bh1 @ (b.C2 + F12)
+    K = control.ss(Ah, Bh1, Ch1, Dh11)
     return K, float(np.linalg.cond(W)), X, Y
+
+
+def _loop_shift(K: control.StateSpace, D22: np.ndarray) -> control.StateSpace:
+    """Controller for the plant with ``D22``: ``u = K̃ (y − D22 u)``, i.e. ``K̃(I + D22K̃)⁻¹``."""
+    if not np.any(D22):
+        return K
+    return control.feedback(K, control.ss([], [], [], D22, K.dt), sign=-1)
+
+
+def _design_plant(
+    b: PlantPartition,
+) -> tuple[PlantPartition, Callable[[control.StateSpace], control.StateSpace]]:
+    """The continuous plant the γ-iteration runs on, and the map of its controllers back."""
+    if not b.is_discrete:
+        violations = riccati_violations(b)
+        if violations:
+            raise AssumptionViolation(violations[0], "; ".join(violations))
+        if np.any(b.D11):
+            raise AssumptionViolation("D11 = 0", f"max |D11| = {np.max(np.abs(b.D11)):.3g}")
+        return b, lambda K: K
+    P = b.to_statespace()
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (P.A, P.B, P.C, P.D))
+    Ac, Bc, Cc, Dc = bilinear.to_continuous(A, B, C, D, b.dt)
+    m1, p1 = b.m1, b.p1
+    bc = PlantPartition(
+        Ac, Bc[:, :m1], Bc[:, m1:], Cc[:p1], Cc[p1:],
+        Dc[:p1, :m1], Dc[:p1, m1:], Dc[p1:, :m1], Dc[p1:, m1:], 0.0,
+    )  # fmt: skip
+    violations = riccati_violations(bc)
+    if violations:
+        raise AssumptionViolation(
+            violations[0] + " of the bilinear image (P(z = -1) plays the part of D)",
+            "; ".join(violations),
+        )
+    return bc, lambda K: bilinear.statespace_to_discrete(K, b.dt)
 
 
 def hinfsyn_riccati(
@@ -169,12 +275,14 @@ def hinfsyn_riccati(
     """Glover–Doyle H∞ synthesis; use :func:`lmi_design.hinfsyn` with ``method="riccati"``.
 
     The optimal level is found by bisection; the central controller is built at
-    ``γ_opt·(1 + δ)`` and certified on ``P``, ``δ`` widened ×10 on failure.
+    ``γ_opt·(1 + δ)`` and certified on ``P`` (discrete ``P``: in discrete time, after mapping the
+    controller back), ``δ`` widened ×10 on failure.
 
     Raises
     ------
     AssumptionViolation
-        D12/D21 rank, imaginary-axis zeros, ``D11 ≠ 0`` or a discrete plant.
+        D12/D21 rank, imaginary-axis (discrete: unit-circle) zeros, ``D11 ≠ 0`` on a
+        continuous plant, a discrete plant pole at ``z = −1``.
     NotStabilizable, PartitionError, NonFiniteData
         Bad plant.
     InfeasibleLMI
@@ -185,9 +293,8 @@ def hinfsyn_riccati(
     start = time.perf_counter()
     b = partition(P, nmeas, ncon)
     check_stabilizable(b)
-    if np.any(b.D22):
-        raise AssumptionViolation("D22 = 0", "loop-shift D22 first or use method='lmi'")
-    norm = _normalise(b)
+    design, to_plant = _design_plant(b)
+    norm = _normalise(design)
     nb = norm.b
     if gamma is None:
         level = optimal_level(nb)
@@ -203,7 +310,12 @@ def hinfsyn_riccati(
             Kn, cond, X, Y = central_controller(nb, target)
         except InfeasibleLMI:
             continue
-        K = control.ss(Kn.A, Kn.B @ norm.R_y, norm.R_u @ Kn.C, norm.R_u @ Kn.D @ norm.R_y)
+        Kc = control.ss(Kn.A, Kn.B @ norm.R_y, norm.R_u @ Kn.C, norm.R_u @ Kn.D @ norm.R_y)
+        try:
+            K = to_plant(_loop_shift(Kc, design.D22))
+        except AssumptionViolation as exc:
+            _log.info("δ = %.1e: controller not mappable back: %s", delta, exc)
+            continue
         cert = certify_hinf(P, K, target)
         last = cert.norm
         if not cert.passed:
