@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING
 
 import control
 import numpy as np
 
 from controllers.protocol import FloatArray, check_measurement
+
+if TYPE_CHECKING:
+    from plants.linear_law import LinearLaw
 
 _log = logging.getLogger(__name__)
 
@@ -74,6 +78,31 @@ class LTIController:
         if arr.shape != (n,) or not np.all(np.isfinite(arr)):
             raise ValueError(f"{name} must be a finite vector of length {n}; got {value!r}")
         return arr
+
+    def linear_law(self) -> LinearLaw | None:
+        """The discrete matrices for the compiled closed loop (:class:`plants.LinearLaw`).
+
+        ``x_c+ = A x_c + B (y - y_offset)``, ``u = C x_c + D (y - y_offset) + u_offset``, from
+        a zero state. None for a subclass that overrides :meth:`step` or :meth:`reset` (its
+        behaviour may no longer be these matrices).
+        """
+        cls = type(self)
+        if cls.step is not LTIController.step or cls.reset is not LTIController.reset:
+            return None
+        from plants.linear_law import LinearLaw  # runtime import: plants is optional here
+
+        nc = self.A.shape[0]
+        return LinearLaw(
+            A=self.A,
+            B=self.B,
+            C=self.C,
+            D=self.D,
+            u_offset=self.u_offset,
+            y_offset=self.y_offset,
+            x_init=np.zeros(nc),
+            E=np.zeros((nc, self.n_outputs)),
+            sample_time=self.sample_time,
+        )
 
     def reset(self) -> None:
         """Zero the controller state."""

@@ -30,6 +30,7 @@ from controllers.protocol import FloatArray
 
 if TYPE_CHECKING:
     from plants import Rig
+    from plants.linear_law import LinearLaw
 
 _log = logging.getLogger(__name__)
 
@@ -173,6 +174,64 @@ class StateFeedbackController:
             self._prev = now[None, :].copy()
             x[self._derived_states] = rates
         return self.u_ref - self.K @ (x - self.x_ref)
+
+    # ------------------------------------------------------------ matrices
+    def linear_law(self) -> LinearLaw | None:
+        r"""The law as discrete matrices for the compiled closed loop (:class:`plants.LinearLaw`).
+
+        The controller state is :math:`x_c = (v, y^-)`: the dirty-derivative rates and the
+        previous values of the differentiated outputs. With :math:`K_i` the column of ``K``
+        of a directly measured state and :math:`K_j` that of a differentiated one,
+
+        .. math::
+
+            v^+ = a v - b y^- + b y_j,\quad (y^-)^+ = y_j,\quad
+            u = u_{ref} + K x_{ref} - \sum_i K_i y_i - \sum_j K_j (a v_j - b y^-_j + b y_j),
+
+        started at :math:`v = 0`, :math:`y^- = y_0` (``E``). A batch of gains (``K`` of shape
+        (batch, m, n)) gives a batch of laws. None for a subclass that overrides
+        :meth:`step`, :meth:`step_batch` or :meth:`reset`.
+        """
+        cls = type(self)
+        base = StateFeedbackController
+        if cls.step is not base.step or cls.step_batch is not base.step_batch:
+            return None
+        if cls.reset is not base.reset:
+            return None
+        from plants.linear_law import LinearLaw  # runtime import: plants is optional here
+
+        K = self.K
+        lead = K.shape[:-2]
+        nd = len(self._derived)
+        p = self.n_outputs
+        A = np.zeros((*lead, 2 * nd, 2 * nd))
+        Bm = np.zeros((*lead, 2 * nd, p))
+        C = np.zeros((*lead, self.m, 2 * nd))
+        D = np.zeros((*lead, self.m, p))
+        E = np.zeros((*lead, 2 * nd, p))
+        for i, j in self._direct:
+            D[..., :, j] -= K[..., :, i]
+        for k, (i, j) in enumerate(self._derived):
+            A[..., k, k] = self._a
+            A[..., k, nd + k] = -self._b
+            Bm[..., k, j] = self._b
+            Bm[..., nd + k, j] = 1.0
+            E[..., nd + k, j] = 1.0
+            C[..., :, k] = -K[..., :, i] * self._a
+            C[..., :, nd + k] = K[..., :, i] * self._b
+            D[..., :, j] -= K[..., :, i] * self._b
+        u_offset = self.u_ref + np.einsum("...mn,n->...m", K, self.x_ref)
+        return LinearLaw(
+            A=A,
+            B=Bm,
+            C=C,
+            D=D,
+            u_offset=u_offset,
+            y_offset=np.zeros((*lead, p)),
+            x_init=np.zeros((*lead, 2 * nd)),
+            E=E,
+            sample_time=self.sample_time,
+        )
 
     # ------------------------------------------------------------------ batch
     def reset_batch(self, batch_size: int) -> None:

@@ -24,6 +24,7 @@ from plants.errors import (
     UnknownRig,
 )
 from plants.events import EventKind, StickSlipEvent
+from plants.linear_law import LinearLaw
 from plants.macha import Macha, MachaGeometry, MachaParams
 from plants.open_loop import OpenLoop
 from plants.pendulum import CartPendulum, CartPendulumGeometry, CartPendulumParams
@@ -43,6 +44,7 @@ __all__ = [
     "EventKind",
     "InvalidParameter",
     "InvalidSignal",
+    "LinearLaw",
     "Macha",
     "MachaGeometry",
     "MachaParams",

@@ -27,12 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from plants import _compiled_pendulum
+from plants import _compiled_closed_loop, _compiled_pendulum
 from plants._validation import FloatArray, check_step
 from plants.batch_stepper import BatchStickSlipStepper
 from plants.closed_loop import controller_steps, rig_meta
 from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
+from plants.linear_law import LinearLaw
 from plants.rig import Rig
 from plants.sensors import SensorChannel, SensorSuite, resolve_sensors
 from plants.trajectory import Trajectory
@@ -268,6 +269,45 @@ def simulate_batch(
     elif controller is not None:
         controller.reset_batch(B)
 
+    law = _batch_law(controller, controllers, models[0], compiled, disturbance, suite, B)
+    if law is not None and controller_steps(law.sample_time, dt) != per_sample:
+        raise InvalidSignal(
+            "controller linear_law().sample_time", f"{ts:g} s", f"{law.sample_time:g} s"
+        )
+    if law is not None:
+        D0 = disturbance_at(0.0, X)
+        out = _compiled_closed_loop.run(
+            models,
+            law,
+            X,
+            n_samples=n_samples,
+            per_sample=per_sample,
+            dt=dt,
+            sensors=suite,
+            rng=rng,
+            disturbance=D0,
+            lo=lo,
+            hi=hi,
+            saturate=saturate,
+            source=type(controller).__name__ if controllers is None else "controller[i]",
+            parallel=True,
+        )
+        return BatchTrajectory(
+            t=(np.arange(rows) * per_sample).astype(float) * dt,
+            x=out["x"],
+            u=out["u"],
+            u_requested=out["u_requested"],
+            y=out["y"],
+            d=np.repeat(D0[:, None, :], rows, axis=1),
+            events=tuple(tuple(e) for e in out["events"]),
+            params=tuple(r.params for r in rigs),
+            state_names=plant.state_names,
+            input_names=plant.input_names,
+            output_names=plant.output_names,
+            disturbance_names=plant.disturbance_names,
+            meta=_meta(plant, B, dt, ts, tf, seed, friction, saturate, controller)
+            | {"engine": "compiled closed loop"},
+        )
     module = _compiled_pendulum.resolve(compiled, plant)
     stepper: BatchStickSlipStepper | _compiled_pendulum.CompiledPendulumBatch = (
         BatchStickSlipStepper(models, dt)
@@ -304,18 +344,8 @@ def simulate_batch(
             tt = step_count * dt
             X = stepper.step(tt, X, Uo[:, k], disturbance_at(tt, X))
             step_count += 1
-    meta = {
-        **rig_meta(plant),
-        "batch_size": B,
-        "dt": dt,
-        "sample_time": ts,
-        "t_final": tf,
-        "seed": seed if isinstance(seed, int) else None,
-        "friction": friction,
-        "saturate": saturate,
-        "controller": None if controller is None else type(controller).__name__,
-    }
-    meta.pop("params")
+    meta = _meta(plant, B, dt, ts, tf, seed, friction, saturate, controller)
+    meta["engine"] = "compiled physics" if module is not None else "reference"
     return BatchTrajectory(
         t=T,
         x=Xo,
@@ -331,6 +361,65 @@ def simulate_batch(
         disturbance_names=plant.disturbance_names,
         meta=meta,
     )
+
+
+def _meta(
+    plant: Rig,
+    B: int,
+    dt: float,
+    ts: float,
+    tf: float,
+    seed: object,
+    friction: bool,
+    saturate: bool,
+    controller: Any,
+) -> dict[str, Any]:
+    meta = {
+        **rig_meta(plant),
+        "batch_size": B,
+        "dt": dt,
+        "sample_time": ts,
+        "t_final": tf,
+        "seed": seed if isinstance(seed, int) else None,
+        "friction": friction,
+        "saturate": saturate,
+        "controller": None if controller is None else type(controller).__name__,
+    }
+    meta.pop("params")
+    return meta
+
+
+def _batch_law(
+    controller: Any,
+    controllers: Sequence[Any] | None,
+    model: Rig,
+    compiled: bool | None,
+    disturbance: object,
+    suite: SensorSuite,
+    B: int,
+) -> LinearLaw | None:
+    """One (possibly batched) :class:`LinearLaw` for the compiled closed loop, or None."""
+    if controller is None:
+        return None
+    if controllers is None:
+        return _compiled_closed_loop.linear_law_of(
+            controller, model, compiled, disturbance, suite, batch_size=B
+        )
+    laws = [
+        _compiled_closed_loop.linear_law_of(c, model, compiled, disturbance, suite)
+        for c in controllers
+    ]
+    if any(law is None for law in laws):
+        return None
+    first = laws[0]
+    assert first is not None
+    names = ("A", "B", "C", "D", "u_offset", "y_offset", "x_init", "E")
+    shapes = {tuple(getattr(law, n).shape for n in names) for law in laws if law is not None}
+    times = {law.sample_time for law in laws if law is not None}
+    if len(shapes) != 1 or len(times) != 1:
+        return None  # laws of different orders: the Python path runs them
+    stacked = {n: np.stack([getattr(law, n) for law in laws if law is not None]) for n in names}
+    return LinearLaw(**stacked, sample_time=first.sample_time)
 
 
 def _fields(params: Any, expected: type) -> dict[str, Any]:

@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from plants._validation import as_vector, check_step
+from plants import _compiled_closed_loop
+from plants._validation import FloatArray, as_vector, check_step
 from plants.errors import InvalidSignal, SampleTimeMismatch
 from plants.rig import Rig
 from plants.sensors import SensorChannel, SensorSuite
@@ -99,6 +100,10 @@ def simulate(
     compiled : bool or None
         Physics engine (:class:`RigSimulation`): None uses the numba-compiled pendulum stepper
         when available, False forces the pure-Python reference, True requires the compiled one.
+        With the compiled physics, a controller that offers ``linear_law()`` (a
+        :class:`plants.LinearLaw`: :class:`controllers.LTIController`, state feedback) runs
+        inside the same kernel (:mod:`plants._compiled_closed_loop`; constant disturbances and
+        lag-free sensors), with the same trajectory; ``meta["engine"]`` says which ran.
 
     Returns
     -------
@@ -119,8 +124,6 @@ def simulate(
     >>> traj.x.shape, round(float(traj.t[-1]), 9)
     ((101, 4), 1.0)
     """
-    from controllers.protocol import checked_command  # runtime import: controllers may use plants
-
     if not isinstance(plant, Rig):
         raise TypeError(f"plant must be a plants.Rig; got {type(plant).__name__}")
     for attr in ("sample_time", "step", "reset"):
@@ -156,18 +159,43 @@ def simulate(
     else:
         held = as_vector(disturbance, q, "disturbance", allow_none=True).tolist()
     lo, hi = plant.input_limits
-    for k in range(rows):
-        t = sim.t
-        T[k] = t
-        X[k] = sim._x
-        y = sim.measure()
-        Y[k] = y
-        D[k] = sim.disturbance_at(held, t, sim._x) if callable(held) else held
-        u_req = checked_command(controller.step(t, y), m, source=source)
-        U_req[k] = u_req
-        U[k] = np.minimum(np.maximum(u_req, lo), hi) if saturate else u_req
-        if k < n_samples:
-            sim._integrate(U[k].copy(), per_sample, held)
+    law = (
+        _compiled_closed_loop.linear_law_of(controller, sim.model, compiled, held, sim.sensors)
+        if sim.compiled
+        else None
+    )
+    if law is not None and controller_steps(law.sample_time, dt) != per_sample:
+        raise InvalidSignal(
+            "controller.linear_law().sample_time",
+            f"{ts:g} s (as sample_time)",
+            f"{law.sample_time:g} s",
+        )
+    if law is not None:
+        T[:] = np.arange(rows) * per_sample * dt
+        D[:] = held
+        out = _compiled_closed_loop.run(
+            [sim.model],
+            law,
+            np.asarray(sim._x, dtype=float)[None, :],
+            n_samples=n_samples,
+            per_sample=per_sample,
+            dt=dt,
+            sensors=sim.sensors,
+            rng=sim._rng,
+            disturbance=np.asarray(held, dtype=float)[None, :],
+            lo=lo[None, :],
+            hi=hi[None, :],
+            saturate=saturate,
+            source=source,
+            parallel=False,
+        )
+        X, Y, U, U_req = out["x"][0], out["y"][0], out["u"][0], out["u_requested"][0]
+        events: Sequence[Any] = tuple(out["events"][0])
+        engine = "compiled closed loop"
+    else:
+        out_py = (T, X, Y, D, U, U_req)
+        events = _python_loop(sim, controller, held, n_samples, per_sample, out_py, source)
+        engine = "compiled physics" if sim.compiled else "reference"
     info = {
         **rig_meta(plant),
         "dt": dt,
@@ -181,9 +209,10 @@ def simulate(
         "disturbance": getattr(disturbance, "__name__", None)
         if callable(disturbance)
         else (None if disturbance is None else list(map(float, disturbance))),
+        "engine": engine,
         **(meta or {}),
     }
-    _log.info("simulated %s for %.3f s: %d events", plant.name, tf, len(sim.events))
+    _log.info("simulated %s for %.3f s (%s): %d events", plant.name, tf, engine, len(events))
     return Trajectory(
         t=T,
         x=X,
@@ -191,10 +220,41 @@ def simulate(
         u_requested=U_req,
         y=Y,
         d=D,
-        events=sim.events,
+        events=tuple(events),
         state_names=plant.state_names,
         input_names=plant.input_names,
         output_names=plant.output_names,
         disturbance_names=plant.disturbance_names,
         meta=info,
     )
+
+
+def _python_loop(
+    sim: RigSimulation,
+    controller: Any,
+    held: Any,
+    n_samples: int,
+    per_sample: int,
+    out: tuple[FloatArray, ...],
+    source: str,
+) -> tuple[Any, ...]:
+    """The sampled loop with ``controller.step`` called from Python; fills ``out`` in place."""
+    from controllers.protocol import checked_command  # runtime import: controllers may use plants
+
+    T, X, Y, D, U, U_req = out
+    m = sim.plant.n_inputs
+    lo, hi = sim.plant.input_limits
+    saturate = sim.saturate
+    for k in range(n_samples + 1):
+        t = sim.t
+        T[k] = t
+        X[k] = sim._x
+        y = sim.measure()
+        Y[k] = y
+        D[k] = sim.disturbance_at(held, t, sim._x) if callable(held) else held
+        u_req = checked_command(controller.step(t, y), m, source=source)
+        U_req[k] = u_req
+        U[k] = np.minimum(np.maximum(u_req, lo), hi) if saturate else u_req
+        if k < n_samples:
+            sim._integrate(U[k].copy(), per_sample, held)
+    return sim.events

@@ -62,6 +62,11 @@ class SensorSuite:
     channels: tuple[SensorChannel, ...]
 
     @property
+    def has_lag(self) -> bool:
+        """True when a channel has a first-order lag (``lag_time_constant_s > 0``)."""
+        return any(getattr(c, "lag_time_constant_s", 0.0) > 0 for c in self.channels)
+
+    @property
     def is_ideal(self) -> bool:
         """True when every channel passes the value through unchanged."""
         return all(

@@ -1,0 +1,261 @@
+"""The compiled closed loop: a linear controller and the pendulum physics in one numba kernel.
+
+:func:`plants.simulate` and :func:`plants.simulate_batch` use it instead of stepping the
+controller from Python when all of these hold (:func:`linear_law_of`):
+
+- the compiled pendulum physics is selected (``compiled`` None or True and numba importable,
+  :func:`plants._compiled_pendulum.resolve`);
+- the controller describes itself as a :class:`plants.linear_law.LinearLaw`
+  (``controller.linear_law()`` returns one, e.g. :class:`controllers.LTIController`,
+  :class:`controllers.state_feedback.StateFeedbackController`);
+- the disturbance is constant (a callable ``d(t, x)`` needs Python at every step), and no
+  sensor channel has a lag.
+
+The result is the Python path's trajectory to rounding (tested to 1e-12 noise-free, and bit
+for bit in the noise: the standard normals are drawn beforehand from the run's generator in the
+order the Python path draws them — per sample, per noisy channel, per trajectory). The
+controller object is ``reset()`` but not stepped. A non-finite command stops the run inside the
+kernel before it is integrated and raises :class:`controllers.NonFiniteCommand`, as
+:func:`controllers.checked_command` does on the Python path.
+
+Batches run over threads (numba ``prange``); each trajectory keeps its events in its own
+fixed slice, and the rare trajectory that fills it is re-run serially.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from plants import _compiled_pendulum
+from plants._validation import FloatArray
+from plants.errors import InvalidSignal, StepperFailure
+from plants.events import StickSlipEvent
+from plants.linear_law import LinearLaw
+from plants.rig import Rig
+from plants.sensors import SensorSuite
+
+_log = logging.getLogger(__name__)
+
+_UNLOADED: Any = object()
+_kernels: Any = _UNLOADED
+#: Event rows each trajectory of a parallel batch may keep before it is re-run serially.
+EVENTS_PER_TRAJECTORY = 128
+
+
+def kernels() -> ModuleType | None:
+    """The closed-loop kernel module, or None without numba."""
+    global _kernels
+    if _kernels is _UNLOADED:
+        if _compiled_pendulum.kernels() is None:
+            _kernels = None
+        else:
+            from plants import _closed_loop_kernels
+
+            _kernels = _closed_loop_kernels
+    return _kernels
+
+
+def linear_law_of(
+    controller: Any,
+    plant: Rig,
+    compiled: bool | None,
+    disturbance: object,
+    sensors: SensorSuite,
+    *,
+    batch_size: int | None = None,
+) -> LinearLaw | None:
+    """The controller's :class:`LinearLaw` if the compiled closed loop can run it, else None."""
+    if compiled is False or callable(disturbance) or sensors.has_lag:
+        return None
+    getter = getattr(controller, "linear_law", None)
+    if not callable(getter):
+        return None
+    if _compiled_pendulum.resolve(compiled, plant) is None or kernels() is None:
+        return None
+    law = getter()
+    if law is None:
+        return None
+    if not isinstance(law, LinearLaw):
+        raise TypeError(
+            f"{type(controller).__name__}.linear_law() must return a plants.LinearLaw or None; "
+            f"got {type(law).__name__}"
+        )
+    if law.batch_size is not None and law.batch_size != batch_size:
+        if batch_size is None:
+            return None  # a batch of laws cannot run one trajectory: the Python path says why
+        raise InvalidSignal("controller", f"a batch of {batch_size} laws", f"{law.batch_size}")
+    if (law.n_inputs, law.n_outputs) != (plant.n_inputs, plant.n_outputs):
+        raise InvalidSignal(
+            f"{type(controller).__name__}.linear_law()",
+            f"{plant.n_inputs} command(s) from {plant.n_outputs} measurement(s)",
+            f"{law.n_inputs} from {law.n_outputs}",
+        )
+    return law
+
+
+def _channels(suite: SensorSuite) -> tuple[FloatArray, ...]:
+    ch = suite.channels
+    return (
+        np.array([c.gain for c in ch]),
+        np.array([c.offset for c in ch]),
+        np.array([c.noise_std for c in ch]),
+        np.array([c.quantum for c in ch]),
+    )
+
+
+def _noise(suite: SensorSuite, rng: np.random.Generator, B: int, rows: int) -> FloatArray:
+    """Standard normals (B, rows, p) in the Python path's draw order (zero where no noise)."""
+    p = len(suite.channels)
+    Z = np.zeros((B, rows, p))
+    noisy = [i for i, c in enumerate(suite.channels) if c.noise_std > 0]
+    if noisy and not suite.is_ideal:
+        # Python draws per sample, per noisy channel, a vector over the batch.
+        draws = rng.standard_normal((rows, len(noisy), B))
+        Z[:, :, noisy] = draws.transpose(2, 0, 1)
+    return Z
+
+
+def run(
+    models: Sequence[Rig],
+    law: LinearLaw,
+    X0: FloatArray,
+    *,
+    n_samples: int,
+    per_sample: int,
+    dt: float,
+    sensors: SensorSuite,
+    rng: np.random.Generator,
+    disturbance: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    saturate: bool,
+    source: str,
+    parallel: bool,
+) -> dict[str, Any]:
+    """Run ``B`` closed-loop trajectories; arrays with a leading batch axis and the events.
+
+    Parameters
+    ----------
+    models : sequence of CartPendulum, length B
+        The physics of each trajectory (friction already removed if so requested).
+    law : LinearLaw
+        One law, or a batch of ``B``.
+    X0 : ndarray, shape (B, 4)
+        Initial states [rad, rad/s, m, m/s].
+    n_samples, per_sample : int
+        Samples after the first, physics steps per sample.
+    dt : float
+        Physics step [s].
+    sensors : SensorSuite
+        Without lags.
+    rng : numpy.random.Generator
+        Noise source (advanced as the Python path advances it).
+    disturbance : ndarray, shape (B, 1)
+        Constant cart force [N].
+    lo, hi : ndarray, shape (B, m)
+        Actuator limits.
+    saturate : bool
+        Clip commands to the limits.
+    source : str
+        Controller name for errors.
+    parallel : bool
+        Spread the trajectories over threads.
+
+    Returns
+    -------
+    dict
+        ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m),
+        ``events`` (list of B lists of StickSlipEvent).
+
+    Raises
+    ------
+    controllers.NonFiniteCommand
+        A trajectory's law produced a non-finite command (the earliest one is reported).
+    StepperFailure
+        The physics stopped being finite.
+    """
+    module = kernels()
+    if module is None:
+        raise ImportError("the compiled closed loop needs numba: pip install 'numba>=0.60'")
+    B = len(models)
+    rows = n_samples + 1
+    p = len(sensors.channels)
+    m = law.n_inputs
+    P = np.stack([_compiled_pendulum.pendulum_constants(r) for r in models])
+    mats = law.broadcast(B)
+    gain, offset, std, quantum = _channels(sensors)
+    Z = _noise(sensors, rng, B, rows)
+    out_idx = np.asarray(models[0].output_state_index, dtype=np.int64)
+    X0c = np.ascontiguousarray(X0, dtype=float)
+    dist = np.ascontiguousarray(disturbance[:, 0], dtype=float)
+    loc, hic = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
+    Xo, Yo = np.empty((B, rows, 4)), np.empty((B, rows, p))
+    Uo, Uro = np.empty((B, rows, m)), np.empty((B, rows, m))
+    status = np.zeros((B, module.STATUS_COLUMNS))
+    bad = np.zeros((B, max(4, m)))
+    args = (
+        mats["A"], mats["B"], mats["C"], mats["D"], mats["u_offset"], mats["y_offset"],
+        mats["x_init"], mats["E"], loc, hic, bool(saturate), out_idx, gain, offset, std,
+        quantum,
+    )  # fmt: skip
+    events: list[list[StickSlipEvent]] = [[] for _ in range(B)]
+    joint = models[0].friction_joint_names[0]
+    if parallel and B > 1:
+        EV = np.empty((B, EVENTS_PER_TRAJECTORY, 5))
+        module.closed_loop_parallel(
+            P, X0c, n_samples, per_sample, dt, *args, Z, dist, Xo, Yo, Uo, Uro, EV, status, bad
+        )
+        for i in range(B):
+            if status[i, 0] != module.RUN_OVERFLOW:
+                events[i] = _compiled_pendulum._events(EV[i, : int(status[i, 4])], joint)
+        redo = np.flatnonzero(status[:, 0] == module.RUN_OVERFLOW)
+    else:
+        redo = np.arange(B)
+    if redo.size:
+        sub = (
+            [np.ascontiguousarray(a[redo]) for a in args[:8]]
+            + [loc[redo], hic[redo]]
+            + list(args[10:])
+        )
+        Xs, Ys = np.empty((redo.size, rows, 4)), np.empty((redo.size, rows, p))
+        Us, Urs = np.empty((redo.size, rows, m)), np.empty((redo.size, rows, m))
+        st, bd = np.zeros((redo.size, module.STATUS_COLUMNS)), np.zeros((redo.size, max(4, m)))
+        ev = module.closed_loop_serial(
+            P[redo], X0c[redo], n_samples, per_sample, dt, *sub, Z[redo], dist[redo],
+            Xs, Ys, Us, Urs, st, bd,
+        )  # fmt: skip
+        Xo[redo], Yo[redo], Uo[redo], Uro[redo] = Xs, Ys, Us, Urs
+        status[redo], bad[redo] = st, bd
+        if ev.shape[0]:
+            index = ev[:, 0].astype(np.int64)
+            cuts = np.flatnonzero(np.diff(index)) + 1
+            for chunk in np.split(ev, cuts):
+                events[int(redo[int(chunk[0, 0])])] = _compiled_pendulum._events(chunk, joint)
+    _check(module, status, bad, m, source)
+    return {"x": Xo, "y": Yo, "u": Uo, "u_requested": Uro, "events": events}
+
+
+def _check(module: ModuleType, status: FloatArray, bad: FloatArray, m: int, source: str) -> None:
+    """Warn about crowded steps; raise for the earliest failed trajectory."""
+    from controllers.errors import NonFiniteCommand  # runtime import: controllers use plants
+
+    for i in np.flatnonzero(status[:, 3] > 0).tolist():
+        _log.warning(
+            "more than %d stick-slip events in one step at t=%.6f s (%d such steps)",
+            module.EVENTS_PER_STEP_BOUND - 2,
+            status[i, 2],
+            int(status[i, 3]),
+        )
+    failed = np.flatnonzero(status[:, 0] != module.RUN_OK)
+    if not failed.size:
+        return
+    i = int(failed[np.argmin(status[failed, 2])])
+    if status[i, 0] == module.RUN_NONFINITE_COMMAND:
+        _log.error("%s: non-finite command at t=%.6f s; run stopped", source, status[i, 2])
+        raise NonFiniteCommand(source, bad[i, :m])
+    raise StepperFailure(float(status[i, 2]), bad[i, :4].tolist())
