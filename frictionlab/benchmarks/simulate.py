@@ -2,11 +2,13 @@
 
 Ours: :func:`plants.simulate` (fixed-step RK4 at 1 kHz with exact stick–slip, LQR at 100 Hz) for
 one trajectory, and :func:`plants.simulate_batch` for a batch (friction levels and initial
-angles varied), each twice: with the numba-compiled pendulum physics
-(:mod:`plants._compiled_pendulum`, when numba is installed) and with the pure-Python reference
-stepper (``compiled=False``), so the speed-up is visible. The controller runs in Python in both
-(once per sample; vectorised over the batch); a physics-only row (``RigSimulation.advance`` in
-10 ms chunks, no controller) shows what the controller costs. Peer, in the same run on the same model: ``scipy.integrate.solve_ivp`` (RK45,
+angles varied), each three ways: the compiled closed loop (the LQR's matrices, the sensors, the
+saturation and the numba-compiled physics in one kernel, :mod:`plants._compiled_closed_loop`;
+the batch spread over numba's threads), the compiled physics with the controller stepped from
+Python at every sample (the LQR seen only through the Controller protocol), and the
+pure-Python reference (``compiled=False``). A physics-only row (``RigSimulation.advance`` in
+10 ms chunks, no controller) shows what the Python controller costs. The batch rows also give
+the wall time per physics step per trajectory [ns] (aggregate over the threads). Peer, in the same run on the same model: ``scipy.integrate.solve_ivp`` (RK45,
 rtol 1e-6, atol 1e-9) on ``CartPendulum.dynamics`` with ``sign()`` Coulomb friction, restarted at
 every controller sample with the command held (the same ZOH closed loop).
 
@@ -200,6 +202,37 @@ def _creep(rig: Any, t_final: float, budget_s: float) -> dict[str, Any]:
     return out
 
 
+class _ProtocolOnly:
+    """A controller seen only through the Controller protocol (no ``linear_law``), so the
+    simulator steps it from Python: the peer of the compiled closed loop."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.sample_time = inner.sample_time
+        self.name = getattr(inner, "name", type(inner).__name__)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def step(self, t: float, y: Any) -> Any:
+        return self.inner.step(t, y)
+
+    def reset_batch(self, batch_size: int) -> None:
+        self.inner.reset_batch(batch_size)
+
+    def step_batch(self, t: float, Y: Any) -> Any:
+        return self.inner.step_batch(t, Y)
+
+
+def _threads() -> int | None:
+    """numba's thread count for the parallel batch (None without numba)."""
+    try:
+        import numba
+    except ImportError:
+        return None
+    return int(numba.get_num_threads())
+
+
 def _cold_jit_seconds() -> float | None:
     """Compile time of the kernels from scratch [s]: a subprocess with an empty numba cache."""
     code = (
@@ -258,12 +291,15 @@ def run(
     }
     fast = "compiled" if jit["available"] else "reference: numba not installed"
 
-    def single(compiled: bool | None) -> float:
+    hidden = _ProtocolOnly(ctrl)
+
+    def single(compiled: bool | None, controller: Any = ctrl) -> float:
         return _median_time(
-            lambda: plants.simulate(rig, ctrl, t_final, x0=x0, compiled=compiled), repeats
+            lambda: plants.simulate(rig, controller, t_final, x0=x0, compiled=compiled), repeats
         )[0]
 
     ours_s = single(None)
+    python_ctrl_s = single(None, hidden)
     ref_s = single(False)
     physics_s = _physics_only(rig, t_final, x0, repeats, compiled=jit["available"])
     peer = _solve_ivp_closed_loop(rig, ctrl, t_final, x0, budget_s)
@@ -275,12 +311,12 @@ def run(
     X0 = np.zeros((batch, 4))
     X0[:, 0] = rng.uniform(-0.05, 0.05, batch)
 
-    def in_batch(compiled: bool | None) -> tuple[float, Any]:
+    def in_batch(compiled: bool | None, controller: Any = ctrl) -> tuple[float, Any]:
         return _median_time(
             lambda: plants.simulate_batch(
                 rig,
                 batch_t_final,
-                controller=ctrl,
+                controller=controller,
                 params_batch=params,
                 x0_batch=X0,
                 compiled=compiled,
@@ -289,6 +325,7 @@ def run(
         )
 
     batch_s, res = in_batch(None)
+    batch_py_s, res_py = in_batch(None, hidden)
     batch_ref_s, res_ref = in_batch(False)
     creep = _creep(plants.CartPendulum(input_form="force"), 3.0, budget_s)
 
@@ -304,8 +341,9 @@ def run(
             "stalled": stalled,
         }
 
+    loop = "compiled closed loop" if jit["available"] else fast
     rows = [
-        row(f"plants.simulate ({fast}; RK4 1 kHz, exact stick-slip)", 1, t_final, ours_s),
+        row(f"plants.simulate ({loop}; RK4 1 kHz, exact stick-slip)", 1, t_final, ours_s),
         row(
             "solve_ivp RK45 + sign() friction, ZOH restarts",
             1,
@@ -313,9 +351,16 @@ def run(
             peer["wall_s"],
             peer["stalled"],
         ),
+        row(f"plants.simulate ({fast} physics, Python controller)", 1, t_final, python_ctrl_s),
         row("plants.simulate (reference: pure Python)", 1, t_final, ref_s),
         row(f"RigSimulation.advance ({fast}; physics only)", 1, t_final, physics_s),
-        row(f"plants.simulate_batch ({fast}; B={batch})", batch, batch * batch_t_final, batch_s),
+        row(f"plants.simulate_batch ({loop}; B={batch})", batch, batch * batch_t_final, batch_s),
+        row(
+            f"plants.simulate_batch ({fast} physics, Python controller; B={batch})",
+            batch,
+            batch * batch_t_final,
+            batch_py_s,
+        ),
         row(
             f"plants.simulate_batch (reference; B={batch})",
             batch,
@@ -324,10 +369,14 @@ def run(
         ),
     ]
     peer_rate = rows[1]["realtime_factor"]
+    steps_per_sim_s = 1.0 / 1e-3  # the 1 kHz physics rate
     for r in rows:
         r["ratio_to_solve_ivp"] = r["realtime_factor"] / peer_rate
+        r["ns_per_step_per_trajectory"] = 1e9 * r["wall_s"] / (r["sim_s"] * steps_per_sim_s)
     # The engines must agree (tested to 1e-10 in tests/plants/test_compiled_pendulum.py).
-    batch_difference = float(np.max(np.abs(res.x - res_ref.x)))
+    batch_difference = float(
+        max(np.max(np.abs(res.x - res_ref.x)), np.max(np.abs(res_py.x - res_ref.x)))
+    )
     return {
         "benchmark": "simulate",
         "rig": "pendulum (voltage input, Coulomb 3 N, break-away 4 N), LQR at 100 Hz",
@@ -336,6 +385,9 @@ def run(
         "jit": jit,
         "speedup_single": ref_s / ours_s,
         "speedup_batch": batch_ref_s / batch_s,
+        "speedup_compiled_loop_single": python_ctrl_s / ours_s,
+        "speedup_compiled_loop_batch": batch_py_s / batch_s,
+        "threads": _threads(),
         "batch_max_state_difference": batch_difference,
         "peer_budget_s": budget_s,
         "peer_rhs_evaluations": peer["evals"],
@@ -347,12 +399,16 @@ def run(
 
 def _print_table(result: dict[str, Any]) -> None:
     print(f"simulate benchmark: {result['rig']}; medians of {result['repeats']} runs")
-    print(f"{'method':<62}{'traj':>6}{'sim s':>9}{'wall s':>10}{'x real time':>13}{'ratio':>9}")
+    print(
+        f"{'method':<72}{'traj':>6}{'sim s':>9}{'wall s':>10}{'x real time':>13}"
+        f"{'ratio':>9}{'ns/step':>9}"
+    )
     for r in result["rows"]:
         note = "  (stalled: wall budget spent)" if r["stalled"] else ""
         print(
-            f"{r['method']:<62}{r['trajectories']:>6}{r['sim_s']:>9.2f}{r['wall_s']:>10.4f}"
-            f"{r['realtime_factor']:>13.1f}{r['ratio_to_solve_ivp']:>9.1f}{note}"
+            f"{r['method']:<72}{r['trajectories']:>6}{r['sim_s']:>9.2f}{r['wall_s']:>10.4f}"
+            f"{r['realtime_factor']:>13.1f}{r['ratio_to_solve_ivp']:>9.1f}"
+            f"{r['ns_per_step_per_trajectory']:>9.0f}{note}"
         )
     jit = result["jit"]
     if jit["available"]:
@@ -363,7 +419,10 @@ def _print_table(result: dict[str, Any]) -> None:
             f"({jit['cache_hits']} kernel(s) from numba's disk cache){cold_text}; "
             f"compiled vs reference: x{result['speedup_single']:.1f} single, "
             f"x{result['speedup_batch']:.1f} batch (max state difference "
-            f"{result['batch_max_state_difference']:.1e})"
+            f"{result['batch_max_state_difference']:.1e}); compiled loop vs Python "
+            f"controller: x{result['speedup_compiled_loop_single']:.1f} single, "
+            f"x{result['speedup_compiled_loop_batch']:.1f} batch on {result['threads']} "
+            f"thread(s)"
         )
     else:
         print("numba not installed: both engines are the pure-Python reference")

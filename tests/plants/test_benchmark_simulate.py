@@ -14,6 +14,8 @@ def test_benchmark_json_and_stick_phase_creep(capsys):
     methods = [r["method"] for r in result["rows"]]
     assert methods[0].startswith("plants.simulate") and methods[1].startswith("solve_ivp")
     assert all(r["realtime_factor"] > 0 for r in result["rows"])
+    # The compiled closed loop, the Python-stepped controller and the reference agree.
+    assert result["batch_max_state_difference"] < 1e-9
     creep = result["creep"]
     # Ours: exactly at rest through the stick phase.
     assert creep["ours"]["drift_m"] == 0.0 and creep["ours"]["max_speed_m_s"] == 0.0
