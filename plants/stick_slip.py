@@ -18,8 +18,16 @@ The rigs are affine in the dry friction forces :math:`f` at their friction coord
    that velocity set to exactly zero, and the rest of the step restarts at 1. (stick, or a
    reversal if static friction cannot hold).
 
-Input ``u`` and disturbance ``d`` are held over each step. Break-away is tested at step starts,
-so a stuck joint releases up to one step late (error O(dt) in the release time).
+Input ``u`` and disturbance ``d`` are held over each step. Break-away is tested at step starts
+only. With ``u`` and ``d`` held, the force on a stuck joint changes inside a step only through
+the state of the *other* coordinates (a pendulum swinging on a stuck cart), so if it crosses the
+break-away force at :math:`t^*` inside a step, the joint releases at the next step start
+:math:`t_k`: :math:`0 \\le t_k - t^* < dt` (tested: the pendulum's rod falling on a stuck cart,
+``tests/plants/test_stick_slip.py::test_release_is_late_by_less_than_one_step``, t* = 0.45109 s,
+late by 0.41 ms at dt = 0.5 ms and 0.91 ms at 1 ms). During that lag the joint is held by a
+force slightly above break-away; the error in the trajectory is O(dt) and vanishes with dt.
+Locating the crossing inside the step (as velocity reversals are) would change every golden
+trajectory, so it is left as this documented bound.
 """
 
 from __future__ import annotations

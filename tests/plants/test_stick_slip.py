@@ -137,3 +137,23 @@ def test_hbridge_gear_backlash_lets_the_motor_cross_the_gap_before_the_arm_moves
     sim.advance([torque], 0.1)
     assert sim.x[2] > 0.0  # after contact the arm turns
     assert 0.005 < t_contact < 0.1
+
+
+@pytest.mark.parametrize("dt", [5e-4, 1e-3, 2e-3])
+def test_release_is_late_by_less_than_one_step(dt):
+    # Break-away is checked at step starts only (plants.stick_slip docstring). Here the
+    # holding force grows *inside* a step: the cart is stuck under a 3 N push (break-away
+    # 4 N) while the rod falls from 0.2 rad and its reaction on the cart grows. The release
+    # must come at the first step start after the true crossing t*: 0 <= t - t* < dt.
+    # t* from a 1e-5 s step (itself late by < 1e-5 s): 0.45109 s.
+    rig = plants.CartPendulum(input_form="force")
+
+    def first_slip(step):
+        sim = plants.RigSimulation(rig, x0=[0.2, 0.0, 0.0, 0.0], dt=step)
+        sim.advance([3.0], 0.5)
+        return next(e.t for e in sim.events if e.kind is EventKind.SLIP)
+
+    t_star = first_slip(1e-5)
+    assert abs(t_star - 0.45109) < 2e-5
+    late = first_slip(dt) - t_star
+    assert -1e-5 <= late < dt + 1e-9
