@@ -30,7 +30,13 @@ from plants.open_loop import OpenLoop
 from plants.pendulum import CartPendulum, CartPendulumGeometry, CartPendulumParams
 from plants.registry import RIGS, get_rig
 from plants.rig import Rig
-from plants.sensors import SensorChannel, SensorSuite, default_sensors, ideal_sensors
+from plants.sensors import (
+    SensorChannel,
+    SensorLags,
+    SensorSuite,
+    default_sensors,
+    ideal_sensors,
+)
 from plants.simulation import RigSimulation
 from plants.tora import Tora, ToraGeometry, ToraParams
 from plants.trajectory import Trajectory
@@ -54,6 +60,7 @@ __all__ = [
     "RigSimulation",
     "SampleTimeMismatch",
     "SensorChannel",
+    "SensorLags",
     "SensorSuite",
     "StepperFailure",
     "StickSlipEvent",

@@ -35,7 +35,7 @@ from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
 from plants.linear_law import LinearLaw
 from plants.rig import Rig
-from plants.sensors import SensorChannel, SensorSuite, resolve_sensors
+from plants.sensors import SensorChannel, SensorLags, SensorSuite, resolve_sensors
 from plants.trajectory import Trajectory
 
 
@@ -321,12 +321,15 @@ def simulate_batch(
     Uo = np.empty((B, rows, m))
     Ur = np.empty((B, rows, m))
     out_idx = list(plant.output_state_index)
+    lags = SensorLags(suite, X[:, out_idx]) if suite.has_lag else None
     step_count = 0
     for k in range(rows):
         t = step_count * dt
         T[k] = t
         Xo[:, k] = X
         Y = X[:, out_idx]
+        if lags is not None:
+            Y = lags.apply(Y)
         if not suite.is_ideal:
             Y = suite.measure(Y, rng)
         Yo[:, k] = Y
@@ -335,14 +338,17 @@ def simulate_batch(
         Uo[:, k] = np.clip(Ur[:, k], lo, hi) if saturate else Ur[:, k]
         if k == n_samples:
             break
-        if not callable(disturbance):
+        if not callable(disturbance) and lags is None:
             # Inputs held over the sample: one call advances every trajectory through it.
             X = stepper.advance(step_count, X, Uo[:, k], Do[:, k], per_sample)
             step_count += per_sample
             continue
         for _ in range(per_sample):
             tt = step_count * dt
+            Y_start = X[:, out_idx]  # a copy (fancy indexing)
             X = stepper.step(tt, X, Uo[:, k], disturbance_at(tt, X))
+            if lags is not None:
+                lags.update(Y_start, X[:, out_idx], dt)
             step_count += 1
     meta = _meta(plant, B, dt, ts, tf, seed, friction, saturate, controller)
     meta["engine"] = "compiled physics" if module is not None else "reference"

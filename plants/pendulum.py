@@ -45,6 +45,10 @@ from plants.sensors import SensorChannel, SensorSuite
 
 _PAPER = "van der Linden & Lambrechts 1993 (seeds/000)"
 
+#: Tacho time constant [s] for the opt-in lag: the slowest first-order sensor with the paper's
+#: "bandwidth > 100 Hz", 1 / (2 pi 100 Hz) (an assumption; the paper gives no number).
+TACHO_LAG_S = 1.0 / (2.0 * math.pi * 100.0)
+
 
 @dataclass(frozen=True)
 class CartPendulumParams:
@@ -323,18 +327,31 @@ class CartPendulum(Rig):
         """Upright at rest at the track centre."""
         return np.zeros(4)
 
-    def default_sensors(self) -> SensorSuite:
+    def default_sensors(self, *, tacho_lag_s: float | None = None) -> SensorSuite:
         """Sensor models (assumptions; the paper: all < 1 % error, bandwidth > 100 Hz).
 
         RVDT angle through a 12-bit ADC over ±0.3 rad with 1 mrad noise; magnetostrictive
-        position with 10 µm resolution and 0.1 mm noise; tacho on the motor with 5 mm/s noise
-        (its > 100 Hz bandwidth is not modelled as a lag).
+        position with 10 µm resolution and 0.1 mm noise; tacho on the motor with 5 mm/s noise.
+
+        Parameters
+        ----------
+        tacho_lag_s : float, optional
+            Opt-in first-order lag of the tacho [s] (:class:`plants.sensors.SensorLags`).
+            :data:`TACHO_LAG_S` (1.59 ms) is the slowest tacho the paper's "bandwidth
+            > 100 Hz" allows, :math:`1/(2\\pi\\,100\\,\\mathrm{Hz})`. None (default): no lag.
         """
+        tacho = SensorChannel(
+            5e-3,
+            0.0,
+            note="tacho on the motor"
+            + ("" if tacho_lag_s is None else f", first-order lag {tacho_lag_s:g} s"),
+            lag_time_constant_s=0.0 if tacho_lag_s is None else tacho_lag_s,
+        )
         return SensorSuite(
             (
                 SensorChannel(1e-3, 0.6 / 4096, note="RVDT + 12-bit ADC over +-0.3 rad"),
                 SensorChannel(1e-4, 1e-5, note="magnetostrictive position"),
-                SensorChannel(5e-3, 0.0, note="tacho on the motor"),
+                tacho,
             )
         )
 

@@ -13,7 +13,7 @@ from plants._validation import FloatArray, as_vector, check_step
 from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
 from plants.rig import Rig
-from plants.sensors import SensorChannel, SensorSuite, resolve_sensors
+from plants.sensors import SensorChannel, SensorLags, SensorSuite, resolve_sensors
 from plants.stick_slip import StickSlipStepper
 
 #: A disturbance: a constant vector, or ``d(t, x) -> vector`` evaluated at every physics step.
@@ -89,6 +89,11 @@ class RigSimulation:
             else _compiled_pendulum.CompiledPendulumStepper(self.model, self.dt, module)
         )
         self.compiled = module is not None
+        self._lags = (
+            SensorLags(self.sensors, np.array([self._x[i] for i in self._output_index]))
+            if self.sensors.has_lag
+            else None
+        )
         self._lo, self._hi = (v.tolist() for v in plant.input_limits)
         self.u_applied = np.zeros(plant.n_inputs)
 
@@ -152,6 +157,17 @@ class RigSimulation:
         us = u.tolist()
         step = self._stepper.step
         dt = self.dt
+        if self._lags is not None:
+            # Lagged sensors follow the true outputs at every physics step.
+            out = self._output_index
+            for _ in range(n):
+                t = self._steps * dt
+                ds = self.disturbance_at(d, t, self._x) if callable(d) else d
+                y0 = np.array([self._x[i] for i in out])
+                self._x = step(t, self._x, us, ds)
+                self._lags.update(y0, np.array([self._x[i] for i in out]), dt)
+                self._steps += 1
+            return
         if callable(d):
             for _ in range(n):
                 t = self._steps * dt
@@ -175,4 +191,6 @@ class RigSimulation:
         y = np.array([self._x[i] for i in self._output_index])
         if self._ideal_sensors:
             return y
+        if self._lags is not None:
+            y = self._lags.apply(y)
         return self.sensors.measure(y, self._rng)

@@ -135,3 +135,55 @@ def test_bad_arguments_name_themselves():
         plants.simulate(rig, object(), 0.1)
     with pytest.raises(plants.InvalidSignal, match="sensors"):
         plants.simulate(rig, _Recorder(0.01, [0.0]), 0.1, sensors="noisy")
+
+
+def test_sensor_lag_step_response_is_the_analytic_exponential():
+    # A true value at 1 from a filter at 0: y_f(t) = 1 - exp(-t / tau) at every step,
+    # whatever the step length (the FOH solution is exact for a constant input).
+    tau = 1.59e-3
+    suite = plants.SensorSuite((plants.SensorChannel(lag_time_constant_s=tau),))
+    for h in (1e-4, 1e-3, 5e-3):
+        lags = plants.SensorLags(suite, np.array([0.0]))
+        for k in range(1, 40):
+            lags.update(np.array([1.0]), np.array([1.0]), h)
+            assert abs(lags.value[0] - (1.0 - np.exp(-k * h / tau))) < 1e-14
+    # A ramp y = t: after the transient the filter trails by tau (y_f = t - tau (1 - e^-t/tau)).
+    lags = plants.SensorLags(suite, np.array([0.0]))
+    h = 1e-4
+    for k in range(200):
+        lags.update(np.array([k * h]), np.array([(k + 1) * h]), h)
+    t = 200 * h
+    assert abs(lags.value[0] - (t - tau * (1.0 - np.exp(-t / tau)))) < 1e-14
+
+
+def test_pendulum_tacho_lag_in_the_simulator():
+    # The measured cart speed is the lag of the true one integrated at the physics rate:
+    # replay the lag offline on the physics-rate states and compare.
+    from plants.pendulum import TACHO_LAG_S
+
+    rig = plants.CartPendulum(input_form="force")
+    ideal = plants.SensorSuite(tuple(plants.SensorChannel() for _ in range(3)))
+    suite = ideal.with_lag(2, TACHO_LAG_S)
+    assert suite.has_lag and not suite.is_ideal
+    assert rig.default_sensors(tacho_lag_s=TACHO_LAG_S).channels[2].lag_time_constant_s > 0
+    sim = plants.RigSimulation(rig, x0=[np.pi, 0.0, 0.0, 0.0], sensors=suite, friction=False)
+    speeds, measured = [0.0], []
+    for _ in range(30):
+        sim.advance([5.0], 1e-3)
+        speeds.append(float(sim.x[3]))
+        measured.append(float(sim.measure()[2]))
+    lag = plants.SensorLags(suite, np.zeros(3))
+    for k in range(30):
+        lag.update(np.array([0, 0, speeds[k]]), np.array([0, 0, speeds[k + 1]]), 1e-3)
+        assert abs(measured[k] - lag.value[0]) < 1e-15
+    # The lag trails the accelerating cart by about a tau (ramp response after the transient).
+    accel = (speeds[-1] - speeds[-2]) / 1e-3
+    assert abs((speeds[-1] - measured[-1]) / (accel * TACHO_LAG_S) - 1.0) < 0.05
+    # simulate() and simulate_batch() give the same lagged measurements.
+    ctrl = plants.OpenLoop([5.0], 0.01)
+    one = plants.simulate(rig, ctrl, 0.1, x0=[np.pi, 0, 0, 0], sensors=suite, friction=False)
+    batch = plants.simulate_batch(
+        rig, 0.1, u=[5.0], x0_batch=np.array([[np.pi, 0, 0, 0]]), sensors=suite, friction=False
+    )
+    np.testing.assert_allclose(batch.y[0], one.y, rtol=0, atol=1e-12)
+    assert one.y[-1, 2] < one.x[-1, 3]
