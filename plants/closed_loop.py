@@ -41,7 +41,7 @@ def controller_steps(sample_time: object, dt: float) -> int:
 def rig_meta(plant: Rig) -> dict[str, Any]:
     """JSON-ready description of a rig: name, variant/input form and every parameter."""
     meta: dict[str, Any] = {"rig": plant.name, "params": dataclasses.asdict(plant.params)}
-    for attr in ("input_form", "variant"):
+    for attr in ("input_form", "variant", "arm_encoder"):
         if hasattr(plant, attr):
             meta[attr] = getattr(plant, attr)
     return meta

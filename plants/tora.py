@@ -25,8 +25,11 @@ The arm is driven through a planetary gear with backlash:
 the motor side (inertia :math:`J_m` referred to the output, angle :math:`\\varphi`, gearhead dry
 friction) pushes the arm (inertia :math:`J - J_m`) through a dead zone of width
 ``backlash_rad`` with a stiff, damped contact. States
-:math:`(e, \\dot e, \\theta, \\dot\\theta, \\varphi, \\dot\\varphi)`; outputs the arm states
-:math:`(e, \\dot e, \\theta, \\dot\\theta)` as in the ideal variant.
+Outputs the arm states :math:`(e, \\dot e, \\theta, \\dot\\theta)` as in the ideal variant, or, with
+``arm_encoder="motor"``, what the rig's encoder really sees: it sits on the motor, before the
+gear's backlash, so the measured angle is the motor-side angle referred to the output,
+:math:`(e, \\dot e, \\varphi, \\dot\\varphi)` (output names ``phi``, ``phi_dot``, same order
+and units, so a controller designed on :math:`\\theta` runs on it as on the rig).
 """
 
 from __future__ import annotations
@@ -259,6 +262,10 @@ class Tora(Rig):
         Parameter set.
     variant : {"ideal", "hbridge"}
         The paper's frictionless model, or the H-bridge rig with friction, cogging and backlash.
+    arm_encoder : {"arm", "motor"}
+        Which angle the outputs measure: ``"arm"`` (default) the arm angle :math:`\\theta`;
+        ``"motor"`` (``variant="hbridge"`` only) the motor-side angle :math:`\\varphi` before
+        the backlash, as the rig's Maxon motor encoder does.
 
     Notes
     -----
@@ -289,10 +296,25 @@ class Tora(Rig):
     output_state_index = (0, 1, 2, 3)
 
     def __init__(
-        self, params: ToraParams | None = None, *, variant: Literal["ideal", "hbridge"] = "ideal"
+        self,
+        params: ToraParams | None = None,
+        *,
+        variant: Literal["ideal", "hbridge"] = "ideal",
+        arm_encoder: Literal["arm", "motor"] = "arm",
     ) -> None:
         if variant not in ("ideal", "hbridge"):
             raise ValueError(f"variant must be 'ideal' or 'hbridge'; got {variant!r}")
+        if arm_encoder not in ("arm", "motor"):
+            raise ValueError(f"arm_encoder must be 'arm' or 'motor'; got {arm_encoder!r}")
+        if arm_encoder == "motor" and variant != "hbridge":
+            raise ValueError(
+                "arm_encoder='motor' needs variant='hbridge' (the ideal model has no gear, "
+                f"so no motor-side angle); got variant={variant!r}"
+            )
+        self.arm_encoder = arm_encoder
+        if arm_encoder == "motor":
+            self.output_names = ("e", "e_dot", "phi", "phi_dot")
+            self.output_state_index = (0, 1, 4, 5)
         p = params if params is not None else ToraParams()
         if not isinstance(p, ToraParams):
             raise TypeError(f"params must be ToraParams; got {type(p).__name__}")
@@ -458,11 +480,19 @@ class Tora(Rig):
                 "gear_viscous_nms_per_rad",
             )
         }
-        return Tora(dataclasses.replace(self.params, **zero), variant=self.variant)
+        return Tora(
+            dataclasses.replace(self.params, **zero),
+            variant=self.variant,
+            arm_encoder=self.arm_encoder,
+        )
 
     def with_params(self, **changes: Any) -> Tora:
         """A copy with some parameters replaced (same ``variant``)."""
-        return Tora(dataclasses.replace(self.params, **changes), variant=self.variant)
+        return Tora(
+            dataclasses.replace(self.params, **changes),
+            variant=self.variant,
+            arm_encoder=self.arm_encoder,
+        )
 
     def energy(self, x: object) -> float:
         """Mechanical energy [J] of the ideal model (spring included)."""

@@ -140,3 +140,34 @@ def test_hbridge_low_level_loop_terms():
     diff = rig.dynamics(0, xa, [0.0]) - ideal_spring.dynamics(0, xa, [0.0])
     _a0, Minv = rig._accelerations(rig._c, xa.tolist(), [0.0], [0.0], plants._ops.SCALAR)
     np.testing.assert_allclose(diff[1], Minv[0][0] * p.cogging_second_harmonic_n, rtol=1e-9)
+
+
+def test_tora_motor_side_encoder_measures_phi_before_the_backlash():
+    rig = plants.Tora(variant="hbridge", arm_encoder="motor")
+    assert rig.output_names == ("e", "e_dot", "phi", "phi_dot")
+    x = np.array([0.01, 0.02, 0.3, 0.4, 0.31, 0.5])
+    np.testing.assert_array_equal(rig.output(x), x[[0, 1, 4, 5]])
+    C = np.asarray(rig.linearize(np.zeros(6), [0.0]).C)
+    np.testing.assert_array_equal(C, np.eye(6)[[0, 1, 4, 5]])
+    # The option survives the derived rigs, and the meta records it.
+    assert rig.with_params(k_n_per_m=400.0).arm_encoder == "motor"
+    assert rig.frictionless().arm_encoder == "motor"
+    # 3 N m (above the gear's 1 N m break-away), reversed at 0.25 s: the motor side leads the
+    # arm by the half gap (+ the contact's compliance) one way, then the other; y holds phi.
+    torque = lambda t: [3.0 if t < 0.25 else -3.0]  # noqa: E731
+    ctrl = type("Tq", (), {"sample_time": 0.01, "reset": lambda s: None,
+                           "step": lambda s, t, y: torque(t)})()  # fmt: skip
+    traj = plants.simulate(rig, ctrl, 0.5)
+    assert traj.meta["arm_encoder"] == "motor"
+    np.testing.assert_array_equal(traj.y[:, 2], traj.x[:, 4])
+    gap = rig.params.backlash_rad / 2
+    lead = (traj.x[:, 4] - traj.x[:, 2]) / gap
+    assert 1.0 < lead[20] < 1.1 and -1.1 < lead[-1] < -1.0
+
+
+def test_tora_motor_encoder_needs_the_hbridge_variant():
+    with pytest.raises(ValueError, match="arm_encoder='motor' needs variant='hbridge'"):
+        plants.Tora(arm_encoder="motor")
+    with pytest.raises(ValueError, match="arm_encoder must be"):
+        plants.Tora(variant="hbridge", arm_encoder="shaft")
+    assert plants.Tora(variant="hbridge").output_state_index == (0, 1, 2, 3)
