@@ -12,6 +12,7 @@ import numpy as np
 
 from plants import _compiled_closed_loop
 from plants._validation import FloatArray, as_vector, check_step
+from plants.end_stops import EndStop
 from plants.errors import InvalidSignal, SampleTimeMismatch
 from plants.rig import Rig
 from plants.sensors import SensorChannel, SensorSuite
@@ -61,6 +62,7 @@ def simulate(
     friction: bool = True,
     meta: dict[str, Any] | None = None,
     compiled: bool | None = None,
+    end_stops: bool | Sequence[EndStop] = False,
 ) -> Trajectory:
     """Simulate a sampled controller on a rig.
 
@@ -104,6 +106,8 @@ def simulate(
         :class:`plants.LinearLaw`: :class:`controllers.LTIController`, state feedback) runs
         inside the same kernel (:mod:`plants._compiled_closed_loop`; constant disturbances and
         lag-free sensors), with the same trajectory; ``meta["engine"]`` says which ran.
+    end_stops : bool or sequence of EndStop
+        Hard end stops (:class:`RigSimulation`; impacts are events of kind ``IMPACT``).
 
     Returns
     -------
@@ -146,6 +150,7 @@ def simulate(
         friction=friction,
         saturate=saturate,
         compiled=compiled,
+        end_stops=end_stops,
     )
     n, m, p, q = plant.n_states, plant.n_inputs, plant.n_outputs, plant.n_disturbances
     rows = n_samples + 1
@@ -210,6 +215,7 @@ def simulate(
         if callable(disturbance)
         else (None if disturbance is None else list(map(float, disturbance))),
         "engine": engine,
+        "end_stops": [dataclasses.asdict(s) for s in sim.end_stops],
         **(meta or {}),
     }
     _log.info("simulated %s for %.3f s (%s): %d events", plant.name, tf, engine, len(events))

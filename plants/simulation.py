@@ -10,6 +10,7 @@ import numpy as np
 
 from plants import _compiled_pendulum
 from plants._validation import FloatArray, as_vector, check_step
+from plants.end_stops import EndStop, EndStopStepper, rig_end_stops
 from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
 from plants.rig import Rig
@@ -39,6 +40,11 @@ class RigSimulation:
         False removes every friction term (dry and viscous) from the model.
     saturate : bool
         Clip commands to ``plant.input_limits`` (the actuator's saturation).
+    end_stops : bool or sequence of EndStop
+        Hard end stops with inelastic impacts (:mod:`plants.end_stops`): False (default)
+        none, True the rig's own (track / beam / travel ends, restitution
+        :data:`plants.end_stops.DEFAULT_RESTITUTION`), or explicit stops. They run on the
+        reference stepper (``compiled=True`` with stops raises).
     compiled : bool or None
         Physics engine. None (default): the numba-compiled stepper for the
         :class:`~plants.CartPendulum` when numba is installed, else the pure-Python reference
@@ -67,6 +73,7 @@ class RigSimulation:
         friction: bool = True,
         saturate: bool = True,
         compiled: bool | None = None,
+        end_stops: bool | Sequence[EndStop] = False,
     ) -> None:
         if not isinstance(plant, Rig):
             raise TypeError(f"plant must be a plants.Rig; got {type(plant).__name__}")
@@ -82,13 +89,24 @@ class RigSimulation:
         start = plant.default_x0 if x0 is None else x0
         self._x = as_vector(start, plant.n_states, "x0").tolist()
         self._steps = 0
-        module = _compiled_pendulum.resolve(compiled, self.model)
-        self._stepper: StickSlipStepper | _compiled_pendulum.CompiledPendulumStepper = (
-            StickSlipStepper(self.model, self.dt)
-            if module is None
-            else _compiled_pendulum.CompiledPendulumStepper(self.model, self.dt, module)
+        stops = self._end_stops(end_stops)
+        if stops and compiled:
+            raise ValueError(
+                "end_stops: the compiled pendulum path does not model end stops; use "
+                "compiled=None or False (the reference stepper runs them)"
+            )
+        module = None if stops else _compiled_pendulum.resolve(compiled, self.model)
+        self._stepper: (
+            StickSlipStepper | _compiled_pendulum.CompiledPendulumStepper | EndStopStepper
         )
+        if stops:
+            self._stepper = EndStopStepper(self.model, self.dt, stops)
+        elif module is None:
+            self._stepper = StickSlipStepper(self.model, self.dt)
+        else:
+            self._stepper = _compiled_pendulum.CompiledPendulumStepper(self.model, self.dt, module)
         self.compiled = module is not None
+        self.end_stops = stops
         self._lags = (
             SensorLags(self.sensors, np.array([self._x[i] for i in self._output_index]))
             if self.sensors.has_lag
@@ -96,6 +114,19 @@ class RigSimulation:
         )
         self._lo, self._hi = (v.tolist() for v in plant.input_limits)
         self.u_applied = np.zeros(plant.n_inputs)
+
+    def _end_stops(self, end_stops: bool | Sequence[EndStop]) -> tuple[EndStop, ...]:
+        """The stops to model (``True``: the rig's own), checked against ``x0``."""
+        if end_stops is False:
+            return ()
+        stops = rig_end_stops(self.plant) if end_stops is True else tuple(end_stops)
+        for s in stops:
+            q = self._x[self.plant.state_names.index(s.state)]
+            if not s.lower <= q <= s.upper:
+                raise InvalidSignal(
+                    "x0", f"{s.state} within the end stops [{s.lower:g}, {s.upper:g}]", f"{q:g}"
+                )
+        return stops
 
     @property
     def t(self) -> float:

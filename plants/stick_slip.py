@@ -390,22 +390,37 @@ class StickSlipStepper:
         except (ValueError, OverflowError) as exc:
             raise StepperFailure(t, x) from exc
 
+    def _sub_step(
+        self, t: float, x: list[float], u: Sequence[float], d: Sequence[float], h: float
+    ) -> list[float]:
+        """:meth:`step` over a length ``h`` [s] instead of ``dt`` (the end stops split steps)."""
+        try:
+            return self._step(t, x, u, d, h)
+        except (ValueError, OverflowError) as exc:
+            raise StepperFailure(t, x) from exc
+
     def _step(
-        self, t: float, x: list[float], u: Sequence[float], d: Sequence[float]
+        self,
+        t: float,
+        x: list[float],
+        u: Sequence[float],
+        d: Sequence[float],
+        h: float | None = None,
     ) -> list[float]:
         """Advance the state ``x`` (list of floats) from time ``t`` by one physics step.
 
         Returns
         -------
         list of float
-            The state at ``t + dt``.
+            The state at ``t + dt`` (``t + h`` when ``h`` is given).
         """
+        length = self.dt if h is None else h
         if not self._nf:
-            xn = self._integrator(u, d, [], [])(x, self.dt)
+            xn = self._integrator(u, d, [], [])(x, length)
             if not all(map(math.isfinite, xn)):
                 raise StepperFailure(t, x)
             return xn
-        remaining, landed = self.dt, -1
+        remaining, landed = length, -1
         for _ in range(_MAX_EVENTS_PER_STEP):
             dirs, stuck = self._select_modes(t, x, u, d, landed)
             integrate = self._integrator(u, d, dirs, stuck)

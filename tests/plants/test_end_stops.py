@@ -1,0 +1,84 @@
+"""Hard end stops: bodies never pass them; impacts reverse the velocity by -e and lose the
+energy the impulse law predicts (plants.end_stops)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import plants
+from plants.end_stops import DEFAULT_RESTITUTION, EndStop, rig_end_stops
+from plants.events import EventKind
+
+
+def _run(rig, x0, stops, n_steps, u=(0.0,), friction=False):
+    sim = plants.RigSimulation(rig, x0=x0, friction=friction, end_stops=stops, compiled=None)
+    states = [sim.x]
+    for _ in range(n_steps):
+        sim.advance(list(u), sim.dt)
+        states.append(sim.x)
+    impacts = [e for e in sim.events if e.kind is EventKind.IMPACT]
+    return np.array(states), impacts, sim
+
+
+@pytest.mark.parametrize("e", [1.0, DEFAULT_RESTITUTION, 0.0])
+def test_pendulum_cart_stops_at_the_track_end(e):
+    # Hanging rod, swinging, cart sliding at 1 m/s towards the +0.5 m end (no friction).
+    rig = plants.CartPendulum(input_form="force")
+    stops = [EndStop("x", -0.5, 0.5, e)]
+    X, impacts, _ = _run(rig, [np.pi - 0.1, 0.0, 0.4, 1.0], stops, 300)
+    assert X[:, 2].max() <= 0.5 and X[:, 2].min() >= -0.5
+    assert len(impacts) == 1 and impacts[0].position == 0.5
+    hit = impacts[0]
+    k = int(np.floor(hit.t / 1e-3))  # the step holding the impact
+    assert 0.098 < hit.t < 0.100 and 1.0 < hit.impact_velocity < 1.05
+    # Kinetic energy lost = (1 - e^2)/2 v^2 / Minv_xx at the impact (the generalised impulse);
+    # e = 1 conserves it. Minv from the sample before the impact (alpha moves < 1e-4 rad).
+    _, Minv = rig._accelerations(rig._c, X[k].tolist(), [0.0], [0.0], plants.rig._ops.SCALAR)
+    lost = 0.5 * (1 - e**2) * hit.impact_velocity**2 / Minv[1][1]
+    drop = rig.energy(X[k]) - rig.energy(X[k + 1])
+    assert abs(drop - lost) <= 2e-3 * max(lost, 1.0) + 1e-9
+    if e == 1.0:
+        assert abs(rig.energy(X[-1]) - rig.energy(X[0])) < 1e-9 * rig.energy(X[0])
+
+
+def test_velocity_reverses_by_the_restitution_coefficient():
+    # No rod coupling at the impact instant: check the cart velocity right after the stop
+    # against -e v (the rod's reaction changes it by less than 1e-3 over the remaining step).
+    rig = plants.CartPendulum(input_form="force")
+    e = 0.5
+    stops = [EndStop("x", -0.5, 0.5, e)]
+    x0 = [np.pi, 0.0, 0.49955, 1.0]
+    sim = plants.RigSimulation(rig, x0=x0, friction=False, end_stops=stops, dt=1e-4)
+    sim.advance([0.0], 5e-4)  # the stop is hit at 0.45 ms, 0.05 ms before the end
+    hit = next(ev for ev in sim.events if ev.kind is EventKind.IMPACT)
+    assert sim.x[3] == pytest.approx(-e * hit.impact_velocity, rel=2e-3)
+
+
+def test_macha_cart_stops_at_the_beam_end():
+    # The cart on the tilted beam rolls down to x = 0 (the end at the pivot).
+    rig = plants.Macha()
+    stops = rig_end_stops(rig)
+    assert stops[0].state == "x" and stops[0].lower == 0.0
+    X, impacts, sim = _run(rig, [0.05, 0.1, -0.3, 0.0], stops, 200)
+    assert X[:, 0].min() >= 0.0
+    assert impacts and impacts[0].position == 0.0 and impacts[0].impact_velocity < 0
+    assert sim.end_stops == stops
+
+
+def test_end_stops_are_opt_in_and_refuse_the_compiled_path():
+    rig = plants.CartPendulum(input_form="force")
+    free = plants.RigSimulation(rig, x0=[np.pi, 0.0, 0.45, 1.0], friction=False)
+    free.advance([0.0], 0.2)
+    assert free.x[2] > 0.5  # no stops by default: the model runs past the track end
+    with pytest.raises(ValueError, match="compiled pendulum path does not model end stops"):
+        plants.RigSimulation(rig, end_stops=True, compiled=True)
+    with pytest.raises(plants.InvalidSignal, match="x0"):
+        plants.RigSimulation(rig, x0=[0.0, 0.0, 0.7, 0.0], end_stops=True)
+    with pytest.raises(plants.InvalidSignal, match="restitution"):
+        EndStop("x", -0.5, 0.5, 1.5)
+    traj = plants.simulate(rig, plants.OpenLoop([0.0], 0.01), 0.3, x0=[np.pi, 0, 0.45, 1.0],
+                           end_stops=True, friction=False)  # fmt: skip
+    kinds = [ev.kind for ev in traj.events]
+    assert EventKind.IMPACT in kinds and traj.x[:, 2].max() <= 0.5
+    assert traj.meta["end_stops"][0]["restitution"] == DEFAULT_RESTITUTION
