@@ -5,15 +5,17 @@ For ``formulation="condensed"`` of :class:`mpc.OnlineMPC`. Eliminating the state
 
 .. math::
 
-    \\min_U ½ Uᵀ H U + (F θ)ᵀ U \\quad \\text{s.t.} \\quad G U ≤ w + S θ,
-    \\qquad θ = (x, u_prev, x_s, u_s, e),
+    \\min_U ½ Uᵀ H U + (F θ)ᵀ U \\quad \\text{s.t.} \\quad
+    w_l + S θ ≤ G U ≤ w_u + S θ, \\qquad θ = (x, u_prev, x_s, u_s, e),
 
-with ``H = 2(ΓᵀQ̄Γ + R̄)`` dense (``N n_u`` square) and only the hard constraint rows (inputs,
-rates, hard state bounds). Every sample costs two small matrix-vector products (``Fθ``, ``Sθ``)
-instead of the sparse form's slice writes, and OSQP then factorises an ``N n_u + n_c`` KKT
-system instead of one of size ``(N + 1) n_x + N n_u + n_c``: for the pendulum at N = 50 (254
-vs 50 variables) it runs several times faster. Soft state bounds are not offered here (they
-need slack variables, i.e. the sparse form).
+with ``H = 2(ΓᵀQ̄Γ + R̄)`` dense (``N n_u`` square) and only the hard constraint rows, each
+two-sided (inputs ``u_k``, rates ``u_k − u_{k−1}``, hard state bounds ``x_k``), so a box is one
+row, not two. Every sample costs one matrix-vector product ``Fθ`` (and ``Sθ`` only when some
+bound depends on θ: rate bounds, state bounds) instead of the sparse form's slice writes, and
+OSQP factorises an ``N n_u + n_c`` KKT system instead of one of size
+``(N + 1) n_x + N n_u + n_c``: for the pendulum at N = 50 (50 variables and 50 rows instead of
+254 and 254) an ADMM iteration costs about half as much. Soft state bounds are not offered here
+(they need slack variables, i.e. the sparse form).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from mpc.condensed import hard_constraint_rows, prediction_matrices
+from mpc.condensed import prediction_matrices
 from mpc.errors import InvalidParameter
 from mpc.spec import MPCSpec
 from mpc.validation import FloatArray
@@ -63,8 +65,10 @@ class CondensedMaps:
     H : ndarray, shape (N n_u, N n_u)
     F : ndarray, shape (N n_u, n_θ)
     G : ndarray, shape (n_c, N n_u)
-    w : ndarray, shape (n_c,)
+    w_l, w_u : ndarray, shape (n_c,)
+        Constant parts of the row bounds (±inf where a row is one-sided).
     S : ndarray, shape (n_c, n_θ)
+        Dependence of both row bounds on θ.
     Phi, Gamma, Lam : ndarray
         Prediction matrices of ``X = Φ x + Γ U + Λ e``.
     """
@@ -72,7 +76,8 @@ class CondensedMaps:
     H: FloatArray
     F: FloatArray
     G: FloatArray
-    w: FloatArray
+    w_l: FloatArray
+    w_u: FloatArray
     S: FloatArray
     Phi: FloatArray
     Gamma: FloatArray
@@ -126,17 +131,67 @@ def condensed_maps(spec: MPCSpec) -> CondensedMaps:
     if spec.has_rate_bounds:
         u_prev_map = np.zeros((n_u, n_theta))
         u_prev_map[:, n_x : n_x + n_u] = np.eye(n_u)
-    G, w, S = hard_constraint_rows(spec, Gamma, free_response, u_prev_map)
+    G, w_l, w_u, S = two_sided_rows(spec, Gamma, free_response, u_prev_map)
     return CondensedMaps(
         H=0.5 * (H + H.T),
         F=F,
         G=G,
-        w=w,
+        w_l=w_l,
+        w_u=w_u,
         S=S,
         Phi=Phi,
         Gamma=Gamma,
         Lam=Lam,
     )
+
+
+def two_sided_rows(
+    spec: MPCSpec,
+    Gamma: FloatArray,
+    free_response: FloatArray,
+    u_prev_map: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The hard constraints as two-sided rows ``w_l + S θ ≤ G U ≤ w_u + S θ``.
+
+    With ``X = Γ U + free_response · θ``: the input rows ``u_min ≤ u_k ≤ u_max``, the rate rows
+    ``du_min ≤ u_k − u_{k−1} ≤ du_max`` (``u_{−1} = u_prev_map · θ``) and the hard state rows
+    ``x_min ≤ x_k ≤ x_max``; a row whose two bounds are both infinite is dropped.
+
+    Parameters
+    ----------
+    spec : MPCSpec
+    Gamma : ndarray, shape (N n_x, N n_u)
+    free_response : ndarray, shape (N n_x, n_θ)
+    u_prev_map : ndarray, shape (n_u, n_θ), or None
+        ``None`` when there are no rate bounds.
+
+    Returns
+    -------
+    G : ndarray, shape (m, N n_u)
+    w_l, w_u : ndarray, shape (m,)
+    S : ndarray, shape (m, n_θ)
+    """
+    N, n_x, n_u = spec.horizon, spec.n_x, spec.n_u
+    n_theta = free_response.shape[1]
+    blocks: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = []
+
+    def add(G: FloatArray, lo: FloatArray, hi: FloatArray, S: FloatArray) -> None:
+        keep = np.isfinite(lo) | np.isfinite(hi)
+        blocks.append((G[keep], lo[keep], hi[keep], S[keep]))
+
+    I_U = np.eye(N * n_u)
+    add(I_U, np.tile(spec.u_min, N), np.tile(spec.u_max, N), np.zeros((N * n_u, n_theta)))
+    if u_prev_map is not None:
+        S_up = np.zeros((N * n_u, n_theta))
+        S_up[:n_u] = u_prev_map
+        D = I_U - np.eye(N * n_u, k=-n_u)
+        add(D, np.tile(spec.du_min, N), np.tile(spec.du_max, N), S_up)
+    J = spec.bounded_states
+    if J.size:
+        sel = np.kron(np.eye(N), np.eye(n_x)[J])
+        add(sel @ Gamma, np.tile(spec.x_min[J], N), np.tile(spec.x_max[J], N), -sel @ free_response)
+    G, w_l, w_u, S = (np.concatenate([b[i] for b in blocks]) for i in range(4))
+    return G, w_l, w_u, S
 
 
 def build_condensed(
@@ -145,12 +200,12 @@ def build_condensed(
     """``P`` (dense upper triangle as CSC), ``A = G`` (CSC), the layout and the maps."""
     maps = condensed_maps(spec)
     n = maps.H.shape[0]
-    P = sp.csc_matrix(np.triu(maps.H))
     # Keep the full dense upper-triangular pattern (explicit zeros) for Px updates.
     rows, cols = np.triu_indices(n)
     order = np.lexsort((rows, cols))
     P = sp.csc_matrix((maps.H[rows[order], cols[order]], (rows[order], cols[order])), shape=(n, n))
     A = sp.csc_matrix(maps.G)
+    A.eliminate_zeros()
     layout = CondensedLayout(n_u=spec.n_u, horizon=spec.horizon, n_constraints=maps.G.shape[0])
     return P, A, layout, maps
 
@@ -161,14 +216,24 @@ def condensed_hessian_data(maps: CondensedMaps) -> FloatArray:
 
 
 class CondensedVectors:
-    """``q = F θ``, ``u = w + S θ`` (``l = −∞``) with ``θ`` written part by part.
+    """``q = F θ``, ``l = w_l + S θ``, ``u = w_u + S θ`` with ``θ`` written part by part.
 
     Same setter names as :class:`mpc.qp_builder.QPVectors`; :meth:`refresh` computes the
-    vectors from the current ``θ``.
+    vectors from the current ``θ``. The bounds are kept clipped to ``±infinity`` (OSQP's
+    infinity), and :attr:`bounds_vary` says whether they depend on θ at all (not with input
+    bounds only), so that the control loop sends OSQP only what changed.
+
+    Parameters
+    ----------
+    spec : MPCSpec
+    maps : CondensedMaps
+    infinity : float
+        The solver's infinity (``OSQP_INFTY``); infinite bounds are stored as ``±infinity``.
     """
 
-    def __init__(self, spec: MPCSpec, maps: CondensedMaps) -> None:
-        self._spec, self.maps = spec, maps
+    def __init__(self, spec: MPCSpec, maps: CondensedMaps, infinity: float = np.inf) -> None:
+        self._spec = spec
+        self._infinity = float(infinity)
         n_x, n_u = spec.n_x, spec.n_u
         self._sl = {
             "x": slice(0, n_x),
@@ -177,25 +242,39 @@ class CondensedVectors:
             "u_s": slice(2 * n_x + n_u, 2 * n_x + 2 * n_u),
             "e": slice(2 * n_x + 2 * n_u, 3 * n_x + 2 * n_u),
         }
+        self._sl_x, self._sl_u_prev = self._sl["x"], self._sl["u_prev"]  # set every sample
         self.theta = np.zeros(3 * n_x + 2 * n_u)
         self.q = np.zeros(maps.H.shape[0])
-        self.l = np.full(maps.G.shape[0], -np.inf)
-        self.u = maps.w.copy()
+        self._s = np.zeros(maps.G.shape[0])
+        self._use_maps(maps)
+
+    def _use_maps(self, maps: CondensedMaps) -> None:
+        inf = self._infinity
+        self.maps = maps
+        self._w_l = np.clip(maps.w_l, -inf, inf)
+        self._w_u = np.clip(maps.w_u, -inf, inf)
+        # An infinite side stays infinite whatever θ is: its rows of S do not apply.
+        self._inf_l = np.flatnonzero(~np.isfinite(maps.w_l))
+        self._inf_u = np.flatnonzero(~np.isfinite(maps.w_u))
+        self.bounds_vary = bool(np.any(maps.S))
+        self._S = maps.S if self.bounds_vary else None
+        self.l = self._w_l.copy()
+        self.u = self._w_u.copy()
 
     def set_bounds(self, spec: MPCSpec) -> None:
-        """Bounds live in ``w``: rebuild the maps (same rows required)."""
-        self.maps = condensed_maps(spec)
+        """Bounds live in ``w_l, w_u``: rebuild the maps (same rows required)."""
+        self._use_maps(condensed_maps(spec))
         self._spec = spec
 
     refresh_weights = set_bounds
 
     def set_state(self, x: FloatArray) -> None:
         """``θ_x = x``."""
-        self.theta[self._sl["x"]] = x
+        self.theta[self._sl_x] = x
 
     def set_u_prev(self, u_prev: FloatArray) -> None:
         """``θ_u_prev``."""
-        self.theta[self._sl["u_prev"]] = u_prev
+        self.theta[self._sl_u_prev] = u_prev
 
     def set_target(self, x_s: FloatArray, u_s: FloatArray) -> None:
         """``θ_x_s``, ``θ_u_s``."""
@@ -207,10 +286,17 @@ class CondensedVectors:
         self.theta[self._sl["e"]] = e
 
     def refresh(self) -> None:
-        """Recompute ``q`` and ``u`` from ``θ``."""
+        """Recompute ``q`` (and, if :attr:`bounds_vary`, ``l`` and ``u``) from ``θ``."""
         np.dot(self.maps.F, self.theta, out=self.q)
-        np.dot(self.maps.S, self.theta, out=self.u)
-        self.u += self.maps.w
+        if self._S is not None:
+            s = self._s
+            np.dot(self._S, self.theta, out=s)
+            np.add(self._w_l, s, out=self.l)
+            np.add(self._w_u, s, out=self.u)
+            if self._inf_l.size:
+                self.l[self._inf_l] = -self._infinity
+            if self._inf_u.size:
+                self.u[self._inf_u] = self._infinity
 
     def states(self, U: FloatArray) -> FloatArray:
         """Predicted ``x_0..x_N`` for the plan ``U`` (flattened), shape (N + 1, n_x)."""

@@ -4,12 +4,14 @@
 :mod:`mpc.qp_builder`, sets it up in OSQP once, and at every :meth:`OnlineMPC.step` writes only
 the vectors (initial state, previous input, target) before a warm-started solve. A solve that is
 not usable within the budget falls back to the shifted previous plan, then to the saturated LQR
-law; the command is always finite.
+law (or, when the model has no LQR law, to the saturated steady input, labelled so); the command
+is always finite.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass
 
@@ -25,7 +27,7 @@ from mpc.condensed_qp import (
 )
 from mpc.errors import DimensionMismatch, InfeasibleTarget, InvalidParameter, NonFiniteInput
 from mpc.indexing import QPLayout
-from mpc.osqp_ import OSQPSettings, OSQPWorkspace, RawSolve
+from mpc.osqp_ import OSQPSettings, OSQPWorkspace, RawSolve, osqp_infinity
 from mpc.qp_builder import QPVectors, build_qp, hessian_data
 from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost
 from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
@@ -34,6 +36,38 @@ from mpc.target import SteadyState, TargetCalculator
 from mpc.validation import FloatArray, as_vector, shape_of
 
 _log = logging.getLogger(__name__)
+
+_OPTIMAL = SolveStatus.OPTIMAL
+_INACCURATE = SolveStatus.OPTIMAL_INACCURATE
+
+
+#: Above this many condensed variables (N·n_u) "auto" keeps the sparse form: the dense
+#: Hessian's factor grows like (N·n_u)² per iteration, the sparse one linearly in N.
+CONDENSED_MAX_VARIABLES = 200
+
+
+def choose_formulation(spec: MPCSpec) -> str:
+    """The QP form ``formulation="auto"`` uses for ``spec``.
+
+    ``"condensed"`` when the problem has no soft state bounds (their slacks need the sparse
+    form) and at most :data:`CONDENSED_MAX_VARIABLES` inputs over the horizon; else
+    ``"sparse"``. On the pendulum at N = 50 the condensed QP (50 variables, 50 rows) solves
+    in ~2 warm-started iterations of half the cost of a sparse one (254 variables, 254 rows),
+    see ``frictionlab bench mpc``.
+
+    Examples
+    --------
+    >>> import control, numpy as np
+    >>> from mpc.spec import MPCSpec
+    >>> sys = control.ss([[1.0, 1.0], [0.0, 1.0]], [[0.5], [1.0]], np.eye(2), 0.0, 1.0)
+    >>> choose_formulation(MPCSpec.from_model(sys, 10, 1.0, 1.0, u_min=-1, u_max=1))
+    'condensed'
+    >>> choose_formulation(MPCSpec.from_model(sys, 10, 1.0, 1.0, x_min=-5, x_max=5))
+    'sparse'
+    """
+    if spec.uses_slacks or spec.horizon * spec.n_u > CONDENSED_MAX_VARIABLES:
+        return "sparse"
+    return "condensed"
 
 
 @dataclass(frozen=True)
@@ -105,12 +139,13 @@ class OnlineMPC:
         Manipulated model inputs (default: all); the others (e.g. a disturbance input of a
         rig's linearisation) are left out of the prediction.
     settings : OSQPSettings, optional
-        Default :meth:`OSQPSettings.control`.
-    formulation : {"sparse", "condensed"}
-        ``"sparse"`` (default): states and inputs as variables (:mod:`mpc.qp_builder`), soft
+        Default :meth:`OSQPSettings.control` for the chosen formulation.
+    formulation : {"auto", "sparse", "condensed"}
+        ``"sparse"``: states and inputs as variables (:mod:`mpc.qp_builder`), soft
         constraints available, cost linear in N. ``"condensed"``: inputs only
         (:mod:`mpc.condensed_qp`), a dense but much smaller QP, faster for single-input rigs
-        at long horizons; hard state constraints only.
+        at long horizons; hard state constraints only. ``"auto"`` (default):
+        :func:`choose_formulation`. The chosen one is :attr:`formulation`.
     infeasible_target : {"raise", "saturate"}
         What :meth:`step` does when the reference and the disturbance estimate admit no steady
         state within the bounds: raise :class:`InfeasibleTarget` (default), or use the
@@ -155,7 +190,7 @@ class OnlineMPC:
         tracked_outputs: object | None = None,
         control_inputs: object | None = None,
         settings: OSQPSettings | None = None,
-        formulation: str = "sparse",
+        formulation: str = "auto",
         infeasible_target: str = "raise",
         name: str = "OnlineMPC",
     ) -> None:
@@ -181,16 +216,20 @@ class OnlineMPC:
             control_inputs=control_inputs,
         )
         self.name = name
-        self.settings = settings if settings is not None else OSQPSettings.control()
-        if formulation not in ("sparse", "condensed"):
-            raise InvalidParameter("formulation", "'sparse' or 'condensed'", formulation)
+        if formulation not in ("auto", "sparse", "condensed"):
+            raise InvalidParameter("formulation", "'auto', 'sparse' or 'condensed'", formulation)
+        if formulation == "auto":
+            formulation = choose_formulation(self.spec)
         self.formulation = formulation
+        self.settings = (
+            settings if settings is not None else OSQPSettings.control(formulation=formulation)
+        )
         self._condensed = formulation == "condensed"
         self._vectors: QPVectors | CondensedVectors
         self.layout: QPLayout | CondensedLayout
         if self._condensed:
             P, A, self.layout, maps = build_condensed(self.spec)
-            self._vectors = CondensedVectors(self.spec, maps)
+            self._vectors = CondensedVectors(self.spec, maps, osqp_infinity())
             self._vectors.refresh()
         else:
             qp = build_qp(self.spec)
@@ -201,7 +240,6 @@ class OnlineMPC:
             P, self._vectors.q, A, self._vectors.l, self._vectors.u, self.settings
         )
         self._infinity = self._workspace.infinity
-        self._has_rate = self.spec.has_rate_bounds
         self._recorder = StatisticsRecorder()
         # Hot-loop constants: slices and clipped bound copies kept in sync with the templates.
         self._u_index = self.layout.u(0)
@@ -211,6 +249,7 @@ class OnlineMPC:
         if isinstance(self.layout, QPLayout):
             self._rows_x0 = self.layout.rows_initial
             self._rows_rate0 = self.layout.rows_rate_k(0) if self.layout.has_rate_rows else None
+        self._cache_bounds()
         self.reset()
         _log.info(
             "%s: QP with %d variables, %d constraints, horizon %d, set up once",
@@ -258,13 +297,14 @@ class OnlineMPC:
             np.zeros(self.n_u) if u_prev is None else as_vector(u_prev, self.n_u, "u_prev")
         )
         self._reference = np.zeros(self.n_r)
+        self._reference_list = self._reference.tolist()
         self._affine_e = np.zeros(self.n_x)
         self._target_saturations = 0
         self._target = self._targets.compute(self._reference)
         self._vectors.set_target(self._target.x_s, self._target.u_s)
         self._vectors.set_affine(np.zeros(self.n_x))
         self._q_dirty = True
-        self._last_plan: FloatArray | None = None
+        self._last_z: FloatArray | None = None  # the last accepted solve (owned, never reused)
         self._plan_age = 0
         self._last_raw: RawSolve | None = None
         self._recorder.reset()
@@ -327,6 +367,7 @@ class OnlineMPC:
                 assert isinstance(self.layout, QPLayout)
                 self._workspace.update_hessian(hessian_data(spec, self.layout))
         self._target = target
+        self._cache_bounds()
         self._vectors.set_target(self._target.x_s, self._target.u_s)
         self._push_all_vectors()
 
@@ -441,12 +482,22 @@ class OnlineMPC:
         return self._recorder.summary().events
 
     def lqr_command(self, x: FloatArray) -> FloatArray:
-        """The saturated LQR law ``u = u_s − K (x − x_s)`` around the current target."""
+        """The saturated LQR law ``u = u_s − K (x − x_s)`` around the current target.
+
+        Without an LQR law (``spec.lqr is None``: (A, B) not stabilisable) this is the
+        saturated steady input ``u_s``; the fallback then reports
+        :attr:`CommandSource.STEADY_INPUT`, not ``LQR``.
+        """
         spec = self.spec
         u = self._target.u_s.copy()
         if spec.lqr is not None:
             u -= spec.lqr.K @ (x - self._target.x_s)
         return self._saturate(u)
+
+    def _last_resort(self, x: FloatArray) -> tuple[FloatArray, CommandSource]:
+        """The fallback after the shifted plan: the LQR law, or the steady input without one."""
+        source = CommandSource.LQR if self.spec.lqr is not None else CommandSource.STEADY_INPUT
+        return self.lqr_command(x), source
 
     # ---- internals ----------------------------------------------------------------------------
     def _compute_target(self) -> SteadyState:
@@ -468,13 +519,29 @@ class OnlineMPC:
         """How many targets were saturated (``infeasible_target="saturate"``) since reset."""
         return self._target_saturations
 
+    def _cache_bounds(self) -> None:
+        """Hot-loop copies of the bounds (clipped to the solver's infinity where summed)."""
+        spec, inf = self.spec, self._infinity
+        self._has_rate = spec.has_rate_bounds
+        self._du_min_c = np.clip(spec.du_min, -inf, inf)
+        self._du_max_c = np.clip(spec.du_max, -inf, inf)
+        # Plain floats: for the few inputs of a rig, clipping in Python is 2-3× cheaper than
+        # NumPy ufunc calls on length-1 arrays.
+        self._bounds_lists = (
+            spec.u_min.tolist(),
+            spec.u_max.tolist(),
+            spec.du_min.tolist(),
+            spec.du_max.tolist(),
+        )
+
     def _saturate(self, u: FloatArray) -> FloatArray:
-        spec = self.spec
-        if not self._has_rate:
-            return np.minimum(np.maximum(u, spec.u_min), spec.u_max)
-        lo = np.maximum(spec.u_min, self._u_prev + spec.du_min)
-        hi = np.minimum(spec.u_max, self._u_prev + spec.du_max)
-        return np.minimum(np.maximum(u, lo), hi)
+        """``u`` clipped to the input and rate bounds, as a new array (NaN stays NaN)."""
+        lo, hi, du_lo, du_hi = self._bounds_lists
+        if self._has_rate:
+            prev = self._u_prev.tolist()
+            lo = [max(a, p + d) for a, p, d in zip(lo, prev, du_lo, strict=True)]
+            hi = [min(b, p + d) for b, p, d in zip(hi, prev, du_hi, strict=True)]
+        return np.array([min(max(v, a), b) for v, a, b in zip(u.tolist(), lo, hi, strict=True)])
 
     def _vector(self, value: object, n: int, argument: str) -> FloatArray:
         arr = np.asarray(value, dtype=float)
@@ -482,16 +549,21 @@ class OnlineMPC:
             arr = arr.reshape(-1) if arr.size == n else arr
             if arr.shape != (n,):
                 raise DimensionMismatch(argument, (n,), shape_of(value))
-        if not np.isfinite(arr).all():
+        # One dot product instead of isfinite(...).all() on the hot path: a NaN or ±inf entry
+        # makes it non-finite; an overflow of finite entries is told apart by the exact test.
+        if not math.isfinite(arr.dot(arr)) and not np.isfinite(arr).all():
             raise NonFiniteInput(argument, arr)
         return arr
 
     def _push_all_vectors(self) -> None:
         v = self._vectors
-        inf = self._infinity
-        np.clip(v.l, -inf, inf, out=self._l_clipped)
-        np.clip(v.u, -inf, inf, out=self._u_clipped)
-        self._workspace.update_vectors(q=v.q, l=self._l_clipped, u=self._u_clipped)
+        if isinstance(v, CondensedVectors):  # kept clipped by CondensedVectors itself
+            self._workspace.update_vectors(q=v.q, l=v.l, u=v.u)
+        else:
+            inf = self._infinity
+            np.clip(v.l, -inf, inf, out=self._l_clipped)
+            np.clip(v.u, -inf, inf, out=self._u_clipped)
+            self._workspace.update_vectors(q=v.q, l=self._l_clipped, u=self._u_clipped)
         self._q_dirty = False
 
     def _advance(
@@ -506,11 +578,12 @@ class OnlineMPC:
         if u_prev is not None:
             self._u_prev = self._vector(u_prev, self.n_u, "u_prev").copy()
         target_changed = False
-        saved = (self._reference, self._affine_e)
+        saved = (self._reference, self._reference_list, self._affine_e)
         if reference is not None:
             r = self._vector(reference, self.n_r, "reference")
-            if not (r == self._reference).all():
-                self._reference = r.copy()
+            r_list = r.tolist()  # a list comparison is cheaper than an array one here
+            if r_list != self._reference_list:
+                self._reference, self._reference_list = r.copy(), r_list
                 target_changed = True
         if disturbance is not None or affine is not None:
             if disturbance is not None and affine is not None:
@@ -529,39 +602,47 @@ class OnlineMPC:
             except Exception:
                 # Roll back, so that repeating the call raises again instead of silently
                 # reusing the previous target.
-                self._reference, self._affine_e = saved
+                self._reference, self._reference_list, self._affine_e = saved
                 self._vectors.set_affine(self._affine_e)
                 raise
             self._vectors.set_target(self._target.x_s, self._target.u_s)
             self._q_dirty = True
         vec = self._vectors
-        vec.set_state(xv)
-        vec.set_u_prev(self._u_prev)
-        if self._condensed:
-            vec.refresh()  # type: ignore[union-attr]
-            np.clip(vec.u, -self._infinity, self._infinity, out=self._u_clipped)
-            self._workspace.update_vectors(q=vec.q, u=self._u_clipped)
+        if isinstance(vec, CondensedVectors):
+            vec.set_state(xv)
+            vec.set_u_prev(self._u_prev)
+            vec.refresh()
+            if vec.bounds_vary:
+                self._workspace.update_vectors(q=vec.q, l=vec.l, u=vec.u)
+            else:
+                self._workspace.update_vectors(q=vec.q)
             self._q_dirty = False
-        elif self._q_dirty or target_changed:
+        elif self._q_dirty:
+            vec.set_state(xv)
+            vec.set_u_prev(self._u_prev)
             self._push_all_vectors()
         else:
-            # Only the initial-state rows (finite x) and the first rate rows changed.
+            # Only the initial-state rows (finite x) and the first rate rows changed; they
+            # are written straight into the clipped copies (the templates catch up on the next
+            # full push, which sets them first).
             rows = self._rows_x0
-            self._l_clipped[rows] = xv
-            self._u_clipped[rows] = xv
+            l_c, u_c = self._l_clipped, self._u_clipped
+            l_c[rows] = xv
+            u_c[rows] = xv
             rate = self._rows_rate0
             if rate is not None:
-                inf = self._infinity
-                np.clip(vec.l[rate], -inf, inf, out=self._l_clipped[rate])
-                np.clip(vec.u[rate], -inf, inf, out=self._u_clipped[rate])
-            self._workspace.update_vectors(l=self._l_clipped, u=self._u_clipped)
+                np.add(self._du_min_c, self._u_prev, out=l_c[rate])
+                np.add(self._du_max_c, self._u_prev, out=u_c[rate])
+            self._workspace.update_vectors(l=l_c, u=u_c)
         raw = self._workspace.solve()
-        u = raw.z[self._u_index]
-        if raw.status.usable and np.isfinite(u).all():
-            if raw.status is SolveStatus.OPTIMAL_INACCURATE:
+        z = raw.z
+        status = raw.status
+        u = z[self._u_index]
+        if (status is _OPTIMAL or status is _INACCURATE) and math.isfinite(u.dot(u)):
+            if status is _INACCURATE:
                 _log.warning("%s: OSQP returned an inaccurate solution; using it", self.name)
             u = self._saturate(u)
-            self._last_plan = raw.z[self._inputs].reshape(self.spec.horizon, self.n_u)
+            self._last_z = z  # a fresh array per solve: kept, not copied
             self._plan_age = 0
             source = CommandSource.QP
         else:
@@ -571,16 +652,16 @@ class OnlineMPC:
 
     def _fallback(self, x: FloatArray, raw: RawSolve) -> tuple[FloatArray, CommandSource]:
         self._plan_age += 1
-        plan = self._last_plan
-        if plan is not None and self._plan_age < self.spec.horizon:
-            u = self._saturate(plan[self._plan_age].copy())
+        N = self.spec.horizon
+        if self._last_z is not None and self._plan_age < N:
+            plan = self._last_z[self._inputs].reshape(N, self.n_u)
+            u = self._saturate(plan[self._plan_age])
             source = CommandSource.SHIFTED_PLAN
         else:
-            u = self.lqr_command(x)
-            source = CommandSource.LQR
+            u, source = self._last_resort(x)
         if not np.isfinite(u).all():  # only if the target itself were corrupt
             u = self._saturate(np.zeros(self.n_u))
-            source = CommandSource.LQR
+            source = CommandSource.ZERO_INPUT
         _log.warning(
             "%s: solve status %s (%s); applying %s",
             self.name,

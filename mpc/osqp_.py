@@ -4,37 +4,61 @@ Named with a trailing underscore so that it never shadows the ``osqp`` package.
 
 Why these settings (:meth:`OSQPSettings.control`)
 -------------------------------------------------
+Two presets, one per QP form of :class:`mpc.OnlineMPC`, measured on the pendulum benchmark
+(``frictionlab bench mpc``: N = 50, one input, 2000 closed-loop steps) and on a mass–spring
+(N = 20) against tight solves from the same states.
+
+The condensed form (inputs only, dense Hessian, box rows), ``formulation="condensed"``:
+
+* ``alpha = 1.0`` (no over-relaxation; OSQP's default is 1.6): with the relaxation, the error
+  on the inactive constraints decays only like ``|1 − α| = 0.6`` per iteration, so a
+  warm-started solve whose active set did not change still needs 10–15 iterations (median 15,
+  p99 20 at ``check_termination = 5``); plain ADMM meets the same tolerance in 2 (max 10), and
+  the command agrees with a tight solve to 1e-11 V (median; max 1e-7 V) instead of 7e-7 V
+  (max 6e-3 V). Over-relaxation pays off on cold starts, which a control loop has once.
+* ``check_termination = 2``: a termination check costs about as much as an iteration
+  (residuals, objective); with ~2 iterations per solve, checking every 2 stops right away
+  without a check after every iteration (1 gives larger command errors, up to 6e-4 V).
+
+The sparse form (states and inputs, equality rows for the dynamics), the default preset:
+
+* ``alpha = 1.6``, ``check_termination = 5``: here plain ADMM stops early on the slowly moving
+  dynamics rows (command errors up to 2.8 N on the mass–spring against 0.2 N with 1.6), so the
+  sparse form keeps OSQP's relaxation and checks every 5 iterations (median 10 iterations).
+
+Common to both:
+
 * ``eps_abs = eps_rel = 1e-4``: the command only needs to be right to well below actuator
   resolution (a 12-bit DAC on ±10 V is 5e-3 V); tighter tolerances cost iterations every sample.
-* ``check_termination = 5``: warm-started MPC solves typically converge in a few tens of
-  iterations; checking every 5 (default 25) lets a warm solve stop early, at the price of one
-  residual evaluation per check.
 * ``max_iter = 400`` and an optional ``time_limit_s``: a bounded budget per sample. A solve that
   does not finish inside it is not used; the controller falls back (shifted plan, then LQR).
 * ``polishing = False``: polishing factorises a reduced KKT system after ADMM, as expensive as a
   setup; in a real-time loop it adds latency for accuracy the command does not need. The
   reference checks use :meth:`OSQPSettings.tight` (polishing on, eps 1e-10).
-* ``adaptive_rho_interval = 0`` with ``adaptive_rho`` on: OSQP chooses the interval from the
-  setup time; rho updates refactorise the KKT matrix, so they stay rare once warm. A fixed rho
-  (0.3–10) needed more iterations on the pendulum problem.
+* ``rho = 0.1`` with ``adaptive_rho`` on and ``adaptive_rho_interval = 0`` (OSQP chooses the
+  interval from the setup time): rho updates refactorise the KKT matrix, so they stay rare once
+  warm. With ``alpha = 1`` rho between 0.01 and 0.1 gave the same iteration counts; a fixed rho
+  (no adaptation) gave wrong commands (up to 3e-2 V) on the saturated transients.
 * ``check_dualgap = False``: OSQP 1.x can also require a small duality gap; on the pendulum
   closed loop it doubled the iteration count at the tail (p99) with no effect on the command.
   Termination then uses the classic primal/dual residual test.
 * ``warm_starting = True``: OSQP 1.x restarts ADMM from the previous primal/dual iterate, which
-  for MPC is already close to the new solution.
+  for MPC is already close to the new solution (shifting it by one sample first did not reduce
+  the iterations further).
 
 The hot path (:meth:`OSQPWorkspace.update_vectors`, :meth:`OSQPWorkspace.solve`) calls the
 compiled solver object held by ``osqp.OSQP`` directly when it has the expected methods (feature
 detected at setup). The public wrapper re-clips infinite bounds and builds a ``SimpleNamespace``
 of every info field on each call, ~30 µs per sample in our measurements, half the real-time
-budget; here the bounds are clipped to ``OSQP_INFTY`` by the caller's templates instead.
+budget; here the bounds are clipped to ``OSQP_INFTY`` by the caller's templates instead, and
+:class:`RawSolve` is a named tuple (a frozen dataclass costs ~2 µs to build, per sample).
 """
 
 from __future__ import annotations
 
 import logging
 from dataclasses import asdict, dataclass, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -73,6 +97,13 @@ def map_status(status_val: int) -> SolveStatus:
 _STATUS_TABLE: dict[int, SolveStatus] = _status_table()
 
 
+def osqp_infinity() -> float:
+    """OSQP's infinity (``OSQP_INFTY``): bounds at or beyond ±this value are absent."""
+    import osqp
+
+    return float(osqp.constant("OSQP_INFTY"))
+
+
 @dataclass(frozen=True)
 class OSQPSettings:
     """OSQP settings used by :class:`mpc.OnlineMPC` (see the module docstring for the why).
@@ -101,6 +132,8 @@ class OSQPSettings:
         Also require a small duality gap to terminate (OSQP 1.x criterion).
     rho : float
         Initial ADMM step size.
+    alpha : float
+        ADMM relaxation parameter in (0, 2); 1 is plain ADMM.
     """
 
     eps_abs: float = 1e-4
@@ -116,11 +149,27 @@ class OSQPSettings:
     scaling: int = 10
     check_dualgap: bool = False
     rho: float = 0.1
+    alpha: float = 1.6
 
     @classmethod
-    def control(cls, **overrides: Any) -> OSQPSettings:
-        """The real-time preset (the defaults), with optional overrides."""
-        return replace(cls(), **overrides)
+    def control(cls, formulation: str = "sparse", **overrides: Any) -> OSQPSettings:
+        """The real-time preset of a QP form, with optional overrides.
+
+        Parameters
+        ----------
+        formulation : {"sparse", "condensed"}
+            ``"sparse"``: the defaults of this class; ``"condensed"``: plain ADMM
+            (``alpha = 1``) with a termination check every 2 iterations (module docstring).
+        **overrides
+            Any field of :class:`OSQPSettings`.
+        """
+        if formulation == "sparse":
+            base = cls()
+        elif formulation == "condensed":
+            base = cls(alpha=1.0, check_termination=2)
+        else:
+            raise InvalidParameter("formulation", "'sparse' or 'condensed'", formulation)
+        return replace(base, **overrides)
 
     @classmethod
     def tight(cls, **overrides: Any) -> OSQPSettings:
@@ -144,6 +193,10 @@ class OSQPSettings:
             raise InvalidParameter("max_iter", "an integer ≥ 1", self.max_iter)
         if self.check_termination < 0:
             raise InvalidParameter("check_termination", "an integer ≥ 0", self.check_termination)
+        if not (np.isfinite(self.alpha) and 0.0 < self.alpha < 2.0):
+            raise InvalidParameter("alpha", "a float in (0, 2)", self.alpha)
+        if not (np.isfinite(self.rho) and self.rho > 0.0):
+            raise InvalidParameter("rho", "a finite float > 0", self.rho)
         if self.time_limit_s is not None and not self.time_limit_s > 0:
             raise InvalidParameter("time_limit_s", "None or a time > 0 [s]", self.time_limit_s)
 
@@ -158,14 +211,13 @@ class OSQPSettings:
         return kwargs
 
 
-@dataclass(frozen=True)
-class RawSolve:
-    """What one OSQP solve returned.
+class RawSolve(NamedTuple):
+    """What one OSQP solve returned (immutable).
 
     Attributes
     ----------
     z : ndarray
-        The primal iterate (a copy-free view owned by this object).
+        The primal iterate (a fresh array owned by this object).
     status : SolveStatus
     status_val : int
         OSQP's status code (``raw_status`` gives its name).
@@ -221,7 +273,7 @@ class OSQPWorkspace:
 
         self.settings = settings
         self._solver = osqp.OSQP()
-        self.infinity = float(osqp.constant("OSQP_INFTY"))
+        self.infinity = osqp_infinity()
         self._solver.setup(P, q, A, self.clip(l), self.clip(u), **settings.as_osqp_kwargs())
         ext = getattr(self._solver, "_solver", None)
         needed = ("update_data_vec", "solve", "info", "solution")
@@ -240,7 +292,7 @@ class OSQPWorkspace:
     ) -> None:
         """Replace ``q``, ``l``, ``u`` (bounds must already be clipped, see :meth:`clip`)."""
         if self._ext is not None:
-            self._ext.update_data_vec(q=q, l=l, u=u)
+            self._ext.update_data_vec(q, l, u)  # positional: pybind keyword matching costs ~1 µs
         else:
             self._solver.update(q=q, l=l, u=u)
 
@@ -265,18 +317,20 @@ class OSQPWorkspace:
 
     def solve(self) -> RawSolve:
         """Run ADMM from the current warm start and translate the result."""
-        if self._ext is not None:
-            self._ext.solve()
-            info = self._ext.info
-            z = self._ext.solution.x
+        ext = self._ext
+        if ext is not None:
+            ext.solve()
+            info = ext.info
+            z = ext.solution.x
         else:
             res = self._solver.solve(raise_error=False)
             info, z = res.info, res.x
+        code = int(info.status_val)
         return RawSolve(
-            z=z,
-            status=map_status(info.status_val),
-            status_val=int(info.status_val),
-            iterations=int(info.iter),
-            solver_time_s=float(info.run_time),
-            objective=float(info.obj_val),
+            z,
+            _STATUS_TABLE.get(code, SolveStatus.ERROR),
+            code,
+            int(info.iter),
+            float(info.run_time),
+            float(info.obj_val),
         )

@@ -39,3 +39,8 @@ class CommandSource(Enum):
     """Fallback 1: the next input of the last accepted plan."""
     LQR = "lqr"
     """Fallback 2: the saturated LQR law ``u = u_s − K (x − x_s)``."""
+    STEADY_INPUT = "steady_input"
+    """Fallback 2 when there is no LQR law ((A, B) not stabilisable, e.g. an exosystem in the
+    state): the saturated steady input ``u_s`` of the current target."""
+    ZERO_INPUT = "zero_input"
+    """Guard of the guards: zero (saturated), only if even the fallback came out non-finite."""
