@@ -32,8 +32,8 @@ from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
-import scipy.optimize
 
+from mpc.chebyshev import ChebyshevLP
 from mpc.condensed import CondensedQP
 from mpc.errors import InvalidParameter, RegionTableError
 from mpc.validation import FloatArray
@@ -43,6 +43,7 @@ _log = logging.getLogger(__name__)
 _ROW_TOL = 1e-10  # rows with a smaller normal are dropped (constant, always true)
 _RADIUS_TOL = 1e-9  # Chebyshev radius [θ units] below which a set counts as empty
 _LAMBDA_TOL = 1e-9  # multipliers above this are strictly active
+_TOUCH_TOL = 1e-8  # [θ units] a facet point this close to a region touches it
 
 
 class ExplorationStatus(Enum):
@@ -69,6 +70,8 @@ class CriticalRegion:
     k : ndarray, shape (n_u,)
     chebyshev_radius : float
         Radius of the largest ball in the region [θ units].
+    chebyshev_center : ndarray, shape (n_θ,), optional
+        Centre of that ball.
     """
 
     active_set: tuple[int, ...]
@@ -77,6 +80,7 @@ class CriticalRegion:
     K: FloatArray
     k: FloatArray
     chebyshev_radius: float
+    chebyshev_center: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,8 @@ class Partition:
     status : ExplorationStatus
     unresolved_facets : int
     qp_solves, lp_solves : int
+    ray_facets : int
+        Facets certified by ray shooting (no LP needed).
     offline_s : float
         Wall time of the exploration [s].
     theta_min, theta_max : ndarray
@@ -103,6 +109,7 @@ class Partition:
     offline_s: float
     theta_min: FloatArray
     theta_max: FloatArray
+    ray_facets: int = 0
 
 
 class _Problem:
@@ -114,7 +121,8 @@ class _Problem:
         self.box_A = np.vstack([np.eye(n_t), -np.eye(n_t)])
         self.box_b = np.concatenate([theta_max, -theta_min])
         self.qp_solves = 0
-        self.lp_solves = 0
+        self.last_qp_infeasible = False
+        self._lp = ChebyshevLP()
         self._H = np.ascontiguousarray(cqp.H)
         self._G = np.ascontiguousarray(cqp.G)
         self._lower = np.full(cqp.G.shape[0], -1e30)
@@ -127,6 +135,7 @@ class _Problem:
         U, _, exitflag, info = daqp.solve(
             self._H, cqp.F @ theta, self._G, cqp.w + cqp.S @ theta, self._lower
         )
+        self.last_qp_infeasible = exitflag == -1
         if exitflag != 1:
             return None
         return np.asarray(U), np.asarray(info["lam"])
@@ -162,7 +171,7 @@ class _Problem:
             return None
         A_r, b_r, norms = A_r[~constant], b_r[~constant], norms[~constant]
         A_r, b_r = A_r / norms[:, None], b_r / norms
-        _, radius = self.chebyshev(A_r, b_r)
+        center, radius = self.chebyshev(A_r, b_r)
         if radius <= _RADIUS_TOL:
             return None
         n_u = cqp.n_u
@@ -174,35 +183,19 @@ class _Problem:
             K=K[:n_u].copy(),
             k=k[:n_u].copy(),
             chebyshev_radius=radius,
+            chebyshev_center=center,
         )
+
+    @property
+    def lp_solves(self) -> int:
+        """Chebyshev LPs solved so far."""
+        return self._lp.solves
 
     def chebyshev(
         self, A: FloatArray, b: FloatArray, eq: tuple[FloatArray, float] | None = None
     ) -> tuple[FloatArray, float]:
         """Largest ball ``{θ : Aθ + ‖a‖ r ≤ b}`` (rows unit length), optionally in a hyperplane."""
-        self.lp_solves += 1
-        n = A.shape[1]
-        if eq is None:
-            coef = np.ones(A.shape[0])
-            A_eq = b_eq = None
-        else:
-            a_eq, b_val = eq
-            proj = A - np.outer(A @ a_eq, a_eq)
-            coef = np.linalg.norm(proj, axis=1)
-            A_eq = np.concatenate([a_eq, [0.0]])[None, :]
-            b_eq = np.array([b_val])
-        res = scipy.optimize.linprog(
-            c=np.concatenate([np.zeros(n), [-1.0]]),
-            A_ub=np.hstack([A, coef[:, None]]),
-            b_ub=b,
-            A_eq=A_eq,
-            b_eq=b_eq,
-            bounds=[(None, None)] * n + [(0.0, 1e3)],
-            method="highs",
-        )
-        if res.status != 0:
-            return np.zeros(n), 0.0
-        return res.x[:n], float(res.x[n])
+        return self._lp.ball(A, b, eq)
 
 
 def _strictly_active(lam: FloatArray) -> tuple[int, ...]:
@@ -258,20 +251,35 @@ def explore(
     regions: dict[tuple[int, ...], CriticalRegion] = {first.active_set: first}
     queue: deque[CriticalRegion] = deque([first])
     unresolved = 0
+    ray_facets = 0
     status = ExplorationStatus.COMPLETE
+    rng = np.random.default_rng(0)
+    # A ray-shooting hit certifies a facet only this far from every other row [θ units]:
+    # then the crossing steps (up to 100·step along the normal) stay inside the others.
+    margin = 200.0 * step
     while queue:
         region = queue.popleft()
         facet_rows = []
+        box = _box_rows(region.A, region.b, lo, hi)
+        # Rows the box alone implies can never be facets (the box rows are in the region).
+        implied = ~box & (_box_maximum(region.A, lo, hi) <= region.b - 1e-12)
+        hits = _ray_facets(region, ~(box | implied), margin, rng)
+        ray_facets += len(hits)
         for i in range(region.A.shape[0]):
             a, b = region.A[i], region.b[i]
-            if _is_box_row(a, b, lo, hi):
+            if box[i]:
                 facet_rows.append(i)  # kept (cheap, harmless if redundant); nothing beyond
                 continue
-            center, radius = prob.chebyshev(
-                np.delete(region.A, i, axis=0), np.delete(region.b, i), eq=(a, b)
-            )
-            if radius <= _RADIUS_TOL:
-                continue  # not a facet: redundant or a lower-dimensional face
+            if implied[i]:
+                continue
+            if i in hits:
+                center = hits[i]
+            else:
+                center, radius = prob.chebyshev(
+                    np.delete(region.A, i, axis=0), np.delete(region.b, i), eq=(a, b)
+                )
+                if radius <= _RADIUS_TOL:
+                    continue  # not a facet: redundant or a lower-dimensional face
             facet_rows.append(i)
             if not _cross_facet(prob, region, center, a, step, lo, hi, regions, queue):
                 unresolved += 1
@@ -285,11 +293,13 @@ def explore(
         status = ExplorationStatus.UNRESOLVED_FACETS
     elapsed = time.perf_counter() - t0
     _log.info(
-        "mp-QP: %d regions, %s, %d QPs, %d LPs, %.2f s",
+        "mp-QP: %d regions, %s, %d QPs, %d LPs (%s), %d facets by rays, %.2f s",
         len(regions),
         status.value,
         prob.qp_solves,
         prob.lp_solves,
+        prob._lp.backend,
+        ray_facets,
         elapsed,
     )
     return Partition(
@@ -301,6 +311,7 @@ def explore(
         offline_s=elapsed,
         theta_min=lo,
         theta_max=hi,
+        ray_facets=ray_facets,
     )
 
 
@@ -315,32 +326,128 @@ def _cross_facet(
     regions: dict[tuple[int, ...], CriticalRegion],
     queue: deque[CriticalRegion],
 ) -> bool:
-    """Step across the facet at ``center`` (normal ``a``); queue a new neighbour. Resolved?"""
+    """Step across the facet at ``center`` (normal ``a``); queue a new neighbour. Resolved?
+
+    The region found beyond must touch the facet point ``center``; if it does not, a sliver
+    thinner than the step lies in between, and bisection along the normal finds it.
+    """
     for scale in (1.0, 10.0, 100.0):
         theta = center + scale * step * a
         if np.any(theta < lo) or np.any(theta > hi):
             return True  # outside the box: nothing to explore
         if np.all(region.A @ theta <= region.b + 1e-12):
             continue  # the step did not leave the region: take a longer one
-        sol = prob.solve_qp(theta)
-        if sol is None:
-            return True  # boundary of the feasible set
-        if _strictly_active(sol[1]) in regions:
-            return True
-        neighbour = _region_near(prob, theta, sol[1], step)
-        if neighbour is not None:
-            if neighbour.active_set not in regions:
-                regions[neighbour.active_set] = neighbour
-                queue.append(neighbour)
-            return True
+        neighbour = _region_at(prob, theta, step, regions, queue)
+        if neighbour is None:
+            if prob.last_qp_infeasible:
+                return True  # boundary of the feasible set
+            continue
+        if not _touches(neighbour, center):
+            _fill_gap(prob, center, a, scale * step, step, regions, queue)
+        return True
     return False
 
 
-def _is_box_row(a: FloatArray, b: float, lo: FloatArray, hi: FloatArray) -> bool:
-    j = int(np.argmax(np.abs(a)))
-    if abs(abs(a[j]) - 1.0) > 1e-12:
-        return False
-    return bool((a[j] > 0 and abs(b - hi[j]) < 1e-12) or (a[j] < 0 and abs(b + lo[j]) < 1e-12))
+def _region_at(
+    prob: _Problem,
+    theta: FloatArray,
+    step: float,
+    regions: dict[tuple[int, ...], CriticalRegion],
+    queue: deque[CriticalRegion],
+) -> CriticalRegion | None:
+    """The region holding ``θ`` (queued if new), or None (infeasible or unresolved)."""
+    sol = prob.solve_qp(theta)
+    if sol is None:
+        return None
+    known = regions.get(_strictly_active(sol[1]))
+    if known is not None:
+        return known
+    neighbour = _region_near(prob, theta, sol[1], step)
+    if neighbour is None:
+        return None
+    if neighbour.active_set in regions:
+        return regions[neighbour.active_set]
+    regions[neighbour.active_set] = neighbour
+    queue.append(neighbour)
+    return neighbour
+
+
+def _touches(region: CriticalRegion, theta: FloatArray) -> bool:
+    return bool(np.all(region.A @ theta <= region.b + _TOUCH_TOL))
+
+
+def _fill_gap(
+    prob: _Problem,
+    center: FloatArray,
+    a: FloatArray,
+    distance: float,
+    step: float,
+    regions: dict[tuple[int, ...], CriticalRegion],
+    queue: deque[CriticalRegion],
+) -> None:
+    """Bisect ``center + t a``, ``0 < t < distance``, for the regions between (slivers)."""
+    t_hi = distance
+    for _ in range(40):
+        t_hi *= 0.5
+        if t_hi < 1e-6 * step:
+            return
+        found = _region_at(prob, center + t_hi * a, step, regions, queue)
+        if found is not None and _touches(found, center):
+            return
+
+
+def _box_rows(A: FloatArray, b: FloatArray, lo: FloatArray, hi: FloatArray) -> np.ndarray:
+    """Mask of the rows that are faces of the box ``lo ≤ θ ≤ hi`` (unit rows ±e_j, bound)."""
+    j = np.argmax(np.abs(A), axis=1)
+    rows = np.arange(A.shape[0])
+    aj = A[rows, j]
+    unit = np.abs(np.abs(aj) - 1.0) <= 1e-12
+    upper = (aj > 0) & (np.abs(b - hi[j]) < 1e-12)
+    lower = (aj < 0) & (np.abs(b + lo[j]) < 1e-12)
+    return np.asarray(unit & (upper | lower))
+
+
+def _box_maximum(A: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """``max_{lo ≤ θ ≤ hi} a_iᵀ θ`` of every row, shape (m,)."""
+    return np.asarray(np.maximum(A * hi, A * lo).sum(axis=1))
+
+
+def _ray_facets(
+    region: CriticalRegion, candidates: np.ndarray, margin: float, rng: np.random.Generator
+) -> dict[int, FloatArray]:
+    """Facets certified by ray shooting from the Chebyshev centre, with a point on each.
+
+    A ray from an interior point leaves the polytope through the row it meets first; if at
+    that exit point every other row still has slack ≥ ``margin``, the point is in the relative
+    interior of a full-dimensional face: the row is a facet, no LP needed. The rays go along
+    each candidate row's normal (which usually exits through that row) and in random
+    directions. Rows that no ray certifies are left to the LP test.
+    """
+    c = region.chebyshev_center
+    A, b = region.A, region.b
+    if c is None or not candidates.any():
+        return {}
+    n = A.shape[1]
+    random = rng.standard_normal((n, 4 * n))
+    D = np.hstack([A[candidates].T, random / np.linalg.norm(random, axis=0)])
+    slack = b - A @ c  # > 0: c is the centre of a ball inside
+    P = A @ D  # rate at which each row's slack is used up along each ray
+    with np.errstate(divide="ignore", invalid="ignore"):
+        T = np.where(P > 1e-14, slack[:, None] / P, np.inf)
+    first = np.argmin(T, axis=0)
+    cols = np.arange(D.shape[1])
+    t_exit = T[first, cols]
+    left = slack[:, None] - t_exit[None, :] * P
+    left[first, cols] = np.inf
+    clearance = left.min(axis=0)
+    out: dict[int, FloatArray] = {}
+    best: dict[int, float] = {}
+    for col in np.flatnonzero(np.isfinite(t_exit) & (clearance >= margin)):
+        row = int(first[col])
+        if candidates[row] and clearance[col] > best.get(row, -1.0):
+            best[row] = float(clearance[col])
+            out[row] = c + t_exit[col] * D[:, col]
+    return out
 
 
 def _region_near(
