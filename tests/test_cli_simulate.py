@@ -61,3 +61,24 @@ def test_bad_x0_length_is_a_clear_error(capsys):
 def test_bad_dt_for_the_sample_time(capsys):
     assert main(["simulate", "tora", "--dt", "0.003", "--t-final", "0.1"]) == 2
     assert "integer multiple of dt" in capsys.readouterr().err
+
+
+def test_macha_with_end_stops_stays_on_the_beam(capsys):
+    # The run that leaves the beam above, with the beam's ends as hard stops: the cart bounces
+    # at x = 0 instead (impacts counted), and the restitution reaches the trajectory.
+    argv = ["simulate", "macha", "--t-final", "2", "--x0", "0.3", "0.2", "0", "0.5"]
+    assert main([*argv, "--end-stops", "--restitution", "0.2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["events"]["impact"] >= 1
+    assert out["soft_limits_exceeded"]["x"] is False
+    assert main([*argv, "--restitution", "0.2"]) == 2
+    assert "--restitution needs --end-stops" in capsys.readouterr().err
+
+
+def test_tora_motor_encoder_option(capsys, tmp_path):
+    path = tmp_path / "tora.npz"
+    argv = ["simulate", "tora", "--variant", "hbridge", "--arm-encoder", "motor"]
+    assert main([*argv, "--t-final", "0.5", "--save", str(path)]) == 0
+    traj = plants.Trajectory.load(path)
+    assert traj.output_names == ("e", "e_dot", "phi", "phi_dot")
+    np.testing.assert_array_equal(traj.y[:, 2], traj.x[:, 4])

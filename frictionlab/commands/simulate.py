@@ -42,7 +42,24 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--sensors", choices=("ideal", "default"), default="ideal", help="sensor models"
     )
     parser.add_argument("--variant", choices=("ideal", "hbridge"), default="ideal", help="TORA")
+    parser.add_argument(
+        "--arm-encoder",
+        choices=("arm", "motor"),
+        default="arm",
+        help="TORA hbridge: measure the arm angle or the motor-side angle (before the backlash)",
+    )
     parser.add_argument("--no-friction", action="store_true", help="remove all friction")
+    parser.add_argument(
+        "--end-stops",
+        action="store_true",
+        help="hard end stops at the track / beam / travel ends (inelastic impacts)",
+    )
+    parser.add_argument(
+        "--restitution",
+        type=float,
+        default=None,
+        help="coefficient of restitution of the end stops (default plants.end_stops value)",
+    )
     parser.add_argument("--save", metavar="FILE", type=Path, help="write the trajectory (.npz)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.set_defaults(func=run_simulate)
@@ -53,7 +70,9 @@ def _setup(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     import plants
     from controllers.state_feedback import pendulum_lqr
 
-    kwargs = {"variant": args.variant} if args.rig == "tora" else {}
+    kwargs: dict[str, Any] = (
+        {"variant": args.variant, "arm_encoder": args.arm_encoder} if args.rig == "tora" else {}
+    )
     rig = plants.get_rig(args.rig, **kwargs)
     if args.x0 is not None:
         x0 = args.x0
@@ -107,6 +126,18 @@ def summarize(traj: Any, rig: Any) -> dict[str, Any]:
     return summary
 
 
+def _end_stops(args: argparse.Namespace, rig: Any) -> Any:
+    """False, or the rig's stops with the requested restitution."""
+    from plants.end_stops import DEFAULT_RESTITUTION, rig_end_stops
+
+    if args.restitution is not None and not args.end_stops:
+        raise ValueError("--restitution needs --end-stops")
+    if not args.end_stops:
+        return False
+    e = DEFAULT_RESTITUTION if args.restitution is None else args.restitution
+    return rig_end_stops(rig, e)
+
+
 def run_simulate(args: argparse.Namespace) -> int:
     """Simulate and print the summary; returns the exit code."""
     import plants
@@ -122,6 +153,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         sensors=args.sensors,
         seed=args.seed,
         friction=not args.no_friction,
+        end_stops=_end_stops(args, rig),
     )
     summary = summarize(traj, rig)
     if args.save:
