@@ -45,6 +45,12 @@ if TYPE_CHECKING:
         RigLinkError,
         RunLogError,
     )
+    from hw_io.heartbeat import (
+        DEVICE_UNRESPONSIVE_TIMEOUT_S,
+        HOST_HEARTBEAT_INTERVAL_S,
+        HOST_LOST_TIMEOUT_S,
+        HeartbeatSchedule,
+    )
     from hw_io.messages import (
         SCHEMA_HASH,
         ActuatorCommand,
@@ -132,6 +138,10 @@ _EXPORTS: dict[str, str] = {
     "PayloadError": "hw_io.errors",
     "RigLinkError": "hw_io.errors",
     "RunLogError": "hw_io.errors",
+    "DEVICE_UNRESPONSIVE_TIMEOUT_S": "hw_io.heartbeat",
+    "HOST_HEARTBEAT_INTERVAL_S": "hw_io.heartbeat",
+    "HOST_LOST_TIMEOUT_S": "hw_io.heartbeat",
+    "HeartbeatSchedule": "hw_io.heartbeat",
     "SCHEMA_HASH": "hw_io.messages",
     "ActuatorCommand": "hw_io.messages",
     "Arm": "hw_io.messages",
@@ -181,6 +191,9 @@ _EXPORTS: dict[str, str] = {
 }
 
 __all__ = [
+    "DEVICE_UNRESPONSIVE_TIMEOUT_S",
+    "HOST_HEARTBEAT_INTERVAL_S",
+    "HOST_LOST_TIMEOUT_S",
     "MAX_FRAME_BYTES",
     "PROTOCOL_VERSION",
     "SCHEMA_HASH",
@@ -211,6 +224,7 @@ __all__ = [
     "FrameError",
     "HandshakeMismatch",
     "Heartbeat",
+    "HeartbeatSchedule",
     "Hello",
     "HelloRequest",
     "LinkClosed",

@@ -13,6 +13,11 @@ clock ``t`` in seconds):
   its range ⇒ e-stop: actuators to zero, disarmed, fault latched.
 * Commands outside the actuator range are clipped (the amplifier saturates) and flagged
   :attr:`DeviceFlags.SATURATED` in the next sample.
+* **Host heartbeat** (:mod:`hw_io.heartbeat`): once a host heartbeat has arrived, none for
+  longer than ``host_lost_timeout_s`` ⇒ host lost, reported once, supervision off until the next
+  heartbeat. Armed: actuators to zero, disarmed, fault latched. Disarmed: reported, not latched
+  (nothing to make safe). ``Arm`` is refused while no heartbeat younger than that timeout has
+  arrived. Commands do not feed this timer.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from hw_io.heartbeat import HOST_LOST_TIMEOUT_S
 from hw_io.messages import DeviceFlags, FaultCode, FaultReport
 
 _log = logging.getLogger(__name__)
@@ -67,6 +73,8 @@ class DeviceSafety:
         Checked by :meth:`check`.
     arm_grace_s : float
         Longest wait for the first command after arming [s].
+    host_lost_timeout_s : float
+        Longest allowed gap between host heartbeats once the first has arrived [s].
     """
 
     def __init__(
@@ -77,6 +85,7 @@ class DeviceSafety:
         watchdog_timeout_s: float,
         soft_limits: tuple[SoftLimit, ...] = (),
         arm_grace_s: float = 0.25,
+        host_lost_timeout_s: float = HOST_LOST_TIMEOUT_S,
     ) -> None:
         self.lo = np.asarray(lo, dtype=float).reshape(-1)
         self.hi = np.asarray(hi, dtype=float).reshape(-1)
@@ -90,6 +99,11 @@ class DeviceSafety:
                 f"arm_grace_s must be >= watchdog_timeout_s ({watchdog_timeout_s}); got {arm_grace_s!r}"
             )
         self.arm_grace_s = float(arm_grace_s)
+        if not host_lost_timeout_s > 0:
+            raise ValueError(f"host_lost_timeout_s must be > 0; got {host_lost_timeout_s!r}")
+        self.host_lost_timeout_s = float(host_lost_timeout_s)
+        self.last_heartbeat_s = -math.inf
+        self.host_supervised = False
         self.commanded_since_arm = False
         self.soft_limits = tuple(soft_limits)
         self.u = np.zeros_like(self.lo)
@@ -125,8 +139,32 @@ class DeviceSafety:
         )
         return FaultReport(code, self.flags, channel, value)
 
+    def on_heartbeat(self, t: float) -> None:
+        """A host heartbeat arrived at ``t`` [s]: the host is alive (supervision starts)."""
+        self.last_heartbeat_s = t
+        self.host_supervised = True
+
+    def host_deadline(self) -> float:
+        """Device time [s] at which the host is declared lost (inf while not supervised)."""
+        if not self.host_supervised:
+            return math.inf
+        return self.last_heartbeat_s + self.host_lost_timeout_s
+
+    def next_deadline(self) -> float:
+        """The earlier of the watchdog's and the host heartbeat's deadlines [s]."""
+        return min(self.watchdog_deadline(), self.host_deadline())
+
     def on_arm(self, t: float, x: NDArray[np.float64]) -> FaultReport | None:
-        """Arm and clear a latched fault; refused (returns the report) if a soft limit is violated."""
+        """Arm and clear a latched fault; returns the report if refused.
+
+        Refused (nothing changes but the report) when no host heartbeat arrived within
+        ``host_lost_timeout_s`` (``HOST_LOST``, ``value`` = the age of the last one [s]) and
+        latched when a soft limit is violated (``SOFT_LIMIT``).
+        """
+        heartbeat_age_s = t - self.last_heartbeat_s
+        if not heartbeat_age_s <= self.host_lost_timeout_s:
+            _log.warning("arm refused: no host heartbeat for %g s", heartbeat_age_s)
+            return FaultReport(FaultCode.HOST_LOST, self.flags, 255, heartbeat_age_s)
         for i, lim in enumerate(self.soft_limits):
             if lim.violated_by(x):
                 return self._latch(FaultCode.SOFT_LIMIT, i, float(x[lim.state_index]))
@@ -170,7 +208,14 @@ class DeviceSafety:
         return self.last_command_s + limit
 
     def check(self, t: float, x: NDArray[np.float64]) -> FaultReport | None:
-        """Watchdog and soft limits at time ``t`` [s] with true state ``x``."""
+        """Host heartbeat, watchdog and soft limits at time ``t`` [s] with true state ``x``."""
+        if t > self.host_deadline():
+            self.host_supervised = False  # one report per loss; the next heartbeat restarts it
+            age_s = t - self.last_heartbeat_s
+            if self.armed:
+                return self._latch(FaultCode.HOST_LOST, 255, age_s)
+            _log.info("host lost while disarmed (no heartbeat for %g s)", age_s)
+            return FaultReport(FaultCode.HOST_LOST, self.flags, 255, age_s)
         if t > self.watchdog_deadline():
             return self._latch(FaultCode.WATCHDOG, 255, t - self.last_command_s)
         if self.latched is None:

@@ -68,6 +68,7 @@ class AppliedEvent(enum.IntEnum):
     ARM = 3
     DISARM = 4
     REFUSED = 5
+    HOST_HEARTBEAT = 6
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,11 @@ class FaultInjection:
     disconnect_at_s : float
         Time after the first arm [s] at which the link is cut for good (``nan`` for never); the
         device then runs on with its watchdog until stopped.
+    wedge_at_s, wedge_s : float
+        Time after the first arm [s] at which the firmware's main loop wedges, and for how long
+        [s], while its sampling interrupt goes on: samples keep streaming (with the flags of the
+        moment it wedged) but nothing received is handled, no heartbeat is answered and no safety
+        check runs. Only the host's heartbeat check can see it. ``nan`` for none.
 
     Fault times count from the first arm, so a test can place them in the host's run.
     """
@@ -99,16 +105,18 @@ class FaultInjection:
     stall_at_s: float = math.nan
     stall_s: float = 0.0
     disconnect_at_s: float = math.nan
+    wedge_at_s: float = math.nan
+    wedge_s: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("corrupt_rate", "drop_rate"):
             value = getattr(self, name)
             if not 0.0 <= value < 1.0:
                 raise ValueError(f"{name} must be in [0, 1); got {value!r}")
-        if not (self.latency_s >= 0 and self.stall_s >= 0):
-            raise ValueError(
-                f"latency_s and stall_s must be >= 0; got {self.latency_s!r}, {self.stall_s!r}"
-            )
+        for name in ("latency_s", "stall_s", "wedge_s"):
+            value = getattr(self, name)
+            if not value >= 0:
+                raise ValueError(f"{name} must be >= 0; got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -414,7 +422,10 @@ class RigEmulator:
         if report is None:
             return
         self._send(report, t)
-        if report.code is not FaultCode.COMMAND_WHILE_DISARMED:
+        if report.code is FaultCode.HOST_LOST and self.safety.latched is not FaultCode.HOST_LOST:
+            # Disarmed (or an Arm refused): nothing was made safe; an event, not a fault.
+            self._event(t, "host_lost", heartbeat_age_s=report.value, flags=int(report.flags))
+        elif report.code is not FaultCode.COMMAND_WHILE_DISARMED:
             self._faults.append(report.code.name)
             self._record(t, AppliedEvent.SAFETY_ZERO, 0)
             self._event(
@@ -452,6 +463,8 @@ class RigEmulator:
         elif isinstance(message, TimeSyncRequest):
             self._send(TimeSyncReply(message.host_time_us, round(t * 1e6)), t)
         elif isinstance(message, Heartbeat):
+            self.safety.on_heartbeat(t)
+            self._record(t, AppliedEvent.HOST_HEARTBEAT, seq)
             self._send(Heartbeat(self.safety.flags), t)
 
     def _receive(self) -> None:
@@ -474,9 +487,10 @@ class RigEmulator:
             self._handle(t, frame.seq, frame.message)
 
     # ------------------------------------------------------------------ main loop
-    def _sample(self, t: float) -> None:
+    def _sample(self, t: float, *, checks: bool = True) -> None:
         self._advance_to(t)
-        self._fault(t, self.safety.check(t, self.sim.x))
+        if checks:
+            self._fault(t, self.safety.check(t, self.sim.x))
         y = np.asarray(self.sim.measure(), dtype=float)
         seq = self._tx_seq
         self._send(SensorSample(self.safety.flags, tuple(y.tolist())), t)
@@ -531,7 +545,9 @@ class RigEmulator:
             return next_tick
         if since_arm >= faults.disconnect_at_s and self.channel is not None:
             self._disconnect()
-        watchdog_s = self.safety.watchdog_deadline()
+        if faults.wedge_at_s <= since_arm < faults.wedge_at_s + faults.wedge_s:
+            return self._wedged(t, next_tick)
+        watchdog_s = self.safety.next_deadline()
         wake = min(next_tick, watchdog_s + 1e-5)
         if self._outbox:
             wake = min(wake, self._outbox[0][0])
@@ -544,7 +560,8 @@ class RigEmulator:
             t = self.now_s()
         self._flush_outbox(t)
         if t > watchdog_s:
-            # The watchdog trips at its own deadline, not at the next sample instant.
+            # The watchdog (and the host-heartbeat check) trips at its own deadline, not at the
+            # next sample instant.
             self._receive()
             self._advance_to(t)
             self._fault(t, self.safety.check(t, self.sim.x))
@@ -558,6 +575,16 @@ class RigEmulator:
             self._counts["overruns"] += missed
             next_tick += missed * period
         return next_tick
+
+    def _wedged(self, t: float, next_tick: float) -> float:
+        """The main loop is stuck; the sampling interrupt still streams samples."""
+        if t < next_tick:
+            time.sleep(min(next_tick - t, 0.01))
+            return next_tick
+        self._sample(t, checks=False)
+        return next_tick + self.config.period_s * (
+            math.floor((t - next_tick) / self.config.period_s) + 1
+        )
 
     def _report(self, t: float) -> EmulatorReport:
         stats = self._decoder.stats

@@ -57,6 +57,7 @@ class FaultCode(enum.IntEnum):
     COMMAND_WHILE_DISARMED = 4
     BAD_COMMAND = 5
     OVERRUN = 6
+    HOST_LOST = 7
 
 
 class EStopReason(enum.IntEnum):

@@ -10,7 +10,8 @@ deadlines (:class:`hw_io.realtime.DeadlineClock`) with the garbage collector out
 
 An overrun is counted (``deadline_misses``) and its deadlines skipped, never caught up.
 Host-side safety: rig silence (no sample for ``silence_timeout_s``), a lost link, a device fault,
-a controller exception, a non-finite or out-of-range command, or SIGINT/SIGTERM ⇒ zero command,
+a device that stops answering heartbeats (:mod:`hw_io.heartbeat`; samples may still flow), a
+controller exception, a non-finite or out-of-range command, or SIGINT/SIGTERM ⇒ zero command,
 disarm, and an orderly stop whose reason is in :class:`RunSummary`. A non-finite command is never
 sent. Run this in its own process (``frictionlab run``), away from plotting and viewers.
 """
@@ -33,6 +34,7 @@ import numpy as np
 
 from controllers import Controller, NonFiniteCommand, checked_command
 from hw_io.errors import LinkClosed, RigLinkError
+from hw_io.heartbeat import DEVICE_UNRESPONSIVE_TIMEOUT_S
 from hw_io.messages import DeviceFlags, FaultCode, FaultReport, Hello, SensorSample
 from hw_io.protocol import Frame
 from hw_io.realtime import DeadlineClock, RealtimeReport, RealtimeSettings, realtime_context
@@ -51,6 +53,7 @@ class StopReason(enum.Enum):
     RIG_SILENT = "rig_silent"
     LINK_LOST = "link_lost"
     DEVICE_FAULT = "device_fault"
+    DEVICE_UNRESPONSIVE = "device_unresponsive"
     CONTROLLER_ERROR = "controller_error"
     NON_FINITE_COMMAND = "non_finite_command"
     COMMAND_OUT_OF_RANGE = "command_out_of_range"
@@ -144,6 +147,8 @@ class RunSummary:
         Samples that arrived but were replaced by a newer one before a tick used them.
     commands_sent : int
         Actuator commands sent (the final zero command not included).
+    heartbeats_sent, heartbeats_answered : int
+        Host heartbeats sent and device heartbeats received, handshake to stop.
     duration_s : float
         Time from the first tick to the stop [s].
     rate_hz : float
@@ -169,6 +174,8 @@ class RunSummary:
     samples_waited_for: int
     samples_superseded: int
     commands_sent: int
+    heartbeats_sent: int
+    heartbeats_answered: int
     duration_s: float
     rate_hz: float
     realtime: RealtimeReport
@@ -410,6 +417,14 @@ class _ControlLoop:
         """Read → update → write for one deadline; raises ``_Stop`` on any safety stop."""
         t_ns = now_ns - self.start_ns
         frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
+        unanswered_s = self.session.heartbeats.unanswered_s(now_ns)
+        if unanswered_s > DEVICE_UNRESPONSIVE_TIMEOUT_S:
+            raise _Stop(
+                StopReason.DEVICE_UNRESPONSIVE,
+                f"no heartbeat answer for {unanswered_s:.3f} s (limit "
+                f"{DEVICE_UNRESPONSIVE_TIMEOUT_S:g} s) although samples "
+                f"{'still arrive' if frame is not None else 'stopped too'}",
+            )
         if frame is None and self.session.link.wait_readable(self.late_wait_s):
             # A sample a little late (device jitter) is still used in this period.
             frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
@@ -481,6 +496,8 @@ class _ControlLoop:
             samples_waited_for=self.counts["waited"],
             samples_superseded=self.counts["superseded"],
             commands_sent=self.counts["commands"],
+            heartbeats_sent=self.session.heartbeats.sent,
+            heartbeats_answered=self.session.heartbeats.answered,
             duration_s=max(0.0, (time.monotonic_ns() - self.start_ns) * 1e-9),
             rate_hz=self.rate_hz,
             realtime=rt_report,

@@ -2,7 +2,11 @@
 
 :class:`RigSession` owns the sequence numbers and the :class:`hw_io.protocol.StreamDecoder` of a
 link and offers the few exchanges the runner and the benchmarks need. It does no timing of its
-own beyond the explicit timeouts of the waiting calls.
+own beyond the explicit timeouts of the waiting calls, and the host heartbeat: from a successful
+handshake on, every :meth:`RigSession.poll` (and so every wait) sends a
+:class:`hw_io.messages.Heartbeat` when one is due (:mod:`hw_io.heartbeat`) and counts the device's
+answers, so a host that polls at least every :data:`hw_io.heartbeat.HOST_HEARTBEAT_INTERVAL_S`
+heartbeats at that rate, armed or not.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from hw_io.errors import DeviceFault, HandshakeMismatch, LinkTimeout
+from hw_io.heartbeat import HOST_HEARTBEAT_INTERVAL_S, HeartbeatSchedule
 from hw_io.messages import (
     SCHEMA_HASH,
     ActuatorCommand,
@@ -23,6 +28,7 @@ from hw_io.messages import (
     EStopReason,
     FaultCode,
     FaultReport,
+    Heartbeat,
     Hello,
     HelloRequest,
     Message,
@@ -61,18 +67,28 @@ class RigSession:
         An open transport (:class:`hw_io.transport.SerialLink`).
     clock_ns : callable
         Monotonic clock [ns] used for frame timestamps and timeouts.
+    heartbeat_interval_s : float or None
+        Host heartbeat period [s] after the handshake; ``None``: no heartbeats (the device then
+        refuses to arm).
 
     Attributes
     ----------
     hello : Hello or None
         The device's handshake once :meth:`handshake` succeeded.
+    heartbeats : HeartbeatSchedule
+        Heartbeats sent and answered.
     """
 
     def __init__(
-        self, link: ByteChannel, *, clock_ns: Callable[[], int] = time.monotonic_ns
+        self,
+        link: ByteChannel,
+        *,
+        clock_ns: Callable[[], int] = time.monotonic_ns,
+        heartbeat_interval_s: float | None = HOST_HEARTBEAT_INTERVAL_S,
     ) -> None:
         self.link = link
         self.hello: Hello | None = None
+        self.heartbeats = HeartbeatSchedule(heartbeat_interval_s)
         self._clock_ns = clock_ns
         self._t0_ns = clock_ns()
         self._seq = 0
@@ -96,16 +112,41 @@ class RigSession:
         self._seq = (self._seq + 1) & 0xFFFF
 
     def poll(self) -> list[Frame]:
-        """Return the frames received since the last call (non-blocking).
+        """Return the frames received since the last call (non-blocking); heartbeat if due.
 
-        Frames that arrived behind the one a :meth:`wait_for` returned come first.
+        Frames that arrived behind the one a :meth:`wait_for` returned come first. Device
+        heartbeats among them count as answers (:attr:`heartbeats`).
         """
         data = self.link.read_available()
-        frames = self._decoder.feed(data) if data else []
+        if data:
+            frames = self._decoder.feed(data)
+            for frame in frames:
+                if type(frame.message) is Heartbeat:
+                    self.heartbeats.on_answer()
+        else:
+            frames = []
         if self._pending:
             frames = self._pending + frames
             self._pending = []
+        if self.heartbeats.due(now_ns := self._clock_ns()):
+            self._heartbeat(now_ns)
         return frames
+
+    def _heartbeat(self, now_ns: int) -> None:
+        self.send(Heartbeat())
+        self.heartbeats.on_sent(now_ns)
+
+    def heartbeat(self) -> None:
+        """Send a heartbeat now (the schedule continues from it)."""
+        self._heartbeat(self._clock_ns())
+
+    def stop_heartbeats(self) -> None:
+        """Send no more heartbeats: the device will declare the host lost."""
+        self.heartbeats.stop()
+
+    def unanswered_heartbeat_s(self) -> float:
+        """How long the oldest unanswered host heartbeat has waited [s] (0 if none)."""
+        return self.heartbeats.unanswered_s(self._clock_ns())
 
     def wait_for(self, accept: Callable[[Frame], bool], *, timeout_s: float, what: str) -> Frame:
         """Poll until a frame satisfies ``accept`` and return it.
@@ -185,6 +226,7 @@ class RigSession:
                 raise HandshakeMismatch(field, expected, received)
         self.hello = hello
         self._decoder.reset_sequence()
+        self.heartbeats.start(self._clock_ns())  # the first is sent by the next poll
         _log.info(
             "handshake with %s: %d sensors, %d actuators at %g Hz",
             hello.rig,
@@ -195,20 +237,33 @@ class RigSession:
         return hello
 
     def arm(self, *, timeout_s: float = 1.0) -> Frame:
-        """Arm the device and wait for a sensor sample that shows it armed without a fault.
+        """Heartbeat, arm the device and wait for a sample that shows it armed without a fault.
+
+        Heartbeats (re)start with this call unless the session was made without them.
+
+        A ``HOST_LOST`` report while waiting may be about a gap before arming (the host was busy
+        between handshake and arm; Arm clears it) or a refusal of this Arm; it only explains a
+        failure: if no armed sample comes, :class:`DeviceFault` ``HOST_LOST`` is raised.
 
         Raises
         ------
         DeviceFault
-            If the device refuses (e.g. a soft limit is violated) or reports a fault meanwhile.
+            If the device refuses (e.g. a soft limit is violated, or it heard no heartbeat) or
+            reports a fault meanwhile.
         LinkTimeout
-            If no armed sample arrives within ``timeout_s`` [s].
+            If no armed sample arrives within ``timeout_s`` [s] and no fault explains why.
         """
+        if self.heartbeats.interval_ns is not None:  # (re)start heartbeating with this one
+            self.heartbeats.start(self._clock_ns())
+            self.heartbeat()
         self.send(Arm())
+        host_lost: list[FaultReport] = []
 
         def armed(frame: Frame) -> bool:
             msg = frame.message
-            if isinstance(msg, FaultReport) and msg.code is not FaultCode.COMMAND_WHILE_DISARMED:
+            if isinstance(msg, FaultReport) and msg.code is FaultCode.HOST_LOST:
+                host_lost.append(msg)
+            elif isinstance(msg, FaultReport) and msg.code is not FaultCode.COMMAND_WHILE_DISARMED:
                 raise DeviceFault(msg.code.name, msg.channel, msg.value)
             return (
                 isinstance(msg, SensorSample)
@@ -216,7 +271,13 @@ class RigSession:
                 and DeviceFlags.FAULT_LATCHED not in msg.flags
             )
 
-        return self.wait_for(armed, timeout_s=timeout_s, what="armed sensor sample")
+        try:
+            return self.wait_for(armed, timeout_s=timeout_s, what="armed sensor sample")
+        except LinkTimeout:
+            if host_lost:
+                last = host_lost[-1]
+                raise DeviceFault(last.code.name, last.channel, last.value) from None
+            raise
 
     def command(self, values: Sequence[float], *, reply_to_seq: int) -> None:
         """Send an actuator command (values must be finite; see :class:`ActuatorCommand`)."""

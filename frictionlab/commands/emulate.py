@@ -56,6 +56,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     faults.add_argument(
         "--disconnect-at-s", type=float, default=math.nan, help="cut the link at [s]"
     )
+    faults.add_argument(
+        "--wedge-at-s",
+        type=float,
+        default=math.nan,
+        help="firmware main loop wedges at [s] while samples go on streaming",
+    )
+    faults.add_argument("--wedge-s", type=float, default=0.0, help="wedge length [s]")
     parser.add_argument(
         "--disturbance-amplitude",
         type=float,
@@ -101,6 +108,8 @@ def run_emulate(args: argparse.Namespace) -> int:
             stall_at_s=args.stall_at_s,
             stall_s=args.stall_s,
             disconnect_at_s=args.disconnect_at_s,
+            wedge_at_s=args.wedge_at_s,
+            wedge_s=args.wedge_s,
         ),
     )
     if args.port:

@@ -10,6 +10,7 @@ import pytest
 MODULES = [
     "hw_io.cobs",
     "hw_io.crc",
+    "hw_io.heartbeat",
     "hw_io.protocol",
     "hw_io.runlog",
     "hw_io.transport",

@@ -1,0 +1,116 @@
+"""Heartbeats: the liveness of each end of the link, apart from commands and samples.
+
+Two signals, each checked by the other end (``docs/protocol.md``, section 3):
+
+* **Host → device.** From a successful handshake until it closes the link the host sends a
+  :class:`hw_io.messages.Heartbeat` every :data:`HOST_HEARTBEAT_INTERVAL_S`, armed or not. A
+  device that has received one and then hears none for :data:`HOST_LOST_TIMEOUT_S` declares the
+  host lost (:attr:`hw_io.messages.FaultCode.HOST_LOST`): actuators to zero, disarmed, fault
+  latched until the next arm. The device refuses ``Arm`` from a host whose last heartbeat is
+  older than that. Commands do not count as heartbeats, and heartbeats do not feed the actuator
+  watchdog: the watchdog (fed only by valid commands) guards the actuator at the loop's rate,
+  the heartbeat guards the session, disarmed phases included.
+* **Device → host.** The device answers every host heartbeat with its own, from its main loop
+  after it has handled everything received before it. Samples can go on flowing from a timer
+  interrupt while that loop is wedged; an unanswered heartbeat shows it. A host heartbeat left
+  unanswered for :data:`DEVICE_UNRESPONSIVE_TIMEOUT_S` ⇒ the host stops
+  (:attr:`hw_io.runner.StopReason.DEVICE_UNRESPONSIVE`).
+
+:class:`HeartbeatSchedule` is the host's bookkeeping of both; it does no I/O and no timing of its
+own (the caller passes the monotonic clock in ns).
+"""
+
+from __future__ import annotations
+
+import math
+
+#: Host heartbeat period [s].
+HOST_HEARTBEAT_INTERVAL_S = 0.1
+
+#: Device: no host heartbeat for longer than this [s] ⇒ host lost (5 missed heartbeats).
+HOST_LOST_TIMEOUT_S = 0.5
+
+#: Host: a heartbeat unanswered for longer than this [s] ⇒ device unresponsive.
+DEVICE_UNRESPONSIVE_TIMEOUT_S = 0.5
+
+
+class HeartbeatSchedule:
+    """When the host's next heartbeat is due, and how long the oldest one is unanswered.
+
+    Parameters
+    ----------
+    interval_s : float or None
+        Heartbeat period [s]; ``None`` sends none (a test of the device's host-lost rule).
+
+    Attributes
+    ----------
+    sent, answered : int
+        Host heartbeats sent, device heartbeats received.
+
+    Examples
+    --------
+    >>> hb = HeartbeatSchedule(0.1)
+    >>> hb.start(0)
+    >>> hb.due(0)
+    True
+    >>> hb.on_sent(0); hb.due(50_000_000), hb.due(100_000_000)
+    (False, True)
+    >>> round(hb.unanswered_s(300_000_000), 6)
+    0.3
+    >>> hb.on_answer(); hb.unanswered_s(300_000_000)
+    0.0
+    """
+
+    def __init__(self, interval_s: float | None = HOST_HEARTBEAT_INTERVAL_S) -> None:
+        if interval_s is not None and not (math.isfinite(interval_s) and interval_s > 0):
+            raise ValueError(
+                f"interval_s must be a finite period > 0 s or None; got {interval_s!r}"
+            )
+        self.interval_ns = None if interval_s is None else round(interval_s * 1e9)
+        self._next_ns: int | None = None
+        self._unanswered_since_ns: int | None = None
+        self.sent = 0
+        self.answered = 0
+
+    def start(self, now_ns: int) -> None:
+        """Begin heartbeating (after the handshake): the first one is due at ``now_ns``."""
+        if self.interval_ns is not None:
+            self._next_ns = now_ns
+
+    def stop(self) -> None:
+        """Send no more heartbeats (the device will declare the host lost)."""
+        self._next_ns = None
+
+    @property
+    def running(self) -> bool:
+        """Whether heartbeats are being sent."""
+        return self._next_ns is not None
+
+    def due(self, now_ns: int) -> bool:
+        """Whether a heartbeat should be sent at ``now_ns`` [ns]."""
+        return self._next_ns is not None and now_ns >= self._next_ns
+
+    def on_sent(self, now_ns: int) -> None:
+        """Record a heartbeat sent at ``now_ns`` [ns]; the next is due one interval later.
+
+        The schedule stays on its grid; after a stall longer than an interval it restarts from
+        ``now_ns`` instead of sending a burst.
+        """
+        self.sent += 1
+        if self._unanswered_since_ns is None:
+            self._unanswered_since_ns = now_ns
+        if self._next_ns is not None and self.interval_ns is not None:
+            self._next_ns += self.interval_ns
+            if self._next_ns <= now_ns:
+                self._next_ns = now_ns + self.interval_ns
+
+    def on_answer(self) -> None:
+        """Record a device heartbeat: every heartbeat sent so far counts as answered."""
+        self.answered += 1
+        self._unanswered_since_ns = None
+
+    def unanswered_s(self, now_ns: int) -> float:
+        """How long the oldest unanswered heartbeat has waited at ``now_ns`` [s] (0 if none)."""
+        if self._unanswered_since_ns is None:
+            return 0.0
+        return max(0, now_ns - self._unanswered_since_ns) * 1e-9
