@@ -56,7 +56,7 @@ messages = st.one_of(
         st.integers(0, 2**32 - 1).map(lambda us: us * 1e-6),
         st.lists(st.builds(ChannelInfo, name, name), max_size=4).map(tuple),
         st.lists(st.builds(ChannelInfo, name, name, f32, f32), max_size=3).map(tuple),
-    ),
+    ).filter(lambda hello: len(hello.pack()) <= MAX_PAYLOAD_BYTES),  # 4-byte UTF-8 can overflow
     st.builds(SensorSample, flags, st.lists(f32, max_size=40).map(tuple)),
     st.builds(
         ActuatorCommand, st.integers(0, 0xFFFF), st.lists(f32_finite, max_size=40).map(tuple)
