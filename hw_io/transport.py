@@ -26,6 +26,9 @@ _log = logging.getLogger(__name__)
 #: Where Linux exposes USB-serial adapters (FTDI, CP210x, ...).
 USB_SERIAL_SYSFS = Path("/sys/bus/usb-serial/devices")
 
+#: Largest read of one :meth:`SerialLink.read_available` call [bytes] (> 15 frames).
+_READ_CHUNK = 4096
+
 #: Above this latency timer [ms] an FTDI-style adapter batches bytes and adds that much delay.
 LATENCY_TIMER_WARN_MS = 1
 
@@ -150,6 +153,8 @@ class SerialLink:
             self._fd: int | None = self._port.fileno()
         except (AttributeError, NotImplementedError, OSError, serial.SerialException):
             self._fd = None
+        # A device path (tty, pty) is read straight from its descriptor.
+        self._tty_fd = self._fd if "://" not in url and self._fd is not None else None
         if "://" not in url:
             warn_if_high_latency_timer(url)
         self._port.reset_input_buffer()
@@ -172,7 +177,16 @@ class SerialLink:
             n = self._port.in_waiting
             if not n:
                 return b""
-            return bytes(self._port.read(n))
+            if self._tty_fd is not None:
+                # One read(2) on the non-blocking descriptor (pyserial's read() adds two
+                # select(2) calls); in_waiting above raises if the device went away.
+                try:
+                    return os.read(self._tty_fd, max(n, _READ_CHUNK))
+                except BlockingIOError:
+                    return b""
+            # Socket-like URLs report 1 for "some bytes" (pyserial's socket://): ask for a whole
+            # chunk; with timeout 0 the read returns what has arrived.
+            return bytes(self._port.read(max(n, _READ_CHUNK)))
         except (self._serial_module.SerialException, OSError) as exc:
             raise LinkClosed(self.url, str(exc)) from exc
 
