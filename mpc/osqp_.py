@@ -19,6 +19,17 @@ The condensed form (inputs only, dense Hessian, box rows), ``formulation="conden
 * ``check_termination = 2``: a termination check costs about as much as an iteration
   (residuals, objective); with ~2 iterations per solve, checking every 2 stops right away
   without a check after every iteration (1 gives larger command errors, up to 6e-4 V).
+* ``adaptive_rho_interval = 10``: plain ADMM is slow on some saturated transients with rate
+  bounds (a force-input pendulum with |Δu| ≤ 0.5 N per sample hit ``max_iter = 400`` and fell
+  back 4 times in 240 steps with OSQP's automatic interval, which never adapts rho inside such
+  short solves); adapting rho every 10 iterations brings those solves to ≤ 124 iterations and
+  no fallback, and costs nothing in the 2-iteration solves.
+* Accuracy on saturated transients is that of ``eps = 1e-4`` for both presets: on the
+  force-input pendulum with |u| ≤ 3 N, command errors up to 4e-2 N against a tight solve
+  (the sparse preset: the same), while unsaturated steps agree to ~1e-10. With ``alpha = 1``
+  tighter tolerances are cheap in the median (eps 1e-6: still 2 iterations, max error 6e-4 N)
+  but lengthen the transients (p99 88 instead of 32 iterations); pass ``eps_abs``/``eps_rel``
+  to :meth:`OSQPSettings.control` to trade them.
 
 The sparse form (states and inputs, equality rows for the dynamics), the default preset:
 
@@ -159,14 +170,15 @@ class OSQPSettings:
         ----------
         formulation : {"sparse", "condensed"}
             ``"sparse"``: the defaults of this class; ``"condensed"``: plain ADMM
-            (``alpha = 1``) with a termination check every 2 iterations (module docstring).
+            (``alpha = 1``), a termination check every 2 iterations and a rho adaptation
+            every 10 (module docstring).
         **overrides
             Any field of :class:`OSQPSettings`.
         """
         if formulation == "sparse":
             base = cls()
         elif formulation == "condensed":
-            base = cls(alpha=1.0, check_termination=2)
+            base = cls(alpha=1.0, check_termination=2, adaptive_rho_interval=10)
         else:
             raise InvalidParameter("formulation", "'sparse' or 'condensed'", formulation)
         return replace(base, **overrides)
