@@ -137,6 +137,70 @@ class ChebyshevLP:
         x = np.asarray(h.getSolution().col_value)
         return x[:n], float(x[n])
 
+    def facet_balls(
+        self, A: FloatArray, b: FloatArray, rows: list[int]
+    ) -> list[tuple[FloatArray, float]]:
+        """Largest ball in each face ``{θ : A θ ≤ b, a_iᵀ θ = b_i}``, ``i`` in ``rows``.
+
+        The same LPs as ``ball(A without row i, b without b_i, eq=(a_i, b_i))``, built
+        without copying the rows out: row ``i`` becomes the equality and, the rows being of
+        unit length, each projected norm is ``sqrt(1 − (a_kᵀ a_i)²)`` (one Gram matrix for all).
+        """
+        m, n = A.shape
+        if self._daqp is None or not rows:
+            return [self._face_without_daqp(A, b, i) for i in rows]
+        cos = A @ A[rows].T  # (m, len(rows))
+        coef = np.sqrt(np.maximum(0.0, 1.0 - cos * cos))
+        base = np.zeros((m + 1, n + 1))
+        base[:m, :n] = A
+        base[m, n] = 1.0  # 0 ≤ r ≤ R_MAX as a general row
+        upper = np.append(b, R_MAX)
+        lower_base = np.full(m + 1, -1e30)
+        lower_base[m] = 0.0
+        sense_base = np.zeros(m + 1, dtype=np.int32)
+        out = []
+        for col, i in enumerate(rows):
+            self.solves += 1
+            M = base.copy()
+            M[:m, n] = coef[:, col]
+            M[i, n] = 0.0
+            lower = lower_base.copy()
+            lower[i] = b[i]
+            sense = sense_base.copy()
+            sense[i] = 5  # equality
+            solved = self._solve_daqp(M, upper, lower, sense)
+            if solved is None:
+                self.fallbacks += 1
+                self.solves -= 1
+                solved = self._face_without_daqp(A, b, i)
+            out.append(solved)
+        return out
+
+    def _face_without_daqp(self, A: FloatArray, b: FloatArray, i: int) -> tuple[FloatArray, float]:
+        keep = np.arange(A.shape[0]) != i
+        backend, self._daqp = self._daqp, None
+        try:
+            return self.ball(A[keep], b[keep], eq=(A[i], float(b[i])))
+        finally:
+            self._daqp = backend
+
+    def _solve_daqp(
+        self, M: FloatArray, upper: FloatArray, lower: FloatArray, sense: np.ndarray
+    ) -> tuple[FloatArray, float] | None:
+        """max r (the last variable) s.t. lower ≤ M (θ, r) ≤ upper; None if DAQP fails."""
+        n = M.shape[1] - 1
+        f = np.zeros(n + 1)
+        f[n] = -1.0
+        x, _, exitflag, _ = self._daqp.solve(
+            np.zeros((n + 1, n + 1)), f, M, upper, lower, sense, eps_prox=1e-2
+        )
+        if exitflag == 1:
+            x = np.asarray(x)
+            return x[:n], float(x[n])
+        if exitflag == -1:  # primal infeasible: the set (or the face) is empty
+            return np.zeros(n), 0.0
+        return None
+
     def _ball_daqp(
         self, A: FloatArray, b: FloatArray, coef: FloatArray, eq: tuple[FloatArray, float] | None
     ) -> tuple[FloatArray, float] | None:
@@ -155,17 +219,7 @@ class ChebyshevLP:
             M[m + 1, :n] = eq[0]
             upper[m + 1] = lower[m + 1] = eq[1]
             sense[m + 1] = 5  # equality
-        f = np.zeros(n + 1)
-        f[n] = -1.0
-        x, _, exitflag, _ = self._daqp.solve(
-            np.zeros((n + 1, n + 1)), f, M, upper, lower, sense, eps_prox=1e-2
-        )
-        if exitflag == 1:
-            x = np.asarray(x)
-            return x[:n], float(x[n])
-        if exitflag == -1:  # primal infeasible: the set (or the face) is empty
-            return np.zeros(n), 0.0
-        return None
+        return self._solve_daqp(M, upper, lower, sense)
 
     @staticmethod
     def _ball_scipy(

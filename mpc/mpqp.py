@@ -191,6 +191,12 @@ class _Problem:
         """Chebyshev LPs solved so far."""
         return self._lp.solves
 
+    def facet_balls(
+        self, A: FloatArray, b: FloatArray, rows: list[int]
+    ) -> list[tuple[FloatArray, float]]:
+        """Largest ball in the face of each row ``i`` of ``{Aθ ≤ b}`` (rows unit length)."""
+        return self._lp.facet_balls(A, b, rows)
+
     def chebyshev(
         self, A: FloatArray, b: FloatArray, eq: tuple[FloatArray, float] | None = None
     ) -> tuple[FloatArray, float]:
@@ -255,8 +261,8 @@ def explore(
     status = ExplorationStatus.COMPLETE
     rng = np.random.default_rng(0)
     # A ray-shooting hit certifies a facet only this far from every other row [θ units]:
-    # then the crossing steps (up to 100·step along the normal) stay inside the others.
-    margin = 200.0 * step
+    # then the first crossing step (one step along the normal) stays inside the others.
+    margin = 2.0 * step
     while queue:
         region = queue.popleft()
         facet_rows = []
@@ -265,8 +271,10 @@ def explore(
         implied = ~box & (_box_maximum(region.A, lo, hi) <= region.b - 1e-12)
         hits = _ray_facets(region, ~(box | implied), margin, rng)
         ray_facets += len(hits)
+        tested = [i for i in np.flatnonzero(~(box | implied)).tolist() if i not in hits]
+        faces = dict(zip(tested, prob.facet_balls(region.A, region.b, tested), strict=True))
         for i in range(region.A.shape[0]):
-            a, b = region.A[i], region.b[i]
+            a = region.A[i]
             if box[i]:
                 facet_rows.append(i)  # kept (cheap, harmless if redundant); nothing beyond
                 continue
@@ -275,9 +283,7 @@ def explore(
             if i in hits:
                 center = hits[i]
             else:
-                center, radius = prob.chebyshev(
-                    np.delete(region.A, i, axis=0), np.delete(region.b, i), eq=(a, b)
-                )
+                center, radius = faces[i]
                 if radius <= _RADIUS_TOL:
                     continue  # not a facet: redundant or a lower-dimensional face
             facet_rows.append(i)

@@ -105,3 +105,25 @@ def test_state_constrained_partition_covers_the_feasible_box() -> None:
         assert table.law(region, theta)[0] == pytest.approx(U[0], abs=1e-8)
         covered += 1
     assert covered > 500
+
+
+def test_facet_balls_equal_the_ball_in_each_face() -> None:
+    """The batched face LPs (row i as the equality) equal the LP with row i removed."""
+    rng = np.random.default_rng(6)
+    lp = ChebyshevLP("daqp")
+    reference = ChebyshevLP("scipy")
+    n = 4
+    A = rng.standard_normal((16, n))
+    A = np.vstack([A / np.linalg.norm(A, axis=1)[:, None], np.eye(n), -np.eye(n)])
+    b = np.concatenate([rng.uniform(0.05, 1.0, 16), np.ones(2 * n)])
+    rows = list(range(A.shape[0]))
+    radii = []
+    for i, (centre, radius) in zip(rows, lp.facet_balls(A, b, rows), strict=True):
+        keep = np.arange(A.shape[0]) != i
+        _, r_ref = reference.ball(A[keep], b[keep], eq=(A[i], b[i]))
+        assert radius == pytest.approx(r_ref, abs=1e-9), i
+        if radius > 1e-9:  # the centre lies on the face and inside the polytope
+            assert A[i] @ centre == pytest.approx(b[i], abs=1e-9)
+            assert np.all(A @ centre <= b + 1e-9)
+        radii.append(radius)
+    assert sum(r > 1e-9 for r in radii) >= 3 and sum(r <= 1e-9 for r in radii) >= 3
