@@ -15,6 +15,7 @@ from lmi_design.errors import (
 )
 from lmi_design.h2 import h2syn
 from lmi_design.hinf_lmi import HinfFeasibilityProblem, build_hinf_feasibility
+from lmi_design.mixed import MixedResult, mixed_h2_hinf
 from lmi_design.norms import HinfNorm, h2norm, hinfnorm, sigma
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.regions import LMIRegion, conic_sector, disk, half_plane
@@ -65,6 +66,7 @@ __all__ = [
     "Injection",
     "LMIRegion",
     "LmiDesignError",
+    "MixedResult",
     "MixsynResult",
     "NoCertifiedDesign",
     "NoFeasibleParameter",
@@ -103,6 +105,7 @@ __all__ = [
     "hinfsyn_state_feedback",
     "largest_weight_parameter",
     "makeweight",
+    "mixed_h2_hinf",
     "mixed_state_feedback",
     "mixsyn",
     "partition",

@@ -1,0 +1,159 @@
+"""Mixed H2/H∞ output feedback with LMI pole regions (Scherer, Gahinet & Chilali 1997).
+
+Independent answers: the published H2 optimum of SGC Example 7 (7.74835, reference README),
+the Riccati H∞ and H2 optima (no controller beats either), the discrete DARE H2 optimum, and the
+closed loops recomputed here (norms, poles against the region geometry written out by hand).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import control
+import numpy as np
+import pytest
+
+from lmi_design import (
+    InfeasibleLMI,
+    MixedResult,
+    PartitionError,
+    conic_sector,
+    disk,
+    h2norm,
+    h2syn,
+    half_plane,
+    hinfnorm,
+    hinfsyn,
+    mixed_h2_hinf,
+)
+from tests.lmi_design.problems import sgc_example7
+from tests.solver_tolerances import tol
+
+CERT = tol("CLARABEL", "certificate_rel")
+H2_REL = tol("CLARABEL", "h2_rel")
+SGC7_H2 = 7.74835  # Scherer, Gahinet & Chilali 1997, Example 7 (rtol 1e-4)
+SGC7_HINF = 9.508  # ibid., computed optimum (≈)
+
+
+@pytest.fixture(scope="module")
+def sgc7() -> tuple[control.StateSpace, control.StateSpace]:
+    return sgc_example7("h2"), sgc_example7("hinf")
+
+
+@pytest.fixture(scope="module")
+def free_at_20(sgc7) -> MixedResult:
+    """The mixed design at γ = 20 without pole regions (shared by the region tests)."""
+    P2, Pinf = sgc7
+    return mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=20.0)
+
+
+def assert_certified(P2: control.StateSpace, Pinf: control.StateSpace, r: MixedResult) -> None:
+    """Both loops recomputed here: stable, ‖T∞‖∞ ≤ γ(1 + tol), ‖T₂‖₂ ≤ ν(1 + tol)."""
+    cl_inf, cl_2 = Pinf.lft(r.K), P2.lft(r.K)
+    discrete = bool(P2.dt)
+    poles = np.linalg.eigvals(np.asarray(cl_inf.A))
+    assert np.max(np.abs(poles)) < 1 if discrete else np.max(poles.real) < 0
+    assert np.allclose(np.sort_complex(poles), np.sort_complex(r.poles))
+    gamma_cl, h2_cl = hinfnorm(cl_inf).norm, h2norm(cl_2)
+    assert gamma_cl == pytest.approx(r.gamma, rel=1e-8)
+    assert h2_cl == pytest.approx(r.h2, rel=1e-8)
+    assert gamma_cl <= r.gamma_bound * (1 + CERT)
+    assert h2_cl <= r.h2_bound * (1 + CERT)
+    assert r.h2_lmi <= r.h2_bound
+
+
+def test_loose_hinf_bound_recovers_the_h2_optimum(sgc7) -> None:
+    P2, Pinf = sgc7
+    r = mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=1e4)
+    assert_certified(P2, Pinf, r)
+    assert r.h2 == pytest.approx(SGC7_H2, rel=H2_REL)
+    assert SGC7_H2 * (1 - H2_REL) <= r.h2_lmi <= SGC7_H2 * (1 + CERT)
+    # The H2-optimal loop has ‖T∞‖∞ ≈ 23.6: the loose bound is inactive.
+    assert r.gamma > 20.0
+
+
+def test_tightening_the_hinf_bound_raises_the_h2_cost_monotonically(sgc7) -> None:
+    P2, Pinf = sgc7
+    h2_opt = h2syn(P2, 1, 1, method="riccati").h2
+    hinf_opt = hinfsyn(Pinf, 1, 1, method="riccati").gamma_lmi
+    assert hinf_opt == pytest.approx(SGC7_HINF, abs=1e-3)
+    levels = (100.0, 20.0, 12.0, 9.6)
+    results = [mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=g) for g in levels]
+    for r in results:
+        assert_certified(P2, Pinf, r)
+        assert r.h2 >= h2_opt * (1 - 1e-9)  # nobody beats the H2 optimum ...
+        assert r.gamma >= hinf_opt * (1 - 1e-9)  # ... or the H∞ optimum
+    bounds = [r.h2_lmi for r in results]
+    assert all(a < b for a, b in itertools.pairwise(bounds)), bounds
+    assert bounds[-1] > 3.0 * SGC7_H2  # near γ_opt = 9.508 the common-Lyapunov cost blows up
+
+
+@pytest.mark.parametrize(
+    ("regions", "inside"),
+    [
+        pytest.param((half_plane(1.0),), lambda z: z.real < -1.0, id="half-plane"),
+        pytest.param((disk(-5.0, 5.0),), lambda z: abs(z + 5.0) < 5.0, id="disk"),
+        pytest.param(
+            (conic_sector(np.pi / 4),), lambda z: abs(z.imag) < -z.real, id="sector-45deg"
+        ),
+        pytest.param(
+            (half_plane(0.5), disk(-4.0, 6.0), conic_sector(np.pi / 3)),
+            lambda z: z.real < -0.5 and abs(z + 4.0) < 6.0 and abs(z.imag) < -z.real * np.sqrt(3),
+            id="all-three",
+        ),
+    ],
+)
+def test_pole_regions_are_met_at_a_price(sgc7, free_at_20, regions, inside) -> None:
+    P2, Pinf = sgc7
+    free = free_at_20
+    r = mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=20.0, regions=regions)
+    assert_certified(P2, Pinf, r)
+    poles = np.linalg.eigvals(np.asarray(Pinf.lft(r.K).A))
+    assert all(inside(z) for z in poles), poles
+    assert not all(inside(z) for z in free.poles)  # the region is active ...
+    assert r.h2_lmi >= free.h2_lmi * (1 - 1e-6)  # ... and costs H2 performance
+
+
+def test_hinf_only_with_a_region_minimises_gamma(sgc7) -> None:
+    _, Pinf = sgc7
+    free = mixed_h2_hinf(1, 1, hinf_plant=Pinf)
+    assert free.gamma_bound == pytest.approx(SGC7_HINF, abs=2e-3)
+    assert free.gamma <= free.gamma_bound * (1 + CERT)
+    placed = mixed_h2_hinf(1, 1, hinf_plant=Pinf, regions=(half_plane(2.0),))
+    assert placed.poles.real.max() < -2.0
+    assert hinfnorm(Pinf.lft(placed.K)).norm <= placed.gamma_bound * (1 + CERT)
+    assert placed.gamma_bound > free.gamma_bound
+
+
+def test_discrete_mixed_design_recovers_the_dare_optimum_and_a_z_plane_disk() -> None:
+    dt = 0.05
+    P2 = control.c2d(sgc_example7("h2"), dt, "zoh")
+    Pinf = control.c2d(sgc_example7("hinf"), dt, "zoh")
+    dare = h2syn(P2, 1, 1, method="riccati").h2
+    loose = mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=1e3)
+    assert loose.K.dt == pytest.approx(dt)
+    assert_certified(P2, Pinf, loose)
+    assert dare * (1 - H2_REL) <= loose.h2_lmi <= dare * (1 + CERT)
+    r = mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=20.0, regions=(disk(0.0, 0.9),))
+    assert_certified(P2, Pinf, r)
+    assert np.abs(np.linalg.eigvals(np.asarray(Pinf.lft(r.K).A))).max() < 0.9
+
+
+def test_bad_input_and_an_infeasible_bound(sgc7) -> None:
+    P2, Pinf = sgc7
+    with pytest.raises(PartitionError, match="hinf_plant/h2_plant"):
+        mixed_h2_hinf(1, 1)
+    with pytest.raises(PartitionError, match="gamma"):
+        mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf)
+    with pytest.raises(PartitionError, match="gamma"):
+        mixed_h2_hinf(1, 1, h2_plant=P2, gamma=10.0)
+    with pytest.raises(PartitionError, match="gamma"):
+        mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=-1.0)
+    with pytest.raises(PartitionError, match="regions"):
+        mixed_h2_hinf(1, 1, h2_plant=P2, regions=(-1.0,))  # type: ignore[arg-type]
+    A = np.array(P2.A, dtype=float)
+    A[0, 0] += 1.0
+    with pytest.raises(PartitionError, match="same A"):
+        mixed_h2_hinf(1, 1, h2_plant=control.ss(A, P2.B, P2.C, P2.D), hinf_plant=Pinf, gamma=20.0)
+    with pytest.raises(InfeasibleLMI):
+        mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=9.0)  # below γ_opt ≈ 9.508
