@@ -129,3 +129,27 @@ def test_discrete_suboptimal_level_and_bad_input() -> None:
                        [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]], 0.1)  # fmt: skip
     with pytest.raises(AssumptionViolation, match="z = -1"):
         hinfsyn(P_bad, 1, 1, method="riccati")
+
+
+@pytest.mark.parametrize(
+    ("plant", "nmeas"),
+    [
+        pytest.param(lambda: control.c2d(sgc_example7("hinf"), 0.05, "zoh"), 1, id="sgc7-zoh"),
+        pytest.param(lambda: _random_discrete_d11(5), 2, id="d11-d22-mimo"),
+    ],
+)
+def test_discrete_optimum_is_slicot_sb10dd_feasibility_boundary(plant, nmeas: int) -> None:
+    """SLICOT's SB10DD solves the discrete problem directly (discrete Riccati equations, no
+    bilinear map): it must accept γ_opt(1 + 1e-6) and refuse γ_opt(1 − 1e-6)."""
+    slycot = pytest.importorskip("slycot", reason="SLICOT (slycot) not installed")
+    Pd = plant()
+    level = hinfsyn(Pd, nmeas, 1, method="riccati").gamma_lmi
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (Pd.A, Pd.B, Pd.C, Pd.D))
+    args = (A.shape[0], B.shape[1], C.shape[0], 1, nmeas)
+    out = slycot.sb10dd(*args, level * (1 + 1e-6), A, B, C, D)
+    K = control.ss(out[1], out[2], out[3], out[4], Pd.dt)
+    cl = Pd.lft(K)
+    assert np.max(np.abs(np.linalg.eigvals(cl.A))) < 1
+    assert hinfnorm(cl).norm <= level * (1 + 1e-6)
+    with pytest.raises(slycot.exceptions.SlycotArithmeticError, match="gamma"):
+        slycot.sb10dd(*args, level * (1 - 1e-6), A, B, C, D)
