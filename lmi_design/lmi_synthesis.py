@@ -2,9 +2,10 @@
 
 1. Checks: partition, finiteness, ``(A, B2)`` stabilisable and ``(C2, A)`` detectable.
 2. Scaling: diagonal state balancing (:mod:`lmi_design.scaling`).
-3. Optimal level: one solve of the projected LMIs (:func:`build_hinf_feasibility`, γ a variable).
-   A solve without a bound on ``X, Y`` is tried first (singular problems need large ones), then
-   bounded ones if the backend fails.
+3. Optimal level: one solve of the projected LMIs (:class:`lmi_design.hinf_level.LevelProblem`,
+   γ a variable). A solve without a bound on ``X, Y`` is tried first (singular problems need
+   large ones), then bounded ones if the backend fails. An inaccurate solve of a regular
+   problem is refined by re-solving in coordinates taken from its solution.
 4. Rebuild: the plant's performance output is divided by the optimum (level ≈ 1), the states
    are transformed so that the optimal-level ``X`` and ``Y`` become equal and diagonal
    (:func:`lmi_design.scaling.pair_balancing`: variables of comparable size, which is what
@@ -15,15 +16,23 @@
 5. Certificate: ``lft(P, K)`` is closed on the **original** plant, checked for stability and its
    ``‖·‖∞`` recomputed; it must be ``≤ γ(1 + δ)(1 + 1e-3)``.  On failure ``δ`` is widened ×4.
 
+The level and rebuild problems take the plant as cvxpy parameters (DPP) and are compiled once
+per shape and solver, kept in :data:`lmi_design.problem_cache.PROBLEM_CACHE` (bounded LRU,
+thread-safe): a second synthesis of a plant of the same shape costs parameter updates and
+solves only.
+
 ``D22 ≠ 0`` is handled by a loop shift: the design runs on ``D22 = 0`` and
 ``K = K̃ (I + D22 K̃)⁻¹``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import time
+from collections.abc import Callable, Iterator
+from typing import TypeVar
 
 import control
 import numpy as np
@@ -32,9 +41,15 @@ from lmi_design import _algebra as alg
 from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
 from lmi_design.errors import CertificateFailed, InfeasibleLMI
-from lmi_design.hinf_lmi import build_hinf_feasibility
+from lmi_design.hinf_level import LevelProblem, LevelScaling, level_shape
 from lmi_design.partition import PlantPartition, partition
-from lmi_design.reconstruct import build_rebuild_problem, controller_from_variables
+from lmi_design.problem_cache import PROBLEM_CACHE, ProblemCache
+from lmi_design.reconstruct import (
+    RebuildProblem,
+    RebuildShape,
+    build_rebuild_problem,
+    controller_from_variables,
+)
 from lmi_design.result import Diagnostics, HinfResult, SynthesisStatus
 from lmi_design.scaling import (
     balancing_scaling,
@@ -47,67 +62,130 @@ from lmi_design.solvers import SolveStatus, solve
 
 _log = logging.getLogger(__name__)
 
+_P = TypeVar("_P")
+
 _LEVEL_BOUNDS: tuple[float | None, ...] = (None, 1e6, 1e4)
 """Bounds on ``X, Y`` tried, in order, for the optimal-level solve."""
+
+_REFINE_PASSES = 2
+"""Refinement solves of the optimal level (regular problems), in rescaled coordinates."""
 
 
 @dataclasses.dataclass
 class _Clock:
     build_s: float = 0.0
     solve_s: float = 0.0
+    compiled: int = 0
+    reused: int = 0
 
     def add(self, total_s: float, solve_s: float) -> None:
         self.solve_s += solve_s
         self.build_s += max(total_s - solve_s, 0.0)
 
 
+@contextlib.contextmanager
+def _problem(
+    cache: ProblemCache | None, key: tuple, build: Callable[[], _P], clock: _Clock
+) -> Iterator[_P]:
+    """A problem of shape ``key``, from ``cache`` when given (else built afresh)."""
+    if cache is None:
+        clock.compiled += 1
+        yield build()
+        return
+    with cache.checkout(key, build) as (problem, hit):
+        if hit:
+            clock.reused += 1
+        else:
+            clock.compiled += 1
+        yield problem
+
+
 def _level_solve(
-    b: PlantPartition, bound: float | None, solver: str, clock: _Clock
+    b: PlantPartition,
+    bound: float | None,
+    solver: str,
+    clock: _Clock,
+    cache: ProblemCache | None,
+    scaling: LevelScaling | None = None,
 ) -> tuple[float, SolveStatus, np.ndarray, np.ndarray]:
     t0 = time.perf_counter()
-    lmi = build_hinf_feasibility(
-        b.A, b.B1, b.B2, b.C1, b.C2, b.D11, b.D12, b.D21,
-        gamma=None, discrete=b.is_discrete, bound=bound,
-    )  # fmt: skip
-    report = solve(lmi.problem, solver)
-    clock.add(time.perf_counter() - t0, report.solve_time_s)
-    if not report.status.has_solution:
-        _log.info("optimal-level solve with bound %s: %s", bound, report.raw_status)
-        return np.inf, report.status, np.empty((0, 0)), np.empty((0, 0))
-    return lmi.gamma_value, report.status, alg.value(lmi.X), alg.value(lmi.Y)
+    shape = level_shape(b, bounded=bound is not None)
+    with _problem(
+        cache, ("hinf-level", shape, solver.upper()), lambda: LevelProblem(shape), clock
+    ) as lp:
+        lp.assign(b, bound=bound, scaling=scaling)
+        report = solve(lp.problem, solver)
+        clock.add(time.perf_counter() - t0, report.solve_time_s)
+        if not report.status.has_solution:
+            _log.info("optimal-level solve with bound %s: %s", bound, report.raw_status)
+            return np.inf, report.status, np.empty((0, 0)), np.empty((0, 0))
+        level, X, Y = lp.solution()
+    return level, report.status, X, Y
+
+
+_REFINE_POWERS = (0.5, 0.0)
+"""Exponents ``p`` of the refinement coordinates tried in turn (:func:`_refinement_scaling`)."""
+
+
+def _refinement_scaling(
+    X: np.ndarray, Y: np.ndarray, k_x: int, k_y: int, power: float
+) -> LevelScaling | None:
+    """Coordinates ``X = T Σ^p X_s Σ^p Tᵀ``, ``Y = T⁻ᵀ Σ^p Y_s Σ^p T⁻¹`` from the pair balancing
+    ``T`` of the solution ``X, Y`` (``p = 1/2``: ``X_s = Y_s = I``; ``p = 0``: ``X_s = Y_s = Σ``)."""
+    T = _variable_balancing(X, Y)
+    if T is None:
+        return None
+    _, sigma = pair_balancing(X, Y)
+    root = (sigma**power)[None, :]
+    return LevelScaling(T * root, np.linalg.inv(T).T * root, np.eye(k_x), np.eye(k_y))
 
 
 def _optimal_level(
-    bs: PlantPartition, solver: str, clock: _Clock, *, refine: bool
-) -> tuple[float, SolveStatus, np.ndarray, np.ndarray]:
-    """Optimal level with its ``X, Y`` (coordinates of ``bs``).
+    bs: PlantPartition, solver: str, clock: _Clock, cache: ProblemCache | None, *, refine: bool
+) -> tuple[float, SolveStatus, np.ndarray, np.ndarray, int]:
+    """Optimal level with its ``X, Y`` (coordinates of ``bs``) and the refinements kept.
 
-    The first solve that succeeds (bounds of :data:`_LEVEL_BOUNDS` in turn) is refined once on
-    the plant transformed by the pair-balancing similarity of its ``X, Y``; the lower of the two
-    levels is kept (both are feasible points). Measured: S&P 2.11 from 8.4e-4 to 1.1e-4 above
-    SLICOT's certified level, a 11-state random plant from 1.4e-4 to 2.5e-5.  Only for regular
-    problems (``refine``): for singular ones the optimum is an infimum, and a level closer to it
-    made the rebuild need a back-off up to 100× wider (COMPleib DIS4, HE1).
+    The first solve that succeeds (bounds of :data:`_LEVEL_BOUNDS` in turn), when it is only
+    ``OPTIMAL_INACCURATE`` (a converged solve is kept as it is), is refined by up to
+    :data:`_REFINE_PASSES` solves of the same LMIs in the coordinates where the previous
+    ``X, Y`` are the identity (:func:`_refinement_scaling`); the lowest level is kept (all are
+    solutions of the same problem, the scaling only changes what the solver resolves). On
+    random plants with rank-one ``B1``, ``C1`` the optimal ``X, Y`` span several decades, and a
+    solve on these coordinates reaches the optimum where the first stalls at ~1e-3 (measured
+    on the benchmark's plants of order 4–14: worst first solve 1.2e-3 above the Riccati
+    optimum, after two passes 1e-4).  Only for regular problems (``refine``): for singular
+    ones the optimum is an infimum, and a level closer to it made the rebuild need a back-off
+    up to 100× wider (COMPleib DIS4, HE1).
     """
     status = SolveStatus.SOLVER_ERROR
     for bound in _LEVEL_BOUNDS:
-        level, status, X, Y = _level_solve(bs, bound, solver, clock)
+        level, status, X, Y = _level_solve(bs, bound, solver, clock, cache)
         if status.has_solution:
             break
     else:
         raise InfeasibleLMI(None, status.value, solver)
-    # Refinement plant: performance scaled by the first level (so γ ≈ 1 and the strictness
-    # margin means the same at every level) and states pair-balanced; its level-one variables
-    # are level·X and Y/level.
-    T = _variable_balancing(level * X, Y / level) if refine else None
-    if T is None:
-        return level, status, X, Y
-    refined = transform_states(scale_performance(bs, level), T)
-    ratio, status2, X2, Y2 = _level_solve(refined, bound, solver, clock)
-    if status2.has_solution and ratio < 1.0:
-        T_inv = np.linalg.inv(T)
-        return level * ratio, status2, T @ X2 @ T.T / level, T_inv.T @ Y2 @ T_inv * level
-    return level, status, X, Y
+    kept = 0
+    if not refine or status is SolveStatus.OPTIMAL:
+        return level, status, X, Y, kept
+    shape = level_shape(bs, bounded=bound is not None)
+    k_x, k_y = shape.k_x + shape.m1, shape.k_y + shape.p1
+    for _ in range(_REFINE_PASSES):
+        # Full normalisation (p = 1/2) resolves the most; where the solver fails on it (S&P
+        # 2.11 as mixsyn builds it) the milder balanced coordinates (p = 0) still help.
+        for power in _REFINE_POWERS:
+            scaling = _refinement_scaling(X, Y, k_x, k_y, power)
+            if scaling is None:
+                break
+            level2, status2, X2, Y2 = _level_solve(bs, bound, solver, clock, cache, scaling)
+            if status2.has_solution:
+                break
+        if scaling is None or not (status2.has_solution and level2 < level):
+            break
+        improvement = 1.0 - level2 / level
+        level, status, X, Y, kept = level2, status2, X2, Y2, kept + 1
+        if improvement < 1e-6:
+            break
+    return level, status, X, Y, kept
 
 
 def _variable_balancing(X: np.ndarray, Y: np.ndarray) -> np.ndarray | None:
@@ -139,6 +217,7 @@ def hinfsyn_lmi(
     backoff: float = 3e-4,
     max_retries: int = 6,
     balance_variables: bool = True,
+    cache: ProblemCache | None = PROBLEM_CACHE,
 ) -> HinfResult:
     """H∞ synthesis by LMIs (see the module doc for the steps); use :func:`lmi_design.hinfsyn`.
 
@@ -163,6 +242,10 @@ def hinfsyn_lmi(
         Before the rebuild, apply the state similarity that makes the optimal-level ``X`` and
         ``Y`` equal and diagonal (:func:`lmi_design.scaling.pair_balancing`), so the rebuild
         SDP has variables of comparable size.
+    cache : ProblemCache or None
+        Where compiled problems are kept between syntheses (default: the process-wide
+        :data:`lmi_design.problem_cache.PROBLEM_CACHE`); ``None`` builds and compiles every
+        problem afresh (same answers to solver tolerance, slower).
 
     Raises
     ------
@@ -182,9 +265,14 @@ def hinfsyn_lmi(
     t = balancing_scaling(b0)
     bs = scale_states(b0, t)
     clock = _Clock()
+    if cache is not None and not isinstance(cache, ProblemCache):
+        raise ValueError(f"cache: expected a ProblemCache or None; got {type(cache).__name__}")
+    store = cache
 
     S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
-    level, level_status, X1, Y1 = _optimal_level(bs, solver, clock, refine=not violations)
+    level, level_status, X1, Y1, refinements = _optimal_level(
+        bs, solver, clock, store, refine=not violations
+    )
     if gamma is not None and level > gamma:
         raise InfeasibleLMI(float(gamma), "infeasible", solver, optimal_level=level)
     # Relative back-offs from the optimum. A requested level is a suboptimal design: rebuild at
@@ -212,14 +300,46 @@ def hinfsyn_lmi(
     # A bound too tight for the backed-off level shows as a failed certificate at every δ: the
     # whole ladder is repeated once with a looser bound.
     ladder = [(f, d) for f in (1.0, 1e3) for d in deltas]
-    rebuild, rebuild_bound = None, 0.0
+    shape = RebuildShape.of(bp)
+    key = ("hinf-rebuild", shape, solver.upper())
+    with _problem(store, key, lambda: build_rebuild_problem(shape), clock) as rebuild:
+        t0 = time.perf_counter()
+        rebuild.assign(bp, bound=bound)
+        clock.add(time.perf_counter() - t0, 0.0)
+        result = _rebuild_ladder(
+            P, b, bp, rebuild, ladder, bound, level, level_status, gamma, violations,
+            solver, clock, S, refinements,
+        )  # fmt: skip
+    if isinstance(result, HinfResult):
+        return result
+    last_norm, attempts = result
+    raise CertificateFailed(
+        level * (1.0 + deltas[-1]) * (1 + CERTIFICATE_RTOL), last_norm, attempts
+    )
+
+
+def _rebuild_ladder(
+    P: control.StateSpace,
+    b: PlantPartition,
+    bp: PlantPartition,
+    rebuild: RebuildProblem,
+    ladder: list[tuple[float, float]],
+    bound: float,
+    level: float,
+    level_status: SolveStatus,
+    gamma: float | None,
+    violations: tuple[str, ...],
+    solver: str,
+    clock: _Clock,
+    S: np.ndarray,
+    refinements: int,
+) -> HinfResult | tuple[float, int]:
+    """Rebuild and certify along ``ladder`` (bound factor, δ); the first certified result, or
+    ``(last norm, attempts)`` when none certifies."""
+    last_norm, attempts = np.inf, 0
     for attempt, (factor, delta) in enumerate(ladder):
         attempts = attempt + 1
-        if rebuild is None or rebuild_bound != bound * factor:
-            rebuild_bound = bound * factor
-            t0 = time.perf_counter()
-            rebuild = build_rebuild_problem(bp, bound=rebuild_bound)
-            clock.add(time.perf_counter() - t0, 0.0)
+        rebuild.bound.value = bound * factor
         rebuild.gamma.value = 1.0 + delta
         t0 = time.perf_counter()
         report = solve(rebuild.problem, solver)
@@ -273,8 +393,9 @@ def hinfsyn_lmi(
                 coupling_margin=margin,
                 solver_status=level_status.value,
                 assumptions_violated=violations,
+                problems_compiled=clock.compiled,
+                problems_reused=clock.reused,
+                level_refinements=refinements,
             ),
         )
-    raise CertificateFailed(
-        level * (1.0 + deltas[-1]) * (1 + CERTIFICATE_RTOL), last_norm, attempts
-    )
+    return last_norm, attempts

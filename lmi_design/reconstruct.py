@@ -22,7 +22,9 @@ and the controller (``u = K y``, plant ``D22 = 0``) is recovered by
 
 The inverses of ``M``, ``N`` are why the conditioning of ``I − XY`` is the real work: the solve
 behind this module maximises the coupling margin ``t`` in ``[[X, I], [I, Y]] ⪰ t I`` under a bound
-on ``X, Y``, at a level backed off slightly from the optimum.
+on ``X, Y``, at a level backed off slightly from the optimum.  That solve takes the plant, the
+level and the bound as cvxpy parameters (DPP, :class:`PlantParameters`), so it is compiled once
+per :class:`RebuildShape`.
 """
 
 from __future__ import annotations
@@ -119,53 +121,167 @@ def hinf_matrix(b: PlantPartition, v: Any, gamma: Any) -> Any:
     return alg.sym(M)
 
 
+class PlantParameters:
+    """The blocks of a plant as ``cp.Parameter`` objects (``D22`` excluded), for DPP problems.
+
+    Products of two plant blocks around a variable (``B2 D̂ C2`` and the like) are not DPP as
+    written; they enter through Kronecker operators on ``vec(D̂)``
+    (``vec(B2 D̂ C2) = (C2ᵀ ⊗ B2) vec(D̂)``), themselves parameters: :meth:`sandwich`.
+    (Auxiliary variables ``D̂ C2`` with equality constraints were tried first: Clarabel failed
+    on COMPleib DIS1 where the plain form solves.)
+    """
+
+    _SANDWICHES = (("B2", "C2"), ("B2", "D21"), ("D12", "C2"), ("D12", "D21"))
+
+    def __init__(self, n: int, m1: int, m2: int, p1: int, p2: int) -> None:
+        shapes = {
+            "A": (n, n), "B1": (n, m1), "B2": (n, m2), "C1": (p1, n), "C2": (p2, n),
+            "D11": (p1, m1), "D12": (p1, m2), "D21": (p2, m1),
+        }  # fmt: skip
+        self.params = {k: cp.Parameter(shape, name=k) for k, shape in shapes.items()}
+        self.kron = {
+            (left, right): cp.Parameter(
+                (shapes[left][0] * shapes[right][1], m2 * p2), name=f"kron_{left}_{right}"
+            )
+            for left, right in self._SANDWICHES
+        }
+
+    def __getattr__(self, name: str) -> cp.Parameter:
+        try:
+            return self.__dict__["params"][name]
+        except KeyError as exc:
+            raise AttributeError(name) from exc
+
+    def sandwich(self, left: str, Dh: cp.Variable, right: str) -> Any:
+        """``left · D̂ · right`` as a DPP expression."""
+        rows, cols = self.params[left].shape[0], self.params[right].shape[1]
+        return cp.reshape(self.kron[(left, right)] @ cp.vec(Dh, order="F"), (rows, cols), order="F")
+
+    def assign(self, b: PlantPartition) -> None:
+        """Set every parameter to the block of ``b`` of the same name."""
+        for name, param in self.params.items():
+            param.value = np.asarray(getattr(b, name), dtype=float)
+        for (left, right), param in self.kron.items():
+            L = np.asarray(getattr(b, left), dtype=float)
+            R = np.asarray(getattr(b, right), dtype=float)
+            param.value = np.kron(R.T, L)
+
+
+@dataclass(frozen=True)
+class RebuildShape:
+    """Sizes that fix the structure of a rebuild problem (its cache key, with the solver)."""
+
+    n: int
+    m1: int
+    m2: int
+    p1: int
+    p2: int
+    discrete: bool
+
+    @classmethod
+    def of(cls, b: PlantPartition) -> RebuildShape:
+        """The shape of plant ``b``."""
+        return cls(b.n, b.m1, b.m2, b.p1, b.p2, b.is_discrete)
+
+
 @dataclass(frozen=True)
 class RebuildProblem:
-    """The conditioning-aware H∞ solve at a fixed level.
+    """The conditioning-aware H∞ solve at a fixed level, compiled once per :class:`RebuildShape`.
 
     Attributes
     ----------
     problem : cvxpy.Problem
         ``maximise t`` s.t. the H∞ LMI at ``gamma``, ``[[X, I], [I, Y]] ⪰ t I``,
-        ``X, Y ⪯ bound·I``.
+        ``X, Y ⪯ bound·I``; DPP in the plant, ``gamma`` and ``bound``.
     variables : LinearisedVariables
     margin : cvxpy.Variable
         The coupling margin ``t``.
     gamma : cvxpy.Parameter
         The level (a parameter, so widening the back-off only re-solves).
+    bound : cvxpy.Parameter
+        The bound on ``X, Y`` (dimensionless, scaled plant).
+    plant : PlantParameters
+        Set with :meth:`assign`.
+    shape : RebuildShape
     """
 
     problem: cp.Problem
     variables: LinearisedVariables
     margin: cp.Variable
     gamma: cp.Parameter
+    bound: cp.Parameter
+    plant: PlantParameters
+    shape: RebuildShape
+
+    def assign(self, b: PlantPartition, *, bound: float) -> None:
+        """Set the plant ``b`` (of this problem's shape) and the bound on ``X, Y``."""
+        if RebuildShape.of(b) != self.shape:
+            raise ValueError(f"b: expected a plant of shape {self.shape}; got {RebuildShape.of(b)}")
+        if not (np.isfinite(bound) and bound > 0):
+            raise ValueError(f"bound: expected a finite bound > 0; got {bound!r}")
+        self.plant.assign(b)
+        self.bound.value = float(bound)
+
+
+def _dpp_blocks(pp: PlantParameters, v: LinearisedVariables) -> tuple:
+    """:func:`closed_loop_blocks` written with DPP products (see :class:`PlantParameters`)."""
+    n = v.X.shape[0]
+    I = np.eye(n)
+    P = cp.bmat([[v.X, I], [I, v.Y]])
+    A = cp.bmat(
+        [
+            [pp.A @ v.X + pp.B2 @ v.Ch, pp.A + pp.sandwich("B2", v.Dh, "C2")],
+            [v.Ah, v.Y @ pp.A + v.Bh @ pp.C2],
+        ]
+    )
+    B = cp.vstack([pp.B1 + pp.sandwich("B2", v.Dh, "D21"), v.Y @ pp.B1 + v.Bh @ pp.D21])
+    C = cp.hstack([pp.C1 @ v.X + pp.D12 @ v.Ch, pp.C1 + pp.sandwich("D12", v.Dh, "C2")])
+    D = pp.D11 + pp.sandwich("D12", v.Dh, "D21")
+    return P, A, B, C, D
 
 
 def build_rebuild_problem(
-    b: PlantPartition, *, bound: float, strictness: float = STRICTNESS
+    b: PlantPartition | RebuildShape, *, bound: float | None = None, strictness: float = STRICTNESS
 ) -> RebuildProblem:
     """Build the fixed-level H∞ solve whose solution is well conditioned for reconstruction.
 
     Parameters
     ----------
-    b : PlantPartition
-        Scaled plant (``D22`` is ignored; it is handled by a loop shift after reconstruction).
-    bound : float
-        ``X, Y ⪯ bound·I`` (dimensionless, scaled plant).
+    b : PlantPartition or RebuildShape
+        Scaled plant (``D22`` is ignored; it is handled by a loop shift after reconstruction),
+        assigned at once with ``bound``; or only a shape (call :meth:`RebuildProblem.assign`).
+    bound : float, optional
+        ``X, Y ⪯ bound·I`` (dimensionless, scaled plant); required with a plant.
     strictness : float
         ``ε`` of the strict LMI.
     """
-    v = LinearisedVariables.create(b.n, b.m2, b.p2)
+    shape = b if isinstance(b, RebuildShape) else RebuildShape.of(b)
+    n, m1, m2, p1, p2 = shape.n, shape.m1, shape.m2, shape.p1, shape.p2
+    v = LinearisedVariables.create(n, m2, p2)
+    pp = PlantParameters(n, m1, m2, p1, p2)
     gamma = cp.Parameter(pos=True, name="gamma")
+    bound_param = cp.Parameter(pos=True, name="bound")
     t = cp.Variable(name="t")
-    n = b.n
-    M = hinf_matrix(b, v, gamma)
-    P = cp.bmat([[v.X, np.eye(n)], [np.eye(n), v.Y]])
+    P, A, B, C, D = _dpp_blocks(pp, v)
+    n2, Iw, Iz = 2 * n, np.eye(m1), np.eye(p1)
+    if not shape.discrete:
+        M = cp.bmat([[A + A.T, B, C.T], [B.T, -gamma * Iw, D.T], [C, D, -gamma * Iz]])
+    else:
+        Z = np.zeros
+        M = -cp.bmat(
+            [
+                [P, A, B, Z((n2, p1))],
+                [A.T, P, Z((n2, m1)), C.T],
+                [B.T, Z((m1, n2)), gamma * Iw, D.T],
+                [Z((p1, n2)), C, D, gamma * Iz],
+            ]
+        )
+    M = alg.sym(M)
     constraints = [
         M << -strictness * np.eye(M.shape[0]),
         P >> t * np.eye(2 * n),
-        v.X << bound * np.eye(n),
-        v.Y << bound * np.eye(n),
+        v.X << bound_param * np.eye(n),
+        v.Y << bound_param * np.eye(n),
     ]
     # A tiny penalty on the controller variables keeps the problem (and its dual) bounded: they
     # are otherwise free in directions the LMI does not see, which stalls interior-point codes.
@@ -180,7 +296,14 @@ def build_rebuild_problem(
         )
     )
     objective = cp.Maximize(t - _HAT_PENALTY * size)
-    return RebuildProblem(cp.Problem(objective, constraints), v, t, gamma)
+    problem = RebuildProblem(
+        cp.Problem(objective, constraints), v, t, gamma, bound_param, pp, shape
+    )
+    if isinstance(b, PlantPartition):
+        if bound is None:
+            raise ValueError("bound: expected a finite bound > 0 with a plant; got None")
+        problem.assign(b, bound=bound)
+    return problem
 
 
 _HAT_PENALTY = 1e-6

@@ -42,6 +42,11 @@ class Diagnostics:
         Mapped status of the optimal-level solve.
     assumptions_violated : tuple of str
         Riccati assumptions that fail for this plant (empty for a regular problem).
+    problems_compiled, problems_reused : int
+        LMI path: cvxpy problems built (and compiled) for this synthesis, and problems taken
+        from :data:`lmi_design.problem_cache.PROBLEM_CACHE` instead (0 for Riccati).
+    level_refinements : int
+        LMI path: refinement solves of the optimal level that lowered it.
     """
 
     backoff: float
@@ -50,6 +55,9 @@ class Diagnostics:
     coupling_margin: float
     solver_status: str
     assumptions_violated: tuple[str, ...]
+    problems_compiled: int = 0
+    problems_reused: int = 0
+    level_refinements: int = 0
 
 
 @dataclass(frozen=True)
@@ -76,7 +84,8 @@ class HinfResult:
     solver : str
         Backend (``"scipy"`` for Riccati).
     build_time_s, solve_time_s : float
-        cvxpy compile time and backend time summed over all solves [s] (Riccati: 0 and total).
+        Problem build + cvxpy compile (or, for a cached problem, parameter update) time and
+        backend time, summed over all solves [s] (Riccati: 0 and total).
     diagnostics : Diagnostics
     """
 

@@ -185,10 +185,15 @@ def solve(problem: cp.Problem, solver: str = "CLARABEL", **overrides: Any) -> So
     solver : str
         Backend name, see :data:`SOLVERS`.
     **overrides
-        Options replacing the defaults of :data:`SOLVERS`.
+        Options replacing the defaults of :data:`SOLVERS` (and ``warm_start=False``).
     """
     spec = resolve_solver(solver)
     options = {**spec.options, **overrides}
+    # cvxpy's default warm_start=True hands a re-solved DPP problem the previous backend
+    # object, updated in place: Clarabel then keeps the equilibration of the old data, and a
+    # cached level problem re-solved for another plant failed outright (random order-8 plant,
+    # solver_error; fresh: solved). A new backend object per solve costs well under 1 ms.
+    options.setdefault("warm_start", False)
     try:
         problem.solve(solver=spec.name, **options)
         raw = str(problem.status)
