@@ -25,6 +25,7 @@ fixed slice, and the rare trajectory that fills it is re-run serially.
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import Sequence
 from types import ModuleType
 from typing import Any
@@ -47,13 +48,28 @@ _kernels: Any = _UNLOADED
 EVENTS_PER_TRAJECTORY = 128
 
 
+#: One parallel kernel launch at a time: the fork-safe "workqueue" threading layer is not
+#: safe for concurrent launches from several Python threads.
+_PARALLEL_LOCK = threading.Lock()
+
+
 def kernels() -> ModuleType | None:
-    """The closed-loop kernel module, or None without numba."""
+    """The closed-loop kernel module, or None without numba.
+
+    Unless the user chose a threading layer (``NUMBA_THREADING_LAYER``), the parallel batch
+    asks numba for a fork-safe one (``"forksafe"``: TBB, a non-GNU OpenMP, or numba's own
+    workqueue): a process that ran a parallel batch may then fork workers (the study's process
+    pool), which GNU OpenMP forbids ("fork() called from a process already using GNU OpenMP").
+    """
     global _kernels
     if _kernels is _UNLOADED:
         if _compiled_pendulum.kernels() is None:
             _kernels = None
         else:
+            import numba
+
+            if numba.config.THREADING_LAYER == "default":
+                numba.config.THREADING_LAYER = "forksafe"
             from plants import _closed_loop_kernels
 
             _kernels = _closed_loop_kernels
@@ -207,9 +223,11 @@ def run(
     joint = models[0].friction_joint_names[0]
     if parallel and B > 1:
         EV = np.empty((B, EVENTS_PER_TRAJECTORY, 5))
-        module.closed_loop_parallel(
-            P, X0c, n_samples, per_sample, dt, *args, Z, dist, Xo, Yo, Uo, Uro, EV, status, bad
-        )
+        with _PARALLEL_LOCK:
+            module.closed_loop_parallel(
+                P, X0c, n_samples, per_sample, dt, *args, Z, dist, Xo, Yo, Uo, Uro, EV, status,
+                bad,
+            )  # fmt: skip
         for i in range(B):
             if status[i, 0] != module.RUN_OVERFLOW:
                 events[i] = _compiled_pendulum._events(EV[i, : int(status[i, 4])], joint)
@@ -247,7 +265,7 @@ def _check(module: ModuleType, status: FloatArray, bad: FloatArray, m: int, sour
     for i in np.flatnonzero(status[:, 3] > 0).tolist():
         _log.warning(
             "more than %d stick-slip events in one step at t=%.6f s (%d such steps)",
-            module.EVENTS_PER_STEP_BOUND - 2,
+            _compiled_pendulum._MAX_EVENTS_PER_STEP,
             status[i, 2],
             int(status[i, 3]),
         )

@@ -209,3 +209,24 @@ def test_compiled_false_and_callable_disturbance_keep_the_python_loop(lqr):
     assert ref.meta["engine"] == "reference"
     traj = plants.simulate(rig, lqr, 0.1, disturbance=lambda t, x: [0.0])
     assert traj.meta["engine"] == "compiled physics"
+
+
+def _small_batch():
+    from controllers.state_feedback import pendulum_lqr as lqr_design
+
+    X0 = np.zeros((4, 4))
+    X0[:, 0] = [0.01, 0.02, 0.03, 0.04]
+    rig = plants.CartPendulum()
+    return plants.simulate_batch(rig, 0.2, controller=lqr_design(rig).controller, x0_batch=X0).x
+
+
+def test_a_process_that_ran_a_parallel_batch_can_fork_workers():
+    # GNU OpenMP aborts a forked child of a process that used it; the kernels ask numba for a
+    # fork-safe threading layer, so a study's process pool works after an in-process batch.
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    here = _small_batch()
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
+        there = pool.submit(_small_batch).result(timeout=120)
+    np.testing.assert_array_equal(here, there)
