@@ -68,8 +68,9 @@ def kernels() -> ModuleType | None:
         else:
             import numba
 
-            if numba.config.THREADING_LAYER == "default":
-                numba.config.THREADING_LAYER = "forksafe"
+            config: Any = numba.config  # numba ships no type stubs for its config
+            if config.THREADING_LAYER == "default":
+                config.THREADING_LAYER = "forksafe"
             from plants import _closed_loop_kernels
 
             _kernels = _closed_loop_kernels
