@@ -19,8 +19,8 @@ and the largest cart speed there: ours, solve_ivp RK45 with sign() friction (whi
 stop: the discontinuity drives its step size to nothing; each peer run has a wall-time budget),
 and solve_ivp LSODA with the common tanh(v/1e-4 m/s) regularisation (which creeps).
 
-Reported: median wall time over ``--repeats`` runs after one warm-up run (the solve_ivp peer:
-one run, within its wall-time budget), simulated seconds per wall second (the
+Reported: median (and p99) wall time over ``--repeats`` runs after one warm-up run (the
+solve_ivp peer: one run, within its wall-time budget), simulated seconds per wall second (the
 real-time factor), and ratios to the peer. The JIT cost is kept out of the timings and reported
 on its own: the warm-up (import numba, load the kernels from numba's disk cache or compile
 them) and, with ``--cold-jit``, a compile from scratch in a subprocess with an empty cache.
@@ -46,15 +46,25 @@ CREEP_X0 = (np.pi, 0.0, 0.0, 0.3)
 CREEP_FORCE_N = 2.0
 
 
+#: p99 wall time [s] of every timed call, by the median it was reported with (see row()).
+_P99: dict[float, float] = {}
+
+
 def _median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    """Median wall time of ``repeats`` calls after one untimed warm-up call."""
+    """Median wall time of ``repeats`` calls after one untimed warm-up call.
+
+    The p99 of the same calls is kept in :data:`_P99` under the median (with few repeats
+    it is close to the slowest call).
+    """
     out = fn()
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times)), out
+    median = float(np.median(times))
+    _P99[median] = float(np.percentile(times, 99))
+    return median, out
 
 
 class _BudgetExhausted(Exception):
@@ -337,6 +347,7 @@ def run(
             "trajectories": trajectories,
             "sim_s": sim_s,
             "wall_s": wall_s,
+            "wall_s_p99": _P99.get(wall_s, wall_s),
             "realtime_factor": sim_s / wall_s,
             "stalled": stalled,
         }
