@@ -12,16 +12,24 @@ half-space of every region, then the law; no ``step`` overhead) and ``OnlineMPC.
 (real-time OSQP settings) wall-clock times, and ``max |u_explicit − u_online|`` against
 OnlineMPC with tight OSQP tolerances and polishing. ``offline_s`` is the mp-QP exploration;
 the kernels' compile/cache-load time is ``warm_up_s``, apart.
+
+``--reach`` (:func:`reach`) adds hard bounds |α| ≤ 0.25 rad, |x| ≤ 0.45 m and reports regions
+and offline time for N = 1, 2, … until one exploration exceeds the budget (default 60 s),
+each table checked against the exact QP (DAQP) on random parameters.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from frictionlab.benchmarks.mpc import pendulum_model
+
+if TYPE_CHECKING:
+    from mpc import ExplicitMPC
 
 BOX_LO = np.array([-0.25, -1.5, -0.45, -1.0])
 BOX_HI = np.array([0.25, 1.5, 0.45, 1.0])
@@ -38,27 +46,8 @@ def run(
     """
     from mpc import ExplicitMPC, OnlineMPC, OSQPSettings, SolveStatus
 
-    _, sysd = pendulum_model()
-    Q = np.diag([10.0, 0.1, 20.0, 0.1])
-    R = np.array([[0.05]])
-    common: dict = dict(u_min=-10.0, u_max=10.0, tracked_outputs=[1], control_inputs=[0])
-    if state_bounds:
-        common.update(
-            x_min=[-0.25, -np.inf, -0.45, -np.inf],
-            x_max=[0.25, np.inf, 0.45, np.inf],
-            state_constraints="hard",
-        )
-    empc = ExplicitMPC.build(
-        sysd,
-        horizon,
-        Q,
-        R,
-        x_explore_min=BOX_LO,
-        x_explore_max=BOX_HI,
-        reference_min=[-0.3],
-        reference_max=[0.3],
-        **common,
-    )
+    sysd, Q, R, common = _problem(state_bounds)
+    empc = _build(horizon, state_bounds)
     offline_s = empc.offline_s
     t = empc.table
     warm_up_s = t.warm_up()
@@ -190,12 +179,113 @@ def _table(res: dict) -> str:
     )
 
 
+def _problem(state_bounds: bool) -> tuple[object, np.ndarray, np.ndarray, dict]:
+    """Model, weights and bounds of the benchmark problem (see the module docstring)."""
+    _, sysd = pendulum_model()
+    Q = np.diag([10.0, 0.1, 20.0, 0.1])
+    R = np.array([[0.05]])
+    common: dict = dict(u_min=-10.0, u_max=10.0, tracked_outputs=[1], control_inputs=[0])
+    if state_bounds:
+        common.update(
+            x_min=[-0.25, -np.inf, -0.45, -np.inf],
+            x_max=[0.25, np.inf, 0.45, np.inf],
+            state_constraints="hard",
+        )
+    return sysd, Q, R, common
+
+
+def _build(horizon: int, state_bounds: bool, max_regions: int = 20_000) -> ExplicitMPC:
+    from mpc import ExplicitMPC
+
+    sysd, Q, R, common = _problem(state_bounds)
+    return ExplicitMPC.build(
+        sysd,
+        horizon,
+        Q,
+        R,
+        x_explore_min=BOX_LO,
+        x_explore_max=BOX_HI,
+        reference_min=[-0.3],
+        reference_max=[0.3],
+        max_regions=max_regions,
+        **common,
+    )
+
+
+def reach(
+    *, max_horizon: int = 8, budget_s: float = 60.0, samples: int = 500, seed: int = 0
+) -> dict:
+    """Offline reach with hard state bounds: regions and offline time for N = 1, 2, ….
+
+    Stops after the first horizon whose exploration took longer than ``budget_s`` [s] (or at
+    ``max_horizon``). Each table is checked against the exact QP (DAQP) on ``samples`` random
+    parameters of the box: the feasible ones must all be covered (``uncovered``) and the law
+    must match (``max_abs_diff_vs_daqp``).
+    """
+    import daqp
+
+    rows = []
+    rng = np.random.default_rng(seed)
+    lo, hi = np.append(BOX_LO, -0.3), np.append(BOX_HI, 0.3)
+    for horizon in range(1, max_horizon + 1):
+        empc = _build(horizon, True)
+        cqp, table = empc.condensed, empc.table
+        feasible = uncovered = 0
+        max_diff = 0.0
+        for theta in rng.uniform(lo, hi, size=(samples, lo.size)):
+            b = cqp.w + cqp.S @ theta
+            U, _, flag, _ = daqp.solve(cqp.H, cqp.F @ theta, cqp.G, b, np.full(b.size, -1e30))
+            if flag != 1:
+                continue
+            feasible += 1
+            region = table.locate(theta)
+            if region < 0:
+                uncovered += 1
+            else:
+                diff = np.max(np.abs(table.law(region, theta) - np.asarray(U)[: empc.n_u]))
+                max_diff = max(max_diff, float(diff))
+        rows.append(
+            {
+                "horizon": horizon,
+                "regions": empc.n_regions,
+                "exploration_status": empc.exploration_status.value,
+                "offline_s": empc.offline_s,
+                "feasible_samples": feasible,
+                "uncovered": uncovered,
+                "max_abs_diff_vs_daqp": max_diff,
+            }
+        )
+        if empc.offline_s > budget_s:
+            break
+    return {
+        "benchmark": "empc_reach",
+        "state_bounds": "hard |α| ≤ 0.25 rad, |x| ≤ 0.45 m",
+        "budget_s": budget_s,
+        "rows": rows,
+    }
+
+
+def _reach_table(res: dict) -> str:
+    lines = [
+        f"Explicit MPC reach, pendulum with {res['state_bounds']} (budget {res['budget_s']} s)",
+        f"{'N':>3s} {'regions':>8s} {'offline s':>10s} {'status':>18s} {'uncovered':>10s} "
+        f"{'max |Δu| vs DAQP':>17s}",
+    ]
+    for r in res["rows"]:
+        lines.append(
+            f"{r['horizon']:3d} {r['regions']:8d} {r['offline_s']:10.1f} "
+            f"{r['exploration_status']:>18s} {r['uncovered']:4d}/{r['feasible_samples']:<5d} "
+            f"{r['max_abs_diff_vs_daqp']:17.1e}"
+        )
+    return "\n".join(lines)
+
+
 def _row(label: str, res: dict, median: str, p99: str, random: str) -> str:
     return f"{label:44s} {res[median]:10.1f} {res[p99]:8.1f} {res[random]:17.1f}"
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command-line entry: ``frictionlab bench empc [--json] [--horizon N]``."""
+    """Command-line entry: ``frictionlab bench empc [--json] [--horizon N] [--reach]``."""
     parser = argparse.ArgumentParser(
         prog="frictionlab bench empc", description=__doc__.split("\n")[0]
     )
@@ -204,16 +294,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--samples", type=int, default=2000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
-        "--state-bounds", action="store_true", help="add hard angle/track bounds (use N ≈ 5)"
+        "--state-bounds", action="store_true", help="add hard angle/track bounds (use N ≤ 6)"
+    )
+    parser.add_argument(
+        "--reach",
+        action="store_true",
+        help="with hard state bounds: regions and offline time for N = 1, 2, … (see --budget-s)",
+    )
+    parser.add_argument("--max-horizon", type=int, default=8, help="last N of --reach")
+    parser.add_argument(
+        "--budget-s", type=float, default=60.0, help="--reach stops after an N slower than this"
     )
     args = parser.parse_args(argv)
-    res = run(
-        horizon=args.horizon, samples=args.samples, seed=args.seed, state_bounds=args.state_bounds
-    )
+    if args.reach:
+        res = reach(max_horizon=args.max_horizon, budget_s=args.budget_s, seed=args.seed)
+        text = _reach_table(res)
+    else:
+        res = run(
+            horizon=args.horizon,
+            samples=args.samples,
+            seed=args.seed,
+            state_bounds=args.state_bounds,
+        )
+        text = _table(res)
     if args.json:
         from frictionlab.output import print_json
 
         print_json(res)
     else:
-        print(_table(res))
+        print(text)
     return 0

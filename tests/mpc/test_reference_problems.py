@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mpc import OnlineMPC, OSQPSettings, SolveStatus
+from mpc import OnlineMPC, OSQPSettings, SolveStatus, condense
 from tests.mpc.models import double_integrator, rate_limited_double_integrator
 from tests.mpc.peers import cvxpy_peer, daqp_peer, rollout_cost
 from tests.solver_tolerances import tol
@@ -14,6 +14,9 @@ from tests.solver_tolerances import tol
 MPT3_COST = 32.4898
 MPT3_U = np.array([-1.0, -1.0, 0.1393, 0.3361, 0.0])
 MPT3_ATOL = 1e-4  # as published (4 decimals)
+# The README's rate-limit value, published to tol 1e-8.
+MPT3_RATE_COST = 297.280032925402
+MPT3_RATE_TOL = 1e-8
 
 
 def _mpt3(settings: OSQPSettings, **kw: object) -> OnlineMPC:
@@ -74,8 +77,9 @@ def test_rate_limit_variant_against_peers() -> None:
     """N = 20, x0 = [10, 1], u_prev = 0, |u| ≤ 5, |Δu| ≤ 0.5 (Δu of u_0 against u_prev).
 
     Checked against DAQP and cvxpy + Clarabel at 1e-8 relative. The README's published value
-    297.280032925402 is NOT reproduced by this formulation (nor by any of the variants we tried:
-    with the rate bound on u_0 the optimum is 507.6113; without it 297.2989); see the report.
+    297.280032925402 is NOT reproduced by this formulation (with the rate bound on u_0 the
+    optimum is 507.6113; without it 297.2989): it is the windowed variant of
+    :func:`test_rate_limit_reference_value_is_a_windowed_rate_bound`.
     """
     mpc = _rate_problem(OSQPSettings.tight())
     x0, u_prev = np.array([10.0, 1.0]), np.zeros(1)
@@ -118,3 +122,72 @@ def test_condensed_formulation_solves_the_reference_problems() -> None:
     cost_daqp, U_daqp = daqp_peer(rate.spec, x0, u_prev=u_prev)
     assert sol.cost == pytest.approx(cost_daqp, rel=tol("DAQP", "cost_rel"))
     np.testing.assert_allclose(sol.U, U_daqp, atol=tol("OSQP", "u_abs_tight"))
+
+
+def _rate_row_steps(G: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """Step k of each rate row of a condensed single-input G (−1 for the input-bound rows).
+
+    A rate row of step k ≥ 1 has the two entries ±1 at u_k and u_{k−1}; the row of k = 0 has
+    one entry (at u_0) and the u_prev term in S; an input-bound row has one entry and no S.
+    """
+    steps = np.full(G.shape[0], -1)
+    for row in range(G.shape[0]):
+        nonzero = np.flatnonzero(G[row])
+        if nonzero.size == 2:
+            steps[row] = nonzero.max()
+        elif np.any(S[row] != 0):
+            steps[row] = 0
+    return steps
+
+
+def _windowed_rate_cost(first: int, last: int) -> float:
+    """Optimal cost with |u_k − u_{k−1}| ≤ 0.5 kept only for first ≤ k ≤ last (DAQP, exact)."""
+    import daqp
+
+    spec = rate_limited_double_integrator(OSQPSettings.tight()).spec
+    cqp = condense(spec)
+    theta = cqp.theta(np.array([10.0, 1.0]), np.zeros(1))
+    steps = _rate_row_steps(cqp.G, cqp.S)
+    keep = (steps == -1) | ((steps >= first) & (steps <= last))
+    b = (cqp.w + cqp.S @ theta)[keep]
+    U, _, flag, _ = daqp.solve(cqp.H, cqp.F @ theta, cqp.G[keep], b, np.full(b.size, -1e30))
+    assert flag == 1
+    return cqp.cost(U, theta)
+
+
+def _windowed_rate_cost_cvxpy(first: int, last: int) -> float:
+    """The same problem written out in cvxpy + Clarabel (no code shared with mpc)."""
+    import cvxpy as cp
+
+    A, B = np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([1.0, 0.5])
+    x, u = cp.Variable((21, 2)), cp.Variable(20)
+    cons = [x[0] == np.array([10.0, 1.0]), cp.abs(u) <= 5]
+    cons += [x[k + 1] == A @ x[k] + B * u[k] for k in range(20)]
+    cons += [cp.abs(u[k] - u[k - 1]) <= 0.5 for k in range(max(first, 1), last + 1)]
+    if first == 0:
+        cons.append(cp.abs(u[0] - 0.0) <= 0.5)
+    cost = sum(cp.sum_squares(x[k]) + cp.square(u[k]) for k in range(20))
+    prob = cp.Problem(cp.Minimize(cost), cons)
+    prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    return float(prob.value)
+
+
+def test_rate_limit_reference_value_is_a_windowed_rate_bound() -> None:
+    """297.280032925402 (README, tol 1e-8) = the rate bound on k = 1..7 only.
+
+    Variants tried with cvxpy + Clarabel at 1e-12 (the report lists them): N = 19, 20, 21;
+    state cost over k = 0..N−1, 1..N, 0..N, 1..N−1; no terminal cost, Q, or the DARE P;
+    the rate bound on every k (507.6113), on k ≥ 1 (297.298878), on no k (192.906); soft
+    rate bounds with L1/L2 penalties 1, 10, 100; rate windows k = a..b. Only a window gives
+    the published value: N = 20, Σ_{k=0}^{19} x_kᵀx_k + u_k², |u_k| ≤ 5, no terminal cost,
+    |u_k − u_{k−1}| ≤ 0.5 for k = 1..7 (k = 1..8 is the same: the k = 8 bound is inactive) and
+    neither on u_0 − u_prev nor for k ≥ 9. Which MPT3 setting produces that window is not
+    established; the value is matched to 2e-9, the published tolerance is 1e-8.
+    """
+    assert _windowed_rate_cost(1, 7) == pytest.approx(MPT3_RATE_COST, abs=MPT3_RATE_TOL)
+    assert _windowed_rate_cost(1, 8) == pytest.approx(MPT3_RATE_COST, abs=MPT3_RATE_TOL)
+    assert _windowed_rate_cost_cvxpy(1, 7) == pytest.approx(MPT3_RATE_COST, abs=MPT3_RATE_TOL)
+    # The neighbouring windows are far from it: the match is not a tolerance artefact.
+    assert _windowed_rate_cost(1, 6) == pytest.approx(296.859116305825, abs=1e-7)
+    assert _windowed_rate_cost(1, 19) == pytest.approx(297.298878350946, abs=1e-7)
+    assert _windowed_rate_cost(0, 19) == pytest.approx(507.611283650704, abs=1e-7)
