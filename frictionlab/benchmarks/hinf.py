@@ -3,10 +3,19 @@
 Seeded random regular plants of order 4–20 (:func:`lmi_design.reference_plants.random_plant`)
 and textbook plants (Scherer–Gahinet–Chilali Example 7; Skogestad–Postlethwaite Example 2.11,
 LMI and SLICOT only since D11 ≠ 0). All three methods run on the same plants in the same run.
-Reported per order: median wall time of each method (for the LMI also cvxpy compile and
-solver time separately), the time ratio LMI / SLICOT, the relative difference of the LMI
-optimum to the Riccati optimum (median and max), and the closed-loop certificate pass rate
-(stable and ``‖lft(P, K)‖∞ ≤ γ(1 + 1e-3)`` recomputed, with ``γ`` what each method claims).
+
+The LMI path keeps its compiled cvxpy problems in a cache keyed by shape, so it is timed twice:
+**cold** (an empty cache: problems built and compiled, what a first design costs) and **warm**
+(``--repeats`` further designs of the same plant with the cache filled, what a design loop,
+a weight search or a second plant of that shape costs). For each, build/compile time (problem
+construction, cvxpy compilation or parameter update) and backend solve time are reported
+separately. SLICOT is timed ``--repeats`` times as well, in the same run, interleaved.
+
+Reported per order: medians (and p99 over all repeats of the group) of each method's wall time,
+the time ratios LMI / SLICOT cold and warm, the relative difference of the LMI optimum to the
+Riccati optimum (median and max), and the closed-loop certificate pass rate (stable and
+``‖lft(P, K)‖∞ ≤ γ(1 + 1e-3)`` recomputed, with ``γ`` what each method claims).  The machine
+may be shared: only ratios against the peer measured in the same run mean much.
 """
 
 from __future__ import annotations
@@ -16,6 +25,8 @@ import statistics
 import time
 import warnings
 from typing import Any
+
+import numpy as np
 
 DEFAULT_ORDERS = (4, 6, 8, 10, 14, 20)
 
@@ -29,29 +40,51 @@ def _time_call(fn: Any) -> tuple[Any, float]:
     return out, time.perf_counter() - t0
 
 
-def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool) -> dict:
+def _lmi_timings(prefix: str, results: list[tuple[Any, float]]) -> dict[str, Any]:
+    ok = [(r, t) for r, t in results if not isinstance(r, Exception)]
+    if not ok:
+        return {}
+    return {
+        f"{prefix}_wall_s": [t for _, t in ok],
+        f"{prefix}_compile_s": [r.build_time_s for r, _ in ok],
+        f"{prefix}_solve_s": [r.solve_time_s for r, _ in ok],
+    }
+
+
+def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool, repeats: int) -> dict:
     import control
 
     from lmi_design import LmiDesignError, certify_hinf, hinfsyn
+    from lmi_design.lmi_synthesis import hinfsyn_lmi
+    from lmi_design.problem_cache import ProblemCache
 
     row: dict[str, Any] = {"case": name, "order": order}
-    lmi, row["lmi_wall_s"] = _time_call(lambda: hinfsyn(P, 1, 1, method="lmi"))
+    cache = ProblemCache(maxsize=4)  # private: cold means empty, warm means this plant's shape
+    lmi, cold_s = _time_call(lambda: hinfsyn_lmi(P, 1, 1, cache=cache))
     if isinstance(lmi, LmiDesignError):
         row.update(lmi_error=type(lmi).__name__, lmi_certified=False)
     elif isinstance(lmi, Exception):
         raise lmi
     else:
+        warm = [_time_call(lambda: hinfsyn_lmi(P, 1, 1, cache=cache)) for _ in range(repeats)]
+        row.update(_lmi_timings("lmi_cold", [(lmi, cold_s)]))
+        row.update(_lmi_timings("lmi_warm", warm))
         row.update(
-            lmi_compile_s=lmi.build_time_s,
-            lmi_solve_s=lmi.solve_time_s,
             lmi_gamma_opt=lmi.gamma_lmi,
             lmi_gamma_certified=lmi.gamma,
             lmi_certified=certify_hinf(P, lmi.K, lmi.gamma_lmi * (1 + 1e-3)).passed,
             lmi_status=lmi.status.value,
             lmi_backoff=lmi.diagnostics.backoff,
+            lmi_level_refinements=lmi.diagnostics.level_refinements,
+            lmi_warm_gamma_opt=[r.gamma_lmi for r, _ in warm if not isinstance(r, Exception)],
+            lmi_cold_problems_compiled=lmi.diagnostics.problems_compiled,
+            lmi_warm_problems_compiled=[
+                r.diagnostics.problems_compiled for r, _ in warm if not isinstance(r, Exception)
+            ],
         )
     if riccati:
-        ric, row["riccati_wall_s"] = _time_call(lambda: hinfsyn(P, 1, 1, method="riccati"))
+        ric, ric_s = _time_call(lambda: hinfsyn(P, 1, 1, method="riccati"))
+        row["riccati_wall_s"] = [ric_s]
         if isinstance(ric, Exception):
             row.update(riccati_error=type(ric).__name__, riccati_certified=False)
         else:
@@ -63,7 +96,9 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool) -> d
             if "lmi_gamma_opt" in row:
                 row["gamma_rel_lmi_vs_riccati"] = row["lmi_gamma_opt"] / ric.gamma_lmi - 1.0
     if slicot:
-        out, row["slicot_wall_s"] = _time_call(lambda: control.hinfsyn(P, 1, 1))
+        runs = [_time_call(lambda: control.hinfsyn(P, 1, 1)) for _ in range(max(repeats, 1))]
+        out = runs[0][0]
+        row["slicot_wall_s"] = [t for _, t in runs]
         if isinstance(out, Exception):
             row.update(slicot_error=type(out).__name__, slicot_certified=False)
         else:
@@ -77,34 +112,62 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool) -> d
     return row
 
 
-def run(*, orders: tuple[int, ...] = DEFAULT_ORDERS, seeds: int = 2, textbook: bool = True) -> dict:
+def run(
+    *,
+    orders: tuple[int, ...] = DEFAULT_ORDERS,
+    seeds: int = 2,
+    textbook: bool = True,
+    repeats: int = 3,
+) -> dict:
     """Measure every case; returns the JSON-ready result with per-row data and summaries."""
     import importlib.util
 
     from lmi_design.reference_plants import random_plant, sgc_example7, sp_example_2_11
 
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValueError(f"repeats: expected an integer >= 1; got {repeats!r}")
     slicot = importlib.util.find_spec("slycot") is not None
     rows = []
+    kw = {"slicot": slicot, "repeats": repeats}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if textbook:
-            rows.append(_measure("SGC7", 3, sgc_example7("hinf"), riccati=True, slicot=slicot))
-            rows.append(_measure("SP2.11", 4, sp_example_2_11(), riccati=False, slicot=slicot))
+            rows.append(_measure("SGC7", 3, sgc_example7("hinf"), riccati=True, **kw))
+            rows.append(_measure("SP2.11", 4, sp_example_2_11(), riccati=False, **kw))
         for order in orders:
             for seed in range(seeds):
                 P = random_plant(order, 100 * order + seed)
-                rows.append(_measure(f"rand{order}-{seed}", order, P, riccati=True, slicot=slicot))
-    return {"slicot_available": slicot, "rows": rows, "summary": _summarise(rows)}
+                rows.append(_measure(f"rand{order}-{seed}", order, P, riccati=True, **kw))
+    return {
+        "slicot_available": slicot,
+        "repeats": repeats,
+        "rows": rows,
+        "summary": _summarise(rows),
+    }
+
+
+def _samples(rows: list[dict], key: str) -> list[float]:
+    return [v for r in rows for v in r.get(key, [])]
 
 
 def _median(rows: list[dict], key: str) -> float | None:
-    values = [r[key] for r in rows if key in r]
+    """Median over the group of each row's median sample."""
+    values = [statistics.median(r[key]) for r in rows if r.get(key)]
     return statistics.median(values) if values else None
+
+
+def _p99(rows: list[dict], key: str) -> float | None:
+    values = _samples(rows, key)
+    return float(np.percentile(values, 99)) if values else None
 
 
 def _rate(rows: list[dict], key: str) -> float | None:
     values = [bool(r[key]) for r in rows if key in r]
     return sum(values) / len(values) if values else None
+
+
+def _ratio(num: float | None, den: float | None) -> float | None:
+    return num / den if num and den else None
 
 
 def _summarise(rows: list[dict]) -> list[dict]:
@@ -114,19 +177,26 @@ def _summarise(rows: list[dict]) -> list[dict]:
         groups.setdefault(label, []).append(r)
     out = []
     for label, group in groups.items():
-        lmi_t = _median(group, "lmi_wall_s")
+        cold = _median(group, "lmi_cold_wall_s")
+        warm = _median(group, "lmi_warm_wall_s")
         sl_t = _median(group, "slicot_wall_s")
         rel = [abs(r["gamma_rel_lmi_vs_riccati"]) for r in group if "gamma_rel_lmi_vs_riccati" in r]
         out.append(
             {
                 "group": label,
                 "cases": len(group),
-                "lmi_compile_ms": _ms(_median(group, "lmi_compile_s")),
-                "lmi_solve_ms": _ms(_median(group, "lmi_solve_s")),
-                "lmi_wall_ms": _ms(lmi_t),
+                "lmi_cold_compile_ms": _ms(_median(group, "lmi_cold_compile_s")),
+                "lmi_cold_solve_ms": _ms(_median(group, "lmi_cold_solve_s")),
+                "lmi_cold_wall_ms": _ms(cold),
+                "lmi_warm_compile_ms": _ms(_median(group, "lmi_warm_compile_s")),
+                "lmi_warm_solve_ms": _ms(_median(group, "lmi_warm_solve_s")),
+                "lmi_warm_wall_ms": _ms(warm),
+                "lmi_warm_wall_p99_ms": _ms(_p99(group, "lmi_warm_wall_s")),
                 "riccati_wall_ms": _ms(_median(group, "riccati_wall_s")),
                 "slicot_wall_ms": _ms(sl_t),
-                "lmi_over_slicot_time": (lmi_t / sl_t) if lmi_t and sl_t else None,
+                "slicot_wall_p99_ms": _ms(_p99(group, "slicot_wall_s")),
+                "lmi_cold_over_slicot_time": _ratio(cold, sl_t),
+                "lmi_warm_over_slicot_time": _ratio(warm, sl_t),
                 "gamma_rel_median": statistics.median(rel) if rel else None,
                 "gamma_rel_max": max(rel) if rel else None,
                 "cert_lmi": _rate(group, "lmi_certified"),
@@ -148,19 +218,27 @@ def _fmt(value: Any, spec: str) -> str:
 
 def _table(result: dict) -> str:
     head = (
-        f"{'group':14s} {'N':>2s} {'compile':>8s} {'solve':>8s} {'LMI':>8s} {'Ric':>7s} "
-        f"{'SLICOT':>8s} {'LMI/SL':>6s} {'dγ med':>8s} {'dγ max':>8s} "
-        f"{'cert L/R/S':>14s}"
+        f"{'group':14s} {'N':>2s} {'cold':>8s} {'(comp':>7s} {'solve)':>7s} {'warm':>7s} "
+        f"{'(comp':>6s} {'solve)':>7s} {'p99':>7s} {'Ric':>6s} {'SLICOT':>8s} {'p99':>8s} "
+        f"{'c/SL':>5s} {'w/SL':>5s} {'dγ med':>8s} {'dγ max':>8s} {'cert L/R/S':>14s}"
     )
-    lines = ["H∞ synthesis, times in ms (medians); dγ = |γ_LMI/γ_Riccati − 1|", head]
+    lines = [
+        "H∞ synthesis, times in ms (medians; p99 over repeats); cold = empty problem cache, "
+        "warm = cached; dγ = |γ_LMI/γ_Riccati − 1|",
+        head,
+    ]
     for s in result["summary"]:
         cert = "/".join(_fmt(s[k], ".2f") for k in ("cert_lmi", "cert_riccati", "cert_slicot"))
         lines.append(
-            f"{s['group']:14s} {s['cases']:2d} {_fmt(s['lmi_compile_ms'], '8.1f')} "
-            f"{_fmt(s['lmi_solve_ms'], '8.1f')} {_fmt(s['lmi_wall_ms'], '8.1f')} "
-            f"{_fmt(s['riccati_wall_ms'], '7.1f')} {_fmt(s['slicot_wall_ms'], '8.1f')} "
-            f"{_fmt(s['lmi_over_slicot_time'], '6.2f')} {_fmt(s['gamma_rel_median'], '8.1e')} "
-            f"{_fmt(s['gamma_rel_max'], '8.1e')} {cert:>14s}"
+            f"{s['group']:14s} {s['cases']:2d} {_fmt(s['lmi_cold_wall_ms'], '8.1f')} "
+            f"{_fmt(s['lmi_cold_compile_ms'], '7.1f')} {_fmt(s['lmi_cold_solve_ms'], '7.1f')} "
+            f"{_fmt(s['lmi_warm_wall_ms'], '7.1f')} {_fmt(s['lmi_warm_compile_ms'], '6.1f')} "
+            f"{_fmt(s['lmi_warm_solve_ms'], '7.1f')} {_fmt(s['lmi_warm_wall_p99_ms'], '7.1f')} "
+            f"{_fmt(s['riccati_wall_ms'], '6.1f')} {_fmt(s['slicot_wall_ms'], '8.1f')} "
+            f"{_fmt(s['slicot_wall_p99_ms'], '8.1f')} "
+            f"{_fmt(s['lmi_cold_over_slicot_time'], '5.2f')} "
+            f"{_fmt(s['lmi_warm_over_slicot_time'], '5.2f')} "
+            f"{_fmt(s['gamma_rel_median'], '8.1e')} {_fmt(s['gamma_rel_max'], '8.1e')} {cert:>14s}"
         )
     if not result["slicot_available"]:
         lines.append("slycot not installed: no SLICOT peer")
@@ -176,8 +254,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--orders", type=int, nargs="+", default=list(DEFAULT_ORDERS))
     parser.add_argument("--seeds", type=int, default=2, help="random plants per order")
     parser.add_argument("--no-textbook", action="store_true", help="skip SGC7 and S&P 2.11")
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="warm LMI and SLICOT designs per plant (≥ 1)"
+    )
     args = parser.parse_args(argv)
-    result = run(orders=tuple(args.orders), seeds=args.seeds, textbook=not args.no_textbook)
+    result = run(
+        orders=tuple(args.orders),
+        seeds=args.seeds,
+        textbook=not args.no_textbook,
+        repeats=args.repeats,
+    )
     if args.json:
         from frictionlab.output import print_json
 
