@@ -140,9 +140,11 @@ class RunSummary:
     ticks : int
         Control ticks served.
     ticks_without_sample : int
-        Ticks at which no new sample arrived within 30 % of a period (no command sent).
+        Ticks at which no new sample arrived in time (no command sent): within 30 % of a
+        period, and early enough that the tick's recent peak work still ends before the next
+        deadline.
     samples_waited_for : int
-        Ticks whose sample arrived after the tick but within 30 % of a period.
+        Ticks whose sample arrived after the tick but in time.
     samples_superseded : int
         Samples that arrived but were replaced by a newer one before a tick used them.
     commands_sent : int
@@ -331,8 +333,14 @@ class _ControlLoop:
         self.silence_s = opts.silence_timeout_s or max(5.0 / hello.sample_rate_hz, 0.02)
         self.phase_s = self.period_s * 0.4 if opts.phase_s is None else opts.phase_s
         self.late_wait_s = 0.3 * self.period_s
+        self.period_ns = round(self.period_s * 1e9)
+        # The tick's work (update + write + log) seen recently: a peak that decays by 1/256 per
+        # tick, so a late sample is waited for only while its work still fits before the next
+        # deadline (a sample that cannot is used at the next tick instead of causing an overrun).
+        self.work_peak_ns = 0
+        self.margin_ns = round(0.05 * self.period_ns)
         self.writer = self._open_log()
-        self.row = np.zeros(5 + self.n_y + self.n_u)
+        self.row = np.zeros(7 + self.n_y + self.n_u)
         self.lateness_ns = array("q")
         self.faults: list[str] = []
         self.counts = {"samples": 0, "no_sample": 0, "superseded": 0, "commands": 0, "waited": 0}
@@ -349,6 +357,8 @@ class _ControlLoop:
             Column("t", "t", "s"),
             Column("t_device", "aux", "s"),
             Column("lateness", "aux", "s"),
+            Column("read", "aux", "s"),
+            Column("work", "aux", "s"),
             Column("seq", "aux"),
             Column("flags", "aux"),
             *(Column(c.name, "y", c.unit) for c in self.hello.sensors),
@@ -425,10 +435,19 @@ class _ControlLoop:
                 f"{DEVICE_UNRESPONSIVE_TIMEOUT_S:g} s) although samples "
                 f"{'still arrive' if frame is not None else 'stopped too'}",
             )
-        if frame is None and self.session.link.wait_readable(self.late_wait_s):
-            # A sample a little late (device jitter) is still used in this period.
-            frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
-            self.counts["waited"] += frame is not None
+        if frame is None:
+            # A sample a little late (device jitter) is still used in this period, if there is
+            # time left to answer it before the next deadline.
+            wait_s = late_sample_wait_s(
+                time.monotonic_ns(),
+                next_deadline_ns=self.clock.deadline_ns + self.period_ns,
+                work_peak_ns=self.work_peak_ns,
+                margin_ns=self.margin_ns,
+                late_wait_s=self.late_wait_s,
+            )
+            if wait_s > 0 and self.session.link.wait_readable(wait_s):
+                frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
+                self.counts["waited"] += frame is not None
         if frame is None:
             silent_s = (now_ns - self.last_sample_ns) * 1e-9
             if silent_s > self.silence_s:
@@ -443,18 +462,30 @@ class _ControlLoop:
         assert isinstance(sample, SensorSample)
         if DeviceFlags.ARMED not in sample.flags or DeviceFlags.FAULT_LATCHED in sample.flags:
             raise _Stop(StopReason.DEVICE_FAULT, f"device state {sample.flags!r}")
+        work_start_ns = time.monotonic_ns()
         t = self.unwrap(frame.timestamp_us) - self.t_dev0
         y = np.asarray(sample.values, dtype=float)
         u = self._command(t, y)
         self.session.command(u.tolist(), reply_to_seq=frame.seq)
+        work_end_ns = time.monotonic_ns()
         self.counts["samples"] += 1
         self.counts["commands"] += 1
         if self.writer is not None:
             row = self.row
-            row[:5] = (t_ns * 1e-9, t, late_ns * 1e-9, frame.seq, int(sample.flags))
-            row[5 : 5 + self.n_y] = y
-            row[5 + self.n_y :] = u
+            row[:7] = (
+                t_ns * 1e-9,
+                t,
+                late_ns * 1e-9,
+                (work_start_ns - now_ns) * 1e-9,
+                (work_end_ns - work_start_ns) * 1e-9,
+                frame.seq,
+                int(sample.flags),
+            )
+            row[7 : 7 + self.n_y] = y
+            row[7 + self.n_y :] = u
             self.writer.append(row)
+        # The log append counts as work too: a chunk write is part of what must fit.
+        self.work_peak_ns = decayed_peak_ns(self.work_peak_ns, time.monotonic_ns() - work_start_ns)
 
     def _command(self, t: float, y: np.ndarray) -> np.ndarray:
         """The controller's command, checked: finite, right size, inside the actuator range."""
@@ -543,6 +574,46 @@ def _newest_sample(
             if msg.code is not FaultCode.COMMAND_WHILE_DISARMED:
                 raise _Stop(StopReason.DEVICE_FAULT, f"device reported {msg.code.name}")
     return sample_frame
+
+
+def late_sample_wait_s(
+    now_ns: int,
+    *,
+    next_deadline_ns: int,
+    work_peak_ns: int,
+    margin_ns: int,
+    late_wait_s: float,
+) -> float:
+    """How long a tick that found no sample may wait for a late one [s] (<= 0: not at all).
+
+    Up to ``late_wait_s``, and only while the tick's work (``work_peak_ns``, its recent peak)
+    plus ``margin_ns`` still ends before ``next_deadline_ns``: a sample arriving later is left
+    for the next tick instead of making this one overrun.
+
+    Examples
+    --------
+    >>> late_sample_wait_s(0, next_deadline_ns=1_000_000, work_peak_ns=400_000,
+    ...                    margin_ns=50_000, late_wait_s=3e-4)
+    0.0003
+    >>> round(late_sample_wait_s(0, next_deadline_ns=1_000_000, work_peak_ns=800_000,
+    ...                          margin_ns=50_000, late_wait_s=3e-4), 6)
+    0.00015
+    """
+    return min(late_wait_s, (next_deadline_ns - work_peak_ns - margin_ns - now_ns) * 1e-9)
+
+
+def decayed_peak_ns(peak_ns: int, value_ns: int) -> int:
+    """A running peak that forgets by 1/256 per update: ``max(value, peak − peak/256)``.
+
+    After a spike the estimate halves in about 177 updates (0.35 s at 500 Hz), so one slow
+    tick shortens the waits for late samples for a while, not forever.
+
+    Examples
+    --------
+    >>> decayed_peak_ns(0, 500), decayed_peak_ns(1024, 500), decayed_peak_ns(1024, 2000)
+    (500, 1020, 2000)
+    """
+    return max(value_ns, peak_ns - (peak_ns >> 8))
 
 
 def _safe_stop(session: RigSession, n_u: int) -> None:

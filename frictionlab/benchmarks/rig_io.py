@@ -9,7 +9,12 @@ Measured in one run, each beside its peer:
   emulated pendulum with MPC (``pendulum-mpc``; ``pendulum-lqg`` if MPC is missing) at 500 Hz and
   1 kHz, against a bare :class:`hw_io.realtime.DeadlineClock` loop doing nothing, with the same
   real-time settings. Goals: p99 within 1.5× of the bare loop's, zero deadline misses at 500 Hz
-  on an idle machine.
+  on an idle machine;
+* **where the time goes** — from the run's own log (``aux.read``, ``aux.work``): median/p99 of
+  the read phase (poll, and waiting for a late sample) and of the work (controller update and
+  command write), and the ticks that ended past the next deadline, each blamed on its largest
+  part (``wake`` — the OS woke the loop late; ``read``; ``work``); with the emulator's own
+  missed sample instants (late samples start on the device side).
 
 Run: ``frictionlab bench rig_io [--duration-s S] [--json]`` or ``python benchmarks/bench_rig_io.py``.
 """
@@ -112,9 +117,32 @@ def _bare_loop(rate_hz: float, duration_s: float, settings: Any) -> dict[str, fl
     }
 
 
+def _breakdown(log_path: str, period_s: float) -> dict[str, Any]:
+    """Read/work percentiles and the overrunning ticks by cause, from a host run log."""
+    from hw_io.runlog import load_run_log
+
+    ch = load_run_log(log_path).channels
+    wake, read, work = ch["aux.lateness"], ch["aux.read"], ch["aux.work"]
+    over = wake + read + work > period_s
+    parts = np.stack([wake, read, work])[:, over]
+    blamed = np.argmax(parts, axis=0) if parts.size else np.zeros(0, dtype=int)
+    return {
+        "read_p50_us": float(np.median(read) * 1e6),
+        "read_p99_us": float(np.percentile(read, 99) * 1e6),
+        "work_p50_us": float(np.median(work) * 1e6),
+        "work_p99_us": float(np.percentile(work, 99) * 1e6),
+        "overrunning_ticks": int(over.sum()),
+        "overruns_by_cause": {
+            name: int(np.sum(blamed == i)) for i, name in enumerate(("wake", "read", "work"))
+        },
+    }
+
+
 def _controlled_loop(
     rate_hz: float, duration_s: float, controller_name: str, settings: Any, watchdog_periods: float
 ) -> dict[str, Any]:
+    import tempfile
+
     from frictionlab.controller_registry import build_controller
     from hw_io.emulator import EmulatorConfig, EmulatorProcess
     from hw_io.runner import RunOptions, run
@@ -128,15 +156,23 @@ def _controlled_loop(
         watchdog_periods=watchdog_periods,
     )
     emu = EmulatorProcess(config, start_timeout_s=60.0)
-    try:
-        emu.start()
-        assert emu.port is not None
-        # A long silence timeout: a scheduling stall of the shared machine shows up as misses
-        # in the measurement instead of ending it.
-        options = RunOptions(duration_s=duration_s, realtime=settings, silence_timeout_s=0.25)
-        summary = run(controller, emu.port, options)
-    finally:
-        emu.stop()
+    with tempfile.TemporaryDirectory() as tmp:
+        log_path = os.path.join(tmp, "host.fllog")
+        try:
+            emu.start()
+            assert emu.port is not None
+            # A long silence timeout: a scheduling stall of the shared machine shows up as
+            # misses in the measurement instead of ending it.
+            options = RunOptions(
+                duration_s=duration_s,
+                realtime=settings,
+                silence_timeout_s=0.25,
+                log_path=log_path,
+            )
+            summary = run(controller, emu.port, options)
+        finally:
+            report = emu.stop()
+        breakdown = _breakdown(log_path, 1.0 / rate_hz)
     return {
         "p50_us": summary.lateness_p50_us,
         "p99_us": summary.lateness_p99_us,
@@ -145,6 +181,9 @@ def _controlled_loop(
         "ticks_without_sample": summary.ticks_without_sample,
         "stop_reason": summary.stop_reason.value,
         "fifo": summary.realtime.fifo,
+        "memory_locked": summary.realtime.memory_locked,
+        "emulator_overruns": None if report is None else report.overruns,
+        **breakdown,
     }
 
 
@@ -235,6 +274,19 @@ def _print_table(result: dict[str, Any]) -> None:
                 f"  {label:<12} {row['rate_hz']:>10.0f} {s['p50_us']:>9.1f} {s['p99_us']:>9.1f}"
                 f" {s['misses']:>7d}  {extra}"
             )
+    print()
+    print("where the time goes (run+ctrl, from its log)")
+    print(
+        "  rate [Hz]  read p50/p99 [µs]  work p50/p99 [µs]  no-sample ticks  emu missed  overruns"
+    )
+    for row in result["loops"]:
+        c = row["controlled"]
+        causes = ", ".join(f"{k} {v}" for k, v in c["overruns_by_cause"].items())
+        print(
+            f"  {row['rate_hz']:>9.0f} {c['read_p50_us']:>8.1f}/{c['read_p99_us']:<8.1f}"
+            f" {c['work_p50_us']:>8.1f}/{c['work_p99_us']:<8.1f} {c['ticks_without_sample']:>16d}"
+            f" {c['emulator_overruns']!s:>11}  {c['overrunning_ticks']} ({causes})"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,6 +13,7 @@ MODULES = [
     "hw_io.heartbeat",
     "hw_io.protocol",
     "hw_io.runlog",
+    "hw_io.runner",
     "hw_io.transport",
     "frictionlab.controller_registry",
     "controllers.lqg",

@@ -66,6 +66,9 @@ def _check_balanced_and_logged(summary, report, host, device, duration_s: float)
     seq = host.channels["aux.seq"].astype(int)
     assert np.all(np.diff(seq) >= 1)
     assert summary.samples >= 0.8 * duration_s * RATE_HZ
+    # Each tick's own timing (wake-up lateness, read, update + write) is logged beside it.
+    timing = np.stack([host.channels[f"aux.{c}"] for c in ("lateness", "read", "work")])
+    assert np.all(np.isfinite(timing)) and np.all(timing >= 0) and np.all(timing[2] > 0)
     # Each logged sample is exactly what the device measured and sent (float32 on the wire).
     sent = samples_by_seq(device)
     for k in range(0, len(seq), 7):
