@@ -20,6 +20,9 @@ from hw_io.errors import CobsDecodeError
 #: Largest number of data bytes in one COBS block.
 _BLOCK = 254
 
+#: The code byte of a block of ``k`` data bytes, ``k`` = 0 … 253.
+_CODES = tuple(bytes((k + 1,)) for k in range(_BLOCK))
+
 
 def cobs_max_encoded_length(n: int) -> int:
     """Return the longest COBS encoding of ``n`` bytes (without the delimiter).
@@ -54,6 +57,10 @@ def cobs_encode(data: bytes | bytearray | memoryview) -> bytes:
     """
     src = bytes(data)
     n = len(src)
+    if n < _BLOCK:
+        # No block can be full: each run of non-zero bytes (split at the zeros, the last one
+        # ended by the implicit zero) becomes its length + 1 followed by the run.
+        return b"".join([_CODES[len(run)] + run for run in src.split(b"\x00")])
     out = bytearray()
     start = 0
     while True:
@@ -105,19 +112,37 @@ def cobs_decode(encoded: bytes | bytearray | memoryview) -> bytes:
     n = len(src)
     if n == 0:
         raise CobsDecodeError("empty frame", 0)
+    if 0 in src:
+        raise CobsDecodeError("zero byte inside a COBS frame", src.index(0))
+    # Every block but a full one stands for its data and a zero: the decoded frame is the
+    # encoded one shifted by one byte, each later block's code byte replaced by that zero.
+    out = bytearray(src)
+    start = 0
+    while True:
+        code = src[start]
+        if code == 0xFF:
+            return _decode_with_full_blocks(src)
+        end = start + code
+        if end >= n:
+            break
+        out[end] = 0
+        start = end
+    if end > n:
+        raise CobsDecodeError(f"block of length {code} runs past the frame end ({n})", start)
+    return bytes(out[1:])
+
+
+def _decode_with_full_blocks(src: bytes) -> bytes:
+    """Block-by-block decoding, for frames with a full (``0xFF``) block (no zero after it)."""
+    n = len(src)
     out = bytearray()
     i = 0
     while i < n:
         code = src[i]
-        if code == 0:
-            raise CobsDecodeError("zero byte inside a COBS frame", i)
         end = i + code
         if end > n:
             raise CobsDecodeError(f"block of length {code} runs past the frame end ({n})", i)
-        block = src[i + 1 : end]
-        if 0 in block:
-            raise CobsDecodeError("zero byte inside a COBS frame", i + 1 + block.index(0))
-        out += block
+        out += src[i + 1 : end]
         i = end
         if code != 0xFF and i < n:
             out.append(0)

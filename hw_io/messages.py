@@ -70,6 +70,12 @@ class EStopReason(enum.IntEnum):
 _U8 = struct.Struct("<B")
 _F32 = struct.Struct("<f")
 
+#: Every flags byte as a :class:`DeviceFlags`, so decoding a sample builds no enum.
+_DEVICE_FLAGS: tuple[DeviceFlags, ...] = tuple(DeviceFlags(i) for i in range(256))
+
+#: ``n × f32`` layouts by ``n`` (0 … 255).
+_F32_ARRAYS: tuple[struct.Struct, ...] = tuple(struct.Struct(f"<{n}f") for n in range(256))
+
 
 def _pack_str8(text: str, field: str) -> bytes:
     raw = text.encode("utf-8")
@@ -290,11 +296,20 @@ class SensorSample:
     def pack(self) -> bytes:
         """Return the payload bytes."""
         n = len(self.values)
-        return self._HEAD.pack(int(self.flags), n) + struct.pack(f"<{n}f", *self.values)
+        return self._HEAD.pack(int(self.flags), n) + _F32_ARRAYS[n].pack(*self.values)
 
     @classmethod
     def unpack(cls, payload: bytes) -> Self:
-        """Parse a payload; raises :class:`PayloadError` if it does not fit the layout."""
+        """Parse a payload; raises :class:`PayloadError` if it does not fit the layout.
+
+        The sample is the message of every control tick: a payload of the right length is
+        unpacked in one step, without re-checking the floats it produced.
+        """
+        if len(payload) >= 2 and len(payload) == 2 + 4 * payload[1]:
+            sample = object.__new__(cls)
+            object.__setattr__(sample, "flags", _DEVICE_FLAGS[payload[0]])
+            object.__setattr__(sample, "values", _F32_ARRAYS[payload[1]].unpack_from(payload, 2))
+            return sample
         r = _Reader(payload, cls.TYPE)
         flags, n = r.take(cls._HEAD)
         values = r.f32s(n)
@@ -332,11 +347,19 @@ class ActuatorCommand:
     def pack(self) -> bytes:
         """Return the payload bytes."""
         n = len(self.values)
-        return self._HEAD.pack(self.reply_to_seq, n) + struct.pack(f"<{n}f", *self.values)
+        return self._HEAD.pack(self.reply_to_seq, n) + _F32_ARRAYS[n].pack(*self.values)
 
     @classmethod
     def unpack(cls, payload: bytes) -> Self:
-        """Parse a payload; raises :class:`PayloadError` if it does not fit the layout."""
+        """Parse a payload; raises :class:`PayloadError` if it does not fit the layout or a
+        value is not finite."""
+        if len(payload) >= 3 and len(payload) == 3 + 4 * payload[2]:
+            values = _F32_ARRAYS[payload[2]].unpack_from(payload, 3)
+            if all(math.isfinite(v) for v in values):
+                command = object.__new__(cls)
+                object.__setattr__(command, "reply_to_seq", payload[0] | payload[1] << 8)
+                object.__setattr__(command, "values", values)
+                return command
         r = _Reader(payload, cls.TYPE)
         seq, n = r.take(cls._HEAD)
         values = r.f32s(n)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from hw_io.cobs import cobs_decode, cobs_encode, cobs_max_encoded_length
 from hw_io.crc import crc16_ccitt_false
 from hw_io.errors import CrcMismatch, FrameError, PayloadError
-from hw_io.messages import MESSAGE_CLASSES, Message, MessageType
+from hw_io.messages import MESSAGE_CLASSES, Message
 
 _log = logging.getLogger(__name__)
 
@@ -39,6 +39,9 @@ PROTOCOL_VERSION = 1
 DELIMITER = b"\x00"
 
 _HEADER = struct.Struct("<BBHI")
+
+#: Message class by the raw type byte (a dict lookup instead of an enum call per frame).
+_CLASS_BY_TYPE_BYTE: dict[int, type[Message]] = {int(t): c for t, c in MESSAGE_CLASSES.items()}
 _CRC = struct.Struct("<H")
 
 #: Header size [bytes].
@@ -148,14 +151,13 @@ def decode_frame(encoded: bytes | bytearray | memoryview) -> Frame:
         raise FrameError(
             "version", f"protocol version {version}; this host speaks {PROTOCOL_VERSION}"
         )
+    cls = _CLASS_BY_TYPE_BYTE.get(type_byte)
+    if cls is None:
+        raise FrameError("type", f"unknown message type 0x{type_byte:02X}")
     try:
-        message_type = MessageType(type_byte)
-    except ValueError:
-        raise FrameError("type", f"unknown message type 0x{type_byte:02X}") from None
-    try:
-        message = MESSAGE_CLASSES[message_type].unpack(body[HEADER_BYTES:])
+        message = cls.unpack(body[HEADER_BYTES:])
     except (struct.error, ValueError) as exc:
-        raise PayloadError(message_type, f"{message_type.name}: {exc}") from exc
+        raise PayloadError(cls.TYPE, f"{cls.TYPE.name}: {exc}") from exc
     return Frame(seq, timestamp_us, message, version)
 
 

@@ -56,6 +56,41 @@ def test_cobs_rejects_invalid_input_with_position(encoded: bytes, position: int)
     assert info.value.position == position
 
 
+def _cobs_decode_by_blocks(encoded: bytes) -> bytes | None:
+    """Reference decoder, block by block from the definition; None where input is invalid."""
+    out, i = bytearray(), 0
+    while i < len(encoded):
+        code = encoded[i]
+        if code == 0 or i + code > len(encoded) or 0 in encoded[i + 1 : i + code]:
+            return None
+        out += encoded[i + 1 : i + code]
+        i += code
+        if code != 0xFF and i < len(encoded):
+            out.append(0)
+    return bytes(out) if encoded else None
+
+
+@given(st.binary(max_size=600))
+def test_cobs_decode_agrees_with_the_block_definition_on_any_bytes(encoded: bytes) -> None:
+    expected = _cobs_decode_by_blocks(encoded)
+    if expected is None:
+        with pytest.raises(CobsDecodeError):
+            cobs_decode(encoded)
+    else:
+        assert cobs_decode(encoded) == expected
+
+
+@given(st.lists(st.binary(min_size=1, max_size=300).map(lambda b: cobs_encode(b)), max_size=3))
+def test_cobs_decode_agrees_on_concatenated_valid_frames(parts: list[bytes]) -> None:
+    encoded = b"".join(parts)  # valid block structure, often with full 0xFF blocks inside
+    expected = _cobs_decode_by_blocks(encoded)
+    if expected is None:
+        with pytest.raises(CobsDecodeError):
+            cobs_decode(encoded)
+    else:
+        assert cobs_decode(encoded) == expected
+
+
 def _crc16_bitwise(data: bytes) -> int:
     """Reference CRC-16/CCITT-FALSE, bit by bit from its definition (poly 0x1021, init 0xFFFF)."""
     crc = 0xFFFF
