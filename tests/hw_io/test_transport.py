@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 import warnings
 from pathlib import Path
 
@@ -67,3 +68,25 @@ def test_write_blocked_by_a_full_buffer_times_out() -> None:
                 host.write(b"\x55" * 1024)
         assert info.value.timeout_s == 0.05
         assert len(device.read_available()) > 1024  # what fitted did arrive
+
+
+def test_socket_url_reads_a_burst_in_one_call_and_sees_the_peer_close() -> None:
+    import socket
+
+    server = socket.create_server(("127.0.0.1", 0))
+    server.settimeout(5.0)
+    try:
+        with SerialLink(f"socket://127.0.0.1:{server.getsockname()[1]}") as host:
+            peer, _ = server.accept()
+            burst = bytes(range(256)) * 12  # 3072 bytes, ~150 sample frames' worth
+            peer.sendall(burst)
+            assert host.wait_readable(1.0)
+            time.sleep(0.05)  # all of it is in the socket buffer (loopback)
+            # pyserial's socket reports 1 waiting byte; the whole burst comes in one call.
+            assert host.read_available() == burst
+            peer.close()
+            assert host.wait_readable(1.0)
+            with pytest.raises(LinkClosed, match="disconnected"):
+                host.read_available()
+    finally:
+        server.close()
