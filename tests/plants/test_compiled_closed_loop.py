@@ -230,3 +230,39 @@ def test_a_process_that_ran_a_parallel_batch_can_fork_workers():
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
         there = pool.submit(_small_batch).result(timeout=120)
     np.testing.assert_array_equal(here, there)
+
+
+def _full_suite(quantised=True):
+    q = (1e-4, 1e-5, 0.0) if quantised else (0.0, 0.0, 0.0)
+    return plants.SensorSuite(
+        (
+            plants.SensorChannel(1e-3, q[0], gain=1.01, offset=2e-4),
+            plants.SensorChannel(1e-4, q[1], gain=0.99, offset=-1e-4),
+            plants.SensorChannel(5e-3, q[2], gain=1.02, offset=3e-3),
+        )
+    )
+
+
+def test_every_sensor_term_is_the_python_one():
+    # Gain, offset, noise and quantisation on every channel, under a law that ignores y:
+    # the measurements must be bit-equal.
+    K = control.ss([[0.5]], [[0.0, 0.0, 0.0]], [[0.0]], [[0.0, 0.0, 0.0]], 0.01)
+    ctrl = LTIController(K, u_offset=[-2.0])
+    kw = {"x0": [0.1, 0.0, 0.0, 0.0], "sensors": _full_suite(), "seed": 2}
+    a = plants.simulate(plants.CartPendulum(), ctrl, 0.5, **kw)
+    b = plants.simulate(plants.CartPendulum(), Hidden(ctrl), 0.5, **kw)
+    assert a.meta["engine"] == "compiled closed loop"
+    np.testing.assert_array_equal(a.y, b.y)
+
+
+def test_saturation_matches_the_python_loop(lqr):
+    # A start far enough out that the command saturates, through gains, offsets and noise
+    # (no quantisation: a reading on a quantum boundary would flip on a rounding difference
+    # and the trajectories part by K q, which is no test of the kernel).
+    rig = plants.CartPendulum()
+    kw = {"x0": [0.12, 0.0, 0.0, 0.0], "sensors": _full_suite(quantised=False), "seed": 2}
+    a = plants.simulate(rig, lqr, 0.5, **kw)
+    b = plants.simulate(rig, Hidden(lqr), 0.5, **kw)
+    assert np.any(a.u_requested != a.u)  # saturated at some sample
+    assert np.abs(a.u).max() == rig.input_limits[1][0]
+    _assert_same(a, b, tol=1e-9)
