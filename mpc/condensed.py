@@ -163,13 +163,19 @@ def condense(spec: MPCSpec) -> CondensedQP:
     Raises
     ------
     InvalidParameter
-        If ``spec`` has soft state constraints (with finite bounds).
+        If ``spec`` has soft state constraints (with finite bounds) or an input target gain.
     """
     if spec.uses_slacks:
         raise InvalidParameter(
             "state_constraints",
             "'hard' (or no state bounds) for the condensed / explicit form",
             spec.state_constraints,
+        )
+    if spec.has_input_target_gain:
+        raise InvalidParameter(
+            "input_target_gain",
+            "zero for the explicit (mp-QP) form; the online MPC accepts it",
+            spec.input_target_gain.tolist(),
         )
     N, n_x, n_u, n_r = spec.horizon, spec.n_x, spec.n_u, spec.n_r
     has_u_prev = spec.has_rate_bounds

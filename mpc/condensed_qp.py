@@ -64,6 +64,8 @@ class CondensedMaps:
     ----------
     H : ndarray, shape (N n_u, N n_u)
     F : ndarray, shape (N n_u, n_θ)
+    Y : ndarray, shape (n_θ, n_θ)
+        Cost constant ``θᵀ Y θ`` (the MPC cost is ``½UᵀHU + θᵀFᵀU + θᵀYθ``).
     G : ndarray, shape (n_c, N n_u)
     w_l, w_u : ndarray, shape (n_c,)
         Constant parts of the row bounds (±inf where a row is one-sided).
@@ -75,6 +77,7 @@ class CondensedMaps:
 
     H: FloatArray
     F: FloatArray
+    Y: FloatArray
     G: FloatArray
     w_l: FloatArray
     w_u: FloatArray
@@ -107,23 +110,36 @@ def condensed_maps(spec: MPCSpec) -> CondensedMaps:
         acc = acc + Ak
         Ak = spec.A @ Ak
         Lam[k * n_x : (k + 1) * n_x] = acc
-    Qbar = np.kron(np.eye(N), spec.Q)
+    n_theta = 3 * n_x + 2 * n_u
+    Q_w, S_w, R_w = spec.stage_weights  # stage cost [dx; du]ᵀ W [dx; du] (mpc.spec)
+    Qbar = np.kron(np.eye(N), Q_w)  # on X = (x_1..x_N); x_N gets the terminal weight
     Qbar[-n_x:, -n_x:] = spec.P_N
-    Rbar = np.kron(np.eye(N), spec.R)
+    Rbar = np.kron(np.eye(N), R_w)
+    Cbar = np.zeros((N * n_x, N * n_u))  # cross terms of x_k (k = 1..N−1) with u_k
+    for k in range(1, N):
+        Cbar[(k - 1) * n_x : k * n_x, k * n_u : (k + 1) * n_u] = S_w
+    # Selectors of θ = (x, u_prev, x_s, u_s, e): X − X_s = Γ U + D θ, U_s = E_us θ,
+    # x_0 − x_s = E_x0 θ; E_0 picks u_0 out of U.
     ones_x = np.kron(np.ones((N, 1)), np.eye(n_x))
     ones_u = np.kron(np.ones((N, 1)), np.eye(n_u))
+    D = np.hstack([Phi, np.zeros((N * n_x, n_u)), -ones_x, np.zeros((N * n_x, n_u)), Lam])
+    E_us = np.zeros((N * n_u, n_theta))
+    E_us[:, 2 * n_x + n_u : 2 * n_x + 2 * n_u] = ones_u
+    E_x0 = np.zeros((n_x, n_theta))
+    E_x0[:, :n_x] = np.eye(n_x)
+    E_x0[:, n_x + n_u : 2 * n_x + n_u] = -np.eye(n_x)
+    E_0 = np.zeros((n_u, N * n_u))
+    E_0[:, :n_u] = np.eye(n_u)
     GQ = Gamma.T @ Qbar
-    F = np.hstack(
-        [
-            2.0 * GQ @ Phi,
-            np.zeros((N * n_u, n_u)),
-            -2.0 * GQ @ ones_x,
-            -2.0 * Rbar @ ones_u,
-            2.0 * GQ @ Lam,
-        ]
+    H = 2.0 * (GQ @ Gamma + Rbar + Gamma.T @ Cbar + Cbar.T @ Gamma)
+    F = 2.0 * (GQ @ D - Gamma.T @ Cbar @ E_us + Cbar.T @ D - Rbar @ E_us + E_0.T @ S_w.T @ E_x0)
+    Y = (
+        E_x0.T @ Q_w @ E_x0
+        + D.T @ Qbar @ D
+        - 2.0 * D.T @ Cbar @ E_us
+        + E_us.T @ Rbar @ E_us
+        - 2.0 * E_x0.T @ S_w @ E_0 @ E_us
     )
-    H = 2.0 * (GQ @ Gamma + Rbar)
-    n_theta = 3 * n_x + 2 * n_u
     free_response = np.zeros((N * n_x, n_theta))
     free_response[:, :n_x] = Phi
     free_response[:, n_theta - n_x :] = Lam
@@ -135,6 +151,7 @@ def condensed_maps(spec: MPCSpec) -> CondensedMaps:
     return CondensedMaps(
         H=0.5 * (H + H.T),
         F=F,
+        Y=0.5 * (Y + Y.T),
         G=G,
         w_l=w_l,
         w_u=w_u,
@@ -307,10 +324,5 @@ class CondensedVectors:
 
     def constant(self) -> float:
         """Cost terms independent of ``U`` (so that objective + constant = MPC cost)."""
-        spec, th = self._spec, self.theta
-        N = spec.horizon
-        x0, x_s, u_s = th[self._sl["x"]], th[self._sl["x_s"]], th[self._sl["u_s"]]
-        Xd = (self.maps.Phi @ x0 + self.maps.Lam @ th[self._sl["e"]]).reshape(N, -1) - x_s
-        stage = sum(float(d @ spec.Q @ d) for d in Xd[:-1]) + float(Xd[-1] @ spec.P_N @ Xd[-1])
-        d0 = x0 - x_s
-        return float(d0 @ spec.Q @ d0 + stage + N * u_s @ spec.R @ u_s)
+        th = self.theta
+        return float(th @ self.maps.Y @ th)

@@ -1,12 +1,13 @@
 """Discrete LQR: the terminal cost of the MPC and its last-resort fallback law.
 
-The infinite-horizon problem ``min Σ_k x_kᵀ Q x_k + u_kᵀ R u_k`` subject to
+The infinite-horizon problem ``min Σ_k x_kᵀ Q x_k + 2 x_kᵀ S u_k + u_kᵀ R u_k`` subject to
 ``x_{k+1} = A x_k + B u_k`` has the value ``x_0ᵀ P x_0`` with ``P`` the stabilising solution of
 the discrete algebraic Riccati equation (DARE)
 
-.. math::  P = Aᵀ P A − Aᵀ P B (R + Bᵀ P B)^{-1} Bᵀ P A + Q,
+.. math::  P = Aᵀ P A − (Aᵀ P B + S)(R + Bᵀ P B)^{-1}(Bᵀ P A + Sᵀ) + Q,
 
-and the optimal law ``u = −K x`` with ``K = (R + Bᵀ P B)^{-1} Bᵀ P A``.
+and the optimal law ``u = −K x`` with ``K = (R + Bᵀ P B)^{-1}(Bᵀ P A + Sᵀ)`` (``S = 0`` unless
+the MPC's input target moves with the state, see :mod:`mpc.spec`).
 """
 
 from __future__ import annotations
@@ -66,7 +67,14 @@ def uncontrollable_unstable_modes(A: FloatArray, B: FloatArray, *, tol: float = 
     return np.array(bad)
 
 
-def solve_lqr(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray) -> LQRSolution:
+def solve_lqr(
+    A: FloatArray,
+    B: FloatArray,
+    Q: FloatArray,
+    R: FloatArray,
+    *,
+    S: FloatArray | None = None,
+) -> LQRSolution:
     """Solve the DARE for the stabilising ``P`` and the LQR gain ``K``.
 
     Parameters
@@ -77,6 +85,8 @@ def solve_lqr(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray) -> LQR
         State weight, positive semidefinite.
     R : ndarray, shape (n_u, n_u)
         Input weight, positive definite.
+    S : ndarray, shape (n_x, n_u), optional
+        Cross weight (default 0); ``[[Q, S], [Sᵀ, R]]`` must be positive semidefinite.
 
     Raises
     ------
@@ -93,8 +103,9 @@ def solve_lqr(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray) -> LQR
     bad = uncontrollable_unstable_modes(A, B)
     if bad.size:
         raise NotStabilizable(bad)
-    P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    S = np.zeros(B.shape) if S is None else S
+    P = scipy.linalg.solve_discrete_are(A, B, Q, R, s=S)
     P = 0.5 * (P + P.T)
-    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A + S.T)
     eig = np.linalg.eigvals(A - B @ K)
     return LQRSolution(P=P, K=K, closed_loop_eigenvalues=eig)

@@ -117,7 +117,8 @@ class OnlineMPC:
     horizon : int
         Prediction horizon N [samples].
     Q, R : array_like
-        Stage weights on ``x − x_s`` and ``u − u_s`` (matrix, diagonal vector or scalar).
+        Stage weights on ``x − x_s`` and ``u − u_s − M (x − x_s)`` (matrix, diagonal vector
+        or scalar; ``M = input_target_gain``, default 0).
     terminal : {"dare", "none"} or array_like
         Terminal weight: the DARE solution for (A, B, Q, R) (default), zero, or a matrix.
     u_min, u_max : float or array_like
@@ -138,6 +139,10 @@ class OnlineMPC:
     control_inputs : sequence of int, optional
         Manipulated model inputs (default: all); the others (e.g. a disturbance input of a
         rig's linearisation) are left out of the prediction.
+    input_target_gain : array_like, shape (n_u, n_x), optional
+        ``M``: the input is pulled toward ``u_s + M (x_k − x_s)`` along the prediction instead
+        of ``u_s`` (:mod:`mpc.spec`), e.g. ``M = [0, Γ]`` for an exosystem in the state, so
+        that the regulator's steady input ``Γ w`` costs nothing. Default 0.
     settings : OSQPSettings, optional
         Default :meth:`OSQPSettings.control` for the chosen formulation.
     formulation : {"auto", "sparse", "condensed"}
@@ -189,6 +194,7 @@ class OnlineMPC:
         soft_quadratic: float = 0.0,
         tracked_outputs: object | None = None,
         control_inputs: object | None = None,
+        input_target_gain: object | None = None,
         settings: OSQPSettings | None = None,
         formulation: str = "auto",
         infeasible_target: str = "raise",
@@ -214,6 +220,7 @@ class OnlineMPC:
             soft_quadratic=soft_quadratic,
             tracked_outputs=tracked_outputs,
             control_inputs=control_inputs,
+            input_target_gain=input_target_gain,
         )
         self.name = name
         if formulation not in ("auto", "sparse", "condensed"):

@@ -2,8 +2,10 @@
 
 OSQP form: ``min ½ zᵀ P z + qᵀ z`` subject to ``l ≤ A_c z ≤ u``, with ``z`` and the row blocks
 laid out by :class:`mpc.indexing.QPLayout`. With ``P = 2·blkdiag(Q, …, Q, P_N, R, …, R, σ I)``
-the QP objective plus :meth:`QPVectors.constant` equals the MPC cost of :mod:`mpc.spec`
-exactly (no factor ½ anywhere in the reported cost).
+(plus the cross blocks ``−2MᵀR`` between ``x_k`` and ``u_k`` and ``Q + MᵀRM`` in place of
+``Q`` when the input target moves with the state, :mod:`mpc.spec`) the QP objective plus
+:meth:`QPVectors.constant` equals the MPC cost of :mod:`mpc.spec` exactly (no factor ½
+anywhere in the reported cost).
 
 Only ``q``, ``l`` and ``u`` depend on the measured state, the target, the previous input and
 the affine term; the matrices depend only on the :class:`mpc.spec.MPCSpec`, and ``P`` keeps one
@@ -36,11 +38,39 @@ def layout_for(spec: MPCSpec) -> QPLayout:
     )
 
 
-def _hessian_blocks(spec: MPCSpec, layout: QPLayout) -> list[FloatArray]:
-    blocks = [2.0 * spec.Q] * spec.horizon + [2.0 * spec.P_N] + [2.0 * spec.R] * spec.horizon
+def _hessian_entries(spec: MPCSpec, layout: QPLayout) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    """Rows, columns and values of the upper triangle of ``P``, in CSC order.
+
+    The pattern is fixed by the spec's structure: a dense upper triangle per diagonal block
+    (explicit zeros kept, so that later weight changes fit it) and, when the input target moves
+    with the state (``M ≠ 0``, :mod:`mpc.spec`), the dense cross block ``2·(−MᵀR)`` between
+    ``x_k`` (rows) and ``u_k`` (columns) for ``k < N``.
+    """
+    N = spec.horizon
+    Q_w, S_w, R_w = spec.stage_weights
+    blocks: list[tuple[int, int, FloatArray, bool]] = []  # (row, col, matrix, diagonal?)
+    for k in range(N):
+        blocks.append((layout.x(k).start, layout.x(k).start, 2.0 * Q_w, True))
+    blocks.append((layout.x(N).start, layout.x(N).start, 2.0 * spec.P_N, True))
+    for k in range(N):
+        blocks.append((layout.u(k).start, layout.u(k).start, 2.0 * R_w, True))
+    if spec.has_input_target_gain:  # x columns come first: these blocks are above the diagonal
+        for k in range(N):
+            blocks.append((layout.x(k).start, layout.u(k).start, 2.0 * S_w, False))
     if layout.has_slacks:
-        blocks += [2.0 * spec.soft_quadratic * np.eye(layout.n_bounded)] * spec.horizon
-    return blocks
+        sigma = 2.0 * spec.soft_quadratic * np.eye(layout.n_bounded)
+        for k in range(1, N + 1):
+            start = layout.s(k).start
+            blocks.append((start, start, sigma, True))
+    rows, cols, vals = [], [], []
+    for r0, c0, M, diagonal in blocks:
+        i, j = np.triu_indices(M.shape[0]) if diagonal else np.indices(M.shape).reshape(2, -1)
+        rows.append(r0 + i)
+        cols.append(c0 + j)
+        vals.append(M[i, j])
+    r, c, v = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+    order = np.lexsort((r, c))  # CSC order: by column, then row
+    return r[order], c[order], v[order]
 
 
 def hessian_data(spec: MPCSpec, layout: QPLayout) -> FloatArray:
@@ -48,8 +78,7 @@ def hessian_data(spec: MPCSpec, layout: QPLayout) -> FloatArray:
 
     Passing it as ``Px`` to OSQP changes the weights without a new setup.
     """
-    # Column-major upper triangle of M is the row-major lower triangle of Mᵀ.
-    return np.concatenate([M.T[np.tril_indices(M.shape[0])] for M in _hessian_blocks(spec, layout)])
+    return _hessian_entries(spec, layout)[2]
 
 
 def build_hessian(spec: MPCSpec, layout: QPLayout) -> sp.csc_matrix:
@@ -57,19 +86,10 @@ def build_hessian(spec: MPCSpec, layout: QPLayout) -> sp.csc_matrix:
 
     Explicit zeros are kept in the pattern so that later weight changes fit it.
     """
-    indices: list[np.ndarray] = []
-    indptr = [0]
-    offset = 0
-    for M in _hessian_blocks(spec, layout):
-        m = M.shape[0]
-        for j in range(m):
-            indices.append(np.arange(offset, offset + j + 1))
-            indptr.append(indptr[-1] + j + 1)
-        offset += m
+    rows, cols, vals = _hessian_entries(spec, layout)
     n = layout.n_variables
-    return sp.csc_matrix(
-        (hessian_data(spec, layout), np.concatenate(indices), np.asarray(indptr)), shape=(n, n)
-    )
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=n))])
+    return sp.csc_matrix((vals, rows, indptr), shape=(n, n))
 
 
 def build_constraints(spec: MPCSpec, layout: QPLayout) -> sp.csc_matrix:
@@ -214,8 +234,9 @@ class QPVectors:
         spec, lay = self._spec, self.layout
         self._x_s = np.array(x_s, dtype=float)
         self._u_s = np.array(u_s, dtype=float)
-        qx = -2.0 * spec.Q @ x_s
-        qu = -2.0 * spec.R @ u_s
+        Q_w, S_w, R_w = spec.stage_weights  # q = −2 W (x_s, u_s) per stage
+        qx = -2.0 * (Q_w @ x_s + S_w @ u_s)
+        qu = -2.0 * (S_w.T @ x_s + R_w @ u_s)
         self.q[lay.x(0).start : lay.x(spec.horizon).start] = np.tile(qx, spec.horizon)
         self.q[lay.x(spec.horizon)] = -2.0 * spec.P_N @ x_s
         self.q[lay.inputs] = np.tile(qu, spec.horizon)
@@ -227,7 +248,8 @@ class QPVectors:
         self.set_target(self._x_s, self._u_s)
 
     def constant(self) -> float:
-        """The cost constant dropped by the QP: ``N x_sᵀQx_s + x_sᵀP_N x_s + N u_sᵀRu_s``."""
+        """The cost constant dropped by the QP: ``N (x_s, u_s)ᵀ W (x_s, u_s) + x_sᵀP_N x_s``."""
         spec, x_s, u_s = self._spec, self._x_s, self._u_s
-        N = spec.horizon
-        return float(N * x_s @ spec.Q @ x_s + x_s @ spec.P_N @ x_s + N * u_s @ spec.R @ u_s)
+        Q_w, S_w, R_w = spec.stage_weights
+        stage = x_s @ Q_w @ x_s + 2.0 * x_s @ S_w @ u_s + u_s @ R_w @ u_s
+        return float(spec.horizon * stage + x_s @ spec.P_N @ x_s)

@@ -5,7 +5,8 @@ steady-state target ``(x_s, u_s)`` and the previous input ``u_prev``:
 
 .. math::
 
-    \\min_{x, u, s}\\; \\sum_{k=0}^{N-1} \\big(‖x_k − x_s‖_Q^2 + ‖u_k − u_s‖_R^2\\big)
+    \\min_{x, u, s}\\; \\sum_{k=0}^{N-1} \\big(‖x_k − x_s‖_Q^2
+        + ‖u_k − u_s − M (x_k − x_s)‖_R^2\\big)
         + ‖x_N − x_s‖_{P_N}^2 + \\sum_{k=1}^{N} \\big(ρᵀ s_k + σ‖s_k‖^2\\big)
 
 subject to ``x_0 = x``, ``x_{k+1} = A x_k + B u_k + e`` (``e`` a known affine term, e.g. an
@@ -15,6 +16,14 @@ estimated input disturbance ``B d̂``), ``u_min ≤ u_k ≤ u_max``,
 feasible from every state) or with ``s_k = 0`` (hard). Only states with a finite bound get a row
 and a slack. ``P_N`` is the DARE solution (``terminal="dare"``), zero (``"none"``) or a given
 matrix.
+
+``M`` (``input_target_gain``, default 0) moves the input target along the prediction: the
+input is pulled toward ``u_s + M (x_k − x_s)`` instead of the constant ``u_s``. With an
+exosystem ``w`` in the state (``x = (x_p, w)``, ``w⁺ = S w``) and the regulator equations
+``Π S = A Π + B Γ + E``, ``M = [0, Γ]`` makes the input cost ``‖u_k − Γ w_k‖²_R``: the
+steady input that keeps the plant on the manifold ``x_p = Π w`` is not penalised (with
+``M = 0`` the cost pulls ``u`` toward 0 and leaves a residual). Expanded, the stage cost is
+``[dx; du]ᵀ W [dx; du]`` with ``W = [[Q + MᵀRM, −MᵀR], [−RM, R]] ⪰ 0`` (a cross term).
 """
 
 from __future__ import annotations
@@ -27,7 +36,7 @@ import numpy as np
 
 from mpc.errors import InfeasibleConstraints, InvalidParameter, NotStabilizable
 from mpc.lqr import LQRSolution, solve_lqr
-from mpc.validation import FloatArray, as_vector, discrete_model, symmetric_psd
+from mpc.validation import FloatArray, as_matrix, as_vector, discrete_model, symmetric_psd
 
 TerminalCost = Literal["dare", "none"]
 StateConstraintKind = Literal["soft", "hard"]
@@ -63,8 +72,10 @@ class MPCSpec:
     terminal : str
         ``"dare"``, ``"none"`` or ``"matrix"`` (how ``P_N`` was obtained).
     lqr : LQRSolution or None
-        The DARE solution for ``(A, B, Q, R)``: the fallback law (None if not stabilisable and
-        the terminal cost does not need it).
+        The DARE solution for ``(A, B, Q, R)`` (with the cross term of ``M``): the fallback
+        law (None if not stabilisable and the terminal cost does not need it).
+    input_target_gain : ndarray, shape (n_u, n_x)
+        ``M`` of the module docstring (zeros: the usual cost).
     """
 
     A: FloatArray
@@ -87,6 +98,7 @@ class MPCSpec:
     soft_quadratic: float
     terminal: str
     lqr: LQRSolution | None
+    input_target_gain: FloatArray
 
     @property
     def n_x(self) -> int:
@@ -119,6 +131,17 @@ class MPCSpec:
         return bool(np.any(np.isfinite(self.du_min) | np.isfinite(self.du_max)))
 
     @property
+    def has_input_target_gain(self) -> bool:
+        """True if ``M ≠ 0`` (the stage cost has a state–input cross term)."""
+        return bool(np.any(self.input_target_gain))
+
+    @property
+    def stage_weights(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(Q + MᵀRM, −MᵀR, R)``: the blocks of ``W`` (state, state–input, input)."""
+        M, R = self.input_target_gain, self.R
+        return self.Q + M.T @ R @ M, -M.T @ R, R
+
+    @property
     def uses_slacks(self) -> bool:
         """True if state bounds exist and are soft."""
         return self.state_constraints == "soft" and self.bounded_states.size > 0
@@ -143,6 +166,7 @@ class MPCSpec:
         soft_quadratic: float = 0.0,
         tracked_outputs: object | None = None,
         control_inputs: object | None = None,
+        input_target_gain: object | None = None,
     ) -> MPCSpec:
         """Validate the arguments and build the problem.
 
@@ -168,6 +192,9 @@ class MPCSpec:
             Indices of the model outputs the reference sets (default: none, regulation).
         control_inputs : sequence of int, optional
             Indices of the manipulated inputs (default: all).
+        input_target_gain : array_like, shape (n_u, n_x), optional
+            ``M``: the input target along the prediction is ``u_s + M (x_k − x_s)``
+            (module docstring; default 0).
 
         Raises
         ------
@@ -205,6 +232,7 @@ class MPCSpec:
             state_constraints=state_constraints,
             soft_penalty=soft_penalty,
             soft_quadratic=soft_quadratic,
+            input_target_gain=input_target_gain,
         )
 
     def replace(self, **changes: object) -> MPCSpec:
@@ -234,6 +262,7 @@ class MPCSpec:
             horizon=self.horizon,
             terminal=terminal,
             state_constraints=self.state_constraints,
+            input_target_gain=self.input_target_gain,
             **merged,
         )
 
@@ -258,6 +287,7 @@ def _build(
     state_constraints: object,
     soft_penalty: object,
     soft_quadratic: object,
+    input_target_gain: object | None = None,
 ) -> MPCSpec:
     n_x, n_u = A.shape[0], B.shape[1]
     if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
@@ -289,7 +319,12 @@ def _build(
     sigma = float(soft_quadratic)  # type: ignore[arg-type]
     if not np.isfinite(sigma) or sigma < 0:
         raise InvalidParameter("soft_quadratic", "a finite float ≥ 0", soft_quadratic)
-    lqr, P_N, kind = _terminal(A, B, Qm, Rm, terminal)
+    M = (
+        np.zeros((n_u, n_x))
+        if input_target_gain is None
+        else as_matrix(input_target_gain, (n_u, n_x), "input_target_gain")
+    )
+    lqr, P_N, kind = _terminal(A, B, Qm, Rm, terminal, M)
     return MPCSpec(
         A=A,
         B=B,
@@ -305,6 +340,7 @@ def _build(
         soft_quadratic=sigma,
         terminal=kind,
         lqr=lqr,
+        input_target_gain=M,
         **bounds,
     )
 
@@ -317,24 +353,27 @@ def _indices(value: object, n: int, argument: str) -> np.ndarray:
 
 
 def _terminal(
-    A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, terminal: object
+    A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, terminal: object, M: FloatArray
 ) -> tuple[LQRSolution | None, FloatArray, str]:
     n_x = A.shape[0]
     lqr: LQRSolution | None
+    # The LQR problem of the stage cost ‖dx‖²_Q + ‖du − M dx‖²_R: weights Q + MᵀRM, R and
+    # the cross term S = −MᵀR (zero when M = 0).
+    Q_lqr, S = Q + M.T @ R @ M, -M.T @ R
     if isinstance(terminal, str):
         if terminal == "dare":
-            lqr = solve_lqr(A, B, Q, R)
+            lqr = solve_lqr(A, B, Q_lqr, R, S=S)
             return lqr, lqr.P, "dare"
         if terminal == "none":
             try:
-                lqr = solve_lqr(A, B, Q, R)
+                lqr = solve_lqr(A, B, Q_lqr, R, S=S)
             except (NotStabilizable, np.linalg.LinAlgError, ValueError):
                 lqr = None
             return lqr, np.zeros((n_x, n_x)), "none"
         raise InvalidParameter("terminal", "'dare', 'none' or an (n_x, n_x) matrix", terminal)
     P_N = symmetric_psd(terminal, n_x, "terminal", definite=False)
     try:
-        lqr = solve_lqr(A, B, Q, R)
+        lqr = solve_lqr(A, B, Q_lqr, R, S=S)
     except (NotStabilizable, np.linalg.LinAlgError, ValueError):
         lqr = None
     return lqr, P_N, "matrix"

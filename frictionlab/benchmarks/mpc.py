@@ -18,10 +18,10 @@ problem), on the same states:
   and the previous input (when rate bounds exist), re-solved every step with OSQP through
   cvxpy, warm-started, at our tolerances (eps 1e-4, no polishing, otherwise OSQP's defaults);
   ``--param-steps`` steps (default 300); its commands are checked against ours
-  (``cvxpy_param_max_abs_diff_u``). Measured: ~950 OSQP iterations per warm solve on cvxpy's
-  canonical form (with OSQP's duality-gap test off, as in our preset, it stops after 25 but
-  with command errors of 0.3 V, so the peer keeps it on) plus ~7 ms of cvxpy per solve
-  (parameter mapping, unpacking);
+  (``cvxpy_param_max_abs_diff_u``). Measured: a median of 25 OSQP iterations per solve on
+  cvxpy's canonical form, up to 950 on the transients (with OSQP's duality-gap test off, as
+  in our preset, it stops sooner but with command errors of 0.3 V, so the peer keeps OSQP's
+  default), plus ~7 ms of cvxpy per solve (parameter mapping, unpacking the objective);
 * DAQP: the condensed dense QP (:func:`mpc.condense`) solved by ``daqp.solve`` each step
   (dual active set; it sets up its factorisation on each call).
 

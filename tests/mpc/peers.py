@@ -19,7 +19,8 @@ def rollout_cost(
     x = np.asarray(x0, dtype=float)
     cost = 0.0
     for u in np.asarray(U, dtype=float).reshape(spec.horizon, spec.n_u):
-        dx, du = x - x_s, u - u_s
+        dx = x - x_s
+        du = u - u_s - spec.input_target_gain @ dx  # the moving input target (mpc.spec)
         cost += dx @ spec.Q @ dx + du @ spec.R @ du
         x = spec.A @ x + spec.B @ u
     dx = x - x_s
@@ -47,7 +48,8 @@ def cvxpy_peer(
     cons = [x[0] == x0]
     cost = 0
     for k in range(N):
-        cost += cp.quad_form(x[k] - x_s, spec.Q) + cp.quad_form(u[k] - u_s, spec.R)
+        du = u[k] - u_s - spec.input_target_gain @ (x[k] - x_s)
+        cost += cp.quad_form(x[k] - x_s, spec.Q) + cp.quad_form(du, spec.R)
         cons.append(x[k + 1] == spec.A @ x[k] + spec.B @ u[k])
         for i in range(n_u):
             if np.isfinite(spec.u_max[i]):
