@@ -8,6 +8,8 @@ The table layout (built by :class:`mpc.point_location.RegionTable`):
 - ``halfspaces``, shape (m, n_θ + 1): row ``j`` is ``[a_j, b_j + tol]``; region ``i`` owns rows
   ``starts[i] : starts[i + 1]`` and contains ``θ`` when ``a_j θ ≤ b_j + tol`` on all of them.
 - ``gains``, shape (n_regions, n_u, n_θ + 1): ``[K_i, k_i]``, the law ``u = K_i θ + k_i``.
+- ``adjacency``, ``adjacency_starts`` (CSR): the neighbours of region ``i`` are
+  ``adjacency[adjacency_starts[i] : adjacency_starts[i + 1]]``, searched right after the hint.
 """
 
 from __future__ import annotations
@@ -29,11 +31,24 @@ def _inside(halfspaces: np.ndarray, first: int, last: int, theta: np.ndarray) ->
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def locate(halfspaces: np.ndarray, starts: np.ndarray, theta: np.ndarray, hint: int) -> int:
-    """The region containing ``theta``: ``hint`` first, then every region in order; −1 if none."""
+def locate(
+    halfspaces: np.ndarray,
+    starts: np.ndarray,
+    adjacency: np.ndarray,
+    adjacency_starts: np.ndarray,
+    theta: np.ndarray,
+    hint: int,
+) -> int:
+    """The region containing ``theta``: ``hint``, its neighbours, then all in order; or −1."""
     n_regions = starts.size - 1
-    if 0 <= hint < n_regions and _inside(halfspaces, starts[hint], starts[hint + 1], theta):
-        return hint
+    if 0 <= hint < n_regions:
+        if _inside(halfspaces, starts[hint], starts[hint + 1], theta):
+            return hint
+        if adjacency_starts.size == n_regions + 1:
+            for j in range(adjacency_starts[hint], adjacency_starts[hint + 1]):
+                r = adjacency[j]
+                if _inside(halfspaces, starts[r], starts[r + 1], theta):
+                    return r
     for r in range(n_regions):
         if r != hint and _inside(halfspaces, starts[r], starts[r + 1], theta):
             return r
@@ -44,6 +59,8 @@ def locate(halfspaces: np.ndarray, starts: np.ndarray, theta: np.ndarray, hint: 
 def evaluate(
     halfspaces: np.ndarray,
     starts: np.ndarray,
+    adjacency: np.ndarray,
+    adjacency_starts: np.ndarray,
     gains: np.ndarray,
     x: np.ndarray,
     u_prev: np.ndarray,
@@ -68,7 +85,7 @@ def evaluate(
     for i in range(n):
         if not np.isfinite(theta[i]):
             return -2
-    r = locate(halfspaces, starts, theta, hint)
+    r = locate(halfspaces, starts, adjacency, adjacency_starts, theta, hint)
     if r >= 0:
         for j in range(u_out.size):
             acc = gains[r, j, n]

@@ -13,11 +13,14 @@ The region table is saved to / loaded from ``.npz`` with the problem data that p
 
 from __future__ import annotations
 
+import itertools
 import json
 import logging
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import control
 import numpy as np
@@ -101,11 +104,12 @@ class ExplicitMPC:
         exploration_status: ExplorationStatus,
         name: str = "ExplicitMPC",
         compiled: bool | None = None,
+        neighbours: Sequence[Sequence[int]] | None = None,
     ) -> None:
         self.spec = spec
         self.name = name
         self._cqp_layout = condense(spec)
-        self.table = RegionTable(A, b, starts, K, k, compiled=compiled)
+        self.table = RegionTable(A, b, starts, K, k, neighbours=neighbours, compiled=compiled)
         self.theta_min, self.theta_max = theta_min, theta_max
         self.offline_s = float(offline_s)
         self.exploration_status = exploration_status
@@ -236,6 +240,7 @@ class ExplicitMPC:
             exploration_status=partition.status,
             name=name,
             compiled=compiled,
+            neighbours=partition.neighbours or None,
         )
 
     # ---- persistence -----------------------------------------------------------------------
@@ -265,6 +270,8 @@ class ExplicitMPC:
             k=self.table.k,
             theta_min=self.theta_min,
             theta_max=self.theta_max,
+            adjacency=self.table.adjacency,
+            adjacency_starts=self.table.adjacency_starts,
             **arrays,
         )
         return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
@@ -323,6 +330,7 @@ class ExplicitMPC:
                 exploration_status=ExplorationStatus(meta["exploration_status"]),
                 name=str(meta["name"]),
                 compiled=compiled,
+                neighbours=_neighbour_lists(data),
             )
 
     # ---- properties --------------------------------------------------------------------
@@ -508,6 +516,14 @@ class ExplicitMPC:
         if self.spec.lqr is not None:
             u -= self.spec.lqr.K @ (x - target.x_s)
         return self._saturate(u)
+
+
+def _neighbour_lists(data: Any) -> list[list[int]] | None:
+    """The neighbour lists stored by :meth:`ExplicitMPC.save` (None in older files)."""
+    if "adjacency_starts" not in data.files or data["adjacency_starts"].size == 0:
+        return None
+    flat, starts = np.asarray(data["adjacency"]), np.asarray(data["adjacency_starts"])
+    return [flat[s:e].tolist() for s, e in itertools.pairwise(starts)]
 
 
 def _start_parameter(cqp: CondensedQP, lo: FloatArray, hi: FloatArray) -> FloatArray:

@@ -95,6 +95,10 @@ class Partition:
     qp_solves, lp_solves : int
     ray_facets : int
         Facets certified by ray shooting (no LP needed).
+    neighbours : tuple of tuple of int
+        For each region, the indices of the regions met across its facets (a search order
+        for point location: a closed-loop parameter that leaves a region usually enters one
+        of these). Empty when unknown.
     offline_s : float
         Wall time of the exploration [s].
     theta_min, theta_max : ndarray
@@ -110,6 +114,7 @@ class Partition:
     theta_min: FloatArray
     theta_max: FloatArray
     ray_facets: int = 0
+    neighbours: tuple[tuple[int, ...], ...] = ()
 
 
 class _Problem:
@@ -258,6 +263,7 @@ def explore(
     queue: deque[CriticalRegion] = deque([first])
     unresolved = 0
     ray_facets = 0
+    adjacent: dict[tuple[int, ...], set[tuple[int, ...]]] = {}
     status = ExplorationStatus.COMPLETE
     rng = np.random.default_rng(0)
     # A ray-shooting hit certifies a facet only this far from every other row [θ units]:
@@ -266,6 +272,7 @@ def explore(
     while queue:
         region = queue.popleft()
         facet_rows = []
+        found: list[tuple[int, ...]] = []  # regions met across the facets (search hints)
         box = _box_rows(region.A, region.b, lo, hi)
         # Rows the box alone implies can never be facets (the box rows are in the region).
         implied = ~box & (_box_maximum(region.A, lo, hi) <= region.b - 1e-12)
@@ -287,7 +294,7 @@ def explore(
                 if radius <= _RADIUS_TOL:
                     continue  # not a facet: redundant or a lower-dimensional face
             facet_rows.append(i)
-            if not _cross_facet(prob, region, center, a, step, lo, hi, regions, queue):
+            if not _cross_facet(prob, region, center, a, step, lo, hi, regions, queue, found):
                 unresolved += 1
             if len(regions) >= max_regions:
                 status = ExplorationStatus.REGION_LIMIT
@@ -295,6 +302,10 @@ def explore(
                 break
         rows = np.asarray(facet_rows, dtype=int)
         regions[region.active_set] = replace(region, A=region.A[rows], b=region.b[rows])
+        for other in found:
+            if other != region.active_set:
+                adjacent.setdefault(region.active_set, set()).add(other)
+                adjacent.setdefault(other, set()).add(region.active_set)
     if status is ExplorationStatus.COMPLETE and unresolved:
         status = ExplorationStatus.UNRESOLVED_FACETS
     elapsed = time.perf_counter() - t0
@@ -318,6 +329,7 @@ def explore(
         theta_min=lo,
         theta_max=hi,
         ray_facets=ray_facets,
+        neighbours=_neighbour_indices(regions, adjacent),
     )
 
 
@@ -331,6 +343,7 @@ def _cross_facet(
     hi: FloatArray,
     regions: dict[tuple[int, ...], CriticalRegion],
     queue: deque[CriticalRegion],
+    found: list[tuple[int, ...]],
 ) -> bool:
     """Step across the facet at ``center`` (normal ``a``); queue a new neighbour. Resolved?
 
@@ -343,15 +356,25 @@ def _cross_facet(
             return True  # outside the box: nothing to explore
         if np.all(region.A @ theta <= region.b + 1e-12):
             continue  # the step did not leave the region: take a longer one
-        neighbour = _region_at(prob, theta, step, regions, queue)
+        neighbour = _region_at(prob, theta, step, regions, queue, found)
         if neighbour is None:
             if prob.last_qp_infeasible:
                 return True  # boundary of the feasible set
             continue
         if not _touches(neighbour, center):
-            _fill_gap(prob, center, a, scale * step, step, regions, queue)
+            _fill_gap(prob, center, a, scale * step, step, regions, queue, found)
         return True
     return False
+
+
+def _neighbour_indices(
+    regions: dict[tuple[int, ...], CriticalRegion],
+    adjacent: dict[tuple[int, ...], set[tuple[int, ...]]],
+) -> tuple[tuple[int, ...], ...]:
+    index = {key: i for i, key in enumerate(regions)}
+    return tuple(
+        tuple(sorted(index[o] for o in adjacent.get(key, ()) if o in index)) for key in regions
+    )
 
 
 def _region_at(
@@ -360,22 +383,23 @@ def _region_at(
     step: float,
     regions: dict[tuple[int, ...], CriticalRegion],
     queue: deque[CriticalRegion],
+    found: list[tuple[int, ...]],
 ) -> CriticalRegion | None:
-    """The region holding ``θ`` (queued if new), or None (infeasible or unresolved)."""
+    """The region holding ``θ`` (queued if new, noted in ``found``), or None."""
     sol = prob.solve_qp(theta)
     if sol is None:
         return None
-    known = regions.get(_strictly_active(sol[1]))
-    if known is not None:
-        return known
-    neighbour = _region_near(prob, theta, sol[1], step)
-    if neighbour is None:
-        return None
-    if neighbour.active_set in regions:
-        return regions[neighbour.active_set]
-    regions[neighbour.active_set] = neighbour
-    queue.append(neighbour)
-    return neighbour
+    region = regions.get(_strictly_active(sol[1]))
+    if region is None:
+        neighbour = _region_near(prob, theta, sol[1], step)
+        if neighbour is None:
+            return None
+        region = regions.get(neighbour.active_set)
+        if region is None:
+            region = regions[neighbour.active_set] = neighbour
+            queue.append(neighbour)
+    found.append(region.active_set)
+    return region
 
 
 def _touches(region: CriticalRegion, theta: FloatArray) -> bool:
@@ -390,6 +414,7 @@ def _fill_gap(
     step: float,
     regions: dict[tuple[int, ...], CriticalRegion],
     queue: deque[CriticalRegion],
+    found: list[tuple[int, ...]],
 ) -> None:
     """Bisect ``center + t a``, ``0 < t < distance``, for the regions between (slivers)."""
     t_hi = distance
@@ -397,8 +422,8 @@ def _fill_gap(
         t_hi *= 0.5
         if t_hi < 1e-6 * step:
             return
-        found = _region_at(prob, center + t_hi * a, step, regions, queue)
-        if found is not None and _touches(found, center):
+        region = _region_at(prob, center + t_hi * a, step, regions, queue, found)
+        if region is not None and _touches(region, center):
             return
 
 

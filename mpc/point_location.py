@@ -2,8 +2,8 @@
 
 A :class:`RegionTable` stacks the regions ``{θ : A_i θ ≤ b_i}`` of an explicit MPC with their
 laws ``u = K_i θ + k_i``. :meth:`RegionTable.locate` tests the hinted region first (the
-region of the previous sample: a closed-loop state moves little between samples), then the
-regions in order, stopping at the first violated half-space of each; with numba this runs
+region of the previous sample: a closed-loop state moves little between samples), then that
+region's neighbours (when the exploration recorded them), then all regions in order, stopping at the first violated half-space of each; with numba this runs
 compiled (:mod:`mpc._point_location_kernels`, loaded on first use, never at import), without
 it a NumPy version does the same search with one stacked matrix-vector product.
 :meth:`RegionTable.locate_exhaustive` is the reference: every half-space of every region
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Sequence
 from types import ModuleType
 from typing import Any
 
@@ -57,6 +58,10 @@ class RegionTable:
         First row of each region in ``A``.
     K : ndarray, shape (n_regions, n_u, n_θ)
     k : ndarray, shape (n_regions, n_u)
+    neighbours : sequence of sequence of int, optional
+        For each region, the regions to try right after it when it is the hint and does not
+        hold θ (e.g. :attr:`mpc.mpqp.Partition.neighbours`). Any lists are correct: they
+        only order the search.
     tol : float
         Slack of the inside test ``A_i θ ≤ b_i + tol`` [θ units].
     compiled : bool or None
@@ -77,6 +82,7 @@ class RegionTable:
         K: FloatArray,
         k: FloatArray,
         *,
+        neighbours: Sequence[Sequence[int]] | None = None,
         tol: float = INSIDE_TOL,
         compiled: bool | None = None,
     ) -> None:
@@ -109,6 +115,7 @@ class RegionTable:
         if not all(np.isfinite(v).all() for v in (A, b, K, k)):
             raise RegionTableError("the region table has non-finite entries")
         self.A, self.b, self.K, self.k = A, b, K, k
+        self.adjacency, self.adjacency_starts = _csr(neighbours, n_regions)
         self.starts = starts
         self.tol = float(tol)
         self._bounds = np.append(starts, A.shape[0]).astype(np.intp)
@@ -157,7 +164,12 @@ class RegionTable:
     def locate(self, theta: FloatArray, hint: int = -1) -> int:
         """Index of a region containing ``θ`` (shape (n_θ,)), the ``hint`` tried first; or −1."""
         if self._kern is not None:
-            return int(self._kern.locate(self.halfspaces, self._bounds, theta, hint))
+            return int(
+                self._kern.locate(
+                    self.halfspaces, self._bounds, self.adjacency, self.adjacency_starts, theta,
+                    hint,
+                )
+            )  # fmt: skip
         return self._locate_numpy(theta, hint)
 
     def _locate_numpy(self, theta: FloatArray, hint: int) -> int:
@@ -165,6 +177,13 @@ class RegionTable:
             s, e = self._bounds[hint], self._bounds[hint + 1]
             if (self.A[s:e] @ theta <= self._b_tol[s:e]).all():
                 return hint
+            if self.adjacency_starts.size:
+                for r in self.adjacency[
+                    self.adjacency_starts[hint] : self.adjacency_starts[hint + 1]
+                ]:
+                    s, e = self._bounds[r], self._bounds[r + 1]
+                    if (self.A[s:e] @ theta <= self._b_tol[s:e]).all():
+                        return int(r)
         return self.locate_exhaustive(theta)
 
     def locate_exhaustive(self, theta: FloatArray) -> int:
@@ -199,8 +218,8 @@ class RegionTable:
         if self._kern is not None:
             return int(
                 self._kern.evaluate(
-                    self.halfspaces, self._bounds, self.gains, x, u_prev, reference, theta,
-                    u_out, hint,
+                    self.halfspaces, self._bounds, self.adjacency, self.adjacency_starts,
+                    self.gains, x, u_prev, reference, theta, u_out, hint,
                 )
             )  # fmt: skip
         n_x, n_p = x.size, u_prev.size
@@ -213,3 +232,21 @@ class RegionTable:
         if region >= 0:
             u_out[:] = self.law(region, theta)
         return region
+
+
+def _csr(
+    neighbours: Sequence[Sequence[int]] | None, n_regions: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Neighbour lists as (indices, starts) arrays; both empty when there are none."""
+    if neighbours is None:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    lists = [np.asarray(n, dtype=np.intp).reshape(-1) for n in neighbours]
+    if len(lists) != n_regions:
+        raise RegionTableError(
+            f"neighbours: one list per region ({n_regions}) expected, got {len(lists)}"
+        )
+    flat = np.concatenate(lists) if lists else np.zeros(0, dtype=np.intp)
+    if flat.size and (flat.min() < 0 or flat.max() >= n_regions):
+        raise RegionTableError(f"neighbours: region indices in [0, {n_regions}) expected")
+    starts = np.concatenate([[0], np.cumsum([len(n) for n in lists])]).astype(np.intp)
+    return np.ascontiguousarray(flat, dtype=np.intp), starts

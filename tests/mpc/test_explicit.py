@@ -112,6 +112,10 @@ def test_save_load_roundtrip(pendulum_explicit: ExplicitMPC, tmp_path: Path) -> 
         x, r = rng.uniform(*PENDULUM_BOX), rng.uniform(-0.3, 0.3, size=1)
         np.testing.assert_array_equal(loaded.step(x, r), pendulum_explicit.step(x, r))
     np.testing.assert_allclose(loaded.spec.P_N, pendulum_explicit.spec.P_N)
+    np.testing.assert_array_equal(loaded.table.adjacency, pendulum_explicit.table.adjacency)
+    np.testing.assert_array_equal(
+        loaded.table.adjacency_starts, pendulum_explicit.table.adjacency_starts
+    )
 
 
 def test_load_rejects_bad_files(tmp_path: Path) -> None:

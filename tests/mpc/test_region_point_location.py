@@ -43,10 +43,24 @@ def pendulum() -> ExplicitMPC:
 
 
 def _tables(law: ExplicitMPC) -> list[RegionTable]:
+    """The law's table searched with NumPy and numba, with its neighbour lists, none, or junk.
+
+    Neighbour lists only order the search; arbitrary lists must give the same answers.
+    """
     t = law.table
-    out = [RegionTable(t.A, t.b, t.starts, t.K, t.k, compiled=False)]
-    if kernels() is not None:
-        out.append(RegionTable(t.A, t.b, t.starts, t.K, t.k, compiled=True))
+    assert t.adjacency_starts.size == t.n_regions + 1  # the exploration recorded neighbours
+    rng = np.random.default_rng(1)
+    junk = [rng.integers(0, t.n_regions, size=3).tolist() for _ in range(t.n_regions)]
+    recorded = [
+        t.adjacency[s:e].tolist()
+        for s, e in zip(t.adjacency_starts[:-1], t.adjacency_starts[1:], strict=True)
+    ]
+    out = []
+    for compiled in (False, True) if kernels() is not None else (False,):
+        for neighbours in (recorded, None, junk):
+            out.append(
+                RegionTable(t.A, t.b, t.starts, t.K, t.k, neighbours=neighbours, compiled=compiled)
+            )
     return out
 
 
@@ -174,6 +188,10 @@ def test_region_table_rejects_inconsistent_tables() -> None:
         RegionTable(A, b, [0, 4], np.zeros((2, 1, 2)), np.zeros((2, 1)))
     with pytest.raises(RegionTableError, match="non-finite"):
         RegionTable(A, np.array([1.0, np.nan, 1, 1]), [0], K, k)
+    with pytest.raises(RegionTableError, match="neighbours: one list per region"):
+        RegionTable(A, b, [0], K, k, neighbours=[[0], [0]])
+    with pytest.raises(RegionTableError, match="neighbours: region indices"):
+        RegionTable(A, b, [0], K, k, neighbours=[[1]])
     table = RegionTable(A, b, [0], K, k)
     assert table.locate(np.array([0.5, -0.5])) == 0
     assert table.locate(np.array([1.5, 0.0])) == -1
