@@ -396,6 +396,7 @@ class ExplicitMPC:
         self._target_reference = None
         self._target = self._targets.compute(np.zeros(self.n_r))
         self._last_region = 0
+        self._outside = False
         self._recorder.reset()
 
     def locate(self, theta: FloatArray) -> int:
@@ -459,10 +460,21 @@ class ExplicitMPC:
         if region >= 0:
             self._last_region = region
             status, source = SolveStatus.OPTIMAL, CommandSource.QP
+            if self._outside:
+                self._outside = False
+                _log.info("%s: θ back inside region %d", self.name, region)
         elif region == -1:
             u = self._lqr(xv)
             status, source = SolveStatus.OUTSIDE_REGIONS, CommandSource.LQR
-            _log.warning("%s: θ = %s outside every region; LQR fallback", self.name, self._theta)
+            # Warn once per excursion: formatting θ costs ~0.5 ms, too much for every step of
+            # a fast loop; every fallback step is in the statistics' events anyway.
+            if not self._outside:
+                self._outside = True
+                _log.warning(
+                    "%s: θ = %s outside every region; LQR fallback", self.name, self._theta
+                )
+            else:
+                _log.debug("%s: θ = %s still outside every region", self.name, self._theta)
         else:
             self._raise_non_finite(x, u_prev, reference)
             raise NonFiniteInput("x", x)  # unreachable: the check above names the argument

@@ -151,3 +151,17 @@ def test_soft_constraints_rejected() -> None:
             x_explore_min=[-1, -1],
             x_explore_max=[1, 1],
         )
+
+
+def test_outside_regions_warns_once_per_excursion(
+    pendulum_explicit: ExplicitMPC, caplog: pytest.LogCaptureFixture
+) -> None:
+    """Every fallback step is an event; the warning (θ formatted, ~0.5 ms) comes once."""
+    pendulum_explicit.reset()
+    outside, inside = np.array([0.6, 0.0, 0.0, 0.0]), np.zeros(4)
+    with caplog.at_level("WARNING", logger="mpc.explicit"):
+        for x in (outside, outside, outside, inside, outside, outside):
+            pendulum_explicit.step(x, [0.0])
+    warnings = [r for r in caplog.records if "outside every region" in r.getMessage()]
+    assert len(warnings) == 2
+    assert len(pendulum_explicit.events) == 5
