@@ -50,6 +50,11 @@ def test_tora_exosystem_model_attenuates_the_harmonic_disturbance(study: tuple[d
         assert exo["cart_amplitude_mm"] < 0.3 * blind["cart_amplitude_mm"]
         assert exo["torque_peak_nm"] <= tora["torque_limit_nm"] + 1e-9
         assert exo["theta_peak_rad"] < 1.0  # no arm spin-up
+        assert exo["fallbacks"] == 0
+        # Penalising u − Γ w instead of u removes most of the residual (8 s runs: 1.68 → 0.22
+        # mm at 15 N, 3.27 → 1.15 mm at 25 N); the quick run must show at least a halving.
+        biased = tora[f"A{amplitude}_exosystem_zero_input_target"]
+        assert exo["cart_amplitude_mm"] < 0.5 * biased["cart_amplitude_mm"]
 
 
 def test_macha_respects_limits_and_artifacts_are_trajectories(study: tuple[dict, dict]) -> None:
@@ -69,7 +74,7 @@ def test_regulator_manifold_solves_the_discrete_francis_equations() -> None:
     import numpy as np
 
     import plants
-    from frictionlab.reproductions.mpc import _tora_models, regulator_manifold
+    from frictionlab.reproductions.mpc import _tora_models, regulator_manifold, regulator_solution
 
     _, aug = _tora_models(plants.Tora(), 0.01, 2.0 * math.pi)
     Pi = regulator_manifold(aug, n_x=4, tracked_state=0)
@@ -80,3 +85,39 @@ def test_regulator_manifold_solves_the_discrete_francis_equations() -> None:
     Gamma = np.linalg.lstsq(B, residual, rcond=None)[0]
     np.testing.assert_allclose(B @ Gamma, residual, atol=1e-10)
     np.testing.assert_allclose(Pi[0], 0.0, atol=1e-12)  # zero cart error on the manifold
+    Pi2, Gamma2 = regulator_solution(aug, n_x=4, tracked_state=0)
+    np.testing.assert_array_equal(Pi2, Pi)
+    np.testing.assert_allclose(Gamma2, Gamma, rtol=1e-9, atol=1e-12)
+
+
+def test_tora_exosystem_mpc_on_the_manifold_plans_the_regulator_input() -> None:
+    """From (Π w, w) the exosystem MPC of the study plans u_k = Γ Sᵏ w at zero cost."""
+    import numpy as np
+
+    import plants
+    from frictionlab.reproductions.mpc import MPCStudyChoices, _tora_models, regulator_solution
+    from mpc import OnlineMPC, OSQPSettings, solve_lqr
+
+    c = MPCStudyChoices()
+    plain, aug = _tora_models(plants.Tora(), c.tora_sample_time_s, 2.0 * math.pi)
+    Q, R = np.diag(c.tora_q), np.array([[c.tora_r]])
+    Pi, Gamma = regulator_solution(aug, n_x=4, tracked_state=0)
+    E = np.hstack([np.eye(4), -Pi])
+    P = solve_lqr(np.asarray(plain.A), np.asarray(plain.B), Q, R).P
+    mpc = OnlineMPC(
+        aug,
+        c.tora_horizon,
+        E.T @ Q @ E,
+        R,
+        terminal=E.T @ P @ E,
+        input_target_gain=np.hstack([np.zeros((1, 4)), Gamma]),
+        u_min=-109.0,
+        u_max=109.0,
+        settings=OSQPSettings.tight(),
+    )
+    w = np.array([0.0, 15.0])  # the study's w(0) = (0, A)
+    sol = mpc.solve(np.concatenate([Pi @ w, w]))
+    S = np.asarray(aug.A)[4:, 4:]
+    expected = [float((Gamma @ np.linalg.matrix_power(S, k) @ w)[0]) for k in range(40)]
+    np.testing.assert_allclose(sol.U[:, 0], expected, atol=1e-5)
+    assert abs(sol.cost) < 1e-6 * max(1.0, float(np.abs(expected).max()) ** 2)
