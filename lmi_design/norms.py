@@ -11,14 +11,32 @@ and a level ``γ > σ̄(D)``, ``γ`` is a singular value of ``G(jω)`` iff ``jω
 
 Starting from a lower bound, the imaginary eigenvalues of ``H(γ)`` cut the frequency axis into
 intervals where ``σ̄ > γ``; the largest ``σ̄`` at their midpoints is the next lower bound. The
-iteration converges quadratically. A discrete system is mapped by the bilinear transform
-``z = (1 + s)/(1 − s)`` (which preserves the H∞ norm) for the norm only.
+iteration converges quadratically.
+
+Discrete time, directly (the default): ``γ > σ̄(D)`` is a singular value of ``G(e^{jθ})`` iff
+``z = e^{jθ}`` is a finite generalised eigenvalue of the (symplectic-type) pencil ``F − zE``
+built from ``Φ(z) = γ²I − Gᵀ(z⁻¹)G(z)`` with the states ``x`` of ``G`` and ``p`` of its
+para-conjugate (``zAᵀp = p − Cᵀy``, ``y = Cx + Dw``):
+
+.. math::
+
+    F = \\begin{bmatrix} A & 0 & B \\\\ -C^TC & I & -C^TD \\\\ -D^TC & 0 & γ^2 I - D^TD
+    \\end{bmatrix},\\quad
+    E = \\begin{bmatrix} I & 0 & 0 \\\\ 0 & A^T & 0 \\\\ 0 & B^T & 0 \\end{bmatrix},
+
+and the same level-set iteration runs on the angle ``θ ∈ [0, π]``.  Eigenvalues within 1e-4 of
+the unit circle are taken as candidates (rounding moves them off it when poles crowd ``z = 1``:
+a tolerance of 1e-8 missed a peak by 9e-5 on a lightly damped pair sampled at 0.01 s); the
+iteration only ever keeps values of ``σ̄`` it evaluated, so a spurious candidate costs one
+evaluation.  Alternatively (``discrete_method="bilinear"``) a discrete system is mapped by
+``z = (1 + s)/(1 − s)`` (which preserves the H∞ norm) and the continuous iteration is used; on
+200 random sampled systems of order 1–11 the two agree to 1.3e-9.
 """
 
 from __future__ import annotations
 
 import logging
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import control
 import numpy as np
@@ -172,7 +190,74 @@ def _continuous_hinf(A, B, C, D) -> tuple[float, float]:  # type: ignore[no-unty
     return (1.0 + _REL_TOL) * best, best_w
 
 
-def hinfnorm(sys: control.StateSpace) -> HinfNorm:
+_UNIT_CIRCLE_TOL = 1e-4
+"""Pencil eigenvalues with ``||z| − 1| <`` this are candidate crossings (see the module doc)."""
+
+
+def _sigma_max_z(A, B, C, D, theta: float) -> float:  # type: ignore[no-untyped-def]
+    n = A.shape[0]
+    G = D + C @ np.linalg.solve(np.exp(1j * theta) * np.eye(n) - A, B)
+    return float(np.linalg.svd(G, compute_uv=False)[0])
+
+
+def _unit_circle_angles(A, B, C, D, gamma: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Sorted ``θ ∈ [0, π]`` with ``e^{jθ}`` (near) a generalised eigenvalue of ``(F, E)``."""
+    n, m = A.shape[0], B.shape[1]
+    Z = np.zeros
+    E = np.block(
+        [
+            [np.eye(n), Z((n, n)), Z((n, m))],
+            [Z((n, n)), A.T, Z((n, m))],
+            [Z((m, n)), B.T, Z((m, m))],
+        ]
+    )
+    F = np.block(
+        [
+            [A, Z((n, n)), B],
+            [-C.T @ C, np.eye(n), -C.T @ D],
+            [-D.T @ C, Z((m, n)), gamma**2 * np.eye(m) - D.T @ D],
+        ]
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eigs = scipy.linalg.eigvals(F, E)
+    eigs = eigs[np.isfinite(eigs)]
+    on_circle = eigs[np.abs(np.abs(eigs) - 1.0) < _UNIT_CIRCLE_TOL]
+    return np.sort(np.abs(np.angle(on_circle)))
+
+
+def _discrete_hinf(A, B, C, D) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """``(‖G‖∞, peak angle θ [rad])`` of a stable discrete system by the pencil iteration."""
+    sigma_d = float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0
+    poles = np.linalg.eigvals(A)
+    best, best_theta = sigma_d, np.pi
+    for theta in (0.0, np.pi, *np.abs(np.angle(poles))):
+        value = _sigma_max_z(A, B, C, D, float(theta))
+        if value > best:
+            best, best_theta = value, float(theta)
+    if best == 0.0:
+        return 0.0, 0.0
+    for _ in range(100):
+        angles = _unit_circle_angles(A, B, C, D, (1.0 + 2.0 * _REL_TOL) * best)
+        if angles.size < 2:
+            if angles.size == 1:
+                value = _sigma_max_z(A, B, C, D, float(angles[0]))
+                if value > best:
+                    best, best_theta = value, float(angles[0])
+            break
+        mids = np.concatenate([(angles[:-1] + angles[1:]) / 2.0, angles])
+        values = np.array([_sigma_max_z(A, B, C, D, float(t)) for t in mids])
+        k = int(np.argmax(values))
+        if values[k] <= best * (1.0 + _REL_TOL):
+            break
+        best, best_theta = float(values[k]), float(mids[k])
+    return (1.0 + _REL_TOL) * best, best_theta
+
+
+def hinfnorm(
+    sys: control.StateSpace,
+    *,
+    discrete_method: Literal["symplectic", "bilinear"] = "symplectic",
+) -> HinfNorm:
     """H∞ norm ``‖G‖∞ = sup_ω σ̄(G(jω))`` and the peak frequency.
 
     Continuous and discrete systems; an unstable system (a pole with ``Re s ≥ 0``, or
@@ -181,6 +266,9 @@ def hinfnorm(sys: control.StateSpace) -> HinfNorm:
     Parameters
     ----------
     sys : control.StateSpace
+    discrete_method : {"symplectic", "bilinear"}
+        Discrete systems only: the level-set iteration on the discrete pencil, or on the
+        bilinear image (module doc).
 
     Returns
     -------
@@ -198,6 +286,13 @@ def hinfnorm(sys: control.StateSpace) -> HinfNorm:
     dt = sample_time(sys)
     if A.size and not is_stable(sys):
         return HinfNorm(np.inf, np.nan)
+    if discrete_method not in ("symplectic", "bilinear"):
+        raise ValueError(
+            f"discrete_method: expected 'symplectic' or 'bilinear'; got {discrete_method!r}"
+        )
+    if dt > 0 and A.size and discrete_method == "symplectic":
+        value, theta = _discrete_hinf(A, B, C, D)
+        return HinfNorm(value, float(theta / dt))
     if dt > 0 and A.size:
         Ac, Bc, Cc, Dc = _bilinear_to_continuous(A, B, C, D)
         value, w_c = _continuous_hinf(Ac, Bc, Cc, Dc)

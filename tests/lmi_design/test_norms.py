@@ -84,3 +84,38 @@ def test_h2_norm_matches_python_control() -> None:
     sys = _random_stable(6, 3)
     sys = control.ss(sys.A, sys.B, sys.C, np.zeros_like(sys.D))
     assert h2norm(sys) == pytest.approx(control.norm(sys, 2), rel=1e-8)
+
+
+def test_discrete_pencil_iteration_closed_forms() -> None:
+    """``b/(z − a)`` peaks at θ = 0 with ``b/(1 − a)``; the FIR ``1 + z⁻¹`` at θ = 0 with 2;
+    ``1/(z + a)`` at Nyquist with ``1/(1 − a)``."""
+    a, b, dt = 0.7, 0.3, 0.01
+    first = hinfnorm(control.ss([[a]], [[b]], [[1.0]], [[0.0]], dt))
+    assert first.norm == pytest.approx(b / (1 - a), rel=3e-9)
+    assert first.peak_frequency_rad_s == pytest.approx(0.0, abs=1e-9)
+    fir = hinfnorm(control.ss([[0.0]], [[1.0]], [[1.0]], [[1.0]], dt))
+    assert fir.norm == pytest.approx(2.0, rel=3e-9)
+    nyquist = hinfnorm(control.ss([[-a]], [[1.0]], [[1.0]], [[0.0]], dt))
+    assert nyquist.norm == pytest.approx(1 / (1 - a), rel=3e-9)
+    assert nyquist.peak_frequency_rad_s == pytest.approx(np.pi / dt, rel=3e-9)
+    with pytest.raises(ValueError, match="discrete_method"):
+        hinfnorm(control.ss([[a]], [[b]], [[1.0]], [[0.0]], dt), discrete_method="tustin")
+
+
+@pytest.mark.parametrize(("order", "seed", "dt"), [(8, 14, 0.01), (5, 2, 0.5), (11, 7, 0.001)])
+def test_discrete_pencil_and_bilinear_iterations_agree(order: int, seed: int, dt: float) -> None:
+    """Two algorithms (discrete pencil, continuous Hamiltonian of the bilinear image) and a
+    dense sweep around the peak; (8, 14, 0.01) has a pair at |z| = 0.99984 that a unit-circle
+    tolerance of 1e-8 on the pencil missed by 9e-5."""
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((order, order))
+    A -= (np.linalg.eigvals(A).real.max() + 0.05) * np.eye(order)
+    sys = control.c2d(control.ss(A, rng.standard_normal((order, 2)),
+                                 rng.standard_normal((3, order)), np.zeros((3, 2))), dt)  # fmt: skip
+    pencil = hinfnorm(sys)
+    bilinear = hinfnorm(sys, discrete_method="bilinear")
+    assert pencil.norm == pytest.approx(bilinear.norm, rel=1e-8)
+    w = pencil.peak_frequency_rad_s
+    sweep = sigma(sys, np.linspace(max(w - 1e-3 / dt, 0.0), w + 1e-3 / dt, 4001))[:, 0].max()
+    assert sweep <= pencil.norm * (1 + 1e-9)
+    assert sweep == pytest.approx(pencil.norm, rel=1e-6)

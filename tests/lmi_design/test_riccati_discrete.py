@@ -41,7 +41,9 @@ def assert_certified_discrete(P: control.StateSpace, result) -> None:
     assert norm == pytest.approx(result.gamma, rel=1e-8)
     assert norm <= result.gamma_lmi * (1 + result.diagnostics.backoff) * (1 + CERT)
     sweep = sigma(cl, np.linspace(0.0, np.pi / P.dt, 4001))[:, 0].max()
-    assert sweep <= norm * (1 + 1e-9)
+    # Evaluating G(e^{jθ}) next to a pole at |z| = 0.99999 (S&P 2.11 sampled at 0.01 s) is
+    # itself accurate to ~1e-8 only (measured spread of σ̄ near θ = 0: 4e-8).
+    assert sweep <= norm * (1 + 1e-7)
 
 
 def test_bilinear_map_is_tustin_and_inverts_exactly() -> None:
