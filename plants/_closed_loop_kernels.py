@@ -25,6 +25,7 @@ import math
 import numba
 import numpy as np
 
+from plants._end_stop_kernels import EVENTS_PER_STOP_STEP_BOUND, step_with_stops
 from plants._pendulum_kernels import (
     EVENT_COLUMNS,
     EVENTS_PER_STEP_BOUND,
@@ -46,14 +47,18 @@ STATUS_COLUMNS = 5
 def _loop_one(
     i, c, x0, n_samples, per_sample, dt,
     A, Bm, C, Dm, uoff, yoff, xinit, E,
-    lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist,
+    lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist, stop,
     X, Y, U, Ur, ev, grow, status, bad,
 ):  # fmt: skip  # pragma: no cover - compiled
     """One closed-loop trajectory; returns ``(ev, ne)`` (the event buffer may have grown).
 
     ``status`` (shape (STATUS_COLUMNS,)) and ``bad`` (the failing state, shape (4,), or the
-    non-finite command in its first ``m`` entries) are written on exit.
+    non-finite command in its first ``m`` entries) are written on exit. ``stop`` is empty
+    (no end stops) or ``(lower, upper, restitution)`` of the cart
+    (:mod:`plants._end_stop_kernels`).
     """
+    has_stop = stop.shape[0] == 3
+    bound = EVENTS_PER_STOP_STEP_BOUND if has_stop else EVENTS_PER_STEP_BOUND
     rows = X.shape[0]
     nc = A.shape[0]
     p = Y.shape[1]
@@ -122,16 +127,21 @@ def _loop_one(
         al, ald, xp, xd = s[0], s[1], s[2], s[3]
         failed = False
         for q in range(per_sample):
-            if ne + EVENTS_PER_STEP_BOUND > ev.shape[0]:
+            if ne + bound > ev.shape[0]:
                 if not grow:
                     code = RUN_OVERFLOW
                     failed = True
                     break
-                ev = _grow(ev, ne)
+                ev = _grow_room(ev, ne, bound)
             t = (k * per_sample + q) * dt
-            al, ald, xp, xd, mem, ne, st, t_st = _step(
-                c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i
-            )
+            if has_stop:
+                al, ald, xp, xd, mem, ne, st, t_st = step_with_stops(
+                    c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i, stop
+                )
+            else:
+                al, ald, xp, xd, mem, ne, st, t_st = _step(
+                    c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i
+                )
             if st == FAILED:
                 code = RUN_FAILED
                 t_note = t_st
@@ -154,10 +164,18 @@ def _loop_one(
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _grow_room(ev, ne, room):  # pragma: no cover - compiled
+    """A copy of the first ``ne`` event rows with room for at least ``room`` more."""
+    bigger = np.empty((2 * ev.shape[0] + room, EVENT_COLUMNS))
+    bigger[:ne] = ev[:ne]
+    return bigger
+
+
+@numba.njit(cache=True, error_model="numpy")
 def closed_loop_serial(
     P, X0, n_samples, per_sample, dt,
     A, Bm, C, Dm, uoff, yoff, xinit, E,
-    lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist,
+    lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist, stop,
     Xo, Yo, Uo, Uro, status, bad,
 ):  # fmt: skip  # pragma: no cover - compiled
     """``B`` closed-loop trajectories one after the other, events in one growing buffer.
@@ -176,7 +194,7 @@ def closed_loop_serial(
         own, n_own = _loop_one(
             i, c, X0[i], n_samples, per_sample, dt,
             A[i], Bm[i], C[i], Dm[i], uoff[i], yoff[i], xinit[i], E[i],
-            lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i], dist[i],
+            lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i], dist[i], stop,
             Xo[i], Yo[i], Uo[i], Uro[i], np.empty((64, EVENT_COLUMNS)), True, status[i], bad[i],
         )  # fmt: skip
         while ne + n_own > ev.shape[0]:
@@ -190,7 +208,7 @@ def closed_loop_serial(
 def closed_loop_parallel(
     P, X0, n_samples, per_sample, dt,
     A, Bm, C, Dm, uoff, yoff, xinit, E,
-    lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist,
+    lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist, stop,
     Xo, Yo, Uo, Uro, EV, status, bad,
 ):  # fmt: skip  # pragma: no cover - compiled
     """:func:`closed_loop_serial` with the trajectories spread over threads (``prange``).
@@ -206,6 +224,6 @@ def closed_loop_parallel(
         _loop_one(
             i, c, X0[i], n_samples, per_sample, dt,
             A[i], Bm[i], C[i], Dm[i], uoff[i], yoff[i], xinit[i], E[i],
-            lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i], dist[i],
+            lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i], dist[i], stop,
             Xo[i], Yo[i], Uo[i], Uro[i], EV[i], False, status[i], bad[i],
         )  # fmt: skip

@@ -153,6 +153,7 @@ def run(
     saturate: bool,
     source: str,
     parallel: bool,
+    stop: FloatArray | None = None,
 ) -> dict[str, Any]:
     """Run ``B`` closed-loop trajectories; arrays with a leading batch axis and the events.
 
@@ -182,6 +183,9 @@ def run(
         Controller name for errors.
     parallel : bool
         Spread the trajectories over threads.
+    stop : ndarray, shape (3,), optional
+        The cart's end stops ``(lower [m], upper [m], restitution)``
+        (:mod:`plants._end_stop_kernels`); None for none.
 
     Returns
     -------
@@ -222,12 +226,14 @@ def run(
     )  # fmt: skip
     events: list[list[StickSlipEvent]] = [[] for _ in range(B)]
     joint = models[0].friction_joint_names[0]
+    stop_arg = np.empty(0) if stop is None else np.ascontiguousarray(stop, dtype=float)
     if parallel and B > 1:
-        EV = np.empty((B, EVENTS_PER_TRAJECTORY, 5))
+        room = EVENTS_PER_TRAJECTORY + (0 if stop is None else module.EVENTS_PER_STOP_STEP_BOUND)
+        EV = np.empty((B, room, 5))
         with _PARALLEL_LOCK:
             module.closed_loop_parallel(
-                P, X0c, n_samples, per_sample, dt, *args, Z, dist, Xo, Yo, Uo, Uro, EV, status,
-                bad,
+                P, X0c, n_samples, per_sample, dt, *args, Z, dist, stop_arg, Xo, Yo, Uo, Uro,
+                EV, status, bad,
             )  # fmt: skip
         for i in range(B):
             if status[i, 0] != module.RUN_OVERFLOW:
@@ -245,7 +251,7 @@ def run(
         Us, Urs = np.empty((redo.size, rows, m)), np.empty((redo.size, rows, m))
         st, bd = np.zeros((redo.size, module.STATUS_COLUMNS)), np.zeros((redo.size, max(4, m)))
         ev = module.closed_loop_serial(
-            P[redo], X0c[redo], n_samples, per_sample, dt, *sub, Z[redo], dist[redo],
+            P[redo], X0c[redo], n_samples, per_sample, dt, *sub, Z[redo], dist[redo], stop_arg,
             Xs, Ys, Us, Urs, st, bd,
         )  # fmt: skip
         Xo[redo], Yo[redo], Uo[redo], Uro[redo] = Xs, Ys, Us, Urs

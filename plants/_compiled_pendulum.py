@@ -40,7 +40,8 @@ ENABLED = True
 #: unit], Coulomb force [N], break-away force [N].
 CONSTANT_NAMES = ("J", "Mt", "mlc", "mlcg", "JMt", "bx", "ba", "ku", "fc", "fs")
 
-_KINDS = (EventKind.STICK, EventKind.SLIP, EventKind.REVERSAL)
+_KINDS = (EventKind.STICK, EventKind.SLIP, EventKind.REVERSAL, EventKind.IMPACT)
+_IMPACT = 3  # plants._end_stop_kernels.IMPACT (that module imports numba)
 _UNLOADED: Any = object()
 _kernels: Any = _UNLOADED
 
@@ -163,12 +164,24 @@ def compile_cache_hits() -> int:
     return 0 if module is None else int(sum(module.advance_batch.stats.cache_hits.values()))
 
 
-def _events(rows: FloatArray, joint: str) -> list[StickSlipEvent]:
-    """Event rows ``(trajectory, t, kind, x, holding force)`` as StickSlipEvents."""
-    return [
-        StickSlipEvent(float(r[1]), joint, _KINDS[int(r[2])], float(r[3]), float(r[4]))
-        for r in rows
-    ]
+def _events(rows: FloatArray, joint: str, stop_state: str = "x") -> list[StickSlipEvent]:
+    """Event rows ``(trajectory, t, kind, x, holding force)`` as StickSlipEvents.
+
+    An impact row (kind 3) holds the impact velocity in its last column and names the stopped
+    state ``stop_state`` as its joint (as :mod:`plants.end_stops` does).
+    """
+    out = []
+    for r in rows:
+        kind = int(r[2])
+        if kind == _IMPACT:
+            out.append(
+                StickSlipEvent(
+                    float(r[1]), stop_state, EventKind.IMPACT, float(r[3]), 0.0, float(r[4])
+                )
+            )
+        else:
+            out.append(StickSlipEvent(float(r[1]), joint, _KINDS[kind], float(r[3]), float(r[4])))
+    return out
 
 
 def _report(status: FloatArray, n_steps: int, X: FloatArray) -> None:
@@ -206,7 +219,9 @@ class CompiledPendulumStepper:
         Every stick, slip and reversal so far.
     """
 
-    def __init__(self, rig: Rig, dt: float, module: ModuleType) -> None:
+    def __init__(
+        self, rig: Rig, dt: float, module: ModuleType, stop: FloatArray | None = None
+    ) -> None:
         # Compile (or load from numba's cache) now, at construction: the first advance() must
         # not stall a real-time loop (the rig emulator) for the JIT's 0.7-14 s.
         _warm_once()
@@ -214,7 +229,31 @@ class CompiledPendulumStepper:
         self.dt = dt
         self.events: list[StickSlipEvent] = []
         self._joint = rig.friction_joint_names[0]
-        self._advance = module.advance_batch
+        self._advance: Any = module.advance_batch
+        if stop is not None:
+            # The cart's end stops (lower, upper, restitution): plants._end_stop_kernels.
+            from plants import _end_stop_kernels
+
+            stop_array = np.asarray(stop, dtype=float)
+            kernel: Any = _end_stop_kernels.advance_batch_stops
+
+            def advance(*args: Any) -> Any:
+                return kernel(*args, stop_array)
+
+            self._advance = advance
+            # Compile (or load) the stop kernel now too, not inside the first advance().
+            advance(
+                pendulum_constants(rig)[None, :],
+                np.zeros((1, 4)),
+                np.zeros(1),
+                np.zeros(1),
+                0.0,
+                0,
+                1,
+                dt,
+                np.full(1, -1, dtype=np.int64),
+                np.zeros((1, 3)),
+            )
         # Persistent one-row buffers: a call costs the kernel's dispatch, not allocations.
         self._P = pendulum_constants(rig)[None, :].copy()
         self._X = np.zeros((1, 4))

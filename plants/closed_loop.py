@@ -193,6 +193,7 @@ def simulate(
             saturate=saturate,
             source=source,
             parallel=False,
+            stop=sim._compiled_stop,
         )
         X, Y, U, U_req = out["x"][0], out["y"][0], out["u"][0], out["u_requested"][0]
         events: Sequence[Any] = tuple(out["events"][0])

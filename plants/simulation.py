@@ -43,8 +43,9 @@ class RigSimulation:
     end_stops : bool or sequence of EndStop
         Hard end stops with inelastic impacts (:mod:`plants.end_stops`): False (default)
         none, True the rig's own (track / beam / travel ends, restitution
-        :data:`plants.end_stops.DEFAULT_RESTITUTION`), or explicit stops. They run on the
-        reference stepper (``compiled=True`` with stops raises).
+        :data:`plants.end_stops.DEFAULT_RESTITUTION`), or explicit stops. The compiled
+        pendulum path models the cart's stop (:mod:`plants._end_stop_kernels`); other stops
+        run on the reference stepper.
     compiled : bool or None
         Physics engine. None (default): the numba-compiled stepper for the
         :class:`~plants.CartPendulum` when numba is installed, else the pure-Python reference
@@ -90,23 +91,38 @@ class RigSimulation:
         self._x = as_vector(start, plant.n_states, "x0").tolist()
         self._steps = 0
         stops = self._end_stops(end_stops)
-        if stops and compiled:
+        # The compiled pendulum models one stop, on the cart position.
+        cart_stop = len(stops) == 1 and stops[0].state == "x"
+        if stops and compiled and not cart_stop:
             raise ValueError(
-                "end_stops: the compiled pendulum path does not model end stops; use "
-                "compiled=None or False (the reference stepper runs them)"
+                "end_stops: the compiled pendulum path models only one stop on 'x'; use "
+                "compiled=None or False (the reference stepper runs these)"
             )
-        module = None if stops else _compiled_pendulum.resolve(compiled, self.model)
+        module = (
+            _compiled_pendulum.resolve(compiled, self.model) if not stops or cart_stop else None
+        )
         self._stepper: (
             StickSlipStepper | _compiled_pendulum.CompiledPendulumStepper | EndStopStepper
         )
-        if stops:
+        if module is not None:
+            stop = (
+                np.array([stops[0].lower, stops[0].upper, stops[0].restitution]) if stops else None
+            )
+            self._stepper = _compiled_pendulum.CompiledPendulumStepper(
+                self.model, self.dt, module, stop
+            )
+        elif stops:
             self._stepper = EndStopStepper(self.model, self.dt, stops)
-        elif module is None:
-            self._stepper = StickSlipStepper(self.model, self.dt)
         else:
-            self._stepper = _compiled_pendulum.CompiledPendulumStepper(self.model, self.dt, module)
+            self._stepper = StickSlipStepper(self.model, self.dt)
         self.compiled = module is not None
         self.end_stops = stops
+        #: The cart stop for the compiled kernels, (lower, upper, restitution) or None.
+        self._compiled_stop = (
+            np.array([stops[0].lower, stops[0].upper, stops[0].restitution])
+            if module is not None and stops
+            else None
+        )
         self._lags = (
             SensorLags(self.sensors, np.array([self._x[i] for i in self._output_index]))
             if self.sensors.has_lag

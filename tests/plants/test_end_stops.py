@@ -66,13 +66,14 @@ def test_macha_cart_stops_at_the_beam_end():
     assert sim.end_stops == stops
 
 
-def test_end_stops_are_opt_in_and_refuse_the_compiled_path():
+def test_end_stops_are_opt_in():
     rig = plants.CartPendulum(input_form="force")
     free = plants.RigSimulation(rig, x0=[np.pi, 0.0, 0.45, 1.0], friction=False)
     free.advance([0.0], 0.2)
     assert free.x[2] > 0.5  # no stops by default: the model runs past the track end
-    with pytest.raises(ValueError, match="compiled pendulum path does not model end stops"):
-        plants.RigSimulation(rig, end_stops=True, compiled=True)
+    with pytest.raises(ValueError, match="models only one stop on 'x'"):
+        two = [EndStop("x", -0.5, 0.5), EndStop("alpha", -1.0, 1.0)]
+        plants.RigSimulation(rig, end_stops=two, compiled=True)
     with pytest.raises(plants.InvalidSignal, match="x0"):
         plants.RigSimulation(rig, x0=[0.0, 0.0, 0.7, 0.0], end_stops=True)
     with pytest.raises(plants.InvalidSignal, match="restitution"):
@@ -82,3 +83,65 @@ def test_end_stops_are_opt_in_and_refuse_the_compiled_path():
     kinds = [ev.kind for ev in traj.events]
     assert EventKind.IMPACT in kinds and traj.x[:, 2].max() <= 0.5
     assert traj.meta["end_stops"][0]["restitution"] == DEFAULT_RESTITUTION
+
+
+needs_numba = pytest.mark.skipif(
+    plants._compiled_pendulum.kernels() is None, reason="numba not installed (optional)"
+)
+
+
+@needs_numba
+@pytest.mark.parametrize("e", [1.0, DEFAULT_RESTITUTION, 0.0])
+def test_compiled_cart_stops_follow_the_reference(e):
+    # With friction and a 2 N push: impact, reversal or stick at the stop; e = 0 leaves the
+    # cart pressed against it (the rest-at-the-stop branch).
+    rig = plants.CartPendulum(input_form="force")
+    stops = [EndStop("x", -0.5, 0.5, e)]
+    runs = []
+    for compiled in (True, False):
+        sim = plants.RigSimulation(
+            rig, x0=[np.pi - 0.1, 0.0, 0.4, 1.0], end_stops=stops, compiled=compiled
+        )
+        assert sim.compiled is compiled
+        states = []
+        for _ in range(50):
+            sim.advance([2.0], 0.02)
+            states.append(sim.x)
+        runs.append((np.array(states), sim.events))
+    (xa, ea), (xb, eb) = runs
+    np.testing.assert_allclose(xa, xb, rtol=0, atol=1e-10)
+    assert [(v.kind, v.joint) for v in ea] == [(v.kind, v.joint) for v in eb]
+    assert ea[0].kind is EventKind.IMPACT and ea[0].joint == "x"
+    for a, b in zip(ea, eb, strict=True):
+        assert abs(a.t - b.t) <= 1e-10 and abs(a.impact_velocity - b.impact_velocity) <= 1e-10
+    assert xa[:, 2].max() <= 0.5
+
+
+@needs_numba
+def test_compiled_closed_loop_with_end_stops_equals_the_python_loop():
+    # A linear law pushing the cart into its stop (3 V held) from a swinging hanging rod.
+    import control
+
+    from controllers import LTIController
+
+    K = control.ss([[0.5]], [[0.0, 0.0, 0.0]], [[0.0]], [[0.0, 0.0, 0.0]], 0.01)
+    ctrl = LTIController(K, u_offset=[3.0])
+
+    class Hidden:
+        sample_time = 0.01
+
+        def reset(self):
+            ctrl.reset()
+
+        def step(self, t, y):
+            return ctrl.step(t, y)
+
+    rig = plants.CartPendulum()
+    kw = {"x0": [np.pi - 0.2, 0.0, 0.3, 0.0], "end_stops": True}
+    a = plants.simulate(rig, ctrl, 2.0, **kw)
+    b = plants.simulate(rig, Hidden(), 2.0, **kw)
+    assert a.meta["engine"] == "compiled closed loop" and b.meta["engine"] == "compiled physics"
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-12)
+    assert [(v.kind, v.t) for v in a.events] == [(v.kind, v.t) for v in b.events]
+    assert sum(v.kind is EventKind.IMPACT for v in a.events) >= 1
+    assert a.x[:, 2].max() <= 0.5
