@@ -328,12 +328,28 @@ class CompiledPendulumBatch:
         Per trajectory.
     """
 
-    def __init__(self, rigs: Sequence[Rig], dt: float, module: ModuleType) -> None:
+    def __init__(
+        self,
+        rigs: Sequence[Rig],
+        dt: float,
+        module: ModuleType,
+        stop: FloatArray | None = None,
+    ) -> None:
         self.rigs = list(rigs)
         self.dt = dt
         self.B = len(self.rigs)
         self._joint = self.rigs[0].friction_joint_names[0]
-        self._advance = module.advance_batch
+        self._advance: Any = module.advance_batch
+        if stop is not None:
+            from plants import _end_stop_kernels
+
+            stop_array = np.asarray(stop, dtype=float)
+            kernel: Any = _end_stop_kernels.advance_batch_stops
+
+            def advance(*args: Any) -> Any:
+                return kernel(*args, stop_array)
+
+            self._advance = advance
         self._P = np.stack([pendulum_constants(r) for r in self.rigs])
         self._mem = np.full(self.B, module.UNKNOWN, dtype=np.int64)
         self._status = np.zeros((self.B, 3))

@@ -31,6 +31,7 @@ from plants import _compiled_closed_loop, _compiled_pendulum
 from plants._validation import FloatArray, check_step
 from plants.batch_stepper import BatchStickSlipStepper
 from plants.closed_loop import controller_steps, rig_meta
+from plants.end_stops import EndStop, rig_end_stops
 from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
 from plants.linear_law import LinearLaw
@@ -152,6 +153,7 @@ def simulate_batch(
     saturate: bool = True,
     friction: bool = True,
     compiled: bool | None = None,
+    end_stops: bool | Sequence[EndStop] = False,
 ) -> BatchTrajectory:
     """Simulate ``B`` variations of a rig in one vectorised run.
 
@@ -193,6 +195,11 @@ def simulate_batch(
         (:mod:`plants._compiled_pendulum`), else the vectorised reference
         :class:`~plants.batch_stepper.BatchStickSlipStepper`; False: always the reference;
         True: compiled or raise.
+
+    end_stops : bool or sequence of EndStop
+        Hard end stops (:mod:`plants.end_stops`): True for the rig's own. In a batch only the
+        compiled pendulum path models them (one stop, on the cart position ``x``); anything
+        else raises.
 
     Returns
     -------
@@ -269,6 +276,7 @@ def simulate_batch(
     elif controller is not None:
         controller.reset_batch(B)
 
+    stop = _batch_stop(plant, end_stops, compiled, X)
     law = _batch_law(controller, controllers, models[0], compiled, disturbance, suite, B)
     if law is not None and controller_steps(law.sample_time, dt) != per_sample:
         raise InvalidSignal(
@@ -291,6 +299,7 @@ def simulate_batch(
             saturate=saturate,
             source=type(controller).__name__ if controllers is None else "controller[i]",
             parallel=True,
+            stop=stop,
         )
         return BatchTrajectory(
             t=(np.arange(rows) * per_sample).astype(float) * dt,
@@ -312,7 +321,7 @@ def simulate_batch(
     stepper: BatchStickSlipStepper | _compiled_pendulum.CompiledPendulumBatch = (
         BatchStickSlipStepper(models, dt)
         if module is None
-        else _compiled_pendulum.CompiledPendulumBatch(models, dt, module)
+        else _compiled_pendulum.CompiledPendulumBatch(models, dt, module, stop)
     )
     T = np.empty(rows)
     Xo = np.empty((B, rows, n))
@@ -367,6 +376,33 @@ def simulate_batch(
         disturbance_names=plant.disturbance_names,
         meta=meta,
     )
+
+
+def _batch_stop(
+    plant: Rig, end_stops: bool | Sequence[EndStop], compiled: bool | None, X: FloatArray
+) -> FloatArray | None:
+    """The cart stop ``(lower, upper, restitution)`` for the compiled batch, or None."""
+    if end_stops is False:
+        return None
+    stops = rig_end_stops(plant) if end_stops is True else tuple(end_stops)
+    if (
+        len(stops) != 1
+        or stops[0].state != "x"
+        or _compiled_pendulum.resolve(compiled, plant) is None
+    ):
+        raise InvalidSignal(
+            "end_stops",
+            "one stop on the pendulum cart's 'x' with the compiled path (numba) in a batch",
+            f"{[s.state for s in stops]} on {plant.name}"
+            + ("" if _compiled_pendulum.kernels() is not None else " without numba"),
+        )
+    s = stops[0]
+    q = X[:, plant.state_names.index("x")]
+    if np.any((q < s.lower) | (q > s.upper)):
+        raise InvalidSignal(
+            "x0_batch", f"x within the end stops [{s.lower:g}, {s.upper:g}]", str(q)
+        )
+    return np.array([s.lower, s.upper, s.restitution])
 
 
 def _meta(

@@ -145,3 +145,41 @@ def test_compiled_closed_loop_with_end_stops_equals_the_python_loop():
     assert [(v.kind, v.t) for v in a.events] == [(v.kind, v.t) for v in b.events]
     assert sum(v.kind is EventKind.IMPACT for v in a.events) >= 1
     assert a.x[:, 2].max() <= 0.5
+
+
+@needs_numba
+def test_batch_with_end_stops_equals_single_runs():
+    # Carts pushed towards the stop at different speeds: the parallel compiled closed loop,
+    # the batch physics with the law stepped from Python, and single runs all agree.
+    import control
+
+    from controllers import LTIController
+
+    K = control.ss([[0.5]], [[0.0, 0.0, 0.0]], [[0.0]], [[0.0, 0.0, 0.0]], 0.01)
+    ctrl = LTIController(K, u_offset=[3.0])
+
+    class Hidden:
+        sample_time = 0.01
+
+        def reset(self):
+            pass
+
+        def step(self, t, y):
+            return ctrl.step(t, y)
+
+    rig = plants.CartPendulum()
+    X0 = np.array([[np.pi - 0.2, 0.0, 0.3, v] for v in (0.0, 0.5, 1.0)])
+    a = plants.simulate_batch(rig, 1.0, controller=ctrl, x0_batch=X0, end_stops=True)
+    b = plants.simulate_batch(
+        rig, 1.0, controller=[Hidden() for _ in range(3)], x0_batch=X0, end_stops=True
+    )
+    assert a.meta["engine"] == "compiled closed loop" and b.meta["engine"] == "compiled physics"
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-12)
+    for i in range(3):
+        one = plants.simulate(rig, ctrl, 1.0, x0=X0[i], end_stops=True)
+        np.testing.assert_allclose(a.x[i], one.x, rtol=0, atol=1e-12)
+        assert [v.kind for v in a.events[i]] == [v.kind for v in one.events]
+    assert all(any(v.kind is EventKind.IMPACT for v in ev) for ev in a.events)
+    assert a.x[:, :, 2].max() <= 0.5
+    with pytest.raises(plants.InvalidSignal, match="end_stops"):
+        plants.simulate_batch(rig, 0.1, x0_batch=X0, end_stops=True, compiled=False)
