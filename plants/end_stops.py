@@ -25,8 +25,10 @@ limit, outward velocity removed).
 The coefficient :data:`DEFAULT_RESTITUTION` is an assumption (the papers give none): carts
 stopped by elastomer bumpers typically rebound with :math:`e \\approx 0.3`–0.6.
 
-The end stops run on the pure-Python reference stepper (:class:`plants.stick_slip.StickSlipStepper`);
-the compiled pendulum kernels do not model them.
+:class:`EndStopStepper` runs them on the pure-Python reference stepper
+(:class:`plants.stick_slip.StickSlipStepper`) for every rig; the compiled pendulum path runs
+the same algorithm for the cart's stop (:mod:`plants._end_stop_kernels`, tested equal), also
+in the compiled closed loop and in :func:`plants.simulate_batch`.
 """
 
 from __future__ import annotations
