@@ -275,8 +275,8 @@ def mixed_h2_hinf(
     for _ in range(_SCALE_ATTEMPTS):
         plants = _Plants(prepare(bi, gamma), prepare(b2, scale))
         relaxation = _solve_relaxation(plants, regions, discrete, solver, clock)
-        if relaxation is None:
-            last_status = "solver failed or infeasible"
+        if not relaxation.status.has_solution:
+            last_status = f"{relaxation.raw_status} (z2 scaled by 1/{scale:g})"
             if b2 is None or found is not None:
                 break
             scale *= 10.0
@@ -382,6 +382,7 @@ class _Relaxation:
     optimum: float
     status: SolveStatus
     size: float
+    raw_status: str
 
 
 def _solve_relaxation(
@@ -390,8 +391,8 @@ def _solve_relaxation(
     discrete: bool,
     solver: str,
     clock: list[float],
-) -> _Relaxation | None:
-    """``min trace W`` (or ``min γ`` without H2 plant), ``None`` if every attempt failed."""
+) -> _Relaxation:
+    """``min trace W`` (or ``min γ`` without H2 plant); the last attempt's status on failure."""
     ref = plants.ref
     n = ref.n
     v = LinearisedVariables.create(n, ref.m2, ref.p2)
@@ -420,9 +421,9 @@ def _solve_relaxation(
     clock[0] += max(time.perf_counter() - t0 - solve_s, 0.0)
     clock[1] += solve_s
     if not report.status.has_solution:
-        return None
+        return _Relaxation(np.nan, report.status, np.nan, report.raw_status)
     size = max(np.linalg.eigvalsh(alg.value(v.X))[-1], np.linalg.eigvalsh(alg.value(v.Y))[-1])
-    return _Relaxation(float(problem.value), report.status, float(size))
+    return _Relaxation(float(problem.value), report.status, float(size), report.raw_status)
 
 
 @dataclass(frozen=True)

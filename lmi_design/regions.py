@@ -7,7 +7,12 @@ eigenvalues of ``A_cl`` lie in ``𝒟`` iff some ``X ≻ 0`` satisfies
 
     L ⊗ X + M ⊗ (A_{cl} X) + M^T ⊗ (A_{cl} X)^T ≺ 0 .
 
-With state feedback ``A_cl X = A X + B₂ W`` (``K = W X⁻¹``) this is an LMI in ``(X, W)``.
+With state feedback ``A_cl X = A X + B₂ W`` (``K = W X⁻¹``) this is an LMI in ``(X, W)``
+(:mod:`lmi_design.state_feedback`); with output feedback, the congruence of the linearising
+change of variables turns it into ``L ⊗ 𝐏 + M ⊗ 𝐀 + Mᵀ ⊗ 𝐀ᵀ ≺ 0``, linear in
+``(X, Y, Â, B̂, Ĉ, D̂)`` (:mod:`lmi_design.mixed`).  A region is a set of the plane its plant
+lives in: ``s`` for continuous plants, ``z`` for discrete ones (``disk(0, r)`` bounds the
+spectral radius).
 """
 
 from __future__ import annotations

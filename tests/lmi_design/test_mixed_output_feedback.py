@@ -7,6 +7,8 @@ closed loops recomputed here (norms, poles against the region geometry written o
 
 from __future__ import annotations
 
+import doctest
+import importlib
 import itertools
 
 import control
@@ -157,3 +159,23 @@ def test_bad_input_and_an_infeasible_bound(sgc7) -> None:
         mixed_h2_hinf(1, 1, h2_plant=control.ss(A, P2.B, P2.C, P2.D), hinf_plant=Pinf, gamma=20.0)
     with pytest.raises(InfeasibleLMI):
         mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=9.0)  # below γ_opt ≈ 9.508
+
+
+def test_nonzero_d22_is_loop_shifted(sgc7) -> None:
+    """``D22`` does not change what a controller can achieve: same cost, certified loops."""
+    P2, Pinf = sgc7
+    shifted = []
+    for P in (P2, Pinf):
+        D = np.array(P.D, dtype=float)
+        D[-1, -1] = 0.5
+        shifted.append(control.ss(P.A, P.B, P.C, D))
+    r = mixed_h2_hinf(1, 1, h2_plant=shifted[0], hinf_plant=shifted[1], gamma=12.0)
+    assert_certified(shifted[0], shifted[1], r)
+    plain = mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=12.0)
+    assert r.h2_lmi == pytest.approx(plain.h2_lmi, rel=CERT)
+
+
+@pytest.mark.parametrize("name", ["lmi_design.mixed", "lmi_design.bilinear"])
+def test_docstring_examples(name: str) -> None:
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
