@@ -10,6 +10,9 @@ The table layout (built by :class:`mpc.point_location.RegionTable`):
 - ``gains``, shape (n_regions, n_u, n_θ + 1): ``[K_i, k_i]``, the law ``u = K_i θ + k_i``.
 - ``adjacency``, ``adjacency_starts`` (CSR): the neighbours of region ``i`` are
   ``adjacency[adjacency_starts[i] : adjacency_starts[i + 1]]``, searched right after the hint.
+- ``grid_f = [origin, inv_cell]`` (2 n_θ floats) and ``grid_i = [g, cell_starts, cell_regions]``
+  (:class:`mpc.region_grid.RegionGrid`), both empty without a grid: the regions searched when
+  the hint and its neighbours fail; outside the grid no region holds θ.
 """
 
 from __future__ import annotations
@@ -36,10 +39,13 @@ def locate(
     starts: np.ndarray,
     adjacency: np.ndarray,
     adjacency_starts: np.ndarray,
+    grid_f: np.ndarray,
+    grid_i: np.ndarray,
     theta: np.ndarray,
     hint: int,
 ) -> int:
-    """The region containing ``theta``: ``hint``, its neighbours, then all in order; or −1."""
+    """The region containing ``theta``: ``hint``, its neighbours, then the grid cell's regions
+    (or all regions without a grid) in order; −1 if none."""
     n_regions = starts.size - 1
     if 0 <= hint < n_regions:
         if _inside(halfspaces, starts[hint], starts[hint + 1], theta):
@@ -49,6 +55,27 @@ def locate(
                 r = adjacency[j]
                 if _inside(halfspaces, starts[r], starts[r + 1], theta):
                     return r
+    n = theta.size
+    if grid_f.size == 2 * n:
+        g = grid_i[0]
+        flat = 0
+        stride = 1
+        for d in range(n):
+            rel = (theta[d] - grid_f[d]) * grid_f[n + d]
+            if not (0.0 <= rel <= g):
+                return -1  # outside every region's bounding box
+            c = min(int(rel), g - 1)
+            flat += c * stride
+            stride *= g
+        n_cells = stride
+        first = grid_i[1 + flat]
+        last = grid_i[2 + flat]
+        offset = n_cells + 2
+        for j in range(first, last):
+            r = grid_i[offset + j]
+            if r != hint and _inside(halfspaces, starts[r], starts[r + 1], theta):
+                return r
+        return -1
     for r in range(n_regions):
         if r != hint and _inside(halfspaces, starts[r], starts[r + 1], theta):
             return r
@@ -61,6 +88,8 @@ def evaluate(
     starts: np.ndarray,
     adjacency: np.ndarray,
     adjacency_starts: np.ndarray,
+    grid_f: np.ndarray,
+    grid_i: np.ndarray,
     gains: np.ndarray,
     x: np.ndarray,
     u_prev: np.ndarray,
@@ -85,7 +114,7 @@ def evaluate(
     for i in range(n):
         if not np.isfinite(theta[i]):
             return -2
-    r = locate(halfspaces, starts, adjacency, adjacency_starts, theta, hint)
+    r = locate(halfspaces, starts, adjacency, adjacency_starts, grid_f, grid_i, theta, hint)
     if r >= 0:
         for j in range(u_out.size):
             acc = gains[r, j, n]

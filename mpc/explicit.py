@@ -74,7 +74,8 @@ class ExplicitMPC:
 
     Build it with :meth:`build` or :meth:`load`. ``compiled`` (keyword of the constructor,
     :meth:`from_partition` and :meth:`load`) chooses the point location as for
-    :class:`mpc.point_location.RegionTable` (None: numba when it imports).
+    :class:`mpc.point_location.RegionTable` (None: numba when it imports); ``neighbours``
+    and ``bounding_boxes`` (constructor) are passed on to it, and saved with the table.
 
     Attributes
     ----------
@@ -105,11 +106,15 @@ class ExplicitMPC:
         name: str = "ExplicitMPC",
         compiled: bool | None = None,
         neighbours: Sequence[Sequence[int]] | None = None,
+        bounding_boxes: tuple[FloatArray, FloatArray] | None = None,
     ) -> None:
         self.spec = spec
         self.name = name
         self._cqp_layout = condense(spec)
-        self.table = RegionTable(A, b, starts, K, k, neighbours=neighbours, compiled=compiled)
+        self.table = RegionTable(
+            A, b, starts, K, k, neighbours=neighbours, compiled=compiled,
+            bounding_boxes=bounding_boxes,
+        )  # fmt: skip
         self.theta_min, self.theta_max = theta_min, theta_max
         self.offline_s = float(offline_s)
         self.exploration_status = exploration_status
@@ -260,6 +265,9 @@ class ExplicitMPC:
             "name": self.name,
         }
         arrays = {f"spec_{n}": getattr(spec, n) for n in _SPEC_ARRAYS}
+        boxes: dict[str, Any] = {}
+        if self.table.bounding_boxes is not None:
+            boxes = dict(zip(("box_lo", "box_hi"), self.table.bounding_boxes, strict=True))
         np.savez(
             path,
             meta=np.array(json.dumps(meta)),
@@ -272,6 +280,7 @@ class ExplicitMPC:
             theta_max=self.theta_max,
             adjacency=self.table.adjacency,
             adjacency_starts=self.table.adjacency_starts,
+            **boxes,
             **arrays,
         )
         return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
@@ -331,6 +340,11 @@ class ExplicitMPC:
                 name=str(meta["name"]),
                 compiled=compiled,
                 neighbours=_neighbour_lists(data),
+                bounding_boxes=(
+                    (np.array(data["box_lo"]), np.array(data["box_hi"]))
+                    if "box_lo" in data.files
+                    else None
+                ),
             )
 
     # ---- properties --------------------------------------------------------------------

@@ -3,7 +3,9 @@
 A :class:`RegionTable` stacks the regions ``{θ : A_i θ ≤ b_i}`` of an explicit MPC with their
 laws ``u = K_i θ + k_i``. :meth:`RegionTable.locate` tests the hinted region first (the
 region of the previous sample: a closed-loop state moves little between samples), then that
-region's neighbours (when the exploration recorded them), then all regions in order, stopping at the first violated half-space of each; with numba this runs
+region's neighbours (when the exploration recorded them), then the regions whose bounding box
+meets θ's grid cell (:mod:`mpc.region_grid`, for tables of at least ``GRID_MIN_REGIONS``
+regions; all regions in order without it), stopping at the first violated half-space of each; with numba this runs
 compiled (:mod:`mpc._point_location_kernels`, loaded on first use, never at import), without
 it a NumPy version does the same search with one stacked matrix-vector product.
 :meth:`RegionTable.locate_exhaustive` is the reference: every half-space of every region
@@ -21,12 +23,15 @@ from typing import Any
 
 import numpy as np
 
+from mpc import region_grid
 from mpc.errors import RegionTableError
+from mpc.region_grid import RegionGrid
 from mpc.validation import FloatArray
 
 _log = logging.getLogger(__name__)
 
 INSIDE_TOL = 1e-9  # [θ units] slack of the point-location test (rows have unit normals)
+GRID_MIN_REGIONS = 64  # smaller tables are scanned whole: as fast, no bounding-box LPs
 
 _UNLOADED: Any = object()
 _kernels: Any = _UNLOADED
@@ -64,6 +69,11 @@ class RegionTable:
         only order the search.
     tol : float
         Slack of the inside test ``A_i θ ≤ b_i + tol`` [θ units].
+    grid : bool or None
+        Build the bounding-box grid of :mod:`mpc.region_grid`; None: when ``bounding_boxes``
+        are given or the table has at least ``GRID_MIN_REGIONS`` regions.
+    bounding_boxes : (ndarray, ndarray), each of shape (n_regions, n_θ), optional
+        The regions' bounding boxes, if known (e.g. saved with the table); else computed.
     compiled : bool or None
         None: the numba kernels when numba imports; False: always NumPy; True: numba or
         :class:`RegionTableError`.
@@ -85,6 +95,8 @@ class RegionTable:
         neighbours: Sequence[Sequence[int]] | None = None,
         tol: float = INSIDE_TOL,
         compiled: bool | None = None,
+        grid: bool | None = None,
+        bounding_boxes: tuple[FloatArray, FloatArray] | None = None,
     ) -> None:
         A = np.ascontiguousarray(A, dtype=float)
         b = np.ascontiguousarray(b, dtype=float).reshape(-1)
@@ -122,6 +134,27 @@ class RegionTable:
         self._b_tol = b + self.tol
         self.halfspaces = np.ascontiguousarray(np.hstack([A, self._b_tol[:, None]]))
         self.gains = np.ascontiguousarray(np.concatenate([K, k[:, :, None]], axis=2))
+        self.bounding_boxes: tuple[FloatArray, FloatArray] | None = None
+        self.grid: RegionGrid | None = None
+        if grid is None:
+            grid = n_regions >= GRID_MIN_REGIONS or bounding_boxes is not None
+        if grid:
+            if bounding_boxes is None:
+                bounding_boxes = region_grid.bounding_boxes(A, b, self._bounds)
+            box_lo, box_hi = (np.asarray(v, dtype=float) for v in bounding_boxes)
+            if box_lo.shape != (n_regions, A.shape[1]) or box_hi.shape != box_lo.shape:
+                raise RegionTableError(
+                    f"bounding_boxes: two arrays of shape ({n_regions}, {A.shape[1]}) expected"
+                )
+            self.bounding_boxes = (box_lo, box_hi)
+            self.grid = RegionGrid.build(box_lo, box_hi, tol=self.tol)
+        if self.grid is None:
+            self._grid_f, self._grid_i = np.zeros(0), np.zeros(0, dtype=np.intp)
+        else:
+            self._grid_f = np.concatenate([self.grid.origin, self.grid.inv_cell])
+            self._grid_i = np.concatenate(
+                [[self.grid.cells_per_dim], self.grid.cell_starts, self.grid.cell_regions]
+            ).astype(np.intp)
         if compiled is False:
             self._kern: ModuleType | None = None
         else:
@@ -166,8 +199,8 @@ class RegionTable:
         if self._kern is not None:
             return int(
                 self._kern.locate(
-                    self.halfspaces, self._bounds, self.adjacency, self.adjacency_starts, theta,
-                    hint,
+                    self.halfspaces, self._bounds, self.adjacency, self.adjacency_starts,
+                    self._grid_f, self._grid_i, theta, hint,
                 )
             )  # fmt: skip
         return self._locate_numpy(theta, hint)
@@ -184,6 +217,15 @@ class RegionTable:
                     s, e = self._bounds[r], self._bounds[r + 1]
                     if (self.A[s:e] @ theta <= self._b_tol[s:e]).all():
                         return int(r)
+        if self.grid is not None:
+            candidates = self.grid.candidates(theta)
+            if candidates is None:
+                return -1
+            for r in candidates:
+                s, e = self._bounds[r], self._bounds[r + 1]
+                if (self.A[s:e] @ theta <= self._b_tol[s:e]).all():
+                    return int(r)
+            return -1
         return self.locate_exhaustive(theta)
 
     def locate_exhaustive(self, theta: FloatArray) -> int:
@@ -219,7 +261,8 @@ class RegionTable:
             return int(
                 self._kern.evaluate(
                     self.halfspaces, self._bounds, self.adjacency, self.adjacency_starts,
-                    self.gains, x, u_prev, reference, theta, u_out, hint,
+                    self._grid_f, self._grid_i, self.gains, x, u_prev, reference, theta, u_out,
+                    hint,
                 )
             )  # fmt: skip
         n_x, n_p = x.size, u_prev.size

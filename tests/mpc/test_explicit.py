@@ -10,6 +10,7 @@ import pytest
 from mpc import CommandSource, OnlineMPC, OSQPSettings, RegionTableError, SolveStatus
 from mpc.explicit import ExplicitMPC
 from mpc.mpqp import ExplorationStatus
+from mpc.point_location import RegionTable
 from tests.mpc.models import cart_pendulum, double_integrator, mpt3_explicit
 from tests.mpc.peers import daqp_peer
 from tests.solver_tolerances import tol
@@ -116,6 +117,21 @@ def test_save_load_roundtrip(pendulum_explicit: ExplicitMPC, tmp_path: Path) -> 
     np.testing.assert_array_equal(
         loaded.table.adjacency_starts, pendulum_explicit.table.adjacency_starts
     )
+
+
+def test_save_load_keeps_the_bounding_boxes(tmp_path: Path) -> None:
+    law = mpt3_explicit()
+    t = law.table
+    gridded = ExplicitMPC(
+        law.spec, A=t.A, b=t.b, starts=t.starts, K=t.K, k=t.k, theta_min=law.theta_min,
+        theta_max=law.theta_max, offline_s=law.offline_s,
+        exploration_status=law.exploration_status,
+        bounding_boxes=RegionTable(t.A, t.b, t.starts, t.K, t.k, grid=True).bounding_boxes,
+    )  # fmt: skip
+    assert gridded.table.grid is not None
+    loaded = ExplicitMPC.load(gridded.save(tmp_path / "gridded.npz"))
+    assert loaded.table.bounding_boxes is not None and loaded.table.grid is not None
+    np.testing.assert_array_equal(loaded.table.grid.cell_regions, gridded.table.grid.cell_regions)
 
 
 def test_load_rejects_bad_files(tmp_path: Path) -> None:

@@ -89,7 +89,8 @@ def test_state_constrained_partition_covers_the_feasible_box() -> None:
         np.concatenate([[0], np.cumsum(sizes)[:-1]]),
         np.stack([r.K for r in regions]),
         np.stack([r.k for r in regions]),
-        compiled=False,
+        neighbours=part.neighbours,
+        grid=True,
     )
     rng = np.random.default_rng(8)
     covered = 0
@@ -97,7 +98,8 @@ def test_state_constrained_partition_covers_the_feasible_box() -> None:
         U, _, flag, _ = daqp.solve(
             cqp.H, cqp.F @ theta, cqp.G, cqp.w + cqp.S @ theta, np.full(cqp.G.shape[0], -1e30)
         )
-        region = table.locate(theta)
+        region = table.locate(theta, int(rng.integers(-1, len(regions))))
+        assert region in table.containing(theta) or (region == -1 and flag != 1)
         if flag != 1:
             assert region == -1, theta  # infeasible parameters lie in no region
             continue

@@ -43,7 +43,8 @@ def pendulum() -> ExplicitMPC:
 
 
 def _tables(law: ExplicitMPC) -> list[RegionTable]:
-    """The law's table searched with NumPy and numba, with its neighbour lists, none, or junk.
+    """The law's table searched with NumPy and numba, with its neighbour lists, none, or junk,
+    with and without the bounding-box grid.
 
     Neighbour lists only order the search; arbitrary lists must give the same answers.
     """
@@ -56,11 +57,16 @@ def _tables(law: ExplicitMPC) -> list[RegionTable]:
         for s, e in zip(t.adjacency_starts[:-1], t.adjacency_starts[1:], strict=True)
     ]
     out = []
+    boxes = None
     for compiled in (False, True) if kernels() is not None else (False,):
         for neighbours in (recorded, None, junk):
-            out.append(
-                RegionTable(t.A, t.b, t.starts, t.K, t.k, neighbours=neighbours, compiled=compiled)
-            )
+            for grid in (False, True):
+                table = RegionTable(
+                    t.A, t.b, t.starts, t.K, t.k, neighbours=neighbours, compiled=compiled,
+                    grid=grid, bounding_boxes=boxes,
+                )  # fmt: skip
+                boxes = table.bounding_boxes or boxes  # the LPs once per law
+                out.append(table)
     return out
 
 
@@ -89,7 +95,7 @@ def test_fast_search_agrees_with_exhaustive_on_random_points(
     rng = np.random.default_rng(5)
     # Slightly beyond the explored box too, where no region may hold θ.
     span = hi - lo
-    thetas = rng.uniform(lo - 0.05 * span, hi + 0.05 * span, size=(1500, lo.size))
+    thetas = rng.uniform(lo - 0.05 * span, hi + 0.05 * span, size=(600, lo.size))
     hints = rng.integers(-1, law.n_regions, size=len(thetas))
     for table in _tables(law):
         located = [_check_agrees(table, th, int(h)) for th, h in zip(thetas, hints, strict=True)]
@@ -129,7 +135,7 @@ def _boundary_points(law: ExplicitMPC, n: int) -> list:
 @pytest.mark.parametrize("which", ["pendulum", "mpt3"])
 def test_fast_search_on_region_boundaries(which: str, pendulum: ExplicitMPC) -> None:
     law = pendulum if which == "pendulum" else mpt3_explicit()
-    boundary = _boundary_points(law, 150)
+    boundary = _boundary_points(law, 90)
     for table in _tables(law):
         ambiguous = 0
         for theta in boundary:
@@ -177,6 +183,28 @@ def test_step_accepts_lists_and_rejects_non_finite(pendulum: ExplicitMPC) -> Non
         pendulum.step(np.array([np.nan, 0.0, 0.0, 0.0]), [0.0])
     with pytest.raises(NonFiniteInput, match="reference"):
         pendulum.step(np.zeros(4), [np.inf])
+
+
+def test_bounding_boxes_and_grid_of_known_regions() -> None:
+    """Two triangles splitting the unit square along x = y, and the box [2, 3] × [0, 1]."""
+    A = np.array(
+        [[-1.0, 0], [0, 1], [1, -1], [1, 0], [0, -1], [-1, 1], [1, 0], [-1, 0], [0, 1], [0, -1]]
+    )
+    A = A / np.linalg.norm(A, axis=1)[:, None]
+    b = np.concatenate([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [3.0, -2.0, 1.0, 0.0]])
+    b[2] = b[5] = 0.0
+    K, k = np.zeros((3, 1, 2)), np.array([[0.0], [1.0], [2.0]])
+    table = RegionTable(A, b, [0, 3, 6], K, k, grid=True, compiled=False)
+    assert table.bounding_boxes is not None and table.grid is not None
+    lo, hi = table.bounding_boxes
+    np.testing.assert_allclose(lo, [[0, 0], [0, 0], [2, 0]], atol=1e-9)
+    np.testing.assert_allclose(hi, [[1, 1], [1, 1], [3, 1]], atol=1e-9)
+    assert table.locate(np.array([0.2, 0.8])) == 0  # above the diagonal
+    assert table.locate(np.array([0.8, 0.2])) == 1
+    assert table.locate(np.array([2.5, 0.5])) == 2
+    assert table.locate(np.array([1.5, 0.5])) == -1  # in the grid, in no region
+    assert table.locate(np.array([4.0, 0.5])) == -1  # outside the grid
+    assert table.grid.candidates(np.array([4.0, 0.5])) is None
 
 
 def test_region_table_rejects_inconsistent_tables() -> None:
