@@ -13,6 +13,7 @@ half-space of every region, then the law; no ``step`` overhead) and ``OnlineMPC.
 OnlineMPC with tight OSQP tolerances and polishing. ``offline_s`` is the mp-QP exploration;
 the kernels' compile/cache-load time is ``warm_up_s``, apart.
 
+``build_total_s`` adds the table's bounding boxes (grid, for ≥ 64 regions) and the warm-up.
 ``--reach`` (:func:`reach`) adds hard bounds |α| ≤ 0.25 rad, |x| ≤ 0.45 m and reports regions
 and offline time for N = 1, 2, … until one exploration exceeds the budget (default 60 s),
 each table checked against the exact QP (DAQP) on random parameters.
@@ -47,7 +48,9 @@ def run(
     from mpc import ExplicitMPC, OnlineMPC, OSQPSettings, SolveStatus
 
     sysd, Q, R, common = _problem(state_bounds)
+    t0 = time.perf_counter()
     empc = _build(horizon, state_bounds)
+    build_total_s = time.perf_counter() - t0
     offline_s = empc.offline_s
     t = empc.table
     warm_up_s = t.warm_up()
@@ -116,7 +119,9 @@ def run(
         "regions": empc.n_regions,
         "exploration_status": empc.exploration_status.value,
         "offline_s": offline_s,
+        "build_total_s": build_total_s,
         "warm_up_s": warm_up_s,
+        "grid": t.grid is not None,
         "compiled": t.compiled,
         "eval_median_us": results["eval_walk_median_us"],
         "eval_p99_us": results["eval_walk_p99_us"],
@@ -228,7 +233,9 @@ def reach(
     rng = np.random.default_rng(seed)
     lo, hi = np.append(BOX_LO, -0.3), np.append(BOX_HI, 0.3)
     for horizon in range(1, max_horizon + 1):
+        t0 = time.perf_counter()
         empc = _build(horizon, True)
+        build_total_s = time.perf_counter() - t0
         cqp, table = empc.condensed, empc.table
         feasible = uncovered = 0
         max_diff = 0.0
@@ -250,6 +257,7 @@ def reach(
                 "regions": empc.n_regions,
                 "exploration_status": empc.exploration_status.value,
                 "offline_s": empc.offline_s,
+                "build_total_s": build_total_s,
                 "feasible_samples": feasible,
                 "uncovered": uncovered,
                 "max_abs_diff_vs_daqp": max_diff,
@@ -268,12 +276,14 @@ def reach(
 def _reach_table(res: dict) -> str:
     lines = [
         f"Explicit MPC reach, pendulum with {res['state_bounds']} (budget {res['budget_s']} s)",
-        f"{'N':>3s} {'regions':>8s} {'offline s':>10s} {'status':>18s} {'uncovered':>10s} "
+        f"{'N':>3s} {'regions':>8s} {'offline s':>10s} {'+ table s':>10s} {'status':>18s} "
+        f"{'uncovered':>10s} "
         f"{'max |Δu| vs DAQP':>17s}",
     ]
     for r in res["rows"]:
         lines.append(
             f"{r['horizon']:3d} {r['regions']:8d} {r['offline_s']:10.1f} "
+            f"{r['build_total_s'] - r['offline_s']:10.1f} "
             f"{r['exploration_status']:>18s} {r['uncovered']:4d}/{r['feasible_samples']:<5d} "
             f"{r['max_abs_diff_vs_daqp']:17.1e}"
         )
