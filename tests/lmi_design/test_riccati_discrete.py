@@ -100,19 +100,23 @@ def test_discrete_riccati_agrees_with_the_discrete_lmi(plant) -> None:
 
 
 def test_d11_formulas_match_slicot_through_the_discrete_path(compleib) -> None:
-    """AC4 and S&P 2.11 have D11 ≠ 0: their Tustin images exercise the general formulas, and
-    the level must be SLICOT's continuous optimum (S&P: 1.37 ± 0.01, reference README)."""
-    slycot = pytest.importorskip(
-        "slycot", reason="SLICOT peer (python-control hinfsyn) not installed"
-    )
-    del slycot
+    """AC4 and S&P 2.11 have D11 ≠ 0: their Tustin images exercise the general formulas, and the
+    level must be SLICOT's continuous optimum (S&P: 1.37 ± 0.01, reference README). SLICOT's
+    SB10FD central controller on the continuous plant meets γ(1 + 1e-6) and fails γ(1 − 1e-6)."""
+    slycot = pytest.importorskip("slycot", reason="SLICOT (slycot) not installed")
     P, nmeas, ncon = compleib_plant(compleib["AC4"])
     for plant, ny, nu in ((P, nmeas, ncon), (sp_example_2_11(), 1, 1)):
-        _, _, gamma_slicot, _ = control.hinfsyn(plant, ny, nu)
         Pd = control.c2d(plant, 0.01, "tustin")
         result = hinfsyn(Pd, ny, nu, method="riccati")
-        assert result.gamma_lmi == pytest.approx(gamma_slicot, rel=1e-6)
         assert_certified_discrete(Pd, result)
+        level = result.gamma_lmi
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (plant.A, plant.B, plant.C, plant.D))
+        args = (A.shape[0], B.shape[1], C.shape[0], nu, ny)
+        for factor, meets in ((1 + 1e-6, True), (1 - 1e-6, False)):
+            out = slycot.sb10fd(*args, level * factor, A, B, C, D)
+            norm = hinfnorm(plant.lft(control.ss(*out[:4]))).norm
+            assert (norm <= level * factor * (1 + 1e-6)) is meets, (factor, norm / level)
+    assert level == pytest.approx(1.37, abs=0.01)  # the last plant is S&P 2.11
 
 
 def test_discrete_suboptimal_level_and_bad_input() -> None:
