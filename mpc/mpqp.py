@@ -127,6 +127,9 @@ class _Problem:
         self.box_b = np.concatenate([theta_max, -theta_min])
         self.qp_solves = 0
         self.last_qp_infeasible = False
+        # Active sets already turned into regions (or found degenerate): the gap bisection and
+        # the degenerate-point probes meet the same sets many times.
+        self._regions: dict[tuple[int, ...], CriticalRegion | None] = {}
         self._lp = ChebyshevLP()
         self._H = np.ascontiguousarray(cqp.H)
         self._G = np.ascontiguousarray(cqp.G)
@@ -146,6 +149,14 @@ class _Problem:
         return np.asarray(U), np.asarray(info["lam"])
 
     def region(self, active: tuple[int, ...]) -> CriticalRegion | None:
+        """The critical region of ``active`` (sorted), or None if degenerate or empty (memoised)."""
+        if active in self._regions:
+            return self._regions[active]
+        region = self._region(active)
+        self._regions[active] = region
+        return region
+
+    def _region(self, active: tuple[int, ...]) -> CriticalRegion | None:
         cqp, Hi = self.cqp, self.H_inv
         G, w, S, F = cqp.G, cqp.w, cqp.S, cqp.F
         idx = list(active)
@@ -210,7 +221,7 @@ class _Problem:
 
 
 def _strictly_active(lam: FloatArray) -> tuple[int, ...]:
-    return tuple(int(i) for i in np.flatnonzero(lam > _LAMBDA_TOL))
+    return tuple(np.flatnonzero(lam > _LAMBDA_TOL).tolist())
 
 
 def explore(
@@ -420,7 +431,7 @@ def _fill_gap(
     t_hi = distance
     for _ in range(40):
         t_hi *= 0.5
-        if t_hi < 1e-6 * step:
+        if t_hi < 1e-3 * step:  # thinner slivers are below the point-location tolerance
             return
         region = _region_at(prob, center + t_hi * a, step, regions, queue, found)
         if region is not None and _touches(region, center):
