@@ -13,14 +13,21 @@ inactive rows) intersected with the explored parameter box.
 
 Exploration (instead of enumerating all active sets, which for N = 10 inputs with bounds is
 3¹⁰ candidates, each feasible): start from the optimal active set at a feasible point; for
-each region, find its facets with one LP per inequality (the largest ball inside the face;
-radius > 0 means a facet, and its centre is where to cross), step a small distance across the
-facet, solve the QP there with DAQP (dual active set, exact) and take the strictly active set
-(positive multipliers) as the neighbour's. A face with nothing feasible beyond it is a boundary
-of the feasible set or of the box. Faces whose neighbour could not be resolved (degenerate,
-lower-dimensional regions at the step point) are counted; with none, the partition covers the
-feasible part of the box (facet-to-facet property assumed, which holds for non-degenerate
-mp-QPs).
+each region, find its facets, step a small distance across each facet, solve the QP there with
+DAQP (dual active set, exact) and take the strictly active set (positive multipliers) as the
+neighbour's. A face with nothing feasible beyond it is a boundary of the feasible set or of
+the box. Faces whose neighbour could not be resolved (degenerate, lower-dimensional regions at
+the step point) are counted; with none, the partition covers the feasible part of the box.
+
+Finding the facets is most of the work. Per region: rows the box alone implies are dropped
+(a closed-form bound), rays from the Chebyshev centre certify the facets they leave through
+with clearance (no LP), and every remaining row gets one LP, the largest ball inside its face
+(radius > 0: a facet, and its centre is where to cross), all solved by DAQP as proximal-point
+LPs (:mod:`mpc.chebyshev`). The region found across a facet must touch the facet point; if it
+does not, a sliver thinner than the step lies between (common with the nearly parallel state
+bounds of consecutive steps at a fast sample rate), and bisection along the normal finds it.
+Regions are memoised by active set. The regions met across each region's facets are kept as
+its neighbours (:attr:`Partition.neighbours`), the search order of the point location.
 """
 
 from __future__ import annotations
