@@ -348,7 +348,7 @@ def _rebuild_ladder(
         if not report.status.has_solution or not margin > 0:
             _log.info("rebuild at δ = %.2e: %s, margin %s", delta, report.raw_status, margin)
             continue
-        values = rebuild.variables.values()
+        values = rebuild.solution(bp)
         cm = controller_from_variables(bp, values)
         K = _loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
         # A requested level is what the controller must meet; otherwise the backed-off one.

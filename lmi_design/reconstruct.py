@@ -213,6 +213,20 @@ class RebuildProblem:
     plant: PlantParameters
     shape: RebuildShape
 
+    def solution(self, b: PlantPartition) -> dict[str, np.ndarray]:
+        """Solved ``X, Y, Â, B̂, Ĉ, D̂`` for plant ``b`` (the one assigned); in continuous time
+        ``Â`` is not a variable of the problem but :func:`explicit_Ah` of the others."""
+        if not self.shape.discrete:
+            values = {
+                k: np.asarray(getattr(self.variables, k).value, dtype=float) for k in _NAMES[:2]
+            }
+            values.update(
+                {k: np.asarray(getattr(self.variables, k).value, dtype=float) for k in _NAMES[3:]}
+            )
+            values["Ah"] = explicit_Ah(b, values, float(self.gamma.value))
+            return values
+        return self.variables.values()
+
     def assign(self, b: PlantPartition, *, bound: float) -> None:
         """Set the plant ``b`` (of this problem's shape) and the bound on ``X, Y``."""
         if RebuildShape.of(b) != self.shape:
@@ -240,6 +254,43 @@ def _dpp_blocks(pp: PlantParameters, v: LinearisedVariables) -> tuple:
     return P, A, B, C, D
 
 
+def _split_lmis(pp: PlantParameters, v: LinearisedVariables, gamma: cp.Parameter) -> list:
+    """The continuous-time transformed LMI with ``Â`` eliminated: two LMIs sharing ``D̂``.
+
+    Ordering the blocks of :func:`hinf_matrix` as (X-states, Y-states, ``w``/``z``), ``Â``
+    enters only the (2, 1) block, as ``Â + N₂₁`` with ``N₂₁ = (A + B2 D̂ C2)ᵀ``.  With
+    ``Â = M₂₃ M₃₃⁻¹ M₁₃ᵀ − N₂₁`` (:func:`explicit_Ah`) the Schur complement with respect to
+    the ``w``/``z`` block is block diagonal, so ``M ≺ 0`` holds iff
+    ``[[M₁₁, M₁₃], [M₁₃ᵀ, M₃₃]] ≺ 0`` and ``[[M₂₂, M₂₃], [M₂₃ᵀ, M₃₃]] ≺ 0`` — exact, not
+    conservative, and two cones of ``n + m1 + p1`` instead of one of ``2n + m1 + p1``, without
+    the ``n²`` entries of ``Â`` (measured: 2–3× faster rebuild solves at order 10).
+    """
+    m1, p1 = pp.B1.shape[1], pp.C1.shape[0]
+    Iw, Iz = np.eye(m1), np.eye(p1)
+    AX = pp.A @ v.X + pp.B2 @ v.Ch
+    YA = v.Y @ pp.A + v.Bh @ pp.C2
+    B_x = pp.B1 + pp.sandwich("B2", v.Dh, "D21")
+    B_y = v.Y @ pp.B1 + v.Bh @ pp.D21
+    C_x = pp.C1 @ v.X + pp.D12 @ v.Ch
+    C_y = pp.C1 + pp.sandwich("D12", v.Dh, "C2")
+    D = pp.D11 + pp.sandwich("D12", v.Dh, "D21")
+    out = []
+    for M11, Bk, Ck in ((AX + AX.T, B_x, C_x), (YA + YA.T, B_y, C_y)):
+        M = cp.bmat([[M11, Bk, Ck.T], [Bk.T, -gamma * Iw, D.T], [Ck, D, -gamma * Iz]])
+        out.append(alg.sym(M))
+    return out
+
+
+def explicit_Ah(b: PlantPartition, values: dict[str, np.ndarray], gamma: float) -> np.ndarray:
+    """``Â = M₂₃ M₃₃⁻¹ M₁₃ᵀ − (A + B2 D̂ C2)ᵀ`` (continuous time; see :func:`_split_lmis`)."""
+    X, Y, Bh, Ch, Dh = (values[k] for k in ("X", "Y", "Bh", "Ch", "Dh"))
+    D = b.D11 + b.D12 @ Dh @ b.D21
+    M13 = np.hstack([b.B1 + b.B2 @ Dh @ b.D21, (b.C1 @ X + b.D12 @ Ch).T])
+    M23 = np.hstack([Y @ b.B1 + Bh @ b.D21, (b.C1 + b.D12 @ Dh @ b.C2).T])
+    M33 = np.block([[-gamma * np.eye(b.m1), D.T], [D, -gamma * np.eye(b.p1)]])
+    return M23 @ np.linalg.solve(M33, M13.T) - (b.A + b.B2 @ Dh @ b.C2).T
+
+
 def build_rebuild_problem(
     b: PlantPartition | RebuildShape, *, bound: float | None = None, strictness: float = STRICTNESS
 ) -> RebuildProblem:
@@ -262,11 +313,13 @@ def build_rebuild_problem(
     gamma = cp.Parameter(pos=True, name="gamma")
     bound_param = cp.Parameter(pos=True, name="bound")
     t = cp.Variable(name="t")
-    P, A, B, C, D = _dpp_blocks(pp, v)
     n2, Iw, Iz = 2 * n, np.eye(m1), np.eye(p1)
     if not shape.discrete:
-        M = cp.bmat([[A + A.T, B, C.T], [B.T, -gamma * Iw, D.T], [C, D, -gamma * Iz]])
+        lmis = _split_lmis(pp, v, gamma)
+        P = cp.bmat([[v.X, np.eye(n)], [np.eye(n), v.Y]])
+        hats = [v.Bh, v.Ch, v.Dh]
     else:
+        P, A, B, C, D = _dpp_blocks(pp, v)
         Z = np.zeros
         M = -cp.bmat(
             [
@@ -276,25 +329,17 @@ def build_rebuild_problem(
                 [Z((p1, n2)), C, D, gamma * Iz],
             ]
         )
-    M = alg.sym(M)
+        lmis = [alg.sym(M)]
+        hats = [v.Ah, v.Bh, v.Ch, v.Dh]
     constraints = [
-        M << -strictness * np.eye(M.shape[0]),
+        *(M << -strictness * np.eye(M.shape[0]) for M in lmis),
         P >> t * np.eye(2 * n),
         v.X << bound_param * np.eye(n),
         v.Y << bound_param * np.eye(n),
     ]
     # A tiny penalty on the controller variables keeps the problem (and its dual) bounded: they
     # are otherwise free in directions the LMI does not see, which stalls interior-point codes.
-    size = cp.norm(
-        cp.hstack(
-            [
-                cp.vec(v.Ah, order="F"),
-                cp.vec(v.Bh, order="F"),
-                cp.vec(v.Ch, order="F"),
-                cp.vec(v.Dh, order="F"),
-            ]
-        )
-    )
+    size = cp.norm(cp.hstack([cp.vec(h, order="F") for h in hats]))
     objective = cp.Maximize(t - _HAT_PENALTY * size)
     problem = RebuildProblem(
         cp.Problem(objective, constraints), v, t, gamma, bound_param, pp, shape

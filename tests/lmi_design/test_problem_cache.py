@@ -167,3 +167,21 @@ def test_cache_is_a_bounded_lru_that_hands_out_distinct_instances() -> None:
         cache.maxsize = -1
     with pytest.raises(ValueError, match="cache"):
         hinfsyn_lmi(sgc_example7("hinf"), 1, 1, cache="yes")  # type: ignore[arg-type]
+
+
+def test_eliminated_Ah_satisfies_the_full_transformed_lmi() -> None:
+    """Continuous rebuilds solve two LMIs without Â; the explicit Â then makes the full
+    bounded-real matrix of Scherer–Gahinet–Chilali negative definite (checked in numpy)."""
+    from lmi_design.reconstruct import closed_loop_blocks, hinf_matrix
+    from lmi_design.scaling import scale_performance
+
+    b = scale_performance(_balanced(sgc_example7("hinf")), SGC7_GAMMA)
+    rebuild = build_rebuild_problem(b, bound=1e4)
+    rebuild.gamma.value = 1.05
+    assert solve(rebuild.problem).status.has_solution
+    values = rebuild.solution(b)
+    assert rebuild.variables.Ah.value is None  # not a variable of the continuous problem
+    M = hinf_matrix(b, values, 1.05)
+    assert np.linalg.eigvalsh(M).max() < 0
+    P = closed_loop_blocks(b, values)[0]
+    assert np.linalg.eigvalsh(P).min() == pytest.approx(float(rebuild.margin.value), rel=1e-4)
