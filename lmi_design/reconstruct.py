@@ -218,12 +218,11 @@ class RebuildProblem:
         ``Â`` is not a variable of the problem but :func:`explicit_Ah` of the others."""
         if not self.shape.discrete:
             values = {
-                k: np.asarray(getattr(self.variables, k).value, dtype=float) for k in _NAMES[:2]
+                k: np.asarray(getattr(self.variables, k).value, dtype=float)
+                for k in _NAMES
+                if k != "Ah"
             }
-            values.update(
-                {k: np.asarray(getattr(self.variables, k).value, dtype=float) for k in _NAMES[3:]}
-            )
-            values["Ah"] = explicit_Ah(b, values, float(self.gamma.value))
+            values["Ah"] = explicit_Ah(b, values, float(alg.value(self.gamma)))
             return values
         return self.variables.values()
 
