@@ -181,3 +181,20 @@ def test_outside_regions_warns_once_per_excursion(
     warnings = [r for r in caplog.records if "outside every region" in r.getMessage()]
     assert len(warnings) == 2
     assert len(pendulum_explicit.events) == 5
+
+
+def test_rate_bounded_table_matches_exact_peer_with_u_prev_in_theta() -> None:
+    """θ = (x, u_prev): double integrator, N = 4, |u| ≤ 1, |Δu| ≤ 0.3 (Δu of u_0 from u_prev)."""
+    law = ExplicitMPC.build(
+        double_integrator(), 4, np.eye(2), 1.0, u_min=-1, u_max=1, du_min=-0.3, du_max=0.3,
+        x_explore_min=[-3, -3], x_explore_max=[3, 3],
+    )  # fmt: skip
+    assert law.n_theta == 3 and law.exploration_status is ExplorationStatus.COMPLETE
+    rng = np.random.default_rng(12)
+    for _ in range(100):
+        x, u_prev = rng.uniform(-3, 3, 2), rng.uniform(-1, 1, 1)
+        sol = law.solve(x, u_prev=u_prev)
+        assert sol.status is SolveStatus.OPTIMAL, (x, u_prev)
+        _, U = daqp_peer(law.spec, x, u_prev=u_prev)
+        assert sol.u[0] == pytest.approx(U[0, 0], abs=1e-9)
+        assert abs(sol.u[0] - u_prev[0]) <= 0.3 + 1e-9
