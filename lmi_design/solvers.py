@@ -11,8 +11,10 @@ tolerances stall its KKT solves on these degenerate SDPs), SCS with ``1e-7`` (SC
 order: its answers are checked, not trusted).  Interior-point residuals scale with the size of
 ``X, Y``, so certificate checks of an LMI solution are relative to the matrix norm
 (``tests/solver_tolerances.py``: ``lmi_eig_rel``).  Near the optimum the H∞ SDP is degenerate
-(the coupling ``[[X, I], [I, Y]]`` turns singular), so the optimal level is accurate to about
-``√tol`` (measured ≤ 1.4e-4 relative against the Riccati optimum), not to ``tol``.  No level is
+(the coupling ``[[X, I], [I, Y]]`` turns singular) and ``X, Y`` span several decades, so the
+solver often stops at ``OPTIMAL_INACCURATE`` short of it; the synthesis re-solves in rescaled
+coordinates (:mod:`lmi_design.hinf_level`), which brings the level within ~1e-5 of the Riccati
+optimum on most random plants up to order 14 but not all (worst measured 3.8e-4, order 10).  No level is
 taken from the solver alone: the controller is rebuilt and its closed-loop norm recomputed
 (:mod:`lmi_design.certify`).
 """

@@ -17,7 +17,9 @@ TOLERANCES: dict[str, dict[str, float]] = {
         # mapping them back from balanced coordinates amplifies rounding by cond(T)^2.
         "lmi_eig_rel": 1e-8,
         # H∞ LMI optimum vs the Riccati optimum: the optimal face is degenerate (singular
-        # coupling), so interior-point accuracy there is ~sqrt(tol_gap); measured ≤ 1.4e-4.
+        # coupling) and X, Y span decades, so Clarabel stalls (OPTIMAL_INACCURATE) short of it;
+        # with the rescaled refinement solves, measured on the benchmark's random plants:
+        # ≤ 1e-5 up to order 6, ≤ 1.04e-4 at order 8, 3.8e-4 on one of two order-10 plants.
         "gamma_lmi_vs_riccati_rel": 3e-4,
     },
     # First-order conic solver: much looser.
