@@ -67,7 +67,11 @@ def run(
         exploration_status=empc.exploration_status,
         compiled=False,
     )
-    tight = OnlineMPC(sysd, horizon, Q, R, settings=OSQPSettings.tight(), **common)
+    # The accuracy peer: the sparse QP (states as variables), independent of the condensed
+    # form the table was built from; OSQP at tight tolerances with polishing.
+    tight = OnlineMPC(
+        sysd, horizon, Q, R, settings=OSQPSettings.tight(), formulation="sparse", **common
+    )
     online = OnlineMPC(sysd, horizon, Q, R, **common)
     rng = np.random.default_rng(seed)
     # Closed-loop-like sequence: a slow random walk of the state inside the box, with the
