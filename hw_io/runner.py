@@ -386,7 +386,7 @@ class _ControlLoop:
         reason, detail = StopReason.COMPLETED, "duration reached"
         stop_flag = threading.Event()
         rt_report = RealtimeReport(False, None, False, ())
-        armed = False
+        armed = stopped = False
         self.controller.reset()
         try:
             with _stop_signals(stop_flag), realtime_context(self.opts.realtime) as rt_report:
@@ -401,16 +401,13 @@ class _ControlLoop:
                 end_ns = self.start_ns + round(self.opts.duration_s * 1e9)
                 if self.writer is not None:
                     self.writer.event(0.0, "armed", device_time_s=self.t_dev0)
-                while True:
-                    late = self.clock.wait()
-                    now_ns = time.monotonic_ns()
-                    self.lateness_ns.append(late)
-                    if stop_flag.is_set():
-                        raise _Stop(StopReason.INTERRUPTED, "SIGINT/SIGTERM")
-                    if now_ns >= end_ns:
-                        break
-                    self._tick(now_ns, late)
-                    self.clock.advance()
+                try:
+                    self._loop(end_ns, stop_flag)
+                finally:
+                    # Still inside the real-time context: leaving it (munlockall, the GC back
+                    # on) can take tens of ms, longer than the device's watchdog.
+                    _safe_stop(self.session, self.n_u)
+                    stopped = True
         except _Stop as stop:
             reason, detail = stop.reason, stop.detail
         except RigLinkError as exc:
@@ -420,8 +417,22 @@ class _ControlLoop:
                 raise
             reason, detail = StopReason.LINK_LOST, str(exc)
         finally:
-            _safe_stop(self.session, self.n_u)
+            if not stopped:
+                _safe_stop(self.session, self.n_u)
         return self._summarise(reason, detail, rt_report)
+
+    def _loop(self, end_ns: int, stop_flag: threading.Event) -> None:
+        """Tick at every deadline until ``end_ns``; raises ``_Stop`` on a stop."""
+        while True:
+            late = self.clock.wait()
+            now_ns = time.monotonic_ns()
+            self.lateness_ns.append(late)
+            if stop_flag.is_set():
+                raise _Stop(StopReason.INTERRUPTED, "SIGINT/SIGTERM")
+            if now_ns >= end_ns:
+                return
+            self._tick(now_ns, late)
+            self.clock.advance()
 
     def _tick(self, now_ns: int, late_ns: int) -> None:
         """Read → update → write for one deadline; raises ``_Stop`` on any safety stop."""
