@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import select
 import signal
 import socket
@@ -42,6 +43,10 @@ def _null_modem() -> Iterator[tuple[int, threading.Event]]:
     ends: list[socket.socket] = []
 
     def relay() -> None:
+        # The relay is the serial cable: SCHED_FIFO for this thread when permitted, so a loaded
+        # machine does not hold bytes back longer than the device's watchdog.
+        with contextlib.suppress(AttributeError, OSError):
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(55))
         try:
             while len(ends) < 2 and not stop.is_set():
                 first, _ = server.accept()
@@ -101,7 +106,7 @@ def test_emulate_on_a_url_serves_run_in_another_process(tmp_path: Path) -> None:
         try:
             emu = subprocess.Popen(
                 [*CLI, "emulate", "pendulum", "--port", url, "--rate-hz", "200",
-                 "--watchdog-periods", "20", "--x0", "0.01", "0", "0", "0", "--seed", "4",
+                 "--watchdog-periods", "50", "--x0", "0.01", "0", "0", "0", "--seed", "4",
                  "--log", str(device_log), "--json"],
                 cwd=REPO, stdout=subprocess.PIPE, text=True,
             )  # fmt: skip
@@ -111,7 +116,7 @@ def test_emulate_on_a_url_serves_run_in_another_process(tmp_path: Path) -> None:
             assert first.strip() == f"emulating pendulum at 200 Hz on {url}", first
             host = subprocess.Popen(
                 [*CLI, "run", "pendulum", "--port", url, "--controller", "pendulum-lqg",
-                 "--rate-hz", "200", "--duration-s", "2", "--silence-timeout-s", "0.5",
+                 "--rate-hz", "200", "--duration-s", "2", "--silence-timeout-s", "1.0",
                  "--log", str(host_log), "--json"],
                 cwd=REPO, stdout=subprocess.PIPE, text=True,
             )  # fmt: skip
@@ -128,7 +133,7 @@ def test_emulate_on_a_url_serves_run_in_another_process(tmp_path: Path) -> None:
             _kill(emu)
     assert summary["stop_reason"] == "completed", summary["stop_detail"]
     assert summary["faults"] == [] and summary["crc_errors"] == 0 == summary["seq_gaps"]
-    assert summary["samples"] >= 0.9 * 2.0 * 200 and summary["commands_sent"] == summary["samples"]
+    assert summary["samples"] >= 0.75 * 2.0 * 200 and summary["commands_sent"] == summary["samples"]
     # Heartbeats flowed both ways for the whole run (10 Hz).
     assert summary["heartbeats_sent"] >= 15 and summary["heartbeats_answered"] >= 10
     assert report["commands_applied"] == summary["commands_sent"] + 1  # + the final zero

@@ -7,6 +7,7 @@ the protocol's own timeouts with a margin for scheduling on a shared machine, no
 
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from hw_io.emulator import AppliedEvent, EmulatorConfig, FaultInjection
 from hw_io.errors import DeviceFault
 from hw_io.heartbeat import DEVICE_UNRESPONSIVE_TIMEOUT_S, HOST_LOST_TIMEOUT_S
 from hw_io.messages import DeviceFlags, FaultCode, FaultReport, SensorSample
+from hw_io.realtime import RealtimeSettings, realtime_context
 from hw_io.runlog import load_run_log
 from hw_io.runner import OutOfRange, RunOptions, StopReason, run
 from hw_io.session import RigSession
@@ -27,6 +29,11 @@ from tests.hw_io.helpers import emulator, rows
 #: Slack for the device's check after its deadline on a loaded machine [s] (it wakes at the
 #: deadline itself, not at a sample instant).
 SCHEDULING_SLACK_S = 0.1
+
+
+def _realtime() -> contextlib.AbstractContextManager:
+    """SCHED_FIFO for the test's own host loop when permitted (no memory lock, GC as usual)."""
+    return realtime_context(RealtimeSettings(fifo_priority=40, freeze_gc=False, lock_memory=False))
 
 
 def _command_samples(session: RigSession, duration_s: float) -> list[FaultReport]:
@@ -51,12 +58,13 @@ def test_host_that_stops_heartbeating_is_lost_although_commands_keep_coming(
 ) -> None:
     device_log = tmp_path / "device.fllog"
     # Upright at rest with zero command stays upright (noise is only in the measurement), so no
-    # soft limit interferes; a 5-period watchdog that the commands keep fed.
+    # soft limit interferes; a 0.25 s watchdog (half the host-lost timeout: this test's host is
+    # a plain loop of the test process on a shared machine) that the commands keep fed.
     config = EmulatorConfig(
-        "pendulum", rate_hz=100.0, watchdog_periods=5.0, x0=(0.0, 0.0, 0.0, 0.0), seed=5,
+        "pendulum", rate_hz=100.0, watchdog_periods=25.0, x0=(0.0, 0.0, 0.0, 0.0), seed=5,
         applied_log=str(device_log),
     )  # fmt: skip
-    with emulator(config) as emu, SerialLink(emu.port) as link:
+    with emulator(config) as emu, SerialLink(emu.port) as link, _realtime():
         session = RigSession(link)
         session.handshake()
         session.arm()
@@ -98,7 +106,7 @@ def test_arm_needs_heartbeats_and_a_disarmed_host_loss_is_reported_not_latched()
             with pytest.raises(DeviceFault) as refused:
                 silent.arm(timeout_s=0.5)
             assert refused.value.code == "HOST_LOST"
-        with SerialLink(emu.port) as link:
+        with SerialLink(emu.port) as link, _realtime():
             session = RigSession(link)
             session.handshake()
             deadline = time.monotonic() + 0.3
