@@ -12,9 +12,11 @@ Measured in one run, each beside its peer:
   on an idle machine;
 * **where the time goes** — from the run's own log (``aux.read``, ``aux.work``): median/p99 of
   the read phase (poll, and waiting for a late sample) and of the work (controller update and
-  command write), and the ticks that ended past the next deadline, each blamed on its largest
-  part (``wake`` — the OS woke the loop late; ``read``; ``work``); with the emulator's own
-  missed sample instants (late samples start on the device side).
+  command write), and the ticks that ended past the next deadline: ``stall`` if the tick took
+  more than two periods (the process was not running: the OS, not the budget), else blamed on
+  the part furthest above its median (``wake`` — woken late, ``read`` — a slow read or a wait
+  for a late sample, ``work``); with the emulator's own missed sample instants (late samples
+  start on the device side).
 
 Run: ``frictionlab bench rig_io [--duration-s S] [--json]`` or ``python benchmarks/bench_rig_io.py``.
 """
@@ -63,7 +65,7 @@ def _protocol_round_trips(port: str, n: int) -> np.ndarray:
     from hw_io.transport import SerialLink
 
     with SerialLink(port) as link:
-        session = RigSession(link)
+        session = RigSession(link, heartbeat_interval_s=None)  # nothing but the time syncs
         session.handshake()
         rtts = [session.time_sync().round_trip_s for _ in range(n)]
     return np.array(rtts)
@@ -123,18 +125,21 @@ def _breakdown(log_path: str, period_s: float) -> dict[str, Any]:
 
     ch = load_run_log(log_path).channels
     wake, read, work = ch["aux.lateness"], ch["aux.read"], ch["aux.work"]
-    over = wake + read + work > period_s
-    parts = np.stack([wake, read, work])[:, over]
-    blamed = np.argmax(parts, axis=0) if parts.size else np.zeros(0, dtype=int)
+    total = wake + read + work
+    over = total > period_s
+    stalled = total > 2.0 * period_s
+    parts = np.stack([wake, read, work])
+    excess = parts - np.median(parts, axis=1, keepdims=True)
+    budget = over & ~stalled
+    blamed = np.argmax(excess[:, budget], axis=0) if budget.any() else np.zeros(0, dtype=int)
+    causes = {name: int(np.sum(blamed == i)) for i, name in enumerate(("wake", "read", "work"))}
     return {
         "read_p50_us": float(np.median(read) * 1e6),
         "read_p99_us": float(np.percentile(read, 99) * 1e6),
         "work_p50_us": float(np.median(work) * 1e6),
         "work_p99_us": float(np.percentile(work, 99) * 1e6),
         "overrunning_ticks": int(over.sum()),
-        "overruns_by_cause": {
-            name: int(np.sum(blamed == i)) for i, name in enumerate(("wake", "read", "work"))
-        },
+        "overruns_by_cause": {"stall": int(stalled.sum()), **causes},
     }
 
 
