@@ -156,7 +156,11 @@ def test_augw_equals_python_control_augw() -> None:
     ref = control.augw(G, W1, W2, W3)
     assert ours.P.nstates == ref.nstates
     for w in FREQS:
-        assert np.allclose(ours.P(1j * w), ref(1j * w), rtol=1e-10, atol=1e-14)
+        # Relative to the response's largest entry: at w = 0.03 the W1 pole at 0.01 makes the
+        # largest entry ~63 and python-control's state-space evaluation rounds the small
+        # entries to ~4e-12 absolute, which an entrywise rtol cannot allow for.
+        ours_w, ref_w = ours.P(1j * w), ref(1j * w)
+        assert np.max(np.abs(ours_w - ref_w)) <= 1e-12 * np.max(np.abs(ref_w))
     assert ours.exogenous == ("w[0]",) and ours.controls == ("u[0]",)
     assert ours.performance == ("z1[0]", "z2[0]", "z3[0]") and ours.measurements == ("e[0]",)
 
