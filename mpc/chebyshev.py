@@ -49,6 +49,7 @@ class ChebyshevLP:
     def __init__(self, backend: str = "daqp") -> None:
         self.solves = 0
         self.fallbacks = 0
+        self._objective: dict[int, tuple[FloatArray, FloatArray]] = {}  # (H = 0, f = −e_r) per n
         self._highs: Any = None
         if backend not in ("daqp", "highspy", "scipy"):
             raise ValueError(f"backend: 'daqp', 'highspy' or 'scipy' expected, got {backend!r}")
@@ -189,11 +190,12 @@ class ChebyshevLP:
     ) -> tuple[FloatArray, float] | None:
         """max r (the last variable) s.t. lower ≤ M (θ, r) ≤ upper; None if DAQP fails."""
         n = M.shape[1] - 1
-        f = np.zeros(n + 1)
-        f[n] = -1.0
-        x, _, exitflag, _ = self._daqp.solve(
-            np.zeros((n + 1, n + 1)), f, M, upper, lower, sense, eps_prox=1e-2
-        )
+        if n not in self._objective:
+            f = np.zeros(n + 1)
+            f[n] = -1.0
+            self._objective[n] = (np.zeros((n + 1, n + 1)), f)
+        H, f = self._objective[n]
+        x, _, exitflag, _ = self._daqp.solve(H, f, M, upper, lower, sense, eps_prox=1e-2)
         if exitflag == 1:
             x = np.asarray(x)
             return x[:n], float(x[n])
