@@ -41,8 +41,8 @@ import numpy as np
 from lmi_design import _algebra as alg
 from lmi_design.assumptions import check_stabilizable
 from lmi_design.certify import CERTIFICATE_RTOL
-from lmi_design.errors import CertificateFailed, InfeasibleLMI, PartitionError
-from lmi_design.h2 import _h2_constraints, _loop_shift
+from lmi_design.errors import CertificateFailed, InfeasibleLMI, LmiDesignError, PartitionError
+from lmi_design.h2 import _h2_constraints, _loop_shift, h2syn_riccati
 from lmi_design.norms import h2norm, hinfnorm, is_stable
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.reconstruct import (
@@ -53,13 +53,22 @@ from lmi_design.reconstruct import (
 )
 from lmi_design.regions import LMIRegion
 from lmi_design.result import SynthesisStatus
-from lmi_design.scaling import balancing_scaling, scale_performance, scale_states
+from lmi_design.scaling import (
+    balancing_scaling,
+    pair_balancing,
+    scale_performance,
+    scale_states,
+    transform_states,
+)
 from lmi_design.solvers import STRICTNESS, SolveStatus, solve
 
 _log = logging.getLogger(__name__)
 
 _FIRST_BOUNDS: tuple[float | None, ...] = (None, 1e6, 1e4)
 """Bounds on ``X, Y`` tried, in order, for the optimum of the relaxation (scaled plant)."""
+
+_HAT_PENALTY = 1e-6
+"""Weight of ``‖(Â, B̂, Ĉ, D̂)‖_F`` against the coupling margin in the rebuild (scaled plants)."""
 
 _SCALE_ATTEMPTS = 4
 """Solves of the relaxation spent on finding a scaling of ``z₂`` with ``trace W`` of order one."""
@@ -269,7 +278,7 @@ def mixed_h2_hinf(
         return scale_performance(bs, level) if level is not None else bs
 
     clock = [0.0, 0.0]  # build, solve [s]
-    scale = 1.0
+    scale = _initial_h2_scale(h2_plant, nmeas, ncon)
     found: tuple[float, _Plants, _Relaxation] | None = None
     last_status = "not solved"
     for _ in range(_SCALE_ATTEMPTS):
@@ -292,6 +301,22 @@ def mixed_h2_hinf(
     optimum = relaxation.optimum
     _log.info("mixed relaxation optimum %.9g (H2 scale %.3g)", optimum, scale)
     n = ref.n
+    size = 10.0 * max(relaxation.size, 1.0)
+    # Variable balancing (as the H∞ rebuild does): the state similarity making the relaxation's
+    # X and Y equal and diagonal, so the rebuild SDP has variables of comparable size. The
+    # controller u = K y does not depend on the state coordinates of the plant.
+    T = _pair_balancing(relaxation)
+    if T is not None:
+        plants = _Plants(
+            transform_states(plants.hinf, T) if plants.hinf is not None else None,
+            transform_states(plants.h2, T) if plants.h2 is not None else None,
+        )
+        Ti = np.linalg.inv(T)
+        assert relaxation.X is not None and relaxation.Y is not None
+        Xb, Yb = Ti @ relaxation.X @ Ti.T, T.T @ relaxation.Y @ T
+        size = 10.0 * max(
+            np.linalg.eigvalsh((Xb + Xb.T) / 2)[-1], np.linalg.eigvalsh((Yb + Yb.T) / 2)[-1], 1.0
+        )
 
     # Rebuild at a backed-off objective, maximising the coupling margin under a bound.
     v2 = LinearisedVariables.create(n, ref.m2, ref.p2)
@@ -300,7 +325,7 @@ def mixed_h2_hinf(
     margin = cp.Variable(name="margin")
     level2: Any = cap if b2 is None else 1.0
     coupling = cp.bmat([[v2.X, np.eye(n)], [np.eye(n), v2.Y]])
-    bound = 10.0 * max(relaxation.size, 1.0)
+    bound = cp.Parameter(pos=True, name="bound")
     cons = [
         *_constraints(plants, v2, W2, level2, regions, STRICTNESS),
         coupling >> margin * np.eye(2 * n),
@@ -309,11 +334,18 @@ def mixed_h2_hinf(
     ]
     if W2 is not None:
         cons.append(cp.trace(W2) <= cap)
-    second = cp.Problem(cp.Maximize(margin), cons)
+    # A tiny penalty on the controller variables keeps the problem and its dual bounded (as
+    # in lmi_design.reconstruct): without it the rebuild stalled (solver_error at every
+    # back-off) on 3 of 16 random two-channel plants.
+    hats = cp.hstack([cp.vec(getattr(v2, k), order="F") for k in ("Ah", "Bh", "Ch", "Dh")])
+    second = cp.Problem(cp.Maximize(margin - _HAT_PENALTY * cp.norm(hats)), cons)
 
     last = np.inf
-    for attempt in range(max_retries + 1):
-        delta = backoff * 4.0**attempt
+    # A bound too tight for the backed-off level shows as a failure at every δ: the ladder is
+    # repeated once with a looser bound (as the H∞ rebuild does).
+    ladder = [(f, backoff * 4.0**k) for f in (1.0, 1e3) for k in range(max_retries + 1)]
+    for factor, delta in ladder:
+        bound.value = size * factor
         cap.value = max(optimum, 1e-12) * (1 + delta)
         t0 = time.perf_counter()
         rep = solve(second, solver)
@@ -358,7 +390,7 @@ def mixed_h2_hinf(
             solve_time_s=clock[1],
         )
     target = scale * np.sqrt(optimum) if b2 is not None else optimum
-    raise CertificateFailed(target * (1 + CERTIFICATE_RTOL), last, max_retries + 1)
+    raise CertificateFailed(target * (1 + CERTIFICATE_RTOL), last, len(ladder))
 
 
 def _strictly_proper_feedthrough(b: PlantPartition, Dh: np.ndarray) -> np.ndarray:
@@ -383,6 +415,8 @@ class _Relaxation:
     status: SolveStatus
     size: float
     raw_status: str
+    X: np.ndarray | None = None
+    Y: np.ndarray | None = None
 
 
 def _solve_relaxation(
@@ -423,7 +457,35 @@ def _solve_relaxation(
     if not report.status.has_solution:
         return _Relaxation(np.nan, report.status, np.nan, report.raw_status)
     size = max(np.linalg.eigvalsh(alg.value(v.X))[-1], np.linalg.eigvalsh(alg.value(v.Y))[-1])
-    return _Relaxation(float(problem.value), report.status, float(size), report.raw_status)
+    return _Relaxation(
+        float(problem.value), report.status, float(size), report.raw_status,
+        alg.value(v.X), alg.value(v.Y),
+    )  # fmt: skip
+
+
+def _initial_h2_scale(h2_plant: control.StateSpace | None, nmeas: int, ncon: int) -> float:
+    """The H2 optimum of ``h2_plant`` alone (a lower bound of the mixed cost) where the Riccati
+    reference applies, else 1: the first guess of the scaling of ``z₂``."""
+    if h2_plant is None:
+        return 1.0
+    try:
+        value = h2syn_riccati(h2_plant, nmeas, ncon).h2
+    except (LmiDesignError, np.linalg.LinAlgError, ValueError):
+        return 1.0
+    return float(value) if np.isfinite(value) and value > 0 else 1.0
+
+
+def _pair_balancing(relaxation: _Relaxation) -> np.ndarray | None:
+    """The balancing similarity of the relaxation's ``X, Y``, or ``None`` if not usable."""
+    if relaxation.X is None or relaxation.Y is None:
+        return None
+    try:
+        T, _ = pair_balancing(relaxation.X, relaxation.Y)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > 1e10:
+        return None
+    return T
 
 
 @dataclass(frozen=True)

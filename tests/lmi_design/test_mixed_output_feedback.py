@@ -28,7 +28,7 @@ from lmi_design import (
     hinfsyn,
     mixed_h2_hinf,
 )
-from tests.lmi_design.problems import sgc_example7
+from tests.lmi_design.problems import random_plant, sgc_example7
 from tests.solver_tolerances import tol
 
 CERT = tol("CLARABEL", "certificate_rel")
@@ -179,3 +179,19 @@ def test_nonzero_d22_is_loop_shifted(sgc7) -> None:
 def test_docstring_examples(name: str) -> None:
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_random_two_channel_plant_near_the_hinf_optimum() -> None:
+    """Seeded random plant (order 4) at 1.05 γ_opt: its rebuild stalled (solver_error at every
+    back-off) before the controller variables were penalised (as in the H∞ rebuild)."""
+    Pinf = random_plant(4, 6)
+    rng = np.random.default_rng(106)
+    C, D = np.array(Pinf.C), np.array(Pinf.D)
+    C2 = np.vstack([rng.standard_normal((1, 4)), np.zeros((1, 4)), C[-1:]])
+    D2 = np.vstack([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], D[-1:]])
+    P2 = control.ss(Pinf.A, Pinf.B, C2, D2)
+    hinf_opt = hinfsyn(Pinf, 1, 1, method="riccati").gamma_lmi
+    r = mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=1.05 * hinf_opt)
+    assert_certified(P2, Pinf, r)
+    assert r.gamma >= hinf_opt * (1 - 1e-9)
+    assert r.h2 >= h2syn(P2, 1, 1, method="riccati").h2 * (1 - 1e-9)
