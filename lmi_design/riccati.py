@@ -276,7 +276,8 @@ def hinfsyn_riccati(
 
     The optimal level is found by bisection; the central controller is built at
     ``γ_opt·(1 + δ)`` and certified on ``P`` (discrete ``P``: in discrete time, after mapping the
-    controller back), ``δ`` widened ×10 on failure.
+    controller back), ``δ`` widened ×10 on failure.  The result's ``X``, ``Y`` are ``X∞``,
+    ``Y∞`` of the normalised plant (discrete ``P``: of its normalised bilinear image).
 
     Raises
     ------
