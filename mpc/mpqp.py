@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import time
+import zlib
 from collections import deque
 from dataclasses import dataclass, replace
 from enum import Enum
@@ -506,7 +507,9 @@ def _region_near(
     region = prob.region(_strictly_active(lam))
     if region is not None:
         return region
-    rng = np.random.default_rng(abs(hash(theta.tobytes())) % (2**32))
+    # A seed from the bytes of θ (crc32, not hash(): that is salted per process), so that
+    # the exploration is reproducible from run to run.
+    rng = np.random.default_rng(zlib.crc32(theta.tobytes()))
     for _ in range(5):
         probe = theta + 10.0 * step * rng.standard_normal(theta.size)
         sol = prob.solve_qp(probe)
