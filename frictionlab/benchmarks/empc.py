@@ -233,6 +233,11 @@ def reach(
     """
     import daqp
 
+    from mpc.point_location import RegionTable
+
+    # Import numba and load the kernels before timing (not part of any N's table build).
+    square = np.vstack([np.eye(2), -np.eye(2)])
+    RegionTable(square, np.ones(4), [0], np.zeros((1, 1, 2)), np.zeros((1, 1))).warm_up()
     rows = []
     rng = np.random.default_rng(seed)
     lo, hi = np.append(BOX_LO, -0.3), np.append(BOX_HI, 0.3)
