@@ -50,6 +50,7 @@ from lmi_design.reconstruct import (
     build_rebuild_problem,
     controller_from_variables,
 )
+from lmi_design.regions import LMIRegion
 from lmi_design.result import Diagnostics, HinfResult, SynthesisStatus
 from lmi_design.scaling import (
     balancing_scaling,
@@ -218,6 +219,7 @@ def hinfsyn_lmi(
     max_retries: int = 6,
     balance_variables: bool = True,
     cache: ProblemCache | None = PROBLEM_CACHE,
+    pole_region: LMIRegion | None = None,
 ) -> HinfResult:
     """H∞ synthesis by LMIs (see the module doc for the steps); use :func:`lmi_design.hinfsyn`.
 
@@ -246,6 +248,11 @@ def hinfsyn_lmi(
         Where compiled problems are kept between syntheses (default: the process-wide
         :data:`lmi_design.problem_cache.PROBLEM_CACHE`); ``None`` builds and compiles every
         problem afresh (same answers to solver tolerance, slower).
+    pole_region : LMIRegion, optional
+        Closed-loop pole region (:mod:`lmi_design.regions`, e.g. ``disk(0, r)`` to keep the
+        poles, and in practice the controller's, below a sampling rate's Nyquist frequency)
+        imposed in the rebuild with the H∞ Lyapunov matrix (conservative: it may need a wider
+        back-off); the certificate then also checks every closed-loop pole is in the region.
 
     Raises
     ------
@@ -267,6 +274,10 @@ def hinfsyn_lmi(
     clock = _Clock()
     if cache is not None and not isinstance(cache, ProblemCache):
         raise ValueError(f"cache: expected a ProblemCache or None; got {type(cache).__name__}")
+    if pole_region is not None and not isinstance(pole_region, LMIRegion):
+        raise ValueError(
+            f"pole_region: expected an LMIRegion or None; got {type(pole_region).__name__}"
+        )
     store = cache
 
     S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
@@ -300,7 +311,7 @@ def hinfsyn_lmi(
     # A bound too tight for the backed-off level shows as a failed certificate at every δ: the
     # whole ladder is repeated once with a looser bound.
     ladder = [(f, d) for f in (1.0, 1e3) for d in deltas]
-    shape = RebuildShape.of(bp)
+    shape = RebuildShape.of(bp, pole_region)
     key = ("hinf-rebuild", shape, solver.upper())
     with _problem(store, key, lambda: build_rebuild_problem(shape), clock) as rebuild:
         t0 = time.perf_counter()
@@ -360,6 +371,14 @@ def _rebuild_ladder(
         )  # fmt: skip
         if not cert.passed:
             continue
+        region = rebuild.shape.region
+        if region is not None:
+            outside = [z for z in np.linalg.eigvals(cert.closed_loop.A) if not region.contains(z)]
+            if outside:
+                _log.info(
+                    "δ = %.2e: %d closed-loop poles outside %s", delta, len(outside), region.name
+                )
+                continue
         if gamma is not None:
             status = SynthesisStatus.SUBOPTIMAL
         elif level_status is SolveStatus.OPTIMAL_INACCURATE:

@@ -29,7 +29,7 @@ per :class:`RebuildShape`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import cvxpy as cp
@@ -37,6 +37,7 @@ import numpy as np
 
 from lmi_design import _algebra as alg
 from lmi_design.partition import PlantPartition
+from lmi_design.regions import LMIRegion
 from lmi_design.solvers import STRICTNESS
 
 
@@ -169,7 +170,19 @@ class PlantParameters:
 
 @dataclass(frozen=True)
 class RebuildShape:
-    """Sizes that fix the structure of a rebuild problem (its cache key, with the solver)."""
+    """What fixes the structure of a rebuild problem (its cache key, with the solver).
+
+    Attributes
+    ----------
+    n, m1, m2, p1, p2 : int
+        Sizes of the plant.
+    discrete : bool
+    region : LMIRegion, optional
+        Closed-loop pole region imposed with the H∞ LMI (same Lyapunov matrix, Chilali &
+        Gahinet 1996); compared through ``region_key``.
+    region_key : tuple, optional
+        Hashable form of ``region`` (its matrices' bytes).
+    """
 
     n: int
     m1: int
@@ -177,11 +190,16 @@ class RebuildShape:
     p1: int
     p2: int
     discrete: bool
+    region: LMIRegion | None = field(default=None, compare=False, repr=False)
+    region_key: tuple | None = None
 
     @classmethod
-    def of(cls, b: PlantPartition) -> RebuildShape:
-        """The shape of plant ``b``."""
-        return cls(b.n, b.m1, b.m2, b.p1, b.p2, b.is_discrete)
+    def of(cls, b: PlantPartition, region: LMIRegion | None = None) -> RebuildShape:
+        """The shape of plant ``b`` (with an optional pole region)."""
+        key = None
+        if region is not None:
+            key = (region.L.shape, region.L.tobytes(), region.M.tobytes())
+        return cls(b.n, b.m1, b.m2, b.p1, b.p2, b.is_discrete, region, key)
 
 
 @dataclass(frozen=True)
@@ -215,8 +233,9 @@ class RebuildProblem:
 
     def solution(self, b: PlantPartition) -> dict[str, np.ndarray]:
         """Solved ``X, Y, Â, B̂, Ĉ, D̂`` for plant ``b`` (the one assigned); in continuous time
-        ``Â`` is not a variable of the problem but :func:`explicit_Ah` of the others."""
-        if not self.shape.discrete:
+        without a pole region ``Â`` is not a variable of the problem but :func:`explicit_Ah`
+        of the others."""
+        if not self.shape.discrete and self.shape.region is None:
             values = {
                 k: np.asarray(getattr(self.variables, k).value, dtype=float)
                 for k in _NAMES
@@ -228,8 +247,9 @@ class RebuildProblem:
 
     def assign(self, b: PlantPartition, *, bound: float) -> None:
         """Set the plant ``b`` (of this problem's shape) and the bound on ``X, Y``."""
-        if RebuildShape.of(b) != self.shape:
-            raise ValueError(f"b: expected a plant of shape {self.shape}; got {RebuildShape.of(b)}")
+        got = RebuildShape.of(b, self.shape.region)
+        if got != self.shape:
+            raise ValueError(f"b: expected a plant of shape {self.shape}; got {got}")
         if not (np.isfinite(bound) and bound > 0):
             raise ValueError(f"bound: expected a finite bound > 0; got {bound!r}")
         self.plant.assign(b)
@@ -299,7 +319,9 @@ def build_rebuild_problem(
     ----------
     b : PlantPartition or RebuildShape
         Scaled plant (``D22`` is ignored; it is handled by a loop shift after reconstruction),
-        assigned at once with ``bound``; or only a shape (call :meth:`RebuildProblem.assign`).
+        assigned at once with ``bound``; or only a shape (call :meth:`RebuildProblem.assign`);
+        a shape with a ``region`` adds the pole-region LMI ``L ⊗ 𝐏 + M ⊗ 𝐀 + Mᵀ ⊗ 𝐀ᵀ ≺ 0``
+        (then ``Â`` stays a variable).
     bound : float, optional
         ``X, Y ⪯ bound·I`` (dimensionless, scaled plant); required with a plant.
     strictness : float
@@ -313,22 +335,27 @@ def build_rebuild_problem(
     bound_param = cp.Parameter(pos=True, name="bound")
     t = cp.Variable(name="t")
     n2, Iw, Iz = 2 * n, np.eye(m1), np.eye(p1)
-    if not shape.discrete:
+    if not shape.discrete and shape.region is None:
         lmis = _split_lmis(pp, v, gamma)
         P = cp.bmat([[v.X, np.eye(n)], [np.eye(n), v.Y]])
         hats = [v.Bh, v.Ch, v.Dh]
     else:
         P, A, B, C, D = _dpp_blocks(pp, v)
-        Z = np.zeros
-        M = -cp.bmat(
-            [
-                [P, A, B, Z((n2, p1))],
-                [A.T, P, Z((n2, m1)), C.T],
-                [B.T, Z((m1, n2)), gamma * Iw, D.T],
-                [Z((p1, n2)), C, D, gamma * Iz],
-            ]
-        )
+        if not shape.discrete:
+            M = cp.bmat([[A + A.T, B, C.T], [B.T, -gamma * Iw, D.T], [C, D, -gamma * Iz]])
+        else:
+            Z = np.zeros
+            M = -cp.bmat(
+                [
+                    [P, A, B, Z((n2, p1))],
+                    [A.T, P, Z((n2, m1)), C.T],
+                    [B.T, Z((m1, n2)), gamma * Iw, D.T],
+                    [Z((p1, n2)), C, D, gamma * Iz],
+                ]
+            )
         lmis = [alg.sym(M)]
+        if shape.region is not None:
+            lmis.append(shape.region.lmi(P, A))
         hats = [v.Ah, v.Bh, v.Ch, v.Dh]
     constraints = [
         *(M << -strictness * np.eye(M.shape[0]) for M in lmis),

@@ -216,3 +216,22 @@ def test_unstabilizable_and_undetectable_plants_are_rejected() -> None:
     with pytest.raises(NotStabilizable) as info:
         hinfsyn(control.ss(A, B, C, P.D), 1, 1)
     assert info.value.pair == "(C2, A)"
+
+
+def test_pole_region_keeps_a_near_optimal_design_slow() -> None:
+    """On this plant the unconstrained near-optimal controller has a pole near −1.1e3 rad/s
+    (above a 2 ms loop's Nyquist rate); a disk of radius 60 rad/s keeps every closed-loop
+    pole inside it (and here the controller's too) at the same certified level."""
+    from lmi_design.lmi_synthesis import hinfsyn_lmi
+    from lmi_design.regions import disk
+
+    P = random_plant(4, 0)
+    free = hinfsyn(P, 1, 1)
+    assert np.abs(np.linalg.eigvals(free.K.A)).max() > 500.0
+    slow = hinfsyn_lmi(P, 1, 1, pole_region=disk(0.0, 60.0))
+    assert_certified(P, slow)
+    assert np.abs(np.linalg.eigvals(P.lft(slow.K).A)).max() < 60.0
+    assert np.abs(np.linalg.eigvals(slow.K.A)).max() < 60.0
+    assert slow.gamma <= free.gamma * (1 + 4 * CERT)
+    with pytest.raises(ValueError, match="pole_region"):
+        hinfsyn_lmi(P, 1, 1, pole_region=60.0)  # type: ignore[arg-type]
