@@ -8,14 +8,19 @@ For ``formulation="condensed"`` of :class:`mpc.OnlineMPC`. Eliminating the state
     \\min_U ½ Uᵀ H U + (F θ)ᵀ U \\quad \\text{s.t.} \\quad
     w_l + S θ ≤ G U ≤ w_u + S θ, \\qquad θ = (x, u_prev, x_s, u_s, e),
 
-with ``H = 2(ΓᵀQ̄Γ + R̄)`` dense (``N n_u`` square) and only the hard constraint rows, each
-two-sided (inputs ``u_k``, rates ``u_k − u_{k−1}``, hard state bounds ``x_k``), so a box is one
-row, not two. Every sample costs one matrix-vector product ``Fθ`` (and ``Sθ`` only when some
+with ``H = 2(ΓᵀQ̄Γ + R̄)`` dense (``N n_u`` square; the cross terms of a moving input target,
+:mod:`mpc.spec`, included) and the hard constraint rows, each two-sided (inputs ``u_k``, rates
+``u_k − u_{k−1}``, hard state bounds ``x_k``), so a box is one row, not two. Every sample costs one matrix-vector product ``Fθ`` (and ``Sθ`` only when some
 bound depends on θ: rate bounds, state bounds) instead of the sparse form's slice writes, and
 OSQP factorises an ``N n_u + n_c`` KKT system instead of one of size
 ``(N + 1) n_x + N n_u + n_c``: for the pendulum at N = 50 (50 variables and 50 rows instead of
-254 and 254) an ADMM iteration costs about half as much. Soft state bounds are not offered here
-(they need slack variables, i.e. the sparse form).
+254 and 254) an ADMM iteration costs about half as much.
+
+Soft state bounds keep their slacks as variables after ``U`` (one-sided rows
+``x_k ∓ s_k`` against the finite bounds, ``s ≥ 0``). This is exact (same plan, slacks and cost
+as the sparse form at tight tolerances), but with the real-time OSQP preset the ℓ1 slack
+penalty converges badly (on a force-input pendulum with active slacks: median 22 iterations,
+command errors up to 10 N), so ``formulation="auto"`` keeps soft problems in the sparse form.
 """
 
 from __future__ import annotations
@@ -26,7 +31,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from mpc.condensed import prediction_matrices
-from mpc.errors import InvalidParameter
 from mpc.spec import MPCSpec
 from mpc.validation import FloatArray
 
@@ -42,9 +46,14 @@ class CondensedLayout:
     n_bounded: int = 0
 
     @property
+    def n_slack_vars(self) -> int:
+        """``N n_bounded`` with soft state bounds, else 0."""
+        return self.horizon * self.n_bounded if self.has_slacks else 0
+
+    @property
     def n_variables(self) -> int:
-        """``N n_u``."""
-        return self.horizon * self.n_u
+        """``N n_u`` plus the slacks."""
+        return self.horizon * self.n_u + self.n_slack_vars
 
     def u(self, k: int) -> slice:
         """Entries of ``u_k``."""
@@ -52,8 +61,14 @@ class CondensedLayout:
 
     @property
     def inputs(self) -> slice:
-        """All inputs (the whole decision vector)."""
-        return slice(0, self.n_variables)
+        """All inputs ``U = (u_0, …, u_{N−1})`` (the start of the decision vector)."""
+        return slice(0, self.horizon * self.n_u)
+
+    @property
+    def slacks(self) -> slice:
+        """All slacks ``(s_1, …, s_N)``, after the inputs."""
+        start = self.horizon * self.n_u
+        return slice(start, start + self.n_slack_vars)
 
 
 @dataclass(frozen=True)
@@ -67,10 +82,17 @@ class CondensedMaps:
     Y : ndarray, shape (n_θ, n_θ)
         Cost constant ``θᵀ Y θ`` (the MPC cost is ``½UᵀHU + θᵀFᵀU + θᵀYθ``).
     G : ndarray, shape (n_c, N n_u)
+        Input columns of the rows.
+    G_s : ndarray, shape (n_c, n_s)
+        Slack columns of the rows (``n_s = N·n_bounded`` with soft state bounds, else 0).
     w_l, w_u : ndarray, shape (n_c,)
         Constant parts of the row bounds (±inf where a row is one-sided).
     S : ndarray, shape (n_c, n_θ)
         Dependence of both row bounds on θ.
+    slack_cost : ndarray, shape (n_s,)
+        ℓ1 weights ρ of the slacks (their linear cost).
+    slack_quadratic : float
+        σ (the slack Hessian is ``2σ I``).
     Phi, Gamma, Lam : ndarray
         Prediction matrices of ``X = Φ x + Γ U + Λ e``.
     """
@@ -79,9 +101,12 @@ class CondensedMaps:
     F: FloatArray
     Y: FloatArray
     G: FloatArray
+    G_s: FloatArray
     w_l: FloatArray
     w_u: FloatArray
     S: FloatArray
+    slack_cost: FloatArray
+    slack_quadratic: float
     Phi: FloatArray
     Gamma: FloatArray
     Lam: FloatArray
@@ -90,17 +115,10 @@ class CondensedMaps:
 def condensed_maps(spec: MPCSpec) -> CondensedMaps:
     """Condense ``spec`` with the parameter ``θ = (x, u_prev, x_s, u_s, e)``.
 
-    Raises
-    ------
-    InvalidParameter
-        For soft state bounds.
+    Soft state bounds keep their slacks as decision variables after ``U``: the rows
+    ``x_k ≤ x_max + s_k`` and ``x_k ≥ x_min − s_k`` (one-sided, only where the bound is finite)
+    and ``s_k ≥ 0``, with the cost ``ρᵀ s_k + σ‖s_k‖²`` of :mod:`mpc.spec`.
     """
-    if spec.uses_slacks:
-        raise InvalidParameter(
-            "formulation",
-            "'sparse' for soft state constraints ('condensed' needs hard ones)",
-            "condensed",
-        )
     N, n_x, n_u = spec.horizon, spec.n_x, spec.n_u
     Phi, Gamma = prediction_matrices(spec.A, spec.B, N)
     Lam = np.zeros((N * n_x, n_x))
@@ -147,15 +165,36 @@ def condensed_maps(spec: MPCSpec) -> CondensedMaps:
     if spec.has_rate_bounds:
         u_prev_map = np.zeros((n_u, n_theta))
         u_prev_map[:, n_x : n_x + n_u] = np.eye(n_u)
-    G, w_l, w_u, S = two_sided_rows(spec, Gamma, free_response, u_prev_map)
+    soft = spec.uses_slacks
+    G, w_l, w_u, S = two_sided_rows(spec, Gamma, free_response, u_prev_map, state_rows=not soft)
+    J = spec.bounded_states
+    n_s = N * J.size if soft else 0
+    G_s = np.zeros((G.shape[0], n_s))
+    slack_cost = np.tile(spec.soft_penalty[J], N) if soft else np.zeros(0)
+    if soft:
+        sel = np.kron(np.eye(N), np.eye(n_x)[J])
+        SG, S_x = sel @ Gamma, -sel @ free_response
+        I_s, inf_s = np.eye(n_s), np.full(n_s, np.inf)
+        x_max, x_min = np.tile(spec.x_max[J], N), np.tile(spec.x_min[J], N)
+        up, lo = np.isfinite(x_max), np.isfinite(x_min)
+        blocks = [
+            (G, G_s, w_l, w_u, S),
+            (SG[up], -I_s[up], -inf_s[up], x_max[up], S_x[up]),  # x_k − s_k ≤ x_max
+            (SG[lo], I_s[lo], x_min[lo], inf_s[lo], S_x[lo]),  # x_k + s_k ≥ x_min
+            (np.zeros((n_s, N * n_u)), I_s, np.zeros(n_s), inf_s, np.zeros((n_s, n_theta))),
+        ]
+        G, G_s, w_l, w_u, S = (np.concatenate([b[i] for b in blocks]) for i in range(5))
     return CondensedMaps(
         H=0.5 * (H + H.T),
         F=F,
         Y=0.5 * (Y + Y.T),
         G=G,
+        G_s=G_s,
         w_l=w_l,
         w_u=w_u,
         S=S,
+        slack_cost=slack_cost,
+        slack_quadratic=float(spec.soft_quadratic) if soft else 0.0,
         Phi=Phi,
         Gamma=Gamma,
         Lam=Lam,
@@ -167,6 +206,8 @@ def two_sided_rows(
     Gamma: FloatArray,
     free_response: FloatArray,
     u_prev_map: FloatArray | None,
+    *,
+    state_rows: bool = True,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """The hard constraints as two-sided rows ``w_l + S θ ≤ G U ≤ w_u + S θ``.
 
@@ -181,6 +222,8 @@ def two_sided_rows(
     free_response : ndarray, shape (N n_x, n_θ)
     u_prev_map : ndarray, shape (n_u, n_θ), or None
         ``None`` when there are no rate bounds.
+    state_rows : bool
+        Include the state-bound rows (False when they are soft and built with slacks).
 
     Returns
     -------
@@ -204,7 +247,7 @@ def two_sided_rows(
         D = I_U - np.eye(N * n_u, k=-n_u)
         add(D, np.tile(spec.du_min, N), np.tile(spec.du_max, N), S_up)
     J = spec.bounded_states
-    if J.size:
+    if J.size and state_rows:
         sel = np.kron(np.eye(N), np.eye(n_x)[J])
         add(sel @ Gamma, np.tile(spec.x_min[J], N), np.tile(spec.x_max[J], N), -sel @ free_response)
     G, w_l, w_u, S = (np.concatenate([b[i] for b in blocks]) for i in range(4))
@@ -214,22 +257,36 @@ def two_sided_rows(
 def build_condensed(
     spec: MPCSpec,
 ) -> tuple[sp.csc_matrix, sp.csc_matrix, CondensedLayout, CondensedMaps]:
-    """``P`` (dense upper triangle as CSC), ``A = G`` (CSC), the layout and the maps."""
+    """``P`` (CSC upper triangle), ``A = [G, G_s]`` (CSC), the layout and the maps.
+
+    ``P = blkdiag(H, 2σ I)``: the full dense upper triangle of ``H`` and the slack diagonal
+    are kept in the pattern (explicit zeros) so that weight changes are data-only updates.
+    """
     maps = condensed_maps(spec)
-    n = maps.H.shape[0]
-    # Keep the full dense upper-triangular pattern (explicit zeros) for Px updates.
-    rows, cols = np.triu_indices(n)
+    n_U, n_s = maps.H.shape[0], maps.G_s.shape[1]
+    n = n_U + n_s
+    rows, cols = np.triu_indices(n_U)
     order = np.lexsort((rows, cols))
-    P = sp.csc_matrix((maps.H[rows[order], cols[order]], (rows[order], cols[order])), shape=(n, n))
-    A = sp.csc_matrix(maps.G)
+    rows = np.concatenate([rows[order], n_U + np.arange(n_s)])
+    cols = np.concatenate([cols[order], n_U + np.arange(n_s)])
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=n))])
+    P = sp.csc_matrix((condensed_hessian_data(maps), rows, indptr), shape=(n, n))
+    A = sp.csc_matrix(np.hstack([maps.G, maps.G_s]))
     A.eliminate_zeros()
-    layout = CondensedLayout(n_u=spec.n_u, horizon=spec.horizon, n_constraints=maps.G.shape[0])
+    layout = CondensedLayout(
+        n_u=spec.n_u,
+        horizon=spec.horizon,
+        n_constraints=maps.G.shape[0],
+        has_slacks=n_s > 0,
+        n_bounded=int(spec.bounded_states.size),
+    )
     return P, A, layout, maps
 
 
 def condensed_hessian_data(maps: CondensedMaps) -> FloatArray:
     """Data of ``P`` in the pattern of :func:`build_condensed` (column-major upper triangle)."""
-    return maps.H.T[np.tril_indices(maps.H.shape[0])]
+    upper = maps.H.T[np.tril_indices(maps.H.shape[0])]
+    return np.concatenate([upper, np.full(maps.G_s.shape[1], 2.0 * maps.slack_quadratic)])
 
 
 class CondensedVectors:
@@ -261,7 +318,9 @@ class CondensedVectors:
         }
         self._sl_x, self._sl_u_prev = self._sl["x"], self._sl["u_prev"]  # set every sample
         self.theta = np.zeros(3 * n_x + 2 * n_u)
-        self.q = np.zeros(maps.H.shape[0])
+        n_U = maps.H.shape[0]
+        self.q = np.zeros(n_U + maps.G_s.shape[1])
+        self._q_inputs = self.q[:n_U]  # a view: F θ is written into it in place
         self._s = np.zeros(maps.G.shape[0])
         self._use_maps(maps)
 
@@ -277,6 +336,7 @@ class CondensedVectors:
         self._S = maps.S if self.bounds_vary else None
         self.l = self._w_l.copy()
         self.u = self._w_u.copy()
+        self.q[maps.H.shape[0] :] = maps.slack_cost
 
     def set_bounds(self, spec: MPCSpec) -> None:
         """Bounds live in ``w_l, w_u``: rebuild the maps (same rows required)."""
@@ -304,7 +364,7 @@ class CondensedVectors:
 
     def refresh(self) -> None:
         """Recompute ``q`` (and, if :attr:`bounds_vary`, ``l`` and ``u``) from ``θ``."""
-        np.dot(self.maps.F, self.theta, out=self.q)
+        np.dot(self.maps.F, self.theta, out=self._q_inputs)
         if self._S is not None:
             s = self._s
             np.dot(self._S, self.theta, out=s)

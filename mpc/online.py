@@ -49,9 +49,10 @@ CONDENSED_MAX_VARIABLES = 200
 def choose_formulation(spec: MPCSpec) -> str:
     """The QP form ``formulation="auto"`` uses for ``spec``.
 
-    ``"condensed"`` when the problem has no soft state bounds (their slacks need the sparse
-    form) and at most :data:`CONDENSED_MAX_VARIABLES` inputs over the horizon; else
-    ``"sparse"``. On the pendulum at N = 50 the condensed QP (50 variables, 50 rows) solves
+    ``"condensed"`` when the problem has no soft state bounds and at most
+    :data:`CONDENSED_MAX_VARIABLES` inputs over the horizon; else ``"sparse"``. (The condensed
+    form solves soft bounds exactly too, but its real-time OSQP preset converges badly on
+    active ℓ1 slacks, see :mod:`mpc.condensed_qp`.) On the pendulum at N = 50 the condensed QP (50 variables, 50 rows) solves
     in ~2 warm-started iterations of half the cost of a sparse one (254 variables, 254 rows),
     see ``frictionlab bench mpc``.
 
@@ -146,11 +147,11 @@ class OnlineMPC:
     settings : OSQPSettings, optional
         Default :meth:`OSQPSettings.control` for the chosen formulation.
     formulation : {"auto", "sparse", "condensed"}
-        ``"sparse"``: states and inputs as variables (:mod:`mpc.qp_builder`), soft
-        constraints available, cost linear in N. ``"condensed"``: inputs only
+        ``"sparse"``: states and inputs as variables (:mod:`mpc.qp_builder`), cost linear
+        in N. ``"condensed"``: inputs (and the slacks of soft state bounds) only
         (:mod:`mpc.condensed_qp`), a dense but much smaller QP, faster for single-input rigs
-        at long horizons; hard state constraints only. ``"auto"`` (default):
-        :func:`choose_formulation`. The chosen one is :attr:`formulation`.
+        at long horizons. ``"auto"`` (default): :func:`choose_formulation`. The chosen one is
+        :attr:`formulation`.
     infeasible_target : {"raise", "saturate"}
         What :meth:`step` does when the reference and the disturbance estimate admit no steady
         state within the bounds: raise :class:`InfeasibleTarget` (default), or use the
@@ -344,7 +345,7 @@ class OnlineMPC:
             for name in ("u_min", "u_max", "du_min", "du_max", "x_min", "x_max")
         )
         same_rows = same_pattern and (
-            condensed_maps(spec).G.shape == (self.layout.n_constraints, self.layout.n_variables)
+            condensed_maps(spec).G.shape[0] == self.layout.n_constraints
             and spec.bounded_states.tolist() == self.spec.bounded_states.tolist()
             and spec.has_rate_bounds == self.spec.has_rate_bounds
             if isinstance(self._vectors, CondensedVectors)
@@ -456,7 +457,7 @@ class OnlineMPC:
                 X = z[self.layout.states].reshape(N + 1, self.n_x).copy()
             slack = (
                 z[self.layout.slacks].reshape(N, lay.n_bounded).copy()
-                if isinstance(self.layout, QPLayout) and lay.has_slacks
+                if lay.has_slacks
                 else np.zeros((N, lay.n_bounded))
             )
             cost = raw.objective + self._vectors.constant()

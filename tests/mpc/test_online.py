@@ -267,5 +267,27 @@ def test_condensed_and_sparse_closed_loops_agree() -> None:
     np.testing.assert_allclose(
         condensed.step(x_b, [0.1]), sparse.step(x_a, [0.1]), atol=tol("OSQP", "u_abs_tight")
     )
-    with pytest.raises(InvalidParameter, match="formulation"):
-        _pendulum_mpc(formulation="condensed")  # soft state bounds need the sparse form
+
+
+def test_condensed_soft_state_bounds_match_the_sparse_form() -> None:
+    """Soft bounds in the condensed form (slacks after U): same plan, slacks and cost."""
+    sys = cart_pendulum()
+    tight = OSQPSettings.tight()
+    sparse = _pendulum_mpc(formulation="sparse", settings=tight, soft_quadratic=0.5)
+    condensed = _pendulum_mpc(formulation="condensed", settings=tight, soft_quadratic=0.5)
+    assert condensed.layout.has_slacks and condensed.layout.n_variables == 30 + 30 * 2
+    # From α = 0.3 rad the bound |α| ≤ 0.26 rad cannot hold at once: slacks are active.
+    x = np.array([0.3, 0.5, 0.4, 0.0])
+    a, b = sparse.solve(x, [0.1]), condensed.solve(x, [0.1])
+    assert np.max(a.slack) > 1e-3
+    np.testing.assert_allclose(b.U, a.U, atol=tol("OSQP", "u_abs_tight"))
+    np.testing.assert_allclose(b.slack, a.slack, atol=1e-6)
+    np.testing.assert_allclose(b.X, a.X, atol=1e-6)
+    assert b.cost == pytest.approx(a.cost, rel=tol("OSQP", "cost_rel"))
+    for k in range(20):  # and in closed loop, with the weights changed on the way
+        if k == 10:
+            sparse.update(soft_penalty=500.0, soft_quadratic=1.0)
+            condensed.update(soft_penalty=500.0, soft_quadratic=1.0)
+        u_a, u_b = sparse.step(x, [0.1]), condensed.step(x, [0.1])
+        np.testing.assert_allclose(u_b, u_a, atol=tol("OSQP", "u_abs_tight"))
+        x = sys.A @ x + sys.B @ u_a
