@@ -41,6 +41,7 @@ from lmi_design.errors import AssumptionViolation, LmiDesignError, NotStabilizab
 from lmi_design.hinf_lmi import build_hinf_feasibility
 from lmi_design.norms import hinfnorm
 from lmi_design.partition import PlantPartition, partition
+from lmi_design.regions import LMIRegion
 from lmi_design.scaling import balancing_scaling, scale_states
 from lmi_design.solvers import solve
 from lmi_design.standard_plant import GeneralizedPlant
@@ -393,13 +394,22 @@ def _step(theta: float, level: float, seconds: float, status: str) -> SearchStep
 # Synthesis and certificate
 
 
-def _synthesize(gp: GeneralizedPlant, method: Literal["lmi", "riccati"]) -> control.StateSpace:
+def _synthesize(
+    gp: GeneralizedPlant,
+    method: Literal["lmi", "riccati"],
+    pole_region: LMIRegion | None = None,
+) -> control.StateSpace:
     """A controller for ``‖lft(P, K)‖∞ ≤ 1`` from :func:`lmi_design.hinfsyn`.
 
     The suboptimal design at level 1 is asked for (not the optimum): it is the question the
     search poses, and away from the optimum the reconstruction is better conditioned.
-    Imported here because ``hinfsyn`` lives beside this module in the package.
+    Imported here because ``hinfsyn`` lives beside this module in the package. A
+    ``pole_region`` (LMI method) is imposed on the closed loop of the design.
     """
+    if pole_region is not None:
+        from lmi_design.lmi_synthesis import hinfsyn_lmi
+
+        return hinfsyn_lmi(gp.P, gp.nmeas, gp.ncon, gamma=1.0, pole_region=pole_region).K
     from lmi_design import hinfsyn  # type: ignore[attr-defined]
 
     result = hinfsyn(gp.P, gp.nmeas, gp.ncon, method=method, gamma=1.0)
@@ -454,6 +464,7 @@ def largest_weight_parameter(
     backoff: float = 2e-3,
     max_backoff_attempts: int = 5,
     solver: str = "CLARABEL",
+    pole_region: LMIRegion | None = None,
 ) -> WeightSearchResult:
     """Largest θ in ``[lo, hi]`` with a controller achieving ``‖lft(P(θ), K)‖∞ ≤ 1``.
 
@@ -485,6 +496,10 @@ def largest_weight_parameter(
         Certificate attempts before giving up (the result then has ``certified=False``).
     solver : str
         Conic solver for the LMIs (see :mod:`lmi_design.solvers`).
+    pole_region : LMIRegion, optional
+        LMI designs only: closed-loop pole region imposed on the certified controller (see
+        :func:`lmi_design.lmi_synthesis.hinfsyn_lmi`), e.g. ``disk(0, π/T_s)`` for a controller
+        to be run at sample time ``T_s``. The search for θ* itself is unconstrained.
 
     Returns
     -------
@@ -526,6 +541,11 @@ def largest_weight_parameter(
         raise ValueError(f"backoff must be in (0, 0.5); got {backoff!r}")
     if method == "riccati" and parametric:
         raise ValueError("parametric=True applies to method='lmi' only")
+    if pole_region is not None and (method != "lmi" or not isinstance(pole_region, LMIRegion)):
+        raise ValueError(
+            f"pole_region: expected an LMIRegion with method='lmi'; got {pole_region!r} "
+            f"with method={method!r}"
+        )
 
     level_at: Callable[[float], SearchStep]
     t_setup = time.perf_counter()
@@ -593,8 +613,9 @@ def largest_weight_parameter(
             status, path, theta_ok, theta_bad, theta_ok, gp, K, norm, norm <= 1.0, tuple(steps)
         )
     result = _certified_design(
-        build_plant, status, path, theta_ok, theta_bad, backoff, max_backoff_attempts, steps
-    )
+        build_plant, status, path, theta_ok, theta_bad, backoff, max_backoff_attempts, steps,
+        pole_region,
+    )  # fmt: skip
     return dataclasses.replace(result, setup_time_s=setup_time_s)
 
 
@@ -607,6 +628,7 @@ def _certified_design(
     backoff: float,
     attempts: int,
     steps: list[SearchStep],
+    pole_region: LMIRegion | None = None,
 ) -> WeightSearchResult:
     """LMI design at ``θ*·(1 − b)``, doubling ``b`` until the closed loop certifies ≤ 1."""
     b = backoff
@@ -615,7 +637,7 @@ def _certified_design(
         theta_d = theta_ok * (1.0 - b)
         gp = build_plant(theta_d)
         try:
-            K = _synthesize(gp, "lmi")
+            K = _synthesize(gp, "lmi", pole_region)
         except LmiDesignError as exc:
             _log.warning("design at θ = %.6g failed (%s); backing off", theta_d, exc)
             K, norm = None, math.inf

@@ -172,3 +172,21 @@ def test_certified_design_at_theta_star() -> None:
     assert np.max(np.linalg.eigvals(T.A).real) < 0
     assert float(control.linfnorm(T)[0]) <= 1.0
     assert closed_loop_norm(res.plant, res.controller) == pytest.approx(res.closed_loop_norm)
+
+
+def test_pole_region_constrains_the_certified_design_not_the_search() -> None:
+    from lmi_design.regions import disk
+
+    free = largest_weight_parameter(_tracking_plant, 1e-3, 1.0, rtol=1e-2)
+    slow = largest_weight_parameter(
+        _tracking_plant, 1e-3, 1.0, rtol=1e-2, pole_region=disk(0.0, 200.0)
+    )
+    assert slow.theta == free.theta and slow.certified and free.certified
+    assert slow.plant is not None and slow.controller is not None
+    cl = slow.plant.P.lft(slow.controller)
+    assert np.abs(np.linalg.eigvals(cl.A)).max() < 200.0
+    assert closed_loop_norm(slow.plant, slow.controller) <= 1.0
+    with pytest.raises(ValueError, match="pole_region"):
+        largest_weight_parameter(
+            _tracking_plant, 1e-3, 1.0, method="riccati", pole_region=disk(0.0, 200.0)
+        )
