@@ -20,6 +20,8 @@ MODULES = (
     "lmi_design.weights",
     "lmi_design.standard_plant",
     "lmi_design.discretize",
+    "lmi_design.mixed",
+    "lmi_design.bilinear",
 )
 
 

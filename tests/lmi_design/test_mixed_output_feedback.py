@@ -7,8 +7,6 @@ closed loops recomputed here (norms, poles against the region geometry written o
 
 from __future__ import annotations
 
-import doctest
-import importlib
 import itertools
 
 import control
@@ -173,12 +171,6 @@ def test_nonzero_d22_is_loop_shifted(sgc7) -> None:
     assert_certified(shifted[0], shifted[1], r)
     plain = mixed_h2_hinf(1, 1, h2_plant=P2, hinf_plant=Pinf, gamma=12.0)
     assert r.h2_lmi == pytest.approx(plain.h2_lmi, rel=CERT)
-
-
-@pytest.mark.parametrize("name", ["lmi_design.mixed", "lmi_design.bilinear"])
-def test_docstring_examples(name: str) -> None:
-    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_random_two_channel_plant_near_the_hinf_optimum() -> None:
