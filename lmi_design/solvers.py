@@ -24,6 +24,7 @@ from __future__ import annotations
 import enum
 import importlib.util
 import logging
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -196,12 +197,15 @@ def solve(problem: cp.Problem, solver: str = "CLARABEL", **overrides: Any) -> So
     # cached level problem re-solved for another plant failed outright (random order-8 plant,
     # solver_error; fresh: solved). A new backend object per solve costs well under 1 ms.
     options.setdefault("warm_start", False)
+    t0 = time.perf_counter()
+    failed = False
     try:
         problem.solve(solver=spec.name, **options)
         raw = str(problem.status)
     except cp.error.SolverError as exc:
         _log.warning("%s failed: %s", spec.name, exc)
         raw = cp.SOLVER_ERROR
+        failed = True
     status = STATUS_TABLE.get(raw, SolveStatus.SOLVER_ERROR)
     if status is SolveStatus.OPTIMAL_INACCURATE:
         _log.warning(
@@ -209,5 +213,10 @@ def solve(problem: cp.Problem, solver: str = "CLARABEL", **overrides: Any) -> So
         )
     stats = problem.solver_stats
     compile_time = float(getattr(problem, "compilation_time", 0.0) or 0.0)
-    solve_time = float(stats.solve_time) if stats is not None and stats.solve_time else 0.0
+    if failed:
+        # The problem's statistics still describe its previous solve: count the wall time of
+        # this failed call as backend time instead.
+        solve_time = max(time.perf_counter() - t0 - compile_time, 0.0)
+    else:
+        solve_time = float(stats.solve_time) if stats is not None and stats.solve_time else 0.0
     return SolveReport(status, raw, spec.name, compile_time, solve_time)
