@@ -480,12 +480,14 @@ class ExplicitMPC:
         elif region == -1:
             u = self._lqr(xv)
             status, source = SolveStatus.OUTSIDE_REGIONS, CommandSource.LQR
-            # Warn once per excursion: formatting θ costs ~0.5 ms, too much for every step of
-            # a fast loop; every fallback step is in the statistics' events anyway.
+            # Warn once per excursion (a handler's output costs tens of µs, NumPy's str of θ
+            # alone ~70 µs, hence the list); every fallback step is an event anyway.
             if not self._outside:
                 self._outside = True
                 _log.warning(
-                    "%s: θ = %s outside every region; LQR fallback", self.name, self._theta
+                    "%s: θ = %s outside every region; LQR fallback",
+                    self.name,
+                    self._theta.tolist(),
                 )
             else:
                 _log.debug("%s: θ = %s still outside every region", self.name, self._theta)
