@@ -170,16 +170,20 @@ def _optimal_level(
         return level, status, X, Y, kept
     shape = level_shape(bs, bounded=bound is not None)
     k_x, k_y = shape.k_x + shape.m1, shape.k_y + shape.p1
+    powers = list(_REFINE_POWERS)
     for _ in range(_REFINE_PASSES):
         # Full normalisation (p = 1/2) resolves the most; where the solver fails on it (S&P
-        # 2.11 as mixsyn builds it) the milder balanced coordinates (p = 0) still help.
-        for power in _REFINE_POWERS:
+        # 2.11 as mixsyn builds it) the milder balanced coordinates (p = 0) still help, and
+        # the failing one is not tried again on the next pass.
+        for power in list(powers):
             scaling = _refinement_scaling(X, Y, k_x, k_y, power)
             if scaling is None:
                 break
             level2, status2, X2, Y2 = _level_solve(bs, bound, solver, clock, cache, scaling)
             if status2.has_solution:
                 break
+            if len(powers) > 1:
+                powers.remove(power)
         if scaling is None or not (status2.has_solution and level2 < level):
             break
         improvement = 1.0 - level2 / level

@@ -21,6 +21,7 @@ may be shared: only ratios against the peer measured in the same run mean much.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import statistics
 import time
 import warnings
@@ -120,8 +121,6 @@ def run(
     repeats: int = 3,
 ) -> dict:
     """Measure every case; returns the JSON-ready result with per-row data and summaries."""
-    import importlib.util
-
     from lmi_design.reference_plants import random_plant, sgc_example7, sp_example_2_11
 
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
@@ -141,9 +140,27 @@ def run(
     return {
         "slicot_available": slicot,
         "repeats": repeats,
+        "environment": _environment(),
         "rows": rows,
         "summary": _summarise(rows),
     }
+
+
+def _environment() -> dict[str, Any]:
+    """What the timings depend on besides the code: cores, BLAS threads, load, versions.
+
+    SLICOT (through NumPy's BLAS) suffers much more than the LMI path from oversubscribed
+    BLAS threads on a loaded machine: measured on a shared 2-core box, ``OPENBLAS_NUM_THREADS=1``
+    made SLICOT 10–50× faster (order 10 to order 4) while the LMI path barely changed.
+    """
+    import os
+    from importlib.metadata import version
+
+    env = {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+    load = round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None
+    versions = {pkg: version(pkg) for pkg in ("cvxpy", "clarabel", "control", "slycot")
+                if importlib.util.find_spec(pkg) is not None}  # fmt: skip
+    return {"cpu_count": os.cpu_count(), "load_1min": load, **env, "versions": versions}
 
 
 def _samples(rows: list[dict], key: str) -> list[float]:
@@ -242,6 +259,12 @@ def _table(result: dict) -> str:
         )
     if not result["slicot_available"]:
         lines.append("slycot not installed: no SLICOT peer")
+    env = result["environment"]
+    lines.append(
+        f"{env['cpu_count']} cores, load {env['load_1min']}, OPENBLAS_NUM_THREADS="
+        f"{env['OPENBLAS_NUM_THREADS']}: a shared machine makes absolute times noisy; compare "
+        "the ratios (same run)"
+    )
     return "\n".join(lines)
 
 
