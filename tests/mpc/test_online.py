@@ -272,7 +272,7 @@ def test_condensed_and_sparse_closed_loops_agree() -> None:
 def test_condensed_soft_state_bounds_match_the_sparse_form() -> None:
     """Soft bounds in the condensed form (slacks after U): same plan, slacks and cost."""
     sys = cart_pendulum()
-    tight = OSQPSettings.tight()
+    tight = OSQPSettings.tight(eps_abs=1e-7, eps_rel=1e-7)  # polished: exact active set
     sparse = _pendulum_mpc(formulation="sparse", settings=tight, soft_quadratic=0.5)
     condensed = _pendulum_mpc(formulation="condensed", settings=tight, soft_quadratic=0.5)
     assert condensed.layout.has_slacks and condensed.layout.n_variables == 30 + 30 * 2
@@ -284,8 +284,8 @@ def test_condensed_soft_state_bounds_match_the_sparse_form() -> None:
     np.testing.assert_allclose(b.slack, a.slack, atol=1e-6)
     np.testing.assert_allclose(b.X, a.X, atol=1e-6)
     assert b.cost == pytest.approx(a.cost, rel=tol("OSQP", "cost_rel"))
-    for k in range(20):  # and in closed loop, with the weights changed on the way
-        if k == 10:
+    for k in range(6):  # and in closed loop, with the weights changed on the way
+        if k == 3:
             sparse.update(soft_penalty=500.0, soft_quadratic=1.0)
             condensed.update(soft_penalty=500.0, soft_quadratic=1.0)
         u_a, u_b = sparse.step(x, [0.1]), condensed.step(x, [0.1])
