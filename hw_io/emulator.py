@@ -5,7 +5,8 @@
 :class:`hw_io.messages.SensorSample`; between samples it waits on the link and applies each
 valid :class:`hw_io.messages.ActuatorCommand` the moment it arrives (zero-order hold, quantised
 to the physics step). Safety is the firmware's (:class:`hw_io.device_safety.DeviceSafety`):
-command watchdog, soft limits ⇒ e-stop, commands refused while disarmed. Faults can be injected
+command watchdog, host heartbeat supervision (each host heartbeat is answered), soft limits ⇒
+e-stop, commands refused while disarmed. Faults can be injected
 (:class:`FaultInjection`) and everything the "hardware" did is written to a device-side run log
 (:mod:`hw_io.runlog` format) with one row per event: ``t`` (device clock [s]), ``aux.event``
 (:class:`AppliedEvent`), ``aux.seq`` (sequence number of the sample sent or of the command
@@ -547,8 +548,8 @@ class RigEmulator:
             self._disconnect()
         if faults.wedge_at_s <= since_arm < faults.wedge_at_s + faults.wedge_s:
             return self._wedged(t, next_tick)
-        watchdog_s = self.safety.next_deadline()
-        wake = min(next_tick, watchdog_s + 1e-5)
+        safety_s = self.safety.next_deadline()
+        wake = min(next_tick, safety_s + 1e-5)
         if self._outbox:
             wake = min(wake, self._outbox[0][0])
         if wake > t:
@@ -559,7 +560,7 @@ class RigEmulator:
                 return next_tick
             t = self.now_s()
         self._flush_outbox(t)
-        if t > watchdog_s:
+        if t > safety_s:
             # The watchdog (and the host-heartbeat check) trips at its own deadline, not at the
             # next sample instant.
             self._receive()
