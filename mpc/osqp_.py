@@ -67,6 +67,8 @@ budget; here the bounds are clipped to ``OSQP_INFTY`` by the caller's templates 
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 from dataclasses import asdict, dataclass, replace
 from typing import Any, NamedTuple
@@ -287,6 +289,7 @@ class OSQPWorkspace:
         self._solver = osqp.OSQP()
         self.infinity = osqp_infinity()
         self._solver.setup(P, q, A, self.clip(l), self.clip(u), **settings.as_osqp_kwargs())
+        self._quiet_polish = settings.polishing
         ext = getattr(self._solver, "_solver", None)
         needed = ("update_data_vec", "solve", "info", "solution")
         self._ext = ext if ext is not None and all(hasattr(ext, n) for n in needed) else None
@@ -322,14 +325,32 @@ class OSQPWorkspace:
             kwargs["time_limit"] = 1e10  # OSQP's "no limit" default
         self._solver.update_settings(**kwargs)
         self.settings = settings
+        self._quiet_polish = settings.polishing
 
     def warm_start(self, z: FloatArray | None = None, y: FloatArray | None = None) -> None:
         """Set the starting primal (and dual) iterate."""
         self._solver.warm_start(x=z, y=y)
 
+    def _solve_quietly(self) -> RawSolve:
+        # With polishing on, OSQP prints "Polishing not needed ..." through sys.stdout when no
+        # constraint is active (verbose=False does not silence it), which would corrupt a
+        # caller's --json output. Polished solves are reference checks, not the real-time
+        # path, so the ~µs of redirecting sys.stdout (process-wide, briefly) are affordable.
+        self._quiet_polish = False
+        try:
+            with contextlib.redirect_stdout(io.StringIO()) as note:
+                raw = self.solve()
+        finally:
+            self._quiet_polish = True
+        if note.getvalue():
+            _log.debug("OSQP: %s", note.getvalue().strip())
+        return raw
+
     def solve(self) -> RawSolve:
         """Run ADMM from the current warm start and translate the result."""
         ext = self._ext
+        if self._quiet_polish:
+            return self._solve_quietly()
         if ext is not None:
             ext.solve()
             info = ext.info

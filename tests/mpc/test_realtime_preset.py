@@ -157,3 +157,12 @@ def test_fallback_with_lqr_law_is_still_labelled_lqr() -> None:
     expected = np.clip(mpc.target.u_s - K @ (x - mpc.target.x_s), -8.0, 8.0)
     np.testing.assert_allclose(sol.u, expected, rtol=1e-12)
     assert mpc.statistics().source_counts == {"lqr": 1}
+
+
+def test_polished_solves_print_nothing(capsys: pytest.CaptureFixture[str]) -> None:
+    """OSQP's "Polishing not needed" note (printed when nothing is active) stays off stdout."""
+    mpc = _pendulum(settings=OSQPSettings.tight())
+    assert mpc.formulation == "condensed"
+    sol = mpc.solve(np.array([0.001, 0.0, 0.0, 0.0]))  # far from every bound
+    assert sol.status is SolveStatus.OPTIMAL and np.max(np.abs(sol.U)) < 1.0
+    assert capsys.readouterr().out == ""
