@@ -479,15 +479,16 @@ class ExplicitMPC:
                 _log.info("%s: θ back inside region %d", self.name, region)
         elif region == -1:
             u = self._lqr(xv)
-            status, source = SolveStatus.OUTSIDE_REGIONS, CommandSource.LQR
+            status, source = SolveStatus.OUTSIDE_REGIONS, self._fallback_source
             # Warn once per excursion (a handler's output costs tens of µs, NumPy's str of θ
             # alone ~70 µs, hence the list); every fallback step is an event anyway.
             if not self._outside:
                 self._outside = True
                 _log.warning(
-                    "%s: θ = %s outside every region; LQR fallback",
+                    "%s: θ = %s outside every region; %s fallback",
                     self.name,
                     self._theta.tolist(),
+                    self._fallback_source.value,
                 )
             else:
                 _log.debug("%s: θ = %s still outside every region", self.name, self._theta)
@@ -537,6 +538,11 @@ class ExplicitMPC:
         lo = np.maximum(spec.u_min, self._u_prev + spec.du_min)
         hi = np.minimum(spec.u_max, self._u_prev + spec.du_max)
         return np.minimum(np.maximum(u, lo), hi)
+
+    @property
+    def _fallback_source(self) -> CommandSource:
+        """The label of the outside-regions law: LQR, or the steady input without an LQR law."""
+        return CommandSource.LQR if self.spec.lqr is not None else CommandSource.STEADY_INPUT
 
     def _lqr(self, x: FloatArray) -> FloatArray:
         target = self.target

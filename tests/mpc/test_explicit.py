@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import control
 import numpy as np
 import pytest
 
@@ -150,6 +151,36 @@ def test_outside_regions_falls_back_to_saturated_lqr(pendulum_explicit: Explicit
     assert sol.source is CommandSource.LQR and sol.region == -1
     assert np.isfinite(sol.u).all() and abs(sol.u[0]) <= 20.0
     assert pendulum_explicit.events[-1].status is SolveStatus.OUTSIDE_REGIONS
+
+
+def test_outside_regions_without_lqr_law_is_labelled_steady_input() -> None:
+    """A harmonic exosystem in the state (no input reaches it): no LQR law, so the
+    outside-regions law is the saturated steady input and says so."""
+    c, s = np.cos(0.3), np.sin(0.3)
+    A = np.block(
+        [
+            [np.array([[1.0, 0.1], [0.0, 1.0]]), np.array([[0.0, 0.0], [0.1, 0.0]])],
+            [np.zeros((2, 2)), np.array([[c, s], [-s, c]])],
+        ]
+    )
+    B = np.array([[0.005], [0.1], [0.0], [0.0]])
+    model = control.ss(A, B, np.eye(4), np.zeros((4, 1)), 0.1)
+    empc = ExplicitMPC.build(
+        model,
+        3,
+        np.diag([1.0, 0.1, 0.0, 0.0]),
+        0.1,
+        terminal=np.diag([10.0, 1.0, 0.0, 0.0]),
+        u_min=-2.0,
+        u_max=2.0,
+        x_explore_min=[-1.0] * 4,
+        x_explore_max=[1.0] * 4,
+    )
+    assert empc.spec.lqr is None
+    sol = empc.solve(np.array([3.0, 0.0, 0.0, 0.0]))  # beyond the explored box
+    assert sol.status is SolveStatus.OUTSIDE_REGIONS
+    assert sol.source is CommandSource.STEADY_INPUT
+    np.testing.assert_array_equal(sol.u, np.clip(empc.target.u_s, -2.0, 2.0))
 
 
 def test_soft_constraints_rejected() -> None:
