@@ -27,8 +27,10 @@ from mpc.friction_ff import Dither, FrictionFeedforward
 from mpc.lqr import LQRSolution, solve_lqr
 from mpc.mpqp import CriticalRegion, ExplorationStatus, Partition, explore
 from mpc.observer import DisturbanceKalmanFilter, StateEstimate
-from mpc.online import MPCSolution, OnlineMPC
+from mpc.online import MPCSolution, OnlineMPC, choose_formulation
 from mpc.osqp_ import OSQPSettings
+from mpc.point_location import RegionTable
+from mpc.region_grid import RegionGrid
 from mpc.spec import MPCSpec
 from mpc.statistics import FallbackEvent, SolveStatistics
 from mpc.status import CommandSource, SolveStatus
@@ -64,12 +66,15 @@ __all__ = [
     "OSQPSettings",
     "OnlineMPC",
     "Partition",
+    "RegionGrid",
+    "RegionTable",
     "RegionTableError",
     "SolveStatistics",
     "SolveStatus",
     "StateEstimate",
     "SteadyState",
     "TargetCalculator",
+    "choose_formulation",
     "condense",
     "explore",
     "solve_lqr",
