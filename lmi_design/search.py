@@ -406,13 +406,9 @@ def _synthesize(
     Imported here because ``hinfsyn`` lives beside this module in the package. A
     ``pole_region`` (LMI method) is imposed on the closed loop of the design.
     """
-    if pole_region is not None:
-        from lmi_design.lmi_synthesis import hinfsyn_lmi
-
-        return hinfsyn_lmi(gp.P, gp.nmeas, gp.ncon, gamma=1.0, pole_region=pole_region).K
     from lmi_design import hinfsyn  # type: ignore[attr-defined]
 
-    result = hinfsyn(gp.P, gp.nmeas, gp.ncon, method=method, gamma=1.0)
+    result = hinfsyn(gp.P, gp.nmeas, gp.ncon, method=method, gamma=1.0, pole_region=pole_region)
     return result.K
 
 

@@ -8,6 +8,7 @@ import control
 import numpy as np
 
 from lmi_design.lmi_synthesis import hinfsyn_lmi
+from lmi_design.regions import LMIRegion
 from lmi_design.result import HinfResult
 from lmi_design.riccati import hinfsyn_riccati
 
@@ -24,6 +25,7 @@ def hinfsyn(
     solver: str = "CLARABEL",
     backoff: float | None = None,
     max_retries: int | None = None,
+    pole_region: LMIRegion | None = None,
 ) -> HinfResult:
     """H∞ output-feedback synthesis ``min_K ‖lft(P, K)‖∞``, certified.
 
@@ -49,6 +51,9 @@ def hinfsyn(
         First relative back-off from the optimum (defaults: 3e-4 LMI, 1e-6 Riccati).
     max_retries : int, optional
         Number of back-off widenings before :class:`CertificateFailed`.
+    pole_region : LMIRegion, optional
+        ``method="lmi"`` only: closed-loop pole region imposed on the rebuilt controller
+        (e.g. ``lmi_design.disk(0, r)``; see :func:`lmi_design.lmi_synthesis.hinfsyn_lmi`).
 
     Returns
     -------
@@ -80,7 +85,10 @@ def hinfsyn(
             P, nmeas, ncon, gamma=gamma, solver=solver,
             backoff=3e-4 if backoff is None else backoff,
             max_retries=6 if max_retries is None else max_retries,
+            pole_region=pole_region,
         )  # fmt: skip
+    if pole_region is not None:
+        raise ValueError(f"pole_region: applies to method='lmi' only; got method={method!r}")
     if method == "riccati":
         return hinfsyn_riccati(
             P, nmeas, ncon, gamma=gamma,

@@ -235,3 +235,7 @@ def test_pole_region_keeps_a_near_optimal_design_slow() -> None:
     assert slow.gamma <= free.gamma * (1 + 4 * CERT)
     with pytest.raises(ValueError, match="pole_region"):
         hinfsyn_lmi(P, 1, 1, pole_region=60.0)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="pole_region"):
+        hinfsyn(P, 1, 1, method="riccati", pole_region=disk(0.0, 60.0))
+    again = hinfsyn(P, 1, 1, pole_region=disk(0.0, 60.0))  # the public entry forwards it
+    assert np.abs(np.linalg.eigvals(P.lft(again.K).A)).max() < 60.0
