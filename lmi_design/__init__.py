@@ -18,6 +18,7 @@ from lmi_design.hinf_lmi import HinfFeasibilityProblem, build_hinf_feasibility
 from lmi_design.mixed import MixedResult, mixed_h2_hinf
 from lmi_design.norms import HinfNorm, h2norm, hinfnorm, sigma
 from lmi_design.partition import PlantPartition, partition
+from lmi_design.problem_cache import PROBLEM_CACHE, ProblemCache
 from lmi_design.regions import LMIRegion, conic_sector, disk, half_plane
 from lmi_design.result import Diagnostics, H2Result, HinfResult, SynthesisStatus
 from lmi_design.search import (
@@ -51,6 +52,7 @@ from lmi_design.synthesis import hinfsyn
 from lmi_design.weights import constant_weight, first_order_weight, makeweight, reference_weight
 
 __all__ = [
+    "PROBLEM_CACHE",
     "AssumptionViolation",
     "Certificate",
     "CertificateFailed",
@@ -76,6 +78,7 @@ __all__ = [
     "PartitionError",
     "PerformanceOutput",
     "PlantPartition",
+    "ProblemCache",
     "RegionError",
     "SearchPath",
     "SearchStatus",

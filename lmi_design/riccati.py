@@ -34,8 +34,7 @@ For ``D11 = 0`` this is Thm 16.4's ``K = [[A + γ⁻²B1B1ᵀX∞ + B2F + ZL(C2 
 Discrete plants are mapped to continuous time by the bilinear transform of
 :mod:`lmi_design.bilinear` (H∞ norms and interconnections are preserved; the image has
 ``D11 ≠ 0`` in general), solved there, and the controller is mapped back and certified on the
-discrete plant.  Continuous plants with ``D11 ≠ 0`` are refused for now (the public contract of
-``method="riccati"``; the LMI path handles them), although the algebra covers them.
+discrete plant.  Continuous plants with ``D11 ≠ 0`` go through the same general formulas.
 """
 
 from __future__ import annotations
@@ -243,8 +242,6 @@ def _design_plant(
         violations = riccati_violations(b)
         if violations:
             raise AssumptionViolation(violations[0], "; ".join(violations))
-        if np.any(b.D11):
-            raise AssumptionViolation("D11 = 0", f"max |D11| = {np.max(np.abs(b.D11)):.3g}")
         return b, lambda K: K
     P = b.to_statespace()
     A, B, C, D = (np.asarray(m, dtype=float) for m in (P.A, P.B, P.C, P.D))

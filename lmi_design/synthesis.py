@@ -36,13 +36,14 @@ def hinfsyn(
     Parameters
     ----------
     P : control.StateSpace
-        Generalized plant (continuous; discrete with ``method="lmi"``).
+        Generalized plant, continuous or discrete (both methods).
     nmeas, ncon : int
         Numbers of measurements and controls.
     method : {"lmi", "riccati"}
         Gahinet–Apkarian LMIs with a conditioning-aware rebuild (handles singular problems,
         ``D11 ≠ 0``, ``D22 ≠ 0``, discrete plants), or the Glover–Doyle γ-iteration (regular
-        continuous problems with ``D11 = 0``, ``D22 = 0``).
+        problems: D12 full column rank, D21 full row rank, no imaginary-axis zeros; ``D11 ≠ 0``
+        and ``D22 ≠ 0`` (loop shift) allowed; discrete plants through the bilinear map).
     gamma : float, optional
         ``None``: optimal level; a float: suboptimal design at that level.
     solver : str

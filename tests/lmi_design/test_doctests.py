@@ -22,6 +22,7 @@ MODULES = (
     "lmi_design.discretize",
     "lmi_design.mixed",
     "lmi_design.bilinear",
+    "lmi_design.problem_cache",
 )
 
 

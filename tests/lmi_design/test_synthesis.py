@@ -83,14 +83,19 @@ def test_riccati_controller_matches_closed_loop_convention_of_python_control() -
 
 
 def test_skogestad_postlethwaite_example_2_11_mixed_sensitivity() -> None:
-    """S/KS design of S&P Example 2.11: γ_opt ≈ 1.37 ± 0.01 (D11 ≠ 0: LMI path only)."""
+    """S/KS design of S&P Example 2.11: γ_opt ≈ 1.37 ± 0.01 (D11 ≠ 0), by LMI and by the
+    general (D11 ≠ 0) Glover–Doyle formulas, ZDG Thm 17.1."""
     P = sp_example_2_11()
     result = hinfsyn(P, 1, 1)
     assert result.gamma == pytest.approx(1.37, abs=0.01)
     assert_certified(P, result)
     assert_lmi_certificate(P, 1, 1, result)
-    with pytest.raises(AssumptionViolation, match="D11"):
-        hinfsyn(P, 1, 1, method="riccati")
+    ric = hinfsyn(P, 1, 1, method="riccati")
+    assert ric.gamma == pytest.approx(1.37, abs=0.01)
+    assert_certified(P, ric)
+    # The LMI optimum is S&P 2.11's inexact entry in the golden table; compare at the
+    # certificate tolerance, not the regular-problem agreement key.
+    assert ric.gamma_lmi == pytest.approx(result.gamma_lmi, rel=1e-3)
 
 
 @pytest.mark.parametrize(("order", "seed"), [(4, 0), (6, 2), (8, 4), (10, 6)])
