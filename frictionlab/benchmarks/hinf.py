@@ -16,6 +16,10 @@ the time ratios LMI / SLICOT cold and warm, the relative difference of the LMI o
 Riccati optimum (median and max), and the closed-loop certificate pass rate (stable and
 ``‖lft(P, K)‖∞ ≤ γ(1 + 1e-3)`` recomputed, with ``γ`` what each method claims).  The machine
 may be shared: only ratios against the peer measured in the same run mean much.
+
+Opt-in discrete-time section (``--discrete``, or ``--discrete-only``; JSON key ``discrete``):
+ZOH-sampled random plants and SGC Example 7, discrete LMI cold/warm vs our discrete Riccati vs
+SLICOT SB10DD, and discrete H2 by LMI vs DARE; see :mod:`frictionlab.benchmarks.hinf_discrete`.
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ from typing import Any
 import numpy as np
 
 DEFAULT_ORDERS = (4, 6, 8, 10, 14, 20)
+DEFAULT_DISCRETE_ORDERS = (4, 6, 10)
+"""Orders of the discrete section's random plants (ZOH samples of the continuous ones)."""
 
 
 def _time_call(fn: Any) -> tuple[Any, float]:
@@ -119,31 +125,48 @@ def run(
     seeds: int = 2,
     textbook: bool = True,
     repeats: int = 3,
+    discrete_orders: tuple[int, ...] | None = None,
+    continuous: bool = True,
 ) -> dict:
-    """Measure every case; returns the JSON-ready result with per-row data and summaries."""
+    """Measure every case; returns the JSON-ready result with per-row data and summaries.
+
+    ``discrete_orders`` (e.g. :data:`~frictionlab.benchmarks.hinf_discrete.DEFAULT_DISCRETE_ORDERS`)
+    adds the discrete section under the key ``discrete`` (``None``: no discrete section);
+    ``continuous=False`` skips the continuous rows (``rows`` and ``summary`` are then empty).
+    """
     from lmi_design.reference_plants import random_plant, sgc_example7, sp_example_2_11
 
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
         raise ValueError(f"repeats: expected an integer >= 1; got {repeats!r}")
     slicot = importlib.util.find_spec("slycot") is not None
     rows = []
-    kw = {"slicot": slicot, "repeats": repeats}
+    kw: dict[str, Any] = {"slicot": slicot, "repeats": repeats}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        if textbook:
+        if textbook and continuous:
             rows.append(_measure("SGC7", 3, sgc_example7("hinf"), riccati=True, **kw))
             rows.append(_measure("SP2.11", 4, sp_example_2_11(), riccati=False, **kw))
-        for order in orders:
+        for order in orders if continuous else ():
             for seed in range(seeds):
                 P = random_plant(order, 100 * order + seed)
                 rows.append(_measure(f"rand{order}-{seed}", order, P, riccati=True, **kw))
-    return {
+        discrete = None
+        if discrete_orders is not None:
+            from frictionlab.benchmarks.hinf_discrete import run_discrete
+
+            discrete = run_discrete(
+                orders=tuple(discrete_orders), seeds=seeds, textbook=textbook, **kw
+            )
+    result = {
         "slicot_available": slicot,
         "repeats": repeats,
         "environment": _environment(),
         "rows": rows,
         "summary": _summarise(rows),
     }
+    if discrete is not None:
+        result["discrete"] = discrete
+    return result
 
 
 def _environment() -> dict[str, Any]:
@@ -269,7 +292,8 @@ def _table(result: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command-line entry: ``frictionlab bench hinf [--json] [--orders 4 6 8] [--seeds N]``."""
+    """Command-line entry: ``frictionlab bench hinf [--json] [--orders 4 6 8] [--seeds N]
+    [--discrete | --discrete-only] [--discrete-orders 4 6 10]``."""
     parser = argparse.ArgumentParser(
         prog="frictionlab bench hinf", description=__doc__.split("\n")[0]
     )
@@ -280,17 +304,35 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--repeats", type=int, default=3, help="warm LMI and SLICOT designs per plant (≥ 1)"
     )
+    parser.add_argument(
+        "--discrete", action="store_true", help="add the discrete-time section (ZOH plants)"
+    )
+    parser.add_argument(
+        "--discrete-only", action="store_true", help="run only the discrete-time section"
+    )
+    parser.add_argument(
+        "--discrete-orders", type=int, nargs="+", default=list(DEFAULT_DISCRETE_ORDERS),
+        help="orders of the discrete random plants",
+    )  # fmt: skip
     args = parser.parse_args(argv)
+    discrete = args.discrete or args.discrete_only
     result = run(
         orders=tuple(args.orders),
         seeds=args.seeds,
         textbook=not args.no_textbook,
         repeats=args.repeats,
+        discrete_orders=tuple(args.discrete_orders) if discrete else None,
+        continuous=not args.discrete_only,
     )
     if args.json:
         from frictionlab.output import print_json
 
         print_json(result)
     else:
-        print(_table(result))
+        if not args.discrete_only:
+            print(_table(result))
+        if discrete:
+            from frictionlab.benchmarks.hinf_discrete import discrete_table
+
+            print(discrete_table(result["discrete"]))
     return 0
