@@ -28,7 +28,9 @@ def _inside(halfspaces: np.ndarray, first: int, last: int, theta: np.ndarray) ->
         acc = -halfspaces[j, n]
         for i in range(n):
             acc += halfspaces[j, i] * theta[i]
-        if acc > 0.0:  # one violated row is enough: most regions are rejected on the first
+        # One violated row is enough (most regions are rejected on the first); written as
+        # "not <=" so that a NaN θ lies in no region, as in the NumPy search.
+        if not acc <= 0.0:
             return False
     return True
 

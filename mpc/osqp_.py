@@ -70,6 +70,7 @@ from __future__ import annotations
 import contextlib
 import io
 import logging
+import threading
 from dataclasses import asdict, dataclass, replace
 from typing import Any, NamedTuple
 
@@ -81,6 +82,7 @@ from mpc.status import SolveStatus
 from mpc.validation import FloatArray
 
 _log = logging.getLogger(__name__)
+_STDOUT_SWAP_LOCK = threading.Lock()
 
 
 def _status_table() -> dict[int, SolveStatus]:
@@ -336,9 +338,11 @@ class OSQPWorkspace:
         # constraint is active (verbose=False does not silence it), which would corrupt a
         # caller's --json output. Polished solves are reference checks, not the real-time
         # path, so the ~µs of redirecting sys.stdout (process-wide, briefly) are affordable.
+        # The swap of sys.stdout is process-wide: one lock so that overlapping polished solves
+        # in two threads cannot restore each other's buffers (leaving stdout on a dead one).
         self._quiet_polish = False
         try:
-            with contextlib.redirect_stdout(io.StringIO()) as note:
+            with _STDOUT_SWAP_LOCK, contextlib.redirect_stdout(io.StringIO()) as note:
                 raw = self.solve()
         finally:
             self._quiet_polish = True

@@ -148,7 +148,7 @@ class RegionGrid:
         """Regions whose box meets ``θ``'s cell; None when ``θ`` is outside the grid."""
         rel = (np.asarray(theta, dtype=float) - self.origin) * self.inv_cell
         g = self.cells_per_dim
-        if np.any(rel < 0.0) or np.any(rel > g):
+        if not (np.all(rel >= 0.0) and np.all(rel <= g)):  # also None for a NaN θ
             return None
         c = np.minimum(rel.astype(np.intp), g - 1)
         flat = int(c @ (g ** np.arange(c.size)))

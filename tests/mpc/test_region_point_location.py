@@ -223,3 +223,16 @@ def test_region_table_rejects_inconsistent_tables() -> None:
     table = RegionTable(A, b, [0], K, k)
     assert table.locate(np.array([0.5, -0.5])) == 0
     assert table.locate(np.array([1.5, 0.0])) == -1
+
+
+def test_nan_parameter_lies_in_no_region(pendulum: ExplicitMPC) -> None:
+    """A NaN θ (any entry) fails every half-space test, compiled or NumPy, grid or not, with or
+    without a hint: −1, never a region (a comparison ``a·θ > b`` is False for NaN)."""
+    n = pendulum.theta_min.size
+    for table in _tables(pendulum):
+        for i in range(n):
+            theta = np.zeros(n)
+            theta[i] = np.nan
+            for hint in (-1, 0, table.n_regions - 1):
+                assert table.locate(theta, hint) == -1, (i, hint)
+        assert table.locate_exhaustive(np.full(n, np.nan)) == -1
