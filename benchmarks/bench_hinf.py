@@ -1,4 +1,8 @@
-"""H∞ synthesis benchmark (LMI vs Riccati vs SLICOT); see ``frictionlab.benchmarks.hinf``."""
+"""H∞ synthesis benchmark (LMI vs Riccati vs SLICOT); see ``frictionlab.benchmarks.hinf``.
+
+``python benchmarks/bench_hinf.py [--json] [--discrete | --discrete-only]``: the discrete-time
+section (``frictionlab.benchmarks.hinf_discrete``) is opt-in.
+"""
 
 import sys
 

@@ -153,7 +153,7 @@ def _lmi(row: dict, P: Any, repeats: int) -> None:
     cache = ProblemCache(maxsize=4)  # private: cold means empty, warm means this plant's shape
     lmi, cold_s = _time_call(lambda: hinfsyn_lmi(P, 1, 1, cache=cache))
     if isinstance(lmi, LmiDesignError):
-        row.update(lmi_error=type(lmi).__name__, lmi_certified=False)
+        row.update(lmi_error=f"{type(lmi).__name__}: {lmi}", lmi_certified=False)
         return
     if isinstance(lmi, Exception):
         raise lmi
@@ -184,7 +184,7 @@ def _riccati(row: dict, P: Any, repeats: int) -> None:
     ric = runs[0][0]
     row["riccati_wall_s"] = [t for _, t in runs]
     if isinstance(ric, Exception):
-        row.update(riccati_error=type(ric).__name__, riccati_certified=False)
+        row.update(riccati_error=f"{type(ric).__name__}: {ric}", riccati_certified=False)
         return
     row.update(
         riccati_gamma_opt=ric.gamma_lmi,
@@ -222,7 +222,12 @@ def _h2(row: dict, P: Any, repeats: int) -> None:
         res = runs[0][0]
         row[f"h2_{method}_wall_s"] = [t for _, t in runs]
         if isinstance(res, Exception):
-            row.update({f"h2_{method}_error": type(res).__name__, f"h2_{method}_certified": False})
+            row.update(
+                {
+                    f"h2_{method}_error": f"{type(res).__name__}: {res}",
+                    f"h2_{method}_certified": False,
+                }
+            )
             continue
         row.update(
             {
@@ -263,6 +268,8 @@ def run_discrete(
     slicot: bool = True,
 ) -> dict[str, Any]:
     """The ``discrete`` section: per-plant rows and per-group summaries."""
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValueError(f"repeats: expected an integer >= 1; got {repeats!r}")
     rows = [
         measure_discrete(name, order, P, P_h2, slicot=slicot, repeats=repeats)
         for name, order, P, P_h2 in discrete_plants(orders, seeds, textbook=textbook)

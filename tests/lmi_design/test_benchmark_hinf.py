@@ -8,6 +8,7 @@ import json
 import pytest
 
 from frictionlab.benchmarks.hinf import main, run
+from frictionlab.benchmarks.hinf_discrete import run_discrete
 from tests.solver_tolerances import tol
 
 
@@ -44,6 +45,8 @@ def test_benchmark_json_reports_certified_agreeing_designs(capsys) -> None:
 def test_benchmark_rejects_a_bad_repeat_count() -> None:
     with pytest.raises(ValueError, match="repeats"):
         run(orders=(4,), seeds=1, textbook=False, repeats=0)
+    with pytest.raises(ValueError, match="repeats"):
+        run_discrete(orders=(4,), seeds=1, textbook=False, repeats=0)
 
 
 def test_discrete_section_reports_certified_agreeing_designs(capsys) -> None:
