@@ -42,6 +42,7 @@ from controllers import Controller, LTIController
 from controllers.baselines import CoulombCompensation, Dither
 from frictionlab.reproductions.comparison import comparison_row as _row
 from lmi_design.discretize import discretize_controller
+from lmi_design.regions import LMIRegion
 from lmi_design.search import (
     NoCertifiedDesign,
     WeightSearchError,
@@ -115,9 +116,11 @@ class PendulumDesignChoices:
     noise_weight: float = _choice(
         1e-2,
         "chosen: the OCR shows '10^-?·I'. 1e-2 in SI units (10 mrad, 10 mm, 10 mm/s) is a "
-        "few times the paper's '< 1 %' sensor errors (1 % of ±0.26 rad and of ±0.5 m). It "
-        "also sets the controller's fastest pole, ≈ 50θ/W_n ≈ 150 rad/s, well below the "
-        "1571 rad/s Nyquist frequency of the 2 ms loop (1e-3 gives ≈ 1500 rad/s)",
+        "few times the paper's '< 1 %' sensor errors (1 % of ±0.26 rad and of ±0.5 m). The "
+        "controllers' fastest poles are set by the LMI rebuild, not by W_n alone: ≈ 760, "
+        "3300 and 2840 rad/s (tracking, disturbance, combined) against the 1571 rad/s "
+        "Nyquist frequency of the 2 ms loop; the sampled loops still keep the designed force "
+        "excursion (run()'s 'sampled_force_excursion_m')",
         "rad, m, m/s per unit n",
     )
     tiny_force_weight_n: float = _choice(
@@ -311,6 +314,53 @@ def linear_metrics(K: control.StateSpace, rig: CartPendulum, horizon_s: float) -
     return LinearMetrics(_rise_time(t, x_r, final), abs(1.0 - final), float(np.max(np.abs(x_f))))
 
 
+def sampled_force_excursion(K_d: control.StateSpace, rig: CartPendulum, horizon_s: float) -> float:
+    """Peak cart excursion [m] after a unit force step [N] with the sampled controller.
+
+    The loop of :func:`analysis_plant` with the rig sampled exactly (zero-order hold at the
+    controller's sample time) and the discrete controller ``K_d``: what the 2 ms loop does,
+    to compare with :attr:`LinearMetrics.force_excursion_m` of the continuous design. (A
+    controller pole above the Nyquist frequency π/T_s is mapped by Tustin onto the negative
+    real axis; whether that matters shows here, at the loop's own frequencies.)
+
+    Parameters
+    ----------
+    K_d : control.StateSpace
+        Discrete controller ``u = K_d y`` (1 × 3, y = (α, x, ẋ)), ``dt = T_s > 0`` [s].
+    rig : CartPendulum
+        The rig, linearised upright at rest.
+    horizon_s : float
+        Length of the step response [s].
+
+    Returns
+    -------
+    float
+        ``max_k |x[k]|`` over the horizon [m].
+
+    Raises
+    ------
+    ValueError
+        If ``K_d`` is not discrete or ``horizon_s`` is not positive and finite.
+    """
+    dt = K_d.dt
+    if dt in (0, None) or dt is True:
+        raise ValueError(f"K_d must be discrete with a numeric sample time; got dt={dt!r}")
+    if not (math.isfinite(horizon_s) and horizon_s > 0):
+        raise ValueError(f"horizon_s must be a positive finite time [s]; got {horizon_s!r}")
+    Pd = control.sample_system(analysis_plant(rig).P, float(dt), method="zoh")
+    loop = Pd.lft(K_d, 1, len(MEASUREMENTS))
+    n = round(horizon_s / float(dt)) + 1
+    t = np.arange(n) * float(dt)
+    x = control.forced_response(loop[0, 1], t, np.ones(n)).outputs
+    return float(np.max(np.abs(np.asarray(x))))
+
+
+def fastest_pole_rad_s(sys: control.StateSpace) -> float:
+    """Largest pole modulus ``max |λ(A)|`` of a continuous system [rad/s] (0 if static)."""
+    A = np.asarray(sys.A, dtype=float)
+    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+
+
 # --------------------------------------------------------------------------------------------
 # Nonlinear simulation
 
@@ -370,6 +420,7 @@ def _search(
     rtol: float,
     want_design: bool = True,
     tiny_force_weight: bool | None = None,
+    pole_region: LMIRegion | None = None,
 ) -> WeightSearchResult:
     if design not in DESIGNS:
         raise ValueError(f"design must be one of {DESIGNS}; got {design!r}")
@@ -384,6 +435,7 @@ def _search(
         rtol=rtol,
         method=method,
         design=want_design,
+        pole_region=pole_region,
     )
 
 
@@ -421,6 +473,7 @@ def find_design(
     choices: PendulumDesignChoices | None = None,
     method: Literal["lmi", "riccati"] = "lmi",
     rtol: float = 1e-3,
+    pole_region: LMIRegion | None = None,
 ) -> WeightSearchResult:
     """Largest θ and its certified controller for one of the paper's designs.
 
@@ -437,15 +490,30 @@ def find_design(
         tracking plant then carries the tiny force weight the Riccati method needs).
     rtol : float
         Relative precision of θ*.
+    pole_region : LMIRegion, optional
+        LMI only: closed-loop pole region of the certified controller (e.g.
+        ``lmi_design.regions.disk(0, π/(2T_s))``); θ* itself is searched without it. Not the
+        reproduction's default: every region tried (disks of 200–3000 rad/s) brings the
+        controllers' poles below the 2 ms Nyquist frequency but roughly halves the combined
+        design's advantage (force-excursion ratio 30 → 8–12, limit-cycle ratio 9 → 3.5–4.5).
 
     Returns
     -------
     WeightSearchResult
         With ``controller`` (``u = K y``, y = (α, x, ẋ)) certified at ``theta_design``.
+
+    Raises
+    ------
+    ValueError
+        If ``pole_region`` is given with ``method="riccati"``, or on a bad design or method.
     """
     rig = rig if rig is not None else CartPendulum()
     c = choices if choices is not None else PendulumDesignChoices()
-    return _search(design, rig, c, method=method, rtol=rtol)
+    if pole_region is not None and method != "lmi":
+        raise ValueError(
+            f"pole_region needs method='lmi' (Riccati cannot take a region); got {method!r}"
+        )
+    return _search(design, rig, c, method=method, rtol=rtol, pole_region=pole_region)
 
 
 def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -468,6 +536,10 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         ``riccati_tracking_without_force_weight`` (θ and the reason, the paper's point),
         ``effort_bound_theta`` (``k_u/W_u``, the disturbance design's analytic bound),
         ``force_excursion_m`` and ``force_excursion_ratio`` (tracking / combined),
+        ``sampled_force_excursion_m`` (the same with the 2 ms controller on the exactly
+        sampled rig), ``pole_region`` (``None``: the LMI designs are unconstrained),
+        ``nyquist_rad_s``, ``controller_fastest_pole_rad_s`` and
+        ``closed_loop_fastest_pole_rad_s`` per design,
         ``limit_cycle_mm`` (``tracking``, ``combined``, ``disturbance``, ``tracking_dither``,
         ``tracking_coulomb_comp``), ``rise_time_s`` per design, ``closed_loop_norm`` per
         design, ``controller_order``, ``choices`` (the assumed values with reasons), timings
@@ -490,12 +562,16 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     metrics: dict[str, LinearMetrics] = {}
     discrete: dict[str, control.StateSpace] = {}
     designed: dict[str, control.StateSpace] = {}
+    closed_loop_pole: dict[str, float] = {}
     for d, res in searches.items():
-        if res.controller is None or not res.certified:
+        if res.controller is None or res.theta_design is None or not res.certified:
             raise NoCertifiedDesign(res.theta, res.theta_design, res.closed_loop_norm)
         designed[d] = res.controller
+        T_zw = design_plant(d, res.theta_design, rig=rig, choices=c).closed_loop(res.controller)
+        closed_loop_pole[d] = fastest_pole_rad_s(T_zw)
         metrics[d] = linear_metrics(res.controller, rig, horizon_s=15.0)
         discrete[d] = discretize_controller(res.controller, c.sample_time_s)
+    sampled = {d: sampled_force_excursion(discrete[d], rig, horizon_s=15.0) for d in DESIGNS}
 
     controllers: dict[str, Controller] = {
         d: LTIController(discrete[d], name=f"hinf_{d}") for d in DESIGNS
@@ -531,6 +607,11 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         "static_error": {d: metrics[d].static_error for d in DESIGNS},
         "force_excursion_m": excursion,
         "force_excursion_ratio": ratio,
+        "sampled_force_excursion_m": sampled,
+        "pole_region": None,
+        "nyquist_rad_s": math.pi / c.sample_time_s,
+        "controller_fastest_pole_rad_s": {d: fastest_pole_rad_s(designed[d]) for d in DESIGNS},
+        "closed_loop_fastest_pole_rad_s": closed_loop_pole,
         "limit_cycle_mm": limit_cycle,
         "search_steps": {d: searches[d].iterations for d in DESIGNS},
         "search_solve_time_s": {d: float(sum(searches[d].solve_times_s)) for d in DESIGNS},
@@ -633,6 +714,30 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             "1",
             ratio >= 10.0,
             "an order of magnitude or more counts as reproduced",
+        )
+    )
+    sampled, continuous = r["sampled_force_excursion_m"], r["force_excursion_m"]
+    drift = max(abs(sampled[d] / continuous[d] - 1.0) for d in DESIGNS)
+    poles = r["controller_fastest_pole_rad_s"]
+    above = [d for d in DESIGNS if poles[d] > r["nyquist_rad_s"]]
+    rows.append(
+        _row(
+            "sampled (2 ms) vs continuous force excursion, largest relative change",
+            None,
+            drift,
+            "1",
+            drift < 1e-2,
+            "controller fastest poles "
+            + ", ".join(f"{d} {poles[d]:.0f}" for d in DESIGNS)
+            + f" rad/s vs Nyquist {r['nyquist_rad_s']:.0f} rad/s"
+            + (
+                f" ({', '.join(above)} above it; Tustin maps such poles onto the negative real "
+                "z axis; this row checks the sampled loop still does what was designed)"
+                if above
+                else ""
+            )
+            + "; no pole region (find_design(pole_region=) brings them below Nyquist but "
+            "halves the combined design's advantage)",
         )
     )
     rows.append(

@@ -17,6 +17,7 @@ import pytest
 from frictionlab.output import to_jsonable
 from frictionlab.reproductions import pendulum
 from lmi_design.discretize import discretize_controller
+from lmi_design.regions import disk
 from lmi_design.search import SearchPath
 from plants import CartPendulum
 
@@ -163,6 +164,46 @@ def test_discretised_design_stabilises_the_sampled_linear_rig(disturbance_design
     Gd = control.sample_system(G[:, 0], dt, method="zoh")
     loop = control.feedback(Gd, Kd, sign=1)  # u = K y: positive feedback
     assert np.max(np.abs(np.linalg.eigvals(loop.A))) < 1.0
+
+
+def test_sampled_loops_keep_the_designed_force_excursion(quick_run) -> None:
+    # Some controller poles lie above the 2 ms Nyquist frequency π/T_s (Tustin maps them onto
+    # the negative real z axis); the sampled loop (exact ZOH rig + Tustin controller) must
+    # still give the continuous design's force-step excursion, or the simulated limit cycles
+    # (which run the sampled controller) would not be the designed loop's.
+    result, _ = quick_run
+    assert result["pole_region"] is None
+    assert result["nyquist_rad_s"] == pytest.approx(math.pi / 0.002)
+    for d in pendulum.DESIGNS:
+        sampled, cont = result["sampled_force_excursion_m"][d], result["force_excursion_m"][d]
+        assert sampled == pytest.approx(cont, rel=1e-2), d
+        assert result["controller_fastest_pole_rad_s"][d] > 0
+        assert result["closed_loop_fastest_pole_rad_s"][d] > 0
+    row = next(r for r in result["comparison"] if r["quantity"].startswith("sampled (2 ms)"))
+    assert row["holds"] is True and row["ours"] < 1e-2
+
+
+def test_sampled_force_excursion_rejects_a_continuous_controller() -> None:
+    K = control.ss([[-1.0]], [[1.0, 1.0, 1.0]], [[1.0]], [[0.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="K_d must be discrete"):
+        pendulum.sampled_force_excursion(K, CartPendulum(), 1.0)
+
+
+def test_pole_region_puts_the_controller_poles_below_nyquist() -> None:
+    # Without a region the disturbance design's controller has a pole near 3300 rad/s, above
+    # the 2 ms loop's Nyquist frequency π/T_s ≈ 1571 rad/s; a closed-loop disk of radius
+    # π/(2T_s) brings every controller pole below Nyquist (measured ≈ 400-460 rad/s).
+    T_s = pendulum.PendulumDesignChoices().sample_time_s
+    nyquist = math.pi / T_s
+    region = disk(0.0, nyquist / 2)
+    res = pendulum.find_design("disturbance", rtol=5e-2, pole_region=region)
+    assert res.controller is not None and res.theta_design is not None
+    assert res.certified and res.closed_loop_norm is not None and res.closed_loop_norm <= 1.0
+    assert pendulum.fastest_pole_rad_s(res.controller) < nyquist
+    T_zw = pendulum.design_plant("disturbance", res.theta_design).closed_loop(res.controller)
+    assert all(region.contains(z) for z in np.linalg.eigvals(T_zw.A))
+    with pytest.raises(ValueError, match="pole_region needs method='lmi'"):
+        pendulum.find_design("disturbance", method="riccati", pole_region=region)
 
 
 def test_bad_design_names_are_rejected_clearly() -> None:
