@@ -300,6 +300,7 @@ def summarise_discrete(rows: list[dict]) -> list[dict]:
         warm = _median(group, "lmi_warm_wall_s")
         ric = _median(group, "riccati_wall_s")
         sl_t = _median(group, "slicot_wall_s")
+        sb = _median(group, "slicot_sb10dd_s")
         h2_lmi = _median(group, "h2_lmi_wall_s")
         h2_ric = _median(group, "h2_riccati_wall_s")
         lmi_med, lmi_max = _abs_stats(group, "gamma_rel_lmi_vs_riccati")
@@ -320,6 +321,9 @@ def summarise_discrete(rows: list[dict]) -> list[dict]:
                 "riccati_wall_p99_ms": _ms(_p99(group, "riccati_wall_s")),
                 "slicot_wall_ms": _ms(sl_t),
                 "slicot_wall_p99_ms": _ms(_p99(group, "slicot_wall_s")),
+                "slicot_sb10dd_ms": _ms(sb),
+                "slicot_check_ms": _ms(_median(group, "slicot_check_s")),
+                "lmi_warm_over_sb10dd_time": _ratio(warm, sb),
                 "lmi_cold_over_slicot_time": _ratio(cold, sl_t),
                 "lmi_warm_over_slicot_time": _ratio(warm, sl_t),
                 "lmi_warm_over_riccati_time": _ratio(warm, ric),
@@ -349,10 +353,12 @@ def discrete_table(section: dict) -> str:
     """Plain-text table of the ``discrete`` section."""
     lines = [
         "Discrete H∞ (ZOH-sampled plants), times in ms (medians; p99 over repeats); SLICOT = "
-        f"SB10DD level bisection to {SLICOT_BISECTION_RTOL:g}; dγ = |γ/γ_Riccati − 1|, "
-        "SLICOT's γ recomputed from its closed loop",
+        f"SB10DD level bisection to {SLICOT_BISECTION_RTOL:g} with closed-loop checks "
+        "(SB10DD: time inside SB10DD alone); dγ = |γ/γ_Riccati − 1|, SLICOT's γ recomputed "
+        "from its closed loop",
         f"{'group':14s} {'N':>2s} {'cold':>8s} {'warm':>7s} {'p99':>7s} {'Ric':>6s} "
-        f"{'SLICOT':>8s} {'p99':>8s} {'c/SL':>5s} {'w/SL':>5s} {'dγ LMI':>8s} {'dγ SL':>8s} "
+        f"{'SLICOT':>8s} {'p99':>8s} {'SB10DD':>7s} {'c/SL':>5s} {'w/SL':>5s} {'w/SB':>6s} "
+        f"{'dγ LMI':>8s} {'dγ SL':>8s} "
         f"{'cert L/R/S':>14s}",
     ]
     for s in section["summary"]:
@@ -361,9 +367,10 @@ def discrete_table(section: dict) -> str:
             f"{s['group']:14s} {s['cases']:2d} {_fmt(s['lmi_cold_wall_ms'], '8.1f')} "
             f"{_fmt(s['lmi_warm_wall_ms'], '7.1f')} {_fmt(s['lmi_warm_wall_p99_ms'], '7.1f')} "
             f"{_fmt(s['riccati_wall_ms'], '6.1f')} {_fmt(s['slicot_wall_ms'], '8.1f')} "
-            f"{_fmt(s['slicot_wall_p99_ms'], '8.1f')} "
+            f"{_fmt(s['slicot_wall_p99_ms'], '8.1f')} {_fmt(s['slicot_sb10dd_ms'], '7.1f')} "
             f"{_fmt(s['lmi_cold_over_slicot_time'], '5.2f')} "
             f"{_fmt(s['lmi_warm_over_slicot_time'], '5.2f')} "
+            f"{_fmt(s['lmi_warm_over_sb10dd_time'], '6.1f')} "
             f"{_fmt(s['gamma_rel_lmi_max'], '8.1e')} {_fmt(s['gamma_rel_slicot_max'], '8.1e')} "
             f"{cert:>14s}"
         )

@@ -92,6 +92,7 @@ def test_discrete_section_reports_certified_agreeing_designs(capsys) -> None:
         )
         if result["slicot_available"]:
             assert s["cert_slicot"] == 1.0
+            assert 0 < s["slicot_sb10dd_ms"] < s["slicot_wall_ms"]  # the search includes checks
             assert s["lmi_warm_over_slicot_time"] == pytest.approx(
                 s["lmi_warm_wall_ms"] / s["slicot_wall_ms"], rel=1e-12
             )
