@@ -97,6 +97,11 @@ class InfeasibleLMI(LmiDesignError):
         The backend name.
     optimal_level : float or None
         The optimal level, when it was computed and lies above ``gamma``.
+    proven_infeasible : bool
+        True when the backend reported infeasibility (``"infeasible"``,
+        ``"infeasible_inaccurate"``) or our Riccati γ-test failed (inferred when not given);
+        False when the backend failed without a verdict (e.g. ``"solver_error"``): then
+        nothing is proven about the level, and the message says so.
     """
 
     def __init__(
@@ -105,16 +110,23 @@ class InfeasibleLMI(LmiDesignError):
         solver_status: str,
         solver: str = "",
         optimal_level: float | None = None,
+        proven_infeasible: bool | None = None,
     ) -> None:
         self.gamma = gamma
         self.solver_status = solver_status
         self.solver = solver
         self.optimal_level = optimal_level
+        if proven_infeasible is None:  # the backend's verdict; our Riccati tests are exact
+            proven_infeasible = solver == "riccati" or solver_status.startswith("infeasible")
+        self.proven_infeasible = proven_infeasible
         level = "the optimal level" if gamma is None else f"gamma = {gamma:.6g}"
         why = f"{solver or 'solver'} status {solver_status!r}"
         if optimal_level is not None:
             why += f"; the optimal level is {optimal_level:.9g}"
-        super().__init__(f"LMIs infeasible at {level}: {why}")
+        verdict = (
+            "LMIs infeasible" if self.proven_infeasible else "no solution found (solver failed)"
+        )
+        super().__init__(f"{verdict} at {level}: {why}")
 
 
 class SolverUnavailable(LmiDesignError):

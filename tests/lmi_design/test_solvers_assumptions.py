@@ -88,3 +88,25 @@ def test_rank_deficient_d12_is_reported(compleib) -> None:
     assert violations[0].startswith("D12 full column rank (rank 0")
     assert violations[1].startswith("D21 full row rank (rank 0")
     assert riccati_violations(partition(sgc_example7("hinf"), 1, 1)) == []
+
+
+@pytest.mark.parametrize(
+    ("status", "solver", "proven"),
+    [
+        ("infeasible", "CLARABEL", True),
+        ("infeasible_inaccurate", "SCS", True),
+        ("γ-test failed", "riccati", True),
+        ("solver_error", "CLARABEL", False),
+        ("optimal_inaccurate", "CLARABEL", False),
+    ],
+)
+def test_infeasible_lmi_says_whether_infeasibility_is_proven(
+    status: str, solver: str, proven: bool
+) -> None:
+    """A backend failure is not an infeasibility certificate: the error says which it is."""
+    from lmi_design import InfeasibleLMI
+
+    err = InfeasibleLMI(2.5, status, solver)
+    assert err.proven_infeasible is proven
+    assert str(err).startswith("LMIs infeasible" if proven else "no solution found")
+    assert repr(status) in str(err) and "gamma = 2.5" in str(err)
