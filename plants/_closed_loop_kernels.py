@@ -32,7 +32,7 @@ from plants._pendulum_kernels import (
     FAILED,
     TOO_MANY_EVENTS,
     UNKNOWN,
-    _grow,
+    _grow_room,
     _step,
 )
 
@@ -164,14 +164,6 @@ def _loop_one(
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _grow_room(ev, ne, room):  # pragma: no cover - compiled
-    """A copy of the first ``ne`` event rows with room for at least ``room`` more."""
-    bigger = np.empty((2 * ev.shape[0] + room, EVENT_COLUMNS))
-    bigger[:ne] = ev[:ne]
-    return bigger
-
-
-@numba.njit(cache=True, error_model="numpy")
 def closed_loop_serial(
     P, X0, n_samples, per_sample, dt,
     A, Bm, C, Dm, uoff, yoff, xinit, E,
@@ -198,7 +190,7 @@ def closed_loop_serial(
             Xo[i], Yo[i], Uo[i], Uro[i], np.empty((64, EVENT_COLUMNS)), True, status[i], bad[i],
         )  # fmt: skip
         while ne + n_own > ev.shape[0]:
-            ev = _grow(ev, ne)
+            ev = _grow_room(ev, ne, EVENTS_PER_STEP_BOUND)
         ev[ne : ne + n_own] = own[:n_own]
         ne += n_own
     return ev[:ne]

@@ -24,17 +24,20 @@ from plants._pendulum_kernels import (
     EVENT_COLUMNS,
     EVENTS_PER_STEP_BOUND,
     FAILED,
+    OK,
     TOO_MANY_EVENTS,
+    _grow_room,
+    _holding_force,
     _record,
+    _rk4,
     _step,
 )
 
+# One definition with the reference (the compiled path follows it exactly).
+from plants.end_stops import LOCATE_ITERATIONS, LOCATE_TOL, MAX_IMPACTS_PER_STEP
+
 #: Event kind code of an impact (after STICK, SLIP, REVERSAL).
 IMPACT = 3
-#: As in plants.end_stops (kept equal: the compiled path follows the reference).
-MAX_IMPACTS_PER_STEP = 8
-LOCATE_TOL = 1e-13
-LOCATE_ITERATIONS = 60
 #: Event rows one physics step with stops can write (every sub-step's bound, plus impacts).
 EVENTS_PER_STOP_STEP_BOUND = (MAX_IMPACTS_PER_STEP + 1) * EVENTS_PER_STEP_BOUND + (
     MAX_IMPACTS_PER_STEP
@@ -88,51 +91,97 @@ def _locate(c, al, ald, xp, xd, force, t, h, mem, ev, ne, i, limit, sign, x_end)
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _pressed(c, al, ald, xp, xd, force, lower, upper):  # pragma: no cover - compiled
+    """True when the cart rests on a stop and the force holding it there points inward."""
+    if xd != 0.0:
+        return False
+    if xp >= upper:
+        return _holding_force(c, al, ald, xd, force) < 0.0
+    if xp <= lower:
+        return _holding_force(c, al, ald, xd, force) > 0.0
+    return False
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _held(c, al, ald, xp, xd, force, t, h, mem, ne, lower, upper):  # pragma: no cover
+    """A sub-step of ``h`` [s] in contact: the cart held at the stop (``_step``'s stuck mode)."""
+    n0, n1, _, _ = _rk4(c, force, 0.0, True, al, ald, xp, xd, h)
+    if not (math.isfinite(n0) and math.isfinite(n1)):
+        return al, ald, xp, xd, mem, ne, FAILED, t
+    return n0, n1, (upper if xp >= upper else lower), 0.0, mem, ne, OK, t
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _impulse(c, al, ald, xd, e):  # pragma: no cover - compiled
+    """Rod and cart velocities after the stop's impulse (restitution ``e``)."""
+    mc = c[2] * math.cos(al)
+    inv_det = 1.0 / (c[0] * c[1] - mc * mc)
+    m01, m11 = -mc * inv_det, c[0] * inv_det
+    impulse = -(1.0 + e) * xd / m11
+    return ald + m01 * impulse, (-e * xd if e > 0.0 else 0.0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _worse(status, t_status, code, t_code):  # pragma: no cover - compiled
+    """The first TOO_MANY_EVENTS of a physics step survives its later, calmer sub-steps."""
+    if status == OK and code != OK:
+        return code, t_code
+    return status, t_status
+
+
+@numba.njit(cache=True, error_model="numpy")
 def step_with_stops(c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i, stop):
     # pragma: no cover - compiled
     """One physics step with the cart's end stops; returns as ``_step`` does."""
     lower, upper, e = stop[0], stop[1], stop[2]
     remaining = dt
-    status, t_status = 0, t
+    crowd, t_crowd = OK, t  # a TOO_MANY_EVENTS of a sub-step before an impact
     for _ in range(MAX_IMPACTS_PER_STEP):
+        if _pressed(c, al, ald, xp, xd, force, lower, upper):
+            r = _held(c, al, ald, xp, xd, force, t, remaining, mem, ne, lower, upper)
+            code, t_code = _worse(crowd, t_crowd, r[6], r[7])
+            return r[0], r[1], r[2], r[3], r[4], r[5], code, t_code
         ne0, mem0 = ne, mem
         n0, n1, n2, n3, mem, ne, status, t_status = _step(
             c, al, ald, xp, xd, force, t, remaining, mem, ev, ne, i
         )
         if status == FAILED or (lower <= n2 <= upper):
+            status, t_status = _worse(crowd, t_crowd, status, t_status)
             return n0, n1, n2, n3, mem, ne, status, t_status
         ne, mem = ne0, mem0  # redo the step up to the impact
         limit = upper if n2 > upper else lower
         sign = 1.0 if limit == upper else -1.0
         tau = _locate(c, al, ald, xp, xd, force, t, remaining, mem, ev, ne, i, limit, sign, n2)
         if tau < 0.0:
-            break
+            # At rest on the stop, pressed into it by the step's end: held for the rest.
+            r = _held(c, al, ald, xp, xd, force, t, remaining, mem, ne, lower, upper)
+            code, t_code = _worse(crowd, t_crowd, r[6], r[7])
+            return r[0], r[1], r[2], r[3], r[4], r[5], code, t_code
         if tau > 0.0:
             al, ald, xp, xd, mem, ne, status, t_status = _step(
                 c, al, ald, xp, xd, force, t, tau * remaining, mem, ev, ne, i
             )
             if status == FAILED:
                 return al, ald, xp, xd, mem, ne, status, t_status
+            crowd, t_crowd = _worse(crowd, t_crowd, status, t_status)
         xp = limit
-        mc = c[2] * math.cos(al)
-        inv_det = 1.0 / (c[0] * c[1] - mc * mc)
-        m01, m11 = -mc * inv_det, c[0] * inv_det
         v_before = xd
-        impulse = -(1.0 + e) * v_before / m11
-        ald = ald + m01 * impulse
-        xd = -e * v_before
+        ald, xd = _impulse(c, al, ald, xd, e)
         t += tau * remaining
         ne = _record(ev, ne, i, t, IMPACT, xp, v_before)
         remaining *= 1.0 - tau
         if remaining <= 1e-15 * dt:
-            return al, ald, xp, xd, mem, ne, 0, t
+            return al, ald, xp, xd, mem, ne, crowd, t_crowd
+    # Zeno (plants.end_stops): a perfectly inelastic impact ends the series, then contact.
+    ald, xd = _impulse(c, al, ald, xd, 0.0)
+    if _pressed(c, al, ald, xp, xd, force, lower, upper):
+        r = _held(c, al, ald, xp, xd, force, t, remaining, mem, ne, lower, upper)
+        code, t_code = _worse(crowd, t_crowd, r[6], r[7])
+        return r[0], r[1], r[2], r[3], r[4], r[5], code, t_code
     n0, n1, n2, n3, mem, ne, status, t_status = _step(
         c, al, ald, xp, xd, force, t, remaining, mem, ev, ne, i
     )
-    if n2 >= upper:
-        n2, n3 = upper, min(n3, 0.0)
-    elif n2 <= lower:
-        n2, n3 = lower, max(n3, 0.0)
+    status, t_status = _worse(crowd, t_crowd, status, t_status)
     return n0, n1, n2, n3, mem, ne, status, t_status
 
 
@@ -152,7 +201,7 @@ def advance_batch_stops(P, X, U, D, t0, step0, n_steps, dt, mem, status, stop):
         done, crowded, t_note = 0, 0, -1.0
         for k in range(n_steps):
             if ne + EVENTS_PER_STOP_STEP_BOUND > ev.shape[0]:
-                ev = _grow_to(ev, ne, EVENTS_PER_STOP_STEP_BOUND)
+                ev = _grow_room(ev, ne, EVENTS_PER_STOP_STEP_BOUND)
             t = t0 + (step0 + k) * dt
             al, ald, xp, xd, m, ne, code, t_code = step_with_stops(
                 c, al, ald, xp, xd, force, t, dt, m, ev, ne, i, stop
@@ -171,11 +220,3 @@ def advance_batch_stops(P, X, U, D, t0, step0, n_steps, dt, mem, status, stop):
         status[i, 1] = crowded
         status[i, 2] = t_note
     return ev[:ne]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _grow_to(ev, ne, room):  # pragma: no cover - compiled
-    """A copy of the first ``ne`` event rows with room for at least ``room`` more."""
-    bigger = np.empty((2 * ev.shape[0] + room, EVENT_COLUMNS))
-    bigger[:ne] = ev[:ne]
-    return bigger

@@ -203,9 +203,9 @@ def _step(c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i):  # pragma: no cover
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _grow(ev, ne):  # pragma: no cover - compiled
-    """A copy of the event buffer's first ``ne`` rows with room for many more."""
-    bigger = np.empty((2 * ev.shape[0] + EVENTS_PER_STEP_BOUND, EVENT_COLUMNS))
+def _grow_room(ev, ne, room):  # pragma: no cover - compiled
+    """A copy of the first ``ne`` event rows with room for at least ``room`` more."""
+    bigger = np.empty((2 * ev.shape[0] + room, EVENT_COLUMNS))
     bigger[:ne] = ev[:ne]
     return bigger
 
@@ -256,7 +256,7 @@ def advance_batch(P, X, U, D, t0, step0, n_steps, dt, mem, status):  # pragma: n
         done, crowded, t_note = 0, 0, -1.0
         for k in range(n_steps):
             if ne + EVENTS_PER_STEP_BOUND > ev.shape[0]:
-                ev = _grow(ev, ne)
+                ev = _grow_room(ev, ne, EVENTS_PER_STEP_BOUND)
             t = t0 + (step0 + k) * dt
             al, ald, xp, xd, m, ne, code, t_code = _step(
                 c, al, ald, xp, xd, force, t, dt, m, ev, ne, i

@@ -31,7 +31,7 @@ from plants import _compiled_closed_loop, _compiled_pendulum
 from plants._validation import FloatArray, check_step
 from plants.batch_stepper import BatchStickSlipStepper
 from plants.closed_loop import controller_steps, rig_meta
-from plants.end_stops import EndStop, rig_end_stops
+from plants.end_stops import EndStop, kernel_stop, rig_end_stops
 from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
 from plants.linear_law import LinearLaw
@@ -402,7 +402,7 @@ def _batch_stop(
         raise InvalidSignal(
             "x0_batch", f"x within the end stops [{s.lower:g}, {s.upper:g}]", str(q)
         )
-    return np.array([s.lower, s.upper, s.restitution])
+    return kernel_stop(s)
 
 
 def _meta(

@@ -18,9 +18,16 @@ of the step then continues from the stop. Each impact is an event of kind
 :attr:`plants.events.EventKind.IMPACT` (``position`` = the stop, ``impact_velocity`` =
 :math:`\\dot q_j^-`).
 
-A body pressed into its stop bounces ever shorter (Zeno); after :data:`MAX_IMPACTS_PER_STEP`
-impacts in one step it is left resting at the stop for the rest of the step (position at the
-limit, outward velocity removed).
+**Contact.** A body resting on its stop (at the limit, zero velocity) and pressed into it (the
+force that holds it at rest points away from the stop: a stop pushes, never pulls) is held by
+it as a constraint for the step: the stop's coordinate has zero acceleration exactly and the
+others move under its reaction (the stick–slip stepper's stuck mode, or
+:meth:`~plants.stick_slip.StickSlipStepper.held_rhs` on a rig without dry friction). It is
+released at the first step start where that force turns outward, as a stuck joint breaks
+away (then friction may still hold it). A body pressed into its stop bounces ever shorter
+(Zeno); after :data:`MAX_IMPACTS_PER_STEP` impacts in one step the rest of the series (which
+lasts less than the bounces already taken) is ended by a perfectly inelastic impact, then
+contact as above.
 
 The coefficient :data:`DEFAULT_RESTITUTION` is an assumption (the papers give none): carts
 stopped by elastomer bumpers typically rebound with :math:`e \\approx 0.3`–0.6.
@@ -38,7 +45,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from plants import _ops
+from plants._validation import FloatArray
 from plants.errors import InvalidSignal
 from plants.events import EventKind, StickSlipEvent
 from plants.rig import Rig
@@ -50,8 +60,10 @@ DEFAULT_RESTITUTION = 0.4
 MAX_IMPACTS_PER_STEP = 8
 #: Which position state each rig's stops limit (the limits come from ``rig.state_limits``).
 STOP_STATES = {"pendulum": "x", "macha": "x", "tora": "e"}
-_LOCATE_TOL = 1e-13  # [m]
-_LOCATE_ITERATIONS = 60
+#: Crossing tolerance [m] and iteration cap of the stop location (the compiled kernels
+#: of :mod:`plants._end_stop_kernels` import these).
+LOCATE_TOL = 1e-13
+LOCATE_ITERATIONS = 60
 
 
 @dataclass(frozen=True)
@@ -93,6 +105,11 @@ def rig_end_stops(rig: Rig, restitution: float = DEFAULT_RESTITUTION) -> tuple[E
     return (EndStop(state, float(lo), float(hi), float(restitution)),)
 
 
+def kernel_stop(stop: EndStop) -> FloatArray:
+    """The stop as the compiled kernels take it: float64 ``(lower [m], upper [m], e)``, (3,)."""
+    return np.array([stop.lower, stop.upper, stop.restitution], dtype=float)
+
+
 class EndStopStepper:
     """:class:`StickSlipStepper` with hard end stops (same ``step``/``advance``/``events``).
 
@@ -111,7 +128,8 @@ class EndStopStepper:
         self.dt = dt
         self.base = StickSlipStepper(rig, dt)
         self.stops = tuple(stops)
-        self._stop_index = []
+        self._stop_index: list[tuple[int, int, int]] = []
+        self._held_joint: list[int] = []
         for s in self.stops:
             if s.state not in rig.state_names:
                 raise InvalidSignal("EndStop.state", f"one of {rig.state_names}", repr(s.state))
@@ -120,6 +138,16 @@ class EndStopStepper:
                 raise InvalidSignal("EndStop.state", "a position state", repr(s.state))
             j = rig.q_index.index(p)
             self._stop_index.append((p, rig.v_index[j], j))
+            # The friction joint on the stop's coordinate (held in contact), or -1.
+            fq = rig.friction_coordinates
+            k = fq.index(j) if j in fq else -1
+            if k < 0 and fq:
+                raise InvalidSignal(
+                    "EndStop.state",
+                    "a friction coordinate of a rig with dry friction (the contact holds it)",
+                    repr(s.state),
+                )
+            self._held_joint.append(k)
 
     @property
     def events(self) -> list[StickSlipEvent]:
@@ -154,10 +182,13 @@ class EndStopStepper:
         return out
 
     def step(self, t: float, x: list[float], u: Sequence[float], d: Sequence[float]) -> list[float]:
-        """Advance ``x`` by one physics step, with impacts at the stops."""
+        """Advance ``x`` by one physics step, with impacts at the stops and contact on them."""
         base = self.base
         remaining = self.dt
         for _ in range(MAX_IMPACTS_PER_STEP):
+            i = self._pressed(t, x, u, d)
+            if i >= 0:
+                return self._held_step(t, x, u, d, remaining, i)
             n_events, stuck = len(base.events), list(base._stuck)
             xn = base._sub_step(t, x, u, d, remaining)
             i, _ = self._penetration(xn)
@@ -171,7 +202,9 @@ class EndStopStepper:
             sign = 1.0 if limit == s.upper else -1.0  # g = sign (q - limit) > 0 beyond
             tau = self._locate(t, x, u, d, remaining, p, v, limit, sign, xn)
             if tau is None:
-                break  # pressed against the stop from the start: rest there
+                # At rest on the stop, not pressed into it at the step start but by its end
+                # (the rod's swing turned the contact force): held for the rest of the step.
+                return self._held_step(t, x, u, d, remaining, i)
             xt = base._sub_step(t, x, u, d, tau * remaining) if tau > 0 else list(x)
             xt[p] = limit
             x = self._impact(xt, u, d, j, v, s.restitution, t + tau * remaining, i)
@@ -179,14 +212,74 @@ class EndStopStepper:
             remaining *= 1.0 - tau
             if remaining <= 1e-15 * self.dt:
                 return x
-        # Zeno, or pressed into the stop: rest against it for the rest of the step.
-        xn = base._sub_step(t, x, u, d, remaining)
+        # Zeno: the bounces of a body pressed into its stop shorten geometrically, and the rest
+        # of the series lasts less than the bounces already taken: it ends here, in a
+        # perfectly inelastic impact (no event), then contact or a free step.
+        for i, s in enumerate(self.stops):
+            p, v, j = self._stop_index[i]
+            if x[p] == s.upper or x[p] == s.lower:
+                x = self._impact(x, u, d, j, v, 0.0, t, i, record=False)
+        i = self._pressed(t, x, u, d)
+        if i >= 0:
+            return self._held_step(t, x, u, d, remaining, i)
+        return base._sub_step(t, x, u, d, remaining)
+
+    def _contact_force(
+        self, t: float, x: list[float], u: Sequence[float], d: Sequence[float], i: int
+    ) -> float:
+        """Generalised force [N or N m] on stop ``i``'s coordinate that holds the body at rest.
+
+        With the other friction joints in the modes they take at ``t`` (their events and mode
+        changes are forgotten: this is a query).
+        """
+        rig, base = self.rig, self.base
+        j, k = self._stop_index[i][2], self._held_joint[i]
+        a0, Minv = rig._accelerations(rig._c, x, u, d, _ops.SCALAR)
+        if base._nf <= 1:  # no other friction joint: -a0_j / Minv_jj as the stepper holds it
+            return float(-a0[j] / Minv[j][j])
+        n_events, stuck = len(base.events), list(base._stuck)
+        dirs, held = base._select_modes(t, x, u, d, -1, k)
+        del base.events[n_events:]
+        base._stuck = stuck
+        return float(base._forces(x, a0, Minv, dirs, held)[k])
+
+    def _pressed(self, t: float, x: list[float], u: Sequence[float], d: Sequence[float]) -> int:
+        """The stop the body rests on and is pressed into (contact force inward), or -1.
+
+        Resting: at the limit with zero velocity. Pressed: the force that holds it there
+        points away from the stop (the stop can push, not pull); otherwise the body is
+        free to leave (as a stuck joint breaks away, tested at step starts).
+        """
         for i, s in enumerate(self.stops):
             p, v, _ = self._stop_index[i]
-            if xn[p] >= s.upper:
-                xn[p], xn[v] = s.upper, min(xn[v], 0.0)
-            elif xn[p] <= s.lower:
-                xn[p], xn[v] = s.lower, max(xn[v], 0.0)
+            if x[v] != 0.0:
+                continue
+            if x[p] >= s.upper:
+                if self._contact_force(t, x, u, d, i) < 0.0:
+                    return i
+            elif x[p] <= s.lower and self._contact_force(t, x, u, d, i) > 0.0:
+                return i
+        return -1
+
+    def _held_step(
+        self, t: float, x: list[float], u: Sequence[float], d: Sequence[float], h: float, i: int
+    ) -> list[float]:
+        """A sub-step of ``h`` [s] in contact with stop ``i``: its coordinate held at rest.
+
+        The contact is a constraint: the stop's coordinate has zero acceleration, the others
+        move under its reaction (the stepper's stuck mode, or :meth:`StickSlipStepper.held_rhs`
+        on a rig without dry friction).
+        """
+        base = self.base
+        p, v, j = self._stop_index[i]
+        k = self._held_joint[i]
+        if k >= 0:
+            xn = base._sub_step(t, x, u, d, h, held=k)
+        else:
+            xn = base._rk4(base.held_rhs(u, d, j), list(x), h)
+        s = self.stops[i]
+        xn[p] = s.upper if x[p] >= s.upper else s.lower
+        xn[v] = 0.0
         return xn
 
     def _locate(
@@ -222,10 +315,10 @@ class EndStopStepper:
                 return None
         side = 0
         tau = 1.0
-        for _ in range(_LOCATE_ITERATIONS):
+        for _ in range(LOCATE_ITERATIONS):
             tau = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
             gt = sign * (self._trial(t, x, u, d, tau * h)[p] - limit)
-            if abs(gt) <= _LOCATE_TOL or b - a <= 1e-14:
+            if abs(gt) <= LOCATE_TOL or b - a <= 1e-14:
                 break
             if gt < 0.0:
                 a, ga = tau, gt
@@ -240,7 +333,16 @@ class EndStopStepper:
         return tau
 
     def _impact(
-        self, x: list[float], u: Any, d: Any, j: int, v: int, e: float, t: float, i: int
+        self,
+        x: list[float],
+        u: Any,
+        d: Any,
+        j: int,
+        v: int,
+        e: float,
+        t: float,
+        i: int,
+        record: bool = True,
     ) -> list[float]:
         """Apply the impulse that reverses velocity ``v`` (coordinate ``j``) by ``-e``."""
         rig = self.rig
@@ -250,7 +352,9 @@ class EndStopStepper:
         out = list(x)
         for k, vk in enumerate(rig.v_index):
             out[vk] = x[vk] + Minv[k][j] * impulse
-        out[v] = -e * v_before  # exactly, not through the rounding of the loop above
+        out[v] = -e * v_before if e > 0.0 else 0.0  # exactly, not through the loop's rounding
+        if not record:
+            return out
         s = self.stops[i]
         self.base.events.append(
             StickSlipEvent(t, s.state, EventKind.IMPACT, x[self._stop_index[i][0]], 0.0, v_before)

@@ -10,7 +10,7 @@ import numpy as np
 
 from plants import _compiled_pendulum
 from plants._validation import FloatArray, as_vector, check_step
-from plants.end_stops import EndStop, EndStopStepper, rig_end_stops
+from plants.end_stops import EndStop, EndStopStepper, kernel_stop, rig_end_stops
 from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
 from plants.rig import Rig
@@ -105,9 +105,7 @@ class RigSimulation:
             StickSlipStepper | _compiled_pendulum.CompiledPendulumStepper | EndStopStepper
         )
         if module is not None:
-            stop = (
-                np.array([stops[0].lower, stops[0].upper, stops[0].restitution]) if stops else None
-            )
+            stop = kernel_stop(stops[0]) if stops else None
             self._stepper = _compiled_pendulum.CompiledPendulumStepper(
                 self.model, self.dt, module, stop
             )
@@ -118,11 +116,7 @@ class RigSimulation:
         self.compiled = module is not None
         self.end_stops = stops
         #: The cart stop for the compiled kernels, (lower, upper, restitution) or None.
-        self._compiled_stop = (
-            np.array([stops[0].lower, stops[0].upper, stops[0].restitution])
-            if module is not None and stops
-            else None
-        )
+        self._compiled_stop = kernel_stop(stops[0]) if module is not None and stops else None
         self._lags = (
             SensorLags(self.sensors, np.array([self._x[i] for i in self._output_index]))
             if self.sensors.has_lag

@@ -146,9 +146,23 @@ class StickSlipStepper:
         return f
 
     def _select_modes(
-        self, t: float, x: list[float], u: Sequence[float], d: Sequence[float], landed: int
+        self,
+        t: float,
+        x: list[float],
+        u: Sequence[float],
+        d: Sequence[float],
+        landed: int,
+        held: int = -1,
     ) -> tuple[list[int], list[bool]]:
+        """Friction modes at the step start: slip directions and stuck flags per joint.
+
+        ``held`` (a friction joint index, -1 for none) is held at rest by an outside
+        constraint (an end stop the body is pressed into): stuck whatever its holding force,
+        with no event and its mode memory left as it was.
+        """
         nf = self._nf
+        if held >= 0 and nf == 1:
+            return [0], [True]
         if nf == 1:
             v = x[self._fv[0]]
             if v != 0.0:  # the common case: one joint, moving
@@ -176,12 +190,16 @@ class StickSlipStepper:
                 dirs[j] = -1
             else:
                 stuck[j] = True
+        if held >= 0:
+            dirs[held], stuck[held] = 0, True
         if any(stuck):
             a0, Minv = self._accel(self._c, x, u, d, _ops.SCALAR)
             while True:
                 f = self._forces(x, a0, Minv, dirs, stuck)
                 worst, excess = -1, 0.0
                 for j in range(nf):
+                    if j == held:
+                        continue
                     if stuck[j] and abs(f[j]) - self._breakaway[j] > excess:
                         worst, excess = j, abs(f[j]) - self._breakaway[j]
                 if worst < 0:
@@ -191,10 +209,11 @@ class StickSlipStepper:
                 kind = EventKind.REVERSAL if worst == landed else EventKind.SLIP
                 self._record(t, worst, kind, x, f[worst])
             for j in range(nf):
-                if stuck[j] and (j == landed or self._stuck[j] is False):
+                if j != held and stuck[j] and (j == landed or self._stuck[j] is False):
                     self._record(t, j, EventKind.STICK, x, f[j])
         for j in range(nf):
-            self._stuck[j] = stuck[j]
+            if j != held:
+                self._stuck[j] = stuck[j]
         return dirs, stuck
 
     def _record(self, t: float, j: int, kind: EventKind, x: Sequence[float], f: float) -> None:
@@ -227,18 +246,7 @@ class StickSlipStepper:
         if self._nf == 1:
             j0, v0 = self._fq[0], self._fv[0]
             if stuck[0]:
-
-                def rhs_stuck(x: list[float]) -> list[float]:
-                    a0, Minv = accel(c, x, u, d, ops)
-                    f = -a0[j0] / Minv[j0][j0]
-                    xdot = [0.0] * n
-                    for i, (p, v) in enumerate(pairs):
-                        xdot[p] = x[v]
-                        xdot[v] = a0[i] + Minv[i][j0] * f
-                    xdot[v0] = 0.0
-                    return xdot
-
-                return rhs_stuck
+                return self.held_rhs(u, d, j0)
             kinetic, sign = self._kinetic[0], dirs[0]
 
             def rhs_slip(x: list[float]) -> list[float]:
@@ -270,6 +278,33 @@ class StickSlipStepper:
             return xdot
 
         return rhs
+
+    def held_rhs(
+        self, u: Sequence[float], d: Sequence[float], j: int
+    ) -> Callable[[list[float]], list[float]]:
+        """The state derivative with coordinate ``j`` held at rest and no other dry friction.
+
+        The holding force :math:`f = -a_{0,j} / (M^{-1})_{jj}` on coordinate ``j`` makes its
+        acceleration vanish; the other coordinates take its reaction (:math:`M^{-1}_{ij} f`).
+        A stuck friction joint (one joint) and a body pressed into an end stop
+        (:mod:`plants.end_stops`) both move like this.
+        """
+        accel, c, ops = self._accel, self._c, _ops.SCALAR
+        n = self._n
+        pairs = tuple(zip(self._qi, self._vi, strict=True))
+        vj = self._vi[j]
+
+        def rhs_held(x: list[float]) -> list[float]:
+            a0, Minv = accel(c, x, u, d, ops)
+            f = -a0[j] / Minv[j][j]
+            xdot = [0.0] * n
+            for i, (p, v) in enumerate(pairs):
+                xdot[p] = x[v]
+                xdot[v] = a0[i] + Minv[i][j] * f
+            xdot[vj] = 0.0
+            return xdot
+
+        return rhs_held
 
     def _integrator(
         self, u: Sequence[float], d: Sequence[float], dirs: list[int], stuck: list[bool]
@@ -391,11 +426,20 @@ class StickSlipStepper:
             raise StepperFailure(t, x) from exc
 
     def _sub_step(
-        self, t: float, x: list[float], u: Sequence[float], d: Sequence[float], h: float
+        self,
+        t: float,
+        x: list[float],
+        u: Sequence[float],
+        d: Sequence[float],
+        h: float,
+        held: int = -1,
     ) -> list[float]:
-        """:meth:`step` over a length ``h`` [s] instead of ``dt`` (the end stops split steps)."""
+        """:meth:`step` over a length ``h`` [s] instead of ``dt`` (the end stops split steps).
+
+        ``held``: friction joint held at rest by an end stop (:meth:`_select_modes`).
+        """
         try:
-            return self._step(t, x, u, d, h)
+            return self._step(t, x, u, d, h, held)
         except (ValueError, OverflowError) as exc:
             raise StepperFailure(t, x) from exc
 
@@ -406,8 +450,11 @@ class StickSlipStepper:
         u: Sequence[float],
         d: Sequence[float],
         h: float | None = None,
+        held: int = -1,
     ) -> list[float]:
         """Advance the state ``x`` (list of floats) from time ``t`` by one physics step.
+
+        ``held``: friction joint held at rest by an end stop (:meth:`_select_modes`).
 
         Returns
         -------
@@ -422,7 +469,7 @@ class StickSlipStepper:
             return xn
         remaining, landed = length, -1
         for _ in range(_MAX_EVENTS_PER_STEP):
-            dirs, stuck = self._select_modes(t, x, u, d, landed)
+            dirs, stuck = self._select_modes(t, x, u, d, landed, held)
             integrate = self._integrator(u, d, dirs, stuck)
             xn = integrate(x, remaining)
             if not all(map(math.isfinite, xn)):
@@ -449,9 +496,9 @@ class StickSlipStepper:
             remaining *= 1.0 - first_tau
             landed = first_j
             if remaining <= 1e-15 * self.dt:
-                self._select_modes(t, x, u, d, landed)
+                self._select_modes(t, x, u, d, landed, held)
                 return x
-        dirs, stuck = self._select_modes(t, x, u, d, landed)
+        dirs, stuck = self._select_modes(t, x, u, d, landed, held)
         _log.warning(
             "more than %d stick-slip events in one step at t=%.6f s", _MAX_EVENTS_PER_STEP, t
         )

@@ -25,7 +25,9 @@ The arm is driven through a planetary gear with backlash:
 the motor side (inertia :math:`J_m` referred to the output, angle :math:`\\varphi`, gearhead dry
 friction) pushes the arm (inertia :math:`J - J_m`) through a dead zone of width
 ``backlash_rad`` with a stiff, damped contact. States
-Outputs the arm states :math:`(e, \\dot e, \\theta, \\dot\\theta)` as in the ideal variant, or, with
+:math:`(e, \\dot e, \\theta, \\dot\\theta, \\varphi, \\dot\\varphi)` (``phi``, ``phi_dot`` the
+motor side, referred to the output). Outputs the arm states
+:math:`(e, \\dot e, \\theta, \\dot\\theta)` as in the ideal variant, or, with
 ``arm_encoder="motor"``, what the rig's encoder really sees: it sits on the motor, before the
 gear's backlash, so the measured angle is the motor-side angle referred to the output,
 :math:`(e, \\dot e, \\varphi, \\dot\\varphi)` (output names ``phi``, ``phi_dot``, same order

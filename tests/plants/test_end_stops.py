@@ -183,3 +183,100 @@ def test_batch_with_end_stops_equals_single_runs():
     assert a.x[:, :, 2].max() <= 0.5
     with pytest.raises(plants.InvalidSignal, match="end_stops"):
         plants.simulate_batch(rig, 0.1, x0_batch=X0, end_stops=True, compiled=False)
+
+
+# ---------------------------------------------------------------- contact (resting on a stop)
+def _pressed_run(compiled, u_of_t, x0, t_final, dt=1e-3, stops=True):
+    rig = plants.CartPendulum()
+    sim = plants.RigSimulation(
+        rig, x0=x0, friction=False, end_stops=stops, compiled=compiled, dt=dt
+    )
+    states = [sim.x]
+    for k in range(round(t_final / dt)):
+        sim.advance([u_of_t(k * dt)], dt)
+        states.append(sim.x)
+    return rig, np.array(states), sim.events
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_numba)])
+def test_cart_pressed_into_its_stop_leaves_the_hanging_rod_at_rest(compiled):
+    # Hanging rod at rest, cart at the upper stop, +5 V pushing it in: the stop holds the
+    # cart, nothing accelerates, so the rod stays at pi (before the fix the clamped free step
+    # gave it the reaction of a cart acceleration that never happened: alpha 3.68 at 0.2 s).
+    _, X, events = _pressed_run(compiled, lambda t: 5.0, [np.pi, 0.0, 0.5, 0.0], 0.4)
+    assert np.all(X[:, 2] == 0.5) and np.all(X[:, 3] == 0.0)
+    assert np.abs(X[:, 0] - np.pi).max() < 1e-12  # sin(pi) = 1.2e-16 drives ~1e-15
+    assert np.abs(X[:, 1]).max() < 1e-12
+    assert len(events) == 0
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_numba)])
+def test_cart_leaves_its_stop_when_the_push_reverses(compiled):
+    # +5 V for 0.1 s (held at the stop), then -5 V: the contact force turns outward at the
+    # step starting at 0.1 s and from then the cart moves exactly as a free cart started
+    # from rest there (same state: the hold left the rod at rest), leaving with the free
+    # acceleration a = ku u J / (J Mt - (m lc)^2) (rod hanging at rest: no coupling terms).
+    rig, X, _ = _pressed_run(
+        compiled, lambda t: 5.0 if t < 0.1 - 1e-9 else -5.0, [np.pi, 0.0, 0.5, 0.0], 0.12
+    )
+    _, free, _ = _pressed_run(compiled, lambda t: -5.0, X[100], 0.02, stops=False)
+    assert np.all(X[:101, 2] == 0.5) and np.all(X[:101, 3] == 0.0)
+    np.testing.assert_allclose(X[100:], free, rtol=0, atol=1e-14)
+    c = rig._c
+    a = c.ku * -5.0 * c.J / (c.J * c.Mt - c.mlc**2)
+    assert X[101, 2] - 0.5 == pytest.approx(0.5 * a * 1e-6, rel=3e-3)  # back-EMF: 1.5e-3
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_numba)])
+def test_rod_swings_as_on_a_fixed_pivot_while_the_cart_is_held(compiled):
+    # A swinging rod on a cart pushed hard into the stop (10 V): the contact holds all along,
+    # the stop does no work (the cart does not move), so the energy is conserved as for a
+    # pendulum on a fixed pivot (frictionless), to the RK4 drift.
+    rig, X, events = _pressed_run(compiled, lambda t: 10.0, [np.pi - 0.3, 0.0, 0.5, 0.0], 1.0)
+    assert np.all(X[:, 2] == 0.5) and np.all(X[:, 3] == 0.0) and len(events) == 0
+    E = np.array([rig.energy(x) for x in X])
+    assert np.abs(E - E[0]).max() < 1e-9 * E[0]
+    assert X[:, 0].min() < np.pi - 0.29 and X[:, 0].max() > np.pi + 0.29  # it swings
+
+
+@needs_numba
+@pytest.mark.parametrize("e", [DEFAULT_RESTITUTION, 0.0])
+def test_bounces_ending_in_contact_follow_the_reference(e):
+    # Cart thrown at the stop and pushed into it: a bounce series (Zeno, ended by an inelastic
+    # impact) then contact; compiled == Python, and after the last impact the cart rests
+    # exactly at the stop with the energy only the impacts took (none lost while held: a
+    # frictionless rod on a held cart keeps its energy).
+    runs = [
+        _pressed_run(c, lambda t: 8.0, [np.pi - 0.1, 0.0, 0.45, 0.8], 0.5, stops=[
+            EndStop("x", -0.5, 0.5, e)])
+        for c in (True, False)
+    ]  # fmt: skip
+    (rig, xa, ea), (_, xb, eb) = runs
+    np.testing.assert_allclose(xa, xb, rtol=0, atol=1e-10)
+    assert [v.kind for v in ea] == [v.kind for v in eb]
+    np.testing.assert_allclose([v.t for v in ea], [v.t for v in eb], rtol=0, atol=1e-10)
+    impacts = [v for v in ea if v.kind is EventKind.IMPACT]
+    assert impacts and impacts[-1].t < 0.2
+    k = int(np.ceil(impacts[-1].t / 1e-3)) + 1  # a step after the last impact
+    assert np.all(xa[k:, 2] == 0.5) and np.all(xa[k:, 3] == 0.0)
+    E = np.array([rig.energy(x) for x in xa[k:]])
+    assert np.abs(E - E[0]).max() < 1e-9 * E[0]
+
+
+def test_tora_cart_pressed_into_its_stop_leaves_the_arm_coasting():
+    # TORA (ideal, no friction): with the cart held, J theta'' + m l e'' cos(theta) = T_u
+    # gives theta'' = 0 for T_u = 0: the arm keeps its angular velocity exactly (up to
+    # rounding). F_d = 300 N outweighs the spring's k e at the stop, so the contact holds.
+    from plants.end_stops import EndStopStepper
+
+    rig = plants.Tora()
+    (stop,) = rig_end_stops(rig)
+    stepper = EndStopStepper(rig, 1e-3, [stop])
+    x = [stop.upper, 0.0, 0.3, 2.0]
+    for k in range(500):
+        x = stepper.step(k * 1e-3, x, [0.0], [300.0])
+    assert x[0] == stop.upper and x[1] == 0.0
+    assert x[3] == pytest.approx(2.0, abs=1e-12) and x[2] == pytest.approx(0.3 + 2.0 * 0.5)
+    # With the push reversed (F_d = 0) the spring pulls the cart off the stop.
+    x = stepper.step(0.5, x, [0.0], [0.0])
+    assert x[0] < stop.upper and x[1] < 0.0
