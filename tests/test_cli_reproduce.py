@@ -172,7 +172,14 @@ def test_bench_lists_and_dispatches(bench_package: str, capsys: pytest.CaptureFi
 
 
 def test_bench_list_of_the_real_package_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    import importlib
+
     assert cli.main(["bench", "--list"]) == 0
+    listed = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert {"simulate", "hinf", "mpc", "empc", "rig_io"} <= set(listed)
+    for name in listed:  # every listed benchmark can be run: it has a main(argv)
+        assert callable(importlib.import_module(f"frictionlab.benchmarks.{name}").main), name
+    assert "hinf_discrete" not in listed  # a section `bench hinf --discrete` runs, not a benchmark
 
 
 def test_view_follow_shows_a_closed_log_and_returns(

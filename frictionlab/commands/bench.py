@@ -50,10 +50,16 @@ def available_benchmarks() -> dict[str, str]:
         if mod_spec is not None and mod_spec.origin and mod_spec.origin.endswith(".py"):
             try:
                 with open(mod_spec.origin, encoding="utf-8") as f:
-                    doc = ast.get_docstring(ast.parse(f.read()))
-                summary = (doc or "").strip().splitlines()[0] if doc else ""
+                    tree = ast.parse(f.read())
             except (OSError, SyntaxError):
-                summary = "(unreadable)"
+                found[info.name] = "(unreadable)"
+                continue
+            # A benchmark is a module with a top-level main(argv); helper modules (e.g. a
+            # section another benchmark runs) are not listed.
+            if not any(isinstance(n, ast.FunctionDef) and n.name == "main" for n in tree.body):
+                continue
+            doc = ast.get_docstring(tree)
+            summary = doc.strip().splitlines()[0] if doc else ""
         found[info.name] = summary
     return found
 
