@@ -25,6 +25,7 @@ fixed slice, and the rare trajectory that fills it is re-run serially.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 from collections.abc import Sequence
 from types import ModuleType
@@ -51,6 +52,41 @@ EVENTS_PER_TRAJECTORY = 128
 #: One parallel kernel launch at a time: the fork-safe "workqueue" threading layer is not
 #: safe for concurrent launches from several Python threads.
 _PARALLEL_LOCK = threading.Lock()
+#: Layers safe to fork from (an "omp" layer may be GNU OpenMP, which is not).
+_FORK_SAFE_LAYERS = frozenset({"tbb", "workqueue"})
+_layer_checked = False
+
+
+def _renew_lock_in_child() -> None:
+    """A forked child gets a fresh lock: the parent's may have been held by another thread."""
+    global _PARALLEL_LOCK
+    _PARALLEL_LOCK = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(after_in_child=_renew_lock_in_child)
+
+
+def _check_threading_layer() -> None:
+    """After the first parallel launch: warn if numba's layer is not fork-safe.
+
+    Someone may have started another layer before :func:`kernels` asked for "forksafe".
+    """
+    global _layer_checked
+    if _layer_checked:
+        return
+    _layer_checked = True
+    import numba
+
+    layer = numba.threading_layer()
+    if layer not in _FORK_SAFE_LAYERS:
+        _log.warning(
+            "numba threading layer is %r, not a fork-safe one (%s): forking worker processes "
+            "after a parallel batch may fail; set NUMBA_THREADING_LAYER=forksafe before the "
+            "first parallel numba call",
+            layer,
+            ", ".join(sorted(_FORK_SAFE_LAYERS)),
+        )
 
 
 def kernels() -> ModuleType | None:
@@ -235,6 +271,7 @@ def run(
                 P, X0c, n_samples, per_sample, dt, *args, Z, dist, stop_arg, Xo, Yo, Uo, Uro,
                 EV, status, bad,
             )  # fmt: skip
+        _check_threading_layer()
         for i in range(B):
             if status[i, 0] != module.RUN_OVERFLOW:
                 events[i] = _compiled_pendulum._events(EV[i, : int(status[i, 4])], joint)

@@ -266,3 +266,46 @@ def test_saturation_matches_the_python_loop(lqr):
     assert np.any(a.u_requested != a.u)  # saturated at some sample
     assert np.abs(a.u).max() == rig.input_limits[1][0]
     _assert_same(a, b, tol=1e-9)
+
+
+def test_parallel_lock_is_fresh_in_a_forked_child():
+    # A child forked while another thread holds the launch lock must not inherit it locked.
+    import os
+    import threading
+
+    from plants import _compiled_closed_loop as ccl
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork on this platform")
+    held, release = threading.Event(), threading.Event()
+
+    def hold():
+        with ccl._PARALLEL_LOCK:
+            held.set()
+            release.wait(10)
+
+    th = threading.Thread(target=hold)
+    th.start()
+    held.wait(10)
+    try:
+        pid = os.fork()
+        if pid == 0:  # child: the lock must be free
+            os._exit(0 if ccl._PARALLEL_LOCK.acquire(timeout=5) else 1)
+        _, code = os.waitpid(pid, 0)
+    finally:
+        release.set()
+        th.join()
+    assert os.waitstatus_to_exitcode(code) == 0
+
+
+def test_threading_layer_warning_names_the_layer(monkeypatch, caplog):
+    import numba
+
+    from plants import _compiled_closed_loop as ccl
+
+    monkeypatch.setattr(ccl, "_layer_checked", False)
+    monkeypatch.setattr(numba, "threading_layer", lambda: "omp")
+    with caplog.at_level("WARNING", logger="plants._compiled_closed_loop"):
+        ccl._check_threading_layer()
+        ccl._check_threading_layer()  # once only
+    assert [r.getMessage().count("'omp'") for r in caplog.records] == [1]
