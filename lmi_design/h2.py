@@ -12,7 +12,8 @@ LMI (SGC 1997 §IV): with the transformed closed loop ``(𝐏, 𝐀, 𝐁, 𝐂,
     \\mathbf{D} = D_{11} + D_{12}\\hat D D_{21} = 0 ,
 
 or, discrete time (the controllability-Gramian form ``𝒳⁻¹ ≻ 𝒜𝒳⁻¹𝒜ᵀ + ℬℬᵀ``,
-``W ≻ 𝒞𝒳⁻¹𝒞ᵀ + 𝒟𝒟ᵀ`` after Schur complements and the congruence ``diag(𝒳Π, Π, I)``;
+``W ≻ 𝒞𝒳⁻¹𝒞ᵀ + 𝒟𝒟ᵀ`` after Schur complements and the congruences ``diag(𝒳Π, 𝒳Π, I)`` for the first LMI and
+``diag(I, 𝒳Π, I)`` for the second;
 ``𝐃`` is free: a discrete H2 norm counts the feedthrough)
 
 .. math::

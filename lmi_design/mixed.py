@@ -300,6 +300,16 @@ def mixed_h2_hinf(
     scale, plants, relaxation = found
     optimum = relaxation.optimum
     _log.info("mixed relaxation optimum %.9g (H2 scale %.3g)", optimum, scale)
+    if b2 is None and gamma is not None and optimum > 1.0:
+        # H∞ only at a requested level: the H∞ output was divided by γ, so the optimum is the
+        # ratio γ_min/γ; above 1 the regions (or the plant) need a larger level than asked.
+        raise InfeasibleLMI(
+            float(gamma),
+            f"{relaxation.raw_status} (optimal level above the requested gamma)",
+            solver,
+            optimal_level=float(gamma) * optimum,
+            proven_infeasible=relaxation.status is SolveStatus.OPTIMAL,
+        )
     n = ref.n
     size = 10.0 * max(relaxation.size, 1.0)
     # Variable balancing (as the H∞ rebuild does): the state similarity making the relaxation's
@@ -389,7 +399,10 @@ def mixed_h2_hinf(
             build_time_s=clock[0],
             solve_time_s=clock[1],
         )
-    target = scale * np.sqrt(optimum) if b2 is not None else optimum
+    if b2 is not None:
+        target = scale * np.sqrt(optimum)
+    else:  # H∞ only: the optimum is a level, or the ratio to the requested γ (plant scaled 1/γ)
+        target = optimum * float(gamma) if gamma is not None else optimum
     raise CertificateFailed(target * (1 + CERTIFICATE_RTOL), last, len(ladder))
 
 

@@ -1,36 +1,56 @@
-"""System norms: H∞ by Hamiltonian level-set iteration, H2 by Gramians, singular values.
+"""System norms: H∞ by level-set iteration on extended pencils, H2 by Gramians, singular values.
 
-H∞ (Bruinsma & Steinbuch, Systems & Control Letters 14, 1990): for a stable ``G = (A, B, C, D)``
-and a level ``γ > σ̄(D)``, ``γ`` is a singular value of ``G(jω)`` iff ``jω`` is an eigenvalue of
-
-.. math::
-
-    H(γ) = \\begin{bmatrix} A + BR^{-1}D^TC & γ BR^{-1}B^T \\\\
-    -γ C^T S^{-1} C & -(A + BR^{-1}D^TC)^T \\end{bmatrix},\\quad
-    R = γ^2 I - D^TD,\\ S = γ^2 I - DD^T .
-
-Starting from a lower bound, the imaginary eigenvalues of ``H(γ)`` cut the frequency axis into
-intervals where ``σ̄ > γ``; the largest ``σ̄`` at their midpoints is the next lower bound. The
-iteration converges quadratically.
-
-Discrete time, directly (the default): ``γ > σ̄(D)`` is a singular value of ``G(e^{jθ})`` iff
-``z = e^{jθ}`` is a finite generalised eigenvalue of the (symplectic-type) pencil ``F − zE``
-built from ``Φ(z) = γ²I − Gᵀ(z⁻¹)G(z)`` with the states ``x`` of ``G`` and ``p`` of its
-para-conjugate (``zAᵀp = p − Cᵀy``, ``y = Cx + Dw``):
+H∞ (Bruinsma & Steinbuch, Systems & Control Letters 14, 1990, written as an extended pencil
+that keeps ``D`` and ``γ`` apart): for a stable ``G = (A, B, C, D)`` and a level ``γ > 0``, ``γ`` is a
+singular value of ``G(jω)`` iff ``jω`` is a finite generalised eigenvalue of ``F(γ) − λE``, with
+the states ``x`` of ``G``, ``p`` of its para-conjugate, the input ``w`` and ``v = y/γ``
+(``λx = Ax + Bw``, ``λp = −Aᵀp − Cᵀv``, ``Cx + Dw = γv``, ``Bᵀp + Dᵀv = γw``):
 
 .. math::
 
-    F = \\begin{bmatrix} A & 0 & B \\\\ -C^TC & I & -C^TD \\\\ -D^TC & 0 & γ^2 I - D^TD
-    \\end{bmatrix},\\quad
-    E = \\begin{bmatrix} I & 0 & 0 \\\\ 0 & A^T & 0 \\\\ 0 & B^T & 0 \\end{bmatrix},
+    F(γ) = \\begin{bmatrix} A & 0 & B & 0 \\\\ 0 & -A^T & 0 & -C^T \\\\
+    C & 0 & D & -γI \\\\ 0 & B^T & -γI & D^T \\end{bmatrix},\\quad
+    E = \\operatorname{diag}(I, I, 0, 0) .
 
-and the same level-set iteration runs on the angle ``θ ∈ [0, π]``.  Eigenvalues within 1e-4 of
-the unit circle are taken as candidates (rounding moves them off it when poles crowd ``z = 1``:
-a tolerance of 1e-8 missed a peak by 9e-5 on a lightly damped pair sampled at 0.01 s); the
-iteration only ever keeps values of ``σ̄`` it evaluated, so a spurious candidate costs one
-evaluation.  Alternatively (``discrete_method="bilinear"``) a discrete system is mapped by
-``z = (1 + s)/(1 − s)`` (which preserves the H∞ norm) and the continuous iteration is used; on
-200 random sampled systems of order 1–11 the two agree to 1.3e-9.
+``γ`` enters linearly and nothing is inverted: the reduced Hamiltonian, which needs
+``(γ²I − DᵀD)⁻¹``, has entries ~1e8 at a level ``σ̄(D)(1 + 2e-9)`` (the natural first lower bound
+of a system that peaks at ``ω = ∞`` or rolls towards ``σ̄(D)`` from above) and its axis
+eigenvalues then leave the axis by ~5e-3: ``(s² − 1.1s)/(s² + 1.9s + 2.2)`` came out as
+``1.000000001`` at ``ω = ∞`` instead of ``1.0956`` at ``ω = 2.32``.  Eigenvalues with
+``|Re λ| < 1e-6·(|λ| + max|F|)`` are candidate crossings; the iteration only ever keeps values
+of ``σ̄`` it evaluated, so a spurious candidate costs one evaluation.  The first lower bound is
+the largest ``σ̄`` over ``ω = 0``, ``∞``, the pole moduli and imaginary parts and a coarse log grid
+(8 per decade) from a decade below the smallest pole modulus to a decade above the largest.
+Starting from it, the crossings cut the frequency axis into intervals; the largest ``σ̄`` at
+their (geometric) midpoints is the next lower bound.  The iteration converges quadratically.
+
+Measured on 1200 seeded random continuous systems with ``D ≠ 0`` (lightly damped, ζ down to
+1e-3, and random biproper transfer functions), the reduced-Hamiltonian iteration this replaced
+fell short on 18 (by up to 12 %) and ``control.linfnorm`` (SLICOT AB13DD, tol 1e-10) on 19 (by
+up to 33 %); this one was never below a 20 000-point log sweep and every value it returns is
+``σ̄`` evaluated at the returned frequency (times ``1 + 1e-9``).
+
+Discrete time, directly (the default): ``γ`` is a singular value of ``G(e^{jθ})`` iff
+``z = e^{jθ}`` is a finite generalised eigenvalue of the pencil ``F − zE`` with the same
+variables (``p = z(Aᵀp + Cᵀv)`` for the para-conjugate ``Gᵀ(z⁻¹)``):
+
+.. math::
+
+    F = \\begin{bmatrix} A & 0 & B & 0 \\\\ 0 & I & 0 & 0 \\\\
+    C & 0 & D & -γI \\\\ 0 & B^T & -γI & D^T \\end{bmatrix},\\quad
+    E = \\begin{bmatrix} I & 0 & 0 & 0 \\\\ 0 & A^T & 0 & C^T \\\\
+    0 & 0 & 0 & 0 \\\\ 0 & 0 & 0 & 0 \\end{bmatrix},
+
+and the same level-set iteration runs on the angle ``θ ∈ [0, π]``, seeded by θ = 0, π, the pole
+angles and 64 uniform angles.  Eigenvalues within 1e-4 of the unit circle are taken as
+candidates (rounding moves them off it when poles crowd ``z = 1``).  The earlier pencil in
+``γ²I − DᵀD`` missed a peak of a lightly damped Tustin-sampled system by 5e-5 (its crossings
+were off the circle by more than 1e-4 at ``γ ≈ 1e4``); this one put them within 2e-11 there.
+Alternatively (``discrete_method="bilinear"``) a discrete system is mapped by
+``z = (1 + s)/(1 − s)`` (which preserves the H∞ norm) and the continuous iteration is used.
+On 400 random sampled systems of order 1–11 (half with ``D = 0``, half with a random ``D``) the
+two agree to 7e-10; on Tustin images of lightly damped systems (ζ ≥ 1e-3) to 3e-7, the rounding
+of the maps themselves.
 """
 
 from __future__ import annotations
@@ -42,6 +62,7 @@ import control
 import numpy as np
 import scipy.linalg
 
+from lmi_design.bilinear import to_continuous
 from lmi_design.partition import sample_time
 
 _log = logging.getLogger(__name__)
@@ -118,42 +139,65 @@ def sigma(sys: control.StateSpace, omega_rad_s: np.ndarray) -> np.ndarray:
     return np.linalg.svd(G, compute_uv=False)
 
 
-def _bilinear_to_continuous(A, B, C, D):  # type: ignore[no-untyped-def]
-    """Continuous ``(A, B, C, D)`` with the same H∞ norm as a discrete one, ``z = (1+s)/(1−s)``."""
-    n = A.shape[0]
-    E = np.linalg.inv(A + np.eye(n))
-    return (
-        (A - np.eye(n)) @ E,
-        np.sqrt(2.0) * E @ B,
-        np.sqrt(2.0) * C @ E,
-        D - C @ E @ B,
-    )
-
-
 def _sigma_max(A, B, C, D, w: float) -> float:  # type: ignore[no-untyped-def]
+    if not np.isfinite(w):
+        return float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0
     n = A.shape[0]
     G = D + C @ np.linalg.solve(1j * w * np.eye(n) - A, B)
     return float(np.linalg.svd(G, compute_uv=False)[0])
 
 
+_AXIS_TOL = 1e-6
+"""Pencil eigenvalues with ``|Re λ| < _AXIS_TOL·(|λ| + ‖F‖_max)`` are candidate crossings."""
+
+_GRID_PER_DECADE = 8
+"""Points per decade of the coarse log grid that seeds the first lower bound."""
+
+
 def _imaginary_frequencies(A, B, C, D, gamma: float) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """Sorted ``ω ≥ 0`` with ``jω`` an eigenvalue of ``H(γ)``."""
-    n = A.shape[0]
-    R = gamma**2 * np.eye(D.shape[1]) - D.T @ D
-    S = gamma**2 * np.eye(D.shape[0]) - D @ D.T
-    Ak = A + B @ np.linalg.solve(R, D.T @ C)
-    H = np.block(
+    """Sorted ``ω ≥ 0`` with ``jω`` (near) a finite generalised eigenvalue of ``(F(γ), E)``.
+
+    The extended pencil (module doc) never forms ``(γ²I − DᵀD)⁻¹``, so a level just above
+    ``σ̄(D)`` (the first lower bound of a system peaking at ``ω = ∞``) is as well conditioned as
+    any other.
+    """
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    Z = np.zeros
+    F = np.block(
         [
-            [Ak, gamma * B @ np.linalg.solve(R, B.T)],
-            [-gamma * C.T @ np.linalg.solve(S, C), -Ak.T],
+            [A, Z((n, n)), B, Z((n, p))],
+            [Z((n, n)), -A.T, Z((n, m)), -C.T],
+            [C, Z((p, n)), D, -gamma * np.eye(p)],
+            [Z((m, n)), B.T, -gamma * np.eye(m), D.T],
         ]
     )
-    eigs = scipy.linalg.eigvals(H)
-    scale = max(1.0, float(np.max(np.abs(eigs))) if eigs.size else 1.0)
-    imag = eigs[np.abs(eigs.real) < 1e-8 * scale]
-    freqs = np.sort(np.abs(imag.imag))
-    del n
-    return freqs
+    E = scipy.linalg.block_diag(np.eye(2 * n), Z((m + p, m + p)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eigs = scipy.linalg.eigvals(F, E)
+    eigs = eigs[np.isfinite(eigs)]
+    scale = float(np.max(np.abs(F)))
+    near_axis = np.abs(eigs.real) < _AXIS_TOL * (np.abs(eigs) + scale)
+    return np.sort(np.abs(eigs[near_axis].imag))
+
+
+def _seed_frequencies(poles: np.ndarray) -> np.ndarray:
+    """``0``, the pole moduli and imaginary parts, and a coarse log grid around the moduli [rad/s]."""
+    moduli = np.abs(poles)
+    candidates = [np.zeros(1), moduli, np.abs(poles.imag)]
+    positive = moduli[moduli > 0]
+    if positive.size:
+        lo, hi = np.log10(positive.min()) - 1.0, np.log10(positive.max()) + 1.0
+        count = int(np.ceil((hi - lo) * _GRID_PER_DECADE)) + 1
+        candidates.append(np.logspace(lo, hi, min(count, 400)))
+    return np.concatenate(candidates)
+
+
+def _interval_points(freqs: np.ndarray) -> np.ndarray:
+    """Crossings and the midpoints between neighbours (geometric when both are positive)."""
+    lo, hi = freqs[:-1], freqs[1:]
+    with np.errstate(invalid="ignore"):
+        mids = np.where(lo > 0, np.sqrt(lo * hi), (lo + hi) / 2.0)
+    return np.concatenate([mids, freqs])
 
 
 def _continuous_hinf(A, B, C, D) -> tuple[float, float]:  # type: ignore[no-untyped-def]
@@ -161,37 +205,31 @@ def _continuous_hinf(A, B, C, D) -> tuple[float, float]:  # type: ignore[no-unty
     sigma_d = float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0
     if n == 0:
         return sigma_d, np.inf
-    poles = np.linalg.eigvals(A)
-    # Candidate frequencies for the first lower bound: 0, ∞ and the pole moduli / imaginary parts.
-    candidates = [0.0, *np.abs(poles), *np.abs(poles.imag)]
-    best, best_w = sigma_d, np.inf
-    for w in candidates:
-        value = _sigma_max(A, B, C, D, float(w))
-        if value > best:
-            best, best_w = value, float(w)
+    # First lower bound: ω = ∞ (σ̄(D)) and the seed frequencies, evaluated in one batch.
+    seeds = _seed_frequencies(np.linalg.eigvals(A))
+    values = sigma(control.ss(A, B, C, D), seeds)[:, 0]
+    k = int(np.argmax(values))
+    best, best_w = (float(values[k]), float(seeds[k])) if values[k] > sigma_d else (sigma_d, np.inf)
     if best == 0.0:
         return 0.0, 0.0
     for _ in range(100):
-        gamma = (1.0 + 2.0 * _REL_TOL) * best
-        freqs = _imaginary_frequencies(A, B, C, D, gamma)
-        if freqs.size < 2:
-            # No crossing: σ̄ < γ everywhere; or one tangency at the peak.
-            if freqs.size == 1:
-                value = _sigma_max(A, B, C, D, float(freqs[0]))
-                if value > best:
-                    best, best_w = value, float(freqs[0])
-            break
-        mids = np.concatenate([(freqs[:-1] + freqs[1:]) / 2.0, freqs])
-        values = np.array([_sigma_max(A, B, C, D, float(w)) for w in mids])
+        freqs = _imaginary_frequencies(A, B, C, D, (1.0 + 2.0 * _REL_TOL) * best)
+        if freqs.size == 0:
+            break  # σ̄ < γ everywhere
+        points = _interval_points(freqs)
+        values = np.array([_sigma_max(A, B, C, D, float(w)) for w in points])
         k = int(np.argmax(values))
         if values[k] <= best * (1.0 + _REL_TOL):
             break
-        best, best_w = float(values[k]), float(mids[k])
+        best, best_w = float(values[k]), float(points[k])
     return (1.0 + _REL_TOL) * best, best_w
 
 
 _UNIT_CIRCLE_TOL = 1e-4
 """Pencil eigenvalues with ``||z| − 1| <`` this are candidate crossings (see the module doc)."""
+
+_DISCRETE_GRID = 64
+"""Uniform angles in ``[0, π]`` that seed the first discrete lower bound."""
 
 
 def _sigma_max_z(A, B, C, D, theta: float) -> float:  # type: ignore[no-untyped-def]
@@ -201,21 +239,25 @@ def _sigma_max_z(A, B, C, D, theta: float) -> float:  # type: ignore[no-untyped-
 
 
 def _unit_circle_angles(A, B, C, D, gamma: float) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """Sorted ``θ ∈ [0, π]`` with ``e^{jθ}`` (near) a generalised eigenvalue of ``(F, E)``."""
-    n, m = A.shape[0], B.shape[1]
+    """Sorted ``θ ∈ [0, π]`` with ``e^{jθ}`` (near) a generalised eigenvalue of ``(F, E)``.
+
+    The extended pencil of the module doc: ``γ`` enters linearly and nothing is inverted.
+    """
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
     Z = np.zeros
-    E = np.block(
-        [
-            [np.eye(n), Z((n, n)), Z((n, m))],
-            [Z((n, n)), A.T, Z((n, m))],
-            [Z((m, n)), B.T, Z((m, m))],
-        ]
-    )
     F = np.block(
         [
-            [A, Z((n, n)), B],
-            [-C.T @ C, np.eye(n), -C.T @ D],
-            [-D.T @ C, Z((m, n)), gamma**2 * np.eye(m) - D.T @ D],
+            [A, Z((n, n)), B, Z((n, p))],
+            [Z((n, n)), np.eye(n), Z((n, m)), Z((n, p))],
+            [C, Z((p, n)), D, -gamma * np.eye(p)],
+            [Z((m, n)), B.T, -gamma * np.eye(m), D.T],
+        ]
+    )
+    E = np.block(
+        [
+            [np.eye(n), Z((n, n)), Z((n, m)), Z((n, p))],
+            [Z((n, n)), A.T, Z((n, m)), C.T],
+            [Z((m + p, 2 * n + m + p))],
         ]
     )
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -229,20 +271,18 @@ def _discrete_hinf(A, B, C, D) -> tuple[float, float]:  # type: ignore[no-untype
     """``(‖G‖∞, peak angle θ [rad])`` of a stable discrete system by the pencil iteration."""
     sigma_d = float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0
     poles = np.linalg.eigvals(A)
-    best, best_theta = sigma_d, np.pi
-    for theta in (0.0, np.pi, *np.abs(np.angle(poles))):
-        value = _sigma_max_z(A, B, C, D, float(theta))
-        if value > best:
-            best, best_theta = value, float(theta)
+    # First lower bound: θ = 0, π, the pole angles and a coarse uniform grid, in one batch.
+    seeds = np.concatenate([np.abs(np.angle(poles)), np.linspace(0.0, np.pi, _DISCRETE_GRID)])
+    values = sigma(control.ss(A, B, C, D, 1.0), seeds)[:, 0]
+    k = int(np.argmax(values))
+    best, best_theta = (
+        (float(values[k]), float(seeds[k])) if values[k] > sigma_d else (sigma_d, np.pi)
+    )
     if best == 0.0:
         return 0.0, 0.0
     for _ in range(100):
         angles = _unit_circle_angles(A, B, C, D, (1.0 + 2.0 * _REL_TOL) * best)
-        if angles.size < 2:
-            if angles.size == 1:
-                value = _sigma_max_z(A, B, C, D, float(angles[0]))
-                if value > best:
-                    best, best_theta = value, float(angles[0])
+        if angles.size == 0:
             break
         mids = np.concatenate([(angles[:-1] + angles[1:]) / 2.0, angles])
         values = np.array([_sigma_max_z(A, B, C, D, float(t)) for t in mids])
@@ -294,7 +334,7 @@ def hinfnorm(
         value, theta = _discrete_hinf(A, B, C, D)
         return HinfNorm(value, float(theta / dt))
     if dt > 0 and A.size:
-        Ac, Bc, Cc, Dc = _bilinear_to_continuous(A, B, C, D)
+        Ac, Bc, Cc, Dc = to_continuous(A, B, C, D, 2.0)  # z = (1 + s)/(1 − s)
         value, w_c = _continuous_hinf(Ac, Bc, Cc, Dc)
         theta = 2.0 * np.arctan(w_c) if np.isfinite(w_c) else np.pi
         return HinfNorm(value, float(theta / dt))

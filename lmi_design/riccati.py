@@ -279,8 +279,8 @@ def hinfsyn_riccati(
     Raises
     ------
     AssumptionViolation
-        D12/D21 rank, imaginary-axis (discrete: unit-circle) zeros, ``D11 ≠ 0`` on a
-        continuous plant, a discrete plant pole at ``z = −1``.
+        D12/D21 rank, imaginary-axis (discrete: unit-circle) zeros, a discrete plant pole at
+        ``z = −1``.  (``D11 ≠ 0`` is accepted in continuous and discrete time.)
     NotStabilizable, PartitionError, NonFiniteData
         Bad plant.
     InfeasibleLMI

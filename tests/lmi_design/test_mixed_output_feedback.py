@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from lmi_design import (
+    CertificateFailed,
     InfeasibleLMI,
     MixedResult,
     PartitionError,
@@ -26,6 +27,7 @@ from lmi_design import (
     hinfsyn,
     mixed_h2_hinf,
 )
+from tests.lmi_design.peer_norms import assert_hinf_certified
 from tests.lmi_design.problems import random_plant, sgc_example7
 from tests.solver_tolerances import tol
 
@@ -54,10 +56,9 @@ def assert_certified(P2: control.StateSpace, Pinf: control.StateSpace, r: MixedR
     poles = np.linalg.eigvals(np.asarray(cl_inf.A))
     assert np.max(np.abs(poles)) < 1 if discrete else np.max(poles.real) < 0
     assert np.allclose(np.sort_complex(poles), np.sort_complex(r.poles))
-    gamma_cl, h2_cl = hinfnorm(cl_inf).norm, h2norm(cl_2)
-    assert gamma_cl == pytest.approx(r.gamma, rel=1e-8)
+    assert_hinf_certified(cl_inf, r.gamma, r.gamma_bound, CERT)
+    h2_cl = h2norm(cl_2)
     assert h2_cl == pytest.approx(r.h2, rel=1e-8)
-    assert gamma_cl <= r.gamma_bound * (1 + CERT)
     assert h2_cl <= r.h2_bound * (1 + CERT)
     assert r.h2_lmi <= r.h2_bound
 
@@ -187,3 +188,41 @@ def test_random_two_channel_plant_near_the_hinf_optimum() -> None:
     assert_certified(P2, Pinf, r)
     assert r.gamma >= hinf_opt * (1 - 1e-9)
     assert r.h2 >= h2syn(P2, 1, 1, method="riccati").h2 * (1 - 1e-9)
+
+
+def test_hinf_only_level_below_what_the_regions_allow_raises_with_the_level(sgc7) -> None:
+    """H∞ only at γ = 12 with all poles in Re s < −20: the relaxation's ratio γ_min/γ > 1 must
+    raise InfeasibleLMI naming γ_min = γ·ratio (> 12; ≥ the region-free optimum 9.508), not fail
+    later with a CertificateFailed."""
+    _, Pinf = sgc7
+    with pytest.raises(InfeasibleLMI) as info:
+        mixed_h2_hinf(1, 1, hinf_plant=Pinf, gamma=12.0, regions=(half_plane(20.0),))
+    assert info.value.gamma == 12.0
+    assert info.value.optimal_level is not None and info.value.optimal_level > 12.0
+    free = mixed_h2_hinf(1, 1, hinf_plant=Pinf, gamma=12.0)
+    assert_certified_hinf_only(Pinf, free)
+
+
+def test_hinf_only_certificate_failure_reports_a_level_not_a_ratio(sgc7, monkeypatch) -> None:
+    """Every certificate forced to fail: the reported target is γ_min·(1 + rtol) ≈ 9.508, the
+    region-free optimum (Riccati), not the ratio γ_min/γ ≈ 0.475 of the 1/γ-scaled plant."""
+    import dataclasses
+
+    import lmi_design.mixed as mixed_module
+
+    _, Pinf = sgc7
+    ric = hinfsyn(Pinf, 1, 1, method="riccati")
+    original = mixed_module._certify
+
+    def failing(*args, **kwargs):
+        check = original(*args, **kwargs)
+        return None if check is None else dataclasses.replace(check, passed=False)
+
+    monkeypatch.setattr(mixed_module, "_certify", failing)
+    with pytest.raises(CertificateFailed) as info:
+        mixed_h2_hinf(1, 1, hinf_plant=Pinf, gamma=20.0)
+    assert info.value.gamma_target == pytest.approx(ric.gamma_lmi, rel=1e-2)
+
+
+def assert_certified_hinf_only(Pinf: control.StateSpace, r: MixedResult) -> None:
+    assert_hinf_certified(Pinf.lft(r.K), r.gamma, r.gamma_bound, CERT)

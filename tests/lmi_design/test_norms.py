@@ -5,8 +5,9 @@ from __future__ import annotations
 import control
 import numpy as np
 import pytest
+import scipy.linalg
 
-from lmi_design.norms import h2norm, hinfnorm, sigma
+from lmi_design.norms import h2norm, hinfnorm, is_stable, sigma
 
 
 def _random_stable(order: int, seed: int, dt: float = 0.0) -> control.StateSpace:
@@ -119,3 +120,94 @@ def test_discrete_pencil_and_bilinear_iterations_agree(order: int, seed: int, dt
     sweep = sigma(sys, np.linspace(max(w - 1e-3 / dt, 0.0), w + 1e-3 / dt, 4001))[:, 0].max()
     assert sweep <= pencil.norm * (1 + 1e-9)
     assert sweep == pytest.approx(pencil.norm, rel=1e-6)
+
+
+def test_peak_just_above_the_feedthrough_is_found() -> None:
+    """``(s² − 1.1s)/(s² + 1.9s + 2.2)`` rolls towards ``|D| = 1`` from above: the reduced
+    Hamiltonian at the first level ``1 + 2e-9`` had entries ~1e8 and returned 1.000000001 at
+    ω = ∞. Peer: ``|G(jω)|² = (ω⁴ + 1.21ω²)/((2.2 − ω²)² + 3.61ω²)`` maximised by a dense sweep
+    (and SLICOT AB13DD, 1.0956485236671722 at 2.32033 rad/s)."""
+    G = control.ss(control.tf([1.0, -1.1, 0.0], [1.0, 1.9, 2.2]))
+    result = hinfnorm(G)
+    w = np.linspace(2.2, 2.45, 200001)
+    closed_form = np.sqrt((w**4 + 1.21 * w**2) / ((2.2 - w**2) ** 2 + 3.61 * w**2)).max()
+    assert closed_form <= result.norm <= closed_form * (1 + 3e-9)  # accuracy [γ, γ(1 + 2e-9)]
+    assert result.norm == pytest.approx(control.linfnorm(G)[0], rel=1e-8)
+    assert result.peak_frequency_rad_s == pytest.approx(2.32033, rel=1e-4)
+
+
+def _lightly_damped(seed: int) -> control.StateSpace:
+    """Pairs with ζ ∈ [1e-3, 0.1], ω_n ∈ [0.1, 100] rad/s, real poles, a random D of scale 0.1–10."""
+    rng = np.random.default_rng(seed)
+    blocks = []
+    for _ in range(int(rng.integers(1, 4))):
+        wn, zeta = 10 ** rng.uniform(-1, 2), 10 ** rng.uniform(-3, -1)
+        wd = wn * np.sqrt(1 - zeta**2)
+        blocks.append(np.array([[-zeta * wn, wd], [-wd, -zeta * wn]]))
+    blocks += [np.array([[-(10 ** rng.uniform(-1, 2))]]) for _ in range(int(rng.integers(0, 3)))]
+    A0 = scipy.linalg.block_diag(*blocks)
+    n = A0.shape[0]
+    T = rng.standard_normal((n, n)) + 2 * np.eye(n)
+    m, p = int(rng.integers(1, 4)), int(rng.integers(1, 4))
+    D = rng.standard_normal((p, m)) * 10 ** rng.uniform(-1, 1)
+    return control.ss(T @ A0 @ np.linalg.inv(T), rng.standard_normal((n, m)),
+                      rng.standard_normal((p, n)), D)  # fmt: skip
+
+
+def _biproper_tf(seed: int) -> control.StateSpace:
+    """Random stable ``n(s)/d(s)`` of equal degree 2–6: σ̄ often tends to |D| from above."""
+    rng = np.random.default_rng(20_000 + seed)
+    k = int(rng.integers(1, 4))
+    roots = -(10 ** rng.uniform(-1, 1, k)) + 1j * rng.uniform(0, 3, k)
+    den = np.real(np.poly(np.concatenate([roots, roots.conj()])))
+    return control.ss(control.tf(rng.standard_normal(den.size), den))
+
+
+def _peer_lower_bound(G: control.StateSpace, w_peak: float) -> float:
+    """max(SLICOT AB13DD, a 20 000-point log sweep, a dense sweep around SLICOT's peak)."""
+    ref, w_ref = control.linfnorm(G)
+    grids = [np.concatenate([[0.0], np.logspace(-3, 4, 20000)])]
+    if np.isfinite(w_ref) and w_ref > 0:
+        grids.append(np.linspace(0.99 * w_ref, 1.01 * w_ref, 4001))
+    return max(float(ref), *(float(sigma(G, g)[:, 0].max()) for g in grids))
+
+
+@pytest.mark.parametrize("family", [_lightly_damped, _biproper_tf])
+def test_random_systems_with_feedthrough_against_slicot_and_a_sweep(family) -> None:
+    """60 seeded systems per family, ``D ≠ 0``: never below the peer lower bound, and every norm
+    is σ̄ evaluated at the returned frequency (so never above the true norm by more than 1e-9).
+    The reduced Hamiltonian this replaced fell short on seeds 8, 17, 27, 49 of the biproper
+    family (by up to 9.3 %); SLICOT itself falls short on seeds 8 and 39 (by up to 14 %)."""
+    slicot_short = 0
+    for seed in range(60):
+        G = family(seed)
+        if not is_stable(G):
+            continue
+        result = hinfnorm(G)
+        assert result.norm >= _peer_lower_bound(G, result.peak_frequency_rad_s) * (1 - 1e-9)
+        w = result.peak_frequency_rad_s
+        attained = sigma(G, [w])[0, 0] if np.isfinite(w) else np.linalg.svd(G.D)[1][0]
+        assert result.norm == pytest.approx(attained, rel=3e-9)
+        slicot_short += control.linfnorm(G)[0] < result.norm * (1 - 1e-6)
+    assert slicot_short <= 2
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_discrete_pencil_and_bilinear_agree_with_feedthrough(seed: int) -> None:
+    """D ≠ 0 (the module doc's 7e-10 claim), and the Tustin image of a lightly damped system has
+    the continuous norm (the bilinear map preserves it)."""
+    rng = np.random.default_rng(seed)
+    order = 2 + 2 * seed
+    A = rng.standard_normal((order, order))
+    A -= (np.linalg.eigvals(A).real.max() + 0.05) * np.eye(order)
+    sysd = control.c2d(control.ss(A, rng.standard_normal((order, 2)),
+                                  rng.standard_normal((3, order)), rng.standard_normal((3, 2))),
+                       [0.001, 0.01, 0.1, 0.5][seed % 4])  # fmt: skip
+    assert hinfnorm(sysd).norm == pytest.approx(
+        hinfnorm(sysd, discrete_method="bilinear").norm, rel=2e-9
+    )
+    G = _lightly_damped(seed)
+    for dt in (0.01, 0.2):
+        assert hinfnorm(control.c2d(G, dt, "tustin")).norm == pytest.approx(
+            hinfnorm(G).norm, rel=1e-6
+        )

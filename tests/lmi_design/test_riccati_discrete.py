@@ -115,7 +115,9 @@ def test_d11_formulas_match_slicot_through_the_discrete_path(compleib) -> None:
         for factor, meets in ((1 + 1e-6, True), (1 - 1e-6, False)):
             out = slycot.sb10fd(*args, level * factor, A, B, C, D)
             norm = hinfnorm(plant.lft(control.ss(*out[:4]))).norm
-            assert (norm <= level * factor * (1 + 1e-6)) is meets, (factor, norm / level)
+            # 1e-5: σ̄ of the stiff S&P 2.11 loop (poles −1e-3 … −4.4e6) scatters by 2e-6 from
+            # one frequency to the next near 1e-3 rad/s; below the level the loop is unstable.
+            assert (norm <= level * factor * (1 + 1e-5)) is meets, (factor, norm / level)
     assert level == pytest.approx(1.37, abs=0.01)  # the last plant is S&P 2.11
 
 

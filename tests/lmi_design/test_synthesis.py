@@ -19,6 +19,7 @@ from lmi_design import (
     partition,
 )
 from lmi_design.hinf_lmi import null_space_bases, projected_lmis
+from tests.lmi_design.peer_norms import assert_hinf_certified
 from tests.lmi_design.problems import compleib_plant, random_plant, sgc_example7, sp_example_2_11
 from tests.solver_tolerances import tol
 
@@ -29,13 +30,9 @@ LMI_VS_RICCATI = tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
 
 
 def assert_certified(P: control.StateSpace, result) -> None:
-    """Independent closed-loop check: stable and ‖lft(P, K)‖∞ = result.gamma ≤ target."""
-    cl = P.lft(result.K)
-    assert np.max(np.linalg.eigvals(cl.A).real) < 0
-    norm = hinfnorm(cl).norm
-    assert norm == pytest.approx(result.gamma, rel=1e-8)
+    """Independent closed-loop check (SLICOT + sweep, not ``hinfnorm``): stable, ≤ target."""
     target = result.gamma_lmi * (1 + result.diagnostics.backoff)
-    assert norm <= target * (1 + CERT)
+    assert_hinf_certified(P.lft(result.K), result.gamma, target, CERT)
     assert np.all(np.isfinite(result.K.A)) and np.all(np.isfinite(result.K.D))
 
 
