@@ -145,7 +145,8 @@ def run(
         warnings.simplefilter("ignore")
         if textbook and continuous:
             rows.append(_measure("SGC7", 3, sgc_example7("hinf"), riccati=True, **kw))
-            rows.append(_measure("SP2.11", 4, sp_example_2_11(), riccati=False, **kw))
+            # D11 ≠ 0: the Riccati path uses the general (ZDG Thm 17.1) formulas.
+            rows.append(_measure("SP2.11", 4, sp_example_2_11(), riccati=True, **kw))
         for order in orders if continuous else ():
             for seed in range(seeds):
                 P = random_plant(order, 100 * order + seed)
