@@ -211,28 +211,49 @@ def _ratio(num: float | None, den: float | None) -> float | None:
     return num / den if num and den else None
 
 
-def _summarise(rows: list[dict]) -> list[dict]:
+def _groups(rows: list[dict]) -> dict[str, list[dict]]:
+    """Rows by group: a textbook case by name, random plants by order (first-seen order)."""
     groups: dict[str, list[dict]] = {}
     for r in rows:
         label = r["case"] if not r["case"].startswith("rand") else f"random n={r['order']}"
         groups.setdefault(label, []).append(r)
+    return groups
+
+
+def _lmi_summary(label: str, group: list[dict]) -> dict:
+    """The group's name and size and its LMI timings [ms], the first keys of every summary."""
+    return {
+        "group": label,
+        "cases": len(group),
+        "lmi_cold_compile_ms": _ms(_median(group, "lmi_cold_compile_s")),
+        "lmi_cold_solve_ms": _ms(_median(group, "lmi_cold_solve_s")),
+        "lmi_cold_wall_ms": _ms(_median(group, "lmi_cold_wall_s")),
+        "lmi_warm_compile_ms": _ms(_median(group, "lmi_warm_compile_s")),
+        "lmi_warm_solve_ms": _ms(_median(group, "lmi_warm_solve_s")),
+        "lmi_warm_wall_ms": _ms(_median(group, "lmi_warm_wall_s")),
+        "lmi_warm_wall_p99_ms": _ms(_p99(group, "lmi_warm_wall_s")),
+    }
+
+
+def _cert_summary(group: list[dict]) -> dict:
+    """The group's certified fractions of the LMI, Riccati and SLICOT H∞ designs."""
+    return {
+        "cert_lmi": _rate(group, "lmi_certified"),
+        "cert_riccati": _rate(group, "riccati_certified"),
+        "cert_slicot": _rate(group, "slicot_certified"),
+    }
+
+
+def _summarise(rows: list[dict]) -> list[dict]:
     out = []
-    for label, group in groups.items():
+    for label, group in _groups(rows).items():
         cold = _median(group, "lmi_cold_wall_s")
         warm = _median(group, "lmi_warm_wall_s")
         sl_t = _median(group, "slicot_wall_s")
         rel = [abs(r["gamma_rel_lmi_vs_riccati"]) for r in group if "gamma_rel_lmi_vs_riccati" in r]
         out.append(
             {
-                "group": label,
-                "cases": len(group),
-                "lmi_cold_compile_ms": _ms(_median(group, "lmi_cold_compile_s")),
-                "lmi_cold_solve_ms": _ms(_median(group, "lmi_cold_solve_s")),
-                "lmi_cold_wall_ms": _ms(cold),
-                "lmi_warm_compile_ms": _ms(_median(group, "lmi_warm_compile_s")),
-                "lmi_warm_solve_ms": _ms(_median(group, "lmi_warm_solve_s")),
-                "lmi_warm_wall_ms": _ms(warm),
-                "lmi_warm_wall_p99_ms": _ms(_p99(group, "lmi_warm_wall_s")),
+                **_lmi_summary(label, group),
                 "riccati_wall_ms": _ms(_median(group, "riccati_wall_s")),
                 "slicot_wall_ms": _ms(sl_t),
                 "slicot_wall_p99_ms": _ms(_p99(group, "slicot_wall_s")),
@@ -240,9 +261,7 @@ def _summarise(rows: list[dict]) -> list[dict]:
                 "lmi_warm_over_slicot_time": _ratio(warm, sl_t),
                 "gamma_rel_median": statistics.median(rel) if rel else None,
                 "gamma_rel_max": max(rel) if rel else None,
-                "cert_lmi": _rate(group, "lmi_certified"),
-                "cert_riccati": _rate(group, "riccati_certified"),
-                "cert_slicot": _rate(group, "slicot_certified"),
+                **_cert_summary(group),
             }
         )
     return out

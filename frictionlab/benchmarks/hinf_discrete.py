@@ -36,7 +36,10 @@ import numpy as np
 
 from frictionlab.benchmarks.hinf import (
     DEFAULT_DISCRETE_ORDERS,
+    _cert_summary,
     _fmt,
+    _groups,
+    _lmi_summary,
     _median,
     _ms,
     _p99,
@@ -290,12 +293,8 @@ def _abs_stats(group: list[dict], key: str) -> tuple[float | None, float | None]
 
 def summarise_discrete(rows: list[dict]) -> list[dict]:
     """Per group (a textbook case, or random plants of one order): medians, p99, ratios."""
-    groups: dict[str, list[dict]] = {}
-    for r in rows:
-        label = r["case"] if not r["case"].startswith("rand") else f"random n={r['order']}"
-        groups.setdefault(label, []).append(r)
     out = []
-    for label, group in groups.items():
+    for label, group in _groups(rows).items():
         cold = _median(group, "lmi_cold_wall_s")
         warm = _median(group, "lmi_warm_wall_s")
         ric = _median(group, "riccati_wall_s")
@@ -308,15 +307,7 @@ def summarise_discrete(rows: list[dict]) -> list[dict]:
         h2_med, h2_max = _abs_stats(group, "h2_rel_lmi_vs_riccati")
         out.append(
             {
-                "group": label,
-                "cases": len(group),
-                "lmi_cold_compile_ms": _ms(_median(group, "lmi_cold_compile_s")),
-                "lmi_cold_solve_ms": _ms(_median(group, "lmi_cold_solve_s")),
-                "lmi_cold_wall_ms": _ms(cold),
-                "lmi_warm_compile_ms": _ms(_median(group, "lmi_warm_compile_s")),
-                "lmi_warm_solve_ms": _ms(_median(group, "lmi_warm_solve_s")),
-                "lmi_warm_wall_ms": _ms(warm),
-                "lmi_warm_wall_p99_ms": _ms(_p99(group, "lmi_warm_wall_s")),
+                **_lmi_summary(label, group),
                 "riccati_wall_ms": _ms(ric),
                 "riccati_wall_p99_ms": _ms(_p99(group, "riccati_wall_s")),
                 "slicot_wall_ms": _ms(sl_t),
@@ -332,9 +323,7 @@ def summarise_discrete(rows: list[dict]) -> list[dict]:
                 "gamma_rel_lmi_max": lmi_max,
                 "gamma_rel_slicot_median": sl_med,
                 "gamma_rel_slicot_max": sl_max,
-                "cert_lmi": _rate(group, "lmi_certified"),
-                "cert_riccati": _rate(group, "riccati_certified"),
-                "cert_slicot": _rate(group, "slicot_certified"),
+                **_cert_summary(group),
                 "h2_lmi_wall_ms": _ms(h2_lmi),
                 "h2_lmi_wall_p99_ms": _ms(_p99(group, "h2_lmi_wall_s")),
                 "h2_riccati_wall_ms": _ms(h2_ric),
