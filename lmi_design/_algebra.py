@@ -1,13 +1,15 @@
 """Block-matrix helpers that work on numpy arrays and cvxpy expressions alike.
 
 The LMI formulas are written once; evaluated on numpy arrays they give the certificate
-matrices, on cvxpy expressions they give the constraints.
+matrices, on cvxpy expressions they give the constraints. :func:`loop_shift` is the
+``D22`` loop closed around a controller designed for ``D22 = 0`` (LMI, Riccati and H2 alike).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import control
 import cvxpy as cp
 import numpy as np
 
@@ -66,3 +68,23 @@ def value(expr: Any) -> np.ndarray:
     if v is None:
         return np.full(expr.shape, np.nan)
     return np.asarray(v, dtype=float)
+
+
+def loop_shift(K: control.StateSpace, D22: np.ndarray) -> control.StateSpace:
+    """Controller for the plant with ``D22``: ``u = K̃ (y − D22 u)``, i.e. ``K̃(I + D22K̃)⁻¹``.
+
+    Parameters
+    ----------
+    K : control.StateSpace
+        Controller ``K̃`` designed for the plant with ``D22 = 0`` (``m2`` outputs, ``p2`` inputs).
+    D22 : ndarray, shape (p2, m2)
+        Feedthrough from the controls to the measurements.
+
+    Returns
+    -------
+    control.StateSpace
+        ``K`` itself when ``D22 = 0``, else the feedback ``K̃(I + D22K̃)⁻¹`` (same ``dt``).
+    """
+    if not np.any(D22):
+        return K
+    return control.feedback(K, control.ss([], [], [], D22, K.dt), sign=-1)

@@ -188,7 +188,7 @@ def h2syn_lmi(
             residual = bs.D11 + bs.D12 @ values["Dh"] @ bs.D21
             values["Dh"] = values["Dh"] - np.linalg.pinv(bs.D12) @ residual @ np.linalg.pinv(bs.D21)
         cm = controller_from_variables(bs, values)
-        K = _loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
+        K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
         cert = certify_h2(P, K, np.sqrt(nu * (1 + delta)))
         last = cert.norm
         if cert.passed:
@@ -204,13 +204,6 @@ def h2syn_lmi(
                 solver.upper(), build_s, solve_s,
             )  # fmt: skip
     raise CertificateFailed(np.sqrt(nu) * (1 + CERTIFICATE_RTOL), last, max_retries + 1)
-
-
-def _loop_shift(K: control.StateSpace, D22: np.ndarray) -> control.StateSpace:
-    """Controller for the plant with ``D22``: ``u = K̃ (y − D22 u)``, i.e. ``K̃(I + D22K̃)⁻¹``."""
-    if not np.any(D22):
-        return K
-    return control.feedback(K, control.ss([], [], [], D22, K.dt), sign=-1)
 
 
 def _continuous_lqg(b: PlantPartition) -> control.StateSpace:
@@ -257,7 +250,7 @@ def h2syn_riccati(P: control.StateSpace, nmeas: int, ncon: int) -> H2Result:
     if not b.is_discrete and np.any(b.D11):
         raise AssumptionViolation("D11 = 0", "a continuous H2 norm needs a strictly proper loop")
     b0 = dataclasses.replace(b, D22=np.zeros_like(b.D22))
-    K = _loop_shift(_discrete_lqg(b0) if b.is_discrete else _continuous_lqg(b0), b.D22)
+    K = alg.loop_shift(_discrete_lqg(b0) if b.is_discrete else _continuous_lqg(b0), b.D22)
     cert = certify_h2(P, K, np.inf)
     if not cert.stable:
         raise CertificateFailed(np.inf, cert.norm, 1)

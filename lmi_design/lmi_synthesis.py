@@ -193,23 +193,28 @@ def _optimal_level(
     return level, status, X, Y, kept
 
 
-def _variable_balancing(X: np.ndarray, Y: np.ndarray) -> np.ndarray | None:
-    """The balancing similarity of the pair, or ``None`` if it is not usable (X, Y not SPD)."""
+def _usable_balancing(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`lmi_design.scaling.pair_balancing` of ``X, Y`` (n, n), or ``None`` if unusable.
+
+    Unusable: ``X, Y`` not SPD, or ``T`` non-finite or with condition number above 1e10.
+    """
     try:
         T, sigma = pair_balancing(X, Y)
     except np.linalg.LinAlgError:
         return None
     if not np.all(np.isfinite(T)) or np.linalg.cond(T) > 1e10:
         return None
+    return T, sigma
+
+
+def _variable_balancing(X: np.ndarray, Y: np.ndarray) -> np.ndarray | None:
+    """The balancing similarity of the pair, or ``None`` if it is not usable (X, Y not SPD)."""
+    balanced = _usable_balancing(X, Y)
+    if balanced is None:
+        return None
+    T, sigma = balanced
     _log.info("variable balancing: σ in [%.3g, %.3g]", sigma.min(), sigma.max())
     return T
-
-
-def _loop_shift(K: control.StateSpace, D22: np.ndarray) -> control.StateSpace:
-    """Controller for the plant with ``D22``: ``u = K̃ (y − D22 u)``."""
-    if not np.any(D22):
-        return K
-    return control.feedback(K, control.ss([], [], [], D22, K.dt), sign=-1)
 
 
 def hinfsyn_lmi(
@@ -365,7 +370,7 @@ def _rebuild_ladder(
             continue
         values = rebuild.solution(bp)
         cm = controller_from_variables(bp, values)
-        K = _loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
+        K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
         # A requested level is what the controller must meet; otherwise the backed-off one.
         cert = certify_hinf(P, K, level * (1.0 + delta) if gamma is None else float(gamma))
         last_norm = cert.norm

@@ -42,10 +42,12 @@ from lmi_design import _algebra as alg
 from lmi_design.assumptions import check_stabilizable
 from lmi_design.certify import CERTIFICATE_RTOL
 from lmi_design.errors import CertificateFailed, InfeasibleLMI, LmiDesignError, PartitionError
-from lmi_design.h2 import _h2_constraints, _loop_shift, h2syn_riccati
+from lmi_design.h2 import _h2_constraints, h2syn_riccati
+from lmi_design.lmi_synthesis import _usable_balancing
 from lmi_design.norms import h2norm, hinfnorm, is_stable
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.reconstruct import (
+    _HAT_PENALTY,
     LinearisedVariables,
     closed_loop_blocks,
     controller_from_variables,
@@ -55,7 +57,6 @@ from lmi_design.regions import LMIRegion
 from lmi_design.result import SynthesisStatus
 from lmi_design.scaling import (
     balancing_scaling,
-    pair_balancing,
     scale_performance,
     scale_states,
     transform_states,
@@ -66,9 +67,6 @@ _log = logging.getLogger(__name__)
 
 _FIRST_BOUNDS: tuple[float | None, ...] = (None, 1e6, 1e4)
 """Bounds on ``X, Y`` tried, in order, for the optimum of the relaxation (scaled plant)."""
-
-_HAT_PENALTY = 1e-6
-"""Weight of ``‖(Â, B̂, Ĉ, D̂)‖_F`` against the coupling margin in the rebuild (scaled plants)."""
 
 _SCALE_ATTEMPTS = 4
 """Solves of the relaxation spent on finding a scaling of ``z₂`` with ``trace W`` of order one."""
@@ -368,7 +366,7 @@ def mixed_h2_hinf(
         if b2 is not None and not discrete:
             values["Dh"] = _strictly_proper_feedthrough(b2, values["Dh"])
         cm = controller_from_variables(plants.ref, values)
-        K = _loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, ref.dt), ref.D22)
+        K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, ref.dt), ref.D22)
         gamma_bound = float(gamma) if gamma is not None else float(cap.value)
         h2_bound = scale * float(np.sqrt(cap.value)) if b2 is not None else np.nan
         check = _certify(hinf_plant, h2_plant, K, gamma_bound, h2_bound, regions)
@@ -492,13 +490,8 @@ def _pair_balancing(relaxation: _Relaxation) -> np.ndarray | None:
     """The balancing similarity of the relaxation's ``X, Y``, or ``None`` if not usable."""
     if relaxation.X is None or relaxation.Y is None:
         return None
-    try:
-        T, _ = pair_balancing(relaxation.X, relaxation.Y)
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > 1e10:
-        return None
-    return T
+    balanced = _usable_balancing(relaxation.X, relaxation.Y)
+    return None if balanced is None else balanced[0]
 
 
 @dataclass(frozen=True)

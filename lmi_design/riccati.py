@@ -48,6 +48,7 @@ import control
 import numpy as np
 import scipy.linalg
 
+from lmi_design import _algebra as alg
 from lmi_design import bilinear
 from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
@@ -136,10 +137,14 @@ def level_lower_bound(b: PlantPartition) -> float:
     return float(max(norms))
 
 
-def _riccati_pair(b: PlantPartition, gamma: float) -> tuple[np.ndarray, np.ndarray] | None:
-    if not gamma > level_lower_bound(b):
-        return None
-    n, m1, p1 = b.n, b.m1, b.p1
+def _stacked_weights(b: PlantPartition, gamma: float) -> tuple[np.ndarray, ...]:
+    """The stacked blocks and indefinite weights of both Riccati equations at level ``gamma``.
+
+    Returns ``B = [B1 B2]`` (n, m1+m2), ``C = [C1; C2]`` (p1+p2, n), ``D1 = [D11 D12]``
+    (p1, m1+m2), ``Dc = [D11; D21]`` (p1+p2, m1), ``R = D1ᵀD1 − diag(γ²I_m1, 0)`` and
+    ``R̃ = DcDcᵀ − diag(γ²I_p1, 0)`` (fresh arrays).
+    """
+    m1, p1 = b.m1, b.p1
     g2 = gamma**2
     B = np.hstack([b.B1, b.B2])
     C = np.vstack([b.C1, b.C2])
@@ -149,6 +154,14 @@ def _riccati_pair(b: PlantPartition, gamma: float) -> tuple[np.ndarray, np.ndarr
     R[:m1, :m1] -= g2 * np.eye(m1)
     Rt = Dc @ Dc.T
     Rt[:p1, :p1] -= g2 * np.eye(p1)
+    return B, C, D1, Dc, R, Rt
+
+
+def _riccati_pair(b: PlantPartition, gamma: float) -> tuple[np.ndarray, np.ndarray] | None:
+    if not gamma > level_lower_bound(b):
+        return None
+    n = b.n
+    B, C, D1, Dc, R, Rt = _stacked_weights(b, gamma)
     Z = np.zeros((n, n))
     Hx = np.block([[b.A, Z], [-b.C1.T @ b.C1, -b.A.T]]) - np.vstack(
         [B, -b.C1.T @ D1]
@@ -203,14 +216,7 @@ def central_controller(
     X, Y = pair
     n, m1, p1, m2, p2 = b.n, b.m1, b.p1, b.m2, b.p2
     g2 = gamma**2
-    B = np.hstack([b.B1, b.B2])
-    C = np.vstack([b.C1, b.C2])
-    D1 = np.hstack([b.D11, b.D12])
-    Dc = np.vstack([b.D11, b.D21])
-    R = D1.T @ D1
-    R[:m1, :m1] -= g2 * np.eye(m1)
-    Rt = Dc @ Dc.T
-    Rt[:p1, :p1] -= g2 * np.eye(p1)
+    B, C, D1, Dc, R, Rt = _stacked_weights(b, gamma)
     F = -np.linalg.solve(R, D1.T @ b.C1 + B.T @ X)
     L = -np.linalg.solve(Rt.T, (b.B1 @ Dc.T + Y @ C.T).T).T
     F12, F2 = F[m1 - p2 : m1], F[m1:]
@@ -225,13 +231,6 @@ def central_controller(
     Ah = b.A + B @ F - Bh1 @ (b.C2 + F12)
     K = control.ss(Ah, Bh1, Ch1, Dh11)
     return K, float(np.linalg.cond(W)), X, Y
-
-
-def _loop_shift(K: control.StateSpace, D22: np.ndarray) -> control.StateSpace:
-    """Controller for the plant with ``D22``: ``u = K̃ (y − D22 u)``, i.e. ``K̃(I + D22K̃)⁻¹``."""
-    if not np.any(D22):
-        return K
-    return control.feedback(K, control.ss([], [], [], D22, K.dt), sign=-1)
 
 
 def _design_plant(
@@ -310,7 +309,7 @@ def hinfsyn_riccati(
             continue
         Kc = control.ss(Kn.A, Kn.B @ norm.R_y, norm.R_u @ Kn.C, norm.R_u @ Kn.D @ norm.R_y)
         try:
-            K = to_plant(_loop_shift(Kc, design.D22))
+            K = to_plant(alg.loop_shift(Kc, design.D22))
         except AssumptionViolation as exc:
             _log.info("δ = %.1e: controller not mappable back: %s", delta, exc)
             continue
