@@ -52,7 +52,7 @@ from plants._validation import FloatArray
 from plants.errors import InvalidSignal
 from plants.events import EventKind, StickSlipEvent
 from plants.rig import Rig
-from plants.stick_slip import StickSlipStepper
+from plants.stick_slip import StickSlipStepper, illinois
 
 #: Coefficient of restitution of every stop unless given (assumption: elastomer bumpers).
 DEFAULT_RESTITUTION = 0.4
@@ -313,24 +313,13 @@ class EndStopStepper:
                 a *= 0.5
             else:
                 return None
-        side = 0
-        tau = 1.0
-        for _ in range(LOCATE_ITERATIONS):
-            tau = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
-            gt = sign * (self._trial(t, x, u, d, tau * h)[p] - limit)
-            if abs(gt) <= LOCATE_TOL or b - a <= 1e-14:
-                break
-            if gt < 0.0:
-                a, ga = tau, gt
-                if side == 1:
-                    gb *= 0.5
-                side = 1
-            else:
-                b, gb = tau, gt
-                if side == -1:
-                    ga *= 0.5
-                side = -1
-        return tau
+        return illinois(
+            lambda tau: sign * (self._trial(t, x, u, d, tau * h)[p] - limit),
+            (a, ga),
+            (b, gb),
+            iterations=LOCATE_ITERATIONS,
+            tol=LOCATE_TOL,
+        )
 
     def _impact(
         self,

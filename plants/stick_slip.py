@@ -75,6 +75,54 @@ def _kinetic_law(rig: Rig, j: int) -> Callable[[float], float]:
     return magnitude
 
 
+def illinois(
+    g: Callable[[float], float],
+    start: tuple[float, float],
+    end: tuple[float, float],
+    *,
+    iterations: int,
+    tol: float,
+) -> float:
+    """Illinois regula falsi for the step fraction where ``g`` changes sign.
+
+    Parameters
+    ----------
+    g : callable
+        ``g(tau)`` for a step fraction ``tau`` in [0, 1]; negative on the start's side.
+    start, end : tuple of float
+        Bracket ends ``(tau, g(tau))``: the start side with ``g < 0``, the end with ``g >= 0``.
+    iterations : int
+        Most evaluations of ``g``.
+    tol : float
+        Stop once ``|g(tau)| <= tol`` (``g``'s unit) or the bracket is narrower than 1e-14.
+
+    Returns
+    -------
+    float
+        The last iterate ``tau`` (1.0 when ``iterations`` is 0); the last call of ``g`` was at it.
+    """
+    a, ga = start
+    b, gb = end
+    side = 0
+    tau = 1.0
+    for _ in range(iterations):
+        tau = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
+        gt = g(tau)
+        if abs(gt) <= tol or b - a <= 1e-14:
+            break
+        if gt < 0.0:
+            a, ga = tau, gt
+            if side == 1:
+                gb *= 0.5
+            side = 1
+        else:
+            b, gb = tau, gt
+            if side == -1:
+                ga *= 0.5
+            side = -1
+    return tau
+
+
 class StickSlipStepper:
     """Advance one rig state by fixed physics steps with exact stick–slip.
 
@@ -354,27 +402,21 @@ class StickSlipStepper:
     ) -> tuple[float, list[float]]:
         """Fraction ``tau`` of the step where joint ``j``'s velocity crosses zero, and x there."""
         vi, s = self._fv[j], dirs[j]
-        a, ga = 0.0, s * x[vi]
-        b, gb = 1.0, s * v_end
-        side = 0
-        tau, xt = 1.0, []
-        for _ in range(_CROSSING_ITERATIONS):
-            tau = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
-            xt = integrate(x, tau * h)
-            gt = s * xt[vi]
-            if abs(gt) <= _CROSSING_TOL or b - a <= 1e-14:
-                break
-            if gt > 0.0:
-                a, ga = tau, gt
-                if side == 1:
-                    gb *= 0.5
-                side = 1
-            else:
-                b, gb = tau, gt
-                if side == -1:
-                    ga *= 0.5
-                side = -1
-        return tau, xt
+        last: list[list[float]] = [[]]
+
+        def reversed_velocity(tau: float) -> float:
+            # Negated so the start side is negative (negation is exact: same iterates).
+            last[0] = integrate(x, tau * h)
+            return -(s * last[0][vi])
+
+        tau = illinois(
+            reversed_velocity,
+            (0.0, -(s * x[vi])),
+            (1.0, -(s * v_end)),
+            iterations=_CROSSING_ITERATIONS,
+            tol=_CROSSING_TOL,
+        )
+        return tau, last[0]
 
     def advance(
         self,
