@@ -201,6 +201,26 @@ def _report(status: FloatArray, n_steps: int, X: FloatArray) -> None:
         raise StepperFailure(float(status[i, 2]), X[i].tolist())
 
 
+def _batch_kernel(module: ModuleType, stop: FloatArray | None) -> Any:
+    """The batch kernel: ``module.advance_batch``, or with the cart's end stops bound.
+
+    ``stop`` is ``(lower [m], upper [m], restitution)`` for
+    :func:`plants._end_stop_kernels.advance_batch_stops`, or None for no stops. The returned
+    callable takes :func:`plants._pendulum_kernels.advance_batch`'s arguments.
+    """
+    if stop is None:
+        return module.advance_batch
+    from plants import _end_stop_kernels
+
+    stop_array = np.asarray(stop, dtype=float)
+    kernel: Any = _end_stop_kernels.advance_batch_stops
+
+    def advance(*args: Any) -> Any:
+        return kernel(*args, stop_array)
+
+    return advance
+
+
 class CompiledPendulumStepper:
     """Compiled drop-in for :class:`plants.stick_slip.StickSlipStepper` on a CartPendulum.
 
@@ -229,20 +249,10 @@ class CompiledPendulumStepper:
         self.dt = dt
         self.events: list[StickSlipEvent] = []
         self._joint = rig.friction_joint_names[0]
-        self._advance: Any = module.advance_batch
+        self._advance: Any = _batch_kernel(module, stop)
         if stop is not None:
-            # The cart's end stops (lower, upper, restitution): plants._end_stop_kernels.
-            from plants import _end_stop_kernels
-
-            stop_array = np.asarray(stop, dtype=float)
-            kernel: Any = _end_stop_kernels.advance_batch_stops
-
-            def advance(*args: Any) -> Any:
-                return kernel(*args, stop_array)
-
-            self._advance = advance
             # Compile (or load) the stop kernel now too, not inside the first advance().
-            advance(
+            self._advance(
                 pendulum_constants(rig)[None, :],
                 np.zeros((1, 4)),
                 np.zeros(1),
@@ -339,17 +349,7 @@ class CompiledPendulumBatch:
         self.dt = dt
         self.B = len(self.rigs)
         self._joint = self.rigs[0].friction_joint_names[0]
-        self._advance: Any = module.advance_batch
-        if stop is not None:
-            from plants import _end_stop_kernels
-
-            stop_array = np.asarray(stop, dtype=float)
-            kernel: Any = _end_stop_kernels.advance_batch_stops
-
-            def advance(*args: Any) -> Any:
-                return kernel(*args, stop_array)
-
-            self._advance = advance
+        self._advance: Any = _batch_kernel(module, stop)
         self._P = np.stack([pendulum_constants(r) for r in self.rigs])
         self._mem = np.full(self.B, module.UNKNOWN, dtype=np.int64)
         self._status = np.zeros((self.B, 3))
