@@ -62,6 +62,26 @@ def mpt3_explicit() -> ExplicitMPC:
     )
 
 
+def explicit_cart_pendulum(
+    horizon: int, x_box: tuple[np.ndarray, np.ndarray], r_box: tuple[list, list]
+) -> ExplicitMPC:
+    """Explicit MPC of :func:`cart_pendulum`, |F| ≤ 20 N, cart-position tracking, explored over
+    ``x_box`` (states) and ``r_box`` (reference): θ = (x, r) in R⁵."""
+    return ExplicitMPC.build(
+        cart_pendulum(),
+        horizon,
+        np.diag([10.0, 1.0, 10.0, 1.0]),
+        0.01,
+        u_min=-20,
+        u_max=20,
+        tracked_outputs=[1],
+        x_explore_min=x_box[0],
+        x_explore_max=x_box[1],
+        reference_min=r_box[0],
+        reference_max=r_box[1],
+    )
+
+
 def rate_limited_double_integrator(settings: OSQPSettings) -> OnlineMPC:
     """The MPT3 rate-limit variant: N = 20, Q = I, R = 1, |u| ≤ 5, |Δu| ≤ 0.5, no terminal cost.
 

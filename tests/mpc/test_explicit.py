@@ -12,7 +12,12 @@ from mpc import CommandSource, OnlineMPC, OSQPSettings, RegionTableError, SolveS
 from mpc.explicit import ExplicitMPC
 from mpc.mpqp import ExplorationStatus
 from mpc.point_location import RegionTable
-from tests.mpc.models import cart_pendulum, double_integrator, mpt3_explicit
+from tests.mpc.models import (
+    cart_pendulum,
+    double_integrator,
+    explicit_cart_pendulum,
+    mpt3_explicit,
+)
 from tests.mpc.peers import daqp_peer
 from tests.solver_tolerances import tol
 
@@ -28,19 +33,7 @@ def mpt3_law() -> ExplicitMPC:
 
 @pytest.fixture(scope="module")
 def pendulum_explicit() -> ExplicitMPC:
-    return ExplicitMPC.build(
-        cart_pendulum(),
-        6,
-        np.diag([10.0, 1.0, 10.0, 1.0]),
-        0.01,
-        u_min=-20,
-        u_max=20,
-        tracked_outputs=[1],
-        x_explore_min=PENDULUM_BOX[0],
-        x_explore_max=PENDULUM_BOX[1],
-        reference_min=[-0.3],
-        reference_max=[0.3],
-    )
+    return explicit_cart_pendulum(6, PENDULUM_BOX, ([-0.3], [0.3]))
 
 
 def test_mpt3_first_move_and_complete_partition(mpt3_law: ExplicitMPC) -> None:

@@ -15,7 +15,7 @@ import pytest
 from mpc import NonFiniteInput, RegionTableError, SolveStatus
 from mpc.explicit import ExplicitMPC
 from mpc.point_location import RegionTable, kernels
-from tests.mpc.models import cart_pendulum, mpt3_explicit
+from tests.mpc.models import explicit_cart_pendulum, mpt3_explicit
 
 needs_numba = pytest.mark.skipif(
     kernels() is None, reason="numba is not installed: the compiled point location is optional"
@@ -27,18 +27,8 @@ BOX = (np.array([-0.25, -1.5, -0.5, -1.0, -0.3]), np.array([0.25, 1.5, 0.5, 1.0,
 @pytest.fixture(scope="module")
 def pendulum() -> ExplicitMPC:
     """Pendulum, N = 8, |F| ≤ 20 N, cart-position tracking: θ = (x, r) in R⁵."""
-    return ExplicitMPC.build(
-        cart_pendulum(),
-        8,
-        np.diag([10.0, 1.0, 10.0, 1.0]),
-        0.01,
-        u_min=-20,
-        u_max=20,
-        tracked_outputs=[1],
-        x_explore_min=BOX[0][:4],
-        x_explore_max=BOX[1][:4],
-        reference_min=BOX[0][4:],
-        reference_max=BOX[1][4:],
+    return explicit_cart_pendulum(
+        8, (BOX[0][:4], BOX[1][:4]), (BOX[0][4:].tolist(), BOX[1][4:].tolist())
     )
 
 
