@@ -25,6 +25,7 @@ import enum
 import importlib.util
 import logging
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -200,7 +201,12 @@ def solve(problem: cp.Problem, solver: str = "CLARABEL", **overrides: Any) -> So
     t0 = time.perf_counter()
     failed = False
     try:
-        problem.solve(solver=spec.name, **options)
+        # cvxpy also warns "Solution may be inaccurate" through the warnings module; the
+        # status is mapped and logged just below (never silently accepted), so the duplicate
+        # warning would only reach a CLI user's terminal unformatted.
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "Solution may be inaccurate", UserWarning)
+            problem.solve(solver=spec.name, **options)
         raw = str(problem.status)
     except cp.error.SolverError as exc:
         _log.warning("%s failed: %s", spec.name, exc)
