@@ -122,7 +122,8 @@ def test_hinf_only_with_a_region_minimises_gamma(sgc7) -> None:
     assert free.gamma <= free.gamma_bound * (1 + CERT)
     placed = mixed_h2_hinf(1, 1, hinf_plant=Pinf, regions=(half_plane(2.0),))
     assert placed.poles.real.max() < -2.0
-    assert hinfnorm(Pinf.lft(placed.K)).norm <= placed.gamma_bound * (1 + CERT)
+    cl = Pinf.lft(placed.K)
+    assert_hinf_certified(cl, hinfnorm(cl).norm, placed.gamma_bound, CERT)
     assert placed.gamma_bound > free.gamma_bound
 
 

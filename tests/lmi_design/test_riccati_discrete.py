@@ -13,6 +13,7 @@ import pytest
 
 from lmi_design import AssumptionViolation, InfeasibleLMI, SynthesisStatus, hinfnorm, hinfsyn, sigma
 from lmi_design.bilinear import statespace_to_discrete, to_continuous, to_discrete
+from tests.lmi_design.peer_norms import assert_hinf_certified
 from tests.lmi_design.problems import compleib_plant, random_plant, sgc_example7, sp_example_2_11
 from tests.solver_tolerances import tol
 
@@ -127,7 +128,7 @@ def test_discrete_suboptimal_level_and_bad_input() -> None:
     assert result.status is SynthesisStatus.SUBOPTIMAL
     cl = Pd.lft(result.K)
     assert np.max(np.abs(np.linalg.eigvals(cl.A))) < 1
-    assert hinfnorm(cl).norm <= 12.0 * (1 + CERT)
+    assert_hinf_certified(cl, hinfnorm(cl).norm, 12.0, CERT)
     with pytest.raises(InfeasibleLMI):
         hinfsyn(Pd, 1, 1, method="riccati", gamma=9.0)
     # A plant pole at z = −1 has no bilinear image.

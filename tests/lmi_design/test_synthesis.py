@@ -175,7 +175,8 @@ def test_discrete_synthesis_matches_continuous_under_tustin() -> None:
     assert result.gamma_lmi == pytest.approx(9.508, abs=2e-3)
     cl = Pd.lft(result.K)
     assert np.max(np.abs(np.linalg.eigvals(cl.A))) < 1
-    assert hinfnorm(cl).norm <= result.gamma_lmi * (1 + result.diagnostics.backoff) * (1 + CERT)
+    level = result.gamma_lmi * (1 + result.diagnostics.backoff)
+    assert_hinf_certified(cl, hinfnorm(cl).norm, level, CERT)
     assert_lmi_certificate(Pd, 1, 1, result)
 
 
