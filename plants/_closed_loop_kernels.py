@@ -12,7 +12,12 @@ Per sample :math:`k` (time :math:`t_k = k N \\, dt`, ``N`` physics steps per sam
    :math:`x_c \\leftarrow x_c + E \\delta y`);
 3. a non-finite command stops the trajectory (status :data:`NONFINITE_COMMAND`; nothing
    non-finite is ever integrated), else it is saturated and held over ``N`` steps of the exact
-   stick–slip RK4 of :mod:`plants._pendulum_kernels`.
+   stick–slip RK4: :mod:`plants._fast_pendulum_kernels` without end stops,
+   :mod:`plants._end_stop_kernels` with them.
+
+Batches without end stops run in blocks of trajectories stepped as vectorised lanes
+(:func:`closed_loop_lanes`): the same operations per trajectory as :func:`_loop_one`, so the
+same bits as one trajectory run alone (tested).
 
 Imported only through :func:`plants._compiled_pendulum.kernels`-style lazy loading
 (:mod:`plants._compiled_closed_loop`), because it imports numba.
@@ -26,6 +31,16 @@ import numba
 import numpy as np
 
 from plants._end_stop_kernels import EVENTS_PER_STOP_STEP_BOUND, step_with_stops
+from plants._fast_pendulum_kernels import (
+    CONST0,
+    FORCE,
+    LANE_ROWS,
+    MEM,
+    SPECIAL,
+    lane_constants,
+    lane_step,
+)
+from plants._fast_pendulum_kernels import step as fast_step
 from plants._pendulum_kernels import (
     EVENT_COLUMNS,
     EVENTS_PER_STEP_BOUND,
@@ -33,7 +48,6 @@ from plants._pendulum_kernels import (
     TOO_MANY_EVENTS,
     UNKNOWN,
     _grow_room,
-    _step,
 )
 
 #: Status codes of one trajectory (column 0 of its status row).
@@ -44,19 +58,77 @@ STATUS_COLUMNS = 5
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _sample(
+    k, s, xc, xn, dy, A, Bm, C, Dm, uoff, yoff, E, lo, hi, saturate,
+    out_idx, gain, offset, std, quantum, Z, X, Y, U, Ur,
+):  # fmt: skip  # pragma: no cover - compiled
+    """Sample ``k`` of one trajectory at state ``s`` (4,): rows ``k`` of ``X, Y, U, Ur``
+    written, the law's state ``xc`` advanced (``xn``, ``dy`` are scratch). False if the
+    requested command ``Ur[k]`` is not finite (then ``U[k]`` is not to be integrated)."""
+    nc = A.shape[0]
+    p = Y.shape[1]
+    m = U.shape[1]
+    X[k, 0], X[k, 1], X[k, 2], X[k, 3] = s[0], s[1], s[2], s[3]
+    for j in range(p):
+        v = gain[j] * s[out_idx[j]] + offset[j]
+        if std[j] > 0.0:
+            v = v + std[j] * Z[k, j]
+        if quantum[j] > 0.0:
+            v = quantum[j] * np.rint(v / quantum[j])
+        Y[k, j] = v
+        dy[j] = v - yoff[j]
+    if k == 0:
+        for r in range(nc):
+            acc = 0.0
+            for j in range(p):
+                acc += E[r, j] * dy[j]
+            xc[r] = xc[r] + acc
+    finite = True
+    for r in range(m):
+        acc_c = 0.0
+        for j in range(nc):
+            acc_c += C[r, j] * xc[j]
+        acc_d = 0.0
+        for j in range(p):
+            acc_d += Dm[r, j] * dy[j]
+        ur = (acc_c + acc_d) + uoff[r]
+        Ur[k, r] = ur
+        if not math.isfinite(ur):
+            finite = False
+        ua = ur
+        if saturate:
+            ua = min(max(ur, lo[r]), hi[r])
+        U[k, r] = ua
+    if not finite:
+        return False
+    for r in range(nc):
+        acc = 0.0
+        for j in range(nc):
+            acc += A[r, j] * xc[j]
+        for j in range(p):
+            acc += Bm[r, j] * dy[j]
+        xn[r] = acc
+    xc[:] = xn
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _loop_one(
-    i, c, x0, n_samples, per_sample, dt,
+    i, row, x0, n_samples, per_sample, dt,
     A, Bm, C, Dm, uoff, yoff, xinit, E,
     lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist, stop,
     X, Y, U, Ur, ev, grow, status, bad,
 ):  # fmt: skip  # pragma: no cover - compiled
     """One closed-loop trajectory; returns ``(ev, ne)`` (the event buffer may have grown).
 
-    ``status`` (shape (STATUS_COLUMNS,)) and ``bad`` (the failing state, shape (4,), or the
-    non-finite command in its first ``m`` entries) are written on exit. ``stop`` is empty
-    (no end stops) or ``(lower, upper, restitution)`` of the cart
-    (:mod:`plants._end_stop_kernels`).
+    ``row`` holds the 10 kernel constants. ``status`` (shape (STATUS_COLUMNS,)) and ``bad``
+    (the failing state, shape (4,), or the non-finite command in its first ``m`` entries) are
+    written on exit. ``stop`` is empty (no end stops: the fast step of
+    :mod:`plants._fast_pendulum_kernels`) or ``(lower, upper, restitution)`` of the cart
+    (:mod:`plants._end_stop_kernels`, the exact step).
     """
+    c = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8], row[9])
+    cf = lane_constants(row)
     has_stop = stop.shape[0] == 3
     bound = EVENTS_PER_STOP_STEP_BOUND if has_stop else EVENTS_PER_STEP_BOUND
     rows = X.shape[0]
@@ -75,51 +147,16 @@ def _loop_one(
     code = RUN_OK
     done = 0
     for k in range(rows):
-        X[k, 0], X[k, 1], X[k, 2], X[k, 3] = s[0], s[1], s[2], s[3]
-        for j in range(p):
-            v = gain[j] * s[out_idx[j]] + offset[j]
-            if std[j] > 0.0:
-                v = v + std[j] * Z[k, j]
-            if quantum[j] > 0.0:
-                v = quantum[j] * np.rint(v / quantum[j])
-            Y[k, j] = v
-            dy[j] = v - yoff[j]
-        if k == 0:
-            for r in range(nc):
-                acc = 0.0
-                for j in range(p):
-                    acc += E[r, j] * dy[j]
-                xc[r] = xc[r] + acc
-        finite = True
-        for r in range(m):
-            acc_c = 0.0
-            for j in range(nc):
-                acc_c += C[r, j] * xc[j]
-            acc_d = 0.0
-            for j in range(p):
-                acc_d += Dm[r, j] * dy[j]
-            ur = (acc_c + acc_d) + uoff[r]
-            Ur[k, r] = ur
-            if not math.isfinite(ur):
-                finite = False
-            ua = ur
-            if saturate:
-                ua = min(max(ur, lo[r]), hi[r])
-            U[k, r] = ua
+        finite = _sample(
+            k, s, xc, xn, dy, A, Bm, C, Dm, uoff, yoff, E, lo, hi, saturate,
+            out_idx, gain, offset, std, quantum, Z, X, Y, U, Ur,
+        )  # fmt: skip
         if not finite:
             code = RUN_NONFINITE_COMMAND
             t_note = k * per_sample * dt
             for r in range(m):
                 bad[r] = Ur[k, r]
             break
-        for r in range(nc):
-            acc = 0.0
-            for j in range(nc):
-                acc += A[r, j] * xc[j]
-            for j in range(p):
-                acc += Bm[r, j] * dy[j]
-            xn[r] = acc
-        xc[:] = xn
         done = k + 1
         if k == n_samples:
             break
@@ -139,8 +176,8 @@ def _loop_one(
                     c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i, stop
                 )
             else:
-                al, ald, xp, xd, mem, ne, st, t_st = _step(
-                    c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i
+                al, ald, xp, xd, mem, ne, st, t_st = fast_step(
+                    cf, al, ald, xp, xd, force, t, dt, mem, ev, ne, i
                 )
             if st == FAILED:
                 code = RUN_FAILED
@@ -181,10 +218,8 @@ def closed_loop_serial(
     ev = np.empty((64, EVENT_COLUMNS))
     ne = 0
     for i in range(B):
-        row = P[i]
-        c = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8], row[9])
         own, n_own = _loop_one(
-            i, c, X0[i], n_samples, per_sample, dt,
+            i, P[i], X0[i], n_samples, per_sample, dt,
             A[i], Bm[i], C[i], Dm[i], uoff[i], yoff[i], xinit[i], E[i],
             lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i], dist[i], stop,
             Xo[i], Yo[i], Uo[i], Uro[i], np.empty((64, EVENT_COLUMNS)), True, status[i], bad[i],
@@ -211,11 +246,146 @@ def closed_loop_parallel(
     """
     B = X0.shape[0]
     for i in numba.prange(B):
-        row = P[i]
-        c = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8], row[9])
         _loop_one(
-            i, c, X0[i], n_samples, per_sample, dt,
+            i, P[i], X0[i], n_samples, per_sample, dt,
             A[i], Bm[i], C[i], Dm[i], uoff[i], yoff[i], xinit[i], E[i],
             lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i], dist[i], stop,
             Xo[i], Yo[i], Uo[i], Uro[i], EV[i], False, status[i], bad[i],
+        )  # fmt: skip
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _loop_block(
+    b0, nb, P, X0, n_samples, per_sample, dt,
+    A, Bm, C, Dm, uoff, yoff, xinit, E,
+    lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist,
+    Xo, Yo, Uo, Uro, EV, status, bad,
+):  # fmt: skip  # pragma: no cover - compiled
+    """Trajectories ``b0 .. b0 + nb - 1`` (no end stops) stepped together as lanes.
+
+    The physics of the block lives in one structure-of-arrays block
+    (:data:`plants._fast_pendulum_kernels.LANE_ROWS`, ``nb``): each physics step is one
+    vectorised :func:`~plants._fast_pendulum_kernels.lane_step` over the lanes, then the
+    scalar :func:`~plants._fast_pendulum_kernels.step` for each lane it flagged (events,
+    reversals, first steps), so every trajectory gets the bits of :func:`_loop_one`. Lanes
+    that stop (non-finite command, failure, a full event slice) are left out from then on.
+    """
+    L = np.zeros((LANE_ROWS, nb))
+    nc = A.shape[1]
+    p = Yo.shape[2]
+    m = Uo.shape[2]
+    rows = Xo.shape[1]
+    xc = np.empty((nb, nc))
+    xn = np.empty(nc)
+    dy = np.empty(p)
+    s = np.empty(4)
+    ne = np.zeros(nb, dtype=np.int64)
+    crowded = np.zeros(nb, dtype=np.int64)
+    t_note = np.full(nb, -1.0)
+    code = np.zeros(nb, dtype=np.int64)
+    done = np.zeros(nb, dtype=np.int64)
+    active = np.ones(nb, dtype=np.bool_)
+    cap = EV.shape[1]
+    for j in range(nb):
+        i = b0 + j
+        cf = lane_constants(P[i])
+        for r in range(11):
+            L[CONST0 + r, j] = cf[r]
+        for r in range(4):
+            L[r, j] = X0[i, r]
+        L[MEM, j] = UNKNOWN
+        xc[j, :] = xinit[i]
+    n_active = nb
+    for k in range(rows):
+        for j in range(nb):
+            if not active[j]:
+                continue
+            i = b0 + j
+            s[0], s[1], s[2], s[3] = L[0, j], L[1, j], L[2, j], L[3, j]
+            if not _sample(
+                k, s, xc[j], xn, dy, A[i], Bm[i], C[i], Dm[i], uoff[i], yoff[i], E[i],
+                lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i],
+                Xo[i], Yo[i], Uo[i], Uro[i],
+            ):  # fmt: skip
+                code[j] = RUN_NONFINITE_COMMAND
+                t_note[j] = k * per_sample * dt
+                for r in range(m):
+                    bad[i, r] = Uro[i, k, r]
+                active[j] = False
+                n_active -= 1
+                continue
+            done[j] = k + 1
+            L[FORCE, j] = L[CONST0 + 7, j] * Uo[i, k, 0] + dist[i]
+        if k == n_samples or n_active == 0:
+            break
+        for q in range(per_sample):
+            flagged = lane_step(L, dt)
+            if flagged == 0:
+                continue
+            t = (k * per_sample + q) * dt
+            for j in range(nb):
+                if L[SPECIAL, j] == 0.0 or not active[j]:
+                    continue
+                i = b0 + j
+                if ne[j] + EVENTS_PER_STEP_BOUND > cap:
+                    code[j] = RUN_OVERFLOW
+                    active[j] = False
+                    n_active -= 1
+                    continue
+                cf = (
+                    L[CONST0, j], L[CONST0 + 1, j], L[CONST0 + 2, j], L[CONST0 + 3, j],
+                    L[CONST0 + 4, j], L[CONST0 + 5, j], L[CONST0 + 6, j], L[CONST0 + 7, j],
+                    L[CONST0 + 8, j], L[CONST0 + 9, j], L[CONST0 + 10, j],
+                )  # fmt: skip
+                al, ald, xp, xd, mem, n_ev, st, t_st = fast_step(
+                    cf, L[0, j], L[1, j], L[2, j], L[3, j], L[FORCE, j], t, dt,
+                    int(L[MEM, j]), EV[i], ne[j], i,
+                )  # fmt: skip
+                ne[j] = n_ev
+                if st == FAILED:
+                    code[j] = RUN_FAILED
+                    t_note[j] = t_st
+                    bad[i, 0], bad[i, 1], bad[i, 2], bad[i, 3] = al, ald, xp, xd
+                    active[j] = False
+                    n_active -= 1
+                    continue
+                if st == TOO_MANY_EVENTS:
+                    if crowded[j] == 0 and t_note[j] < 0.0:
+                        t_note[j] = t_st
+                    crowded[j] += 1
+                L[0, j], L[1, j], L[2, j], L[3, j], L[MEM, j] = al, ald, xp, xd, mem
+        if n_active == 0:
+            break
+    for j in range(nb):
+        i = b0 + j
+        status[i, 0] = code[j]
+        status[i, 1] = done[j]
+        status[i, 2] = t_note[j]
+        status[i, 3] = crowded[j]
+        status[i, 4] = ne[j]
+
+
+@numba.njit(parallel=True, cache=True, error_model="numpy")
+def closed_loop_lanes(
+    P, X0, n_samples, per_sample, dt,
+    A, Bm, C, Dm, uoff, yoff, xinit, E,
+    lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist, width,
+    Xo, Yo, Uo, Uro, EV, status, bad,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`closed_loop_parallel` (no end stops) with blocks of ``width`` trajectories
+    stepped as vectorised lanes (:func:`_loop_block`), the blocks spread over threads.
+
+    Same arguments as :func:`closed_loop_parallel` without ``stop``, plus ``width``; the same
+    results, bit for bit (each lane runs :func:`_loop_one`'s operations).
+    """
+    B = X0.shape[0]
+    n_blocks = (B + width - 1) // width
+    for b in numba.prange(n_blocks):
+        b0 = b * width
+        nb = min(width, B - b0)
+        _loop_block(
+            b0, nb, P, X0, n_samples, per_sample, dt,
+            A, Bm, C, Dm, uoff, yoff, xinit, E,
+            lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist,
+            Xo, Yo, Uo, Uro, EV, status, bad,
         )  # fmt: skip

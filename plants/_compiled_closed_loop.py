@@ -47,6 +47,10 @@ _UNLOADED: Any = object()
 _kernels: Any = _UNLOADED
 #: Event rows each trajectory of a parallel batch may keep before it is re-run serially.
 EVENTS_PER_TRAJECTORY = 128
+#: Trajectories per lane block of the parallel batch without end stops
+#: (:func:`plants._closed_loop_kernels.closed_loop_lanes`): a multiple of the 4 doubles of an
+#: AVX2 register; 32 lanes measured fastest of 8-64 (the block's state stays in L1).
+LANE_WIDTH = 32
 
 
 #: One parallel kernel launch at a time: the fork-safe "workqueue" threading layer is not
@@ -267,10 +271,16 @@ def run(
         room = EVENTS_PER_TRAJECTORY + (0 if stop is None else module.EVENTS_PER_STOP_STEP_BOUND)
         EV = np.empty((B, room, 5))
         with _PARALLEL_LOCK:
-            module.closed_loop_parallel(
-                P, X0c, n_samples, per_sample, dt, *args, Z, dist, stop_arg, Xo, Yo, Uo, Uro,
-                EV, status, bad,
-            )  # fmt: skip
+            if stop is None:
+                module.closed_loop_lanes(
+                    P, X0c, n_samples, per_sample, dt, *args, Z, dist, LANE_WIDTH,
+                    Xo, Yo, Uo, Uro, EV, status, bad,
+                )  # fmt: skip
+            else:
+                module.closed_loop_parallel(
+                    P, X0c, n_samples, per_sample, dt, *args, Z, dist, stop_arg,
+                    Xo, Yo, Uo, Uro, EV, status, bad,
+                )  # fmt: skip
         _check_threading_layer()
         for i in range(B):
             if status[i, 0] != module.RUN_OVERFLOW:

@@ -2,10 +2,12 @@
 
 :class:`CompiledPendulumStepper` (one trajectory, used by :class:`plants.RigSimulation`) and
 :class:`CompiledPendulumBatch` (``B`` trajectories with their own parameters, used by
-:func:`plants.simulate_batch`) run the kernels of :mod:`plants._pendulum_kernels`: the same
-algorithm and floating-point operations as the pure-Python reference
-(:class:`plants.stick_slip.StickSlipStepper` with :meth:`plants.CartPendulum._fused_rk4`), so
-trajectories and events agree with it to rounding (tested to 1e-10).
+:func:`plants.simulate_batch`) run the stick–slip algorithm of the pure-Python reference
+(:class:`plants.stick_slip.StickSlipStepper` with :meth:`plants.CartPendulum._fused_rk4`):
+without end stops the step of :mod:`plants._fast_pendulum_kernels` (fast trigonometry and
+reduced stuck-mode equations: the reference's trajectories to rounding, tested to 1e-10 with
+the same events), with end stops the operation-for-operation mirror in
+:mod:`plants._pendulum_kernels` / :mod:`plants._end_stop_kernels`.
 
 numba is optional. It is imported on first use, not with :mod:`plants`; without it
 :func:`kernels` returns None, a debug message is logged and the callers use the reference path.
@@ -141,9 +143,10 @@ def warm_up() -> float | None:
     module = kernels()
     if module is None:
         return None
+    from plants import _fast_pendulum_kernels
     from plants.pendulum import CartPendulum
 
-    module.advance_batch(
+    _fast_pendulum_kernels.advance_batch(
         pendulum_constants(CartPendulum())[None, :],
         np.zeros((1, 4)),
         np.zeros(1),
@@ -161,7 +164,11 @@ def warm_up() -> float | None:
 def compile_cache_hits() -> int:
     """How many kernel signatures were loaded from numba's disk cache (0 without numba)."""
     module = kernels()
-    return 0 if module is None else int(sum(module.advance_batch.stats.cache_hits.values()))
+    if module is None:
+        return 0
+    from plants import _fast_pendulum_kernels
+
+    return int(sum(_fast_pendulum_kernels.advance_batch.stats.cache_hits.values()))
 
 
 def _events(rows: FloatArray, joint: str, stop_state: str = "x") -> list[StickSlipEvent]:
@@ -209,7 +216,9 @@ def _batch_kernel(module: ModuleType, stop: FloatArray | None) -> Any:
     callable takes :func:`plants._pendulum_kernels.advance_batch`'s arguments.
     """
     if stop is None:
-        return module.advance_batch
+        from plants import _fast_pendulum_kernels
+
+        return _fast_pendulum_kernels.advance_batch
     from plants import _end_stop_kernels
 
     stop_array = np.asarray(stop, dtype=float)

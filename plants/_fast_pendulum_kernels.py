@@ -1,0 +1,319 @@
+"""The cart-pendulum's exact stick–slip step with fast trigonometry, scalar and in lanes.
+
+The algorithm of :mod:`plants._pendulum_kernels` (mode selection at the step start, RK4 with
+the mode frozen, Illinois regula falsi on a velocity reversal, events), with three changes that
+move results only by rounding (a few ulp per step; the tests bound the difference to the
+pure-Python reference):
+
+1. trigonometry: one :func:`plants._fast_trig.sincos` of the angle at a (sub-)step start and
+   :func:`plants._fast_trig.rotate` for the three later RK4 stages (libm / full reduction only
+   when an angle or a stage increment is out of their range);
+2. the stuck cart's rod equation is :math:`J \\ddot\\alpha = r_\\alpha` (what
+   :math:`M^{-1}` with the holding force reduces to), and the holding force is
+   :math:`f_h = m l_c \\cos\\alpha \\, r_\\alpha / J - r_x`;
+3. the sliding accelerations are :math:`\\ddot\\alpha = (M_t r_\\alpha - m l_c\\cos\\alpha\\,
+   r_x) / \\det`, :math:`\\ddot x = (J r_x - m l_c \\cos\\alpha \\, r_\\alpha) / \\det`.
+
+:func:`step` is one trajectory's step (used by the compiled physics and by the lane kernel for
+every lane that needs it). :func:`lane_step` advances a block of trajectories stored as
+structure of arrays by one step for every lane in the common case — sliding without a velocity
+reversal, or stuck and staying stuck — written without branches so that LLVM vectorises the
+loop over lanes; it flags every other lane (a reversal, a stick or a slip event, a first step,
+angles out of the fast trigonometry's range, non-finite results) and leaves it untouched, and
+the caller re-steps those lanes with :func:`step`. Both evaluate the same inlined functions in
+the same order, so a lane stepped either way gets the same bits.
+
+Constants ``c`` are a tuple of 11 floats: the 10 of
+:data:`plants._compiled_pendulum.CONSTANT_NAMES` and ``1/J`` [1/(kg m²)].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from plants._fast_trig import ANGLE_MAX, DELTA_MAX, rotate, sincos
+from plants._pendulum_kernels import (
+    CROSSING_ITERATIONS,
+    CROSSING_TOL,
+    EVENT_COLUMNS,
+    EVENTS_PER_STEP_BOUND,
+    FAILED,
+    MAX_EVENTS_PER_STEP,
+    OK,
+    REVERSAL,
+    SLIP,
+    SLIPPING,
+    STICK,
+    STUCK,
+    TOO_MANY_EVENTS,
+    _finite,
+    _grow_room,
+    _record,
+)
+
+#: Rows of a lane block (shape (LANE_ROWS, W)): state, mode memory, held force, then the
+#: 11 constants, then the flag the lane step writes (1.0: re-step this lane with step()).
+AL, ALD, XP, XD, MEM, FORCE = 0, 1, 2, 3, 4, 5
+CONST0 = 6
+SPECIAL = CONST0 + 11
+LANE_ROWS = SPECIAL + 1
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _acc(c, force, friction, held, s, co, ald, xd):  # pragma: no cover - compiled
+    """Accelerations ``(alpha_ddot, x_ddot)`` from ``s = sin alpha``, ``co = cos alpha``."""
+    mc = c[2] * co
+    r_a = c[3] * s - c[6] * ald
+    r_x = force + c[2] * s * ald * ald - c[5] * xd + friction
+    inv = 1.0 / (c[4] - mc * mc)
+    a_slip = (c[1] * r_a - mc * r_x) * inv
+    b_slip = (c[0] * r_x - mc * r_a) * inv
+    return (r_a * c[10] if held else a_slip), (0.0 if held else b_slip)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _rk4_core(c, force, friction, held, al, s, co, ald, xp, xd, h):  # pragma: no cover
+    """RK4 of length ``h`` with the stage trigonometry by :func:`rotate` (no range checks).
+
+    Returns the new state and the largest |stage increment| [rad] (the caller checks it).
+    """
+    hh = 0.5 * h
+    a1, b1 = _acc(c, force, friction, held, s, co, ald, xd)
+    d2 = hh * ald
+    s2, c2 = rotate(s, co, d2)
+    a2, b2 = _acc(c, force, friction, held, s2, c2, ald + hh * a1, xd + hh * b1)
+    d3 = hh * (ald + hh * a1)
+    ald3, xd3 = ald + hh * a2, xd + hh * b2
+    s3, c3 = rotate(s, co, d3)
+    a3, b3 = _acc(c, force, friction, held, s3, c3, ald3, xd3)
+    ald2, xd2 = ald + hh * a1, xd + hh * b1
+    d4 = h * ald3
+    ald4, xd4 = ald + h * a3, xd + h * b3
+    s4, c4 = rotate(s, co, d4)
+    a4, b4 = _acc(c, force, friction, held, s4, c4, ald4, xd4)
+    h6 = h / 6.0
+    return (
+        al + h6 * (ald + 2.0 * ald2 + 2.0 * ald3 + ald4),
+        ald + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+        xp + h6 * (xd + 2.0 * xd2 + 2.0 * xd3 + xd4),
+        xd + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+        max(abs(d2), abs(d3), abs(d4)),
+    )
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _trig(al):  # pragma: no cover - compiled
+    """``(sin, cos)`` of ``al``: :func:`sincos`, or libm beyond its range."""
+    if abs(al) <= ANGLE_MAX:
+        return sincos(al)
+    return math.sin(al), math.cos(al)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _stage(s, co, al, d):  # pragma: no cover - compiled
+    """``(sin, cos)`` of ``al + d``: :func:`rotate` when ``|d|`` allows, else :func:`_trig`."""
+    if abs(d) <= DELTA_MAX:
+        return rotate(s, co, d)
+    return _trig(al + d)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rk4(c, force, friction, held, al, s, co, ald, xp, xd, h):  # pragma: no cover - compiled
+    """One RK4 step of length ``h`` [s], mode frozen, ``s, co`` the trig of ``al``.
+
+    The same operations as :func:`_rk4_core` whenever every stage increment is within
+    :data:`~plants._fast_trig.DELTA_MAX`; a larger one gets its own full evaluation.
+    """
+    n0, n1, n2, n3, dmax = _rk4_core(c, force, friction, held, al, s, co, ald, xp, xd, h)
+    if dmax <= DELTA_MAX:
+        return n0, n1, n2, n3
+    hh = 0.5 * h
+    a1, b1 = _acc(c, force, friction, held, s, co, ald, xd)
+    s2, c2 = _stage(s, co, al, hh * ald)
+    a2, b2 = _acc(c, force, friction, held, s2, c2, ald + hh * a1, xd + hh * b1)
+    ald3, xd3 = ald + hh * a2, xd + hh * b2
+    s3, c3 = _stage(s, co, al, hh * (ald + hh * a1))
+    a3, b3 = _acc(c, force, friction, held, s3, c3, ald3, xd3)
+    ald2, xd2 = ald + hh * a1, xd + hh * b1
+    ald4, xd4 = ald + h * a3, xd + h * b3
+    s4, c4 = _stage(s, co, al, h * ald3)
+    a4, b4 = _acc(c, force, friction, held, s4, c4, ald4, xd4)
+    h6 = h / 6.0
+    return (
+        al + h6 * (ald + 2.0 * ald2 + 2.0 * ald3 + ald4),
+        ald + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+        xp + h6 * (xd + 2.0 * xd2 + 2.0 * xd3 + xd4),
+        xd + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+    )
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _holding_force(c, s, co, ald, xd, force):  # pragma: no cover - compiled
+    """Force [N] that holds the cart at rest: :math:`m l_c \\cos\\alpha\\, r_\\alpha / J - r_x`."""
+    r_a = c[3] * s - c[6] * ald
+    r_x = force + c[2] * s * ald * ald - c[5] * xd
+    return c[2] * co * (r_a * c[10]) - r_x
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _select(c, s, co, ald, xd, force, landed, mem):  # pragma: no cover - compiled
+    """Mode selection, as :func:`plants._pendulum_kernels._select` (same returns)."""
+    if xd != 0.0:
+        return (1.0 if xd > 0.0 else -1.0), False, SLIPPING, -1, 0.0
+    hold = _holding_force(c, s, co, ald, xd, force)
+    if abs(hold) - c[9] > 0.0:
+        kind = REVERSAL if landed else SLIP
+        return (-1.0 if hold > 0.0 else 1.0), False, SLIPPING, kind, hold
+    kind = STICK if (landed or mem == SLIPPING) else -1
+    return 0.0, True, STUCK, kind, hold
+
+
+@numba.njit(cache=True, error_model="numpy")
+def step(c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i):  # pragma: no cover - compiled
+    """One physics step; arguments and returns as :func:`plants._pendulum_kernels._step`."""
+    remaining = dt
+    landed = False
+    for _ in range(MAX_EVENTS_PER_STEP):
+        s, co = _trig(al)
+        sign, held, mem, kind, hold = _select(c, s, co, ald, xd, force, landed, mem)
+        ne = _record(ev, ne, i, t, kind, xp, hold)
+        friction = -sign * c[8]
+        n0, n1, n2, n3 = rk4(c, force, friction, held, al, s, co, ald, xp, xd, remaining)
+        if not _finite(n0, n1, n2, n3):
+            return al, ald, xp, xd, mem, ne, FAILED, t
+        if held or sign * n3 > 0.0:
+            return n0, n1, n2, n3, mem, ne, OK, t
+        if xd == 0.0:
+            # Released from rest this step and already back at zero: it barely moved.
+            return n0, n1, n2, 0.0, mem, ne, OK, t
+        a, ga = 0.0, sign * xd
+        b, gb = 1.0, sign * n3
+        side = 0
+        tau = 1.0
+        y0, y1, y2, y3 = n0, n1, n2, n3
+        for _ in range(CROSSING_ITERATIONS):
+            tau = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
+            y0, y1, y2, y3 = rk4(c, force, friction, held, al, s, co, ald, xp, xd, tau * remaining)
+            gt = sign * y3
+            if abs(gt) <= CROSSING_TOL or b - a <= 1e-14:
+                break
+            if gt > 0.0:
+                a, ga = tau, gt
+                if side == 1:
+                    gb *= 0.5
+                side = 1
+            else:
+                b, gb = tau, gt
+                if side == -1:
+                    ga *= 0.5
+                side = -1
+        al, ald, xp, xd = y0, y1, y2, 0.0
+        t += tau * remaining
+        remaining *= 1.0 - tau
+        landed = True
+        if remaining <= 1e-15 * dt:
+            s, co = _trig(al)
+            sign, held, mem, kind, hold = _select(c, s, co, ald, xd, force, landed, mem)
+            ne = _record(ev, ne, i, t, kind, xp, hold)
+            return al, ald, xp, xd, mem, ne, OK, t
+    s, co = _trig(al)
+    sign, held, mem, kind, hold = _select(c, s, co, ald, xd, force, landed, mem)
+    ne = _record(ev, ne, i, t, kind, xp, hold)
+    friction = -sign * c[8]
+    n0, n1, n2, n3 = rk4(c, force, friction, held, al, s, co, ald, xp, xd, remaining)
+    return n0, n1, n2, n3, mem, ne, TOO_MANY_EVENTS, t
+
+
+@numba.njit(cache=True, error_model="numpy")
+def lane_constants(row):  # pragma: no cover - compiled
+    """The 11-float constant tuple from a row of 10 kernel constants."""
+    return (
+        row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8], row[9],
+        1.0 / row[0],
+    )  # fmt: skip
+
+
+@numba.njit(cache=True, error_model="numpy")
+def lane_step(L, dt):  # pragma: no cover - compiled
+    """Advance every common-case lane of block ``L`` (shape (LANE_ROWS, W)) by ``dt`` [s].
+
+    A lane is common when it slides without its velocity reaching zero in the step, or sits
+    stuck (``mem`` STUCK, velocity exactly 0) under a holding force within the break-away
+    force; its state and memory are updated in place and ``L[SPECIAL]`` set to 0. Every other
+    lane is left as it was with ``L[SPECIAL]`` = 1. Returns the number of flagged lanes.
+    """
+    W = L.shape[1]
+    flagged = 0
+    for j in range(W):
+        al, ald, xp, xd = L[AL, j], L[ALD, j], L[XP, j], L[XD, j]
+        mem, force = L[MEM, j], L[FORCE, j]
+        c = (
+            L[CONST0, j], L[CONST0 + 1, j], L[CONST0 + 2, j], L[CONST0 + 3, j],
+            L[CONST0 + 4, j], L[CONST0 + 5, j], L[CONST0 + 6, j], L[CONST0 + 7, j],
+            L[CONST0 + 8, j], L[CONST0 + 9, j], L[CONST0 + 10, j],
+        )  # fmt: skip
+        in_range = abs(al) <= ANGLE_MAX
+        s, co = sincos(al)
+        moving = xd != 0.0
+        hold = _holding_force(c, s, co, ald, xd, force)
+        stays = (not moving) and mem == STUCK and not (abs(hold) - c[9] > 0.0)
+        sign = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
+        held = not moving
+        friction = -sign * c[8]
+        n0, n1, n2, n3, dmax = _rk4_core(c, force, friction, held, al, s, co, ald, xp, xd, dt)
+        ok = (
+            in_range
+            and dmax <= DELTA_MAX
+            and (stays or (moving and sign * n3 > 0.0))
+            and math.isfinite(n0)
+            and math.isfinite(n1)
+            and math.isfinite(n2)
+            and math.isfinite(n3)
+        )
+        L[AL, j] = n0 if ok else al
+        L[ALD, j] = n1 if ok else ald
+        L[XP, j] = n2 if ok else xp
+        L[XD, j] = n3 if ok else xd
+        L[MEM, j] = (SLIPPING if moving else STUCK) if ok else mem
+        L[SPECIAL, j] = 0.0 if ok else 1.0
+        flagged += 0 if ok else 1
+    return flagged
+
+
+@numba.njit(cache=True, error_model="numpy")
+def advance_batch(P, X, U, D, t0, step0, n_steps, dt, mem, status):  # pragma: no cover
+    """:func:`plants._pendulum_kernels.advance_batch` (same arguments and returns) with
+    :func:`step`: the compiled physics without end stops."""
+    B = X.shape[0]
+    ev = np.empty((16, EVENT_COLUMNS))
+    ne = 0
+    for i in range(B):
+        c = lane_constants(P[i])
+        force = c[7] * U[i] + D[i]
+        al, ald, xp, xd = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
+        m = mem[i]
+        done, crowded, t_note = 0, 0, -1.0
+        for k in range(n_steps):
+            if ne + EVENTS_PER_STEP_BOUND > ev.shape[0]:
+                ev = _grow_room(ev, ne, EVENTS_PER_STEP_BOUND)
+            t = t0 + (step0 + k) * dt
+            al, ald, xp, xd, m, ne, code, t_code = step(
+                c, al, ald, xp, xd, force, t, dt, m, ev, ne, i
+            )
+            if code == FAILED:
+                t_note = t_code
+                break
+            if code == TOO_MANY_EVENTS:
+                if crowded == 0:
+                    t_note = t_code
+                crowded += 1
+            done += 1
+        X[i, 0], X[i, 1], X[i, 2], X[i, 3] = al, ald, xp, xd
+        mem[i] = m
+        status[i, 0] = done
+        status[i, 1] = crowded
+        status[i, 2] = t_note
+    return ev[:ne]
