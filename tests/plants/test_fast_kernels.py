@@ -1,0 +1,153 @@
+"""The fast pendulum kernels: their trigonometry against libm, the lane batch against one-by-one.
+
+- :func:`plants._fast_trig.sincos` / :func:`~plants._fast_trig.rotate` against ``math.sin`` /
+  ``math.cos`` (libm, correctly rounded to within an ulp): a few ulp at most.
+- The lane kernel of the closed-loop batch (:func:`plants._closed_loop_kernels.closed_loop_lanes`,
+  blocks of 32 vectorised lanes) must give each trajectory the bits it gets alone
+  (:func:`plants.simulate`, the scalar kernel) and the bits of the serial batch kernel, events
+  included — in a batch that exercises every branch: sliding, sticking, breaking away,
+  reversals, a spinning rod (stage increments beyond the angle-addition bound), an angle beyond
+  the fast reduction's range, a partial last block, sensor noise.
+- The compiled physics' agreement with the pure-Python reference (1e-10, same events) is
+  tested in test_compiled_pendulum.py; stick phases stay exactly at rest there too.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+import plants
+from controllers import LTIController
+from controllers.state_feedback import pendulum_lqr
+from plants import _compiled_closed_loop, _compiled_pendulum
+from plants.events import EventKind
+
+pytestmark = pytest.mark.skipif(
+    _compiled_pendulum.kernels() is None,
+    reason="numba is not installed: the fast kernels are optional",
+)
+
+
+@pytest.fixture(scope="module")
+def trig():
+    from plants import _fast_trig
+
+    return _fast_trig
+
+
+def _ulps(got, want):
+    return np.abs(got - want) / np.spacing(np.maximum(np.abs(want), 1e-300))
+
+
+def test_sincos_is_within_two_ulp_of_libm(trig):
+    rng = np.random.default_rng(0)
+    quarter = np.pi / 2 * np.arange(-8, 9)
+    xs = np.concatenate(
+        [
+            rng.uniform(-4.0, 4.0, 3000),
+            rng.uniform(-100.0, 100.0, 1000),
+            rng.uniform(-trig.ANGLE_MAX, trig.ANGLE_MAX, 1000),
+            quarter,
+            np.nextafter(quarter, np.inf),
+            np.nextafter(quarter, -np.inf),
+            [0.0, 1e-300, -1e-12, 1e-8, np.pi, -np.pi],
+        ]
+    )
+    got = np.array([trig.sincos(x) for x in xs])
+    want_s = np.array([math.sin(x) for x in xs])
+    want_c = np.array([math.cos(x) for x in xs])
+    # Relative to the value, except where it is near zero (then relative to 1: the reduction
+    # leaves an absolute error of about ulp(x) 2^-53 there).
+    err_s = np.minimum(_ulps(got[:, 0], want_s), np.abs(got[:, 0] - want_s) / np.spacing(1.0))
+    err_c = np.minimum(_ulps(got[:, 1], want_c), np.abs(got[:, 1] - want_c) / np.spacing(1.0))
+    assert err_s.max() <= 2.0 and err_c.max() <= 2.0
+    assert trig.sincos(0.0) == (0.0, 1.0)
+
+
+def test_rotate_is_the_angle_addition_to_rounding(trig):
+    rng = np.random.default_rng(1)
+    a = rng.uniform(-4.0, 4.0, 2000)
+    d = rng.uniform(-trig.DELTA_MAX, trig.DELTA_MAX, 2000)
+    for ai, di in zip(a, d, strict=True):
+        s, c = trig.rotate(math.sin(ai), math.cos(ai), di)
+        # The peer rounds a + d first: its error is up to ulp(a + d) / 2 in the angle.
+        slack = 2 * np.spacing(1.0) + np.spacing(abs(ai + di))
+        assert abs(s - math.sin(ai + di)) <= slack
+        assert abs(c - math.cos(ai + di)) <= slack
+
+
+def _scenarios():
+    """37 trajectories (one full block of 32 lanes and a partial one) covering every branch."""
+    B = 37
+    rng = np.random.default_rng(5)
+    X0 = np.zeros((B, 4))
+    X0[:, 0] = np.pi + rng.uniform(-0.3, 0.3, B)  # hanging, swinging
+    X0[:, 3] = rng.uniform(-0.4, 0.4, B)  # cart launched: slides, then sticks or reverses
+    X0[3] = [0.0, 80.0, 0.0, 0.2]  # spinning: stage increments beyond DELTA_MAX
+    X0[4] = [2.0e5 + np.pi, 0.0, 0.0, 0.1]  # an angle beyond the fast reduction's range
+    X0[5] = [np.pi, 0.0, 0.0, 0.0]  # at rest from the start
+    offsets = rng.uniform(-1.5, 1.5, B)  # constant voltages: some below break-away
+    gains = rng.uniform(-2.0, 2.0, B)  # a little feedback of the cart velocity
+    ctrls = [
+        LTIController(
+            control.ss([[0.5]], [[0.0, 0.0, 0.0]], [[0.0]], [[0.0, 0.0, g]], 0.01), u_offset=[u]
+        )
+        for g, u in zip(gains, offsets, strict=True)
+    ]
+    return X0, ctrls
+
+
+def _same_bits(a, b):
+    for name in ("x", "y", "u", "u_requested"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert len(a.events) == len(b.events)
+    for ea, eb in zip(a.events, b.events, strict=True):
+        assert [(e.t, e.kind, e.position, e.holding_force) for e in ea] == [
+            (e.t, e.kind, e.position, e.holding_force) for e in eb
+        ]
+
+
+def test_lane_batch_gives_each_trajectory_its_own_bits():
+    X0, ctrls = _scenarios()
+    rig = plants.CartPendulum()
+    batch = plants.simulate_batch(rig, 1.5, controller=ctrls, x0_batch=X0)
+    assert batch.meta["engine"] == "compiled closed loop"
+    kinds = {e.kind for row in batch.events for e in row}
+    assert {EventKind.STICK, EventKind.SLIP, EventKind.REVERSAL} <= kinds
+    for i in range(len(ctrls)):
+        alone = plants.simulate(rig, ctrls[i], 1.5, x0=X0[i])
+        assert alone.meta["engine"] == "compiled closed loop"
+        np.testing.assert_array_equal(batch.x[i], alone.x)
+        np.testing.assert_array_equal(batch.u[i], alone.u)
+        np.testing.assert_array_equal(batch.y[i], alone.y)
+        assert batch.events[i] == tuple(alone.events)
+    # The stuck carts stayed exactly at rest between their stick and their next slip.
+    for i, row in enumerate(batch.events):
+        for n, e in enumerate(row):
+            nxt = row[n + 1] if n + 1 < len(row) else None
+            if e.kind is EventKind.STICK:
+                t_end = batch.t[-1] if nxt is None else nxt.t
+                inside = (batch.t > e.t) & (batch.t <= t_end)
+                assert np.all(batch.x[i, inside, 3] == 0.0)
+                assert np.all(batch.x[i, inside, 2] == e.position)
+
+
+def test_lane_batch_equals_the_serial_kernel_with_noise(monkeypatch):
+    X0, ctrls = _scenarios()
+    lqr = pendulum_lqr(plants.CartPendulum()).controller
+    X0[6:12] = [0.04, 0.0, 0.0, 0.0]  # some upright under the LQR
+    kw = {"x0_batch": X0, "sensors": "default", "seed": 9}
+    rig = plants.CartPendulum()
+    lanes = plants.simulate_batch(rig, 1.0, controller=[lqr] * len(X0), **kw)
+    # No room for events in the parallel slices: every trajectory re-runs serially.
+    monkeypatch.setattr(_compiled_closed_loop, "EVENTS_PER_TRAJECTORY", 0)
+    serial = plants.simulate_batch(rig, 1.0, controller=[lqr] * len(X0), **kw)
+    _same_bits(lanes, serial)
+    monkeypatch.undo()
+    other = plants.simulate_batch(rig, 1.0, controller=ctrls, x0_batch=X0)
+    monkeypatch.setattr(_compiled_closed_loop, "EVENTS_PER_TRAJECTORY", 0)
+    _same_bits(other, plants.simulate_batch(rig, 1.0, controller=ctrls, x0_batch=X0))
