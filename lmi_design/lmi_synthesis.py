@@ -42,6 +42,7 @@ from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
 from lmi_design.errors import CertificateFailed, InfeasibleLMI
 from lmi_design.hinf_level import LevelProblem, LevelScaling, level_shape
+from lmi_design.level_check import proven_level
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.problem_cache import PROBLEM_CACHE, ProblemCache
 from lmi_design.reconstruct import (
@@ -59,7 +60,7 @@ from lmi_design.scaling import (
     scale_states,
     transform_states,
 )
-from lmi_design.solvers import SolveStatus, solve
+from lmi_design.solvers import SolveStatus, margin_solve_options, solve
 
 _log = logging.getLogger(__name__)
 
@@ -141,9 +142,23 @@ def _refinement_scaling(
     return LevelScaling(T * root, np.linalg.inv(T).T * root, np.eye(k_x), np.eye(k_y))
 
 
+@dataclasses.dataclass(frozen=True)
+class _Level:
+    """Outcome of the optimal-level solves: the kept solution (``X, Y`` in the coordinates of
+    the balanced plant), the refinements that lowered it, and the lowest level any of the
+    solves proves (:func:`lmi_design.level_check.proven_level`; ``inf`` if none)."""
+
+    level: float
+    status: SolveStatus
+    X: np.ndarray
+    Y: np.ndarray
+    refinements: int
+    proven: float
+
+
 def _optimal_level(
     bs: PlantPartition, solver: str, clock: _Clock, cache: ProblemCache | None, *, refine: bool
-) -> tuple[float, SolveStatus, np.ndarray, np.ndarray, int]:
+) -> _Level:
     """Optimal level with its ``X, Y`` (coordinates of ``bs``) and the refinements kept.
 
     The first solve that succeeds (bounds of :data:`_LEVEL_BOUNDS` in turn), when it is only
@@ -166,8 +181,9 @@ def _optimal_level(
     else:
         raise InfeasibleLMI(None, status.value, solver)
     kept = 0
+    proven = proven_level(bs, level, X, Y)
     if not refine or status is SolveStatus.OPTIMAL:
-        return level, status, X, Y, kept
+        return _Level(level, status, X, Y, kept, proven)
     shape = level_shape(bs, bounded=bound is not None)
     k_x, k_y = shape.k_x + shape.m1, shape.k_y + shape.p1
     powers = list(_REFINE_POWERS)
@@ -181,6 +197,7 @@ def _optimal_level(
                 break
             level2, status2, X2, Y2 = _level_solve(bs, bound, solver, clock, cache, scaling)
             if status2.has_solution:
+                proven = min(proven, proven_level(bs, level2, X2, Y2))
                 break
             if len(powers) > 1:
                 powers.remove(power)
@@ -190,7 +207,7 @@ def _optimal_level(
         level, status, X, Y, kept = level2, status2, X2, Y2, kept + 1
         if improvement < 1e-6:
             break
-    return level, status, X, Y, kept
+    return _Level(level, status, X, Y, kept, proven)
 
 
 def _usable_balancing(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -290,9 +307,8 @@ def hinfsyn_lmi(
     store = cache
 
     S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
-    level, level_status, X1, Y1, refinements = _optimal_level(
-        bs, solver, clock, store, refine=not violations
-    )
+    found = _optimal_level(bs, solver, clock, store, refine=not violations)
+    level, level_status, X1, Y1 = found.level, found.status, found.X, found.Y
     if gamma is not None and level > gamma:
         raise InfeasibleLMI(float(gamma), "infeasible", solver, optimal_level=level)
     # Relative back-offs from the optimum. A requested level is a suboptimal design: rebuild at
@@ -328,7 +344,7 @@ def hinfsyn_lmi(
         clock.add(time.perf_counter() - t0, 0.0)
         result = _rebuild_ladder(
             P, b, bp, rebuild, ladder, bound, level, level_status, gamma, violations,
-            solver, clock, S, refinements,
+            solver, clock, S, found,
         )  # fmt: skip
     if isinstance(result, HinfResult):
         return result
@@ -352,7 +368,7 @@ def _rebuild_ladder(
     solver: str,
     clock: _Clock,
     S: np.ndarray,
-    refinements: int,
+    found: _Level,
 ) -> HinfResult | tuple[float, int]:
     """Rebuild and certify along ``ladder`` (bound factor, δ); the first certified result, or
     ``(last norm, attempts)`` when none certifies."""
@@ -362,7 +378,7 @@ def _rebuild_ladder(
         rebuild.bound.value = bound * factor
         rebuild.gamma.value = 1.0 + delta
         t0 = time.perf_counter()
-        report = solve(rebuild.problem, solver)
+        report = solve(rebuild.problem, solver, **margin_solve_options(solver))
         clock.add(time.perf_counter() - t0, report.solve_time_s)
         margin = float(alg.value(rebuild.margin))
         if not report.status.has_solution or not margin > 0:
@@ -423,7 +439,8 @@ def _rebuild_ladder(
                 assumptions_violated=violations,
                 problems_compiled=clock.compiled,
                 problems_reused=clock.reused,
-                level_refinements=refinements,
+                level_refinements=found.refinements,
+                level_proven=found.proven,
             ),
         )
     return last_norm, attempts

@@ -47,7 +47,6 @@ from lmi_design.lmi_synthesis import _usable_balancing
 from lmi_design.norms import h2norm, hinfnorm, is_stable
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.reconstruct import (
-    _HAT_PENALTY,
     LinearisedVariables,
     closed_loop_blocks,
     controller_from_variables,
@@ -64,6 +63,13 @@ from lmi_design.scaling import (
 from lmi_design.solvers import STRICTNESS, SolveStatus, solve
 
 _log = logging.getLogger(__name__)
+
+_MIXED_HAT_PENALTY = 1e-6
+"""Weight of ``‖(Â, B̂, Ĉ, D̂)‖`` against the margin in the mixed rebuild (scaled plants).
+
+Kept at the value it was validated with (the 16 random two-channel plants); the H∞ rebuild's
+own weight (:data:`lmi_design.reconstruct._HAT_PENALTY`) is smaller because there it outweighed
+the margin near the optimum."""
 
 _FIRST_BOUNDS: tuple[float | None, ...] = (None, 1e6, 1e4)
 """Bounds on ``X, Y`` tried, in order, for the optimum of the relaxation (scaled plant)."""
@@ -346,7 +352,7 @@ def mixed_h2_hinf(
     # in lmi_design.reconstruct): without it the rebuild stalled (solver_error at every
     # back-off) on 3 of 16 random two-channel plants.
     hats = cp.hstack([cp.vec(getattr(v2, k), order="F") for k in ("Ah", "Bh", "Ch", "Dh")])
-    second = cp.Problem(cp.Maximize(margin - _HAT_PENALTY * cp.norm(hats)), cons)
+    second = cp.Problem(cp.Maximize(margin - _MIXED_HAT_PENALTY * cp.norm(hats)), cons)
 
     last = np.inf
     # A bound too tight for the backed-off level shows as a failure at every δ: the ladder is

@@ -377,8 +377,16 @@ def build_rebuild_problem(
     return problem
 
 
-_HAT_PENALTY = 1e-6
-"""Weight of ``‖(Â, B̂, Ĉ, D̂)‖_F`` against the coupling margin (dimensionless, scaled plant)."""
+_HAT_PENALTY = 1e-7
+"""Weight of ``‖(Â, B̂, Ĉ, D̂)‖_F`` against the coupling margin (dimensionless, scaled plant).
+
+It must stay small beside the margin it competes with: at a back-off of 3e-4 the margin is
+~1e-4 and ``‖(B̂, Ĉ, D̂)‖`` reaches ~1e3 in the balanced coordinates, so the former 1e-6 traded
+the whole margin for smaller controller variables (``random_plant(10, 1000)`` and
+``random_plant(8, 801)``: no positive margin, a second rebuild at 4× the back-off, a certified
+level 1.3e-3 above the optimum instead of 4e-4).  It must not vanish either: the term keeps the
+problem bounded, and at 1e-8 the controller variables grew until the strict LMIs were resolved
+only to the solver's tolerance (SGC Example 7: the full transformed LMI came out +2e-5)."""
 
 
 @dataclass(frozen=True)

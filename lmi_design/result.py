@@ -47,6 +47,13 @@ class Diagnostics:
         from :data:`lmi_design.problem_cache.PROBLEM_CACHE` instead (0 for Riccati).
     level_refinements : int
         LMI path: refinement solves of the optimal level that lowered it.
+    level_proven : float
+        LMI path: the lowest level that the ``X, Y`` of one of the optimal-level solves satisfy
+        the projected LMIs at, re-checked in double precision
+        (:func:`lmi_design.level_check.proven_level`): an upper bound on the optimum from the
+        LMI solution alone, unlike ``gamma_lmi`` (the solver's level, which an inaccurate solve
+        can put below the optimum); ``inf`` when no solve proves a level within 1% of its own,
+        ``nan`` on the Riccati path.
     """
 
     backoff: float
@@ -58,6 +65,7 @@ class Diagnostics:
     problems_compiled: int = 0
     problems_reused: int = 0
     level_refinements: int = 0
+    level_proven: float = float("nan")
 
 
 @dataclass(frozen=True)

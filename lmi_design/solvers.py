@@ -111,6 +111,25 @@ SOLVERS: dict[str, SolverSpec] = {
 }
 
 
+MARGIN_SOLVE_OVERRIDES: dict[str, dict[str, Any]] = {
+    "CLARABEL": {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6},
+}
+"""Options replacing :data:`SOLVERS`' for the controller-rebuild solves (per backend).
+
+Their objective is the coupling margin ``t`` of ``[[X, I], [I, Y]] ⪰ t I`` (~1e-4 to 1e-1 on
+the scaled plant), a conditioning aid and not a level: a duality gap of 1e-6 leaves it within
+~1% at the smallest, while the feasibility tolerance stays 1e-8 (``STRICTNESS / tol_feas =
+100``, so the strict LMIs still mean what they say) and the rebuilt controller is certified on
+the closed loop anyway.  Measured on the benchmark's random plants of order 8–14: 15–21
+interior-point iterations instead of 18–42 (the last ones only polished ``t`` in its fourth
+digit), the same certified levels."""
+
+
+def margin_solve_options(solver: str) -> dict[str, Any]:
+    """Options of a rebuild (margin) solve with ``solver``: :data:`MARGIN_SOLVE_OVERRIDES`."""
+    return dict(MARGIN_SOLVE_OVERRIDES.get(solver.upper(), {}))
+
+
 def is_available(solver: str) -> bool:
     """Return whether ``solver`` can be used, checked without importing the backend.
 
