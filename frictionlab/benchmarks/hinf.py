@@ -12,10 +12,20 @@ construction, cvxpy compilation or parameter update) and backend solve time are 
 separately. SLICOT is timed ``--repeats`` times as well, in the same run, interleaved.
 
 Reported per order: medians (and p99 over all repeats of the group) of each method's wall time,
-the time ratios LMI / SLICOT cold and warm, the relative difference of the LMI optimum to the
-Riccati optimum (median and max), and the closed-loop certificate pass rate (stable and
+the time ratios LMI / SLICOT cold and warm, the relative differences to the Riccati optimum
+(median and max) and the closed-loop certificate pass rate (stable and
 ``‖lft(P, K)‖∞ ≤ γ(1 + 1e-3)`` recomputed, with ``γ`` what each method claims).  The machine
 may be shared: only ratios against the peer measured in the same run mean much.
+
+Which γ is compared: the peer is our Riccati bisection (``method="riccati"``, bisected to
+~1e-9 relative; SLICOT's claimed γ agrees with it to ~1e-10 on these plants, reported as
+``gamma_rel_slicot_vs_riccati``, though its controllers often fail the certificate).  Three LMI
+numbers are compared with it: the solver's optimal level (``gamma_rel_lmi_vs_riccati``, not a
+bound: an inaccurate solve can put it on either side), the level its ``X, Y`` prove when
+re-checked in double precision (``gamma_rel_proven_vs_riccati``,
+:func:`lmi_design.level_check.proven_level`; an upper bound, ``null`` in JSON when that solve
+proves none), and the certified closed-loop norm of the rebuilt controller
+(``gamma_rel_certified_vs_riccati``: what a user gets, including the back-off).
 
 Opt-in discrete-time section (``--discrete``, or ``--discrete-only``; JSON key ``discrete``):
 ZOH-sampled random plants and SGC Example 7, discrete LMI cold/warm vs our discrete Riccati vs
@@ -83,6 +93,7 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool, repe
             lmi_status=lmi.status.value,
             lmi_backoff=lmi.diagnostics.backoff,
             lmi_level_refinements=lmi.diagnostics.level_refinements,
+            lmi_gamma_proven=lmi.diagnostics.level_proven,
             lmi_warm_gamma_opt=[r.gamma_lmi for r, _ in warm if not isinstance(r, Exception)],
             lmi_cold_problems_compiled=lmi.diagnostics.problems_compiled,
             lmi_warm_problems_compiled=[
@@ -101,7 +112,10 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool, repe
                 riccati_certified=certify_hinf(P, ric.K, ric.gamma_lmi * (1 + 1e-3)).passed,
             )
             if "lmi_gamma_opt" in row:
-                row["gamma_rel_lmi_vs_riccati"] = row["lmi_gamma_opt"] / ric.gamma_lmi - 1.0
+                ref = ric.gamma_lmi
+                row["gamma_rel_lmi_vs_riccati"] = row["lmi_gamma_opt"] / ref - 1.0
+                row["gamma_rel_proven_vs_riccati"] = row["lmi_gamma_proven"] / ref - 1.0
+                row["gamma_rel_certified_vs_riccati"] = row["lmi_gamma_certified"] / ref - 1.0
     if slicot:
         runs = [_time_call(lambda: control.hinfsyn(P, 1, 1)) for _ in range(max(repeats, 1))]
         out = runs[0][0]
@@ -116,6 +130,8 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool, repe
                 slicot_gamma_certified=cert.norm,
                 slicot_certified=cert.passed,
             )
+            if "riccati_gamma_opt" in row:
+                row["gamma_rel_slicot_vs_riccati"] = float(gamma) / row["riccati_gamma_opt"] - 1.0
     return row
 
 
@@ -250,7 +266,10 @@ def _summarise(rows: list[dict]) -> list[dict]:
         cold = _median(group, "lmi_cold_wall_s")
         warm = _median(group, "lmi_warm_wall_s")
         sl_t = _median(group, "slicot_wall_s")
-        rel = [abs(r["gamma_rel_lmi_vs_riccati"]) for r in group if "gamma_rel_lmi_vs_riccati" in r]
+        rel = _abs_values(group, "gamma_rel_lmi_vs_riccati")
+        proven = _abs_values(group, "gamma_rel_proven_vs_riccati")
+        certified = _abs_values(group, "gamma_rel_certified_vs_riccati")
+        slicot_rel = _abs_values(group, "gamma_rel_slicot_vs_riccati")
         out.append(
             {
                 **_lmi_summary(label, group),
@@ -261,10 +280,20 @@ def _summarise(rows: list[dict]) -> list[dict]:
                 "lmi_warm_over_slicot_time": _ratio(warm, sl_t),
                 "gamma_rel_median": statistics.median(rel) if rel else None,
                 "gamma_rel_max": max(rel) if rel else None,
+                "gamma_rel_proven_median": statistics.median(proven) if proven else None,
+                "gamma_rel_proven_max": max(proven) if proven else None,
+                "gamma_rel_certified_median": statistics.median(certified) if certified else None,
+                "gamma_rel_certified_max": max(certified) if certified else None,
+                "gamma_rel_slicot_claimed_max": max(slicot_rel) if slicot_rel else None,
                 **_cert_summary(group),
             }
         )
     return out
+
+
+def _abs_values(rows: list[dict], key: str) -> list[float]:
+    """``|row[key]|`` over the rows that have it."""
+    return [abs(r[key]) for r in rows if key in r]
 
 
 def _ms(seconds: float | None) -> float | None:
@@ -280,11 +309,15 @@ def _table(result: dict) -> str:
     head = (
         f"{'group':14s} {'N':>2s} {'cold':>8s} {'(comp':>7s} {'solve)':>7s} {'warm':>7s} "
         f"{'(comp':>6s} {'solve)':>7s} {'p99':>7s} {'Ric':>6s} {'SLICOT':>8s} {'p99':>8s} "
-        f"{'c/SL':>5s} {'w/SL':>5s} {'dγ med':>8s} {'dγ max':>8s} {'cert L/R/S':>14s}"
+        f"{'c/SL':>5s} {'w/SL':>5s} {'dγ med':>8s} {'dγ max':>8s} {'prov max':>8s} "
+        f"{'cert max':>8s} {'SL claim':>8s} {'cert L/R/S':>14s}"
     )
     lines = [
         "H∞ synthesis, times in ms (medians; p99 over repeats); cold = empty problem cache, "
-        "warm = cached; dγ = |γ_LMI/γ_Riccati − 1|",
+        "warm = cached",
+        "dγ = |γ/γ_Riccati − 1| against our Riccati bisection: of the LMI solver's level (dγ), "
+        "of the level its X, Y prove (prov), of the certified closed loop of the rebuilt K "
+        "(cert, includes the back-off), and of SLICOT's claimed γ (SL claim: max, either side)",
         head,
     ]
     for s in result["summary"]:
@@ -298,7 +331,10 @@ def _table(result: dict) -> str:
             f"{_fmt(s['slicot_wall_p99_ms'], '8.1f')} "
             f"{_fmt(s['lmi_cold_over_slicot_time'], '5.2f')} "
             f"{_fmt(s['lmi_warm_over_slicot_time'], '5.2f')} "
-            f"{_fmt(s['gamma_rel_median'], '8.1e')} {_fmt(s['gamma_rel_max'], '8.1e')} {cert:>14s}"
+            f"{_fmt(s['gamma_rel_median'], '8.1e')} {_fmt(s['gamma_rel_max'], '8.1e')} "
+            f"{_fmt(s['gamma_rel_proven_max'], '8.1e')} "
+            f"{_fmt(s['gamma_rel_certified_max'], '8.1e')} "
+            f"{_fmt(s['gamma_rel_slicot_claimed_max'], '8.1e')} {cert:>14s}"
         )
     if not result["slicot_available"]:
         lines.append("slycot not installed: no SLICOT peer")

@@ -22,6 +22,16 @@ def test_benchmark_json_reports_certified_agreeing_designs(capsys) -> None:
     assert row["lmi_gamma_certified"] <= row["lmi_gamma_opt"] * (1 + 2 * row["lmi_backoff"]) * (
         1 + tol("CLARABEL", "certificate_rel")
     )
+    # The proven level and the certified closed loop are upper bounds on the Riccati optimum;
+    # the proven level is the solver's or above it.
+    assert row["lmi_gamma_proven"] >= row["lmi_gamma_opt"]
+    assert row["gamma_rel_proven_vs_riccati"] >= -1e-9
+    assert row["gamma_rel_certified_vs_riccati"] >= -1e-9
+    assert row["gamma_rel_proven_vs_riccati"] <= tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
+    if result["slicot_available"] and row["slicot_certified"]:
+        # SLICOT's claim is believed only with its certificate: then it cannot beat the optimum
+        # (on this plant SB10AD claims 9% below it and its controller's norm is 20% above).
+        assert row["gamma_rel_slicot_vs_riccati"] >= -1e-6
     # Cold compiles the level and rebuild problems; warm repeats reuse them and agree.
     assert row["lmi_cold_problems_compiled"] == 2
     assert row["lmi_warm_problems_compiled"] == [0, 0]
@@ -35,6 +45,12 @@ def test_benchmark_json_reports_certified_agreeing_designs(capsys) -> None:
     assert summary["lmi_cold_compile_ms"] > 0 and summary["lmi_cold_solve_ms"] > 0
     assert summary["lmi_warm_solve_ms"] > 0
     assert summary["lmi_warm_wall_p99_ms"] >= summary["lmi_warm_wall_ms"]
+    assert summary["gamma_rel_proven_max"] == pytest.approx(
+        abs(row["gamma_rel_proven_vs_riccati"]), rel=1e-12
+    )
+    assert summary["gamma_rel_certified_max"] == pytest.approx(
+        abs(row["gamma_rel_certified_vs_riccati"]), rel=1e-12
+    )
     if result["slicot_available"]:
         warm = summary["lmi_warm_wall_ms"] / summary["slicot_wall_ms"]
         cold = summary["lmi_cold_wall_ms"] / summary["slicot_wall_ms"]
