@@ -86,6 +86,8 @@ if TYPE_CHECKING:
         DeadlineClock,
         RealtimeReport,
         RealtimeSettings,
+        ThreadProbe,
+        ThreadUsage,
         realtime_context,
     )
     from hw_io.runlog import (
@@ -170,6 +172,8 @@ _EXPORTS: dict[str, str] = {
     "DeadlineClock": "hw_io.realtime",
     "RealtimeReport": "hw_io.realtime",
     "RealtimeSettings": "hw_io.realtime",
+    "ThreadProbe": "hw_io.realtime",
+    "ThreadUsage": "hw_io.realtime",
     "realtime_context": "hw_io.realtime",
     "Column": "hw_io.runlog",
     "RunLog": "hw_io.runlog",
@@ -249,6 +253,8 @@ __all__ = [
     "SoftLimit",
     "StopReason",
     "StreamDecoder",
+    "ThreadProbe",
+    "ThreadUsage",
     "TimeSyncReply",
     "TimeSyncRequest",
     "TimeSyncResult",

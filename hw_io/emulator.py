@@ -151,6 +151,9 @@ class EmulatorConfig:
     fifo_priority : int or None
         ``SCHED_FIFO`` priority of the emulator loop when permitted (firmware does not get
         preempted by the host's other work); ``None`` for the normal scheduler.
+    cpus : frozenset of int or None
+        CPUs to pin the emulator process to (e.g. away from the runner's, so neither preempts
+        the other on a small machine); ``None`` leaves the affinity alone.
     disturbance_amplitude : float
         Amplitude of a harmonic external disturbance ``d = A sin(ω (t − t_arm))`` on the rig's
         disturbance input (the TORA exosystem force F_d = w₁ with ``w(0) = (0, A)``) [N], from
@@ -171,6 +174,7 @@ class EmulatorConfig:
     faults: FaultInjection = field(default_factory=FaultInjection)
     rig_options: dict[str, Any] = field(default_factory=dict)
     fifo_priority: int | None = 60
+    cpus: frozenset[int] | None = None
     disturbance_amplitude: float = 0.0
     disturbance_omega_rad_s: float = 2.0 * math.pi
 
@@ -514,7 +518,11 @@ class RigEmulator:
         # No mlockall: the emulator stands in for firmware, and locking would make every
         # emulator process of a test session resident at its full mapped size.
         settings = RealtimeSettings(
-            fifo_priority=cfg.fifo_priority, spin_s=0.0, freeze_gc=True, lock_memory=False
+            fifo_priority=cfg.fifo_priority,
+            cpus=cfg.cpus,
+            spin_s=0.0,
+            freeze_gc=True,
+            lock_memory=False,
         )
         try:
             with realtime_context(settings):

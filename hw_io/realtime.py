@@ -22,9 +22,11 @@ import ctypes.util
 import gc
 import logging
 import os
+import resource
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import NamedTuple
 
 _log = logging.getLogger(__name__)
 
@@ -201,6 +203,79 @@ def realtime_context(settings: RealtimeSettings) -> Iterator[RealtimeReport]:
         if fifo and old_policy is not None and old_param is not None:
             with contextlib.suppress(OSError):
                 os.sched_setscheduler(0, old_policy, old_param)
+
+
+#: ``getrusage`` of the calling thread where the OS has it (Linux), else of the process.
+_RUSAGE_WHO = getattr(resource, "RUSAGE_THREAD", resource.RUSAGE_SELF)
+
+
+class ThreadUsage(NamedTuple):
+    """Cumulative resource use of one thread, read by :class:`ThreadProbe`.
+
+    Differences of two readings tell why a stretch of wall time was slow: CPU time close to
+    the wall time is computation; ``run_delay_ns`` is time the thread was runnable but waited
+    for a CPU (other tasks of equal or higher priority, or the kernel); wall time in neither is
+    a voluntary wait (``select``, ``sleep``) or, on a virtual machine, time the hypervisor did
+    not run the vCPU; ``page_faults`` are pages touched for the first time (none once memory is
+    locked and pre-faulted); ``preemptions`` count involuntary context switches.
+
+    Attributes
+    ----------
+    cpu_ns : int
+        CPU time of the thread [ns] (``CLOCK_THREAD_CPUTIME_ID``).
+    run_delay_ns : int
+        Time spent runnable, waiting for a CPU [ns] (``/proc/thread-self/schedstat``; 0 where
+        the kernel does not provide it).
+    page_faults : int
+        Minor + major page faults.
+    preemptions : int
+        Involuntary context switches.
+    """
+
+    cpu_ns: int
+    run_delay_ns: int
+    page_faults: int
+    preemptions: int
+
+
+class ThreadProbe:
+    """Cheap readings of the calling thread's CPU time, run-queue delay, faults and preemptions.
+
+    Create it on the thread to be observed (the schedstat file is that thread's); one
+    :meth:`read` costs three system calls (about 5–10 µs). :meth:`close` releases the file.
+
+    Examples
+    --------
+    >>> probe = ThreadProbe()
+    >>> a = probe.read()
+    >>> _ = sum(range(100_000))
+    >>> b = probe.read()
+    >>> b.cpu_ns > a.cpu_ns and b.run_delay_ns >= a.run_delay_ns
+    True
+    >>> probe.close()
+    """
+
+    def __init__(self) -> None:
+        self._fd: int | None
+        try:
+            self._fd = os.open("/proc/thread-self/schedstat", os.O_RDONLY)
+        except OSError:
+            self._fd = None
+
+    def read(self) -> ThreadUsage:
+        """The thread's cumulative usage now."""
+        cpu_ns = time.thread_time_ns()
+        run_delay_ns = 0
+        if self._fd is not None:
+            run_delay_ns = int(os.pread(self._fd, 96, 0).split()[1])
+        ru = resource.getrusage(_RUSAGE_WHO)
+        return ThreadUsage(cpu_ns, run_delay_ns, ru.ru_minflt + ru.ru_majflt, ru.ru_nivcsw)
+
+    def close(self) -> None:
+        """Close the schedstat file (idempotent)."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
 
 
 class DeadlineClock:

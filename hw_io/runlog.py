@@ -161,6 +161,11 @@ class RunLogWriter:
         A chunk is also written when the oldest buffered row is older than this [s].
     fsync : bool
         Also ``os.fsync`` after every chunk (survives power loss, costs milliseconds).
+    auto_flush : bool
+        Write a chunk from :meth:`append` as soon as one is due (default). ``False``: the
+        caller writes it with :meth:`flush` when :attr:`flush_due` says so, at a moment of its
+        choosing (the runner: after a tick, when the time to the next deadline allows); the
+        buffer then holds two chunks, and :meth:`append` flushes only when it is full.
 
     Examples
     --------
@@ -184,6 +189,7 @@ class RunLogWriter:
         chunk_rows: int = 256,
         flush_interval_s: float = 0.25,
         fsync: bool = False,
+        auto_flush: bool = True,
     ) -> None:
         cols = tuple(columns)
         if not cols or cols[0].group != "t" or sum(c.group == "t" for c in cols) != 1:
@@ -200,7 +206,10 @@ class RunLogWriter:
             raise ValueError(f"flush_interval_s must be > 0; got {flush_interval_s}")
         self.path = Path(path)
         self.columns = cols
-        self._buffer = np.empty((chunk_rows, len(cols)), dtype="<f8")
+        self._chunk_rows = int(chunk_rows)
+        self._auto_flush = bool(auto_flush)
+        capacity = chunk_rows if auto_flush else 2 * chunk_rows
+        self._buffer = np.empty((capacity, len(cols)), dtype="<f8")
         self._n = 0
         self._rows_written = 0
         self._oldest_s = 0.0
@@ -234,14 +243,21 @@ class RunLogWriter:
                 f"row must have {self._buffer.shape[1]} values (one per column: "
                 f"{', '.join(c.channel for c in self.columns)}); got shape {np.shape(row)}"
             )
+        if self._n == self._buffer.shape[0]:
+            self.flush()  # full (a caller that flushes itself left it too long)
         if self._n == 0:
             self._oldest_s = time.monotonic()
         self._buffer[self._n] = row
         self._n += 1
-        if self._n == self._buffer.shape[0] or (
-            time.monotonic() - self._oldest_s > self._flush_interval_s
-        ):
+        if self._auto_flush and self.flush_due:
             self.flush()
+
+    @property
+    def flush_due(self) -> bool:
+        """Whether a chunk is due: ``chunk_rows`` rows buffered, or the oldest is too old."""
+        return self._n >= self._chunk_rows or (
+            self._n > 0 and time.monotonic() - self._oldest_s > self._flush_interval_s
+        )
 
     def append_rows(self, rows: NDArray[np.float64]) -> None:
         """Write a block of rows, shape ``(n, len(columns))``, as chunks."""
@@ -251,7 +267,7 @@ class RunLogWriter:
                 f"rows must have shape (n, {len(self.columns)}); got shape {rows.shape}"
             )
         self.flush()
-        step = self._buffer.shape[0]
+        step = self._chunk_rows
         for lo in range(0, rows.shape[0], step):
             self._write_chunk(rows[lo : lo + step])
         self._sync()

@@ -9,6 +9,18 @@ deadlines (:class:`hw_io.realtime.DeadlineClock`) with the garbage collector out
 3. **write** the :class:`hw_io.messages.ActuatorCommand`, and append a row to the run log.
 
 An overrun is counted (``deadline_misses``) and its deadlines skipped, never caught up.
+Before arming, the controller is warmed up on a disarmed sample and reset
+(:attr:`RunOptions.warmup_steps`). A due log chunk is written after a tick, in its slack,
+never inside it; a late sample is waited for by polling, never by blocking.
+
+The host log has, per processed sample, the tick's timing beside ``y`` and ``u`` (all [s] on
+the monotonic clock unless a count): ``aux.lateness`` (wake-up after the deadline),
+``aux.read`` (reading, and waiting for a late sample), ``aux.work`` (controller update and
+command write), ``aux.cpu`` and ``aux.run_delay`` (the loop thread's CPU time and run-queue
+wait from wake-up to the command written, :class:`hw_io.realtime.ThreadProbe`),
+``aux.page_faults`` and ``aux.preemptions`` (counts in the same span), ``aux.end`` (the row's
+completion after the deadline: past one period, the tick overran) and ``aux.log_io`` (the log
+write done after the previous tick, 0 if none).
 Host-side safety: rig silence (no sample for ``silence_timeout_s``), a lost link, a device fault,
 a device that stops answering heartbeats (:mod:`hw_io.heartbeat`; samples may still flow), a
 controller exception, a non-finite or out-of-range command, or SIGINT/SIGTERM ⇒ zero command,
@@ -37,12 +49,21 @@ from hw_io.errors import LinkClosed, RigLinkError
 from hw_io.heartbeat import DEVICE_UNRESPONSIVE_TIMEOUT_S
 from hw_io.messages import DeviceFlags, FaultCode, FaultReport, Hello, SensorSample
 from hw_io.protocol import Frame
-from hw_io.realtime import DeadlineClock, RealtimeReport, RealtimeSettings, realtime_context
+from hw_io.realtime import (
+    DeadlineClock,
+    RealtimeReport,
+    RealtimeSettings,
+    ThreadProbe,
+    realtime_context,
+)
 from hw_io.runlog import Column, RunLogWriter
 from hw_io.session import RigSession
 from hw_io.transport import ByteChannel, SerialLink
 
 _log = logging.getLogger(__name__)
+
+#: Timing columns at the start of every host-log row (t ... log_io), before y and u.
+_N_TIMING = 13
 
 
 class StopReason(enum.Enum):
@@ -94,6 +115,11 @@ class RunOptions:
         Run log to write as the run goes (:mod:`hw_io.runlog`).
     config : mapping
         Configuration stored in the log header (controller name, parameters, ...).
+    warmup_steps : int
+        Before arming, the controller is stepped this many times on a (disarmed) sample and
+        then reset, so first-call costs (solver set-up, caches: 1.7 ms against 0.4 ms for the
+        pendulum MPC's later steps) land before the measured run, not in its first tick.
+        Its commands are discarded; 0 skips the warm-up.
     """
 
     duration_s: float = 10.0
@@ -107,8 +133,11 @@ class RunOptions:
     expected_rig: str | None = None
     log_path: str | None = None
     config: Mapping[str, Any] = field(default_factory=dict)
+    warmup_steps: int = 10
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.warmup_steps, int) and self.warmup_steps >= 0):
+            raise ValueError(f"warmup_steps must be an int >= 0; got {self.warmup_steps!r}")
         if not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ValueError(f"duration_s must be finite and > 0; got {self.duration_s!r}")
         if self.rate_hz is not None and not (0 < self.rate_hz <= 20_000):
@@ -338,14 +367,18 @@ class _ControlLoop:
         # tick, so a late sample is waited for only while its work still fits before the next
         # deadline (a sample that cannot is used at the next tick instead of causing an overrun).
         self.work_peak_ns = 0
+        self.log_io_ns = 0
         self.margin_ns = round(0.05 * self.period_ns)
         self.writer = self._open_log()
-        self.row = np.zeros(7 + self.n_y + self.n_u)
+        self.row = np.zeros(_N_TIMING + self.n_y + self.n_u)
         self.lateness_ns = array("q")
         self.faults: list[str] = []
         self.counts = {"samples": 0, "no_sample": 0, "superseded": 0, "commands": 0, "waited": 0}
         self.unwrap = _TimestampUnwrapper()
         self.clock = DeadlineClock(self.period_s, spin_s=opts.realtime.spin_s)
+        # Per-tick CPU time, run-queue delay, page faults and preemptions of this thread (the
+        # one that runs the loop), so the log tells why a slow tick was slow.
+        self.probe = ThreadProbe()
         self.start_ns = time.monotonic_ns()
         self.last_sample_ns = self.start_ns
         self.t_dev0 = 0.0
@@ -361,6 +394,12 @@ class _ControlLoop:
             Column("work", "aux", "s"),
             Column("seq", "aux"),
             Column("flags", "aux"),
+            Column("cpu", "aux", "s"),
+            Column("run_delay", "aux", "s"),
+            Column("page_faults", "aux"),
+            Column("preemptions", "aux"),
+            Column("end", "aux", "s"),
+            Column("log_io", "aux", "s"),
             *(Column(c.name, "y", c.unit) for c in self.hello.sensors),
             *(Column(c.name, "u", c.unit) for c in self.hello.actuators),
         ]
@@ -379,6 +418,7 @@ class _ControlLoop:
             config=config,
             handshake=asdict(self.hello),
             meta={"side": "host", "rig": self.hello.rig},
+            auto_flush=False,  # chunks are written between ticks (_flush_log)
         )
 
     def run(self) -> RunSummary:
@@ -389,6 +429,7 @@ class _ControlLoop:
         armed = stopped = False
         self.controller.reset()
         try:
+            self._warm_up()
             with _stop_signals(stop_flag), realtime_context(self.opts.realtime) as rt_report:
                 # Arm inside the real-time context: the GC freeze and scheduler change happen
                 # before the device's watchdog starts counting.
@@ -417,9 +458,36 @@ class _ControlLoop:
                 raise
             reason, detail = StopReason.LINK_LOST, str(exc)
         finally:
+            self.probe.close()
             if not stopped:
                 _safe_stop(self.session, self.n_u)
         return self._summarise(reason, detail, rt_report)
+
+    def _warm_up(self) -> None:
+        """Step the controller on a disarmed sample ``warmup_steps`` times, then reset it.
+
+        Nothing is sent. Runs before the real-time context, so the GC freeze that follows
+        also covers what the first calls allocated.
+        """
+        n = self.opts.warmup_steps
+        if n == 0:
+            return
+        frame = self.session.wait_for(
+            lambda f: isinstance(f.message, SensorSample),
+            timeout_s=self.opts.arm_timeout_s,
+            what="sensor sample (controller warm-up)",
+        )
+        assert isinstance(frame.message, SensorSample)
+        y = np.asarray(frame.message.values, dtype=float)
+        for k in range(n):
+            try:
+                self.controller.step(k * self.period_s, y)
+            except Exception as exc:
+                raise _Stop(
+                    StopReason.CONTROLLER_ERROR,
+                    f"{self.name}.step raised {exc!r} during the warm-up (before arming)",
+                ) from exc
+        self.controller.reset()
 
     def _loop(self, end_ns: int, stop_flag: threading.Event) -> None:
         """Tick at every deadline until ``end_ns``; raises ``_Stop`` on a stop."""
@@ -433,10 +501,29 @@ class _ControlLoop:
                 return
             self._tick(now_ns, late)
             self.clock.advance()
+            self._flush_log()
+
+    def _flush_log(self) -> None:
+        """Write a due log chunk after a tick, if the time to the next deadline allows.
+
+        The write is done in the slack after the command, never inside a tick; when less
+        than half a period is left it waits for a later tick (the writer buffers two chunks).
+        Its duration goes into the next row (``aux.log_io``): a write that overran shows as
+        that tick's late wake.
+        """
+        writer = self.writer
+        if writer is None or not writer.flush_due:
+            return
+        start_ns = time.monotonic_ns()
+        if self.clock.deadline_ns - start_ns < self.period_ns // 2:
+            return
+        writer.flush()
+        self.log_io_ns = time.monotonic_ns() - start_ns
 
     def _tick(self, now_ns: int, late_ns: int) -> None:
         """Read → update → write for one deadline; raises ``_Stop`` on any safety stop."""
         t_ns = now_ns - self.start_ns
+        usage0 = self.probe.read()
         frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
         unanswered_s = self.session.heartbeats.unanswered_s(now_ns)
         if unanswered_s > DEVICE_UNRESPONSIVE_TIMEOUT_S:
@@ -456,8 +543,8 @@ class _ControlLoop:
                 margin_ns=self.margin_ns,
                 late_wait_s=self.late_wait_s,
             )
-            if wait_s > 0 and self.session.link.wait_readable(wait_s):
-                frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
+            if wait_s > 0:
+                frame = self._spin_for_sample(wait_s, t_ns)
                 self.counts["waited"] += frame is not None
         if frame is None:
             silent_s = (now_ns - self.last_sample_ns) * 1e-9
@@ -479,11 +566,12 @@ class _ControlLoop:
         u = self._command(t, y)
         self.session.command(u.tolist(), reply_to_seq=frame.seq)
         work_end_ns = time.monotonic_ns()
+        usage = self.probe.read()
         self.counts["samples"] += 1
         self.counts["commands"] += 1
         if self.writer is not None:
             row = self.row
-            row[:7] = (
+            row[:_N_TIMING] = (
                 t_ns * 1e-9,
                 t,
                 late_ns * 1e-9,
@@ -491,12 +579,34 @@ class _ControlLoop:
                 (work_end_ns - work_start_ns) * 1e-9,
                 frame.seq,
                 int(sample.flags),
+                (usage.cpu_ns - usage0.cpu_ns) * 1e-9,
+                (usage.run_delay_ns - usage0.run_delay_ns) * 1e-9,
+                usage.page_faults - usage0.page_faults,
+                usage.preemptions - usage0.preemptions,
+                (time.monotonic_ns() - self.clock.deadline_ns) * 1e-9,
+                self.log_io_ns * 1e-9,
             )
-            row[7 : 7 + self.n_y] = y
-            row[7 + self.n_y :] = u
-            self.writer.append(row)
-        # The log append counts as work too: a chunk write is part of what must fit.
+            row[_N_TIMING : _N_TIMING + self.n_y] = y
+            row[_N_TIMING + self.n_y :] = u
+            self.writer.append(row)  # a copy into the buffer; chunks are written by _flush_log
+            self.log_io_ns = 0
         self.work_peak_ns = decayed_peak_ns(self.work_peak_ns, time.monotonic_ns() - work_start_ns)
+
+    def _spin_for_sample(self, wait_s: float, t_ns: int) -> Frame | None:
+        """Poll without blocking for up to ``wait_s`` [s]; the sample, or ``None``.
+
+        A busy wait on non-blocking reads, not ``select``: on a tty (pty or USB serial)
+        ``select`` on an empty input first waits for the kernel worker that moves received
+        bytes to the line discipline, a normal-priority thread that a loaded machine runs
+        late — measured at about 1 ms on a loaded 2-vCPU VM, beyond the bounded wait and
+        enough to overrun the tick. The ``TIOCINQ`` query of ``read_available`` never waits.
+        """
+        end_ns = time.monotonic_ns() + round(wait_s * 1e9)
+        while time.monotonic_ns() < end_ns:
+            frame = _newest_sample(self.session, self.faults, self.counts, self.writer, t_ns)
+            if frame is not None:
+                return frame
+        return None
 
     def _command(self, t: float, y: np.ndarray) -> np.ndarray:
         """The controller's command, checked: finite, right size, inside the actuator range."""

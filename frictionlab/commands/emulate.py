@@ -47,6 +47,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--log", metavar="FILE", help="device-side log of what was applied")
     parser.add_argument("--fifo-priority", type=int, default=60, help="SCHED_FIFO priority")
     parser.add_argument("--no-fifo", action="store_true", help="normal scheduler")
+    parser.add_argument(
+        "--cpu",
+        type=int,
+        action="append",
+        help="pin to this CPU (repeatable); e.g. another CPU than 'frictionlab run --cpu'",
+    )
     faults = parser.add_argument_group("fault injection")
     faults.add_argument("--corrupt-rate", type=float, default=0.0, help="per-byte corruption")
     faults.add_argument("--drop-rate", type=float, default=0.0, help="per-frame loss")
@@ -99,6 +105,7 @@ def run_emulate(args: argparse.Namespace) -> int:
         sensors=not args.no_sensors,
         applied_log=args.log,
         fifo_priority=None if args.no_fifo else args.fifo_priority,
+        cpus=None if not args.cpu else frozenset(args.cpu),
         disturbance_amplitude=args.disturbance_amplitude,
         disturbance_omega_rad_s=args.disturbance_omega,
         faults=FaultInjection(

@@ -69,6 +69,19 @@ def _check_balanced_and_logged(summary, report, host, device, duration_s: float)
     # Each tick's own timing (wake-up lateness, read, update + write) is logged beside it.
     timing = np.stack([host.channels[f"aux.{c}"] for c in ("lateness", "read", "work")])
     assert np.all(np.isfinite(timing)) and np.all(timing >= 0) and np.all(timing[2] > 0)
+    # ... with why it took that long: CPU time and run-queue wait (disjoint) fit in the tick's
+    # wall time from its wake-up to its end (1 µs slack for clock granularity), and the end
+    # after the deadline is no earlier than the parts before it.
+    ch = host.channels
+    assert np.all(ch["aux.cpu"] > 0) and np.all(ch["aux.run_delay"] >= 0)
+    assert np.all(ch["aux.end"] >= timing.sum(axis=0) - 1e-9)
+    awake = ch["aux.end"] - ch["aux.lateness"]
+    assert np.all(ch["aux.cpu"] + ch["aux.run_delay"] <= awake + 1e-6)
+    for name in ("page_faults", "preemptions"):
+        counts = ch[f"aux.{name}"]
+        assert np.all(counts >= 0) and np.all(counts == np.round(counts))
+    # Log chunks are written between ticks, never inside one; each write's time is logged.
+    assert np.count_nonzero(ch["aux.log_io"]) >= summary.samples // 256
     # Each logged sample is exactly what the device measured and sent (float32 on the wire).
     sent = samples_by_seq(device)
     for k in range(0, len(seq), 7):

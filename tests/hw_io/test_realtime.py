@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import gc
+import json
+import mmap
 import os
+import subprocess
+import sys
+import textwrap
 import time
 
 import pytest
 
-from hw_io.realtime import DeadlineClock, RealtimeSettings, realtime_context
+from hw_io.realtime import DeadlineClock, RealtimeSettings, ThreadProbe, realtime_context
 
 
 def test_overrun_is_counted_and_skipped_not_caught_up() -> None:
@@ -91,3 +96,85 @@ def test_memory_lock_refused_is_reported_with_the_errno(monkeypatch: pytest.Monk
     assert note.startswith("memory not locked") and "EPERM" in note and "CAP_IPC_LOCK" in note
     with realtime_context(RealtimeSettings(fifo_priority=None, lock_memory=False)) as report:
         assert not report.memory_locked and report.notes == ()
+
+
+# A child without CAP_IPC_LOCK and with a small RLIMIT_MEMLOCK: the kernel's own refusal of
+# mlockall (mlock(2): EPERM when the limit is 0, ENOMEM when the process exceeds it), not a
+# faked errno. The capability is dropped with capset(2) (capability(7): CAP_IPC_LOCK = 14).
+_REFUSED_CHILD = textwrap.dedent(
+    """
+    import ctypes, json, resource, sys
+    limit = int(sys.argv[1])
+    resource.setrlimit(resource.RLIMIT_MEMLOCK, (limit, limit))
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    class Header(ctypes.Structure):
+        _fields_ = [("version", ctypes.c_uint32), ("pid", ctypes.c_int)]
+
+    class Data(ctypes.Structure):
+        _fields_ = [(n, ctypes.c_uint32) for n in ("effective", "permitted", "inheritable")]
+
+    header, data = Header(0x20080522, 0), (Data * 2)()  # _LINUX_CAPABILITY_VERSION_3
+    assert libc.capget(ctypes.byref(header), data) == 0
+    for d in data[:1]:  # CAP_IPC_LOCK = 14 lives in the first 32-bit word
+        d.effective &= ~(1 << 14)
+        d.permitted &= ~(1 << 14)
+    assert libc.capset(ctypes.byref(header), data) == 0, ctypes.get_errno()
+    from hw_io.realtime import lock_memory
+    note = lock_memory()
+    locked = [l for l in open("/proc/self/status") if l.startswith("VmLck:")][0].split()[1]
+    print(json.dumps({"note": note, "locked_kib": int(locked)}))
+    """
+)
+
+
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux"), reason="capset(2) and mlock limits are Linux"
+)
+@pytest.mark.parametrize(("limit_bytes", "errno_name"), [(0, "EPERM"), (64 * 1024, "ENOMEM")])
+def test_memory_lock_really_refused_without_the_capability(
+    limit_bytes: int, errno_name: str
+) -> None:
+    result = subprocess.run(
+        [sys.executable, "-c", _REFUSED_CHILD, str(limit_bytes)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    out = json.loads(result.stdout.strip().splitlines()[-1])
+    assert out["locked_kib"] == 0  # nothing locked: the refusal is real
+    note = out["note"]
+    assert note is not None and note.startswith("memory not locked")
+    assert errno_name in note and "CAP_IPC_LOCK" in note
+
+
+def test_thread_probe_tells_computation_from_sleep_and_counts_first_touches() -> None:
+    probe = ThreadProbe()
+    try:
+        # Sleeping 30 ms takes (almost) no CPU time.
+        a = probe.read()
+        time.sleep(0.03)
+        b = probe.read()
+        assert b.cpu_ns - a.cpu_ns < 5_000_000
+        # Spinning for 30 ms of wall time: CPU time plus run-queue wait (disjoint) fit in it.
+        a, start = probe.read(), time.monotonic_ns()
+        while time.monotonic_ns() - start < 30_000_000:
+            pass
+        b, wall = probe.read(), time.monotonic_ns() - start
+        assert 0 < (b.cpu_ns - a.cpu_ns) + (b.run_delay_ns - a.run_delay_ns) <= wall + 100_000
+        # Touching fresh anonymous pages (no transparent huge pages): one fault per page.
+        pages = 256
+        size = pages * mmap.PAGESIZE
+        region = mmap.mmap(-1, size)
+        if hasattr(mmap, "MADV_NOHUGEPAGE"):
+            region.madvise(mmap.MADV_NOHUGEPAGE)
+        a = probe.read()
+        for offset in range(0, size, mmap.PAGESIZE):
+            region[offset] = 1
+        b = probe.read()
+        region.close()
+        assert b.page_faults - a.page_faults >= pages
+    finally:
+        probe.close()

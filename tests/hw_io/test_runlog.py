@@ -194,3 +194,42 @@ def test_simulated_trajectory_and_rig_run_read_the_same_way(tmp_path: Path) -> N
     assert len(log.events) == len(traj.events)
     for ev, orig in zip(log.events, traj.events, strict=True):
         assert ev.t == orig.t and ev.kind == orig.kind.name and ev.detail["joint"] == orig.joint
+
+
+def test_caller_flushed_writer_writes_only_when_told_and_never_drops(tmp_path: Path) -> None:
+    """``auto_flush=False`` (the runner's): rows wait in memory until :meth:`flush`.
+
+    ``flush_due`` turns true at ``chunk_rows`` rows; a caller that never flushes still loses
+    nothing: at two chunks' worth the buffer is written by ``append`` itself.
+    """
+    path = tmp_path / "run.fllog"
+    rows = _rows(100)
+    w = RunLogWriter(path, COLUMNS, chunk_rows=10, flush_interval_s=3600.0, auto_flush=False)
+    for k in range(9):
+        w.append(rows[k])
+    assert not w.flush_due and w.rows_written == 0
+    w.append(rows[9])
+    assert w.flush_due and w.rows_written == 0  # due, but nothing written until asked
+    w.flush()
+    assert not w.flush_due and w.rows_written == 10
+    for k in range(10, 31):  # never flushed: 20 rows buffered, the 21st forces a write
+        w.append(rows[k])
+    assert w.rows_written == 30
+    for k in range(31, 100):
+        w.append(rows[k])
+    w.close()
+    log = load_run_log(path)
+    assert log.complete
+    np.testing.assert_array_equal(log.data, rows)
+
+
+def test_flush_is_due_when_the_oldest_row_is_older_than_the_interval(tmp_path: Path) -> None:
+    w = RunLogWriter(
+        tmp_path / "run.fllog", COLUMNS, chunk_rows=100, flush_interval_s=0.05, auto_flush=False
+    )
+    assert not w.flush_due  # nothing buffered: never due
+    w.append(_rows(1)[0])
+    assert not w.flush_due
+    time.sleep(0.06)
+    assert w.flush_due
+    w.close()
