@@ -32,11 +32,16 @@ import numpy as np
 
 from plants._end_stop_kernels import EVENTS_PER_STOP_STEP_BOUND, step_with_stops
 from plants._fast_pendulum_kernels import (
+    AL,
+    ALD,
     CONST0,
     FORCE,
     LANE_ROWS,
     MEM,
+    OLD,
     SPECIAL,
+    XD,
+    XP,
     lane_constants,
     lane_step,
 )
@@ -57,87 +62,95 @@ RUN_OK, RUN_FAILED, RUN_NONFINITE_COMMAND, RUN_OVERFLOW = 0, 1, 2, 3
 STATUS_COLUMNS = 5
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _sample(
-    k, s, xc, xn, dy, A, Bm, C, Dm, uoff, yoff, E, lo, hi, saturate,
+    i, k, s0, s1, s2, s3, xc, row, xn, dy, A, Bm, C, Dm, uoff, yoff, E, lo, hi, saturate,
     out_idx, gain, offset, std, quantum, Z, X, Y, U, Ur,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """Sample ``k`` of one trajectory at state ``s`` (4,): rows ``k`` of ``X, Y, U, Ur``
-    written, the law's state ``xc`` advanced (``xn``, ``dy`` are scratch). False if the
-    requested command ``Ur[k]`` is not finite (then ``U[k]`` is not to be integrated)."""
-    nc = A.shape[0]
-    p = Y.shape[1]
-    m = U.shape[1]
-    X[k, 0], X[k, 1], X[k, 2], X[k, 3] = s[0], s[1], s[2], s[3]
+    """Sample ``k`` of trajectory ``i`` at state ``(s0, s1, s2, s3)``.
+
+    Arrays keep their batch axis and the function is inlined: a call with some thirty array
+    arguments, or per-sample views of them, cost more than the sample's arithmetic. Rows ``k`` of ``X[i], Y[i], U[i], Ur[i]`` are written and
+    the law's state ``xc[row]`` advanced (``xn``, ``dy`` are scratch). False if the requested
+    command ``Ur[i, k]`` is not finite (then ``U[i, k]`` is not to be integrated).
+    """
+    nc = A.shape[1]
+    p = Y.shape[2]
+    m = U.shape[2]
+    X[i, k, 0], X[i, k, 1], X[i, k, 2], X[i, k, 3] = s0, s1, s2, s3
     for j in range(p):
-        v = gain[j] * s[out_idx[j]] + offset[j]
+        o = out_idx[j]
+        sj = s0 if o == 0 else (s1 if o == 1 else (s2 if o == 2 else s3))
+        v = gain[j] * sj + offset[j]
         if std[j] > 0.0:
-            v = v + std[j] * Z[k, j]
+            v = v + std[j] * Z[i, k, j]
         if quantum[j] > 0.0:
             v = quantum[j] * np.rint(v / quantum[j])
-        Y[k, j] = v
-        dy[j] = v - yoff[j]
+        Y[i, k, j] = v
+        dy[j] = v - yoff[i, j]
     if k == 0:
         for r in range(nc):
             acc = 0.0
             for j in range(p):
-                acc += E[r, j] * dy[j]
-            xc[r] = xc[r] + acc
+                acc += E[i, r, j] * dy[j]
+            xc[row, r] = xc[row, r] + acc
     finite = True
     for r in range(m):
         acc_c = 0.0
         for j in range(nc):
-            acc_c += C[r, j] * xc[j]
+            acc_c += C[i, r, j] * xc[row, j]
         acc_d = 0.0
         for j in range(p):
-            acc_d += Dm[r, j] * dy[j]
-        ur = (acc_c + acc_d) + uoff[r]
-        Ur[k, r] = ur
+            acc_d += Dm[i, r, j] * dy[j]
+        ur = (acc_c + acc_d) + uoff[i, r]
+        Ur[i, k, r] = ur
         if not math.isfinite(ur):
             finite = False
         ua = ur
         if saturate:
-            ua = min(max(ur, lo[r]), hi[r])
-        U[k, r] = ua
+            ua = min(max(ur, lo[i, r]), hi[i, r])
+        U[i, k, r] = ua
     if not finite:
         return False
     for r in range(nc):
         acc = 0.0
         for j in range(nc):
-            acc += A[r, j] * xc[j]
+            acc += A[i, r, j] * xc[row, j]
         for j in range(p):
-            acc += Bm[r, j] * dy[j]
+            acc += Bm[i, r, j] * dy[j]
         xn[r] = acc
-    xc[:] = xn
+    for r in range(nc):
+        xc[row, r] = xn[r]
     return True
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _loop_one(
-    i, row, x0, n_samples, per_sample, dt,
+    i, P, X0, n_samples, per_sample, dt,
     A, Bm, C, Dm, uoff, yoff, xinit, E,
     lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist, stop,
     X, Y, U, Ur, ev, grow, status, bad,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """One closed-loop trajectory; returns ``(ev, ne)`` (the event buffer may have grown).
+    """Closed-loop trajectory ``i`` of the batch arrays; returns ``(ev, ne)`` (the event
+    buffer ``ev`` may have grown).
 
-    ``row`` holds the 10 kernel constants. ``status`` (shape (STATUS_COLUMNS,)) and ``bad``
-    (the failing state, shape (4,), or the non-finite command in its first ``m`` entries) are
-    written on exit. ``stop`` is empty (no end stops: the fast step of
+    ``status[i]`` (STATUS_COLUMNS) and ``bad[i]`` (the failing state, 4 entries, or the
+    non-finite command in its first ``m`` entries) are written on exit. ``stop`` is empty (no end stops: the fast step of
     :mod:`plants._fast_pendulum_kernels`) or ``(lower, upper, restitution)`` of the cart
     (:mod:`plants._end_stop_kernels`, the exact step).
     """
+    row = P[i]
     c = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8], row[9])
     cf = lane_constants(row)
     has_stop = stop.shape[0] == 3
     bound = EVENTS_PER_STOP_STEP_BOUND if has_stop else EVENTS_PER_STEP_BOUND
-    rows = X.shape[0]
-    nc = A.shape[0]
-    p = Y.shape[1]
-    m = U.shape[1]
-    s = np.empty(4)
-    s[0], s[1], s[2], s[3] = x0[0], x0[1], x0[2], x0[3]
-    xc = xinit.copy()
+    rows = X.shape[1]
+    nc = A.shape[1]
+    p = Y.shape[2]
+    m = U.shape[2]
+    al, ald, xp, xd = X0[i, 0], X0[i, 1], X0[i, 2], X0[i, 3]
+    xc = np.empty((1, nc))
+    xc[0, :] = xinit[i]
     xn = np.empty(nc)
     dy = np.empty(p)
     mem = UNKNOWN
@@ -148,20 +161,19 @@ def _loop_one(
     done = 0
     for k in range(rows):
         finite = _sample(
-            k, s, xc, xn, dy, A, Bm, C, Dm, uoff, yoff, E, lo, hi, saturate,
-            out_idx, gain, offset, std, quantum, Z, X, Y, U, Ur,
+            i, k, al, ald, xp, xd, xc, 0, xn, dy, A, Bm, C, Dm, uoff, yoff, E, lo, hi,
+            saturate, out_idx, gain, offset, std, quantum, Z, X, Y, U, Ur,
         )  # fmt: skip
         if not finite:
             code = RUN_NONFINITE_COMMAND
             t_note = k * per_sample * dt
             for r in range(m):
-                bad[r] = Ur[k, r]
+                bad[i, r] = Ur[i, k, r]
             break
         done = k + 1
         if k == n_samples:
             break
-        force = c[7] * U[k, 0] + dist
-        al, ald, xp, xd = s[0], s[1], s[2], s[3]
+        force = c[7] * U[i, k, 0] + dist[i]
         failed = False
         for q in range(per_sample):
             if ne + bound > ev.shape[0]:
@@ -182,21 +194,20 @@ def _loop_one(
             if st == FAILED:
                 code = RUN_FAILED
                 t_note = t_st
-                bad[0], bad[1], bad[2], bad[3] = al, ald, xp, xd
+                bad[i, 0], bad[i, 1], bad[i, 2], bad[i, 3] = al, ald, xp, xd
                 failed = True
                 break
             if st == TOO_MANY_EVENTS:
                 if crowded == 0 and t_note < 0.0:
                     t_note = t_st
                 crowded += 1
-        s[0], s[1], s[2], s[3] = al, ald, xp, xd
         if failed:
             break
-    status[0] = code
-    status[1] = done
-    status[2] = t_note
-    status[3] = crowded
-    status[4] = ne
+    status[i, 0] = code
+    status[i, 1] = done
+    status[i, 2] = t_note
+    status[i, 3] = crowded
+    status[i, 4] = ne
     return ev, ne
 
 
@@ -219,10 +230,10 @@ def closed_loop_serial(
     ne = 0
     for i in range(B):
         own, n_own = _loop_one(
-            i, P[i], X0[i], n_samples, per_sample, dt,
-            A[i], Bm[i], C[i], Dm[i], uoff[i], yoff[i], xinit[i], E[i],
-            lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i], dist[i], stop,
-            Xo[i], Yo[i], Uo[i], Uro[i], np.empty((64, EVENT_COLUMNS)), True, status[i], bad[i],
+            i, P, X0, n_samples, per_sample, dt,
+            A, Bm, C, Dm, uoff, yoff, xinit, E,
+            lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist, stop,
+            Xo, Yo, Uo, Uro, np.empty((64, EVENT_COLUMNS)), True, status, bad,
         )  # fmt: skip
         while ne + n_own > ev.shape[0]:
             ev = _grow_room(ev, ne, EVENTS_PER_STEP_BOUND)
@@ -247,10 +258,10 @@ def closed_loop_parallel(
     B = X0.shape[0]
     for i in numba.prange(B):
         _loop_one(
-            i, P[i], X0[i], n_samples, per_sample, dt,
-            A[i], Bm[i], C[i], Dm[i], uoff[i], yoff[i], xinit[i], E[i],
-            lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i], dist[i], stop,
-            Xo[i], Yo[i], Uo[i], Uro[i], EV[i], False, status[i], bad[i],
+            i, P, X0, n_samples, per_sample, dt,
+            A, Bm, C, Dm, uoff, yoff, xinit, E,
+            lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist, stop,
+            Xo, Yo, Uo, Uro, EV[i], False, status, bad,
         )  # fmt: skip
 
 
@@ -278,7 +289,6 @@ def _loop_block(
     xc = np.empty((nb, nc))
     xn = np.empty(nc)
     dy = np.empty(p)
-    s = np.empty(4)
     ne = np.zeros(nb, dtype=np.int64)
     crowded = np.zeros(nb, dtype=np.int64)
     t_note = np.full(nb, -1.0)
@@ -291,8 +301,7 @@ def _loop_block(
         cf = lane_constants(P[i])
         for r in range(11):
             L[CONST0 + r, j] = cf[r]
-        for r in range(4):
-            L[r, j] = X0[i, r]
+        L[AL, j], L[ALD, j], L[XP, j], L[XD, j] = X0[i, 0], X0[i, 1], X0[i, 2], X0[i, 3]
         L[MEM, j] = UNKNOWN
         xc[j, :] = xinit[i]
     n_active = nb
@@ -301,11 +310,10 @@ def _loop_block(
             if not active[j]:
                 continue
             i = b0 + j
-            s[0], s[1], s[2], s[3] = L[0, j], L[1, j], L[2, j], L[3, j]
             if not _sample(
-                k, s, xc[j], xn, dy, A[i], Bm[i], C[i], Dm[i], uoff[i], yoff[i], E[i],
-                lo[i], hi[i], saturate, out_idx, gain, offset, std, quantum, Z[i],
-                Xo[i], Yo[i], Uo[i], Uro[i],
+                i, k, L[AL, j], L[ALD, j], L[XP, j], L[XD, j], xc, j, xn, dy, A, Bm, C, Dm,
+                uoff, yoff, E, lo, hi, saturate, out_idx, gain, offset, std, quantum, Z,
+                Xo, Yo, Uo, Uro,
             ):  # fmt: skip
                 code[j] = RUN_NONFINITE_COMMAND
                 t_note[j] = k * per_sample * dt
@@ -338,8 +346,8 @@ def _loop_block(
                     L[CONST0 + 8, j], L[CONST0 + 9, j], L[CONST0 + 10, j],
                 )  # fmt: skip
                 al, ald, xp, xd, mem, n_ev, st, t_st = fast_step(
-                    cf, L[0, j], L[1, j], L[2, j], L[3, j], L[FORCE, j], t, dt,
-                    int(L[MEM, j]), EV[i], ne[j], i,
+                    cf, L[OLD, j], L[OLD + 1, j], L[OLD + 2, j], L[OLD + 3, j], L[FORCE, j],
+                    t, dt, int(L[OLD + 4, j]), EV[i], ne[j], i,
                 )  # fmt: skip
                 ne[j] = n_ev
                 if st == FAILED:
@@ -353,7 +361,7 @@ def _loop_block(
                     if crowded[j] == 0 and t_note[j] < 0.0:
                         t_note[j] = t_st
                     crowded[j] += 1
-                L[0, j], L[1, j], L[2, j], L[3, j], L[MEM, j] = al, ald, xp, xd, mem
+                L[AL, j], L[ALD, j], L[XP, j], L[XD, j], L[MEM, j] = al, ald, xp, xd, mem
         if n_active == 0:
             break
     for j in range(nb):

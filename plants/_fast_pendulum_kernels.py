@@ -54,12 +54,14 @@ from plants._pendulum_kernels import (
     _record,
 )
 
-#: Rows of a lane block (shape (LANE_ROWS, W)): state, mode memory, held force, then the
-#: 11 constants, then the flag the lane step writes (1.0: re-step this lane with step()).
+#: Rows of a lane block (shape (LANE_ROWS, W)): the state and mode memory, the held force
+#: [N], the 11 constants, the flag the lane step writes (1.0: re-step this lane with step()),
+#: and the state and memory at the start of the last step (OLD .. OLD + 4).
 AL, ALD, XP, XD, MEM, FORCE = 0, 1, 2, 3, 4, 5
 CONST0 = 6
 SPECIAL = CONST0 + 11
-LANE_ROWS = SPECIAL + 1
+OLD = SPECIAL + 1
+LANE_ROWS = OLD + 5
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -242,10 +244,21 @@ def lane_step(L, dt):  # pragma: no cover - compiled
 
     A lane is common when it slides without its velocity reaching zero in the step, or sits
     stuck (``mem`` STUCK, velocity exactly 0) under a holding force within the break-away
-    force; its state and memory are updated in place and ``L[SPECIAL]`` set to 0. Every other
-    lane is left as it was with ``L[SPECIAL]`` = 1. Returns the number of flagged lanes.
+    force; its state and memory are updated in place and ``L[SPECIAL]`` set to 0. Every
+    other lane gets ``L[SPECIAL]`` = 1 and an undefined state: the caller re-steps it with
+    :func:`step` from its start state, kept in rows ``OLD .. OLD + 4``. Returns the number
+    of flagged lanes.
+
+    The rows are written unconditionally: selecting between the new and the old value in
+    place made LLVM emit masked stores, which are slow on AMD cores.
     """
     W = L.shape[1]
+    for j in range(W):
+        L[OLD, j] = L[AL, j]
+        L[OLD + 1, j] = L[ALD, j]
+        L[OLD + 2, j] = L[XP, j]
+        L[OLD + 3, j] = L[XD, j]
+        L[OLD + 4, j] = L[MEM, j]
     flagged = 0
     for j in range(W):
         al, ald, xp, xd = L[AL, j], L[ALD, j], L[XP, j], L[XD, j]
@@ -273,11 +286,11 @@ def lane_step(L, dt):  # pragma: no cover - compiled
             and math.isfinite(n2)
             and math.isfinite(n3)
         )
-        L[AL, j] = n0 if ok else al
-        L[ALD, j] = n1 if ok else ald
-        L[XP, j] = n2 if ok else xp
-        L[XD, j] = n3 if ok else xd
-        L[MEM, j] = (SLIPPING if moving else STUCK) if ok else mem
+        L[AL, j] = n0
+        L[ALD, j] = n1
+        L[XP, j] = n2
+        L[XD, j] = n3
+        L[MEM, j] = SLIPPING if moving else STUCK
         L[SPECIAL, j] = 0.0 if ok else 1.0
         flagged += 0 if ok else 1
     return flagged
