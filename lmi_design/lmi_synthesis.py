@@ -72,6 +72,9 @@ _LEVEL_BOUNDS: tuple[float | None, ...] = (None, 1e6, 1e4)
 _REFINE_PASSES = 2
 """Refinement solves of the optimal level (regular problems), in rescaled coordinates."""
 
+_REFINE_STOP = 1e-6
+"""A refinement that lowered the level by less than this (relative) ends the refinements."""
+
 
 @dataclasses.dataclass
 class _Clock:
@@ -205,7 +208,7 @@ def _optimal_level(
             break
         improvement = 1.0 - level2 / level
         level, status, X, Y, kept = level2, status2, X2, Y2, kept + 1
-        if improvement < 1e-6:
+        if improvement < _REFINE_STOP:
             break
     return _Level(level, status, X, Y, kept, proven)
 

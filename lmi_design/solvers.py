@@ -104,6 +104,12 @@ SOLVERS: dict[str, SolverSpec] = {
             "tol_feas": 1e-8,
             "tol_ktratio": 1e-7,
             "max_iter": 200,
+            # One thread for the KKT factorisation (faer): these KKT systems (a few hundred
+            # rows up to order 20) gain nothing from a second thread; measured on the shared
+            # 2-core box, order 8/10 designs took 17% less wall time, with bit-identical answers
+            # (γ and the certified level of random_plant(8, 800) and (10, 1000), three runs
+            # each), and parallel designs (threads or processes) no longer oversubscribe.
+            "max_threads": 1,
         },
     ),
     "SCS": SolverSpec("SCS", "scs", "pip install scs", {"eps": 1e-7, "max_iters": 200_000}),
