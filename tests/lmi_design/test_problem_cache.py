@@ -185,3 +185,28 @@ def test_eliminated_Ah_satisfies_the_full_transformed_lmi() -> None:
     assert np.linalg.eigvalsh(M).max() < 0
     P = closed_loop_blocks(b, values)[0]
     assert np.linalg.eigvalsh(P).min() == pytest.approx(float(rebuild.margin.value), rel=1e-4)
+
+
+def test_eliminated_Ah_satisfies_the_full_discrete_transformed_lmi() -> None:
+    """Discrete rebuilds solve the two LMIs without Â (rows a2 / b1 of the transformed LMI
+    removed); the central completion Â then makes the full discrete bounded-real matrix of
+    Scherer–Gahinet–Chilali negative definite, and the controller built from it certifies."""
+    from lmi_design import certify_hinf
+    from lmi_design.reconstruct import controller_from_variables, hinf_matrix
+    from lmi_design.scaling import scale_performance
+
+    Pd = control.c2d(sgc_example7("hinf"), 0.05, "zoh")
+    level = 9.4812  # its optimum (three methods agree; see the discrete benchmark test)
+    b = scale_performance(_balanced(Pd), level)
+    rebuild = build_rebuild_problem(b, bound=1e4)
+    rebuild.gamma.value = 1.05
+    assert solve(rebuild.problem).status.has_solution
+    values = rebuild.solution(b)
+    assert rebuild.variables.Ah.value is None  # not a variable of the discrete problem either
+    M = hinf_matrix(b, values, 1.05)
+    assert np.linalg.eigvalsh(M).max() < 0
+    cm = controller_from_variables(b, values)
+    K = control.ss(cm.AK, cm.BK, cm.CK, cm.DK, Pd.dt)
+    # K was designed on the balanced, performance-scaled plant: a state similarity leaves u = K y
+    # unchanged, the scaling divides z by the level.
+    assert certify_hinf(Pd, K, 1.05 * level).passed
