@@ -8,15 +8,19 @@ Measured in one run, each beside its peer:
 * **loop lateness** — wake-up lateness after each deadline of :func:`hw_io.run` driving the
   emulated pendulum with MPC (``pendulum-mpc``; ``pendulum-lqg`` if MPC is missing) at 500 Hz and
   1 kHz, against a bare :class:`hw_io.realtime.DeadlineClock` loop doing nothing, with the same
-  real-time settings. Goals: p99 within 1.5× of the bare loop's, zero deadline misses at 500 Hz
-  on an idle machine;
-* **where the time goes** — from the run's own log (``aux.read``, ``aux.work``): median/p99 of
-  the read phase (poll, and waiting for a late sample) and of the work (controller update and
-  command write), and the ticks that ended past the next deadline: ``stall`` if the tick took
-  more than two periods (the process was not running: the OS, not the budget), else blamed on
-  the part furthest above its median (``wake`` — woken late, ``read`` — a slow read or a wait
-  for a late sample, ``work``); with the emulator's own missed sample instants (late samples
-  start on the device side).
+  real-time settings (by default the runner and the bare loop pinned to the allowed CPU with
+  the fewest device interrupts, the emulator to the others). Goals: p99 within 1.5× of the bare loop's, zero deadline misses
+  at 500 Hz on an idle machine. Each loop runs 10 s by default (5000 ticks at 500 Hz) and its
+  misses come with a one-sided 95 % upper bound of the miss rate (Clopper–Pearson), so a clean
+  run is stated as a bound, not as "never"; the 1-minute load average is printed with each
+  loop, so a run on a busy machine can be told from a quiet one;
+* **where the time goes** — from the run's own log (:mod:`hw_io.runner` lists the columns):
+  median/p99 of the read phase and of the work, the CPU time of each tick, GC collections
+  during the run (none: the GC is off in the loop), page faults, preemptions, the machine's
+  steal time, and every overrunning tick with the deadlines it skipped, blamed on the part
+  furthest above its median (:data:`CAUSES`: ``wake``, ``log``, ``compute``, ``run_queue``,
+  ``off_cpu``; see :func:`_breakdown`), the five slowest ticks in full, and the emulator's
+  own missed sample instants (late samples start on the device side).
 
 Run: ``frictionlab bench rig_io [--duration-s S] [--json]`` or ``python benchmarks/bench_rig_io.py``.
 """
@@ -101,12 +105,13 @@ def _echo_round_trips(n: int, frame: bytes) -> np.ndarray:
             proc.join(5.0)
 
 
-def _bare_loop(rate_hz: float, duration_s: float, settings: Any) -> dict[str, float]:
+def _bare_loop(rate_hz: float, duration_s: float, settings: Any) -> dict[str, Any]:
     from hw_io.realtime import DeadlineClock, realtime_context
 
     n = int(duration_s * rate_hz)
     late = np.empty(n, dtype=np.int64)
-    with realtime_context(settings):
+    load = os.getloadavg()[0]
+    with realtime_context(settings) as report:
         clock = DeadlineClock(1.0 / rate_hz, spin_s=settings.spin_s)
         for k in range(n):
             late[k] = clock.wait()
@@ -114,38 +119,129 @@ def _bare_loop(rate_hz: float, duration_s: float, settings: Any) -> dict[str, fl
     return {
         "p50_us": float(np.median(late) * 1e-3),
         "p99_us": float(np.percentile(late, 99) * 1e-3),
+        "max_us": float(late.max() * 1e-3) if n else float("nan"),
         "misses": int(clock.missed),
         "ticks": n,
+        "miss_rate_upper95": _miss_rate_upper95(int(clock.missed), n),
+        "affinity": None if report.affinity is None else sorted(report.affinity),
+        "load_average_1min": load,
     }
 
 
-def _breakdown(log_path: str, period_s: float) -> dict[str, Any]:
-    """Read/work percentiles and the overrunning ticks by cause, from a host run log."""
+def _miss_rate_upper95(misses: int, ticks: int) -> float:
+    """One-sided 95 % upper bound of the miss probability (Clopper–Pearson).
+
+    With no miss in ``n`` ticks it is ``1 − 0.05^(1/n)`` (≈ 3/n, the rule of three), so a
+    clean 10 s run at 500 Hz bounds the rate below 6e-4, not at zero.
+    """
+    from scipy.stats import beta
+
+    if ticks <= 0:
+        return float("nan")
+    if misses >= ticks:
+        return 1.0
+    return float(beta.ppf(0.95, misses + 1, ticks - misses))
+
+
+#: Causes a tick's overrun is blamed on (the part furthest above its median in that tick).
+CAUSES = ("wake", "log", "compute", "run_queue", "off_cpu")
+
+
+def _breakdown(log_path: str, period_s: float, deadline_misses: int) -> dict[str, Any]:
+    """Percentiles of the tick's parts and every overrun (and miss) by cause, from a host log.
+
+    A tick overran when its row was complete more than one period after its deadline
+    (``aux.end``); it skipped ``(end − T) // T + 1`` deadlines. Its cause is the part furthest
+    above that part's median: ``wake`` (woken late although the loop spins before each
+    deadline), ``log`` (a log write done after the previous tick ran into this one),
+    ``compute`` (CPU time of read + update + write: the controller's iterations, the observer,
+    Python), ``run_queue`` (runnable but another task had the CPU) or ``off_cpu`` (neither
+    running nor waiting for a CPU: interrupts, or the hypervisor not running the vCPU; the
+    late-sample wait polls, so no voluntary sleep is in there). Misses of ticks without a
+    sample are not in the log and are counted apart.
+    """
     from hw_io.runlog import load_run_log
 
     ch = load_run_log(log_path).channels
-    wake, read, work = ch["aux.lateness"], ch["aux.read"], ch["aux.work"]
-    total = wake + read + work
-    over = total > period_s
-    stalled = total > 2.0 * period_s
-    parts = np.stack([wake, read, work])
+    late, read, work = ch["aux.lateness"], ch["aux.read"], ch["aux.work"]
+    cpu, queue, end, log_io = ch["aux.cpu"], ch["aux.run_delay"], ch["aux.end"], ch["aux.log_io"]
+    off = np.maximum(end - late - cpu - queue, 0.0)
+    # A log write done after the previous tick takes the blame for as much of a late wake as
+    # it lasted.
+    log_late = np.minimum(late, log_io)
+    parts = np.stack([late - log_late, log_late, cpu, queue, off])
     excess = parts - np.median(parts, axis=1, keepdims=True)
-    budget = over & ~stalled
-    blamed = np.argmax(excess[:, budget], axis=0) if budget.any() else np.zeros(0, dtype=int)
-    causes = {name: int(np.sum(blamed == i)) for i, name in enumerate(("wake", "read", "work"))}
+    over = end > period_s
+    skipped = np.where(over, np.floor((end - period_s) / period_s) + 1, 0).astype(int)
+    blamed = np.argmax(excess[:, over], axis=0) if over.any() else np.zeros(0, dtype=int)
+    overruns = {c: int(np.sum(blamed == i)) for i, c in enumerate(CAUSES)}
+    misses = {c: int(np.sum(skipped[over][blamed == i])) for i, c in enumerate(CAUSES)}
+    misses["no_sample_tick"] = max(0, deadline_misses - int(skipped.sum()))
+    faults, preempt = ch["aux.page_faults"], ch["aux.preemptions"]
+
+    def pct(v: np.ndarray) -> list[float]:
+        return [float(x) * 1e6 for x in np.percentile(v, [50, 99, 100])] if v.size else []
+
+    slowest = np.argsort(end)[-5:][::-1]
     return {
         "read_p50_us": float(np.median(read) * 1e6),
         "read_p99_us": float(np.percentile(read, 99) * 1e6),
         "work_p50_us": float(np.median(work) * 1e6),
         "work_p99_us": float(np.percentile(work, 99) * 1e6),
+        "cpu_p50_p99_max_us": pct(cpu),
+        "end_p50_p99_max_us": pct(end),
+        "lateness_max_us": float(late.max() * 1e6) if late.size else float("nan"),
+        "log_writes": int(np.count_nonzero(log_io)),
+        "log_write_p50_max_us": pct(log_io[log_io > 0])[::2],
+        "page_faults": int(faults.sum()),
+        "page_faults_in_overruns": int(faults[over].sum()),
+        "preemptions": int(preempt.sum()),
+        "ticks_with_run_queue_wait": int(np.count_nonzero(queue > 0)),
         "overrunning_ticks": int(over.sum()),
-        "overruns_by_cause": {"stall": int(stalled.sum()), **causes},
+        "overruns_by_cause": overruns,
+        "misses_by_cause": misses,
+        "slowest_ticks": [
+            {
+                "tick": int(i),
+                **{
+                    f"{name}_us": round(float(v[i]) * 1e6, 1)
+                    for name, v in (
+                        ("end", end),
+                        ("wake", late),
+                        ("read", read),
+                        ("work", work),
+                        ("cpu", cpu),
+                        ("run_queue", queue),
+                        ("off_cpu", off),
+                        ("log", log_io),
+                    )
+                },
+                "page_faults": int(faults[i]),
+            }
+            for i in slowest
+        ],
     }
 
 
+def _steal_jiffies() -> tuple[int, int]:
+    """(steal, total) CPU jiffies of the machine so far (``/proc/stat``; (0, 0) elsewhere)."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+
+
 def _controlled_loop(
-    rate_hz: float, duration_s: float, controller_name: str, settings: Any, watchdog_periods: float
+    rate_hz: float,
+    duration_s: float,
+    controller_name: str,
+    settings: Any,
+    watchdog_periods: float,
+    emulator_cpus: frozenset[int] | None,
 ) -> dict[str, Any]:
+    import gc
     import tempfile
 
     from frictionlab.controller_registry import build_controller
@@ -159,8 +255,10 @@ def _controlled_loop(
         x0=(0.02, 0.0, 0.0, 0.0),
         seed=1,
         watchdog_periods=watchdog_periods,
+        cpus=emulator_cpus,
     )
     emu = EmulatorProcess(config, start_timeout_s=60.0)
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         log_path = os.path.join(tmp, "host.fllog")
         try:
@@ -174,22 +272,72 @@ def _controlled_loop(
                 silence_timeout_s=0.25,
                 log_path=log_path,
             )
+            collections0 = sum(s["collections"] for s in gc.get_stats())
+            steal0, total0 = _steal_jiffies()
             summary = run(controller, emu.port, options)
+            steal1, total1 = _steal_jiffies()
+            collections = sum(s["collections"] for s in gc.get_stats()) - collections0
         finally:
             report = emu.stop()
-        breakdown = _breakdown(log_path, 1.0 / rate_hz)
+        breakdown = _breakdown(log_path, 1.0 / rate_hz, summary.deadline_misses)
     return {
         "p50_us": summary.lateness_p50_us,
         "p99_us": summary.lateness_p99_us,
         "misses": summary.deadline_misses,
+        "ticks": summary.ticks,
+        "miss_rate_upper95": _miss_rate_upper95(summary.deadline_misses, summary.ticks),
         "samples": summary.samples,
         "ticks_without_sample": summary.ticks_without_sample,
         "stop_reason": summary.stop_reason.value,
         "fifo": summary.realtime.fifo,
         "memory_locked": summary.realtime.memory_locked,
+        "affinity": None
+        if summary.realtime.affinity is None
+        else sorted(summary.realtime.affinity),
+        "emulator_affinity": None if emulator_cpus is None else sorted(emulator_cpus),
+        "gc_collections_during_run": collections,
+        "steal_percent": 100.0 * (steal1 - steal0) / max(1, total1 - total0),
+        "load_average_1min": load,
         "emulator_overruns": None if report is None else report.overruns,
         **breakdown,
     }
+
+
+def _device_interrupts(cpus: list[int], path: str = "/proc/interrupts") -> dict[int, int]:
+    """Device interrupts (numbered IRQ lines, not timer or IPIs) served so far by each CPU."""
+    counts = dict.fromkeys(cpus, 0)
+    try:
+        with open(path) as f:
+            header = f.readline().split()
+            columns = [int(name[3:]) for name in header if name.startswith("CPU")]
+            for line in f:
+                label, _, rest = line.partition(":")
+                if not label.strip().isdigit():
+                    continue
+                for cpu, value in zip(columns, rest.split()[: len(columns)], strict=False):
+                    if cpu in counts and value.isdigit():
+                        counts[cpu] += int(value)
+    except OSError:
+        pass
+    return counts
+
+
+def _cpu_split(pin: bool) -> tuple[frozenset[int] | None, frozenset[int] | None]:
+    """(runner CPUs, emulator CPUs) when pinning and two or more CPUs are allowed.
+
+    The runner gets the allowed CPU that has served the fewest device interrupts (on the
+    2-vCPU VM this was measured on, every disk-completion interrupt and its block softirq went
+    to CPU 1, and a runner pinned there woke up to 1.2 ms late while other helpers wrote to
+    disk), the emulator the others.
+    """
+    if not pin or not hasattr(os, "sched_getaffinity"):
+        return None, None
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        return None, None
+    interrupts = _device_interrupts(cpus)
+    runner = min(cpus, key=lambda c: (interrupts[c], c))
+    return frozenset({runner}), frozenset(c for c in cpus if c != runner)
 
 
 def measure(
@@ -199,6 +347,7 @@ def measure(
     round_trips: int,
     controller: str | None,
     watchdog_periods: float = 25.0,
+    pin: bool = True,
 ) -> dict[str, Any]:
     """Run every measurement and return the JSON-ready result."""
     from frictionlab.controller_registry import available_controllers
@@ -209,7 +358,9 @@ def measure(
 
     if controller is None:
         controller = "pendulum-mpc" if "pendulum-mpc" in available_controllers() else "pendulum-lqg"
-    settings = RealtimeSettings()
+    runner_cpus, emulator_cpus = _cpu_split(pin)
+    settings = RealtimeSettings(cpus=runner_cpus)
+    load_start = os.getloadavg()[0]
     emu = EmulatorProcess(EmulatorConfig("pendulum", rate_hz=500.0), start_timeout_s=60.0)
     try:
         port = emu.start()
@@ -229,11 +380,16 @@ def measure(
         "loops": [],
         "controller": controller,
         "watchdog_periods": watchdog_periods,
+        "load_average_1min_start": load_start,
         "load_average_1min": os.getloadavg()[0],
+        "runner_cpus": None if runner_cpus is None else sorted(runner_cpus),
+        "emulator_cpus": None if emulator_cpus is None else sorted(emulator_cpus),
     }
     for rate in rates_hz:
         bare = _bare_loop(rate, duration_s, settings)
-        ctrl = _controlled_loop(rate, duration_s, controller, settings, watchdog_periods)
+        ctrl = _controlled_loop(
+            rate, duration_s, controller, settings, watchdog_periods, emulator_cpus
+        )
         ratio = ctrl["p99_us"] / bare["p99_us"] if bare["p99_us"] > 0 else float("nan")
         result["loops"].append(
             {
@@ -250,8 +406,15 @@ def measure(
 
 def _print_table(result: dict[str, Any]) -> None:
     rt = result["round_trip"]
+    pins = (
+        "not pinned"
+        if result["runner_cpus"] is None
+        else f"runner on CPU {result['runner_cpus']}, emulator on {result['emulator_cpus']}"
+    )
     print(
-        f"rig_io benchmark (controller {result['controller']}, load {result['load_average_1min']:.2f})"
+        f"rig_io benchmark (controller {result['controller']}, {pins}; load average "
+        f"{result['load_average_1min_start']:.2f} at start, {result['load_average_1min']:.2f} "
+        "at end)"
     )
     print("round trip over a pty            median [µs]   p99 [µs]      n")
     for key, label in (
@@ -262,7 +425,10 @@ def _print_table(result: dict[str, Any]) -> None:
         print(f"  {label:<30} {s['median_us']:>11.1f} {s['p99_us']:>10.1f} {s['n']:>6d}")
     print(f"  ratio protocol / echo          {rt['ratio_median']:>11.2f} {rt['ratio_p99']:>10.2f}")
     print()
-    print("loop lateness   rate [Hz]  p50 [µs]  p99 [µs]  misses  ratio p99  goal  samples  stop")
+    print(
+        "loop lateness   rate [Hz]  p50 [µs]  p99 [µs]  max [µs]  misses/ticks  rate<(95%)"
+        "  ratio p99  goal    load  stop"
+    )
     for row in result["loops"]:
         for key, label in (("bare", "bare loop"), ("controlled", "run+ctrl")):
             s = row[key]
@@ -271,33 +437,59 @@ def _print_table(result: dict[str, Any]) -> None:
                 goals = [row["goal_p99_within_1_5x"]] + (
                     [row["goal_zero_misses"]] if row["goal_zero_misses"] is not None else []
                 )
-                extra = (
-                    f"{row['ratio_p99']:>9.2f}  {'met' if all(goals) else 'MISSED':<6}"
-                    f"{s['samples']:>7d}  {s['stop_reason']}"
-                )
+                extra = f"{row['ratio_p99']:>9.2f}  {'met' if all(goals) else 'MISSED':<6}"
+            else:
+                extra = " " * 17
+            stop = s.get("stop_reason", "")
+            peak = s["max_us"] if key == "bare" else s["lateness_max_us"]
             print(
                 f"  {label:<12} {row['rate_hz']:>10.0f} {s['p50_us']:>9.1f} {s['p99_us']:>9.1f}"
-                f" {s['misses']:>7d}  {extra}"
+                f" {peak:>9.1f} {s['misses']:>6d}/{s['ticks']:<6d} {s['miss_rate_upper95']:>10.1e}  {extra}"
+                f"{s['load_average_1min']:>6.2f}  {stop}"
             )
     print()
-    print("where the time goes (run+ctrl, from its log)")
+    print("where the time goes (run+ctrl, from its log; cpu = CPU time of read+work)")
     print(
-        "  rate [Hz]  read p50/p99 [µs]  work p50/p99 [µs]  no-sample ticks  emu missed  overruns"
+        "  rate [Hz]  read p50/p99 [µs]  work p50/p99 [µs]  cpu p50/p99/max [µs]"
+        "  no-sample ticks  emu missed  gc  faults  preempt  steal %"
     )
     for row in result["loops"]:
         c = row["controlled"]
-        causes = ", ".join(f"{k} {v}" for k, v in c["overruns_by_cause"].items())
+        cpu = "/".join(f"{v:.0f}" for v in c["cpu_p50_p99_max_us"])
         print(
             f"  {row['rate_hz']:>9.0f} {c['read_p50_us']:>8.1f}/{c['read_p99_us']:<8.1f}"
-            f" {c['work_p50_us']:>8.1f}/{c['work_p99_us']:<8.1f} {c['ticks_without_sample']:>16d}"
-            f" {c['emulator_overruns']!s:>11}  {c['overrunning_ticks']} ({causes})"
+            f" {c['work_p50_us']:>8.1f}/{c['work_p99_us']:<8.1f} {cpu:>20}"
+            f" {c['ticks_without_sample']:>16d} {c['emulator_overruns']!s:>11}"
+            f" {c['gc_collections_during_run']:>3d} {c['page_faults']:>7d}"
+            f" {c['preemptions']:>8d} {c['steal_percent']:>8.2f}"
         )
+    print()
+    print("deadline misses by cause (overrunning ticks in brackets)")
+    for row in result["loops"]:
+        c = row["controlled"]
+        causes = ", ".join(
+            f"{k} {v}" + (f" [{c['overruns_by_cause'][k]}]" if k in c["overruns_by_cause"] else "")
+            for k, v in c["misses_by_cause"].items()
+        )
+        print(f"  {row['rate_hz']:>6.0f} Hz: {c['misses']} misses: {causes}")
+        for t in c["slowest_ticks"][:3]:
+            print(
+                f"      slowest tick {t['tick']}: end {t['end_us']:.0f} µs = wake {t['wake_us']:.0f}"
+                f" + read {t['read_us']:.0f} + work {t['work_us']:.0f} (cpu {t['cpu_us']:.0f},"
+                f" run queue {t['run_queue_us']:.0f}, off cpu {t['off_cpu_us']:.0f}; log before"
+                f" {t['log_us']:.0f}; page faults {t['page_faults']})"
+            )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: print the table (or JSON with ``--json``); returns 0."""
     parser = argparse.ArgumentParser(prog="rig_io", description=__doc__.splitlines()[0])
-    parser.add_argument("--duration-s", type=float, default=5.0, help="per loop measurement [s]")
+    parser.add_argument(
+        "--duration-s",
+        type=float,
+        default=10.0,
+        help="per loop measurement [s] (10 s: 5000 ticks at 500 Hz, enough to bound a rare miss)",
+    )
     parser.add_argument("--rates-hz", type=float, nargs="+", default=[500.0, 1000.0])
     parser.add_argument("--round-trips", type=int, default=1000)
     parser.add_argument("--controller", default=None, help="registry name (default MPC)")
@@ -308,6 +500,12 @@ def main(argv: list[str] | None = None) -> int:
         help="emulator watchdog (generous by default so a stall of a shared machine is measured "
         "as misses rather than ending the run; 3 is firmware-like)",
     )
+    parser.add_argument(
+        "--no-pin",
+        action="store_true",
+        help="leave CPU affinity alone (default: the runner on the allowed CPU with the fewest "
+        "device interrupts, the emulator on the others, when there are two or more)",
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     result = measure(
@@ -316,6 +514,7 @@ def main(argv: list[str] | None = None) -> int:
         round_trips=args.round_trips,
         controller=args.controller,
         watchdog_periods=args.watchdog_periods,
+        pin=not args.no_pin,
     )
     if args.json:
         print(json.dumps(result, indent=2))
