@@ -35,6 +35,11 @@ import numpy as np
 
 from hw_io.device_safety import DeviceSafety, SoftLimit
 from hw_io.errors import EmulatorError, LinkClosed
+from hw_io.heartbeat import (
+    HOST_HEARTBEAT_INTERVAL_S,
+    HOST_LOST_TIMEOUT_S,
+    MIN_TIMEOUT_INTERVALS,
+)
 from hw_io.messages import (
     SCHEMA_HASH,
     ActuatorCommand,
@@ -151,6 +156,12 @@ class EmulatorConfig:
     fifo_priority : int or None
         ``SCHED_FIFO`` priority of the emulator loop when permitted (firmware does not get
         preempted by the host's other work); ``None`` for the normal scheduler.
+    heartbeat_interval_s : float
+        Host heartbeat period [s] the device announces in its Hello (it expects one at least
+        this often).
+    host_lost_timeout_s : float
+        No host heartbeat for longer than this [s] ⇒ host lost; announced in the Hello. At
+        least two heartbeat intervals.
     cpus : frozenset of int or None
         CPUs to pin the emulator process to (e.g. away from the runner's, so neither preempts
         the other on a small machine); ``None`` leaves the affinity alone.
@@ -174,6 +185,8 @@ class EmulatorConfig:
     faults: FaultInjection = field(default_factory=FaultInjection)
     rig_options: dict[str, Any] = field(default_factory=dict)
     fifo_priority: int | None = 60
+    heartbeat_interval_s: float = HOST_HEARTBEAT_INTERVAL_S
+    host_lost_timeout_s: float = HOST_LOST_TIMEOUT_S
     cpus: frozenset[int] | None = None
     disturbance_amplitude: float = 0.0
     disturbance_omega_rad_s: float = 2.0 * math.pi
@@ -189,6 +202,19 @@ class EmulatorConfig:
             )
         if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 20_000.0):
             raise ValueError(f"rate_hz must be in [1, 20000] Hz; got {self.rate_hz!r}")
+        if not (math.isfinite(self.heartbeat_interval_s) and self.heartbeat_interval_s > 0):
+            raise ValueError(
+                f"heartbeat_interval_s must be finite and > 0 s; got {self.heartbeat_interval_s!r}"
+            )
+        if not (
+            math.isfinite(self.host_lost_timeout_s)
+            and self.host_lost_timeout_s >= MIN_TIMEOUT_INTERVALS * self.heartbeat_interval_s
+        ):
+            raise ValueError(
+                f"host_lost_timeout_s must be finite and >= {MIN_TIMEOUT_INTERVALS:g} x "
+                f"heartbeat_interval_s = {MIN_TIMEOUT_INTERVALS * self.heartbeat_interval_s:g} s; "
+                f"got {self.host_lost_timeout_s!r}"
+            )
         if not self.watchdog_periods >= 1.0:
             raise ValueError(f"watchdog_periods must be >= 1; got {self.watchdog_periods!r}")
         if self.physics_dt_s is not None and not 0 < self.physics_dt_s <= 1.0 / self.rate_hz:
@@ -281,6 +307,7 @@ class RigEmulator:
             np.asarray(hi, dtype=float),
             watchdog_timeout_s=config.watchdog_timeout_s,
             soft_limits=_soft_limits(self.plant),
+            host_lost_timeout_s=config.host_lost_timeout_s,
         )
         self.hello = Hello(
             protocol_version=PROTOCOL_VERSION,
@@ -288,6 +315,8 @@ class RigEmulator:
             rig=config.rig,
             sample_rate_hz=config.rate_hz,
             watchdog_timeout_s=config.watchdog_timeout_s,
+            heartbeat_interval_s=config.heartbeat_interval_s,
+            host_lost_timeout_s=config.host_lost_timeout_s,
             sensors=tuple(
                 ChannelInfo(n, u)
                 for n, u in zip(self.plant.output_names, self.plant.output_units, strict=True)

@@ -2,10 +2,12 @@
 
 Two signals, each checked by the other end (``docs/protocol.md``, section 3):
 
-* **Host → device.** From a successful handshake until it closes the link the host sends a
-  :class:`hw_io.messages.Heartbeat` every :data:`HOST_HEARTBEAT_INTERVAL_S`, armed or not. A
-  device that has received one and then hears none for :data:`HOST_LOST_TIMEOUT_S` declares the
-  host lost (:attr:`hw_io.messages.FaultCode.HOST_LOST`): actuators to zero, disarmed, fault
+* **Host → device.** The device announces in its :class:`hw_io.messages.Hello` the interval
+  at which it expects host heartbeats and its host-lost timeout (the emulator's defaults:
+  :data:`HOST_HEARTBEAT_INTERVAL_S` and :data:`HOST_LOST_TIMEOUT_S`). From a successful handshake
+  until it closes the link the host sends a :class:`hw_io.messages.Heartbeat` at least that
+  often, armed or not. A device that has received one and then hears none for its timeout
+  declares the host lost (:attr:`hw_io.messages.FaultCode.HOST_LOST`): actuators to zero, disarmed, fault
   latched until the next arm. The device refuses ``Arm`` from a host whose last heartbeat is
   older than that. Commands do not count as heartbeats, and heartbeats do not feed the actuator
   watchdog: the watchdog (fed only by valid commands) guards the actuator at the loop's rate,
@@ -24,11 +26,16 @@ from __future__ import annotations
 
 import math
 
-#: Host heartbeat period [s].
+#: Host heartbeat period [s] a device announces by default (the emulator's).
 HOST_HEARTBEAT_INTERVAL_S = 0.1
 
-#: Device: no host heartbeat for longer than this [s] ⇒ host lost (5 missed heartbeats).
+#: Device: no host heartbeat for longer than this [s] ⇒ host lost (5 missed heartbeats); the
+#: emulator's default announcement.
 HOST_LOST_TIMEOUT_S = 0.5
+
+#: A host refuses a device whose host-lost timeout is shorter than this many heartbeat
+#: intervals (one late heartbeat would lose the host).
+MIN_TIMEOUT_INTERVALS = 2.0
 
 #: Host: a heartbeat unanswered for longer than this [s] ⇒ device unresponsive.
 DEVICE_UNRESPONSIVE_TIMEOUT_S = 0.5
@@ -71,6 +78,21 @@ class HeartbeatSchedule:
         self._unanswered_since_ns: int | None = None
         self.sent = 0
         self.answered = 0
+
+    def set_interval(self, interval_s: float) -> None:
+        """Heartbeat at least every ``interval_s`` [s] from now on (a device's announcement).
+
+        The period becomes the shorter of the current one and ``interval_s``; a schedule made
+        with ``None`` (no heartbeats) stays without. The next heartbeat is not delayed.
+        """
+        if not (math.isfinite(interval_s) and interval_s > 0):
+            raise ValueError(f"interval_s must be a finite period > 0 s; got {interval_s!r}")
+        if self.interval_ns is None:
+            return
+        new_ns = min(self.interval_ns, round(interval_s * 1e9))
+        if self._next_ns is not None:
+            self._next_ns -= self.interval_ns - new_ns
+        self.interval_ns = new_ns
 
     def start(self, now_ns: int) -> None:
         """Begin heartbeating (after the handshake): the first one is due at ``now_ns``."""

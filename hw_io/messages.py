@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import ClassVar, Self
 
 from hw_io.errors import PayloadError
+from hw_io.heartbeat import HOST_HEARTBEAT_INTERVAL_S, HOST_LOST_TIMEOUT_S
 
 
 class MessageType(enum.IntEnum):
@@ -210,15 +211,22 @@ class Hello:
         Sensor channels, in the order of the values in :class:`SensorSample`.
     actuators : tuple of ChannelInfo
         Actuator channels with their ranges, in the order of :class:`ActuatorCommand` values.
+    heartbeat_interval_s : float
+        Period [s] at which the device expects host heartbeats (the host sends at least this
+        often; ``docs/protocol.md`` section 3.1).
+    host_lost_timeout_s : float
+        The device declares the host lost after this long [s] without a heartbeat, and refuses
+        ``Arm`` from a host whose last heartbeat is older. A host refuses a Hello whose timeout
+        is shorter than two intervals.
     """
 
     TYPE: ClassVar[MessageType] = MessageType.HELLO
     LAYOUT: ClassVar[str] = (
         "u8 protocol_version, u32 schema_hash, f32 sample_rate_hz, u32 watchdog_timeout_us, "
-        "str8 rig, u8 n_sensors, n_sensors*(str8 name, str8 unit), "
+        "u32 heartbeat_interval_us, u32 host_lost_timeout_us, str8 rig, u8 n_sensors, n_sensors*(str8 name, str8 unit), "
         "u8 n_actuators, n_actuators*(str8 name, str8 unit, f32 lo, f32 hi)"
     )
-    _HEAD: ClassVar[struct.Struct] = struct.Struct("<BIfI")
+    _HEAD: ClassVar[struct.Struct] = struct.Struct("<BIfIII")
     _RANGE: ClassVar[struct.Struct] = struct.Struct("<ff")
 
     protocol_version: int
@@ -228,6 +236,8 @@ class Hello:
     watchdog_timeout_s: float
     sensors: tuple[ChannelInfo, ...]
     actuators: tuple[ChannelInfo, ...]
+    heartbeat_interval_s: float = HOST_HEARTBEAT_INTERVAL_S
+    host_lost_timeout_s: float = HOST_LOST_TIMEOUT_S
 
     def pack(self) -> bytes:
         """Return the payload bytes."""
@@ -237,6 +247,8 @@ class Hello:
                 self.schema_hash,
                 self.sample_rate_hz,
                 round(self.watchdog_timeout_s * 1e6),
+                round(self.heartbeat_interval_s * 1e6),
+                round(self.host_lost_timeout_s * 1e6),
             ),
             _pack_str8(self.rig, "rig"),
             _U8.pack(len(self.sensors)),
@@ -256,7 +268,7 @@ class Hello:
     def unpack(cls, payload: bytes) -> Self:
         """Parse a payload; raises :class:`PayloadError` if it does not fit the layout."""
         r = _Reader(payload, cls.TYPE)
-        version, schema, rate, watchdog_us = r.take(cls._HEAD)
+        version, schema, rate, watchdog_us, heartbeat_us, lost_us = r.take(cls._HEAD)
         rig = r.str8()
         (n_sensors,) = r.take(_U8)
         sensors = tuple(ChannelInfo(r.str8(), r.str8()) for _ in range(n_sensors))
@@ -267,7 +279,17 @@ class Hello:
             lo, hi = r.take(cls._RANGE)
             actuators.append(ChannelInfo(name, unit, lo, hi))
         r.done()
-        return cls(version, schema, rig, rate, watchdog_us * 1e-6, sensors, tuple(actuators))
+        return cls(
+            version,
+            schema,
+            rig,
+            rate,
+            watchdog_us * 1e-6,
+            sensors,
+            tuple(actuators),
+            heartbeat_us * 1e-6,
+            lost_us * 1e-6,
+        )
 
 
 @dataclass(frozen=True)

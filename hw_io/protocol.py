@@ -33,7 +33,7 @@ from hw_io.messages import MESSAGE_CLASSES, Message
 _log = logging.getLogger(__name__)
 
 #: Version byte of every frame header; bumped on any incompatible change.
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 
 #: Frame delimiter on the wire.
 DELIMITER = b"\x00"

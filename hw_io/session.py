@@ -5,8 +5,8 @@ link and offers the few exchanges the runner and the benchmarks need. It does no
 own beyond the explicit timeouts of the waiting calls, and the host heartbeat: from a successful
 handshake on, every :meth:`RigSession.poll` (and so every wait) sends a
 :class:`hw_io.messages.Heartbeat` when one is due (:mod:`hw_io.heartbeat`) and counts the device's
-answers, so a host that polls at least every :data:`hw_io.heartbeat.HOST_HEARTBEAT_INTERVAL_S`
-heartbeats at that rate, armed or not.
+answers, so a host that polls at least as often as the interval the device announced in its
+:class:`hw_io.messages.Hello` heartbeats at that rate, armed or not.
 """
 
 from __future__ import annotations
@@ -17,7 +17,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from hw_io.errors import DeviceFault, HandshakeMismatch, LinkTimeout
-from hw_io.heartbeat import HOST_HEARTBEAT_INTERVAL_S, HeartbeatSchedule
+from hw_io.heartbeat import (
+    HOST_HEARTBEAT_INTERVAL_S,
+    MIN_TIMEOUT_INTERVALS,
+    HeartbeatSchedule,
+)
 from hw_io.messages import (
     SCHEMA_HASH,
     ActuatorCommand,
@@ -68,8 +72,9 @@ class RigSession:
     clock_ns : callable
         Monotonic clock [ns] used for frame timestamps and timeouts.
     heartbeat_interval_s : float or None
-        Host heartbeat period [s] after the handshake; ``None``: no heartbeats (the device then
-        refuses to arm).
+        Longest host heartbeat period [s] after the handshake; the device's announced
+        interval (:attr:`hw_io.messages.Hello.heartbeat_interval_s`) is used when shorter.
+        ``None``: no heartbeats (the device then refuses to arm).
 
     Attributes
     ----------
@@ -188,7 +193,8 @@ class RigSession:
         LinkTimeout
             No :class:`Hello` within ``timeout_s`` [s] (requests are repeated every ``retry_s``).
         HandshakeMismatch
-            Different protocol version, schema hash, rig or channel names.
+            Different protocol version, schema hash, rig or channel names; or a host-lost
+            timeout shorter than two announced heartbeat intervals.
         """
         deadline = self._clock_ns() + int(timeout_s * 1e9)
         hello: Hello | None = None
@@ -224,15 +230,27 @@ class RigSession:
         for field, expected, received in checks:
             if expected != received:
                 raise HandshakeMismatch(field, expected, received)
+        interval_s, lost_s = hello.heartbeat_interval_s, hello.host_lost_timeout_s
+        if not (interval_s > 0 and lost_s >= MIN_TIMEOUT_INTERVALS * interval_s):
+            raise HandshakeMismatch(
+                "host_lost_timeout_s",
+                f">= {MIN_TIMEOUT_INTERVALS:g} x heartbeat_interval_s "
+                f"({MIN_TIMEOUT_INTERVALS * interval_s:g} s) with heartbeat_interval_s > 0",
+                (lost_s, interval_s),
+            )
+        self.heartbeats.set_interval(interval_s)  # at least as often as the device asks
         self.hello = hello
         self._decoder.reset_sequence()
         self.heartbeats.start(self._clock_ns())  # the first is sent by the next poll
         _log.info(
-            "handshake with %s: %d sensors, %d actuators at %g Hz",
+            "handshake with %s: %d sensors, %d actuators at %g Hz; heartbeats every %g s "
+            "(device loses the host after %g s)",
             hello.rig,
             len(hello.sensors),
             len(hello.actuators),
             hello.sample_rate_hz,
+            interval_s,
+            lost_s,
         )
         return hello
 

@@ -45,6 +45,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=None, help="seed of noise and faults")
     parser.add_argument("--no-sensors", action="store_true", help="noise-free measurements")
     parser.add_argument("--log", metavar="FILE", help="device-side log of what was applied")
+    parser.add_argument(
+        "--heartbeat-interval-s",
+        type=float,
+        default=None,
+        help="host heartbeat period the device announces and expects [s] (default 0.1)",
+    )
+    parser.add_argument(
+        "--host-lost-timeout-s",
+        type=float,
+        default=None,
+        help="no host heartbeat for this long ⇒ host lost; announced too (>= 2 intervals) "
+        "[s] (default 0.5)",
+    )
     parser.add_argument("--fifo-priority", type=int, default=60, help="SCHED_FIFO priority")
     parser.add_argument("--no-fifo", action="store_true", help="normal scheduler")
     parser.add_argument(
@@ -106,6 +119,11 @@ def run_emulate(args: argparse.Namespace) -> int:
         applied_log=args.log,
         fifo_priority=None if args.no_fifo else args.fifo_priority,
         cpus=None if not args.cpu else frozenset(args.cpu),
+        **{
+            key: value
+            for key in ("heartbeat_interval_s", "host_lost_timeout_s")
+            if (value := getattr(args, key)) is not None
+        },
         disturbance_amplitude=args.disturbance_amplitude,
         disturbance_omega_rad_s=args.disturbance_omega,
         faults=FaultInjection(

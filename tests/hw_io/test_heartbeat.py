@@ -17,7 +17,11 @@ import pytest
 from frictionlab.controller_registry import build_controller
 from hw_io.emulator import AppliedEvent, EmulatorConfig, FaultInjection
 from hw_io.errors import DeviceFault
-from hw_io.heartbeat import DEVICE_UNRESPONSIVE_TIMEOUT_S, HOST_LOST_TIMEOUT_S
+from hw_io.heartbeat import (
+    DEVICE_UNRESPONSIVE_TIMEOUT_S,
+    HOST_LOST_TIMEOUT_S,
+    HeartbeatSchedule,
+)
 from hw_io.messages import DeviceFlags, FaultCode, FaultReport, SensorSample
 from hw_io.realtime import RealtimeSettings, realtime_context
 from hw_io.runlog import load_run_log
@@ -176,3 +180,51 @@ def test_wedged_device_with_samples_still_flowing_stops_the_host(tmp_path: Path)
         device.t[applied] < t_arm + wedge_at_s + 2.0
     )
     assert not np.any(wedged)  # the wedged firmware applied none of the host's commands
+
+
+def test_schedule_takes_the_shorter_of_its_own_and_an_announced_interval() -> None:
+    hb = HeartbeatSchedule(0.1)
+    hb.start(0)
+    hb.on_sent(0)  # next due at 100 ms
+    hb.set_interval(0.03)  # a device asking for more: due at 30 ms, then every 30 ms
+    assert (hb.interval_ns, hb.due(29_999_999), hb.due(30_000_000)) == (30_000_000, False, True)
+    hb.set_interval(1.0)  # asking for less changes nothing
+    assert hb.interval_ns == 30_000_000
+    none = HeartbeatSchedule(None)
+    none.set_interval(0.03)  # a session without heartbeats stays without
+    assert none.interval_ns is None
+    with pytest.raises(ValueError, match=r"interval_s must be a finite period > 0 s; got 0\.0"):
+        hb.set_interval(0.0)
+
+
+@pytest.mark.slow
+def test_both_sides_honour_the_heartbeat_values_announced_in_the_hello(tmp_path: Path) -> None:
+    """A device announcing 40 ms / 0.2 s (not the 0.1 s / 0.5 s defaults) gets heartbeats
+    every 40 ms and loses a silent host after 0.2 s."""
+    device_log = tmp_path / "device.fllog"
+    config = EmulatorConfig(
+        "pendulum", rate_hz=100.0, watchdog_periods=25.0, x0=(0.0, 0.0, 0.0, 0.0), seed=5,
+        applied_log=str(device_log), heartbeat_interval_s=0.04, host_lost_timeout_s=0.2,
+    )  # fmt: skip
+    with emulator(config) as emu, SerialLink(emu.port) as link, _realtime():
+        session = RigSession(link)
+        hello = session.handshake()
+        assert hello.heartbeat_interval_s == pytest.approx(0.04)  # µs on the wire
+        assert hello.host_lost_timeout_s == pytest.approx(0.2)
+        session.arm()
+        assert _command_samples(session, 0.5) == []
+        session.stop_heartbeats()
+        faults = _command_samples(session, 0.2 + 0.4)
+        assert [f.code for f in faults] == [FaultCode.HOST_LOST]
+    device = load_run_log(device_log)
+    t = device.t
+    beats = rows(device, AppliedEvent.HOST_HEARTBEAT)
+    (zero,) = rows(device, AppliedEvent.SAFETY_ZERO)
+    armed_beats = t[beats[(t[beats] > t[rows(device, AppliedEvent.ARM)[0]]) & (beats < zero)]]
+    # The host heartbeated at the announced period (a median: robust to a late poll).
+    assert np.median(np.diff(armed_beats)) == pytest.approx(0.04, abs=0.01)
+    # The device lost the host after its announced timeout, not the 0.5 s default.
+    silent_s = t[zero] - armed_beats[-1]
+    assert 0.2 < silent_s <= 0.2 + SCHEDULING_SLACK_S < HOST_LOST_TIMEOUT_S
+    with pytest.raises(ValueError, match="host_lost_timeout_s must be finite and >= 2 x"):
+        EmulatorConfig("pendulum", heartbeat_interval_s=0.1, host_lost_timeout_s=0.15)

@@ -56,6 +56,8 @@ messages = st.one_of(
         st.integers(0, 2**32 - 1).map(lambda us: us * 1e-6),
         st.lists(st.builds(ChannelInfo, name, name), max_size=4).map(tuple),
         st.lists(st.builds(ChannelInfo, name, name, f32, f32), max_size=3).map(tuple),
+        st.integers(0, 2**32 - 1).map(lambda us: us * 1e-6),
+        st.integers(0, 2**32 - 1).map(lambda us: us * 1e-6),
     ).filter(lambda hello: len(hello.pack()) <= MAX_PAYLOAD_BYTES),  # 4-byte UTF-8 can overflow
     st.builds(SensorSample, flags, st.lists(f32, max_size=40).map(tuple)),
     st.builds(
@@ -245,19 +247,37 @@ def test_decoder_fuzz_never_raises(garbage: bytes, chunks: list[int]) -> None:
             Heartbeat(DeviceFlags.ARMED),
             0x1234,
             0xA1B2C3D4,
-            "0c 01 40 34 12 d4 c3 b2 a1 01 63 34 00",
+            "0c 02 40 34 12 d4 c3 b2 a1 01 27 19 00",
         ),
         (
             ActuatorCommand(7, (1.5,)),
             0,
             1000,
-            "03 01 11 01 03 e8 03 01 02 07 02 01 01 05 c0 3f 10 4b 00",
+            "03 02 11 01 03 e8 03 01 02 07 02 01 01 05 c0 3f 35 a8 00",
         ),
         (
             SensorSample(DeviceFlags.ARMED, (0.01, 0.0, -0.25)),
             1,
             2000,
-            "04 01 10 01 03 d0 07 01 07 01 03 0a d7 23 3c 01 01 01 01 01 05 80 be e7 59 00",
+            "04 02 10 01 03 d0 07 01 07 01 03 0a d7 23 3c 01 01 01 01 01 05 80 be 8f ef 00",
+        ),
+        (
+            Hello(
+                2,
+                0xC8117497,
+                "p",
+                500.0,
+                0.006,
+                (ChannelInfo("a", "rad"),),
+                (ChannelInfo("u", "V", -10.0, 10.0),),
+                heartbeat_interval_s=0.1,
+                host_lost_timeout_s=0.5,
+            ),
+            0,
+            0,
+            "03 02 02 01 01 01 01 01 06 02 97 74 11 c8 01 05 fa 43 70 17 01 04 a0 86 01 04"
+            " 20 a1 07 0f 01 70 01 01 61 03 72 61 64 01 01 75 01 56 01 03 20 c1 01 05 20 41"
+            " fb 25 00",
         ),
     ],
 )
@@ -273,4 +293,4 @@ def test_documented_example_frames(message, seq: int, timestamp_us: int, wire_he
 
 
 def test_documented_schema_hash() -> None:
-    assert SCHEMA_HASH == 0x5B89B3CA  # docs/protocol.md §2; a change here must bump the docs
+    assert SCHEMA_HASH == 0xC8117497  # docs/protocol.md §2; a change here must bump the docs

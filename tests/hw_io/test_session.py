@@ -55,6 +55,63 @@ def test_handshake_refuses_a_device_with_another_schema() -> None:
     assert (info.value.expected, info.value.received) == (SCHEMA_HASH, SCHEMA_HASH ^ 0x1)
 
 
+def _handshake_with(hello: Hello) -> RigSession:
+    """Handshake a fresh session with a fake device answering ``hello``; return the session."""
+    stop = threading.Event()
+    with PtyEndpoint() as device:
+        thread = threading.Thread(target=_fake_device, args=(device, hello, stop), daemon=True)
+        thread.start()
+        try:
+            with SerialLink(device.slave_path) as link:
+                session = RigSession(link)
+                session.handshake(timeout_s=2.0)
+                return session
+        finally:
+            stop.set()
+            thread.join(5.0)
+
+
+def _hello(interval_s: float, lost_s: float) -> Hello:
+    return Hello(
+        PROTOCOL_VERSION,
+        SCHEMA_HASH,
+        "pendulum",
+        500.0,
+        0.006,
+        (ChannelInfo("alpha", "rad"),),
+        (ChannelInfo("u", "V", -10.0, 10.0),),
+        heartbeat_interval_s=interval_s,
+        host_lost_timeout_s=lost_s,
+    )
+
+
+@pytest.mark.parametrize(
+    ("interval_s", "lost_s", "host_interval_ns"),
+    [
+        (0.03, 0.15, 30_000_000),  # the device asks for more: the host heartbeats that often
+        (1.0, 5.0, 100_000_000),  # it asks for less: the host keeps its own (faster) 0.1 s
+    ],
+)
+def test_host_heartbeats_at_least_as_often_as_the_device_announces(
+    interval_s: float, lost_s: float, host_interval_ns: int
+) -> None:
+    session = _handshake_with(_hello(interval_s, lost_s))
+    assert session.hello is not None
+    assert (session.hello.heartbeat_interval_s, session.hello.host_lost_timeout_s) == (
+        pytest.approx(interval_s),
+        pytest.approx(lost_s),
+    )
+    assert session.heartbeats.interval_ns == host_interval_ns
+
+
+def test_handshake_refuses_a_host_lost_timeout_under_two_intervals() -> None:
+    with pytest.raises(HandshakeMismatch) as info:
+        _handshake_with(_hello(0.1, 0.15))
+    assert info.value.field == "host_lost_timeout_s"
+    assert info.value.received == (pytest.approx(0.15), pytest.approx(0.1))
+    assert "2 x heartbeat_interval_s" in str(info.value)
+
+
 def test_silent_device_times_out_the_handshake() -> None:
     with PtyEndpoint() as device, SerialLink(device.slave_path) as link:
         with pytest.raises(LinkTimeout) as info:
