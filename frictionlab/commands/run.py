@@ -45,6 +45,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--no-mlock", action="store_true", help="do not lock the process memory (mlockall)"
     )
+    parser.add_argument(
+        "--warmup-steps",
+        type=int,
+        default=10,
+        help="controller steps on a disarmed sample before arming, then a reset (0: none)",
+    )
     parser.add_argument("--list-controllers", action="store_true", help="list and exit")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.set_defaults(func=run_rig)
@@ -105,6 +111,7 @@ def run_rig(args: argparse.Namespace) -> int:
         ),
         expected_rig=args.rig,
         log_path=args.log,
+        warmup_steps=args.warmup_steps,
         config={
             "controller_name": chosen.name,
             "params": dict(chosen.params),
@@ -123,7 +130,11 @@ def run_rig(args: argparse.Namespace) -> int:
         for key in keys:
             print(f"{key:>16}: {d[key]}")
         rt = d["realtime"]
-        print(f"{'realtime':>16}: fifo={rt['fifo']} memory_locked={rt['memory_locked']}")
+        cpus = "any" if rt["affinity"] is None else ",".join(map(str, rt["affinity"]))
+        print(
+            f"{'realtime':>16}: fifo={rt['fifo']} memory_locked={rt['memory_locked']} "
+            f"gc_frozen={rt['gc_frozen']} cpus={cpus}"
+        )
         for note in rt["notes"]:
             print(f"{'note':>16}: {note}")
     return 0 if summary.stop_reason is StopReason.COMPLETED else 1
