@@ -22,8 +22,11 @@ in which ``G, H, Q, C_0`` are parameters and the sandwich enters as
 ``vec(G X_s H + Hᵀ X_s Gᵀ) = (Hᵀ⊗G + G⊗Hᵀ) D svec(X_s)`` with ``D`` the duplication matrix:
 one parameter matrix times the variable (DPP), the same solver variables as the plain form
 (auxiliary variables ``Z = X_s H`` were tried: 3× the KKT size, 6× slower per iteration).
-Discrete time uses the Schur form of :mod:`lmi_design.hinf_lmi` transformed by
-``blkdiag(V, T_X^{-T})``: ``[[−Hᵀ X_s H − γQ + C_0, G X_s], [X_s Gᵀ, −X_s]]``.  The Y-condition is the same with the dual
+Discrete time uses the Schur complement of the form of :mod:`lmi_design.hinf_lmi` on its
+``−X`` block (Gahinet & Apkarian 1994, Thm 5.3: ``L X Lᵀ − J X Jᵀ − γE + B_c``, linear in ``X``),
+``F_X = G X_s Gᵀ − Hᵀ X_s H − γQ + C_0``: equivalent for ``X ≻ 0`` (which the coupling
+implies), a cone of ``k`` instead of ``k + n`` (order 10: 13 instead of 23; the dense cone blocks
+dominate the interior-point cost).  The Y-condition is the same with the dual
 data ``(Aᵀ, C_1ᵀ, B_1ᵀ, D_{11}ᵀ)``.  The coupling ``[[X, I], [I, Y]] ⪰ 0`` becomes
 ``[[X_s, T_X^{-1}T_Y^{-T}], [·, Y_s]] ⪰ 0`` and the strictness ``F ⪯ −ε I`` (of the unscaled
 projected LMI) becomes ``F ⪯ −ε VᵀV``; both exactly equivalent.
@@ -113,8 +116,7 @@ class _SideParameters:
         self.G = cp.Parameter((k, n), name=f"G_{tag}")
         self.Q = cp.Parameter((k, k), name=f"Q_{tag}")
         self.C0 = cp.Parameter((k, k), name=f"C0_{tag}")
-        size = k + n if discrete else k
-        self.S = cp.Parameter((size, size), name=f"S_{tag}")
+        self.S = cp.Parameter((k, k), name=f"S_{tag}")
         self.bound = cp.Parameter((n, n), name=f"bound_{tag}")
         self._dup = duplication_matrix(n)
 
@@ -122,9 +124,6 @@ class _SideParameters:
         k = self.k
         sandwich = cp.reshape(self.K @ xs, (k, k), order="F")
         F = sandwich - gamma * self.Q + self.C0
-        if discrete:
-            GX = self.G @ Xs
-            F = cp.bmat([[F, GX], [GX.T, -Xs]])
         return [alg.sym(F) << -self.S]
 
     def assign(
@@ -151,8 +150,8 @@ class _SideParameters:
         Bc = Bc + Bc.T
         G = V.T @ L @ T
         H = T.T @ J.T @ V
-        if discrete:  # −Hᵀ X_s H: the (−X) block of M₀ under the congruence
-            K = -np.kron(H.T, H.T)
+        if discrete:  # G X_s Gᵀ − Hᵀ X_s H: L X Lᵀ and the (−X) block of M₀, congruenced
+            K = np.kron(G, G) - np.kron(H.T, H.T)
         else:
             K = np.kron(H.T, G) + np.kron(G, H.T)
         self.K.value = K @ self._dup
@@ -163,8 +162,6 @@ class _SideParameters:
         self.C0.value = (C0 + C0.T) / 2
         T_inv = np.linalg.inv(T)
         S = V.T @ V
-        if discrete:
-            S = scipy.linalg.block_diag(S, T_inv @ T_inv.T)
         self.S.value = strictness * (S + S.T) / 2
         Bx = T_inv @ T_inv.T
         self.bound.value = (1.0 if bound is None else bound) * (Bx + Bx.T) / 2
