@@ -70,23 +70,24 @@ def _sample(
     """Sample ``k`` of trajectory ``i`` at state ``(s0, s1, s2, s3)``.
 
     Arrays keep their batch axis and the function is inlined: a call with some thirty array
-    arguments, or per-sample views of them, cost more than the sample's arithmetic. Rows ``k`` of ``X[i], Y[i], U[i], Ur[i]`` are written and
+    arguments, or per-sample views of them, cost more than the sample's arithmetic. ``X[k, :, row], Y[k, :, row], U[k, :, row], Ur[k, :, row]`` are written (outputs laid out
+    time, channel, trajectory: a block's lanes write neighbouring addresses) and
     the law's state ``xc[row]`` advanced (``xn``, ``dy`` are scratch). False if the requested
-    command ``Ur[i, k]`` is not finite (then ``U[i, k]`` is not to be integrated).
+    command ``Ur[k, :, row]`` is not finite (then ``U[k, :, row]`` is not to be integrated).
     """
     nc = A.shape[1]
-    p = Y.shape[2]
-    m = U.shape[2]
-    X[i, k, 0], X[i, k, 1], X[i, k, 2], X[i, k, 3] = s0, s1, s2, s3
+    p = Y.shape[1]
+    m = U.shape[1]
+    X[k, 0, row], X[k, 1, row], X[k, 2, row], X[k, 3, row] = s0, s1, s2, s3
     for j in range(p):
-        o = out_idx[j]
-        sj = s0 if o == 0 else (s1 if o == 1 else (s2 if o == 2 else s3))
+        src = out_idx[j]
+        sj = s0 if src == 0 else (s1 if src == 1 else (s2 if src == 2 else s3))
         v = gain[j] * sj + offset[j]
         if std[j] > 0.0:
             v = v + std[j] * Z[i, k, j]
         if quantum[j] > 0.0:
             v = quantum[j] * np.rint(v / quantum[j])
-        Y[i, k, j] = v
+        Y[k, j, row] = v
         dy[j] = v - yoff[i, j]
     if k == 0:
         for r in range(nc):
@@ -103,13 +104,13 @@ def _sample(
         for j in range(p):
             acc_d += Dm[i, r, j] * dy[j]
         ur = (acc_c + acc_d) + uoff[i, r]
-        Ur[i, k, r] = ur
+        Ur[k, r, row] = ur
         if not math.isfinite(ur):
             finite = False
         ua = ur
         if saturate:
             ua = min(max(ur, lo[i, r]), hi[i, r])
-        U[i, k, r] = ua
+        U[k, r, row] = ua
     if not finite:
         return False
     for r in range(nc):
@@ -151,6 +152,8 @@ def _loop_one(
     al, ald, xp, xd = X0[i, 0], X0[i, 1], X0[i, 2], X0[i, 3]
     xc = np.empty((1, nc))
     xc[0, :] = xinit[i]
+    Xb, Yb = np.empty((rows, 4, 1)), np.empty((rows, p, 1))
+    Ub, Urb = np.empty((rows, m, 1)), np.empty((rows, m, 1))
     xn = np.empty(nc)
     dy = np.empty(p)
     mem = UNKNOWN
@@ -162,18 +165,18 @@ def _loop_one(
     for k in range(rows):
         finite = _sample(
             i, k, al, ald, xp, xd, xc, 0, xn, dy, A, Bm, C, Dm, uoff, yoff, E, lo, hi,
-            saturate, out_idx, gain, offset, std, quantum, Z, X, Y, U, Ur,
+            saturate, out_idx, gain, offset, std, quantum, Z, Xb, Yb, Ub, Urb,
         )  # fmt: skip
         if not finite:
             code = RUN_NONFINITE_COMMAND
             t_note = k * per_sample * dt
             for r in range(m):
-                bad[i, r] = Ur[i, k, r]
+                bad[i, r] = Urb[k, r, 0]
             break
         done = k + 1
         if k == n_samples:
             break
-        force = c[7] * U[i, k, 0] + dist[i]
+        force = c[7] * Ub[k, 0, 0] + dist[i]
         failed = False
         for q in range(per_sample):
             if ne + bound > ev.shape[0]:
@@ -203,6 +206,10 @@ def _loop_one(
                 crowded += 1
         if failed:
             break
+    X[i] = Xb[:, :, 0]
+    Y[i] = Yb[:, :, 0]
+    U[i] = Ub[:, :, 0]
+    Ur[i] = Urb[:, :, 0]
     status[i, 0] = code
     status[i, 1] = done
     status[i, 2] = t_note
@@ -282,6 +289,13 @@ def _loop_block(
     that stop (non-finite command, failure, a full event slice) are left out from then on.
     """
     L = np.zeros((LANE_ROWS, nb))
+    # The block's outputs, lane index fastest in memory: a sample's writes from all lanes
+    # land in a few cache lines (into (B, rows, .) directly they were ~100 ns per lane and
+    # sample of scattered stores); copied out at the end.
+    Xb = np.empty((Xo.shape[1], 4, nb))
+    Yb = np.empty((Xo.shape[1], Yo.shape[2], nb))
+    Ub = np.empty((Xo.shape[1], Uo.shape[2], nb))
+    Urb = np.empty((Xo.shape[1], Uo.shape[2], nb))
     nc = A.shape[1]
     p = Yo.shape[2]
     m = Uo.shape[2]
@@ -311,19 +325,19 @@ def _loop_block(
                 continue
             i = b0 + j
             if not _sample(
-                i, k, L[AL, j], L[ALD, j], L[XP, j], L[XD, j], xc, j, xn, dy, A, Bm, C, Dm,
-                uoff, yoff, E, lo, hi, saturate, out_idx, gain, offset, std, quantum, Z,
-                Xo, Yo, Uo, Uro,
+                i, k, L[AL, j], L[ALD, j], L[XP, j], L[XD, j], xc, j, xn, dy, A, Bm, C,
+                Dm, uoff, yoff, E, lo, hi, saturate, out_idx, gain, offset, std, quantum, Z,
+                Xb, Yb, Ub, Urb,
             ):  # fmt: skip
                 code[j] = RUN_NONFINITE_COMMAND
                 t_note[j] = k * per_sample * dt
                 for r in range(m):
-                    bad[i, r] = Uro[i, k, r]
+                    bad[i, r] = Urb[k, r, j]
                 active[j] = False
                 n_active -= 1
                 continue
             done[j] = k + 1
-            L[FORCE, j] = L[CONST0 + 7, j] * Uo[i, k, 0] + dist[i]
+            L[FORCE, j] = L[CONST0 + 7, j] * Ub[k, 0, j] + dist[i]
         if k == n_samples or n_active == 0:
             break
         for q in range(per_sample):
@@ -366,6 +380,10 @@ def _loop_block(
             break
     for j in range(nb):
         i = b0 + j
+        Xo[i] = Xb[:, :, j]
+        Yo[i] = Yb[:, :, j]
+        Uo[i] = Ub[:, :, j]
+        Uro[i] = Urb[:, :, j]
         status[i, 0] = code[j]
         status[i, 1] = done[j]
         status[i, 2] = t_note[j]

@@ -47,10 +47,20 @@ _UNLOADED: Any = object()
 _kernels: Any = _UNLOADED
 #: Event rows each trajectory of a parallel batch may keep before it is re-run serially.
 EVENTS_PER_TRAJECTORY = 128
-#: Trajectories per lane block of the parallel batch without end stops
+#: Largest number of trajectories per lane block of the parallel batch without end stops
 #: (:func:`plants._closed_loop_kernels.closed_loop_lanes`): a multiple of the 4 doubles of an
-#: AVX2 register; 32 lanes measured fastest of 8-64 (the block's state stays in L1).
-LANE_WIDTH = 32
+#: AVX2 register; 64 measured a few per cent faster than 32 and 8-16 tens of per cent slower
+#: (loop overhead per step); the block's working set stays in L1/L2.
+LANE_WIDTH = 64
+
+
+def _lane_width(B: int) -> int:
+    """Lanes per block for ``B`` trajectories: at most :data:`LANE_WIDTH`, and small enough
+    that every numba thread gets a block (rounded up to a multiple of 4)."""
+    import numba
+
+    per_thread = -(-B // max(1, int(numba.get_num_threads())))
+    return max(4, min(LANE_WIDTH, 4 * -(-per_thread // 4)))
 
 
 #: One parallel kernel launch at a time: the fork-safe "workqueue" threading layer is not
@@ -273,7 +283,7 @@ def run(
         with _PARALLEL_LOCK:
             if stop is None:
                 module.closed_loop_lanes(
-                    P, X0c, n_samples, per_sample, dt, *args, Z, dist, LANE_WIDTH,
+                    P, X0c, n_samples, per_sample, dt, *args, Z, dist, _lane_width(B),
                     Xo, Yo, Uo, Uro, EV, status, bad,
                 )  # fmt: skip
             else:
@@ -282,9 +292,9 @@ def run(
                     Xo, Yo, Uo, Uro, EV, status, bad,
                 )  # fmt: skip
         _check_threading_layer()
-        for i in range(B):
-            if status[i, 0] != module.RUN_OVERFLOW:
-                events[i] = _compiled_pendulum._events(EV[i, : int(status[i, 4])], joint)
+        counts = status[:, 4].astype(np.int64)
+        for i in np.flatnonzero((status[:, 0] != module.RUN_OVERFLOW) & (counts > 0)).tolist():
+            events[i] = _compiled_pendulum._events(EV[i, : counts[i]], joint)
         redo = np.flatnonzero(status[:, 0] == module.RUN_OVERFLOW)
     else:
         redo = np.arange(B)

@@ -178,16 +178,12 @@ def _events(rows: FloatArray, joint: str, stop_state: str = "x") -> list[StickSl
     state ``stop_state`` as its joint (as :mod:`plants.end_stops` does).
     """
     out = []
-    for r in rows:
-        kind = int(r[2])
+    for _, t, code, position, last in rows.tolist():  # Python floats, one conversion
+        kind = int(code)
         if kind == _IMPACT:
-            out.append(
-                StickSlipEvent(
-                    float(r[1]), stop_state, EventKind.IMPACT, float(r[3]), 0.0, float(r[4])
-                )
-            )
+            out.append(StickSlipEvent(t, stop_state, EventKind.IMPACT, position, 0.0, last))
         else:
-            out.append(StickSlipEvent(float(r[1]), joint, _KINDS[kind], float(r[3]), float(r[4])))
+            out.append(StickSlipEvent(t, joint, _KINDS[kind], position, last))
     return out
 
 

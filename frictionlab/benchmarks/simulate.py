@@ -4,7 +4,9 @@ Ours: :func:`plants.simulate` (fixed-step RK4 at 1 kHz with exact stick–slip, 
 one trajectory, and :func:`plants.simulate_batch` for a batch (friction levels and initial
 angles varied), each three ways: the compiled closed loop (the LQR's matrices, the sensors, the
 saturation and the numba-compiled physics in one kernel, :mod:`plants._compiled_closed_loop`;
-the batch spread over numba's threads), the compiled physics with the controller stepped from
+the batch in blocks of vectorised lanes, :func:`plants._closed_loop_kernels.closed_loop_lanes`,
+spread over numba's threads, and once more on one thread for the cost per core), the compiled
+physics with the controller stepped from
 Python at every sample (the LQR seen only through the Controller protocol), and the
 pure-Python reference (``compiled=False``). A physics-only row (``RigSimulation.advance`` in
 10 ms chunks, no controller) shows what the Python controller costs. The batch rows also give
@@ -21,7 +23,10 @@ and solve_ivp LSODA with the common tanh(v/1e-4 m/s) regularisation (which creep
 
 Reported: median (and p99) wall time over ``--repeats`` runs after one warm-up run (the
 solve_ivp peer: one run, within its wall-time budget), simulated seconds per wall second (the
-real-time factor), and ratios to the peer. The JIT cost is kept out of the timings and reported
+real-time factor), ratios to the peer, the wall time per physics step per trajectory [ns] and
+that times the threads used (the cost per core), the goals and whether they are met, numba's
+thread count and the load average before and after (other work on the machine slows every row;
+the ratios, measured in the same run, are what carry over). The JIT cost is kept out of the timings and reported
 on its own: the warm-up (import numba, load the kernels from numba's disk cache or compile
 them) and, with ``--cold-jit``, a compile from scratch in a subprocess with an empty cache.
 """
@@ -258,6 +263,28 @@ def _cold_jit_seconds() -> float | None:
     return None if seconds < 0 else seconds
 
 
+def _with_threads(n: int | None, fn: Callable[[], Any]) -> Any:
+    """``fn()`` with numba's thread count set to ``n`` (restored after); as is without numba."""
+    if n is None:
+        return fn()
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(n)
+    try:
+        return fn()
+    finally:
+        numba.set_num_threads(before)
+
+
+def _load_average() -> list[float] | None:
+    """The 1, 5 and 15 minute load averages (None where the OS has none)."""
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except (AttributeError, OSError):
+        return None
+
+
 def _physics_only(rig: Any, t_final: float, x0: Any, repeats: int, compiled: bool) -> float:
     """Median wall time of ``RigSimulation.advance`` over ``t_final`` in 10 ms chunks."""
     import plants
@@ -286,6 +313,7 @@ def run(
     from controllers.state_feedback import pendulum_lqr
     from plants import _compiled_pendulum
 
+    load_before = _load_average()
     rig = plants.CartPendulum()
     design = pendulum_lqr(rig)
     ctrl = design.controller
@@ -335,6 +363,9 @@ def run(
         )
 
     batch_s, res = in_batch(None)
+    threads = _threads()
+    one_thread = 1 if threads is not None and jit["available"] else None
+    batch_1t_s = _with_threads(one_thread, lambda: in_batch(None))[0]
     batch_py_s, res_py = in_batch(None, hidden)
     batch_ref_s, res_ref = in_batch(False)
     creep = _creep(plants.CartPendulum(input_form="force"), 3.0, budget_s)
@@ -353,6 +384,7 @@ def run(
         }
 
     loop = "compiled closed loop" if jit["available"] else fast
+    lanes = "compiled closed loop, vectorised lanes" if jit["available"] else fast
     rows = [
         row(f"plants.simulate ({loop}; RK4 1 kHz, exact stick-slip)", 1, t_final, ours_s),
         row(
@@ -365,7 +397,18 @@ def run(
         row(f"plants.simulate ({fast} physics, Python controller)", 1, t_final, python_ctrl_s),
         row("plants.simulate (reference: pure Python)", 1, t_final, ref_s),
         row(f"RigSimulation.advance ({fast}; physics only)", 1, t_final, physics_s),
-        row(f"plants.simulate_batch ({loop}; B={batch})", batch, batch * batch_t_final, batch_s),
+        row(
+            f"plants.simulate_batch ({lanes}; B={batch}, {threads or 1} threads)",
+            batch,
+            batch * batch_t_final,
+            batch_s,
+        ),
+        row(
+            f"plants.simulate_batch ({lanes}; B={batch}, 1 thread)",
+            batch,
+            batch * batch_t_final,
+            batch_1t_s,
+        ),
         row(
             f"plants.simulate_batch ({fast} physics, Python controller; B={batch})",
             batch,
@@ -379,11 +422,16 @@ def run(
             batch_ref_s,
         ),
     ]
+    rows[5]["threads"] = threads or 1
+    rows[6]["threads"] = 1
     peer_rate = rows[1]["realtime_factor"]
     steps_per_sim_s = 1.0 / 1e-3  # the 1 kHz physics rate
     for r in rows:
+        r.setdefault("threads", 1)
         r["ratio_to_solve_ivp"] = r["realtime_factor"] / peer_rate
         r["ns_per_step_per_trajectory"] = 1e9 * r["wall_s"] / (r["sim_s"] * steps_per_sim_s)
+        r["ns_per_step_per_core"] = r["ns_per_step_per_trajectory"] * r["threads"]
+    goal_single, goal_batch = 1000.0, 1e5
     # The engines must agree (tested to 1e-10 in tests/plants/test_compiled_pendulum.py).
     batch_difference = float(
         max(np.max(np.abs(res.x - res_ref.x)), np.max(np.abs(res_py.x - res_ref.x)))
@@ -398,29 +446,51 @@ def run(
         "speedup_batch": batch_ref_s / batch_s,
         "speedup_compiled_loop_single": python_ctrl_s / ours_s,
         "speedup_compiled_loop_batch": batch_py_s / batch_s,
-        "threads": _threads(),
+        "threads": threads,
+        "load_average_before": load_before,
+        "load_average_after": _load_average(),
         "batch_max_state_difference": batch_difference,
         "peer_budget_s": budget_s,
         "peer_rhs_evaluations": peer["evals"],
         "batch_events_median": float(np.median([len(e) for e in res.events])),
         "creep": creep,
-        "goals": {"single_realtime_factor": 1000.0, "batch_aggregate_realtime_factor": 1e5},
+        "goals": {
+            "single_realtime_factor": goal_single,
+            "batch_aggregate_realtime_factor": goal_batch,
+            "single_met": rows[0]["realtime_factor"] >= goal_single,
+            "batch_met": rows[5]["realtime_factor"] >= goal_batch,
+            "single_realtime_factor_measured": rows[0]["realtime_factor"],
+            "batch_realtime_factor_measured": rows[5]["realtime_factor"],
+            # ns per trajectory-step per core the batch goal needs on this many threads.
+            "batch_ns_per_step_per_core_needed": 1e9
+            / (goal_batch * steps_per_sim_s)
+            * (threads or 1),
+        },
     }
 
 
 def _print_table(result: dict[str, Any]) -> None:
-    print(f"simulate benchmark: {result['rig']}; medians of {result['repeats']} runs")
     print(
-        f"{'method':<72}{'traj':>6}{'sim s':>9}{'wall s':>10}{'x real time':>13}"
-        f"{'ratio':>9}{'ns/step':>9}"
+        f"simulate benchmark: {result['rig']}; medians of {result['repeats']} runs; numba "
+        f"threads {result['threads']}; load average before {result['load_average_before']}, "
+        f"after {result['load_average_after']}"
+    )
+    print(
+        f"{'method':<80}{'traj':>6}{'sim s':>9}{'wall s':>10}{'p99 s':>10}{'x real time':>13}"
+        f"{'ratio':>12}{'ns/step':>12}{'ns/core':>12}"
     )
     for r in result["rows"]:
         note = "  (stalled: wall budget spent)" if r["stalled"] else ""
         print(
-            f"{r['method']:<72}{r['trajectories']:>6}{r['sim_s']:>9.2f}{r['wall_s']:>10.4f}"
-            f"{r['realtime_factor']:>13.1f}{r['ratio_to_solve_ivp']:>9.1f}"
-            f"{r['ns_per_step_per_trajectory']:>9.0f}{note}"
+            f"{r['method']:<80}{r['trajectories']:>6}{r['sim_s']:>9.2f}{r['wall_s']:>10.4f}"
+            f"{r['wall_s_p99']:>10.4f}{r['realtime_factor']:>13.1f}"
+            f"{r['ratio_to_solve_ivp']:>12.1f}{r['ns_per_step_per_trajectory']:>12.1f}"
+            f"{r['ns_per_step_per_core']:>12.1f}{note}"
         )
+    print(
+        "ns/step: wall time per physics step per trajectory; ns/core: that times the threads "
+        "(the cost on one core)"
+    )
     jit = result["jit"]
     if jit["available"]:
         cold = jit["cold_compile_s"]
@@ -449,8 +519,12 @@ def _print_table(result: dict[str, Any]) -> None:
         print(f"  {label:<22}{text}{stall}")
     g = result["goals"]
     print(
-        f"goals: single >= {g['single_realtime_factor']:.0f}x, "
-        f"batch aggregate >= {g['batch_aggregate_realtime_factor']:.0e}x real time"
+        f"goals: single >= {g['single_realtime_factor']:.0f}x real time: "
+        f"{'met' if g['single_met'] else 'NOT met'} ({g['single_realtime_factor_measured']:.0f}x); "
+        f"batch aggregate >= {g['batch_aggregate_realtime_factor']:.0e}x: "
+        f"{'met' if g['batch_met'] else 'NOT met'} ({g['batch_realtime_factor_measured']:.0f}x; "
+        f"needs {g['batch_ns_per_step_per_core_needed']:.0f} ns per step per core on "
+        f"{result['threads']} thread(s))"
     )
 
 

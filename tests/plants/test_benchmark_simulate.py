@@ -14,6 +14,15 @@ def test_benchmark_json_and_stick_phase_creep(capsys):
     methods = [r["method"] for r in result["rows"]]
     assert methods[0].startswith("plants.simulate") and methods[1].startswith("solve_ivp")
     assert all(r["realtime_factor"] > 0 for r in result["rows"])
+    # The goals are stated with their verdicts, the thread count with the per-core cost.
+    goals = result["goals"]
+    assert isinstance(goals["single_met"], bool) and isinstance(goals["batch_met"], bool)
+    assert goals["batch_ns_per_step_per_core_needed"] == 10.0 * (result["threads"] or 1)
+    lanes = [r for r in result["rows"] if "vectorised lanes" in r["method"]]
+    if result["jit"]["available"]:
+        assert len(lanes) == 2 and lanes[1]["threads"] == 1
+    for r in result["rows"]:
+        assert r["ns_per_step_per_core"] == r["ns_per_step_per_trajectory"] * r["threads"]
     # The compiled closed loop, the Python-stepped controller and the reference agree.
     assert result["batch_max_state_difference"] < 1e-9
     creep = result["creep"]

@@ -3,7 +3,7 @@
 - :func:`plants._fast_trig.sincos` / :func:`~plants._fast_trig.rotate` against ``math.sin`` /
   ``math.cos`` (libm, correctly rounded to within an ulp): a few ulp at most.
 - The lane kernel of the closed-loop batch (:func:`plants._closed_loop_kernels.closed_loop_lanes`,
-  blocks of 32 vectorised lanes) must give each trajectory the bits it gets alone
+  blocks of vectorised lanes) must give each trajectory the bits it gets alone
   (:func:`plants.simulate`, the scalar kernel) and the bits of the serial batch kernel, events
   included — in a batch that exercises every branch: sliding, sticking, breaking away,
   reversals, a spinning rod (stage increments beyond the angle-addition bound), an angle beyond
@@ -81,7 +81,8 @@ def test_rotate_is_the_angle_addition_to_rounding(trig):
 
 
 def _scenarios():
-    """37 trajectories (one full block of 32 lanes and a partial one) covering every branch."""
+    """37 trajectories (blocks of 20 and 17 lanes on 2 threads, or 36 and 1 on one: a width
+    that is not a multiple of the 4-lane registers either way) covering every branch."""
     B = 37
     rng = np.random.default_rng(5)
     X0 = np.zeros((B, 4))
