@@ -18,9 +18,13 @@ OSQP factorises an ``N n_u + n_c`` KKT system instead of one of size
 
 Soft state bounds keep their slacks as variables after ``U`` (one-sided rows
 ``x_k ∓ s_k`` against the finite bounds, ``s ≥ 0``). This is exact (same plan, slacks and cost
-as the sparse form at tight tolerances), but with the real-time OSQP preset the ℓ1 slack
-penalty converges badly (on a force-input pendulum with active slacks: median 22 iterations,
-command errors up to 10 N), so ``formulation="auto"`` keeps soft problems in the sparse form.
+as the sparse form at tight tolerances). ADMM alone converges badly on it (every inactive
+slack's ``s ≥ 0`` row carries the multiplier ρ, large against ``H``: command errors of 1e-2–1 V
+at eps 1e-4), so the soft preset polishes (:meth:`mpc.OSQPSettings.control` with
+``soft_state_bounds=True``), which makes the polished solves exact (median |Δu| ~1e-9 V
+against a tight solve with the slacks active). ``formulation="auto"`` condenses soft problems
+unless ρ is very large against the smallest curvature of ``H``
+(:data:`mpc.online.CONDENSED_SOFT_MAX_PENALTY_RATIO`).
 """
 
 from __future__ import annotations

@@ -46,15 +46,27 @@ _INACCURATE = SolveStatus.OPTIMAL_INACCURATE
 CONDENSED_MAX_VARIABLES = 200
 
 
+#: With soft state bounds "auto" condenses only while ``max ρ / λ_min(H)`` (the ℓ1 slack
+#: penalty against the condensed Hessian's smallest curvature) stays below this. Measured:
+#: the rig runner's ``pendulum-mpc`` (N = 20 at 1–10 ms, ratio 5e3) and the pendulum study
+#: (N = 30 at 10 ms, 1e4) solve exactly with the polished condensed preset; MACHA (force input,
+#: R = 1e-4, N = 60, ratio 5e6) does not (median |Δu| 0.5 N against a tight solve), and
+#: stays sparse.
+CONDENSED_SOFT_MAX_PENALTY_RATIO = 1e5
+
+
 def choose_formulation(spec: MPCSpec) -> str:
     """The QP form ``formulation="auto"`` uses for ``spec``.
 
-    ``"condensed"`` when the problem has no soft state bounds and at most
-    :data:`CONDENSED_MAX_VARIABLES` inputs over the horizon; else ``"sparse"``. (The condensed
-    form solves soft bounds exactly too, but its real-time OSQP preset converges badly on
-    active ℓ1 slacks, see :mod:`mpc.condensed_qp`.) On the pendulum at N = 50 the condensed QP (50 variables, 50 rows) solves
-    in ~2 warm-started iterations of half the cost of a sparse one (254 variables, 254 rows),
-    see ``frictionlab bench mpc``.
+    ``"condensed"`` when the problem has at most :data:`CONDENSED_MAX_VARIABLES` inputs over
+    the horizon and, with soft state bounds, the ℓ1 penalty is not too large against the
+    condensed Hessian (:data:`CONDENSED_SOFT_MAX_PENALTY_RATIO`; the slacks then add a
+    diagonal block and three sparse rows each, and the soft preset polishes, see
+    :meth:`OSQPSettings.control`); else ``"sparse"``. On the pendulum at N = 50 the condensed
+    QP (50 variables, 50 rows) solves in ~2 warm-started iterations of half the cost of a
+    sparse one (254 variables, 254 rows); with the soft bounds of the rig runner's
+    ``pendulum-mpc`` (N = 20) its commands match a tight solve to ~1e-9 V in the median where
+    the sparse real-time preset is off by ~5e-2 V, see ``frictionlab bench mpc``.
 
     Examples
     --------
@@ -64,11 +76,28 @@ def choose_formulation(spec: MPCSpec) -> str:
     >>> choose_formulation(MPCSpec.from_model(sys, 10, 1.0, 1.0, u_min=-1, u_max=1))
     'condensed'
     >>> choose_formulation(MPCSpec.from_model(sys, 10, 1.0, 1.0, x_min=-5, x_max=5))
+    'condensed'
+    >>> choose_formulation(MPCSpec.from_model(sys, 10, 1.0, 1.0, x_min=-5, x_max=5,
+    ...                                       soft_penalty=1e8))
+    'sparse'
+    >>> choose_formulation(MPCSpec.from_model(sys, 201, 1.0, 1.0))
     'sparse'
     """
-    if spec.uses_slacks or spec.horizon * spec.n_u > CONDENSED_MAX_VARIABLES:
+    if spec.horizon * spec.n_u > CONDENSED_MAX_VARIABLES:
+        return "sparse"
+    if spec.uses_slacks and soft_penalty_ratio(spec) > CONDENSED_SOFT_MAX_PENALTY_RATIO:
         return "sparse"
     return "condensed"
+
+
+def soft_penalty_ratio(spec: MPCSpec) -> float:
+    """``max ρ / λ_min(H)``: the largest ℓ1 slack weight over the condensed Hessian's smallest
+    eigenvalue (dimensionless for a single input; 0 without soft state bounds)."""
+    if not spec.uses_slacks:
+        return 0.0
+    H = condensed_maps(spec).H
+    rho = float(np.max(spec.soft_penalty[spec.bounded_states]))
+    return rho / float(np.linalg.eigvalsh(H)[0])
 
 
 @dataclass(frozen=True)
@@ -145,7 +174,8 @@ class OnlineMPC:
         of ``u_s`` (:mod:`mpc.spec`), e.g. ``M = [0, Γ]`` for an exosystem in the state, so
         that the regulator's steady input ``Γ w`` costs nothing. Default 0.
     settings : OSQPSettings, optional
-        Default :meth:`OSQPSettings.control` for the chosen formulation.
+        Default :meth:`OSQPSettings.control` for the chosen formulation (and, for the
+        condensed one, whether it has soft state bounds: then polished).
     formulation : {"auto", "sparse", "condensed"}
         ``"sparse"``: states and inputs as variables (:mod:`mpc.qp_builder`), cost linear
         in N. ``"condensed"``: inputs (and the slacks of soft state bounds) only
@@ -230,7 +260,11 @@ class OnlineMPC:
             formulation = choose_formulation(self.spec)
         self.formulation = formulation
         self.settings = (
-            settings if settings is not None else OSQPSettings.control(formulation=formulation)
+            settings
+            if settings is not None
+            else OSQPSettings.control(
+                formulation=formulation, soft_state_bounds=self.spec.uses_slacks
+            )
         )
         self._condensed = formulation == "condensed"
         self._vectors: QPVectors | CondensedVectors

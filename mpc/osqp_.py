@@ -31,6 +31,21 @@ The condensed form (inputs only, dense Hessian, box rows), ``formulation="conden
   but lengthen the transients (p99 88 instead of 32 iterations); pass ``eps_abs``/``eps_rel``
   to :meth:`OSQPSettings.control` to trade them.
 
+The condensed form with soft state bounds (``soft_state_bounds=True``: slacks after ``U``):
+the same preset with ``polishing = True``. The ℓ1 penalty ρ (1e3 by default) is large against
+the condensed Hessian (eigenvalues 0.2–0.6 on the rig runner's pendulum MPC, N = 20 at 2 ms),
+and every inactive slack's ``s ≥ 0`` row carries the multiplier ρ: at eps 1e-4 ADMM's
+multipliers are off by ~1e-4·ρ, and the command by ~1e-2–1 V (median 2e-2 V against a tight
+solve along a closed loop with active slacks, max 11 V). Polishing (one reduced KKT solve on the
+active set ADMM identified, all of its rows well inside the budget for these sizes) makes it
+exact: median |Δu| 1e-9 V with slacks active and without. ADMM alone converges in ~2
+iterations when the active set does not change (8 in a loop with slacks active). Where ADMM
+does not identify the active set within ``max_iter`` (kicks far outside the bounds that a
+40 ms horizon cannot undo) the solve falls back like any other; the sparse preset is no better
+there and is inaccurate everywhere else on this problem (median |Δu| 5e-2–0.8 V).
+Polishing prints through stdout, so these solves go through the quiet path of
+:meth:`OSQPWorkspace.solve` (a few µs).
+
 The sparse form (states and inputs, equality rows for the dynamics), the default preset:
 
 * ``alpha = 1.6``, ``check_termination = 5``: here plain ADMM stops early on the slowly moving
@@ -167,7 +182,9 @@ class OSQPSettings:
     alpha: float = 1.6
 
     @classmethod
-    def control(cls, formulation: str = "sparse", **overrides: Any) -> OSQPSettings:
+    def control(
+        cls, formulation: str = "sparse", *, soft_state_bounds: bool = False, **overrides: Any
+    ) -> OSQPSettings:
         """The real-time preset of a QP form, with optional overrides.
 
         Parameters
@@ -176,13 +193,22 @@ class OSQPSettings:
             ``"sparse"``: the defaults of this class; ``"condensed"``: plain ADMM
             (``alpha = 1``), a termination check every 2 iterations and a rho adaptation
             every 10 (module docstring).
+        soft_state_bounds : bool
+            The QP has ℓ1 slacks of soft state bounds. For the condensed form this turns
+            polishing on (module docstring: without it the large slack multipliers leave the
+            command off by up to volts); no effect on the sparse form.
         **overrides
             Any field of :class:`OSQPSettings`.
         """
         if formulation == "sparse":
             base = cls()
         elif formulation == "condensed":
-            base = cls(alpha=1.0, check_termination=2, adaptive_rho_interval=10)
+            base = cls(
+                alpha=1.0,
+                check_termination=2,
+                adaptive_rho_interval=10,
+                polishing=bool(soft_state_bounds),
+            )
         else:
             raise InvalidParameter("formulation", "'sparse' or 'condensed'", formulation)
         return replace(base, **overrides)

@@ -53,7 +53,9 @@ def test_closed_loop_tracks_cart_setpoint_without_offset() -> None:
 
 def test_fallback_shifted_plan_then_lqr_with_max_iter_one() -> None:
     sys = cart_pendulum()
-    mpc = _pendulum_mpc()
+    # The sparse form: one ADMM iteration never solves it (the condensed soft form with
+    # polishing sometimes does, which is not what this test is about).
+    mpc = _pendulum_mpc(formulation="sparse")
     x = np.array([0.05, 0.0, 0.0, 0.0])
     u_plan = mpc.solve(x).U  # one good solve: the plan to shift
     x = sys.A @ x + sys.B @ u_plan[0]

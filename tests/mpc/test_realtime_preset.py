@@ -21,10 +21,10 @@ def _pendulum(**kw: object) -> OnlineMPC:
     )
 
 
-def test_auto_picks_condensed_unless_soft_state_bounds_or_too_many_inputs() -> None:
+def test_auto_picks_condensed_unless_too_many_inputs() -> None:
     assert _pendulum().formulation == "condensed"
     soft = _pendulum(x_min=[-0.2, -np.inf, -0.5, -np.inf], x_max=[0.2, np.inf, 0.5, np.inf])
-    assert soft.formulation == "sparse"
+    assert soft.formulation == "condensed" and soft.layout.has_slacks
     hard = _pendulum(
         x_min=[-0.2, -np.inf, -0.5, -np.inf],
         x_max=[0.2, np.inf, 0.5, np.inf],
@@ -36,7 +36,9 @@ def test_auto_picks_condensed_unless_soft_state_bounds_or_too_many_inputs() -> N
     assert choose_formulation(long.spec) == "sparse"
     # The default settings follow the chosen form (module docstring of mpc.osqp_).
     assert _pendulum().settings == OSQPSettings.control(formulation="condensed")
-    assert soft.settings == OSQPSettings.control()
+    assert soft.settings == OSQPSettings.control("condensed", soft_state_bounds=True)
+    assert soft.settings.polishing and not _pendulum().settings.polishing
+    assert OSQPSettings.control(soft_state_bounds=True) == OSQPSettings.control()
     assert OSQPSettings.control(formulation="condensed").alpha == 1.0
     with pytest.raises(Exception, match="formulation"):
         OSQPSettings.control(formulation="dense")

@@ -1,0 +1,88 @@
+"""Soft state bounds on the fast path: the rig runner's ``pendulum-mpc`` problem (N = 20 at
+2 ms, |α| ≤ 15°, |x| ≤ 0.5 m soft with ρ = 1e3) is condensed by ``formulation="auto"`` and its
+commands match a tight solve of the same problem along a closed loop with the slacks active."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+
+import plants
+from mpc import OnlineMPC, OSQPSettings, SolveStatus
+from mpc.online import CONDENSED_SOFT_MAX_PENALTY_RATIO, soft_penalty_ratio
+
+
+def _pendulum_mpc(sample_time_s: float, **kw: object) -> OnlineMPC:
+    """The ``pendulum-mpc`` law of ``frictionlab.controller_registry`` (its defaults)."""
+    plant = plants.get_rig("pendulum")
+    lin = plant.linearize(plant.default_x0, np.zeros(plant.n_inputs))
+    model = control.c2d(
+        control.ss(lin.A, np.asarray(lin.B)[:, :1], lin.C, np.zeros((lin.C.shape[0], 1))),
+        sample_time_s,
+    )
+    x_lo, x_hi = np.full(4, -np.inf), np.full(4, np.inf)
+    for name, (a, b) in plant.state_limits.items():
+        i = plant.state_names.index(name)
+        x_lo[i], x_hi[i] = a, b
+    lo, hi = plant.input_limits
+    return OnlineMPC(
+        model,
+        20,
+        np.diag([100.0, 1.0, 50.0, 1.0]),
+        np.diag([0.1]),
+        u_min=lo,
+        u_max=hi,
+        x_min=x_lo,
+        x_max=x_hi,
+        tracked_outputs=[plant.output_names.index("x")],
+        **kw,
+    )
+
+
+def test_auto_condenses_the_soft_pendulum_problem_and_polishes() -> None:
+    mpc = _pendulum_mpc(0.002)
+    assert mpc.formulation == "condensed" and mpc.layout.has_slacks
+    assert mpc.settings == OSQPSettings.control("condensed", soft_state_bounds=True)
+    assert mpc.settings.polishing
+    assert soft_penalty_ratio(mpc.spec) < CONDENSED_SOFT_MAX_PENALTY_RATIO
+    # The same problem with a penalty too large for the condensed preset stays sparse.
+    assert _pendulum_mpc(0.002, soft_penalty=1e7).formulation == "sparse"
+
+
+def test_soft_condensed_commands_match_a_tight_solve_with_active_slacks() -> None:
+    """From outside the bounds (α = 0.3 rad > 15°), a setpoint step and a kick; 300 steps.
+
+    Reference: the same problem in the sparse form at eps 1e-10 with polishing. Measured
+    (2026-12): slacks active on 287 steps; median |Δu| 1.2e-9 V; 22 steps above 1e-6 V (max
+    2.2 V), nearly all of them ADMM solves that stop inaccurate at the budget (26 of 300, after
+    the kick). The sparse real-time preset is off by 1 V in the median on the same loop.
+    """
+    fast = _pendulum_mpc(0.002)
+    tight = _pendulum_mpc(0.002, formulation="sparse", settings=OSQPSettings.tight())
+    A, B = fast.spec.A, fast.spec.B
+    x = np.array([0.3, 0.0, 0.4, 0.0])
+    errors, active, optimal, slack_errors = [], [], [], []
+    for k in range(300):
+        r = [0.0 if k < 150 else 0.4]
+        ref = tight.solve(x, r)
+        assert ref.status is SolveStatus.OPTIMAL
+        sol = fast.solve(x, r)
+        errors.append(abs(sol.u[0] - ref.u[0]))
+        active.append(ref.slack.max() > 1e-6)
+        optimal.append(sol.status is SolveStatus.OPTIMAL)
+        slack_errors.append(float(np.max(np.abs(sol.slack - ref.slack))))
+        x = A @ x + B @ ref.u
+        if k == 200:
+            x = x + np.array([0.08, 0.5, 0.0, 0.3])
+    e, act, opt = np.array(errors), np.array(active), np.array(optimal)
+    es = np.array(slack_errors)
+    assert act.sum() >= 250  # the slacks are active on most steps
+    assert np.median(e[act]) <= 1e-6 and np.median(e) <= 1e-6
+    assert np.median(es[act]) <= 1e-6  # the slacks themselves, too
+    # Polished (OPTIMAL) solves: 272 of 274 within 1e-7 V; two whose polish did not take
+    # (2.6e-6 V, 7.4e-2 V). The ADMM solves that stop inaccurate at the iteration budget on
+    # the kick transient: up to 2.2 V. Bounded, within the ±10 V of the amplifier.
+    assert opt.sum() >= 250 and np.mean(e[opt] <= 1e-6) >= 0.98
+    assert e[opt].max() <= 0.2
+    assert (e > 1e-6).sum() <= 30 and e.max() <= 3.0
+    assert fast.statistics().n_fallbacks == 0
