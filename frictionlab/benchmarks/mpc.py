@@ -28,6 +28,9 @@ problem), on the same states:
 Further OSQP rows: the same problem in the sparse formulation (``formulation="sparse"``,
 states and inputs as variables), and the sparse one with soft state bounds (|α| ≤ 15°,
 |x| ≤ 0.45 m) added. Reported: medians, p99 and max in µs, iteration medians, and ratios.
+The key ``soft_pendulum_mpc`` (``--soft-steps``) holds the soft-constraint problem of the rig
+runner's ``pendulum-mpc`` (:mod:`frictionlab.benchmarks.mpc_soft`): auto (condensed, polished)
+vs sparse vs the cvxpy peers, with the command errors against a tight solve.
 The machine may be shared: only ratios against a peer measured in the same run are meaningful.
 """
 
@@ -196,9 +199,16 @@ def run(
     steps: int = 2000,
     naive_steps: int = 50,
     param_steps: int = 300,
+    soft_steps: int = 2000,
     seed: int = 0,
 ) -> dict:
-    """Run the benchmark and return the JSON-ready result."""
+    """Run the benchmark and return the JSON-ready result.
+
+    ``soft_steps`` > 0 adds the key ``soft_pendulum_mpc``: the soft-constraint problem of the
+    rig runner's ``pendulum-mpc`` (:mod:`frictionlab.benchmarks.mpc_soft`), auto (condensed)
+    vs the sparse form vs the cvxpy peers on the same states, with the command errors against
+    a tight solve.
+    """
     from mpc import OnlineMPC, TargetCalculator
 
     rig, sysd = pendulum_model()
@@ -237,6 +247,16 @@ def run(
     naive_median = float(np.median(naive))
     param_median = float(np.median(param_us))
     daqp_median = float(np.median(daqp_us))
+    soft_rows: dict = {}
+    if soft_steps > 0:
+        from frictionlab.benchmarks.mpc_soft import run_soft
+
+        soft_rows = run_soft(
+            steps=soft_steps,
+            naive_steps=min(naive_steps, 30),
+            param_steps=min(param_steps, 200),
+            seed=seed,
+        )
     return {
         "benchmark": "mpc",
         "rig": rig.name,
@@ -281,6 +301,7 @@ def run(
         "daqp_p99_us": _p99(daqp_us),
         "ratio_vs_daqp": daqp_median / median_us,
         "goal": "median ≤ 50 µs, p99 ≤ 200 µs, ≥ 100× naive",
+        **({"soft_pendulum_mpc": soft_rows} if soft_rows else {}),
     }
 
 
@@ -345,6 +366,41 @@ def _table(res: dict) -> str:
         f"{res['python_overhead_median_us']:.1f} µs of the median step"
     )
     lines.append(f"goal: {res['goal']}")
+    soft = res.get("soft_pendulum_mpc")
+    if soft:
+        lines.append("")
+        lines.append(
+            f"soft state bounds: {soft['problem']}, N = {soft['horizon']}, "
+            f"dt = {soft['sample_time_s'] * 1e3:g} ms, slacks active on {soft['active_steps']} "
+            f"of {soft['steps']} steps"
+        )
+        lines.append(
+            f"{'method':34s} {'median µs':>10s} {'p99 µs':>10s} {'it med':>7s} "
+            f"{'|Δu| med':>9s} {'|Δu| max':>9s}"
+        )
+        nan = float("nan")
+        for name, key, prefix in (
+            (f"OnlineMPC auto ({soft['formulation']})", "", ""),
+            ("OnlineMPC sparse", "sparse_", "sparse_"),
+        ):
+            lines.append(
+                f"{name:34s} {soft[key + 'median_us']:10.1f} {soft[key + 'p99_us']:10.1f} "
+                f"{soft[key + 'iterations_median']:7.0f} "
+                f"{soft[prefix + 'abs_diff_u_median']:9.1e} {soft[prefix + 'abs_diff_u_max']:9.1e}"
+            )
+        for name, key in (
+            ("cvxpy Parameters + OSQP (peer)", "cvxpy_param_"),
+            ("naive cvxpy rebuild (peer)", "naive_cvxpy_"),
+        ):
+            lines.append(
+                f"{name:34s} {soft[key + 'median_us']:10.1f} {soft[key + 'p99_us']:10.1f} "
+                f"{nan:7.0f} {nan:9.1e} {nan:9.1e}"
+            )
+        lines.append(
+            f"sparse/auto median ratio {soft['ratio_sparse_vs_auto']:.2f}; speed-up vs naive "
+            f"{soft['speedup_vs_naive']:.0f}×, vs cvxpy Parameters "
+            f"{soft['speedup_vs_cvxpy_param']:.1f}×; |Δu| against a tight solve [V]"
+        )
     return "\n".join(lines)
 
 
@@ -358,6 +414,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--naive-steps", type=int, default=50)
     parser.add_argument("--param-steps", type=int, default=300)
+    parser.add_argument(
+        "--soft-steps",
+        type=int,
+        default=2000,
+        help="steps of the soft-constraint pendulum-mpc rows (0: skip them)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     res = run(
@@ -365,6 +427,7 @@ def main(argv: list[str] | None = None) -> int:
         steps=args.steps,
         naive_steps=args.naive_steps,
         param_steps=args.param_steps,
+        soft_steps=args.soft_steps,
         seed=args.seed,
     )
     if args.json:

@@ -13,7 +13,8 @@ def test_benchmark_peers_agree_with_online_mpc_on_a_short_run() -> None:
     pytest.importorskip("daqp", reason="daqp (the benchmark's peer) not installed")
     from frictionlab.benchmarks.mpc import run
 
-    res = run(horizon=10, steps=60, naive_steps=2, param_steps=30)
+    res = run(horizon=10, steps=60, naive_steps=2, param_steps=30, soft_steps=0)
+    assert "soft_pendulum_mpc" not in res
     assert res["formulation"] == "condensed"
     assert res["qp_variables"] == 10 and res["sparse_qp_variables"] == 11 * 4 + 10
     # The parametrised cvxpy problem (built once) gives our commands, state by state.
@@ -30,3 +31,18 @@ def test_weight_root_reproduces_the_weight() -> None:
     M = np.array([[2.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 0.0]])  # PSD, singular
     L = _weight_root(M)
     np.testing.assert_allclose(L.T @ L, M, atol=1e-14)
+
+
+def test_soft_rows_use_the_condensed_form_and_the_peers_solve_the_same_problem() -> None:
+    pytest.importorskip("cvxpy", reason="cvxpy (the benchmark's peer) not installed")
+    from frictionlab.benchmarks.mpc_soft import run_soft
+
+    soft = run_soft(steps=40, naive_steps=2, param_steps=20)
+    assert soft["formulation"] == "condensed" and soft["qp_variables"] == 20 + 20 * 2
+    assert soft["active_steps"] >= 20  # starts outside the bounds: the slacks are active (27)
+    # Against the tight solve of the same soft problem (measured: 1.2e-9 V, the sparse
+    # real-time preset 0.4 V); the parametrised cvxpy peer at eps 1e-4 agrees too (1.3e-6 V).
+    assert soft["abs_diff_u_active_median"] <= 1e-6
+    assert soft["cvxpy_param_abs_diff_u_median"] <= 1e-3
+    for key in ("ratio_sparse_vs_auto", "speedup_vs_naive", "speedup_vs_cvxpy_param"):
+        assert np.isfinite(soft[key]) and soft[key] > 0

@@ -1,0 +1,213 @@
+"""The soft-constraint row of ``frictionlab bench mpc``: the rig runner's ``pendulum-mpc``.
+
+The problem of ``frictionlab.controller_registry``'s ``pendulum-mpc`` (the pendulum
+linearisation, force-free volt input, N = 20, Q = diag(100, 1, 50, 1), R = 0.1, |u| ≤ 10 V,
+soft |α| ≤ 15° and |x| ≤ 0.5 m with the ℓ1 penalty ρ = 1e3) at the runner's 500 Hz. The
+closed loop starts outside the bounds, steps the cart setpoint and is kicked every 500 steps,
+so that the slacks are active on part of the run; every controller sees the same states (the
+loop is driven by a tight solve, which is also the accuracy reference).
+
+Timed on the same states: ``OnlineMPC`` with ``formulation="auto"`` (the condensed, polished
+form), the sparse form with its real-time preset, the naive cvxpy rebuild and the parametrised
+cvxpy problem (both with the slacks, OSQP through cvxpy), as in :mod:`frictionlab.benchmarks.mpc`.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+
+def pendulum_mpc_law(sample_time_s: float, **kw: Any) -> Any:
+    """The ``OnlineMPC`` of the registry's ``pendulum-mpc`` (its default parameters)."""
+    import control
+
+    import plants
+    from mpc import OnlineMPC
+
+    plant = plants.get_rig("pendulum")
+    lin = plant.linearize(plant.default_x0, np.zeros(plant.n_inputs))
+    n_u = plant.n_inputs
+    model = control.c2d(
+        control.ss(lin.A, np.asarray(lin.B)[:, :n_u], lin.C, np.zeros((lin.C.shape[0], n_u))),
+        sample_time_s,
+    )
+    x_lo, x_hi = np.full(plant.n_states, -np.inf), np.full(plant.n_states, np.inf)
+    for name, (a, b) in plant.state_limits.items():
+        i = plant.state_names.index(name)
+        x_lo[i], x_hi[i] = a, b
+    lo, hi = plant.input_limits
+    return OnlineMPC(
+        model,
+        20,
+        np.diag([100.0, 1.0, 50.0, 1.0]),
+        np.diag([0.1]),
+        u_min=lo,
+        u_max=hi,
+        x_min=x_lo,
+        x_max=x_hi,
+        tracked_outputs=[plant.output_names.index("x")],
+        **kw,
+    )
+
+
+def _reference(k: int) -> float:
+    return 0.0 if (k // 500) % 2 == 0 else 0.4
+
+
+def _soft_problem(spec: Any, x0: Any, x_s: Any, u_s: Any) -> tuple[Any, Any]:
+    """The soft MPC QP in cvxpy; ``x0, x_s, u_s`` are arrays or Parameters (affine in them)."""
+    import cvxpy as cp
+
+    from frictionlab.benchmarks.mpc import _weight_root
+
+    N, n_x, n_u = spec.horizon, spec.n_x, spec.n_u
+    J = spec.bounded_states
+    x = cp.Variable((N + 1, n_x))
+    u = cp.Variable((N, n_u))
+    s = cp.Variable((N, J.size), nonneg=True)
+    Lq, Lr, Lp = _weight_root(spec.Q), _weight_root(spec.R), _weight_root(spec.P_N)
+    ones = np.ones((N, 1))
+    cost = (
+        cp.sum_squares((x[:N] - ones @ cp.reshape(x_s, (1, n_x), order="C")) @ Lq.T)
+        + cp.sum_squares((u - ones @ cp.reshape(u_s, (1, n_u), order="C")) @ Lr.T)
+        + cp.sum_squares(Lp @ (x[N] - x_s))
+        + cp.sum(s @ spec.soft_penalty[J])
+    )
+    if spec.soft_quadratic:
+        cost += spec.soft_quadratic * cp.sum_squares(s)
+    cons = [x[0] == x0, x[1:] == x[:N] @ spec.A.T + u @ spec.B.T]
+    cons += [u >= np.tile(spec.u_min, (N, 1)), u <= np.tile(spec.u_max, (N, 1))]
+    hi, lo = np.tile(spec.x_max[J], (N, 1)), np.tile(spec.x_min[J], (N, 1))
+    cons += [x[1:, J] <= hi + s, x[1:, J] >= lo - s]
+    return cp.Problem(cp.Minimize(cost), cons), u
+
+
+def _naive_us(spec: Any, states: np.ndarray, targets: list) -> np.ndarray:
+    import cvxpy as cp
+
+    times = []
+    for x0, (x_s, u_s) in zip(states, targets, strict=True):
+        t0 = time.perf_counter()
+        problem, _ = _soft_problem(spec, x0, x_s, u_s)
+        problem.solve(solver=cp.OSQP)
+        times.append(time.perf_counter() - t0)
+    return np.asarray(times) * 1e6
+
+
+def _param_us(spec: Any, states: np.ndarray, targets: list) -> tuple[np.ndarray, np.ndarray]:
+    """Times [µs] and first inputs of one parametrised soft problem re-solved per state."""
+    import cvxpy as cp
+
+    x0 = cp.Parameter(spec.n_x)
+    x_s = cp.Parameter(spec.n_x)
+    u_s = cp.Parameter(spec.n_u)
+    problem, u = _soft_problem(spec, x0, x_s, u_s)
+    options = dict(
+        solver=cp.OSQP,
+        warm_start=True,
+        eps_abs=1e-4,
+        eps_rel=1e-4,
+        polishing=False,
+        canon_backend=cp.SCIPY_CANON_BACKEND,
+    )
+    x0.value, (x_s.value, u_s.value) = states[0], targets[0]
+    problem.solve(**options)  # compile outside the timings
+    times, inputs = [], []
+    for xk, (xs_k, us_k) in zip(states, targets, strict=True):
+        t0 = time.perf_counter()
+        x0.value, x_s.value, u_s.value = xk, xs_k, us_k
+        problem.solve(**options)
+        times.append(time.perf_counter() - t0)
+        inputs.append(float(u.value[0, 0]) if u.value is not None else np.nan)
+    return np.asarray(times) * 1e6, np.asarray(inputs)
+
+
+def run_soft(
+    *,
+    sample_time_s: float = 0.002,
+    steps: int = 2000,
+    naive_steps: int = 30,
+    param_steps: int = 200,
+    seed: int = 0,
+) -> dict:
+    """The soft-constraint pendulum rows (JSON-ready), see the module docstring."""
+    from mpc import OSQPSettings
+
+    tight = pendulum_mpc_law(sample_time_s, formulation="sparse", settings=OSQPSettings.tight())
+    fast = pendulum_mpc_law(sample_time_s)
+    sparse = pendulum_mpc_law(sample_time_s, formulation="sparse")
+    A, B = tight.spec.A, tight.spec.B
+    rng = np.random.default_rng(seed)
+    x = np.array([0.3, 0.0, 0.4, 0.0])
+    states, targets, u_ref, active, err_fast, err_sparse = [], [], [], [], [], []
+    for k in range(steps):
+        r = [_reference(k)]
+        ref = tight.solve(x, r)
+        states.append(x.copy())
+        targets.append((ref.target.x_s.copy(), ref.target.u_s.copy()))
+        u_ref.append(float(ref.u[0]))
+        active.append(bool(ref.slack.max() > 1e-6))
+        err_fast.append(abs(float(fast.step(x, r)[0]) - u_ref[-1]))
+        err_sparse.append(abs(float(sparse.step(x, r)[0]) - u_ref[-1]))
+        x = A @ x + B @ ref.u + rng.normal(0.0, [1e-4, 1e-2, 1e-5, 1e-3])
+        if k % 500 == 250:
+            x = x + np.array([0.08, 0.5, 0.0, 0.3])
+    st, sp_st = fast.statistics(), sparse.statistics()
+    act = np.asarray(active)
+    e_f, e_s = np.asarray(err_fast), np.asarray(err_sparse)
+    X = np.asarray(states)
+    pick = np.linspace(0, steps - 1, min(naive_steps, steps)).astype(int)
+    naive = _naive_us(fast.spec, X[pick], [targets[i] for i in pick])
+    n_param = min(param_steps, steps)
+    param, param_u = _param_us(fast.spec, X[:n_param], targets[:n_param])
+    median_us = st.step_median_s * 1e6
+
+    def errs(e: np.ndarray, prefix: str) -> dict:
+        return {
+            f"{prefix}abs_diff_u_median": float(np.median(e)),
+            f"{prefix}abs_diff_u_max": float(np.max(e)),
+            f"{prefix}abs_diff_u_active_median": float(np.median(e[act])) if act.any() else 0.0,
+            f"{prefix}abs_diff_u_active_max": float(np.max(e[act])) if act.any() else 0.0,
+        }
+
+    return {
+        "problem": "pendulum-mpc (controller registry defaults)",
+        "sample_time_s": sample_time_s,
+        "horizon": fast.spec.horizon,
+        "soft_penalty": float(np.max(fast.spec.soft_penalty[fast.spec.bounded_states])),
+        "steps": steps,
+        "active_steps": int(act.sum()),
+        "formulation": fast.formulation,
+        "qp_variables": fast.layout.n_variables,
+        "qp_constraints": fast.layout.n_constraints,
+        "median_us": median_us,
+        "p99_us": st.step_p99_s * 1e6,
+        "max_us": st.step_max_s * 1e6,
+        "solver_median_us": st.solver_median_s * 1e6,
+        "iterations_median": st.iterations_median,
+        "iterations_max": st.iterations_max,
+        "statuses": st.status_counts,
+        "fallbacks": st.n_fallbacks,
+        **errs(e_f, ""),
+        "sparse_median_us": sp_st.step_median_s * 1e6,
+        "sparse_p99_us": sp_st.step_p99_s * 1e6,
+        "sparse_max_us": sp_st.step_max_s * 1e6,
+        "sparse_iterations_median": sp_st.iterations_median,
+        "sparse_statuses": sp_st.status_counts,
+        **errs(e_s, "sparse_"),
+        "ratio_sparse_vs_auto": sp_st.step_median_s / st.step_median_s,
+        "naive_cvxpy_steps": len(pick),
+        "naive_cvxpy_median_us": float(np.median(naive)),
+        "naive_cvxpy_p99_us": float(np.percentile(naive, 99)),
+        "speedup_vs_naive": float(np.median(naive)) / median_us,
+        "cvxpy_param_steps": n_param,
+        "cvxpy_param_median_us": float(np.median(param)),
+        "cvxpy_param_p99_us": float(np.percentile(param, 99)),
+        "cvxpy_param_abs_diff_u_median": float(
+            np.median(np.abs(param_u - np.asarray(u_ref[:n_param])))
+        ),
+        "speedup_vs_cvxpy_param": float(np.median(param)) / median_us,
+    }
