@@ -277,6 +277,35 @@ def _with_threads(n: int | None, fn: Callable[[], Any]) -> Any:
         numba.set_num_threads(before)
 
 
+class _KernelClock:
+    """Times the lane kernel inside :func:`plants.simulate_batch` (a diagnostic: the rest of
+    the call is Python set-up and result assembly). Wraps the module attribute while active."""
+
+    def __init__(self) -> None:
+        self.seconds: list[float] = []
+
+    def __enter__(self) -> _KernelClock:
+        from plants import _compiled_closed_loop
+
+        self._module = _compiled_closed_loop.kernels()
+        if self._module is not None:
+            inner = self._inner = self._module.closed_loop_lanes
+
+            def timed(*args: Any) -> Any:
+                t0 = time.perf_counter()
+                try:
+                    return inner(*args)
+                finally:
+                    self.seconds.append(time.perf_counter() - t0)
+
+            self._module.closed_loop_lanes = timed
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._module is not None:
+            self._module.closed_loop_lanes = self._inner
+
+
 def _load_average() -> list[float] | None:
     """The 1, 5 and 15 minute load averages (None where the OS has none)."""
     try:
@@ -362,7 +391,10 @@ def run(
             repeats,
         )
 
-    batch_s, res = in_batch(None)
+    with _KernelClock() as clock:
+        batch_s, res = in_batch(None)
+    # The first call is the untimed warm-up of _median_time.
+    kernel_s = float(np.median(clock.seconds[1:])) if len(clock.seconds) > 1 else None
     threads = _threads()
     one_thread = 1 if threads is not None and jit["available"] else None
     batch_1t_s = _with_threads(one_thread, lambda: in_batch(None))[0]
@@ -446,6 +478,12 @@ def run(
         "speedup_batch": batch_ref_s / batch_s,
         "speedup_compiled_loop_single": python_ctrl_s / ours_s,
         "speedup_compiled_loop_batch": batch_py_s / batch_s,
+        # The lane kernel's share of the batch row (median over the same calls); the rest is
+        # Python: building B rigs, stacking their constants, turning event rows into events.
+        "batch_kernel_wall_s": kernel_s,
+        "batch_kernel_ns_per_step_per_trajectory": None
+        if kernel_s is None
+        else 1e9 * kernel_s / (batch * batch_t_final * steps_per_sim_s),
         "threads": threads,
         "load_average_before": load_before,
         "load_average_after": _load_average(),
@@ -507,6 +545,13 @@ def _print_table(result: dict[str, Any]) -> None:
         )
     else:
         print("numba not installed: both engines are the pure-Python reference")
+    if result["batch_kernel_wall_s"] is not None:
+        print(
+            f"of the lane batch's {result['rows'][5]['wall_s'] * 1e3:.1f} ms, the kernel took "
+            f"{result['batch_kernel_wall_s'] * 1e3:.1f} ms "
+            f"({result['batch_kernel_ns_per_step_per_trajectory']:.1f} ns per step per "
+            f"trajectory on {result['threads']} thread(s)); the rest is Python set-up"
+        )
     c = result["creep"]
     print(f"stick phase: the cart stops at {c['t_stop_s']:.3f} s and must stay put to 3 s")
     for label in ("ours", "solve_ivp_sign", "solve_ivp_tanh_1e-4"):
