@@ -9,7 +9,8 @@ The LMI path keeps its compiled cvxpy problems in a cache keyed by shape, so it 
 (``--repeats`` further designs of the same plant with the cache filled, what a design loop,
 a weight search or a second plant of that shape costs). For each, build/compile time (problem
 construction, cvxpy compilation or parameter update) and backend solve time are reported
-separately. SLICOT is timed ``--repeats`` times as well, in the same run, interleaved.
+separately. SLICOT is timed ``--repeats`` times as well, in the same run, each call alternating
+with a warm LMI design (both see the same machine load).
 
 Reported per order: medians (and p99 over all repeats of the group) of each method's wall time,
 the time ratios LMI / SLICOT cold and warm, the relative differences to the Riccati optimum
@@ -78,12 +79,20 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool, repe
     row: dict[str, Any] = {"case": name, "order": order}
     cache = ProblemCache(maxsize=4)  # private: cold means empty, warm means this plant's shape
     lmi, cold_s = _time_call(lambda: hinfsyn_lmi(P, 1, 1, cache=cache))
-    if isinstance(lmi, LmiDesignError):
-        row.update(lmi_error=type(lmi).__name__, lmi_certified=False)
-    elif isinstance(lmi, Exception):
+    if isinstance(lmi, Exception) and not isinstance(lmi, LmiDesignError):
         raise lmi
+    lmi_ok = not isinstance(lmi, Exception)
+    # Warm LMI designs and SLICOT calls alternate, so both see the same (shared) machine load.
+    warm: list[tuple[Any, float]] = []
+    runs: list[tuple[Any, float]] = []
+    for _ in range(repeats):
+        if lmi_ok:
+            warm.append(_time_call(lambda: hinfsyn_lmi(P, 1, 1, cache=cache)))
+        if slicot:
+            runs.append(_time_call(lambda: control.hinfsyn(P, 1, 1)))
+    if not lmi_ok:
+        row.update(lmi_error=type(lmi).__name__, lmi_certified=False)
     else:
-        warm = [_time_call(lambda: hinfsyn_lmi(P, 1, 1, cache=cache)) for _ in range(repeats)]
         row.update(_lmi_timings("lmi_cold", [(lmi, cold_s)]))
         row.update(_lmi_timings("lmi_warm", warm))
         row.update(
@@ -117,7 +126,6 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool, repe
                 row["gamma_rel_proven_vs_riccati"] = row["lmi_gamma_proven"] / ref - 1.0
                 row["gamma_rel_certified_vs_riccati"] = row["lmi_gamma_certified"] / ref - 1.0
     if slicot:
-        runs = [_time_call(lambda: control.hinfsyn(P, 1, 1)) for _ in range(max(repeats, 1))]
         out = runs[0][0]
         row["slicot_wall_s"] = [t for _, t in runs]
         if isinstance(out, Exception):
