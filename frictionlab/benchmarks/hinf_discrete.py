@@ -174,6 +174,7 @@ def _lmi(row: dict, P: Any, repeats: int) -> None:
         lmi_certified=certify_hinf(P, lmi.K, lmi.gamma_lmi * (1 + 1e-3)).passed,
         lmi_status=lmi.status.value,
         lmi_backoff=lmi.diagnostics.backoff,
+        lmi_gamma_proven=lmi.diagnostics.level_proven,
         lmi_warm_gamma_opt=[r.gamma_lmi for r, _ in ok],
         lmi_cold_problems_compiled=lmi.diagnostics.problems_compiled,
         lmi_warm_problems_compiled=[r.diagnostics.problems_compiled for r, _ in ok],
@@ -256,6 +257,8 @@ def measure_discrete(
     if ref is not None:
         if "lmi_gamma_opt" in row:
             row["gamma_rel_lmi_vs_riccati"] = row["lmi_gamma_opt"] / ref - 1.0
+            row["gamma_rel_proven_vs_riccati"] = row["lmi_gamma_proven"] / ref - 1.0
+            row["gamma_rel_certified_vs_riccati"] = row["lmi_gamma_certified"] / ref - 1.0
         if "slicot_gamma_certified" in row:
             row["gamma_rel_slicot_vs_riccati"] = row["slicot_gamma_certified"] / ref - 1.0
     _h2(row, P_h2, repeats)
@@ -304,6 +307,8 @@ def summarise_discrete(rows: list[dict]) -> list[dict]:
         h2_ric = _median(group, "h2_riccati_wall_s")
         lmi_med, lmi_max = _abs_stats(group, "gamma_rel_lmi_vs_riccati")
         sl_med, sl_max = _abs_stats(group, "gamma_rel_slicot_vs_riccati")
+        _, proven_max = _abs_stats(group, "gamma_rel_proven_vs_riccati")
+        _, certified_max = _abs_stats(group, "gamma_rel_certified_vs_riccati")
         h2_med, h2_max = _abs_stats(group, "h2_rel_lmi_vs_riccati")
         out.append(
             {
@@ -321,6 +326,8 @@ def summarise_discrete(rows: list[dict]) -> list[dict]:
                 "riccati_over_slicot_time": _ratio(ric, sl_t),
                 "gamma_rel_lmi_median": lmi_med,
                 "gamma_rel_lmi_max": lmi_max,
+                "gamma_rel_proven_max": proven_max,
+                "gamma_rel_certified_max": certified_max,
                 "gamma_rel_slicot_median": sl_med,
                 "gamma_rel_slicot_max": sl_max,
                 **_cert_summary(group),

@@ -84,6 +84,9 @@ def test_discrete_section_reports_certified_agreeing_designs(capsys) -> None:
         assert row["lmi_certified"] and row["riccati_certified"]
         # The Riccati level is the infimum: no certified controller beats it.
         assert row["lmi_gamma_certified"] >= row["riccati_gamma_opt"] * (1 - 1e-9)
+        # The level its X, Y prove (discrete projected LMIs, re-checked) is an upper bound too.
+        assert row["lmi_gamma_proven"] >= row["lmi_gamma_opt"]
+        assert row["gamma_rel_proven_vs_riccati"] >= -1e-9
         assert abs(row["gamma_rel_lmi_vs_riccati"]) <= tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
         assert row["lmi_cold_problems_compiled"] == 2 and row["lmi_warm_problems_compiled"] == [0]
         assert row["h2_lmi_certified"] and row["h2_riccati_certified"]
