@@ -599,7 +599,12 @@ class RigEmulator:
         self._flush_outbox(t)
         if t > safety_s:
             # The watchdog (and the host-heartbeat check) trips at its own deadline, not at the
-            # next sample instant.
+            # next sample instant; what the host sent before it must land first (on a pty a
+            # kernel worker that a loaded machine runs late delivers it: a trip for bytes stuck
+            # there would be the pty's fault, not the host's).
+            settle = getattr(self.channel, "settle_input", None)
+            if settle is not None:
+                settle()
             self._receive()
             self._advance_to(t)
             self._fault(t, self.safety.check(t, self.sim.x))

@@ -38,6 +38,17 @@ def test_reads_do_not_block_and_wait_times_out() -> None:
         assert loop.wait_readable(0.5) and loop.read_available() == b"\x01\x02"
 
 
+def test_device_end_counts_what_landed_and_settles_what_is_in_flight() -> None:
+    with PtyEndpoint() as device, SerialLink(device.slave_path) as host:
+        assert device.pending() == 0 and device.read_available() == b""
+        assert device.wait_readable(0.005) is False
+        host.write(b"\x00abc\x00")
+        device.settle_input()  # what the host wrote has reached the device end now
+        assert device.pending() == 5
+        assert device.wait_readable(0.0) is True  # no sleep when bytes are there
+        assert device.read_available() == b"\x00abc\x00" and device.pending() == 0
+
+
 def test_opening_a_missing_port_raises_link_closed() -> None:
     with pytest.raises(LinkClosed, match="/dev/does-not-exist"):
         SerialLink("/dev/does-not-exist")
