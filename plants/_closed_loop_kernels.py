@@ -273,6 +273,81 @@ def closed_loop_parallel(
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _lane_sample(
+    k, b0, L, xc, xn, dy, acc, AT, BT, CT, DT, uoffT, yoffT, ET, loT, hiT, saturate,
+    out_idx, gain, offset, std, quantum, Z, Xb, Yb, Ub, Urb,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`_sample` for every lane of a block at once, the lane index innermost.
+
+    The block's law matrices are laid out lane-fastest (``AT[r, c, j]`` is trajectory
+    ``b0 + j``'s ``A[r, c]``; ``xc``, ``xn``, ``dy`` likewise, ``acc`` is scratch of length
+    ``nb``), so the loops over lanes vectorise. Per lane the operations and their order are
+    :func:`_sample`'s: the same bits. Every lane is computed (a stopped one harmlessly); the
+    caller checks the commands' finiteness.
+    """
+    nb = L.shape[1]
+    nc = AT.shape[0]
+    p = Yb.shape[1]
+    m = Ub.shape[1]
+    for c in range(4):
+        for j in range(nb):
+            Xb[k, c, j] = L[c, j]
+    for ch in range(p):
+        src = out_idx[ch]
+        g, o, sd, q = gain[ch], offset[ch], std[ch], quantum[ch]
+        for j in range(nb):
+            v = g * L[src, j] + o
+            if sd > 0.0:
+                v = v + sd * Z[b0 + j, k, ch]
+            if q > 0.0:
+                v = q * np.rint(v / q)
+            Yb[k, ch, j] = v
+            dy[ch, j] = v - yoffT[ch, j]
+    if k == 0:
+        for r in range(nc):
+            for j in range(nb):
+                acc[j] = 0.0
+            for ch in range(p):
+                for j in range(nb):
+                    acc[j] += ET[r, ch, j] * dy[ch, j]
+            for j in range(nb):
+                xc[r, j] = xc[r, j] + acc[j]
+    for r in range(m):
+        for j in range(nb):
+            acc[j] = 0.0
+        for c in range(nc):
+            for j in range(nb):
+                acc[j] += CT[r, c, j] * xc[c, j]
+        for j in range(nb):
+            Urb[k, r, j] = acc[j]  # acc_c, for the moment
+            acc[j] = 0.0
+        for ch in range(p):
+            for j in range(nb):
+                acc[j] += DT[r, ch, j] * dy[ch, j]
+        for j in range(nb):
+            ur = (Urb[k, r, j] + acc[j]) + uoffT[r, j]
+            Urb[k, r, j] = ur
+            ua = ur
+            if saturate:
+                ua = min(max(ur, loT[r, j]), hiT[r, j])
+            Ub[k, r, j] = ua
+    for r in range(nc):
+        for j in range(nb):
+            acc[j] = 0.0
+        for c in range(nc):
+            for j in range(nb):
+                acc[j] += AT[r, c, j] * xc[c, j]
+        for ch in range(p):
+            for j in range(nb):
+                acc[j] += BT[r, ch, j] * dy[ch, j]
+        for j in range(nb):
+            xn[r, j] = acc[j]
+    for r in range(nc):
+        for j in range(nb):
+            xc[r, j] = xn[r, j]
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _loop_block(
     b0, nb, P, X0, n_samples, per_sample, dt,
     A, Bm, C, Dm, uoff, yoff, xinit, E,
@@ -300,9 +375,30 @@ def _loop_block(
     p = Yo.shape[2]
     m = Uo.shape[2]
     rows = Xo.shape[1]
-    xc = np.empty((nb, nc))
-    xn = np.empty(nc)
-    dy = np.empty(p)
+    xc = np.empty((nc, nb))
+    xn = np.empty((nc, nb))
+    dy = np.empty((p, nb))
+    acc = np.empty(nb)
+    # The block's laws, lane index fastest (for _lane_sample).
+    AT = np.empty((nc, nc, nb))
+    BT = np.empty((nc, p, nb))
+    CT = np.empty((m, nc, nb))
+    DT = np.empty((m, p, nb))
+    ET = np.empty((nc, p, nb))
+    uoffT, yoffT = np.empty((m, nb)), np.empty((p, nb))
+    loT, hiT = np.empty((m, nb)), np.empty((m, nb))
+    for j in range(nb):
+        i = b0 + j
+        AT[:, :, j] = A[i]
+        BT[:, :, j] = Bm[i]
+        CT[:, :, j] = C[i]
+        DT[:, :, j] = Dm[i]
+        ET[:, :, j] = E[i]
+        uoffT[:, j] = uoff[i]
+        yoffT[:, j] = yoff[i]
+        loT[:, j] = lo[i]
+        hiT[:, j] = hi[i]
+        xc[:, j] = xinit[i]
     ne = np.zeros(nb, dtype=np.int64)
     crowded = np.zeros(nb, dtype=np.int64)
     t_note = np.full(nb, -1.0)
@@ -317,18 +413,21 @@ def _loop_block(
             L[CONST0 + r, j] = cf[r]
         L[AL, j], L[ALD, j], L[XP, j], L[XD, j] = X0[i, 0], X0[i, 1], X0[i, 2], X0[i, 3]
         L[MEM, j] = UNKNOWN
-        xc[j, :] = xinit[i]
     n_active = nb
     for k in range(rows):
+        _lane_sample(
+            k, b0, L, xc, xn, dy, acc, AT, BT, CT, DT, uoffT, yoffT, ET, loT, hiT, saturate,
+            out_idx, gain, offset, std, quantum, Z, Xb, Yb, Ub, Urb,
+        )  # fmt: skip
         for j in range(nb):
             if not active[j]:
                 continue
             i = b0 + j
-            if not _sample(
-                i, k, L[AL, j], L[ALD, j], L[XP, j], L[XD, j], xc, j, xn, dy, A, Bm, C,
-                Dm, uoff, yoff, E, lo, hi, saturate, out_idx, gain, offset, std, quantum, Z,
-                Xb, Yb, Ub, Urb,
-            ):  # fmt: skip
+            finite = True
+            for r in range(m):
+                if not math.isfinite(Urb[k, r, j]):
+                    finite = False
+            if not finite:
                 code[j] = RUN_NONFINITE_COMMAND
                 t_note[j] = k * per_sample * dt
                 for r in range(m):
