@@ -4,7 +4,9 @@ Measured in one run, each beside its peer:
 
 * **round trip** — a :class:`hw_io.messages.TimeSyncRequest` to the rig emulator and its reply,
   through the pty and the full protocol stack (COBS, CRC, decode), against a bare echo of the
-  same bytes by a process on another pty (the transport's floor);
+  same bytes by a process on another pty that waits in ``select`` (the transport's floor; the
+  emulator instead polls in 0.1 ms slices so as never to wait in the tty layer,
+  :mod:`hw_io.pseudo_terminal`, which its round trip includes);
 * **loop lateness** — wake-up lateness after each deadline of :func:`hw_io.run` driving the
   emulated pendulum with MPC (``pendulum-mpc``; ``pendulum-lqg`` if MPC is missing) at 500 Hz and
   1 kHz, against a bare :class:`hw_io.realtime.DeadlineClock` loop doing nothing, with the same
@@ -32,6 +34,7 @@ import json
 import logging
 import multiprocessing as mp
 import os
+import select
 import time
 from typing import Any
 
@@ -50,7 +53,10 @@ def _echo_main(conn: Any, stop: Any) -> None:
     with PtyEndpoint() as endpoint, rt:
         conn.send(endpoint.slave_path)
         while not stop.is_set():
-            if endpoint.wait_readable(0.05):
+            # select on the descriptor itself, not the endpoint's sliced wait (which the
+            # emulator uses so as never to block in the tty layer): the floor of the transport.
+            ready, _, _ = select.select([endpoint.fileno()], [], [], 0.05)
+            if ready:
                 data = endpoint.read_available()
                 if data:
                     endpoint.write(data)
