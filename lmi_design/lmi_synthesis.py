@@ -5,7 +5,9 @@
 3. Optimal level: one solve of the projected LMIs (:class:`lmi_design.hinf_level.LevelProblem`,
    γ a variable). A solve without a bound on ``X, Y`` is tried first (singular problems need
    large ones), then bounded ones if the backend fails. An inaccurate solve of a regular
-   problem is refined by re-solving in coordinates taken from its solution.
+   problem is refined by re-solving in coordinates taken from its solution. Each solution's
+   ``X, Y`` are re-checked in double precision; the lowest level they prove is
+   ``diagnostics.level_proven`` (:mod:`lmi_design.level_check`).
 4. Rebuild: the plant's performance output is divided by the optimum (level ≈ 1), the states
    are transformed so that the optimal-level ``X`` and ``Y`` become equal and diagonal
    (:func:`lmi_design.scaling.pair_balancing`: variables of comparable size, which is what

@@ -14,8 +14,11 @@ order: its answers are checked, not trusted).  Interior-point residuals scale wi
 (the coupling ``[[X, I], [I, Y]]`` turns singular) and ``X, Y`` span several decades, so the
 solver often stops at ``OPTIMAL_INACCURATE`` short of it; the synthesis re-solves in rescaled
 coordinates (:mod:`lmi_design.hinf_level`), which brings the level within ~1e-5 of the Riccati
-optimum on most random plants up to order 14 but not all (worst measured 3.8e-4, order 10).  No level is
-taken from the solver alone: the controller is rebuilt and its closed-loop norm recomputed
+optimum on most random plants up to order 14 but not all (worst measured 3.8e-4, order 10).
+Such an inaccurate level is not a bound (the same LMIs solved in other coordinates reported
+levels on both sides of the optimum); :func:`lmi_design.level_check.proven_level` re-checks the
+solution in double precision and reports the level it does prove.  No level is taken from the
+solver alone: the controller is rebuilt and its closed-loop norm recomputed
 (:mod:`lmi_design.certify`).
 """
 
