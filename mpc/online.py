@@ -2,7 +2,9 @@
 
 :class:`OnlineMPC` poses the problem of :mod:`mpc.spec` as the sparse QP of
 :mod:`mpc.qp_builder`, sets it up in OSQP once, and at every :meth:`OnlineMPC.step` writes only
-the vectors (initial state, previous input, target) before a warm-started solve. A solve that is
+the vectors (initial state, previous input, target) before a warm-started solve (with soft state
+bounds in the condensed form, a hard-bounded solve certified by its multipliers first,
+:mod:`mpc.exact_penalty`). A solve that is
 not usable within the budget falls back to the shifted previous plan, then to the saturated LQR
 law (or, when the model has no LQR law, to the saturated steady input, labelled so); the command
 is always finite.
@@ -26,6 +28,7 @@ from mpc.condensed_qp import (
     condensed_maps,
 )
 from mpc.errors import DimensionMismatch, InfeasibleTarget, InvalidParameter, NonFiniteInput
+from mpc.exact_penalty import SLACK_ACTIVE, HardShortcut
 from mpc.indexing import QPLayout
 from mpc.osqp_ import OSQPSettings, OSQPWorkspace, RawSolve, osqp_infinity
 from mpc.qp_builder import QPVectors, build_qp, hessian_data
@@ -61,8 +64,8 @@ def choose_formulation(spec: MPCSpec) -> str:
     ``"condensed"`` when the problem has at most :data:`CONDENSED_MAX_VARIABLES` inputs over
     the horizon and, with soft state bounds, the ℓ1 penalty is not too large against the
     condensed Hessian (:data:`CONDENSED_SOFT_MAX_PENALTY_RATIO`; the slacks then add a
-    diagonal block and three sparse rows each, and the soft preset polishes, see
-    :meth:`OSQPSettings.control`); else ``"sparse"``. On the pendulum at N = 50 the condensed
+    diagonal block and three sparse rows each, the soft preset polishes, and a certified hard
+    solve is tried first, :mod:`mpc.exact_penalty`); else ``"sparse"``. On the pendulum at N = 50 the condensed
     QP (50 variables, 50 rows) solves in ~2 warm-started iterations of half the cost of a
     sparse one (254 variables, 254 rows); with the soft bounds of the rig runner's
     ``pendulum-mpc`` (N = 20) its commands match a tight solve to ~1e-9 V in the median where
@@ -282,6 +285,12 @@ class OnlineMPC:
             P, self._vectors.q, A, self._vectors.l, self._vectors.u, self.settings
         )
         self._infinity = self._workspace.infinity
+        # Soft bounds, condensed: try the hard QP first and certify it (mpc.exact_penalty).
+        self._shortcut: HardShortcut | None = None
+        if isinstance(self._vectors, CondensedVectors) and self.spec.uses_slacks:
+            self._shortcut = HardShortcut(self.spec, self._vectors, self.settings, self._infinity)
+        self._try_shortcut = True
+        self._soft_stale = False  # the soft workspace's iterate is older than the last step
         self._recorder = StatisticsRecorder()
         # Hot-loop constants: slices and clipped bound copies kept in sync with the templates.
         self._u_index = self.layout.u(0)
@@ -349,6 +358,8 @@ class OnlineMPC:
         self._last_z: FloatArray | None = None  # the last accepted solve (owned, never reused)
         self._plan_age = 0
         self._last_raw: RawSolve | None = None
+        self._try_shortcut = True
+        self._soft_stale = False
         self._recorder.reset()
 
     def update(self, **changes: object) -> None:
@@ -402,6 +413,8 @@ class OnlineMPC:
             self.spec, self._targets = previous
             raise
         self._vectors.refresh_weights(spec)
+        if self._shortcut is not None:
+            self._shortcut.refresh_weights(spec, hessian_changed=weights_changed)
         if weights_changed:
             if isinstance(self._vectors, CondensedVectors):
                 self._workspace.update_hessian(condensed_hessian_data(self._vectors.maps))
@@ -416,6 +429,8 @@ class OnlineMPC:
     def update_settings(self, settings: OSQPSettings) -> None:
         """Change OSQP tolerances, budgets or polishing without a new setup."""
         self._workspace.update_settings(settings)
+        if self._shortcut is not None:
+            self._shortcut.update_settings(settings)
         self.settings = settings
 
     # ---- the control step -------------------------------------------------------------------
@@ -557,6 +572,17 @@ class OnlineMPC:
             return self._targets.saturated(self._reference, self._affine_e)
 
     @property
+    def hard_shortcut_counts(self) -> tuple[int, int]:
+        """``(attempts, certified)`` of the hard-QP shortcut of soft bounds since setup.
+
+        :mod:`mpc.exact_penalty`; ``(0, 0)`` when the problem has no soft state bounds or is
+        sparse.
+        """
+        if self._shortcut is None:
+            return (0, 0)
+        return (self._shortcut.attempts, self._shortcut.certified)
+
+    @property
     def target_saturations(self) -> int:
         """How many targets were saturated (``infeasible_target="saturate"``) since reset."""
         return self._target_saturations
@@ -650,14 +676,30 @@ class OnlineMPC:
             self._vectors.set_target(self._target.x_s, self._target.u_s)
             self._q_dirty = True
         vec = self._vectors
+        raw: RawSolve | None = None
+        spent: RawSolve | None = None  # a hard attempt that did not certify
         if isinstance(vec, CondensedVectors):
             vec.set_state(xv)
             vec.set_u_prev(self._u_prev)
-            vec.refresh()
-            if vec.bounds_vary:
-                self._workspace.update_vectors(q=vec.q, l=vec.l, u=vec.u)
-            else:
-                self._workspace.update_vectors(q=vec.q)
+            shortcut = self._shortcut
+            if shortcut is not None and self._try_shortcut:
+                attempt, certified = shortcut.solve()
+                if certified:
+                    raw = attempt
+                else:
+                    spent = attempt
+                    # The soft workspace last solved some samples ago: start it from the
+                    # hard solution instead (mpc.exact_penalty).
+                    start = shortcut.soft_warm_start() if self._soft_stale else None
+                    if start is not None:
+                        self._workspace.warm_start(z=start[0], y=start[1])
+                self._soft_stale = certified
+            if raw is None:
+                vec.refresh()
+                if vec.bounds_vary:
+                    self._workspace.update_vectors(q=vec.q, l=vec.l, u=vec.u)
+                else:
+                    self._workspace.update_vectors(q=vec.q)
             self._q_dirty = False
         elif self._q_dirty:
             vec.set_state(xv)
@@ -676,7 +718,17 @@ class OnlineMPC:
                 np.add(self._du_min_c, self._u_prev, out=l_c[rate])
                 np.add(self._du_max_c, self._u_prev, out=u_c[rate])
             self._workspace.update_vectors(l=l_c, u=u_c)
-        raw = self._workspace.solve()
+        if raw is None:
+            raw = self._workspace.solve()
+            if self._shortcut is not None:
+                # Try the hard QP again once the soft plan has no active slack.
+                slack = raw.z[self.layout.slacks]
+                self._try_shortcut = not slack.size or float(slack.max()) <= SLACK_ACTIVE
+                if spent is not None:
+                    raw = raw._replace(
+                        iterations=raw.iterations + spent.iterations,
+                        solver_time_s=raw.solver_time_s + spent.solver_time_s,
+                    )
         z = raw.z
         status = raw.status
         u = z[self._u_index]

@@ -35,16 +35,18 @@ The condensed form with soft state bounds (``soft_state_bounds=True``: slacks af
 the same preset with ``polishing = True``. The ℓ1 penalty ρ (1e3 by default) is large against
 the condensed Hessian (eigenvalues 0.2–0.6 on the rig runner's pendulum MPC, N = 20 at 2 ms),
 and every inactive slack's ``s ≥ 0`` row carries the multiplier ρ: at eps 1e-4 ADMM's
-multipliers are off by ~1e-4·ρ, and the command by ~1e-2–1 V (median 2e-2 V against a tight
-solve along a closed loop with active slacks, max 11 V). Polishing (one reduced KKT solve on the
-active set ADMM identified, all of its rows well inside the budget for these sizes) makes it
-exact: median |Δu| 1e-9 V with slacks active and without. ADMM alone converges in ~2
-iterations when the active set does not change (8 in a loop with slacks active). Where ADMM
-does not identify the active set within ``max_iter`` (kicks far outside the bounds that a
-40 ms horizon cannot undo) the solve falls back like any other; the sparse preset is no better
-there and is inaccurate everywhere else on this problem (median |Δu| 5e-2–0.8 V).
-Polishing prints through stdout, so these solves go through the quiet path of
-:meth:`OSQPWorkspace.solve` (a few µs).
+multipliers are off by ~1e-4·ρ, and the command by 1e-2–1 V (median 2e-2 V against a tight
+solve along a closed loop with active slacks, max 11 V). Polishing (one reduced KKT solve on
+the active set ADMM identified) makes it exact: median |Δu| 1e-9 V with the slacks active, but
+costs ~50 µs of OSQP time per solve at these sizes. So :class:`mpc.OnlineMPC` first solves the
+same QP with the state bounds hard (:mod:`mpc.exact_penalty`, unpolished, ≤ 50 iterations) and
+keeps it when its multipliers certify it (all below ρ): with no slack active that is ~2
+iterations and ~18 µs instead of ~72 µs, the command within 1e-8 V of a tight solve. Where
+ADMM does not identify the active set within ``max_iter`` (kicks far outside the bounds that a
+40 ms horizon cannot undo) the soft solve stops inaccurate or falls back like any other; the
+sparse preset is no better there and is inaccurate everywhere else on this problem (median
+|Δu| 5e-2–0.8 V). Polishing prints through stdout, so these solves go through the quiet path
+of :meth:`OSQPWorkspace.solve` (a few µs).
 
 The sparse form (states and inputs, equality rows for the dynamics), the default preset:
 
@@ -318,6 +320,7 @@ class OSQPWorkspace:
         self.infinity = osqp_infinity()
         self._solver.setup(P, q, A, self.clip(l), self.clip(u), **settings.as_osqp_kwargs())
         self._quiet_polish = settings.polishing
+        self._last_y: FloatArray = np.zeros(A.shape[0])
         ext = getattr(self._solver, "_solver", None)
         needed = ("update_data_vec", "solve", "info", "solution")
         self._ext = ext if ext is not None and all(hasattr(ext, n) for n in needed) else None
@@ -355,6 +358,16 @@ class OSQPWorkspace:
         self.settings = settings
         self._quiet_polish = settings.polishing
 
+    def dual(self) -> FloatArray:
+        """The dual iterate ``y`` (one multiplier per constraint row) of the last solve.
+
+        OSQP's sign convention: positive where the upper bound is active, negative where the
+        lower one is. A fresh array.
+        """
+        if self._ext is not None:
+            return np.array(self._ext.solution.y)
+        return np.array(self._last_y)
+
     def warm_start(self, z: FloatArray | None = None, y: FloatArray | None = None) -> None:
         """Set the starting primal (and dual) iterate."""
         self._solver.warm_start(x=z, y=y)
@@ -388,6 +401,7 @@ class OSQPWorkspace:
         else:
             res = self._solver.solve(raise_error=False)
             info, z = res.info, res.x
+            self._last_y = res.y
         code = int(info.status_val)
         return RawSolve(
             z,

@@ -53,36 +53,87 @@ def test_soft_condensed_commands_match_a_tight_solve_with_active_slacks() -> Non
     """From outside the bounds (α = 0.3 rad > 15°), a setpoint step and a kick; 300 steps.
 
     Reference: the same problem in the sparse form at eps 1e-10 with polishing. Measured
-    (2026-12): slacks active on 287 steps; median |Δu| 1.2e-9 V; 22 steps above 1e-6 V (max
-    2.2 V), nearly all of them ADMM solves that stop inaccurate at the budget (26 of 300, after
-    the kick). The sparse real-time preset is off by 1 V in the median on the same loop.
+    (2026-12): slacks active on 287 steps; median |Δu| 1.2e-9 V; ~30 steps above 1e-6 V (max
+    2.5 V): ADMM solves that stop inaccurate at the budget (after the kick). The sparse
+    real-time preset is off by 1 V in the median on the same loop.
     """
     fast = _pendulum_mpc(0.002)
     tight = _pendulum_mpc(0.002, formulation="sparse", settings=OSQPSettings.tight())
     A, B = fast.spec.A, fast.spec.B
     x = np.array([0.3, 0.0, 0.4, 0.0])
-    errors, active, optimal, slack_errors = [], [], [], []
+    errors, active, optimal, slack_errors, certified = [], [], [], [], []
     for k in range(300):
         r = [0.0 if k < 150 else 0.4]
         ref = tight.solve(x, r)
         assert ref.status is SolveStatus.OPTIMAL
+        n_certified = fast.hard_shortcut_counts[1]
         sol = fast.solve(x, r)
+        certified.append(fast.hard_shortcut_counts[1] > n_certified)
         errors.append(abs(sol.u[0] - ref.u[0]))
         active.append(ref.slack.max() > 1e-6)
-        optimal.append(sol.status is SolveStatus.OPTIMAL)
+        optimal.append(sol.status is SolveStatus.OPTIMAL and not certified[-1])
         slack_errors.append(float(np.max(np.abs(sol.slack - ref.slack))))
         x = A @ x + B @ ref.u
         if k == 200:
             x = x + np.array([0.08, 0.5, 0.0, 0.3])
     e, act, opt = np.array(errors), np.array(active), np.array(optimal)
-    es = np.array(slack_errors)
+    es, cert = np.array(slack_errors), np.array(certified)
     assert act.sum() >= 250  # the slacks are active on most steps
     assert np.median(e[act]) <= 1e-6 and np.median(e) <= 1e-6
     assert np.median(es[act]) <= 1e-6  # the slacks themselves, too
-    # Polished (OPTIMAL) solves: 272 of 274 within 1e-7 V; two whose polish did not take
-    # (2.6e-6 V, 7.4e-2 V). The ADMM solves that stop inaccurate at the iteration budget on
-    # the kick transient: up to 2.2 V. Bounded, within the ±10 V of the amplifier.
-    assert opt.sum() >= 250 and np.mean(e[opt] <= 1e-6) >= 0.98
+    # Polished soft (OPTIMAL) solves: all but 2 of ~260 within 1e-7 V; two whose polish did
+    # not take (2.6e-6 V, 7.4e-2 V). The ADMM solves that stop inaccurate at the iteration
+    # budget on the kick transient: up to 2.2 V. Bounded, within the ±10 V of the amplifier.
+    assert opt.sum() >= 240 and np.mean(e[opt] <= 1e-6) >= 0.98
     assert e[opt].max() <= 0.2
-    assert (e > 1e-6).sum() <= 30 and e.max() <= 3.0
+    # Hard solves certified by their multipliers (mpc.exact_penalty) only where no slack is
+    # active; here the few steps without active slacks are saturated and need more than the
+    # hard attempt's 50 iterations, so they go to the polished soft solve (without the cap:
+    # 11 certified, at the eps-1e-4 accuracy of the hard condensed preset, 1.1e-3 V).
+    assert cert.sum() <= 20 and not np.any(act & cert)
+    assert np.all(e[cert] <= 1e-2) and np.all(es[cert] <= 1e-6)
+    assert (e > 1e-6).sum() <= 40 and e.max() <= 3.0
     assert fast.statistics().n_fallbacks == 0
+
+
+def test_hard_shortcut_is_exact_where_no_slack_is_active() -> None:
+    """A calm loop near the setpoint: every step certified by the hard QP, same command."""
+    fast = _pendulum_mpc(0.002)
+    tight = _pendulum_mpc(0.002, formulation="sparse", settings=OSQPSettings.tight())
+    A, B = fast.spec.A, fast.spec.B
+    rng = np.random.default_rng(1)
+    x = np.array([0.02, 0.0, 0.0, 0.0])
+    errors = []
+    for k in range(200):
+        r = [0.1 if k >= 100 else -0.1]
+        ref = tight.solve(x, r)
+        assert ref.slack.max() <= 1e-9
+        errors.append(abs(fast.step(x, r)[0] - ref.u[0]))
+        x = A @ x + B @ ref.u + rng.normal(0.0, [1e-4, 1e-2, 1e-5, 1e-3])
+    assert fast.hard_shortcut_counts == (200, 200)
+    # Measured: median 1.3e-8 V, max 6.3e-7 V.
+    assert np.median(errors) <= 1e-6 and max(errors) <= 1e-5
+
+
+def test_hard_shortcut_follows_updates_of_bounds_weights_and_penalty() -> None:
+    """update() reaches the hard QP too: the certified command is that of the new problem."""
+    fast = _pendulum_mpc(0.002)
+    tight = _pendulum_mpc(0.002, formulation="sparse", settings=OSQPSettings.tight())
+    x = np.array([0.05, 0.0, 0.1, 0.0])
+    before = fast.hard_shortcut_counts
+    for mpc in (fast, tight):
+        mpc.update(R=np.diag([0.2]), x_max=[0.2, np.inf, 0.5, np.inf], soft_penalty=500.0)
+    for _ in range(5):  # a few warm-started samples at the same state
+        u_fast = fast.step(x, [0.0])
+    ref = tight.solve(x, [0.0])
+    assert ref.slack.max() <= 1e-9  # nothing active: the shortcut applies
+    assert fast.hard_shortcut_counts[1] - before[1] == 5
+    assert abs(u_fast[0] - ref.u[0]) <= 1e-6
+    # A tighter angle bound that the plan must violate: the soft solve takes over.
+    for mpc in (fast, tight):
+        mpc.update(x_max=[0.02, np.inf, 0.5, np.inf], x_min=[-0.02, -np.inf, -0.5, -np.inf])
+    for _ in range(5):
+        u_fast = fast.step(x, [0.0])
+    ref = tight.solve(x, [0.0])
+    assert ref.slack.max() > 1e-3
+    assert abs(u_fast[0] - ref.u[0]) <= 1e-6
