@@ -257,7 +257,7 @@ def run(
     rows = n_samples + 1
     p = len(sensors.channels)
     m = law.n_inputs
-    P = np.stack([_compiled_pendulum.pendulum_constants(r) for r in models])
+    P = _compiled_pendulum.pendulum_constants_batch(models)
     mats = law.broadcast(B)
     gain, offset, std, quantum = _channels(sensors)
     Z = _noise(sensors, rng, B, rows)

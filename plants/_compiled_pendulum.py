@@ -123,6 +123,15 @@ def pendulum_constants(rig: Rig) -> FloatArray:
     )
 
 
+def pendulum_constants_batch(rigs: Sequence[Rig]) -> FloatArray:
+    """:func:`pendulum_constants` of every rig, shape (B, 10), built with one array call."""
+    rows = []
+    for rig in rigs:
+        c = rig._c
+        rows.append([c.J, c.Mt, c.mlc, c.mlc * c.g, c.J * c.Mt, c.bx, c.ba, c.ku, c.fc, c.fs])
+    return np.array(rows, dtype=float).reshape(len(rows), len(CONSTANT_NAMES))
+
+
 _WARM = False
 
 
@@ -355,7 +364,7 @@ class CompiledPendulumBatch:
         self.B = len(self.rigs)
         self._joint = self.rigs[0].friction_joint_names[0]
         self._advance: Any = _batch_kernel(module, stop)
-        self._P = np.stack([pendulum_constants(r) for r in self.rigs])
+        self._P = pendulum_constants_batch(self.rigs)
         self._mem = np.full(self.B, module.UNKNOWN, dtype=np.int64)
         self._status = np.zeros((self.B, 3))
         self.events: list[list[StickSlipEvent]] = [[] for _ in range(self.B)]

@@ -210,7 +210,7 @@ def simulate_batch(
     dt = check_step(dt)
     controllers = controller if isinstance(controller, Sequence) else None
     B = _batch_size(params_batch, x0_batch, controllers)
-    rigs = [plant] * B if params_batch is None else [_with_params(plant, p) for p in params_batch]
+    rigs = [plant] * B if params_batch is None else _variants(plant, params_batch)
     models = [r if friction else r.frictionless() for r in rigs]
     n, m, p, q = plant.n_states, plant.n_inputs, plant.n_outputs, plant.n_disturbances
     X = _batch_rows(plant.default_x0 if x0_batch is None else x0_batch, B, n, "x0_batch")
@@ -460,20 +460,26 @@ def _batch_law(
     return LinearLaw(**stacked, sample_time=first.sample_time)
 
 
-def _with_params(plant: Rig, params: Any) -> Rig:
-    """``plant`` with the parameter set ``params`` (an instance of its parameter class).
+def _variants(plant: Rig, params_batch: Sequence[Any]) -> list[Rig]:
+    """``plant`` with each parameter set of ``params_batch`` (instances of its parameter class).
 
-    For the :class:`~plants.CartPendulum` the rig is built from ``params`` directly: the
-    instance was validated when it was constructed (frozen), and re-validating a thousand of
-    them cost more than the compiled batch's physics. Other rigs go through ``with_params``.
+    For the :class:`~plants.CartPendulum` each rig is built from its parameter set directly:
+    the instance was validated when it was constructed (frozen), and re-validating a thousand
+    of them cost more than the compiled batch's physics. Other rigs go through
+    ``with_params``.
     """
     from plants.pendulum import CartPendulum  # runtime import: pendulum imports this package
 
-    if type(plant) is CartPendulum:
-        if not isinstance(params, type(plant.params)):
-            _fields(params, type(plant.params))  # raises the error naming the argument
-        return CartPendulum(params, input_form=plant.input_form)
-    return plant.with_params(**_fields(params, type(plant.params)))
+    expected = type(plant.params)
+    if type(plant) is not CartPendulum:
+        return [plant.with_params(**_fields(p, expected)) for p in params_batch]
+    form = plant.input_form
+    out: list[Rig] = []
+    for p in params_batch:
+        if not isinstance(p, expected):
+            _fields(p, expected)  # raises the error naming the argument
+        out.append(CartPendulum(p, input_form=form))
+    return out
 
 
 def _fields(params: Any, expected: type) -> dict[str, Any]:
