@@ -215,8 +215,8 @@ class ThreadUsage(NamedTuple):
     Differences of two readings tell why a stretch of wall time was slow: CPU time close to
     the wall time is computation; ``run_delay_ns`` is time the thread was runnable but waited
     for a CPU (other tasks of equal or higher priority, or the kernel); wall time in neither is
-    a voluntary wait (``select``, ``sleep``) or, on a virtual machine, time the hypervisor did
-    not run the vCPU; ``page_faults`` are pages touched for the first time (none once memory is
+    a voluntary wait (``sleeps`` > 0: ``select``, ``sleep``, a lock in a system call) or, with
+    no sleep, interrupts or (on a virtual machine) time the hypervisor did not run the vCPU; ``page_faults`` are pages touched for the first time (none once memory is
     locked and pre-faulted); ``preemptions`` count involuntary context switches.
 
     Attributes
@@ -230,12 +230,16 @@ class ThreadUsage(NamedTuple):
         Minor + major page faults.
     preemptions : int
         Involuntary context switches.
+    sleeps : int
+        Voluntary context switches: the thread blocked (a sleep, ``select``, or a system call
+        waiting for a lock or a kernel worker).
     """
 
     cpu_ns: int
     run_delay_ns: int
     page_faults: int
     preemptions: int
+    sleeps: int
 
 
 class ThreadProbe:
@@ -269,7 +273,9 @@ class ThreadProbe:
         if self._fd is not None:
             run_delay_ns = int(os.pread(self._fd, 96, 0).split()[1])
         ru = resource.getrusage(_RUSAGE_WHO)
-        return ThreadUsage(cpu_ns, run_delay_ns, ru.ru_minflt + ru.ru_majflt, ru.ru_nivcsw)
+        return ThreadUsage(
+            cpu_ns, run_delay_ns, ru.ru_minflt + ru.ru_majflt, ru.ru_nivcsw, ru.ru_nvcsw
+        )
 
     def close(self) -> None:
         """Close the schedstat file (idempotent)."""

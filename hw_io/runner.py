@@ -18,7 +18,9 @@ the monotonic clock unless a count): ``aux.lateness`` (wake-up after the deadlin
 ``aux.read`` (reading, and waiting for a late sample), ``aux.work`` (controller update and
 command write), ``aux.cpu`` and ``aux.run_delay`` (the loop thread's CPU time and run-queue
 wait from wake-up to the command written, :class:`hw_io.realtime.ThreadProbe`),
-``aux.page_faults`` and ``aux.preemptions`` (counts in the same span), ``aux.end`` (the row's
+``aux.page_faults``, ``aux.preemptions`` and ``aux.sleeps`` (counts in the same span: faults,
+involuntary and voluntary context switches; the loop never sleeps there on purpose, so a
+sleep is a system call that blocked), ``aux.end`` (the row's
 completion after the deadline: past one period, the tick overran) and ``aux.log_io`` (the log
 write done after the previous tick, 0 if none).
 Host-side safety: rig silence (no sample for ``silence_timeout_s``), a lost link, a device fault,
@@ -63,7 +65,7 @@ from hw_io.transport import ByteChannel, SerialLink
 _log = logging.getLogger(__name__)
 
 #: Timing columns at the start of every host-log row (t ... log_io), before y and u.
-_N_TIMING = 13
+_N_TIMING = 14
 
 
 class StopReason(enum.Enum):
@@ -398,6 +400,7 @@ class _ControlLoop:
             Column("run_delay", "aux", "s"),
             Column("page_faults", "aux"),
             Column("preemptions", "aux"),
+            Column("sleeps", "aux"),
             Column("end", "aux", "s"),
             Column("log_io", "aux", "s"),
             *(Column(c.name, "y", c.unit) for c in self.hello.sensors),
@@ -583,6 +586,7 @@ class _ControlLoop:
                 (usage.run_delay_ns - usage0.run_delay_ns) * 1e-9,
                 usage.page_faults - usage0.page_faults,
                 usage.preemptions - usage0.preemptions,
+                usage.sleeps - usage0.sleeps,
                 (time.monotonic_ns() - self.clock.deadline_ns) * 1e-9,
                 self.log_io_ns * 1e-9,
             )

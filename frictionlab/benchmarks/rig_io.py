@@ -150,7 +150,7 @@ def _miss_rate_upper95(misses: int, ticks: int) -> float:
 
 
 #: Causes a tick's overrun is blamed on (the part furthest above its median in that tick).
-CAUSES = ("wake", "log", "compute", "run_queue", "off_cpu")
+CAUSES = ("wake", "log", "compute", "run_queue", "blocked", "off_cpu")
 
 
 def _breakdown(log_path: str, period_s: float, deadline_misses: int) -> dict[str, Any]:
@@ -161,9 +161,11 @@ def _breakdown(log_path: str, period_s: float, deadline_misses: int) -> dict[str
     above that part's median: ``wake`` (woken late although the loop spins before each
     deadline), ``log`` (a log write done after the previous tick ran into this one),
     ``compute`` (CPU time of read + update + write: the controller's iterations, the observer,
-    Python), ``run_queue`` (runnable but another task had the CPU) or ``off_cpu`` (neither
-    running nor waiting for a CPU: interrupts, or the hypervisor not running the vCPU; the
-    late-sample wait polls, so no voluntary sleep is in there). Misses of ticks without a
+    Python), ``run_queue`` (runnable but another task had the CPU), ``blocked`` (neither
+    running nor waiting for a CPU, and the thread slept: a system call waited, e.g. on a tty
+    lock held by the kernel worker that delivers received bytes; the loop itself never sleeps
+    there) or ``off_cpu`` (neither, without a sleep: interrupts, or the hypervisor not running
+    the vCPU). Misses of ticks without a
     sample are not in the log and are counted apart.
     """
     from hw_io.runlog import load_run_log
@@ -172,10 +174,11 @@ def _breakdown(log_path: str, period_s: float, deadline_misses: int) -> dict[str
     late, read, work = ch["aux.lateness"], ch["aux.read"], ch["aux.work"]
     cpu, queue, end, log_io = ch["aux.cpu"], ch["aux.run_delay"], ch["aux.end"], ch["aux.log_io"]
     off = np.maximum(end - late - cpu - queue, 0.0)
+    slept = ch["aux.sleeps"] > 0
     # A log write done after the previous tick takes the blame for as much of a late wake as
     # it lasted.
     log_late = np.minimum(late, log_io)
-    parts = np.stack([late - log_late, log_late, cpu, queue, off])
+    parts = np.stack([late - log_late, log_late, cpu, queue, off * slept, off * ~slept])
     excess = parts - np.median(parts, axis=1, keepdims=True)
     over = end > period_s
     skipped = np.where(over, np.floor((end - period_s) / period_s) + 1, 0).astype(int)
@@ -202,6 +205,7 @@ def _breakdown(log_path: str, period_s: float, deadline_misses: int) -> dict[str
         "page_faults": int(faults.sum()),
         "page_faults_in_overruns": int(faults[over].sum()),
         "preemptions": int(preempt.sum()),
+        "ticks_that_slept": int(slept.sum()),
         "ticks_with_run_queue_wait": int(np.count_nonzero(queue > 0)),
         "overrunning_ticks": int(over.sum()),
         "overruns_by_cause": overruns,
@@ -223,6 +227,7 @@ def _breakdown(log_path: str, period_s: float, deadline_misses: int) -> dict[str
                     )
                 },
                 "page_faults": int(faults[i]),
+                "sleeps": int(ch["aux.sleeps"][i]),
             }
             for i in slowest
         ],
@@ -457,7 +462,7 @@ def _print_table(result: dict[str, Any]) -> None:
     print("where the time goes (run+ctrl, from its log; cpu = CPU time of read+work)")
     print(
         "  rate [Hz]  read p50/p99 [µs]  work p50/p99 [µs]  cpu p50/p99/max [µs]"
-        "  no-sample ticks  emu missed  gc  faults  preempt  steal %"
+        "  no-sample ticks  emu missed  gc  faults  preempt  slept  steal %"
     )
     for row in result["loops"]:
         c = row["controlled"]
@@ -467,7 +472,7 @@ def _print_table(result: dict[str, Any]) -> None:
             f" {c['work_p50_us']:>8.1f}/{c['work_p99_us']:<8.1f} {cpu:>20}"
             f" {c['ticks_without_sample']:>16d} {c['emulator_overruns']!s:>11}"
             f" {c['gc_collections_during_run']:>3d} {c['page_faults']:>7d}"
-            f" {c['preemptions']:>8d} {c['steal_percent']:>8.2f}"
+            f" {c['preemptions']:>8d} {c['ticks_that_slept']:>6d} {c['steal_percent']:>8.2f}"
         )
     print()
     print("deadline misses by cause (overrunning ticks in brackets)")
@@ -482,7 +487,8 @@ def _print_table(result: dict[str, Any]) -> None:
             print(
                 f"      slowest tick {t['tick']}: end {t['end_us']:.0f} µs = wake {t['wake_us']:.0f}"
                 f" + read {t['read_us']:.0f} + work {t['work_us']:.0f} (cpu {t['cpu_us']:.0f},"
-                f" run queue {t['run_queue_us']:.0f}, off cpu {t['off_cpu_us']:.0f}; log before"
+                f" run queue {t['run_queue_us']:.0f}, off cpu {t['off_cpu_us']:.0f} with"
+                f" {t['sleeps']} sleeps; log before"
                 f" {t['log_us']:.0f}; page faults {t['page_faults']})"
             )
 

@@ -16,7 +16,7 @@ from hw_io.runlog import Column, RunLogWriter
 
 PERIOD_S = 0.002
 NAMES = ("lateness", "read", "work", "cpu", "run_delay", "end", "log_io", "page_faults")
-NAMES += ("preemptions",)
+NAMES += ("preemptions", "sleeps")
 
 
 def _log(tmp_path: Path, rows: list[dict[str, float]], n_normal: int = 200) -> str:
@@ -33,6 +33,7 @@ def _log(tmp_path: Path, rows: list[dict[str, float]], n_normal: int = 200) -> s
                 [k * PERIOD_S]
                 + [v[n] * 1e-6 for n in NAMES[:5]]
                 + [end * 1e-6, v["log_io"] * 1e-6, extra.get("page_faults", 0.0), 0.0]
+                + [extra.get("sleeps", 0.0)]
             )
     return str(path)
 
@@ -45,14 +46,15 @@ def test_each_overrun_is_blamed_on_its_cause_with_the_deadlines_it_skipped(
         {"lateness": 1700.0, "log_io": 1650.0},  # ... because the log write before ran long
         {"work": 2000.0, "cpu": 1830.0},  # computation
         {"work": 2000.0, "run_delay": 1300.0},  # runnable, another task on the CPU
+        {"read": 2000.0, "sleeps": 1.0},  # neither, and it slept: a system call blocked
         {"read": 4500.0, "page_faults": 12.0},  # neither running nor queued: skips 2
     ]
-    out = _breakdown(_log(tmp_path, slow), PERIOD_S, deadline_misses=6 + 3)
-    assert out["overrunning_ticks"] == 5
+    out = _breakdown(_log(tmp_path, slow), PERIOD_S, deadline_misses=7 + 3)
+    assert out["overrunning_ticks"] == 6 and out["ticks_that_slept"] == 1
     assert out["overruns_by_cause"] == dict.fromkeys(CAUSES, 1)
     assert out["misses_by_cause"] == {**dict.fromkeys(CAUSES, 1), "off_cpu": 2, "no_sample_tick": 3}
     assert out["page_faults"] == 12 and out["page_faults_in_overruns"] == 12
-    assert out["slowest_ticks"][0]["tick"] == 204 and out["slowest_ticks"][0]["page_faults"] == 12
+    assert out["slowest_ticks"][0]["tick"] == 205 and out["slowest_ticks"][0]["page_faults"] == 12
     assert out["log_writes"] == 1
 
 

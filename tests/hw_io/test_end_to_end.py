@@ -77,7 +77,7 @@ def _check_balanced_and_logged(summary, report, host, device, duration_s: float)
     assert np.all(ch["aux.end"] >= timing.sum(axis=0) - 1e-9)
     awake = ch["aux.end"] - ch["aux.lateness"]
     assert np.all(ch["aux.cpu"] + ch["aux.run_delay"] <= awake + 1e-6)
-    for name in ("page_faults", "preemptions"):
+    for name in ("page_faults", "preemptions", "sleeps"):
         counts = ch[f"aux.{name}"]
         assert np.all(counts >= 0) and np.all(counts == np.round(counts))
     # Log chunks are written between ticks, never inside one; each write's time is logged.
