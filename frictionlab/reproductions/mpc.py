@@ -23,8 +23,15 @@ horizons, noise covariances, compensation levels) is in :class:`MPCStudyChoices`
    amplitude.
 3. **MACHA** (Lucet et al.): move the cart 0.8 m (the paper's first-order-filtered step) by
    tilting the beam within |θ| ≤ 0.5 rad and |F2| ≤ 350 N, with Stribeck friction on both
-   joints; plain MPC, MPC + beam-joint friction feedforward, and both with offset-free
-   estimation. Reported: static cart error (paper: sliding mode ≈ 3 mm, adaptive 0).
+   joints, over several sensor-noise seeds (one seed is luck: plain MPC stops 2.5 mm short on
+   seed 2, 45–85 mm on others, and goes unstable on seed 5). Variants: plain MPC, + beam-joint
+   friction feedforward, + cart-force disturbance estimate, both; the MPC with weights robust
+   to gain reduction, plain and with the dead-band-aware break-away integral on the cart
+   (:mod:`mpc.breakaway`: the cart's stiction as a known force in the prediction, i.e. a
+   beam-angle offset, since the unactuated cart's friction cannot be cancelled on the drive).
+   Reported per seed and as median / worst: static cart error and ripple; runs that leave
+   the angle limit or the beam are counted as failures (paper: sliding mode ≈ 3 mm,
+   adaptive 0).
 """
 
 from __future__ import annotations
@@ -84,6 +91,44 @@ class MPCStudyChoices:
         Low-velocity band of the beam feedforward [rad/s].
     macha_disturbance_noise : float
         Random-walk variance of the MACHA input-disturbance state [N² per sample].
+    macha_process_noise : tuple of float
+        Process-noise variances of the MACHA Kalman filter (x, θ, ẋ, θ̇) per sample.
+    macha_seeds, macha_quick_seeds : tuple of int
+        Sensor-noise seeds every MACHA variant runs with (full and quick study). One seed
+        is not a result: with the plain MPC, seed 2 stops 2.5 mm short of the target, seeds
+        1, 3, 4, 6 45–85 mm, and seed 5 goes unstable.
+    macha_quick_variants : tuple of str
+        The variants of the quick study (the full study runs all of ``MACHA_VARIANTS``).
+    macha_robust_q : tuple of float
+        State weights of the ``plain_robust`` and ``breakaway`` variants, chosen for a
+        margin against *gain reduction*. The cart on the beam is a chain of four
+        integrators; its state feedback goes unstable when the loop gain falls to a fraction
+        of its design value (``macha_q`` = (200, 20, 10, 1): below ≈ 0.3 at ≈ 4.4 rad/s,
+        the frequency of the growing stick–slip oscillation of seed 5), and both joints'
+        dry friction lowers the effective gain. A heavy beam-rate and beam-angle weight
+        keeps the LQR law stable down to a gain of ≈ 0.04 (``A − αBK`` Schur for
+        α ∈ [0.04, 1]), at the price of a slower loop and a much larger stiction dead band
+        (≈ 0.2 m without compensation: the law asks for far less tilt per metre of error).
+    macha_breakaway_ramp_n_s : float
+        Ramp rate of the break-away integral while the cart is stuck [N/s]
+        (:class:`mpc.breakaway.BreakawayIntegrator`).
+    macha_breakaway_tolerance_m : float
+        Half-width of the band in which the break-away integral stops [m]. The final
+        approach is a staircase of stick–slip moves of ≈ 10–20 mm (at break-away the cart's
+        friction drops from 1.5 to 1.0 N and the cart accelerates until the beam has tilted
+        back); a band narrower than one move hunts: with 5 mm, 3 of seeds 1–6 kept moving
+        (≈ 10 mm ripple); with 10 mm all of seeds 1–12 stopped, none moving afterwards.
+    macha_breakaway_kinetic_compensation : float
+        Fraction of the cart's Coulomb force carried by the prediction while the cart moves
+        (0.9 made the moves overshoot and hunt, 0.25 destabilised a seed; 0.5).
+    macha_breakaway_restart : float
+        A new stuck phase on the same side restarts the ramp at this fraction of the last
+        break-away level.
+    macha_stopped_speed_m_s : float
+        The cart counts as stuck below this measured speed [m/s].
+    macha_stuck_window_samples, macha_stuck_dwell_samples : int
+        Samples over which the cart's displacement is measured, and stuck samples before the
+        ramp starts.
     tora_amplitudes_n : tuple of float
         The paper's disturbance amplitudes.
     """
@@ -112,6 +157,18 @@ class MPCStudyChoices:
     macha_beam_compensation: float = 0.9
     macha_velocity_band_rad_s: float = 0.02
     macha_disturbance_noise: float = 1e-2
+    macha_process_noise: tuple[float, ...] = (1e-9, 1e-9, 1e-6, 1e-6)
+    macha_seeds: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
+    macha_quick_seeds: tuple[int, ...] = (1, 2, 3)
+    macha_quick_variants: tuple[str, ...] = ("plain", "breakaway")
+    macha_robust_q: tuple[float, ...] = (1000.0, 2000.0, 200.0, 500.0)
+    macha_breakaway_ramp_n_s: float = 1.0
+    macha_breakaway_tolerance_m: float = 1e-2
+    macha_breakaway_kinetic_compensation: float = 0.5
+    macha_breakaway_restart: float = 0.8
+    macha_stopped_speed_m_s: float = 5e-3
+    macha_stuck_window_samples: int = 10
+    macha_stuck_dwell_samples: int = 20
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready copy of the choices."""
@@ -319,8 +376,11 @@ def tora_study(
     input_gain = np.hstack([np.zeros((1, 4)), Gamma])
     out: dict[str, Any] = {"torque_limit_nm": limit}
     window = min(2.0, 0.4 * t_final)
-    variants = (("blind", False, None), ("exosystem", True, input_gain))
-    variants += (("exosystem_zero_input_target", True, None),)
+    variants: tuple[tuple[str, bool, Any], ...] = (
+        ("blind", False, None),
+        ("exosystem", True, input_gain),
+        ("exosystem_zero_input_target", True, None),
+    )
     for amplitude in c.tora_amplitudes_n:
         for variant, aware, gain in variants:
             mpc = OnlineMPC(
@@ -366,6 +426,21 @@ def tora_study(
 
 
 # ---- 3. MACHA ----------------------------------------------------------------------------------
+#: The MACHA variants, in the order they run: the study's MPC (``macha_q``) plain, with the
+#: beam-joint feedforward, with the cart-force disturbance estimate and with both; the MPC with
+#: the gain-reduction-robust weights (``macha_robust_q``) plain, and with the break-away
+#: integral on the cart (:class:`_MachaBreakawayMPC`).
+MACHA_VARIANTS = (
+    "plain",
+    "feedforward",
+    "offset_free",
+    "offset_free_feedforward",
+    "plain_robust",
+    "breakaway",
+)
+_MACHA_ROBUST = ("plain_robust", "breakaway")
+
+
 def _macha_controller(
     rig: Any, sysd: control.StateSpace, x0: np.ndarray, u0: float, variant: str, c: MPCStudyChoices
 ) -> Any:
@@ -374,10 +449,11 @@ def _macha_controller(
 
     p = rig.params
     theta_max = p.angle_limit_rad
+    weights = c.macha_robust_q if variant in _MACHA_ROBUST else c.macha_q
     mpc = OnlineMPC(
         sysd,
         c.macha_horizon,
-        np.diag(c.macha_q),
+        np.diag(weights),
         c.macha_r,
         u_min=-p.force_limit_n - u0,
         u_max=p.force_limit_n - u0,
@@ -390,7 +466,7 @@ def _macha_controller(
     )
     observer = DisturbanceKalmanFilter(
         sysd,
-        process_noise=[1e-9, 1e-9, 1e-6, 1e-6],
+        process_noise=list(c.macha_process_noise),
         measurement_noise=[1e-8, 5e-9, 4e-6, 4e-6],
         disturbance_noise=c.macha_disturbance_noise,
         estimate_disturbance="offset_free" in variant,
@@ -427,10 +503,134 @@ def _macha_controller(
     )
 
 
+class _MachaBreakawayMPC:
+    """MACHA MPC whose prediction carries the cart's stiction from a break-away integral.
+
+    The cart is unactuated (only the beam's tilt moves it), so its friction cannot be cancelled
+    on the drive; instead the force ``F̂`` of :class:`mpc.breakaway.BreakawayIntegrator` enters
+    the prediction as a known cart force, ``x⁺ = A x + B u + b_F F̂``. The steady-state target
+    then tilts the beam by ``≈ −F̂ / (M5 g)`` (gravity along the beam balances ``F̂``): while the
+    cart is stuck off the reference the tilt grows until the cart breaks away; while it moves,
+    ``F̂`` is half its Coulomb force; stuck within the band, ``F̂`` returns to 0 and the cart
+    stays. The Kalman filter is the plain one (no disturbance state: its estimate hunted) and
+    predicts with the MPC's input. Implements the ``Controller`` protocol.
+    """
+
+    def __init__(
+        self,
+        base: Any,
+        sysd: control.StateSpace,
+        integrator: Any,
+        *,
+        reference: Any,
+        x_op: np.ndarray,
+        u_op: float,
+        name: str,
+    ) -> None:
+        self.mpc, self.observer, self.integrator = base.mpc, base.observer, integrator
+        self.sample_time = float(self.mpc.sample_time)
+        self.b_cart = np.asarray(sysd.B)[:, 1]  # the cart-force column [per N]
+        self._reference = reference
+        self.x_op, self.u_op, self.name = np.asarray(x_op, dtype=float), float(u_op), name
+        self.reset()
+
+    def reset(self) -> None:
+        self.mpc.reset()
+        self.observer.reset()
+        self.integrator.reset()
+        self.last_force_n = 0.0
+
+    def step(self, t: float, y: np.ndarray) -> np.ndarray:
+        dy = np.asarray(y, dtype=float).reshape(-1) - self.x_op
+        x_hat = self.observer.correct(dy).x
+        r = float(self._reference(t)) - float(self.x_op[0])
+        # The error and the stick detection use the measured position: the filter's model has
+        # no friction, so its estimate of a stuck cart keeps drifting.
+        force = self.integrator.update(r - float(dy[0]), float(dy[0]))
+        self.last_force_n = force
+        du = self.mpc.step(x_hat, [r], affine=self.b_cart * force)
+        self.observer.predict(du)
+        return np.array([self.u_op + float(du[0])])
+
+
+def _macha_breakaway_controller(
+    rig: Any, sysd: control.StateSpace, x0: np.ndarray, u0: float, c: MPCStudyChoices
+) -> _MachaBreakawayMPC:
+    from mpc.breakaway import BreakawayIntegrator
+
+    p = rig.params
+    base = _macha_controller(rig, sysd, x0, u0, "breakaway", c)
+    integrator = BreakawayIntegrator(
+        sample_time=c.macha_sample_time_s,
+        kinetic_force_n=p.cart_fc_n,
+        ramp_rate_n_s=c.macha_breakaway_ramp_n_s,
+        force_limit_n=2.0 * p.cart_fs_n,  # anti-windup: twice the break-away force
+        tolerance_m=c.macha_breakaway_tolerance_m,
+        stopped_speed_m_s=c.macha_stopped_speed_m_s,
+        kinetic_compensation=c.macha_breakaway_kinetic_compensation,
+        restart_fraction=c.macha_breakaway_restart,
+        window_samples=c.macha_stuck_window_samples,
+        dwell_samples=c.macha_stuck_dwell_samples,
+    )
+    start, step, tau = float(x0[0]), c.macha_step_m, c.macha_filter_s
+    return _MachaBreakawayMPC(
+        base,
+        sysd,
+        integrator,
+        reference=lambda t: start + step * (1.0 - math.exp(-t / tau)),
+        x_op=x0,
+        u_op=u0,
+        name="MPC MACHA (break-away integral)",
+    )
+
+
+def left_limits(rig: Any, x: np.ndarray) -> bool:
+    """Whether a MACHA trajectory ``x`` (shape (n, 4)) leaves |θ| ≤ θ_max or the beam."""
+    p = rig.params
+    theta_out = bool(np.max(np.abs(x[:, 1])) > p.angle_limit_rad)
+    off_beam = bool(np.min(x[:, 0]) < 0.0 or np.max(x[:, 0]) > p.beam_length_m)
+    return theta_out or off_beam or not bool(np.isfinite(x).all())
+
+
+def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Median and worst over the runs that stayed within the limits; failures counted."""
+    kept = [r for r in runs if not r["left_limits"]]
+
+    def stat(key: str, fn: Any) -> float | None:
+        return float(fn([r[key] for r in kept])) if kept else None
+
+    return {
+        "static_error_mm": stat("static_error_mm", np.median),
+        "static_error_median_mm": stat("static_error_mm", np.median),
+        "static_error_worst_mm": stat("static_error_mm", np.max),
+        "cart_ripple_median_mm": stat("cart_ripple_mm", np.median),
+        "cart_ripple_worst_mm": stat("cart_ripple_mm", np.max),
+        "failures": len(runs) - len(kept),
+        "runs": len(runs),
+        "theta_peak_rad": max(r["theta_peak_rad"] for r in runs),
+        "force_peak_n": max(r["force_peak_n"] for r in runs),
+        "step_median_us": float(np.median([r["step_median_us"] for r in runs])),
+        "fallbacks": sum(r["fallbacks"] for r in runs),
+        "per_seed": runs,
+    }
+
+
 def macha_study(
-    c: MPCStudyChoices, *, t_final: float, artifacts: dict[str, Any] | None
+    c: MPCStudyChoices,
+    *,
+    t_final: float,
+    artifacts: dict[str, Any] | None,
+    seeds: tuple[int, ...] | None = None,
+    variants: tuple[str, ...] = MACHA_VARIANTS,
 ) -> dict[str, Any]:
-    """The 0.8 m cart move on MACHA: static error with and without friction compensation."""
+    """The 0.8 m cart move on MACHA over several noise seeds, with and without compensation.
+
+    Each variant runs once per seed. A run counts as a failure (``left_limits``; no numbers
+    from it enter the medians) when the beam leaves |θ| ≤ 0.5 rad or the cart leaves the beam
+    (MACHA has no end stops). Per variant: median and worst static error and ripple over the
+    other runs, the failure count and every run's numbers (``per_seed``). The artifact of a
+    variant is its first seed's trajectory.
+    """
     import plants
 
     rig = plants.Macha()
@@ -439,24 +639,49 @@ def macha_study(
     sysd = _discrete(rig, x0, np.array([u0]), c.macha_sample_time_s)
     target = float(x0[0]) + c.macha_step_m
     window = min(3.0, 0.3 * t_final)
-    out: dict[str, Any] = {"holding_force_n": u0}
-    for variant in ("plain", "feedforward", "offset_free", "offset_free_feedforward"):
-        ctrl = _macha_controller(rig, sysd, x0, u0, variant, c)
-        traj = plants.simulate(
-            rig, ctrl, t_final, x0=x0, sensors=plants.default_sensors(rig), seed=2
+    seeds = c.macha_seeds if seeds is None else tuple(seeds)
+    out: dict[str, Any] = {"holding_force_n": u0, "seeds": list(seeds), "variants": []}
+    for variant in variants:
+        if variant not in MACHA_VARIANTS:
+            raise ValueError(f"variants: expected names from {MACHA_VARIANTS}; got {variant!r}")
+        runs = []
+        for seed in seeds:
+            if variant == "breakaway":
+                ctrl: Any = _macha_breakaway_controller(rig, sysd, x0, u0, c)
+            else:
+                ctrl = _macha_controller(rig, sysd, x0, u0, variant, c)
+            traj = plants.simulate(
+                rig, ctrl, t_final, x0=x0, sensors=plants.default_sensors(rig), seed=seed
+            )
+            tail = traj.t >= t_final - window
+            failed = left_limits(rig, traj.x)
+            stats = ctrl.mpc.statistics()
+            runs.append(
+                {
+                    "seed": int(seed),
+                    "left_limits": failed,
+                    "static_error_mm": (
+                        None if failed else float(1e3 * abs(np.mean(traj.x[tail, 0]) - target))
+                    ),
+                    "cart_ripple_mm": None if failed else _limit_cycle_mm(traj.x[tail, 0]),
+                    "theta_peak_rad": float(np.max(np.abs(traj.x[:, 1]))),
+                    "force_peak_n": float(np.max(np.abs(traj.u_requested[:, 0]))),
+                    "step_median_us": stats.step_median_s * 1e6,
+                    "fallbacks": stats.n_fallbacks,
+                }
+            )
+            if artifacts is not None and seed == seeds[0]:
+                artifacts[f"macha_mpc_{variant}"] = traj
+        out[variant] = _summary(runs)
+        out["variants"].append(variant)
+        _log.info(
+            "MACHA %s: static error median %s mm, worst %s mm, %d of %d runs left the limits",
+            variant,
+            out[variant]["static_error_median_mm"],
+            out[variant]["static_error_worst_mm"],
+            out[variant]["failures"],
+            len(runs),
         )
-        tail = traj.t >= t_final - window
-        stats = ctrl.mpc.statistics()
-        out[variant] = {
-            "static_error_mm": float(1e3 * abs(np.mean(traj.x[tail, 0]) - target)),
-            "cart_ripple_mm": _limit_cycle_mm(traj.x[tail, 0]),
-            "theta_peak_rad": float(np.max(np.abs(traj.x[:, 1]))),
-            "force_peak_n": float(np.max(np.abs(traj.u_requested[:, 0]))),
-            "step_median_us": stats.step_median_s * 1e6,
-            "fallbacks": stats.n_fallbacks,
-        }
-        if artifacts is not None:
-            artifacts[f"macha_mpc_{variant}"] = traj
     out["window_s"] = window
     return out
 
@@ -468,7 +693,8 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     Parameters
     ----------
     quick : bool
-        Shorter simulations (pendulum 6 s, TORA 4 s, MACHA 10 s instead of 15, 8, 20 s).
+        Shorter simulations (pendulum 6 s, TORA 4 s instead of 15, 8 s); MACHA keeps 20 s
+        but runs ``macha_quick_variants`` over ``macha_quick_seeds`` only.
     artifacts : dict, optional
         Receives the simulated :class:`plants.Trajectory` objects by key
         (``"pendulum_mpc_<variant>"``, ``"tora_mpc_A<amplitude>_<model>"``,
@@ -477,16 +703,28 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     Returns
     -------
     dict
-        ``pendulum``, ``tora``, ``macha`` (the metrics of every variant), ``choices``,
+        ``pendulum``, ``tora``, ``macha`` (the metrics of every variant; MACHA's per seed
+        under ``per_seed``, with medians, worst values and failure counts), ``choices``,
         ``elapsed_s`` and ``comparison``.
     """
     c = MPCStudyChoices()
     t0 = time.perf_counter()
-    durations = (6.0, 4.0, 10.0) if quick else (15.0, 8.0, 20.0)
+    # MACHA keeps its 20 s in the quick study: the break-away staircase of the final approach
+    # needs 10–15 s after the filtered step; quick runs fewer seeds and variants instead.
+    durations = (6.0, 4.0, 20.0) if quick else (15.0, 8.0, 20.0)
+    pendulum = pendulum_study(c, t_final=durations[0], artifacts=artifacts)
+    tora = tora_study(c, t_final=durations[1], artifacts=artifacts)
+    macha = macha_study(
+        c,
+        t_final=durations[2],
+        artifacts=artifacts,
+        seeds=c.macha_quick_seeds if quick else c.macha_seeds,
+        variants=c.macha_quick_variants if quick else MACHA_VARIANTS,
+    )
     result: dict[str, Any] = {
-        "pendulum": pendulum_study(c, t_final=durations[0], artifacts=artifacts),
-        "tora": tora_study(c, t_final=durations[1], artifacts=artifacts),
-        "macha": macha_study(c, t_final=durations[2], artifacts=artifacts),
+        "pendulum": pendulum,
+        "tora": tora,
+        "macha": macha,
         "durations_s": {"pendulum": durations[0], "tora": durations[1], "macha": durations[2]},
         "choices": c.describe(),
         "quick": quick,
@@ -547,35 +785,90 @@ def _comparison(r: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any]]:
                 "the linear Π, Γ and prediction miss",
             )
         )
-    rows.append(
+    rows.extend(_macha_rows(macha, c))
+    return rows
+
+
+def _fmt_mm(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.1f} mm"
+
+
+def _macha_rows(macha: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any]]:
+    """Comparison rows of the MACHA study: medians over the seeds, worst and failures noted."""
+    plain, comp = macha["plain"], macha["breakaway"]
+    n = len(macha["seeds"])
+
+    def median(v: dict[str, Any]) -> float:
+        return float("nan") if v["static_error_median_mm"] is None else v["static_error_median_mm"]
+
+    beats = (
+        comp["failures"] == 0
+        and comp["static_error_median_mm"] is not None
+        and (
+            plain["static_error_median_mm"] is None
+            or (
+                comp["static_error_median_mm"] < plain["static_error_median_mm"]
+                and comp["static_error_worst_mm"] < plain["static_error_worst_mm"]
+            )
+        )
+    )
+    robust = macha.get("plain_robust")
+    robust_note = (
+        ""
+        if robust is None
+        else f"; the same robust MPC without the integral stops "
+        f"{_fmt_mm(robust['static_error_median_mm'])} short (median): its dead band"
+    )
+    rows = [
         _row(
-            "MACHA static cart error, plain MPC",
+            f"MACHA static cart error, plain MPC (median of {n} noise seeds)",
             PAPER["macha_static_error_sliding_mm"],
-            macha["plain"]["static_error_mm"],
+            median(plain),
             "mm",
             None,
             "paper: sliding mode in simulation (dry friction neglected in the design); ours: "
             "MPC, cart Stribeck stiction creates a dead band: the cart stops wherever the tilt "
-            "the MPC asks for stays below the break-away angle (≈ 0.053 rad for 1.5 N); where "
-            "in the band it stops depends on the approach (the beam-feedforward variant stops "
-            f"{macha['feedforward']['static_error_mm']:.0f} mm short), so the agreement with "
-            "the paper's 3 mm is not a property of the law",
-        )
-    )
-    best = min(
-        ("feedforward", "offset_free", "offset_free_feedforward"),
-        key=lambda v: macha[v]["static_error_mm"],
-    )
-    rows.append(
+            "the MPC asks for stays below the break-away angle (≈ 0.053 rad for 1.5 N), at a "
+            f"place set by the noise: worst {_fmt_mm(plain['static_error_worst_mm'])}, "
+            f"{plain['failures']} of {plain['runs']} runs left the limits (growing stick–slip "
+            "oscillation, the beam turns over)",
+        ),
         _row(
-            "MACHA static cart error, best friction-compensated MPC",
+            f"MACHA static cart error, MPC with the break-away integral (median of {n} seeds)",
             PAPER["macha_static_error_adaptive_mm"],
-            macha[best]["static_error_mm"],
+            median(comp),
             "mm",
-            macha[best]["static_error_mm"] <= macha["plain"]["static_error_mm"],
-            f"paper: adaptive Stribeck compensation, zero error; ours: best variant {best!r}; "
-            "the beam-joint feedforward cannot act on the unactuated cart's friction, and the "
-            "cart-force disturbance estimate hunts (stick–slip) instead of settling",
+            beats,
+            "paper: adaptive Stribeck compensation, zero error; ours: MPC with gain-reduction-"
+            "robust weights whose prediction carries the cart's stiction as a known force from "
+            "a dead-band-aware integral (ramps while the cart is stuck outside "
+            f"±{1e3 * c.macha_breakaway_tolerance_m:g} mm, half the Coulomb force while it "
+            "moves, zero inside the band): worst "
+            f"{_fmt_mm(comp['static_error_worst_mm'])}, ripple ≤ "
+            f"{_fmt_mm(comp['cart_ripple_worst_mm'])}, {comp['failures']} of {comp['runs']} "
+            f"runs left the limits{robust_note}; holds = beats plain MPC in median and worst "
+            "with no run leaving the limits",
+        ),
+    ]
+    legacy = [v for v in ("feedforward", "offset_free", "offset_free_feedforward") if v in macha]
+    if legacy:
+        parts = ", ".join(
+            f"{v} {_fmt_mm(macha[v]['static_error_median_mm'])} "
+            f"(ripple {_fmt_mm(macha[v]['cart_ripple_median_mm'])}, "
+            f"{macha[v]['failures']} failed)"
+            for v in legacy
         )
-    )
+        best = min(legacy, key=lambda v: median(macha[v]) if macha[v]["failures"] == 0 else 1e9)
+        rows.append(
+            _row(
+                "MACHA static cart error, best beam-feedforward / offset-free MPC (median)",
+                PAPER["macha_static_error_adaptive_mm"],
+                median(macha[best]),
+                "mm",
+                None,
+                f"ours: {parts}; the beam-joint feedforward cannot act on the unactuated "
+                "cart's friction, and the cart-force disturbance estimate hunts (stick–slip) "
+                "instead of settling",
+            )
+        )
     return rows

@@ -57,17 +57,94 @@ def test_tora_exosystem_model_attenuates_the_harmonic_disturbance(study: tuple[d
         assert exo["cart_amplitude_mm"] < 0.5 * biased["cart_amplitude_mm"]
 
 
-def test_macha_respects_limits_and_artifacts_are_trajectories(study: tuple[dict, dict]) -> None:
+def test_macha_study_reports_every_seed_and_artifacts_are_trajectories(
+    study: tuple[dict, dict],
+) -> None:
+    from frictionlab.reproductions.mpc import MPCStudyChoices
     from plants import Trajectory
 
     result, artifacts = study
-    macha = result["macha"]
-    for variant in ("plain", "feedforward", "offset_free", "offset_free_feedforward"):
-        assert macha[variant]["force_peak_n"] <= 350.0 + 1e-9
-        assert macha[variant]["theta_peak_rad"] <= 0.5
-        assert math.isfinite(macha[variant]["static_error_mm"])
+    macha, c = result["macha"], MPCStudyChoices()
+    assert macha["seeds"] == list(c.macha_quick_seeds)
+    assert macha["variants"] == list(c.macha_quick_variants)
+    for variant in c.macha_quick_variants:
+        runs = macha[variant]["per_seed"]
+        assert [r["seed"] for r in runs] == list(c.macha_quick_seeds)
+        for r in runs:
+            assert r["force_peak_n"] <= 350.0 + 1e-9  # the MPC's input bound
+            if r["left_limits"]:
+                assert r["static_error_mm"] is None  # a failure is not a number
+            else:
+                assert r["theta_peak_rad"] <= 0.5
+                assert math.isfinite(r["static_error_mm"])
+        kept = [r["static_error_mm"] for r in runs if not r["left_limits"]]
+        assert macha[variant]["failures"] == len(runs) - len(kept)
+        assert macha[variant]["static_error_worst_mm"] == max(kept)
     assert "pendulum_mpc_offset_free" in artifacts and "tora_mpc_A25_exosystem" in artifacts
+    assert "macha_mpc_breakaway" in artifacts
     assert all(isinstance(t, Trajectory) for t in artifacts.values())
+
+
+def test_macha_breakaway_integral_beats_plain_mpc_over_the_seeds(
+    study: tuple[dict, dict],
+) -> None:
+    """Issue 4: friction compensation beats plain MPC on MACHA's static error, every seed kept.
+
+    Plain MPC stops where its tilt falls below the cart's break-away angle (≈ 60 mm short on
+    seeds 1 and 3, 2.5 mm on seed 2 by luck); the break-away integral pushes on until the cart
+    stops inside its ±10 mm band.
+    """
+    from frictionlab.reproductions.mpc import MPCStudyChoices
+
+    macha, c = study[0]["macha"], MPCStudyChoices()
+    plain, comp = macha["plain"], macha["breakaway"]
+    assert comp["failures"] == 0
+    assert comp["static_error_median_mm"] < plain["static_error_median_mm"]
+    assert comp["static_error_worst_mm"] < plain["static_error_worst_mm"]
+    band_mm = 1e3 * c.macha_breakaway_tolerance_m
+    for run in comp["per_seed"]:
+        # Settled inside the band (the reference is within 0.2 mm of the target in the window).
+        assert run["static_error_mm"] <= band_mm + 0.5
+        assert run["fallbacks"] == 0
+    row = next(r for r in study[0]["comparison"] if "break-away integral" in r["quantity"])
+    assert row["holds"] is True
+
+
+def test_left_limits_flags_the_beam_angle_and_leaving_the_beam() -> None:
+    import numpy as np
+
+    import plants
+    from frictionlab.reproductions.mpc import left_limits
+
+    rig = plants.Macha()  # |θ| ≤ 0.5 rad, beam 0 ≤ x ≤ 2.2 m
+    inside = np.array([[1.1, 0.0, 0, 0], [1.9, -0.49, 0, 0], [2.19, 0.49, 0, 0]])
+    assert not left_limits(rig, inside)
+    for bad in ([1.5, 0.51, 0, 0], [1.5, -0.6, 0, 0], [2.21, 0.0, 0, 0], [-0.01, 0.0, 0, 0]):
+        assert left_limits(rig, np.vstack([inside, bad]))
+    assert left_limits(rig, np.vstack([inside, [np.nan, 0.0, 0, 0]]))
+
+
+def test_macha_summary_leaves_failed_runs_out_of_the_statistics() -> None:
+    from frictionlab.reproductions.mpc import _summary
+
+    def run(seed: int, err: float | None, ripple: float | None) -> dict:
+        return {
+            "seed": seed,
+            "left_limits": err is None,
+            "static_error_mm": err,
+            "cart_ripple_mm": ripple,
+            "theta_peak_rad": 0.1 if err is not None else 4.0,
+            "force_peak_n": 100.0,
+            "step_median_us": 200.0,
+            "fallbacks": 0,
+        }
+
+    s = _summary([run(1, 60.0, 0.0), run(2, 2.5, 1.0), run(3, None, None), run(4, 45.0, 3.0)])
+    assert s["failures"] == 1 and s["runs"] == 4
+    assert s["static_error_median_mm"] == 45.0 and s["static_error_worst_mm"] == 60.0
+    assert s["cart_ripple_worst_mm"] == 3.0 and s["theta_peak_rad"] == 4.0
+    none = _summary([run(1, None, None)])
+    assert none["static_error_median_mm"] is None and none["failures"] == 1
 
 
 def test_regulator_manifold_solves_the_discrete_francis_equations() -> None:
