@@ -253,8 +253,8 @@ def run(
 
         soft_rows = run_soft(
             steps=soft_steps,
-            naive_steps=min(naive_steps, 30),
-            param_steps=min(param_steps, 200),
+            naive_steps=min(naive_steps, 20),
+            param_steps=min(param_steps, 150),
             seed=seed,
         )
     return {
@@ -371,36 +371,42 @@ def _table(res: dict) -> str:
         lines.append("")
         lines.append(
             f"soft state bounds: {soft['problem']}, N = {soft['horizon']}, "
-            f"dt = {soft['sample_time_s'] * 1e3:g} ms, slacks active on {soft['active_steps']} "
-            f"of {soft['steps']} steps"
+            f"dt = {soft['sample_time_s'] * 1e3:g} ms, ρ = {soft['soft_penalty']:g}; "
+            f"|Δu| against a tight solve [V]"
         )
         lines.append(
-            f"{'method':34s} {'median µs':>10s} {'p99 µs':>10s} {'it med':>7s} "
+            f"{'segment / method':40s} {'median µs':>10s} {'p99 µs':>10s} {'it med':>7s} "
             f"{'|Δu| med':>9s} {'|Δu| max':>9s}"
         )
         nan = float("nan")
-        for name, key, prefix in (
-            (f"OnlineMPC auto ({soft['formulation']})", "", ""),
-            ("OnlineMPC sparse", "sparse_", "sparse_"),
-        ):
+        for segment in ("calm", "active_slacks"):
+            seg = soft[segment]
             lines.append(
-                f"{name:34s} {soft[key + 'median_us']:10.1f} {soft[key + 'p99_us']:10.1f} "
-                f"{soft[key + 'iterations_median']:7.0f} "
-                f"{soft[prefix + 'abs_diff_u_median']:9.1e} {soft[prefix + 'abs_diff_u_max']:9.1e}"
+                f"{segment} ({seg['active_steps']} of {seg['steps']} steps with active slacks)"
             )
-        for name, key in (
-            ("cvxpy Parameters + OSQP (peer)", "cvxpy_param_"),
-            ("naive cvxpy rebuild (peer)", "naive_cvxpy_"),
-        ):
+            for name, key in (
+                (f"  OnlineMPC auto ({soft['formulation']})", ""),
+                ("  OnlineMPC sparse", "sparse_"),
+            ):
+                lines.append(
+                    f"{name:40s} {seg[key + 'median_us']:10.1f} {seg[key + 'p99_us']:10.1f} "
+                    f"{seg[key + 'iterations_median']:7.0f} "
+                    f"{seg[key + 'abs_diff_u_median']:9.1e} {seg[key + 'abs_diff_u_max']:9.1e}"
+                )
+            for name, key in (
+                ("  cvxpy Parameters + OSQP (peer)", "cvxpy_param_"),
+                ("  naive cvxpy rebuild (peer)", "naive_cvxpy_"),
+            ):
+                lines.append(
+                    f"{name:40s} {seg[key + 'median_us']:10.1f} {seg[key + 'p99_us']:10.1f} "
+                    f"{nan:7.0f} {nan:9.1e} {nan:9.1e}"
+                )
             lines.append(
-                f"{name:34s} {soft[key + 'median_us']:10.1f} {soft[key + 'p99_us']:10.1f} "
-                f"{nan:7.0f} {nan:9.1e} {nan:9.1e}"
+                f"  sparse/auto median {seg['ratio_sparse_vs_auto']:.2f}; speed-up vs naive "
+                f"{seg['speedup_vs_naive']:.0f}×, vs cvxpy Parameters "
+                f"{seg['speedup_vs_cvxpy_param']:.1f}×; hard shortcut certified "
+                f"{seg['hard_shortcut_certified']} steps"
             )
-        lines.append(
-            f"sparse/auto median ratio {soft['ratio_sparse_vs_auto']:.2f}; speed-up vs naive "
-            f"{soft['speedup_vs_naive']:.0f}×, vs cvxpy Parameters "
-            f"{soft['speedup_vs_cvxpy_param']:.1f}×; |Δu| against a tight solve [V]"
-        )
     return "\n".join(lines)
 
 

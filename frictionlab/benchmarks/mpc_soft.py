@@ -53,10 +53,6 @@ def pendulum_mpc_law(sample_time_s: float, **kw: Any) -> Any:
     )
 
 
-def _reference(k: int) -> float:
-    return 0.0 if (k // 500) % 2 == 0 else 0.4
-
-
 def _soft_problem(spec: Any, x0: Any, x_s: Any, u_s: Any) -> tuple[Any, Any]:
     """The soft MPC QP in cvxpy; ``x0, x_s, u_s`` are arrays or Parameters (affine in them)."""
     import cvxpy as cp
@@ -125,15 +121,21 @@ def _param_us(spec: Any, states: np.ndarray, targets: list) -> tuple[np.ndarray,
     return np.asarray(times) * 1e6, np.asarray(inputs)
 
 
-def run_soft(
+def _segment(
+    sample_time_s: float,
     *,
-    sample_time_s: float = 0.002,
-    steps: int = 2000,
-    naive_steps: int = 30,
-    param_steps: int = 200,
-    seed: int = 0,
+    calm: bool,
+    steps: int,
+    naive_steps: int,
+    param_steps: int,
+    seed: int,
 ) -> dict:
-    """The soft-constraint pendulum rows (JSON-ready), see the module docstring."""
+    """One closed loop, timed for auto vs sparse vs the cvxpy peers on the same states.
+
+    ``calm``: small noise around cart setpoints ±0.1 m, the slacks never active (a rig in
+    normal operation). Otherwise: from outside the bounds (α = 0.3 rad > 15°), setpoint steps
+    to 0.4 m and a kick every 500 steps, the slacks active on most steps.
+    """
     from mpc import OSQPSettings
 
     tight = pendulum_mpc_law(sample_time_s, formulation="sparse", settings=OSQPSettings.tight())
@@ -141,10 +143,13 @@ def run_soft(
     sparse = pendulum_mpc_law(sample_time_s, formulation="sparse")
     A, B = tight.spec.A, tight.spec.B
     rng = np.random.default_rng(seed)
-    x = np.array([0.3, 0.0, 0.4, 0.0])
+    x = np.array([0.02, 0.0, 0.0, 0.0]) if calm else np.array([0.3, 0.0, 0.4, 0.0])
     states, targets, u_ref, active, err_fast, err_sparse = [], [], [], [], [], []
     for k in range(steps):
-        r = [_reference(k)]
+        if calm:
+            r = [0.1 if (k // 500) % 2 else -0.1]
+        else:
+            r = [0.0 if (k // 500) % 2 == 0 else 0.4]
         ref = tight.solve(x, r)
         states.append(x.copy())
         targets.append((ref.target.x_s.copy(), ref.target.u_s.copy()))
@@ -153,11 +158,10 @@ def run_soft(
         err_fast.append(abs(float(fast.step(x, r)[0]) - u_ref[-1]))
         err_sparse.append(abs(float(sparse.step(x, r)[0]) - u_ref[-1]))
         x = A @ x + B @ ref.u + rng.normal(0.0, [1e-4, 1e-2, 1e-5, 1e-3])
-        if k % 500 == 250:
+        if not calm and k % 500 == 250:
             x = x + np.array([0.08, 0.5, 0.0, 0.3])
     st, sp_st = fast.statistics(), sparse.statistics()
     act = np.asarray(active)
-    e_f, e_s = np.asarray(err_fast), np.asarray(err_sparse)
     X = np.asarray(states)
     pick = np.linspace(0, steps - 1, min(naive_steps, steps)).astype(int)
     naive = _naive_us(fast.spec, X[pick], [targets[i] for i in pick])
@@ -168,21 +172,15 @@ def run_soft(
     def errs(e: np.ndarray, prefix: str) -> dict:
         return {
             f"{prefix}abs_diff_u_median": float(np.median(e)),
+            f"{prefix}abs_diff_u_p99": float(np.percentile(e, 99)),
             f"{prefix}abs_diff_u_max": float(np.max(e)),
             f"{prefix}abs_diff_u_active_median": float(np.median(e[act])) if act.any() else 0.0,
             f"{prefix}abs_diff_u_active_max": float(np.max(e[act])) if act.any() else 0.0,
         }
 
     return {
-        "problem": "pendulum-mpc (controller registry defaults)",
-        "sample_time_s": sample_time_s,
-        "horizon": fast.spec.horizon,
-        "soft_penalty": float(np.max(fast.spec.soft_penalty[fast.spec.bounded_states])),
         "steps": steps,
         "active_steps": int(act.sum()),
-        "formulation": fast.formulation,
-        "qp_variables": fast.layout.n_variables,
-        "qp_constraints": fast.layout.n_constraints,
         "median_us": median_us,
         "p99_us": st.step_p99_s * 1e6,
         "max_us": st.step_max_s * 1e6,
@@ -191,13 +189,16 @@ def run_soft(
         "iterations_max": st.iterations_max,
         "statuses": st.status_counts,
         "fallbacks": st.n_fallbacks,
-        **errs(e_f, ""),
+        "hard_shortcut_certified": fast.hard_shortcut_counts[1],
+        **errs(np.asarray(err_fast), ""),
         "sparse_median_us": sp_st.step_median_s * 1e6,
         "sparse_p99_us": sp_st.step_p99_s * 1e6,
         "sparse_max_us": sp_st.step_max_s * 1e6,
+        "sparse_solver_median_us": sp_st.solver_median_s * 1e6,
         "sparse_iterations_median": sp_st.iterations_median,
         "sparse_statuses": sp_st.status_counts,
-        **errs(e_s, "sparse_"),
+        "sparse_fallbacks": sp_st.n_fallbacks,
+        **errs(np.asarray(err_sparse), "sparse_"),
         "ratio_sparse_vs_auto": sp_st.step_median_s / st.step_median_s,
         "naive_cvxpy_steps": len(pick),
         "naive_cvxpy_median_us": float(np.median(naive)),
@@ -210,4 +211,28 @@ def run_soft(
             np.median(np.abs(param_u - np.asarray(u_ref[:n_param])))
         ),
         "speedup_vs_cvxpy_param": float(np.median(param)) / median_us,
+    }
+
+
+def run_soft(
+    *,
+    sample_time_s: float = 0.002,
+    steps: int = 2000,
+    naive_steps: int = 20,
+    param_steps: int = 150,
+    seed: int = 0,
+) -> dict:
+    """The soft-constraint pendulum rows (JSON-ready): a calm and an active-slack segment."""
+    law = pendulum_mpc_law(sample_time_s)
+    kw = dict(steps=steps, naive_steps=naive_steps, param_steps=param_steps, seed=seed)
+    return {
+        "problem": "pendulum-mpc (controller registry defaults)",
+        "sample_time_s": sample_time_s,
+        "horizon": law.spec.horizon,
+        "soft_penalty": float(np.max(law.spec.soft_penalty[law.spec.bounded_states])),
+        "formulation": law.formulation,
+        "qp_variables": law.layout.n_variables,
+        "qp_constraints": law.layout.n_constraints,
+        "calm": _segment(sample_time_s, calm=True, **kw),
+        "active_slacks": _segment(sample_time_s, calm=False, **kw),
     }

@@ -39,10 +39,15 @@ def test_soft_rows_use_the_condensed_form_and_the_peers_solve_the_same_problem()
 
     soft = run_soft(steps=40, naive_steps=2, param_steps=20)
     assert soft["formulation"] == "condensed" and soft["qp_variables"] == 20 + 20 * 2
-    assert soft["active_steps"] >= 20  # starts outside the bounds: the slacks are active (27)
-    # Against the tight solve of the same soft problem (measured: 1.2e-9 V, the sparse
-    # real-time preset 0.4 V); the parametrised cvxpy peer at eps 1e-4 agrees too (1.3e-6 V).
-    assert soft["abs_diff_u_active_median"] <= 1e-6
-    assert soft["cvxpy_param_abs_diff_u_median"] <= 1e-3
-    for key in ("ratio_sparse_vs_auto", "speedup_vs_naive", "speedup_vs_cvxpy_param"):
-        assert np.isfinite(soft[key]) and soft[key] > 0
+    calm, active = soft["calm"], soft["active_slacks"]
+    assert calm["active_steps"] == 0 and calm["hard_shortcut_certified"] == 40
+    assert active["active_steps"] >= 20  # starts outside the bounds (measured 27 of 40)
+    # Against the tight solve of the same soft problem (measured: calm 1e-8 V, active 1.2e-9
+    # V; the sparse real-time preset 5e-2 and 0.4 V); the parametrised cvxpy peer at eps 1e-4
+    # agrees too (1.3e-6 V).
+    assert calm["abs_diff_u_median"] <= 1e-6 and calm["abs_diff_u_max"] <= 1e-5
+    assert active["abs_diff_u_active_median"] <= 1e-6
+    for seg in (calm, active):
+        assert seg["cvxpy_param_abs_diff_u_median"] <= 1e-3
+        for key in ("ratio_sparse_vs_auto", "speedup_vs_naive", "speedup_vs_cvxpy_param"):
+            assert np.isfinite(seg[key]) and seg[key] > 0
