@@ -99,6 +99,11 @@ class MPCStudyChoices:
         1, 3, 4, 6 45–85 mm, and seed 5 goes unstable.
     macha_quick_variants : tuple of str
         The variants of the quick study (the full study runs all of ``MACHA_VARIANTS``).
+    macha_context_seeds : tuple of int
+        The seeds of the variants that are not ``plain`` or ``breakaway`` (beam feedforward,
+        disturbance estimate, ``plain_robust``): they give context, not the claim, and
+        running them over every seed would double the study's wall time (a 20 s MACHA run
+        takes 2–6 s on the reference stepper).
     macha_robust_q : tuple of float
         State weights of the ``plain_robust`` and ``breakaway`` variants, chosen for a
         margin against *gain reduction*. The cart on the beam is a chain of four
@@ -161,6 +166,7 @@ class MPCStudyChoices:
     macha_seeds: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
     macha_quick_seeds: tuple[int, ...] = (1, 2, 3)
     macha_quick_variants: tuple[str, ...] = ("plain", "breakaway")
+    macha_context_seeds: tuple[int, ...] = (1, 2, 3)
     macha_robust_q: tuple[float, ...] = (1000.0, 2000.0, 200.0, 500.0)
     macha_breakaway_ramp_n_s: float = 1.0
     macha_breakaway_tolerance_m: float = 1e-2
@@ -611,6 +617,7 @@ def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "force_peak_n": max(r["force_peak_n"] for r in runs),
         "step_median_us": float(np.median([r["step_median_us"] for r in runs])),
         "fallbacks": sum(r["fallbacks"] for r in runs),
+        "seeds": [r["seed"] for r in runs],
         "per_seed": runs,
     }
 
@@ -622,10 +629,12 @@ def macha_study(
     artifacts: dict[str, Any] | None,
     seeds: tuple[int, ...] | None = None,
     variants: tuple[str, ...] = MACHA_VARIANTS,
+    context_seeds: tuple[int, ...] | None = None,
 ) -> dict[str, Any]:
     """The 0.8 m cart move on MACHA over several noise seeds, with and without compensation.
 
-    Each variant runs once per seed. A run counts as a failure (``left_limits``; no numbers
+    ``plain`` and ``breakaway`` run once per seed of ``seeds`` (default ``macha_seeds``), the
+    other variants once per seed of ``context_seeds`` (default: ``seeds``). A run counts as a failure (``left_limits``; no numbers
     from it enter the medians) when the beam leaves |θ| ≤ 0.5 rad or the cart leaves the beam
     (MACHA has no end stops). Per variant: median and worst static error and ripple over the
     other runs, the failure count and every run's numbers (``per_seed``). The artifact of a
@@ -640,12 +649,14 @@ def macha_study(
     target = float(x0[0]) + c.macha_step_m
     window = min(3.0, 0.3 * t_final)
     seeds = c.macha_seeds if seeds is None else tuple(seeds)
+    context = seeds if context_seeds is None else tuple(context_seeds)
     out: dict[str, Any] = {"holding_force_n": u0, "seeds": list(seeds), "variants": []}
     for variant in variants:
         if variant not in MACHA_VARIANTS:
             raise ValueError(f"variants: expected names from {MACHA_VARIANTS}; got {variant!r}")
         runs = []
-        for seed in seeds:
+        variant_seeds = seeds if variant in ("plain", "breakaway") else context
+        for seed in variant_seeds:
             if variant == "breakaway":
                 ctrl: Any = _macha_breakaway_controller(rig, sysd, x0, u0, c)
             else:
@@ -670,7 +681,7 @@ def macha_study(
                     "fallbacks": stats.n_fallbacks,
                 }
             )
-            if artifacts is not None and seed == seeds[0]:
+            if artifacts is not None and seed == variant_seeds[0]:
                 artifacts[f"macha_mpc_{variant}"] = traj
         out[variant] = _summary(runs)
         out["variants"].append(variant)
@@ -720,6 +731,7 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         artifacts=artifacts,
         seeds=c.macha_quick_seeds if quick else c.macha_seeds,
         variants=c.macha_quick_variants if quick else MACHA_VARIANTS,
+        context_seeds=None if quick else c.macha_context_seeds,
     )
     result: dict[str, Any] = {
         "pendulum": pendulum,
@@ -861,7 +873,8 @@ def _macha_rows(macha: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any
         best = min(legacy, key=lambda v: median(macha[v]) if macha[v]["failures"] == 0 else 1e9)
         rows.append(
             _row(
-                "MACHA static cart error, best beam-feedforward / offset-free MPC (median)",
+                "MACHA static cart error, best beam-feedforward / offset-free MPC "
+                f"(median of {macha[legacy[0]]['runs']} seeds)",
                 PAPER["macha_static_error_adaptive_mm"],
                 median(macha[best]),
                 "mm",
