@@ -81,12 +81,15 @@ def proven_level(b: PlantPartition, gamma: float, X: np.ndarray, Y: np.ndarray) 
     c = max(1.0, (1.0 + 4 * PROOF_RTOL) / xy_min)
     Xc = c * X
     N_X, N_Y = null_space_bases(b.B2, b.C2, b.D12, b.D21)
+    # Both LMIs are affine in the level: F(γ) = F(0) − γ (F(0) − F(1)), built twice only.
+    at = [
+        projected_lmis(b.A, b.B1, b.C1, b.D11, N_X, N_Y, Xc, Y, g, discrete=b.is_discrete)
+        for g in (0.0, 1.0)
+    ]
+    pairs = [(F0, F0 - F1) for F0, F1 in zip(at[0], at[1], strict=True)]
 
     def feasible(level: float) -> bool:
-        F_X, F_Y = projected_lmis(
-            b.A, b.B1, b.C1, b.D11, N_X, N_Y, Xc, Y, level, discrete=b.is_discrete
-        )
-        return _strictly_negative(F_X) and _strictly_negative(F_Y)
+        return all(_strictly_negative(F0 - level * Q) for F0, Q in pairs)
 
     if feasible(gamma):
         return float(gamma)
