@@ -8,7 +8,8 @@ Example 7 (:func:`lmi_design.reference_plants.sgc_example7`), all ZOH-sampled
 H∞, all in the same run on the same plant:
 
 - our discrete LMI (:func:`lmi_design.lmi_synthesis.hinfsyn_lmi`, discrete bounded-real
-  lemma), **cold** (empty private problem cache) and **warm** (``repeats`` further designs);
+  lemma), **cold** (empty private problem cache) and **warm** (``repeats`` further designs,
+  each followed by one timed SLICOT search, so both see the same machine load);
 - our discrete Riccati (``hinfsyn(P, 1, 1, method="riccati")``, via the bilinear map);
 - SLICOT SB10DD (``slycot.sb10dd``, discrete Riccati equations). SB10DD designs at a *given*
   level, so its optimum is found by a level search around it: doubling from γ = 1 to an
@@ -148,7 +149,9 @@ def slicot_discrete_hinf(P: Any, nmeas: int, ncon: int) -> dict[str, Any]:
     return {"K": K, "level": hi, **stats}
 
 
-def _lmi(row: dict, P: Any, repeats: int) -> None:
+def _lmi(row: dict, P: Any, repeats: int, between: Any = None) -> None:
+    """Cold and warm discrete LMI designs into ``row``; ``between()`` runs after each warm one
+    (the SLICOT call, so both see the same machine load)."""
     from lmi_design import LmiDesignError, certify_hinf
     from lmi_design.lmi_synthesis import hinfsyn_lmi
     from lmi_design.problem_cache import ProblemCache
@@ -160,7 +163,11 @@ def _lmi(row: dict, P: Any, repeats: int) -> None:
         return
     if isinstance(lmi, Exception):
         raise lmi
-    warm = [_time_call(lambda: hinfsyn_lmi(P, 1, 1, cache=cache)) for _ in range(repeats)]
+    warm = []
+    for _ in range(repeats):
+        warm.append(_time_call(lambda: hinfsyn_lmi(P, 1, 1, cache=cache)))
+        if between is not None:
+            between()
     ok = [(r, t) for r, t in warm if not isinstance(r, Exception)]
     row.update(
         lmi_cold_wall_s=[cold_s],
@@ -197,10 +204,13 @@ def _riccati(row: dict, P: Any, repeats: int) -> None:
     )
 
 
-def _slicot(row: dict, P: Any, repeats: int) -> None:
+def _slicot(row: dict, P: Any, repeats: int, runs: list | None = None) -> None:
+    """SLICOT's checked SB10DD search into ``row``: the timed ``runs`` given (made alongside
+    the warm LMI designs), else ``repeats`` fresh ones."""
     from lmi_design import certify_hinf
 
-    runs = [_time_call(lambda: slicot_discrete_hinf(P, 1, 1)) for _ in range(repeats)]
+    if not runs:
+        runs = [_time_call(lambda: slicot_discrete_hinf(P, 1, 1)) for _ in range(repeats)]
     out = runs[0][0]
     row["slicot_wall_s"] = [t for _, t in runs]
     if isinstance(out, Exception):
@@ -249,10 +259,15 @@ def measure_discrete(
 ) -> dict[str, Any]:
     """Time and check every method on one discrete plant; one JSON-ready row."""
     row: dict[str, Any] = {"case": name, "order": order, "sample_time_s": float(P.dt)}
-    _lmi(row, P, repeats)
+    slicot_runs: list[tuple[Any, float]] = []
+
+    def slicot_call() -> None:
+        slicot_runs.append(_time_call(lambda: slicot_discrete_hinf(P, 1, 1)))
+
+    _lmi(row, P, repeats, between=slicot_call if slicot else None)
     _riccati(row, P, repeats)
     if slicot:
-        _slicot(row, P, repeats)
+        _slicot(row, P, repeats, runs=slicot_runs)
     ref = row.get("riccati_gamma_opt")
     if ref is not None:
         if "lmi_gamma_opt" in row:
