@@ -21,6 +21,10 @@ same bits as one trajectory run alone (tested).
 
 Imported only through :func:`plants._compiled_pendulum.kernels`-style lazy loading
 (:mod:`plants._compiled_closed_loop`), because it imports numba.
+
+numba's disk cache keys a kernel on its own source file only: after editing
+:mod:`plants._fast_pendulum_kernels` or :mod:`plants._fast_trig`, touch this file too, or the
+cached closed loop keeps the old physics.
 """
 
 from __future__ import annotations

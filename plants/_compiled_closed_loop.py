@@ -49,9 +49,9 @@ _kernels: Any = _UNLOADED
 EVENTS_PER_TRAJECTORY = 128
 #: Largest number of trajectories per lane block of the parallel batch without end stops
 #: (:func:`plants._closed_loop_kernels.closed_loop_lanes`): a multiple of the 4 doubles of an
-#: AVX2 register; 64 measured a few per cent faster than 32 and 8-16 tens of per cent slower
-#: (loop overhead per step); the block's working set stays in L1/L2.
-LANE_WIDTH = 64
+#: AVX2 register. Measured (CPU time per step, B=1000, one thread): 128 lanes ~28 ns, 64 ~29,
+#: 32 ~32, 8 ~45 (loop overhead per step); the block's lane rows (23 x 128 doubles) stay in L1.
+LANE_WIDTH = 128
 
 
 def _lane_width(B: int) -> int:

@@ -21,12 +21,64 @@ and a libm call stops LLVM from vectorising a loop over trajectories. Here inste
   :func:`sincos` beyond the bound.
 
 Both agree with libm to a few ulp (tested against ``math.sin``/``math.cos``), not bit for bit.
+The polynomials use :func:`fma`: the fused multiply-add instruction where the CPU has one (an
+explicit operation, so the scalar and the vectorised kernels round alike, unlike letting
+LLVM contract ``a * b + c`` wherever it likes), else ``a * b + c``.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+
+def _host_has_fma() -> bool:
+    """True if the CPU numba compiles for has fused multiply-add (x86 FMA3, any AArch64)."""
+    config: Any = numba.config  # numba ships no type stubs for its config
+    if config.CPU_NAME not in (None, "host"):
+        return False  # a generic / cross target: do not assume it
+    import llvmlite.binding as llvm
+
+    features = llvm.get_host_cpu_features()
+    return bool(features.get("fma", False) or features.get("neon", False))
+
+
+#: Whether :func:`fma` is the hardware fused multiply-add (else ``a * b + c``, two roundings).
+HAS_FMA = _host_has_fma()
+
+
+@intrinsic
+def _llvm_fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        f64 = ir.DoubleType()
+        fnty = ir.FunctionType(f64, [f64, f64, f64])
+        fn = builder.module.declare_intrinsic("llvm.fma", [f64], fnty)
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+if HAS_FMA:
+
+    @numba.njit(cache=True, error_model="numpy", inline="always")
+    def fma(a, b, c):  # pragma: no cover - compiled
+        """``a * b + c`` rounded once (the hardware instruction; vectorises)."""
+        return _llvm_fma(a, b, c)
+
+else:
+
+    @numba.njit(cache=True, error_model="numpy", inline="always")
+    def fma(a, b, c):  # pragma: no cover - compiled
+        """``a * b + c`` (this CPU has no fused multiply-add: two roundings)."""
+        return a * b + c
+
 
 #: pi/2 in three parts (the first two with 33 significant bits), computed from 110 digits of
 #: pi with exact rational arithmetic; their sum is pi/2 to 1e-37.
@@ -64,17 +116,21 @@ def sincos(x):  # pragma: no cover - compiled
     k = np.rint(x * TWO_OVER_PI)
     r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3
     z = r * r
-    s = r + r * z * (
-        _S3 + z * (_S5 + z * (_S7 + z * (_S9 + z * (_S11 + z * (_S13 + z * (_S15 + z * _S17))))))
+    # Estrin's scheme with fused multiply-adds: the same terms in a shallower chain.
+    z2 = z * z
+    z4 = z2 * z2
+    ps = fma(
+        fma(fma(_S17, z, _S15), z2, fma(_S13, z, _S11)),
+        z4,
+        fma(fma(_S9, z, _S7), z2, fma(_S5, z, _S3)),
     )
-    c = 1.0 + z * (
-        _C2
-        + z
-        * (
-            _C4
-            + z * (_C6 + z * (_C8 + z * (_C10 + z * (_C12 + z * (_C14 + z * (_C16 + z * _C18))))))
-        )
+    s = fma(r * z, ps, r)
+    pc = fma(
+        fma(_C18, z4, fma(fma(_C16, z, _C14), z2, fma(_C12, z, _C10))),
+        z4,
+        fma(fma(_C8, z, _C6), z2, fma(_C4, z, _C2)),
     )
+    c = fma(z, pc, 1.0)
     q = k - 4.0 * np.floor(k * 0.25)  # the quadrant, 0.0 to 3.0 exactly
     swap = q == 1.0 or q == 3.0
     a = c if swap else s
@@ -86,6 +142,6 @@ def sincos(x):  # pragma: no cover - compiled
 def rotate(s, c, d):  # pragma: no cover - compiled
     """``(sin(a + d), cos(a + d))`` from ``s = sin a``, ``c = cos a``; ``|d| <= DELTA_MAX``."""
     z = d * d
-    sd = d + d * z * (_S3 + z * (_S5 + z * (_S7 + z * _S9)))
-    cd = 1.0 + z * (_C2 + z * (_C4 + z * (_C6 + z * _C8)))
-    return s * cd + c * sd, c * cd - s * sd
+    sd = fma(d * z, fma(fma(fma(_S9, z, _S7), z, _S5), z, _S3), d)
+    cd = fma(z, fma(fma(fma(_C8, z, _C6), z, _C4), z, _C2), 1.0)
+    return fma(s, cd, c * sd), fma(c, cd, -(s * sd))

@@ -1,7 +1,8 @@
 """The fast pendulum kernels: their trigonometry against libm, the lane batch against one-by-one.
 
 - :func:`plants._fast_trig.sincos` / :func:`~plants._fast_trig.rotate` against ``math.sin`` /
-  ``math.cos`` (libm, correctly rounded to within an ulp): a few ulp at most.
+  ``math.cos`` (libm, correctly rounded to within an ulp): a few ulp at most;
+  :func:`~plants._fast_trig.fma` rounds once where the CPU has the instruction.
 - The lane kernel of the closed-loop batch (:func:`plants._closed_loop_kernels.closed_loop_lanes`,
   blocks of vectorised lanes) must give each trajectory the bits it gets alone
   (:func:`plants.simulate`, the scalar kernel) and the bits of the serial batch kernel, events
@@ -152,3 +153,10 @@ def test_lane_batch_equals_the_serial_kernel_with_noise(monkeypatch):
     other = plants.simulate_batch(rig, 1.0, controller=ctrls, x0_batch=X0)
     monkeypatch.setattr(_compiled_closed_loop, "EVENTS_PER_TRAJECTORY", 0)
     _same_bits(other, plants.simulate_batch(rig, 1.0, controller=ctrls, x0_batch=X0))
+
+
+def test_fma_is_fused_where_the_cpu_has_it(trig):
+    # (1 + e)(1 - e) - 1 = -e^2 exactly; with two roundings the product rounds to 1 first.
+    e = 2.0**-30
+    got = trig.fma(1.0 + e, 1.0 - e, -1.0)
+    assert got == (-(e**2) if trig.HAS_FMA else 0.0)
