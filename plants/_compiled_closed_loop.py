@@ -18,8 +18,11 @@ controller object is ``reset()`` but not stepped. A non-finite command stops the
 kernel before it is integrated and raises :class:`controllers.NonFiniteCommand`, as
 :func:`controllers.checked_command` does on the Python path.
 
-Batches run over threads (numba ``prange``); each trajectory keeps its events in its own
-fixed slice, and the rare trajectory that fills it is re-run serially.
+Batches run over threads (numba ``prange``): without end stops in blocks of up to
+:data:`LANE_WIDTH` trajectories stepped as vectorised lanes
+(:func:`plants._closed_loop_kernels.closed_loop_lanes`; the bits of each trajectory run alone),
+with end stops one trajectory per iteration; each trajectory keeps its events in its own fixed
+slice, and the rare trajectory that fills it is re-run serially.
 """
 
 from __future__ import annotations
