@@ -24,9 +24,11 @@ and solve_ivp LSODA with the common tanh(v/1e-4 m/s) regularisation (which creep
 Reported: median (and p99) wall time over ``--repeats`` runs after one warm-up run (the
 solve_ivp peer: one run, within its wall-time budget), simulated seconds per wall second (the
 real-time factor), ratios to the peer, the wall time per physics step per trajectory [ns] and
-that times the threads used (the cost per core), the goals and whether they are met, numba's
-thread count and the load average before and after (other work on the machine slows every row;
-the ratios, measured in the same run, are what carry over). The JIT cost is kept out of the timings and reported
+that times the threads used (the cost per core), the lane kernel's own share of the batch row
+(the rest is Python set-up: building the B rigs, stacking constants, converting events), the
+goals and whether they are met, numba's thread count and the load average before and after
+(other work on the machine slows every row; the ratios, measured in the same run, are what
+carry over). The JIT cost is kept out of the timings and reported
 on its own: the warm-up (import numba, load the kernels from numba's disk cache or compile
 them) and, with ``--cold-jit``, a compile from scratch in a subprocess with an empty cache.
 """
