@@ -160,3 +160,26 @@ def test_fma_is_fused_where_the_cpu_has_it(trig):
     e = 2.0**-30
     got = trig.fma(1.0 + e, 1.0 - e, -1.0)
     assert got == (-(e**2) if trig.HAS_FMA else 0.0)
+
+
+def test_a_failing_lane_reports_what_the_serial_kernel_reports(monkeypatch):
+    # One trajectory's rod spins so fast that RK4 overflows: the lane batch must stop it at
+    # the same step with the same state as the serial kernel (and leave the others alone).
+    from plants.errors import StepperFailure
+
+    lqr = pendulum_lqr(plants.CartPendulum()).controller
+    X0 = np.zeros((9, 4))
+    X0[:, 0] = 0.02
+    X0[6] = [0.0, 1e154, 0.0, 0.0]
+    rig = plants.CartPendulum()
+
+    def failure():
+        with pytest.raises(StepperFailure) as caught:
+            plants.simulate_batch(rig, 0.2, controller=[lqr] * 9, x0_batch=X0)
+        return caught.value
+
+    lanes = failure()
+    monkeypatch.setattr(_compiled_closed_loop, "EVENTS_PER_TRAJECTORY", 0)
+    serial = failure()
+    assert (lanes.t, lanes.x) == (serial.t, serial.x)
+    assert lanes.t == 0.0 and all(math.isfinite(v) for v in lanes.x)
