@@ -720,10 +720,13 @@ class OnlineMPC:
             self._workspace.update_vectors(l=l_c, u=u_c)
         if raw is None:
             raw = self._workspace.solve()
-            if self._shortcut is not None:
-                # Try the hard QP again once the soft plan has no active slack.
-                slack = raw.z[self.layout.slacks]
-                self._try_shortcut = not slack.size or float(slack.max()) <= SLACK_ACTIVE
+            shortcut = self._shortcut
+            if shortcut is not None:
+                if shortcut.modes_allowed:  # next attempt starts from this plan's violations
+                    shortcut.observe_soft(raw.z)
+                else:  # σ > 0: try the hard QP again once the soft plan has no active slack
+                    slack = raw.z[self.layout.slacks]
+                    self._try_shortcut = not slack.size or float(slack.max()) <= SLACK_ACTIVE
                 if spent is not None:
                     raw = raw._replace(
                         iterations=raw.iterations + spent.iterations,

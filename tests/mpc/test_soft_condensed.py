@@ -53,15 +53,18 @@ def test_soft_condensed_commands_match_a_tight_solve_with_active_slacks() -> Non
     """From outside the bounds (α = 0.3 rad > 15°), a setpoint step and a kick; 300 steps.
 
     Reference: the same problem in the sparse form at eps 1e-10 with polishing. Measured
-    (2026-12): slacks active on 287 steps; median |Δu| 1.2e-9 V; ~30 steps above 1e-6 V (max
-    2.5 V): ADMM solves that stop inaccurate at the budget (after the kick). The sparse
-    real-time preset is off by 1 V in the median on the same loop.
+    (2026-12): slacks active on 287 steps, 240 of them certified mode QPs
+    (:mod:`mpc.exact_penalty`: |Δu| ≤ 1.4e-7 V, slacks to 1e-10, cost to 1e-14 relative), the
+    others polished soft solves (all but 2 within 1e-6 V) and, after the kick, ADMM solves that
+    stop inaccurate at the budget (up to 2.1 V) and 2 fallbacks. The sparse real-time preset is
+    off by 1 V in the median on the same loop.
     """
     fast = _pendulum_mpc(0.002)
     tight = _pendulum_mpc(0.002, formulation="sparse", settings=OSQPSettings.tight())
     A, B = fast.spec.A, fast.spec.B
     x = np.array([0.3, 0.0, 0.4, 0.0])
-    errors, active, optimal, slack_errors, certified = [], [], [], [], []
+    errors, slack_errors, cost_errors = [], [], []
+    active, certified, polished = [], [], []
     for k in range(300):
         r = [0.0 if k < 150 else 0.4]
         ref = tight.solve(x, r)
@@ -69,31 +72,26 @@ def test_soft_condensed_commands_match_a_tight_solve_with_active_slacks() -> Non
         n_certified = fast.hard_shortcut_counts[1]
         sol = fast.solve(x, r)
         certified.append(fast.hard_shortcut_counts[1] > n_certified)
-        errors.append(abs(sol.u[0] - ref.u[0]))
+        polished.append(sol.status is SolveStatus.OPTIMAL and not certified[-1])
         active.append(ref.slack.max() > 1e-6)
-        optimal.append(sol.status is SolveStatus.OPTIMAL and not certified[-1])
+        errors.append(abs(sol.u[0] - ref.u[0]))
         slack_errors.append(float(np.max(np.abs(sol.slack - ref.slack))))
+        cost_errors.append(abs(sol.cost - ref.cost) / abs(ref.cost))
         x = A @ x + B @ ref.u
         if k == 200:
             x = x + np.array([0.08, 0.5, 0.0, 0.3])
-    e, act, opt = np.array(errors), np.array(active), np.array(optimal)
-    es, cert = np.array(slack_errors), np.array(certified)
+    e, es, ec = np.array(errors), np.array(slack_errors), np.array(cost_errors)
+    act, cert, pol = np.array(active), np.array(certified), np.array(polished)
     assert act.sum() >= 250  # the slacks are active on most steps
     assert np.median(e[act]) <= 1e-6 and np.median(e) <= 1e-6
-    assert np.median(es[act]) <= 1e-6  # the slacks themselves, too
-    # Polished soft (OPTIMAL) solves: all but 2 of ~260 within 1e-7 V; two whose polish did
-    # not take (2.6e-6 V, 7.4e-2 V). The ADMM solves that stop inaccurate at the iteration
-    # budget on the kick transient: up to 2.2 V. Bounded, within the ±10 V of the amplifier.
-    assert opt.sum() >= 240 and np.mean(e[opt] <= 1e-6) >= 0.98
-    assert e[opt].max() <= 0.2
-    # Hard solves certified by their multipliers (mpc.exact_penalty) only where no slack is
-    # active; here the few steps without active slacks are saturated and need more than the
-    # hard attempt's 50 iterations, so they go to the polished soft solve (without the cap:
-    # 11 certified, at the eps-1e-4 accuracy of the hard condensed preset, 1.1e-3 V).
-    assert cert.sum() <= 20 and not np.any(act & cert)
-    assert np.all(e[cert] <= 1e-2) and np.all(es[cert] <= 1e-6)
-    assert (e > 1e-6).sum() <= 40 and e.max() <= 3.0
-    assert fast.statistics().n_fallbacks == 0
+    # Certified mode QPs, most of them with active slacks: exact.
+    assert (cert & act).sum() >= 200
+    assert e[cert].max() <= 1e-6 and es[cert].max() <= 1e-6 and ec[cert].max() <= 1e-9
+    # Polished soft solves: nearly all exact, two whose polish did not take (≤ 7e-2 V).
+    assert pol.sum() >= 20 and np.mean(e[pol] <= 1e-6) >= 0.9 and e[pol].max() <= 0.2
+    # The inaccurate ADMM solves of the kick transient: bounded, within the ±10 V.
+    assert (e > 1e-6).sum() <= 20 and e.max() <= 3.0
+    assert fast.statistics().n_fallbacks <= 5
 
 
 def test_hard_shortcut_is_exact_where_no_slack_is_active() -> None:
@@ -137,3 +135,19 @@ def test_hard_shortcut_follows_updates_of_bounds_weights_and_penalty() -> None:
     ref = tight.solve(x, [0.0])
     assert ref.slack.max() > 1e-3
     assert abs(u_fast[0] - ref.u[0]) <= 1e-6
+
+
+def test_quadratic_slack_weight_certifies_only_the_hard_solution() -> None:
+    """σ > 0: the penalty is not linear beyond the bounds, so only all-inside solves are
+    certified; with active slacks the polished soft QP answers (same command as tight)."""
+    fast = _pendulum_mpc(0.002, soft_quadratic=10.0)
+    tight = _pendulum_mpc(
+        0.002, soft_quadratic=10.0, formulation="sparse", settings=OSQPSettings.tight()
+    )
+    inside, outside = np.array([0.05, 0.0, 0.1, 0.0]), np.array([0.3, 0.0, 0.4, 0.0])
+    for x, expect_certified in ((inside, True), (outside, False), (outside, False)):
+        n_certified = fast.hard_shortcut_counts[1]
+        sol, ref = fast.solve(x, [0.0]), tight.solve(x, [0.0])
+        assert (fast.hard_shortcut_counts[1] > n_certified) is expect_certified
+        assert (ref.slack.max() > 1e-3) is not expect_certified
+        assert abs(sol.u[0] - ref.u[0]) <= 1e-6
