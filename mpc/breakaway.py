@@ -16,6 +16,11 @@ position error ``e = r − x`` and the measured position:
 - **moving**: ``F̂ = −κ f_c sign(v)`` (under-compensated kinetic friction, ``κ < 1``: the body
   decelerates a little early and stops short rather than past the reference, so the approach
   is a staircase that converges instead of a hunting limit cycle);
+- **an approach move** (a break-away from a ramp within ``approach_band`` of the reference):
+  ``F̂ = +β f_c sign(v)`` while it moves, a force *along* the motion, so the MPC takes the push
+  back at once (the stop half of "push beyond break-away, then stop inside the band"): at
+  break-away the friction drops from ``f_s`` to ``f_c`` and, without the brake, the body
+  gains speed until the push is gone, which makes each step of the staircase larger;
 - **stuck inside the band**: ``F̂`` returns to 0 at ``ramp_rate`` (no integral action inside the
   band: stiction holds the body, and pushing it again would only start hunting).
 
@@ -67,6 +72,12 @@ class BreakawayIntegrator:
         Samples over which the displacement is measured, ≥ 1.
     dwell_samples : int
         Consecutive stuck samples before the ramp starts, ≥ 1.
+    approach_band_m : float
+        A break-away from a ramp with ``|e|`` below this is an approach move [m], ≥ 0
+        (0: no approach moves).
+    approach_brake : float
+        ``β`` in ``[0, 1]``, the fraction of ``f_c`` carried along the motion in an approach
+        move.
 
     Examples
     --------
@@ -92,6 +103,8 @@ class BreakawayIntegrator:
         restart_fraction: float = 0.8,
         window_samples: int = 10,
         dwell_samples: int = 20,
+        approach_band_m: float = 0.0,
+        approach_brake: float = 0.0,
     ) -> None:
         self.sample_time = _positive("sample_time", sample_time, "s")
         if not (np.isfinite(kinetic_force_n) and kinetic_force_n >= 0):
@@ -101,14 +114,19 @@ class BreakawayIntegrator:
         self.force_limit_n = _positive("force_limit_n", force_limit_n, "N")
         self.tolerance_m = _positive("tolerance_m", tolerance_m, "m")
         self.stopped_speed_m_s = _positive("stopped_speed_m_s", stopped_speed_m_s, "m/s")
+        if not (np.isfinite(approach_band_m) and approach_band_m >= 0):
+            raise InvalidParameter("approach_band_m", "a finite distance ≥ 0 [m]", approach_band_m)
+        self.approach_band_m = float(approach_band_m)
         for name, value in (
             ("kinetic_compensation", kinetic_compensation),
             ("restart_fraction", restart_fraction),
+            ("approach_brake", approach_brake),
         ):
             if not (np.isfinite(value) and 0.0 <= value <= 1.0):
                 raise InvalidParameter(name, "a fraction in [0, 1]", value)
         self.kinetic_compensation = float(kinetic_compensation)
         self.restart_fraction = float(restart_fraction)
+        self.approach_brake = float(approach_brake)
         for name, count in (("window_samples", window_samples), ("dwell_samples", dwell_samples)):
             if int(count) != count or count < 1:
                 raise InvalidParameter(name, "an integer ≥ 1", count)
@@ -123,6 +141,7 @@ class BreakawayIntegrator:
         self._breakaway = 0.0
         self._stuck_for = 0
         self._was_stuck = True
+        self._approach = False
         self.n_breakaways = 0
 
     @property
@@ -134,6 +153,11 @@ class BreakawayIntegrator:
     def breakaway_force_n(self) -> float:
         """``F̂`` at the last break-away [N] (0 before the first)."""
         return self._breakaway
+
+    @property
+    def approaching(self) -> bool:
+        """True during an approach move (the brake is on)."""
+        return self._approach
 
     @property
     def stuck(self) -> bool:
@@ -169,11 +193,16 @@ class BreakawayIntegrator:
             if self._was_stuck and self._force != 0.0:
                 self._breakaway = self._force
                 self.n_breakaways += 1
+                self._approach = abs(e) < self.approach_band_m
             self._was_stuck = False
-            self._force = (
-                -self.kinetic_compensation * self.kinetic_force_n * math.copysign(1.0, displacement)
-            )
+            factor = self.approach_brake if self._approach else -self.kinetic_compensation
+            self._force = factor * self.kinetic_force_n * math.copysign(1.0, displacement)
+        elif self._approach and not self.stuck:
+            # An approach move has just stopped: the brake ends with the motion (held through
+            # the dwell it would keep tilting the beam back and push the body the other way).
+            self._force = 0.0
         elif self.stuck:
+            self._approach = False
             if not self._was_stuck:
                 # A new stuck phase: restart near the last break-away level when the reference
                 # is still on the side that break-away pushed toward, else from zero.

@@ -121,8 +121,14 @@ class MPCStudyChoices:
         Half-width of the band in which the break-away integral stops [m]. The final
         approach is a staircase of stick–slip moves of ≈ 10–20 mm (at break-away the cart's
         friction drops from 1.5 to 1.0 N and the cart accelerates until the beam has tilted
-        back); a band narrower than one move hunts: with 5 mm, 3 of seeds 1–6 kept moving
-        (≈ 10 mm ripple); with 10 mm all of seeds 1–12 stopped, none moving afterwards.
+        back); a band narrower than one move hunts: 5 mm kept 3 of seeds 1–6 moving
+        (≈ 10 mm ripple); 10 mm let every one of seeds 1–12 stop (median 5.1, worst 9.2 mm).
+    macha_breakaway_approach_band_m, macha_breakaway_approach_brake : float
+        The approach brake of :class:`mpc.breakaway.BreakawayIntegrator` (a break-away within
+        the band carries ``β f_c`` along the motion, so the MPC tilts the beam back at once):
+        **off** (band 0, β = 0). Tried with β = 0.5 and a 50 mm band it made the steps smaller
+        (seeds 1–6: median 2.2 mm) but left seed 10 hunting (12.5 mm, 8 mm ripple) with a
+        7 mm and with a 10 mm band; β = 1 reversed the cart and every seed hunted.
     macha_breakaway_kinetic_compensation : float
         Fraction of the cart's Coulomb force carried by the prediction while the cart moves
         (0.9 made the moves overshoot and hunt, 0.25 destabilised a seed; 0.5).
@@ -170,6 +176,8 @@ class MPCStudyChoices:
     macha_robust_q: tuple[float, ...] = (1000.0, 2000.0, 200.0, 500.0)
     macha_breakaway_ramp_n_s: float = 1.0
     macha_breakaway_tolerance_m: float = 1e-2
+    macha_breakaway_approach_band_m: float = 0.0
+    macha_breakaway_approach_brake: float = 0.0
     macha_breakaway_kinetic_compensation: float = 0.5
     macha_breakaway_restart: float = 0.8
     macha_stopped_speed_m_s: float = 5e-3
@@ -517,8 +525,8 @@ class _MachaBreakawayMPC:
     the prediction as a known cart force, ``x⁺ = A x + B u + b_F F̂``. The steady-state target
     then tilts the beam by ``≈ −F̂ / (M5 g)`` (gravity along the beam balances ``F̂``): while the
     cart is stuck off the reference the tilt grows until the cart breaks away; while it moves,
-    ``F̂`` is half its Coulomb force; stuck within the band, ``F̂`` returns to 0 and the cart
-    stays. The Kalman filter is the plain one (no disturbance state: its estimate hunted) and
+    ``F̂`` is half its Coulomb force against the motion; stuck within the band, ``F̂`` returns
+    to 0 and the cart stays. The Kalman filter is the plain one (no disturbance state: its estimate hunted) and
     predicts with the MPC's input. Implements the ``Controller`` protocol.
     """
 
@@ -577,6 +585,8 @@ def _macha_breakaway_controller(
         restart_fraction=c.macha_breakaway_restart,
         window_samples=c.macha_stuck_window_samples,
         dwell_samples=c.macha_stuck_dwell_samples,
+        approach_band_m=c.macha_breakaway_approach_band_m,
+        approach_brake=c.macha_breakaway_approach_brake,
     )
     start, step, tau = float(x0[0]), c.macha_step_m, c.macha_filter_s
     return _MachaBreakawayMPC(

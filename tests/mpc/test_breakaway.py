@@ -103,6 +103,29 @@ def test_an_overshoot_restarts_the_ramp_from_zero() -> None:
     assert all(b > a for a, b in itertools.pairwise(ramp))
 
 
+@pytest.mark.parametrize(("error_m", "expected_n"), [(0.03, +0.5), (0.08, -0.5)])
+def test_a_break_away_near_the_reference_brakes_along_the_motion(
+    error_m: float, expected_n: float
+) -> None:
+    """Within the 50 mm approach band the model carries +β f_c along v (here +0.5 N)."""
+    integ = _integrator(approach_band_m=0.05, approach_brake=0.5)
+    for _ in range(120):
+        integ.update(error_m, 0.0)
+    x, forces = 0.0, []
+    for _ in range(20):
+        x += 0.1 * DT
+        forces.append(integ.update(error_m - x, x))
+    assert integ.n_breakaways == 1
+    assert integ.approaching is (expected_n > 0)
+    np.testing.assert_allclose(forces[-5:], expected_n, atol=0)
+    stopped = [integ.update(error_m - x, x) for _ in range(40)]
+    assert not integ.approaching
+    # Once the move has stopped (after the 10-sample window), the brake is released at once;
+    # an ordinary move holds its −κ f_c through the dwell.
+    held = stopped[12:19]
+    assert held == ([0.0] * 7 if expected_n > 0 else [expected_n] * 7)
+
+
 @pytest.mark.parametrize(
     ("argument", "value"),
     [
@@ -116,6 +139,8 @@ def test_an_overshoot_restarts_the_ramp_from_zero() -> None:
         ("restart_fraction", -0.1),
         ("window_samples", 0),
         ("dwell_samples", 2.5),
+        ("approach_band_m", -0.01),
+        ("approach_brake", 2.0),
     ],
 )
 def test_bad_parameters_name_the_argument(argument: str, value: float) -> None:
