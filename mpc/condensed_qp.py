@@ -22,7 +22,8 @@ as the sparse form at tight tolerances). ADMM alone converges badly on it (every
 slack's ``s ≥ 0`` row carries the multiplier ρ, large against ``H``: command errors of 1e-2–1 V
 at eps 1e-4), so the soft preset polishes (:meth:`mpc.OSQPSettings.control` with
 ``soft_state_bounds=True``), which makes the polished solves exact (median |Δu| ~1e-9 V
-against a tight solve with the slacks active). ``formulation="auto"`` condenses soft problems
+against a tight solve with the slacks active), and :class:`mpc.OnlineMPC` tries certified
+slack-free solves first (:mod:`mpc.exact_penalty`). ``formulation="auto"`` condenses soft problems
 unless ρ is very large against the smallest curvature of ``H``
 (:data:`mpc.online.CONDENSED_SOFT_MAX_PENALTY_RATIO`).
 """

@@ -3,7 +3,7 @@
 :class:`OnlineMPC` poses the problem of :mod:`mpc.spec` as the sparse QP of
 :mod:`mpc.qp_builder`, sets it up in OSQP once, and at every :meth:`OnlineMPC.step` writes only
 the vectors (initial state, previous input, target) before a warm-started solve (with soft state
-bounds in the condensed form, a hard-bounded solve certified by its multipliers first,
+bounds in the condensed form, slack-free solves certified by their multipliers first,
 :mod:`mpc.exact_penalty`). A solve that is
 not usable within the budget falls back to the shifted previous plan, then to the saturated LQR
 law (or, when the model has no LQR law, to the saturated steady input, labelled so); the command
@@ -64,12 +64,13 @@ def choose_formulation(spec: MPCSpec) -> str:
     ``"condensed"`` when the problem has at most :data:`CONDENSED_MAX_VARIABLES` inputs over
     the horizon and, with soft state bounds, the ℓ1 penalty is not too large against the
     condensed Hessian (:data:`CONDENSED_SOFT_MAX_PENALTY_RATIO`; the slacks then add a
-    diagonal block and three sparse rows each, the soft preset polishes, and a certified hard
-    solve is tried first, :mod:`mpc.exact_penalty`); else ``"sparse"``. On the pendulum at N = 50 the condensed
+    diagonal block and three sparse rows each, the soft preset polishes, and certified
+    slack-free solves are tried first, :mod:`mpc.exact_penalty`); else ``"sparse"``. On the pendulum at N = 50 the condensed
     QP (50 variables, 50 rows) solves in ~2 warm-started iterations of half the cost of a
     sparse one (254 variables, 254 rows); with the soft bounds of the rig runner's
     ``pendulum-mpc`` (N = 20) its commands match a tight solve to ~1e-9 V in the median where
-    the sparse real-time preset is off by ~5e-2 V, see ``frictionlab bench mpc``.
+    the sparse real-time preset is off by ~5e-2 V, in about half its time (a third with no
+    slack active), see ``frictionlab bench mpc``.
 
     Examples
     --------

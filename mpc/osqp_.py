@@ -38,10 +38,12 @@ and every inactive slack's ``s ≥ 0`` row carries the multiplier ρ: at eps 1e-
 multipliers are off by ~1e-4·ρ, and the command by 1e-2–1 V (median 2e-2 V against a tight
 solve along a closed loop with active slacks, max 11 V). Polishing (one reduced KKT solve on
 the active set ADMM identified) makes it exact: median |Δu| 1e-9 V with the slacks active, but
-costs ~50 µs of OSQP time per solve at these sizes. So :class:`mpc.OnlineMPC` first solves the
-same QP with the state bounds hard (:mod:`mpc.exact_penalty`, unpolished, ≤ 50 iterations) and
-keeps it when its multipliers certify it (all below ρ): with no slack active that is ~2
-iterations and ~18 µs instead of ~72 µs, the command within 1e-8 V of a tight solve. Where
+costs ~50–60 µs of OSQP time per solve at these sizes. So :class:`mpc.OnlineMPC` first solves
+slack-free QPs with the rows of the hard-bounded one, each state row inside its bounds or
+beyond them with the linear ℓ1 cost (:mod:`mpc.exact_penalty`, unpolished, eps_rel ≤ 1e-6,
+≤ 50 iterations), and keeps the plan when its multipliers certify it (all ``|y| ≤ ρ``): ~2
+iterations and 10–18 µs instead of 70–90 µs, with or without active slacks, the command within
+1.4e-7 V of a tight solve. The polished soft solve is the fallback of an uncertified one. Where
 ADMM does not identify the active set within ``max_iter`` (kicks far outside the bounds that a
 40 ms horizon cannot undo) the soft solve stops inaccurate or falls back like any other; the
 sparse preset is no better there and is inaccurate everywhere else on this problem (median
