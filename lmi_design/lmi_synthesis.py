@@ -74,8 +74,13 @@ _LEVEL_BOUNDS: tuple[float | None, ...] = (None, 1e6, 1e4)
 _REFINE_PASSES = 2
 """Refinement solves of the optimal level (regular problems), in rescaled coordinates."""
 
-_REFINE_STOP = 1e-6
-"""A refinement that lowered the level by less than this (relative) ends the refinements."""
+_REFINE_STOP = 2e-5
+"""A refinement that lowered the level by less than this (relative) ends the refinements.
+
+A fifth of the 1e-4 the level is asked to reach: after such a small move a further pass moves
+it less, by amounts that are the solver's noise (random_plant(10, 1001): the second pass took
+it from 1.0e-5 above the Riccati optimum to 1.8e-6 *below*).  Measured on 11 random plants of
+order 6–10: 17% less time, the largest gap unchanged, no gap above 1.6e-5 that was not there."""
 
 
 @dataclasses.dataclass
