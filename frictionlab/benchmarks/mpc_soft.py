@@ -144,7 +144,7 @@ def _segment(
     A, B = tight.spec.A, tight.spec.B
     rng = np.random.default_rng(seed)
     x = np.array([0.02, 0.0, 0.0, 0.0]) if calm else np.array([0.3, 0.0, 0.4, 0.0])
-    states, targets, u_ref, active, err_fast, err_sparse = [], [], [], [], [], []
+    states, refs, targets, u_ref, active = [], [], [], [], []
     for k in range(steps):
         if calm:
             r = [0.1 if (k // 500) % 2 else -0.1]
@@ -152,14 +152,20 @@ def _segment(
             r = [0.0 if (k // 500) % 2 == 0 else 0.4]
         ref = tight.solve(x, r)
         states.append(x.copy())
+        refs.append(r)
         targets.append((ref.target.x_s.copy(), ref.target.u_s.copy()))
         u_ref.append(float(ref.u[0]))
         active.append(bool(ref.slack.max() > 1e-6))
-        err_fast.append(abs(float(fast.step(x, r)[0]) - u_ref[-1]))
-        err_sparse.append(abs(float(sparse.step(x, r)[0]) - u_ref[-1]))
         x = A @ x + B @ ref.u + rng.normal(0.0, [1e-4, 1e-2, 1e-5, 1e-3])
         if not calm and k % 500 == 250:
             x = x + np.array([0.08, 0.5, 0.0, 0.3])
+    # Each controller alone over the recorded states (as in a control loop: no other solver
+    # between its steps), its commands compared with the tight ones afterwards.
+    errors = {}
+    for name, law in (("fast", fast), ("sparse", sparse)):
+        commands = [float(law.step(xk, rk)[0]) for xk, rk in zip(states, refs, strict=True)]
+        errors[name] = np.abs(np.asarray(commands) - np.asarray(u_ref))
+    err_fast, err_sparse = errors["fast"], errors["sparse"]
     st, sp_st = fast.statistics(), sparse.statistics()
     act = np.asarray(active)
     X = np.asarray(states)
