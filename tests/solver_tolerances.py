@@ -20,6 +20,10 @@ TOLERANCES: dict[str, dict[str, float]] = {
         # coupling) and X, Y span decades, so Clarabel stalls (OPTIMAL_INACCURATE) short of it;
         # with the rescaled refinement solves, measured on the benchmark's random plants:
         # ≤ 1e-5 up to order 6, ≤ 1.04e-4 at order 8, 3.8e-4 on one of two order-10 plants.
+        # This compares the solver's level, which is not a bound (the same LMIs in other
+        # coordinates report levels from 7e-4 below to 2e-3 above the optimum on that plant);
+        # the bound is diagnostics.level_proven or the certified closed loop (≈ back-off 3e-4
+        # above). Discrete designs measured ≤ 1.9e-4 (order 10), kept under the same key.
         "gamma_lmi_vs_riccati_rel": 3e-4,
     },
     # First-order conic solver: much looser.

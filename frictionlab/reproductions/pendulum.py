@@ -117,10 +117,11 @@ class PendulumDesignChoices:
         1e-2,
         "chosen: the OCR shows '10^-?·I'. 1e-2 in SI units (10 mrad, 10 mm, 10 mm/s) is a "
         "few times the paper's '< 1 %' sensor errors (1 % of ±0.26 rad and of ±0.5 m). The "
-        "controllers' fastest poles are set by the LMI rebuild, not by W_n alone: ≈ 760, "
-        "3300 and 2840 rad/s (tracking, disturbance, combined) against the 1571 rad/s "
-        "Nyquist frequency of the 2 ms loop; the sampled loops still keep the designed force "
-        "excursion (run()'s 'sampled_force_excursion_m')",
+        "controllers' fastest poles are set by the LMI rebuild, not by W_n alone: ≈ 175, "
+        "3440 and 234 rad/s (tracking, disturbance, combined; controller-variable penalty "
+        "1e-7 in the rebuild) against the 1571 rad/s Nyquist frequency of the 2 ms loop, so "
+        "only the disturbance design is above it; the sampled loops still keep the designed "
+        "force excursion (run()'s 'sampled_force_excursion_m')",
         "rad, m, m/s per unit n",
     )
     tiny_force_weight_n: float = _choice(
