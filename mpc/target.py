@@ -83,6 +83,12 @@ class TargetCalculator:
             )
         self.rtol = rtol
         self._rhs = np.zeros(n_x + spec.n_r)
+        # Square and of full rank: T⁺ is the inverse and the residual is rounding only, so the
+        # per-sample residual check (two products and norms, ~10 µs) is skipped.
+        self._exact = self.unique and self.T.shape[0] == self.T.shape[1]
+        eps = 1e-9  # bound tolerance of the steady state
+        self._lo = np.concatenate([spec.x_min, spec.u_min]) - eps
+        self._hi = np.concatenate([spec.x_max, spec.u_max]) + eps
 
     def compute(self, reference: FloatArray, affine: FloatArray | None = None) -> SteadyState:
         """Steady state for the reference ``r`` (shape (n_r,)) and affine term ``e`` (n_x,)."""
@@ -92,12 +98,16 @@ class TargetCalculator:
         rhs[:n_x] = 0.0 if affine is None else -affine
         rhs[n_x:] = reference
         sol = self.T_pinv @ rhs
-        residual = float(np.linalg.norm(self.T @ sol - rhs))
-        if residual > self.rtol * max(1.0, float(np.linalg.norm(rhs))):
-            raise InfeasibleTarget(
-                reference, "the model has no steady state with these tracked outputs", residual
-            )
+        if not self._exact:
+            residual = float(np.linalg.norm(self.T @ sol - rhs))
+            if residual > self.rtol * max(1.0, float(np.linalg.norm(rhs))):
+                raise InfeasibleTarget(
+                    reference, "the model has no steady state with these tracked outputs", residual
+                )
         x_s, u_s = sol[:n_x], sol[n_x:]
+        # One pass over (x_s, u_s) on the hot path (a NaN fails it too); the messages below.
+        if np.count_nonzero((sol >= self._lo) & (sol <= self._hi)) == sol.size:
+            return SteadyState(x_s=x_s.copy(), u_s=u_s.copy())
         eps = 1e-9
         if np.any(u_s < spec.u_min - eps) or np.any(u_s > spec.u_max + eps):
             raise InfeasibleTarget(
