@@ -7,6 +7,7 @@ to the :class:`controllers.Controller` protocol (:class:`MPCController`).
 """
 
 from mpc.adaptive import AdaptiveFrictionEstimator, EstimateHistory
+from mpc.breakaway import BreakawayIntegrator
 from mpc.condensed import CondensedQP, condense
 from mpc.controller import MPCController
 from mpc.errors import (
@@ -38,6 +39,7 @@ from mpc.target import SteadyState, TargetCalculator
 
 __all__ = [
     "AdaptiveFrictionEstimator",
+    "BreakawayIntegrator",
     "CommandSource",
     "CondensedQP",
     "CriticalRegion",

@@ -7,8 +7,9 @@ import importlib
 
 import pytest
 
-#: The online-MPC modules (the explicit-MPC modules are tested with their own suite).
+#: The online-MPC modules and the break-away integral (the explicit-MPC modules are tested with their own suite).
 MODULES = [
+    "mpc.breakaway",
     "mpc.condensed_qp",
     "mpc.indexing",
     "mpc.lqr",
