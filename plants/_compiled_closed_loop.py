@@ -207,13 +207,15 @@ def run(
     source: str,
     parallel: bool,
     stop: FloatArray | None = None,
+    constants: FloatArray | None = None,
 ) -> dict[str, Any]:
     """Run ``B`` closed-loop trajectories; arrays with a leading batch axis and the events.
 
     Parameters
     ----------
-    models : sequence of CartPendulum, length B
-        The physics of each trajectory (friction already removed if so requested).
+    models : sequence of CartPendulum, length B (or 1 with ``constants``)
+        The physics of each trajectory (friction already removed if so requested); with
+        ``constants`` only the first is read (output map, joint name).
     law : LinearLaw
         One law, or a batch of ``B``.
     X0 : ndarray, shape (B, 4)
@@ -239,6 +241,10 @@ def run(
     stop : ndarray, shape (3,), optional
         The cart's end stops ``(lower [m], upper [m], restitution)``
         (:mod:`plants._end_stop_kernels`); None for none.
+    constants : ndarray, shape (B, 10), optional
+        The kernel constants of every trajectory
+        (:func:`plants._pendulum_variants.pendulum_variants`) instead of one model per
+        trajectory.
 
     Returns
     -------
@@ -256,11 +262,14 @@ def run(
     module = kernels()
     if module is None:
         raise ImportError("the compiled closed loop needs numba: pip install 'numba>=0.60'")
-    B = len(models)
+    if constants is None:
+        P = _compiled_pendulum.pendulum_constants_batch(models)
+    else:
+        P = np.ascontiguousarray(constants, dtype=float)
+    B = P.shape[0]
     rows = n_samples + 1
     p = len(sensors.channels)
     m = law.n_inputs
-    P = _compiled_pendulum.pendulum_constants_batch(models)
     mats = law.broadcast(B)
     gain, offset, std, quantum = _channels(sensors)
     Z = _noise(sensors, rng, B, rows)

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from plants import _compiled_closed_loop, _compiled_pendulum
+from plants._pendulum_variants import PendulumVariants, pendulum_variants
 from plants._validation import FloatArray, check_step
 from plants.batch_stepper import BatchStickSlipStepper
 from plants.closed_loop import controller_steps, rig_meta
@@ -210,12 +211,19 @@ def simulate_batch(
     dt = check_step(dt)
     controllers = controller if isinstance(controller, Sequence) else None
     B = _batch_size(params_batch, x0_batch, controllers)
-    rigs = [plant] * B if params_batch is None else _variants(plant, params_batch)
-    models = [r if friction else r.frictionless() for r in rigs]
+    # The pendulum's variants as arrays (constants, limits; checked per variant): the compiled
+    # closed loop needs no rig objects, which cost as much as its physics for B ~ 1000.
+    light = _light_variants(plant, params_batch, B, friction)
+    rigs: list[Rig] | None = None
+    if light is None:
+        rigs = [plant] * B if params_batch is None else _variants(plant, params_batch)
+        lo = np.stack([r.input_limits[0] for r in rigs])
+        hi = np.stack([r.input_limits[1] for r in rigs])
+        all_params = tuple(r.params for r in rigs)
+    else:
+        lo, hi, all_params = light.lo, light.hi, light.params
     n, m, p, q = plant.n_states, plant.n_inputs, plant.n_outputs, plant.n_disturbances
     X = _batch_rows(plant.default_x0 if x0_batch is None else x0_batch, B, n, "x0_batch")
-    lo = np.stack([r.input_limits[0] for r in rigs])
-    hi = np.stack([r.input_limits[1] for r in rigs])
     suite = resolve_sensors(sensors, plant)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
@@ -273,13 +281,20 @@ def simulate_batch(
         controller.reset_batch(B)
 
     stop = _batch_stop(plant, end_stops, compiled, X)
-    law = _batch_law(controller, controllers, models[0], compiled, disturbance, suite, B)
+    law = _batch_law(controller, controllers, plant, compiled, disturbance, suite, B)
     if law is not None and controller_steps(law.sample_time, dt) != per_sample:
         raise InvalidSignal(
             "controller linear_law().sample_time", f"{ts:g} s", f"{law.sample_time:g} s"
         )
     if law is not None:
         D0 = disturbance_at(0.0, X)
+        if light is not None:
+            models: list[Rig] = [plant]
+            constants = light.constants
+        else:
+            assert rigs is not None
+            models = [r if friction else r.frictionless() for r in rigs]
+            constants = None
         out = _compiled_closed_loop.run(
             models,
             law,
@@ -296,6 +311,7 @@ def simulate_batch(
             source=type(controller).__name__ if controllers is None else "controller[i]",
             parallel=True,
             stop=stop,
+            constants=constants,
         )
         return BatchTrajectory(
             t=(np.arange(rows) * per_sample).astype(float) * dt,
@@ -305,7 +321,7 @@ def simulate_batch(
             y=out["y"],
             d=np.repeat(D0[:, None, :], rows, axis=1),
             events=tuple(tuple(e) for e in out["events"]),
-            params=tuple(r.params for r in rigs),
+            params=all_params,
             state_names=plant.state_names,
             input_names=plant.input_names,
             output_names=plant.output_names,
@@ -313,6 +329,9 @@ def simulate_batch(
             meta=_meta(plant, B, dt, ts, tf, seed, friction, saturate, controller)
             | {"engine": "compiled closed loop"},
         )
+    if rigs is None:
+        rigs = _variants(plant, all_params)
+    models = [r if friction else r.frictionless() for r in rigs]
     module = _compiled_pendulum.resolve(compiled, plant)
     stepper: BatchStickSlipStepper | _compiled_pendulum.CompiledPendulumBatch = (
         BatchStickSlipStepper(models, dt)
@@ -365,7 +384,7 @@ def simulate_batch(
         y=Yo,
         d=Do,
         events=tuple(tuple(e) for e in stepper.events),
-        params=tuple(r.params for r in rigs),
+        params=all_params,
         state_names=plant.state_names,
         input_names=plant.input_names,
         output_names=plant.output_names,
@@ -460,6 +479,18 @@ def _batch_law(
     return LinearLaw(**stacked, sample_time=first.sample_time)
 
 
+def _light_variants(
+    plant: Rig, params_batch: Sequence[Any] | None, B: int, friction: bool
+) -> PendulumVariants | None:
+    """The exact :class:`~plants.CartPendulum`'s variants as arrays, or None for other rigs."""
+    from plants.pendulum import CartPendulum  # runtime import: pendulum imports this package
+
+    if type(plant) is not CartPendulum:
+        return None
+    params = [plant.params] * B if params_batch is None else params_batch
+    return pendulum_variants(params, input_form=plant.input_form, friction=friction)
+
+
 def _variants(plant: Rig, params_batch: Sequence[Any]) -> list[Rig]:
     """``plant`` with each parameter set of ``params_batch`` (instances of its parameter class).
 
@@ -472,20 +503,20 @@ def _variants(plant: Rig, params_batch: Sequence[Any]) -> list[Rig]:
 
     expected = type(plant.params)
     if type(plant) is not CartPendulum:
-        return [plant.with_params(**_fields(p, expected)) for p in params_batch]
+        return [plant.with_params(**_fields(p, expected, i)) for i, p in enumerate(params_batch)]
     form = plant.input_form
     out: list[Rig] = []
-    for p in params_batch:
+    for i, p in enumerate(params_batch):
         if not isinstance(p, expected):
-            _fields(p, expected)  # raises the error naming the argument
+            _fields(p, expected, i)  # raises the error naming the argument
         out.append(CartPendulum(p, input_form=form))
     return out
 
 
-def _fields(params: Any, expected: type) -> dict[str, Any]:
+def _fields(params: Any, expected: type, index: int) -> dict[str, Any]:
     if not isinstance(params, expected):
         raise InvalidSignal(
-            "params_batch", f"a sequence of {expected.__name__}", type(params).__name__
+            f"params_batch[{index}]", f"a {expected.__name__}", type(params).__name__
         )
     fields = dataclasses.fields(params)  # type: ignore[arg-type]
     return {f.name: getattr(params, f.name) for f in fields}

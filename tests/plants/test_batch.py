@@ -97,7 +97,7 @@ def test_batch_bad_input():
         plants.simulate_batch(rig, 0.1, x0_batch=np.zeros((2, 3)))
     with pytest.raises(plants.InvalidSignal, match="equal batch sizes"):
         plants.simulate_batch(rig, 0.1, x0_batch=np.zeros((2, 4)), params_batch=[rig.params] * 3)
-    with pytest.raises(plants.InvalidSignal, match="params_batch must be a sequence of ToraParams"):
+    with pytest.raises(plants.InvalidSignal, match=r"params_batch\[0\] must be a ToraParams"):
         plants.simulate_batch(rig, 0.1, params_batch=[plants.MachaParams()])
     with pytest.raises(plants.SampleTimeMismatch):
         plants.simulate_batch(rig, 0.1, x0_batch=np.zeros((2, 4)), sample_time=0.0015)

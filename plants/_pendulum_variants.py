@@ -1,0 +1,161 @@
+"""Many cart-pendulum parameter variants as arrays, without building a rig per variant.
+
+:func:`plants.simulate_batch` on the compiled closed loop needs, per trajectory, only the
+kernel constants (:data:`plants._compiled_pendulum.CONSTANT_NAMES`) and the actuator limits.
+Building a :class:`plants.CartPendulum` for each of a thousand variants (its constants,
+limits, state limits and geometry) cost about as much as the batch's physics, so
+:func:`pendulum_variants` computes them for the whole batch from one ``(B, 13)`` array of the
+parameter fields, with the same floating-point operations, in the same order, as
+:meth:`plants.CartPendulum._constants` and :func:`plants._compiled_pendulum.pendulum_constants`
+(bit-equal, tested).
+
+The parameter sets are checked again as arrays (finite, positive / non-negative,
+break-away >= Coulomb): a frozen dataclass was validated when it was built, but a bad variant
+in a batch must still raise an error that names the field *and the variant index*.
+"""
+
+from __future__ import annotations
+
+import operator
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from plants._validation import FloatArray
+from plants.errors import InvalidParameter, InvalidSignal
+
+#: The parameter fields read, in column order of the field array.
+FIELDS = (
+    "cart_mass_kg",
+    "rod_mass_kg",
+    "rod_length_m",
+    "gravity_m_s2",
+    "force_gain_n_per_v",
+    "back_emf_damping_ns_per_m",
+    "coulomb_force_n",
+    "breakaway_force_n",
+    "cart_viscous_ns_per_m",
+    "pivot_viscous_nms_per_rad",
+    "amplifier_limit_v",
+    "track_half_length_m",
+    "angle_limit_rad",
+)
+_POSITIVE = (0, 1, 2, 3, 4, 10, 11, 12)
+_NONNEGATIVE = (5, 6, 7, 8, 9)
+_GET = operator.attrgetter(*FIELDS)
+
+
+@dataclass(frozen=True)
+class PendulumVariants:
+    """The kernel inputs of ``B`` pendulum variants.
+
+    Attributes
+    ----------
+    params : tuple of CartPendulumParams, length B
+        The parameter sets as given (friction not removed).
+    constants : ndarray, shape (B, 10)
+        Kernel constants, order :data:`plants._compiled_pendulum.CONSTANT_NAMES` (friction
+        removed if so requested).
+    lo, hi : ndarray, shape (B, 1)
+        Actuator limits [V] (voltage form) or [N] (force form).
+    """
+
+    params: tuple[Any, ...]
+    constants: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+
+
+def field_array(params_batch: Sequence[Any], expected: type) -> FloatArray:
+    """The :data:`FIELDS` of every parameter set, shape (B, 13), checked as in the dataclass.
+
+    Raises
+    ------
+    InvalidSignal
+        An element is not an ``expected`` instance (names its index).
+    InvalidParameter
+        A field is not finite, not > 0 / >= 0, or a break-away force is below the Coulomb
+        force; the owner is ``params_batch[i]``.
+    """
+    rows = []
+    for i, p in enumerate(params_batch):
+        if not isinstance(p, expected):
+            raise InvalidSignal(f"params_batch[{i}]", f"a {expected.__name__}", type(p).__name__)
+        rows.append(_GET(p))
+    try:
+        F = np.array(rows, dtype=float).reshape(len(rows), len(FIELDS))
+    except (TypeError, ValueError) as exc:  # a field that is not a number
+        for i, row in enumerate(rows):
+            for name, value in zip(FIELDS, row, strict=True):
+                if not isinstance(value, int | float) or isinstance(value, bool):
+                    raise InvalidParameter(
+                        f"params_batch[{i}]", name, value, "a real number"
+                    ) from exc
+        raise
+    _check(F)
+    return F
+
+
+def _check(F: FloatArray) -> None:
+    """Raise :class:`InvalidParameter` for the first variant with a bad field."""
+    finite = np.isfinite(F)
+    bad = ~finite
+    bad[:, _POSITIVE] |= ~(F[:, _POSITIVE] > 0.0)
+    bad[:, _NONNEGATIVE] |= ~(F[:, _NONNEGATIVE] >= 0.0)
+    if bad.any():
+        i, j = (int(v) for v in np.argwhere(bad)[0])
+        expected = "> 0 and finite" if j in _POSITIVE else ">= 0"
+        raise InvalidParameter(f"params_batch[{i}]", FIELDS[j], F[i, j], expected)
+    low = F[:, 7] < F[:, 6]
+    if low.any():
+        i = int(np.flatnonzero(low)[0])
+        raise InvalidParameter(
+            f"params_batch[{i}]", FIELDS[7], F[i, 7], f">= coulomb_force_n = {F[i, 6]}"
+        )
+
+
+def pendulum_variants(
+    params_batch: Sequence[Any], *, input_form: str, friction: bool = True
+) -> PendulumVariants:
+    """Kernel constants and actuator limits of ``B`` :class:`CartPendulumParams`.
+
+    Parameters
+    ----------
+    params_batch : sequence of CartPendulumParams, length B
+        The variants.
+    input_form : {"voltage", "force"}
+        The rig's input form (:class:`plants.CartPendulum`).
+    friction : bool
+        False: the constants of :meth:`plants.CartPendulum.frictionless` (no dry or viscous
+        friction; the back-EMF damping stays).
+
+    Returns
+    -------
+    PendulumVariants
+    """
+    from plants.pendulum import CartPendulumParams  # runtime import: pendulum imports plants
+
+    params = tuple(params_batch)
+    F = field_array(params, CartPendulumParams)
+    m, rod_l, g = F[:, 1], F[:, 2], F[:, 3]
+    voltage = input_form == "voltage"
+    zero = np.zeros(len(params))
+    fc, fs = (F[:, 6], F[:, 7]) if friction else (zero, zero)
+    cart_visc, pivot_visc = (F[:, 8], F[:, 9]) if friction else (zero, zero)
+    # CartPendulumParams.rod_inertia_pivot_kgm2 is m * L**2 / 3 with Python's float power:
+    # computed per variant with the same operation (numpy's square could differ by rounding).
+    J = np.array([a * b**2 / 3.0 for a, b in zip(m.tolist(), rod_l.tolist(), strict=True)])
+    Mt = F[:, 0] + m
+    mlc = m * rod_l / 2.0
+    ku = F[:, 4] if voltage else np.ones(len(params))
+    bx = cart_visc + (F[:, 5] if voltage else 0.0)
+    P = np.column_stack([J, Mt, mlc, mlc * g, J * Mt, bx, pivot_visc, ku, fc, fs])
+    limit = F[:, 10] if voltage else F[:, 10] * F[:, 4]
+    return PendulumVariants(
+        params=params,
+        constants=np.ascontiguousarray(P),
+        lo=(-limit)[:, None].copy(),
+        hi=limit[:, None].copy(),
+    )
