@@ -20,6 +20,7 @@ At each sample ``step(t, y)``:
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from typing import Protocol
 
@@ -163,11 +164,14 @@ class MPCController:
         self.reference_op = (
             np.zeros(n_r) if reference_op is None else as_vector(reference_op, n_r, "reference_op")
         )
+        # A constant reference is subtracted once here, not at every step.
+        self._r_constant: FloatArray | None = None
         if callable(reference):
             self._reference: Reference = reference
         else:
             constant = as_vector(reference, n_r, "reference")
             self._reference = lambda t: constant
+            self._r_constant = constant - self.reference_op
         self.feedforward = feedforward
         self.adaptive = adaptive
         if (feedforward is not None or adaptive is not None) and velocity_state is None:
@@ -187,6 +191,16 @@ class MPCController:
             self.error_weights = as_vector(error_weights, n_x, "error_weights")
         else:
             self.error_weights = np.zeros(n_x)
+        # Per-step buffers, so a step allocates little.
+        self._u_ff = np.zeros(n_u)
+        self._ff_column = (
+            None if observer is None else np.ascontiguousarray(observer.B[:, feedforward_input])
+        )
+        self._affine = np.zeros(n_x)
+        # d̂ without a disturbance state: the filter's zeros (n_d,), or none without a filter.
+        self._zero_d = np.zeros(
+            0 if observer is None or observer.estimate_disturbance else observer.n_d
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -202,19 +216,26 @@ class MPCController:
     def step(self, t: float, y: FloatArray) -> FloatArray:
         """Command [rig input units] for the measurement ``y`` [rig output units] at ``t`` [s]."""
         yv = np.asarray(y, dtype=float).reshape(-1)
-        if yv.shape != (self.n_outputs,):
+        if yv.shape != self.y_op.shape:
             raise InvalidParameter("y", f"shape ({self.n_outputs},)", np.shape(y))
-        if not np.isfinite(yv).all():
+        # On a few Python floats this is ~7x faster than np.isfinite(yv).all().
+        if not all(map(math.isfinite, yv.tolist())):
             raise NonFiniteInput("y", yv)
         dy = yv - self.y_op
-        if self.observer is not None:
-            est = self.observer.correct(dy)
-            x_hat, d_hat = est.x, est.d
+        observer = self.observer
+        if observer is not None:
+            z = observer.correct_in_place(dy)  # the filter's buffer, (x̂, d̂)
+            x_hat = z[: observer.n_x]
+            d_hat = z[observer.n_x :] if observer.estimate_disturbance else self._zero_d
         else:
             assert self._C_inv is not None
-            x_hat, d_hat = self._C_inv @ dy, np.zeros(0)
-        r = np.asarray(self._reference(t), dtype=float).reshape(-1) - self.reference_op
-        u_ff_vec = np.zeros(self.mpc.n_u)
+            x_hat, d_hat = self._C_inv @ dy, self._zero_d
+        if self._r_constant is not None:
+            r = self._r_constant
+        else:
+            r = np.asarray(self._reference(t), dtype=float).reshape(-1) - self.reference_op
+        u_ff_vec = self._u_ff
+        u_ff = 0.0
         if self.velocity_state is not None:
             v_hat = float(x_hat[self.velocity_state] + self.x_op[self.velocity_state])
             if self.adaptive is not None:
@@ -222,7 +243,8 @@ class MPCController:
                 signal = float(self.error_weights @ (x_s - x_hat))
                 self.adaptive.update(t, v=v_hat, r=signal, dt=self.sample_time)
             if self.feedforward is not None:
-                u_ff_vec[self.feedforward_input] = self.feedforward.command(v_hat, t)
+                u_ff = float(self.feedforward.command(v_hat, t))
+        u_ff_vec[self.feedforward_input] = u_ff
         # The MPC keeps δu within the input bounds; the feedforward on top must not push the
         # command past them (the actuator would saturate and the filter would learn the
         # saturation as friction), so the sum is clipped to the same bounds.
@@ -230,21 +252,24 @@ class MPCController:
         if self._offset_free:
             # d̂ estimates the whole input disturbance (friction); the MPC sees what the
             # feedforward leaves of it, and the filter predicts with what the actuator gets.
-            assert self.observer is not None
-            affine = self.observer.B_d @ d_hat + self.observer.B @ u_ff_vec
+            # e = B_d d̂ + B u_ff, with u_ff non-zero only in the feedforward input's column.
+            assert observer is not None and self._ff_column is not None
+            affine = np.dot(observer.B_d, d_hat, out=self._affine)
+            if u_ff != 0.0:
+                affine += self._ff_column * u_ff
             du = self.mpc.step(x_hat, r, affine=affine)
-            applied = np.clip(du + u_ff_vec, lo, hi)
-            self.observer.predict(applied)  # type: ignore[union-attr]
+            applied = np.minimum(np.maximum(du + u_ff_vec, lo), hi)
+            observer.predict(applied)
         else:
             # No disturbance model: the feedforward is assumed to cancel the friction.
             du = self.mpc.step(x_hat, r)
-            applied = np.clip(du + u_ff_vec, lo, hi)
-            if self.observer is not None:
-                self.observer.predict(applied - u_ff_vec)
-        self.last_feedforward = float(u_ff_vec[self.feedforward_input])
-        self.last_disturbance = d_hat
+            applied = np.minimum(np.maximum(du + u_ff_vec, lo), hi)
+            if observer is not None:
+                observer.predict(applied - u_ff_vec)
+        self.last_feedforward = u_ff
+        self.last_disturbance = d_hat.copy()
         u = self.u_op + applied
-        if not np.isfinite(u).all():  # cannot happen with finite inputs; guard anyway
+        if not all(map(math.isfinite, u.tolist())):  # cannot happen with finite inputs; guard
             _log.error("%s: non-finite command %s replaced by u_op", self.name, u)
             u = self.u_op.copy()
         return u

@@ -15,10 +15,16 @@ with ``cov(w) = blkdiag(W_x, W_d)`` and ``cov(v) = V``. The augmented pair is de
 steady state); :class:`NotDetectable` is raised otherwise. The filter runs in current-estimator
 form: :meth:`DisturbanceKalmanFilter.correct` with ``y_k``, then
 :meth:`DisturbanceKalmanFilter.predict` with the input applied over the next sample.
+
+The gain is the steady-state one, so each update is one small matrix product on a stacked
+workspace, with no allocation: ``ẑ_k|k = [I − L C_a, L] [ẑ_k|k−1; y_k]`` and
+``ẑ_k+1|k = [A_a, B_a] [ẑ_k|k; u_k]`` (equal to the textbook
+``ẑ + L (y − C_a ẑ)`` up to rounding, ≤ 1e-12 on a recorded closed loop).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import control
@@ -158,6 +164,19 @@ class DisturbanceKalmanFilter:
         self.P_prior = 0.5 * (P + P.T)
         S = self.C_a @ self.P_prior @ self.C_a.T + V
         self.L = np.linalg.solve(S, self.C_a @ self.P_prior).T  # (n_a, n_y)
+        n_a = self.A_a.shape[0]
+        # Fused updates on stacked workspaces (see the module docstring): the a-priori estimate
+        # lives in _w_prior[:n_a] with y_k behind it, the filtered one in _w_post[:n_a] with u_k.
+        self._correct_gain = np.hstack([np.eye(n_a) - self.L @ self.C_a, self.L])
+        self._predict_gain = np.hstack([self.A_a, self.B_a])
+        self._w_prior = np.zeros(n_a + n_y)
+        self._w_post = np.zeros(n_a + n_u)
+        self._z_prior = self._w_prior[:n_a]
+        self._z_post = self._w_post[:n_a]
+        self._y_slot = self._w_prior[n_a:]
+        self._u_slot = self._w_post[n_a:]
+        self._zeros_y = np.zeros(n_y)
+        self._zeros_u = np.zeros(n_u)
         self.reset()
 
     @property
@@ -174,28 +193,45 @@ class DisturbanceKalmanFilter:
             if not self.estimate_disturbance:
                 raise InvalidParameter("d0", "None (the filter has no disturbance state)", d0)
             z[self.n_x :] = as_vector(d0, self.n_d, "d0")
-        self._z_prior = z
-        self._z_post = z.copy()
+        self._z_prior[:] = z
+        self._z_post[:] = z
 
     def correct(self, y: object) -> StateEstimate:
         """Measurement update with ``y_k`` (output deviations); returns the filtered estimate."""
-        yv = np.asarray(y, dtype=float).reshape(-1)
-        if yv.shape != (self.n_y,):
-            raise DimensionMismatch("y", (self.n_y,), shape_of(y))
-        if not np.isfinite(yv).all():
-            raise NonFiniteInput("y", yv)
-        z = self._z_prior + self.L @ (yv - self.C_a @ self._z_prior)
-        self._z_post = z
+        self.correct_in_place(y)
         return self.estimate
+
+    def correct_in_place(self, y: object) -> FloatArray:
+        """Measurement update with ``y_k``; returns the filter's own ``(x̂, d̂)`` buffer.
+
+        The allocation-free form of :meth:`correct` for a control loop: the returned array,
+        shape ``(n_x + n_d,)`` (``(n_x,)`` without a disturbance state), is overwritten by the
+        next update, so copy what must outlive it.
+
+        Raises
+        ------
+        DimensionMismatch, NonFiniteInput
+            For a ``y`` of the wrong shape or with a NaN/inf entry.
+        """
+        yv = np.asarray(y, dtype=float).reshape(-1)
+        if yv.shape != self._zeros_y.shape:
+            raise DimensionMismatch("y", (self.n_y,), shape_of(y))
+        # On a few Python floats this is ~7x faster than np.isfinite(yv).all().
+        if not all(map(math.isfinite, yv.tolist())):
+            raise NonFiniteInput("y", yv)
+        self._y_slot[:] = yv
+        np.dot(self._correct_gain, self._w_prior, out=self._z_post)
+        return self._z_post
 
     def predict(self, u: object) -> None:
         """Time update with the input ``u`` applied over the coming sample (model units)."""
         uv = np.asarray(u, dtype=float).reshape(-1)
-        if uv.shape != (self.n_u,):
+        if uv.shape != self._zeros_u.shape:
             raise DimensionMismatch("u", (self.n_u,), shape_of(u))
-        if not np.isfinite(uv).all():
+        if not all(map(math.isfinite, uv.tolist())):
             raise NonFiniteInput("u", uv)
-        self._z_prior = self.A_a @ self._z_post + self.B_a @ uv
+        self._u_slot[:] = uv
+        np.dot(self._predict_gain, self._w_post, out=self._z_prior)
 
     @property
     def estimate(self) -> StateEstimate:

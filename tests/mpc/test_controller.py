@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 import pytest
@@ -143,3 +145,108 @@ def test_adaptive_friction_estimate_inside_the_controller() -> None:
     assert est.history().P.shape == (800, 3)
     assert 0.5 < est.parameters[0] + est.parameters[1] < 4.0  # towards the true 2 N
     assert np.mean(dev_adaptive[-300:]) < 0.5 * np.mean(dev_plain[-300:])
+
+
+class _LinearLaw:
+    """A deterministic stand-in for the MPC (``δu = −K x + g r − h·e``), so the adapter's own
+    arithmetic can be compared to 1e-12 without a solver's tolerance in between."""
+
+    def __init__(self, mpc: OnlineMPC) -> None:
+        self.spec = mpc.spec
+        self.sample_time, self.n_x, self.n_u, self.n_r = DT, 2, 1, 1
+        self.target = mpc.target
+
+    def step(self, x: object, reference: object | None = None, **kw: object) -> np.ndarray:
+        e = np.zeros(2) if kw.get("affine") is None else np.asarray(kw["affine"])
+        r = np.asarray(reference, dtype=float)
+        return np.array(
+            [
+                -30.0 * float(np.asarray(x)[0])
+                - 3.0 * float(np.asarray(x)[1])
+                + 20.0 * float(r[0])
+                - 50.0 * float(e[1])
+            ]
+        )
+
+    def reset(self) -> None:
+        pass
+
+
+def _reference_step(
+    ctrl: MPCController, mpc: Any, z_prior: np.ndarray, t: float, y: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The former ``MPCController.step`` with the textbook filter: (u, d̂, next a-priori ẑ)."""
+    kf = ctrl.observer
+    assert kf is not None and ctrl.feedforward is not None
+    z = z_prior + kf.L @ (y - ctrl.y_op - kf.C_a @ z_prior)
+    x_hat = z[: kf.n_x]
+    d_hat = z[kf.n_x :].copy() if kf.estimate_disturbance else np.zeros(kf.n_d)
+    r = np.asarray(ctrl._reference(t), dtype=float).reshape(-1) - ctrl.reference_op
+    u_ff = np.zeros(1)
+    u_ff[0] = ctrl.feedforward.command(float(x_hat[1] + ctrl.x_op[1]), t)
+    lo, hi = mpc.spec.u_min, mpc.spec.u_max
+    if kf.estimate_disturbance:
+        du = mpc.step(x_hat, r, affine=kf.B_d @ d_hat + kf.B @ u_ff)
+        applied = np.clip(du + u_ff, lo, hi)
+        z_next = kf.A_a @ z + kf.B_a @ applied
+    else:
+        du = mpc.step(x_hat, r)
+        applied = np.clip(du + u_ff, lo, hi)
+        z_next = kf.A_a @ z + kf.B_a @ (applied - u_ff)
+    return ctrl.u_op + applied, d_hat, z_next
+
+
+@pytest.mark.parametrize("exact", [True, False])
+@pytest.mark.parametrize("estimate_disturbance", [True, False])
+def test_step_equals_the_unfused_computation_on_a_recorded_loop(
+    estimate_disturbance: bool, exact: bool
+) -> None:
+    """The allocation-free step gives the former step's commands on the same measurements."""
+
+    def build() -> tuple[MPCController, Any]:
+        mpc: Any = _LinearLaw(_mpc()) if exact else _mpc()
+        kf = DisturbanceKalmanFilter(
+            _mass_spring(),
+            1e-8,
+            [1e-6, 1e-6],
+            disturbance_noise=1e-2,
+            estimate_disturbance=estimate_disturbance,
+        )
+        ctrl = MPCController(
+            mpc,
+            observer=kf,
+            # A velocity band keeps u_ff continuous: a sign at v = 0 would turn rounding
+            # differences of v̂ into 3 N jumps.
+            feedforward=FrictionFeedforward(CoulombFriction(1.5), velocity_band=0.05),
+            velocity_state=1,
+            reference=lambda t: [0.3 if t < 1.5 else -0.2],
+            x_op=[1.0, 0.0],
+            u_op=[8.0],
+            y_op=[1.0, 0.0],
+        )
+        return ctrl, mpc
+
+    ctrl, _ = build()
+    friction = CoulombFriction(2.0)
+    rng = np.random.default_rng(3)
+    x = np.zeros(2)  # deviation from the operating point
+    ys, us, ds = [], [], []
+    for k in range(300):
+        y = x + np.array([1.0, 0.0]) + rng.normal(0.0, 1e-3, 2)
+        u = ctrl.step(k * DT, y)
+        ys.append(y)
+        us.append(u.copy())
+        ds.append(ctrl.last_disturbance)
+        for _ in range(10):
+            force = float(u[0]) - 8.0 + float(friction.force(x[1]))
+            x = x + (DT / 10) * (_A_C @ x + _B_C[:, 0] * force)
+    ref_ctrl, ref_mpc = build()
+    z = np.zeros(ref_ctrl.observer.n_augmented)  # type: ignore[union-attr]
+    for k, y in enumerate(ys):
+        u_ref, d_ref, z = _reference_step(ref_ctrl, ref_mpc, z, k * DT, y)
+        # The filter's fused products round differently (1e-14); once in a while OSQP's
+        # termination test flips on that and the commands differ at its tolerance.
+        tol = 1e-12 if exact else 1e-6
+        np.testing.assert_allclose(us[k], u_ref, rtol=0, atol=tol)
+        np.testing.assert_allclose(ds[k], d_ref, rtol=0, atol=tol)
+    assert np.ptp(np.asarray(us)) > 1.0  # the loop moved: the check is not of a constant

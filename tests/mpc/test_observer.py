@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mpc import OnlineMPC
-from mpc.errors import DimensionMismatch, InvalidParameter, NotDetectable
+from mpc.errors import DimensionMismatch, InvalidParameter, NonFiniteInput, NotDetectable
 from mpc.observer import DisturbanceKalmanFilter
 from tests.mpc.models import cart_pendulum
 
@@ -105,3 +105,66 @@ def test_disturbance_on_an_unactuated_input_column() -> None:
         x = sys.A @ x + sys.B @ np.array([0.5, -2.0])
     assert est.d.shape == (1,)
     assert est.d[0] == pytest.approx(-2.0, abs=1e-3)
+
+
+def _textbook_filter(kf: DisturbanceKalmanFilter, ys: np.ndarray, us: np.ndarray) -> np.ndarray:
+    """The unfused updates ``ẑ + L (y − C_a ẑ)`` and ``A_a ẑ + B_a u`` (the former code)."""
+    z_prior = np.zeros(kf.n_augmented)
+    out = np.empty((len(ys), kf.n_augmented))
+    for k, (y, u) in enumerate(zip(ys, us, strict=True)):
+        z_post = z_prior + kf.L @ (y - kf.C_a @ z_prior)
+        out[k] = z_post
+        z_prior = kf.A_a @ z_post + kf.B_a @ u
+    return out
+
+
+@pytest.mark.parametrize("estimate_disturbance", [True, False])
+def test_fused_updates_equal_the_textbook_filter_on_a_recorded_loop(
+    estimate_disturbance: bool,
+) -> None:
+    # Record 400 samples of the pendulum MPC loop under a 0.3 V input disturbance with
+    # measurement noise, then replay them through a fresh filter and the textbook formulas.
+    kf = _filter(estimate_disturbance=estimate_disturbance)
+    sys = cart_pendulum()
+    mpc = OnlineMPC(
+        sys, 10, np.diag([100.0, 1.0, 10.0, 1.0]), 0.1, u_min=-5, u_max=5, tracked_outputs=[1]
+    )
+    A, B, C = (np.asarray(m) for m in (sys.A, sys.B, sys.C))
+    rng = np.random.default_rng(7)
+    x = np.array([0.02, 0.0, 0.01, 0.0])
+    ys, us = [], []
+    for _ in range(400):
+        y = C @ x + rng.normal(0.0, [1e-3, 1e-4, 1e-3])
+        est = kf.correct(y)
+        u = mpc.step(est.x, [0.0], disturbance=est.d)
+        kf.predict(u)
+        ys.append(y)
+        us.append(u)
+        x = A @ x + B[:, 0] * (u[0] + 0.3)
+    ys_arr, us_arr = np.array(ys), np.array(us)
+    expected = _textbook_filter(kf, ys_arr, us_arr)
+    kf.reset()
+    got = np.empty_like(expected)
+    for k in range(len(ys_arr)):
+        got[k] = kf.correct_in_place(ys_arr[k])
+        kf.predict(us_arr[k])
+    assert np.max(np.abs(got - expected)) <= 1e-12
+    assert np.max(np.abs(expected)) > 1e-2  # the sequence really moved the estimate
+    if estimate_disturbance:  # and the disturbance was learned
+        assert abs(expected[-1, -1] - 0.3) < 0.05
+
+
+def test_in_place_update_is_the_filters_buffer_and_checks_its_input() -> None:
+    kf = _filter()
+    z = kf.correct_in_place(np.array([0.01, 0.0, 0.0]))
+    est = kf.estimate
+    np.testing.assert_array_equal(z, np.concatenate([est.x, est.d]))
+    kf.predict(np.array([0.5]))
+    z2 = kf.correct_in_place(np.array([0.0, 0.0, 0.0]))
+    assert z2 is z  # overwritten by the next update: no allocation per sample
+    with pytest.raises(DimensionMismatch, match="y"):
+        kf.correct_in_place(np.zeros(2))
+    with pytest.raises(NonFiniteInput, match="y"):
+        kf.correct_in_place(np.array([0.0, np.inf, 0.0]))
+    with pytest.raises(NonFiniteInput, match="u"):
+        kf.predict(np.array([np.nan]))
