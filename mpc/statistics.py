@@ -1,7 +1,10 @@
 """Per-step solve statistics of an MPC controller: preallocated recorder, frozen summary.
 
-The recorder writes into preallocated arrays (doubling when full), so recording costs a few
-array stores per step and no allocation in the loop.
+The recorder writes into preallocated arrays, so recording costs a few array stores per step
+and no allocation in the loop. Past its capacity it adds a block of :data:`GROWTH_RECORDS`
+records; nothing already recorded is copied, so a long run pays a few fresh pages at every
+block boundary instead of a copy (and the page faults of a doubled buffer) at 2ᵏ records. A
+caller that knows the run's length (``duration × rate``) sets the capacity and never grows.
 """
 
 from __future__ import annotations
@@ -16,6 +19,17 @@ _STATUSES = tuple(SolveStatus)
 _SOURCES = tuple(CommandSource)
 _STATUS_CODE = {s: i for i, s in enumerate(_STATUSES)}
 _SOURCE_CODE = {s: i for i, s in enumerate(_SOURCES)}
+
+#: Records added per block once the initial capacity is full (26 KiB: seven 4 KiB pages).
+GROWTH_RECORDS = 1024
+
+_FIELDS = (
+    ("step_s", np.float64),
+    ("solver_s", np.float64),
+    ("iters", np.float64),
+    ("status", np.int8),
+    ("source", np.int8),
+)
 
 
 @dataclass(frozen=True)
@@ -86,33 +100,47 @@ class StatisticsRecorder:
     Parameters
     ----------
     capacity : int
-        Initial number of preallocated records (grows by doubling).
+        Records preallocated (at least 16); beyond them, blocks of :data:`GROWTH_RECORDS` are
+        added without copying. Set it to the run's number of steps to never grow.
+
+    Examples
+    --------
+    >>> from mpc.status import CommandSource, SolveStatus
+    >>> rec = StatisticsRecorder(capacity=5000)  # 10 s at 500 Hz
+    >>> for k in range(3):
+    ...     rec.record((k + 1) * 1e-5, 5e-6, 4, SolveStatus.OPTIMAL, CommandSource.QP)
+    >>> round(rec.summary().step_max_s * 1e6, 6), len(rec), rec.capacity
+    (30.0, 3, 5000)
     """
 
     def __init__(self, capacity: int = 4096) -> None:
+        if isinstance(capacity, bool) or not isinstance(capacity, (int, np.integer)):
+            raise TypeError(f"capacity must be an int (records); got {capacity!r}")
         self._capacity = max(16, int(capacity))
         self.reset()
 
+    @property
+    def capacity(self) -> int:
+        """Records that fit before the next block is added."""
+        return self._limit
+
     def reset(self) -> None:
-        """Forget every record."""
-        n = self._capacity
-        self._step_s = np.empty(n)
-        self._solver_s = np.empty(n)
-        self._iters = np.empty(n)
-        self._status = np.empty(n, dtype=np.int8)
-        self._source = np.empty(n, dtype=np.int8)
+        """Forget every record (and the blocks added past the initial capacity)."""
+        self._blocks: list[tuple[np.ndarray, ...]] = []
+        self._limit = 0  # records that fit in the blocks so far
+        self._add_block(self._capacity)
         self._events: list[FallbackEvent] = []
         self._n = 0
 
     def __len__(self) -> int:
         return self._n
 
-    def _grow(self) -> None:
-        for name in ("_step_s", "_solver_s", "_iters", "_status", "_source"):
-            old = getattr(self, name)
-            new = np.empty(2 * old.size, dtype=old.dtype)
-            new[: old.size] = old
-            setattr(self, name, new)
+    def _add_block(self, n: int) -> None:
+        block = tuple(np.empty(n, dtype=dtype) for _, dtype in _FIELDS)
+        self._blocks.append(block)
+        self._step_s, self._solver_s, self._iters, self._status, self._source = block
+        self._base = self._limit  # index of the block's first record
+        self._limit += n
 
     def record(
         self,
@@ -124,24 +152,31 @@ class StatisticsRecorder:
     ) -> None:
         """Store one step."""
         i = self._n
-        if i == self._step_s.size:
-            self._grow()
-        self._step_s[i] = step_s
-        self._solver_s[i] = solver_s
-        self._iters[i] = iterations
-        self._status[i] = _STATUS_CODE[status]
-        self._source[i] = _SOURCE_CODE[source]
+        if i == self._limit:
+            self._add_block(GROWTH_RECORDS)
+        j = i - self._base
+        self._step_s[j] = step_s
+        self._solver_s[j] = solver_s
+        self._iters[j] = iterations
+        self._status[j] = _STATUS_CODE[status]
+        self._source[j] = _SOURCE_CODE[source]
         if source is not CommandSource.QP:
             self._events.append(FallbackEvent(i, status, source))
         self._n = i + 1
 
+    def _column(self, k: int) -> np.ndarray:
+        """Field ``k`` of :data:`_FIELDS` over the records so far (a new array)."""
+        used = self._n - self._base  # records in the last block
+        parts = [b[k] for b in self._blocks[:-1]] + [self._blocks[-1][k][:used]]
+        return parts[0].copy() if len(parts) == 1 else np.concatenate(parts)
+
     def step_times_s(self) -> np.ndarray:
         """Copy of the recorded wall-clock step times [s]."""
-        return self._step_s[: self._n].copy()
+        return self._column(0)
 
     def iterations(self) -> np.ndarray:
         """Copy of the recorded iteration counts."""
-        return self._iters[: self._n].copy()
+        return self._column(2)
 
     def summary(self) -> SolveStatistics:
         """The frozen summary of everything recorded."""
@@ -149,15 +184,15 @@ class StatisticsRecorder:
         if n == 0:
             nan = float("nan")
             return SolveStatistics(0, nan, nan, nan, nan, nan, nan, nan, nan)
-        st, sv, it = self._step_s[:n], self._solver_s[:n], self._iters[:n]
-        status_hist = np.bincount(self._status[:n], minlength=len(_STATUSES))
-        source_hist = np.bincount(self._source[:n], minlength=len(_SOURCES))
+        st, sv, it, status, source = (self._column(k) for k in range(len(_FIELDS)))
+        status_hist = np.bincount(status, minlength=len(_STATUSES))
+        source_hist = np.bincount(source, minlength=len(_SOURCES))
         status_counts = {s.value: int(c) for s, c in zip(_STATUSES, status_hist, strict=True) if c}
         source_counts = {s.value: int(c) for s, c in zip(_SOURCES, source_hist, strict=True) if c}
         inaccurate = int(
             np.sum(
-                (self._status[:n] == _STATUS_CODE[SolveStatus.OPTIMAL_INACCURATE])
-                & (self._source[:n] == _SOURCE_CODE[CommandSource.QP])
+                (status == _STATUS_CODE[SolveStatus.OPTIMAL_INACCURATE])
+                & (source == _SOURCE_CODE[CommandSource.QP])
             )
         )
         return SolveStatistics(

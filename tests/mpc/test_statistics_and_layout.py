@@ -9,7 +9,7 @@ import scipy.sparse as sp
 from mpc import CommandSource, MPCSpec, SolveStatus
 from mpc.osqp_ import map_status
 from mpc.qp_builder import build_qp, hessian_data
-from mpc.statistics import StatisticsRecorder
+from mpc.statistics import GROWTH_RECORDS, StatisticsRecorder
 from tests.mpc.models import cart_pendulum
 
 
@@ -32,6 +32,43 @@ def test_summary_percentiles_counts_and_events() -> None:
     assert [e.step_index for e in s.events] == [50]
     rec.reset()
     assert rec.summary().n_steps == 0
+
+
+@pytest.mark.parametrize("capacity", [16, 1000, 5000])
+def test_growth_in_blocks_keeps_every_record_and_the_summary(capacity: int) -> None:
+    """Past its capacity the recorder adds blocks; the summary is numpy's on all records."""
+    rng = np.random.default_rng(11)
+    n = 16 + 2 * GROWTH_RECORDS + 5  # crosses two block boundaries when capacity is 16
+    step = rng.lognormal(-11, 0.5, n)
+    solver = step * rng.uniform(0.2, 0.8, n)
+    iters = rng.integers(0, 60, n)
+    fallback = {3, 1040, n - 1}
+    rec = StatisticsRecorder(capacity=capacity)
+    for i in range(n):
+        source = CommandSource.LQR if i in fallback else CommandSource.QP
+        status = SolveStatus.MAX_ITER if i in fallback else SolveStatus.OPTIMAL
+        rec.record(step[i], solver[i], int(iters[i]), status, source)
+    assert len(rec) == n
+    expected_capacity = capacity + GROWTH_RECORDS * max(0, -(-(n - capacity) // GROWTH_RECORDS))
+    assert rec.capacity == expected_capacity
+    np.testing.assert_array_equal(rec.step_times_s(), step)
+    np.testing.assert_array_equal(rec.iterations(), iters.astype(float))
+    s = rec.summary()
+    assert s.n_steps == n
+    assert s.step_median_s == float(np.median(step))
+    assert s.step_p99_s == float(np.percentile(step, 99))
+    assert s.step_max_s == float(step.max())
+    assert s.solver_p99_s == float(np.percentile(solver, 99))
+    assert s.iterations_max == float(iters.max())
+    assert [e.step_index for e in s.events] == sorted(fallback)
+    assert s.source_counts == {"qp": n - 3, "lqr": 3}
+    rec.reset()
+    assert len(rec) == 0 and rec.capacity == max(16, capacity)
+
+
+def test_capacity_must_be_an_int() -> None:
+    with pytest.raises(TypeError, match="capacity"):
+        StatisticsRecorder(capacity=1e4)  # type: ignore[arg-type]
 
 
 def test_status_table_covers_every_osqp_status() -> None:
