@@ -361,6 +361,8 @@ class _ControlLoop:
             )
         self.lo = np.array([c.lo for c in hello.actuators])
         self.hi = np.array([c.hi for c in hello.actuators])
+        # (lo, hi) per actuator as Python floats: the per-tick range test runs on floats.
+        self.ranges = tuple(zip(self.lo.tolist(), self.hi.tolist(), strict=True))
         self.silence_s = opts.silence_timeout_s or max(5.0 / hello.sample_rate_hz, 0.02)
         self.phase_s = self.period_s * 0.4 if opts.phase_s is None else opts.phase_s
         self.late_wait_s = 0.3 * self.period_s
@@ -624,7 +626,11 @@ class _ControlLoop:
             raise _Stop(StopReason.NON_FINITE_COMMAND, str(exc)) from exc
         except ValueError as exc:
             raise _Stop(StopReason.CONTROLLER_ERROR, str(exc)) from exc
-        if np.any(u < self.lo) or np.any(u > self.hi):
+        # checked_command made u finite, so a comparison is false only for a real excursion.
+        in_range = True
+        for value, (lo, hi) in zip(u.tolist(), self.ranges, strict=True):
+            in_range = in_range and lo <= value <= hi
+        if not in_range:
             if self.opts.out_of_range is OutOfRange.STOP:
                 raise _Stop(
                     StopReason.COMMAND_OUT_OF_RANGE,
