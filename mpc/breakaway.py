@@ -71,7 +71,10 @@ class BreakawayIntegrator:
     window_samples : int
         Samples over which the displacement is measured, ≥ 1.
     dwell_samples : int
-        Consecutive stuck samples before the ramp starts, ≥ 1.
+        Consecutive stuck samples before the ramp starts, > ``window_samples``: until the
+        window is full, no motion can be measured and the samples count as still, so a shorter
+        dwell would call a body that moves from the first sample stuck (and record a spurious
+        break-away when the full window shows it moving).
     approach_band_m : float
         A break-away from a ramp with ``|e|`` below this is an approach move [m], ≥ 0
         (0: no approach moves).
@@ -130,6 +133,13 @@ class BreakawayIntegrator:
         for name, count in (("window_samples", window_samples), ("dwell_samples", dwell_samples)):
             if int(count) != count or count < 1:
                 raise InvalidParameter(name, "an integer ≥ 1", count)
+        if dwell_samples <= window_samples:
+            raise InvalidParameter(
+                "dwell_samples",
+                f"an integer > window_samples = {int(window_samples)} (the samples before the "
+                "position window is full count as still)",
+                dwell_samples,
+            )
         self.window_samples = int(window_samples)
         self.dwell_samples = int(dwell_samples)
         self.reset()

@@ -818,10 +818,16 @@ def _fmt_mm(value: float | None) -> str:
 def _macha_rows(macha: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any]]:
     """Comparison rows of the MACHA study: medians over the seeds, worst and failures noted."""
     plain, comp = macha["plain"], macha["breakaway"]
-    n = len(macha["seeds"])
 
     def median(v: dict[str, Any]) -> float:
         return float("nan") if v["static_error_median_mm"] is None else v["static_error_median_mm"]
+
+    def over(v: dict[str, Any], what: str = "noise seeds") -> str:
+        # _summary takes the median over the runs that stayed within the limits only.
+        kept = v["runs"] - v["failures"]
+        if kept == v["runs"]:
+            return f"median of {v['runs']} {what}"
+        return f"median of the {kept} of {v['runs']} {what} that stayed within the limits"
 
     beats = (
         comp["failures"] == 0
@@ -843,7 +849,7 @@ def _macha_rows(macha: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any
     )
     rows = [
         _row(
-            f"MACHA static cart error, plain MPC (median of {n} noise seeds)",
+            f"MACHA static cart error, plain MPC ({over(plain)})",
             PAPER["macha_static_error_sliding_mm"],
             median(plain),
             "mm",
@@ -856,7 +862,7 @@ def _macha_rows(macha: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any
             "oscillation, the beam turns over)",
         ),
         _row(
-            f"MACHA static cart error, MPC with the break-away integral (median of {n} seeds)",
+            f"MACHA static cart error, MPC with the break-away integral ({over(comp, 'seeds')})",
             PAPER["macha_static_error_adaptive_mm"],
             median(comp),
             "mm",
@@ -884,7 +890,7 @@ def _macha_rows(macha: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any
         rows.append(
             _row(
                 "MACHA static cart error, best beam-feedforward / offset-free MPC "
-                f"(median of {macha[legacy[0]]['runs']} seeds)",
+                f"({over(macha[best], 'seeds')})",
                 PAPER["macha_static_error_adaptive_mm"],
                 median(macha[best]),
                 "mm",

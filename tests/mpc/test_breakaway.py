@@ -165,3 +165,19 @@ def test_docstring_example() -> None:
 
     result = doctest.testmod(mpc.breakaway, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_a_dwell_not_longer_than_the_window_is_refused() -> None:
+    """Review S3/F5: with ``dwell_samples <= window_samples`` the samples before the window is
+    full (no motion measurable yet) made a body moving at 20× the stopped speed from the first
+    sample "stuck": it ramped to −0.08 N and recorded that as a break-away at sample 10."""
+    for dwell in (3, 10):
+        with pytest.raises(InvalidParameter, match="window_samples = 10") as info:
+            _integrator(window_samples=10, dwell_samples=dwell)
+        assert info.value.argument == "dwell_samples"
+    # The shortest admissible dwell: the same moving body never ramps nor breaks away.
+    integ = _integrator(window_samples=10, dwell_samples=11)
+    forces = [integ.update(0.5 - 0.001 * k, 0.001 * k) for k in range(14)]
+    assert forces[:10] == [0.0] * 10 and integ.n_breakaways == 0
+    # From sample 10 (window full) it is moving: κ f_c against the motion (hand value −0.5 N).
+    assert forces[10:] == [-0.5] * 4
