@@ -17,6 +17,9 @@ if TYPE_CHECKING:
         cobs_decode,
         cobs_encode,
     )
+    from hw_io.command_frame import (
+        CommandFrameEncoder,
+    )
     from hw_io.crc import (
         crc16_ccitt_false,
     )
@@ -119,6 +122,7 @@ if TYPE_CHECKING:
 #: Public name → defining module, imported on first attribute access.
 _EXPORTS: dict[str, str] = {
     "cobs_decode": "hw_io.cobs",
+    "CommandFrameEncoder": "hw_io.command_frame",
     "cobs_encode": "hw_io.cobs",
     "crc16_ccitt_false": "hw_io.crc",
     "DeviceSafety": "hw_io.device_safety",
@@ -208,6 +212,7 @@ __all__ = [
     "ChannelInfo",
     "CobsDecodeError",
     "Column",
+    "CommandFrameEncoder",
     "CrcMismatch",
     "DeadlineClock",
     "DecoderStats",

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from hw_io.command_frame import CommandFrameEncoder
 from hw_io.errors import DeviceFault, HandshakeMismatch, LinkTimeout
 from hw_io.heartbeat import (
     HOST_HEARTBEAT_INTERVAL_S,
@@ -24,7 +25,6 @@ from hw_io.heartbeat import (
 )
 from hw_io.messages import (
     SCHEMA_HASH,
-    ActuatorCommand,
     Arm,
     DeviceFlags,
     Disarm,
@@ -99,6 +99,7 @@ class RigSession:
         self._seq = 0
         self._decoder = StreamDecoder()
         self._pending: list[Frame] = []
+        self._command_frames: CommandFrameEncoder | None = None  # made for the first command
         # Start with a delimiter so whatever partial bytes the device holds end there.
         self.link.write(b"\x00")
 
@@ -298,8 +299,26 @@ class RigSession:
             raise
 
     def command(self, values: Sequence[float], *, reply_to_seq: int) -> None:
-        """Send an actuator command (values must be finite; see :class:`ActuatorCommand`)."""
-        self.send(ActuatorCommand(reply_to_seq & 0xFFFF, tuple(values)))
+        """Send an actuator command (values must be finite; see
+        :class:`hw_io.messages.ActuatorCommand`).
+
+        The frame is packed into a buffer kept for the actuator count
+        (:class:`hw_io.command_frame.CommandFrameEncoder`): the same bytes as
+        ``send(ActuatorCommand(...))``, without building the message.
+
+        Raises
+        ------
+        ValueError
+            If a value is not finite (nothing is sent).
+        """
+        encoder = self._command_frames
+        if encoder is None or encoder.n_actuators != len(values):
+            encoder = self._command_frames = CommandFrameEncoder(len(values))
+        frame = encoder.encode(
+            values, reply_to_seq=reply_to_seq & 0xFFFF, seq=self._seq, timestamp_us=self.now_us()
+        )
+        self.link.write(frame)
+        self._seq = (self._seq + 1) & 0xFFFF
 
     def disarm(self) -> None:
         """Send :class:`Disarm` (actuators to zero, commands refused until re-armed)."""

@@ -9,6 +9,7 @@ import pytest
 
 MODULES = [
     "hw_io.cobs",
+    "hw_io.command_frame",
     "hw_io.crc",
     "hw_io.heartbeat",
     "hw_io.protocol",
