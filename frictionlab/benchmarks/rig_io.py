@@ -197,6 +197,8 @@ def _breakdown(log_path: str, period_s: float, deadline_misses: int) -> dict[str
         "read_p99_us": float(np.percentile(read, 99) * 1e6),
         "work_p50_us": float(np.median(work) * 1e6),
         "work_p99_us": float(np.percentile(work, 99) * 1e6),
+        "read_max_us": float(read.max() * 1e6) if read.size else float("nan"),
+        "work_max_us": float(work.max() * 1e6) if work.size else float("nan"),
         "cpu_p50_p99_max_us": pct(cpu),
         "end_p50_p99_max_us": pct(end),
         "lateness_max_us": float(late.max() * 1e6) if late.size else float("nan"),
@@ -461,15 +463,16 @@ def _print_table(result: dict[str, Any]) -> None:
     print()
     print("where the time goes (run+ctrl, from its log; cpu = CPU time of read+work)")
     print(
-        "  rate [Hz]  read p50/p99 [µs]  work p50/p99 [µs]  cpu p50/p99/max [µs]"
+        "  rate [Hz]  read p50/p99/max [µs]  work p50/p99/max [µs]  cpu p50/p99/max [µs]"
         "  no-sample ticks  emu missed  gc  faults  preempt  slept  steal %"
     )
     for row in result["loops"]:
         c = row["controlled"]
         cpu = "/".join(f"{v:.0f}" for v in c["cpu_p50_p99_max_us"])
+        read = f"{c['read_p50_us']:.0f}/{c['read_p99_us']:.0f}/{c['read_max_us']:.0f}"
+        work = f"{c['work_p50_us']:.0f}/{c['work_p99_us']:.0f}/{c['work_max_us']:.0f}"
         print(
-            f"  {row['rate_hz']:>9.0f} {c['read_p50_us']:>8.1f}/{c['read_p99_us']:<8.1f}"
-            f" {c['work_p50_us']:>8.1f}/{c['work_p99_us']:<8.1f} {cpu:>20}"
+            f"  {row['rate_hz']:>9.0f} {read:>21} {work:>22} {cpu:>20}"
             f" {c['ticks_without_sample']:>16d} {c['emulator_overruns']!s:>11}"
             f" {c['gc_collections_during_run']:>3d} {c['page_faults']:>7d}"
             f" {c['preemptions']:>8d} {c['ticks_that_slept']:>6d} {c['steal_percent']:>8.2f}"

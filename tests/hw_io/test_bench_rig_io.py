@@ -56,6 +56,8 @@ def test_each_overrun_is_blamed_on_its_cause_with_the_deadlines_it_skipped(
     assert out["page_faults"] == 12 and out["page_faults_in_overruns"] == 12
     assert out["slowest_ticks"][0]["tick"] == 205 and out["slowest_ticks"][0]["page_faults"] == 12
     assert out["log_writes"] == 1
+    assert out["work_max_us"] == pytest.approx(2000.0)  # the computation and run-queue ticks
+    assert out["read_max_us"] == pytest.approx(4500.0)  # the tick that skipped two deadlines
 
 
 def test_a_clean_log_has_no_overrun_and_all_misses_are_outside_it(tmp_path: Path) -> None:
