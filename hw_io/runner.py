@@ -375,7 +375,10 @@ class _ControlLoop:
         self.margin_ns = round(0.05 * self.period_ns)
         self.writer = self._open_log()
         self.row = np.zeros(_N_TIMING + self.n_y + self.n_u)
-        self.lateness_ns = array("q")
+        # One lateness per deadline waited for, preallocated for the whole run (plus a margin):
+        # appending would regrow the array (a copy and fresh pages) every few hundred ticks.
+        self.lateness_ns = array("q", bytes(8 * (math.ceil(opts.duration_s * rate_hz) + 16)))
+        self.n_lateness = 0
         self.faults: list[str] = []
         self.counts = {"samples": 0, "no_sample": 0, "superseded": 0, "commands": 0, "waited": 0}
         self.unwrap = _TimestampUnwrapper()
@@ -499,7 +502,12 @@ class _ControlLoop:
         while True:
             late = self.clock.wait()
             now_ns = time.monotonic_ns()
-            self.lateness_ns.append(late)
+            i = self.n_lateness
+            if i < len(self.lateness_ns):
+                self.lateness_ns[i] = late
+            else:  # more deadlines than the run has (not expected): grow
+                self.lateness_ns.append(late)
+            self.n_lateness = i + 1
             if stop_flag.is_set():
                 raise _Stop(StopReason.INTERRUPTED, "SIGINT/SIGTERM")
             if now_ns >= end_ns:
@@ -645,8 +653,8 @@ class _ControlLoop:
         summary = RunSummary(
             samples=self.counts["samples"],
             deadline_misses=self.clock.missed,
-            lateness_p50_us=_percentile_us(self.lateness_ns, 50),
-            lateness_p99_us=_percentile_us(self.lateness_ns, 99),
+            lateness_p50_us=_percentile_us(self.lateness_ns[: self.n_lateness], 50),
+            lateness_p99_us=_percentile_us(self.lateness_ns[: self.n_lateness], 99),
             crc_errors=stats.crc_errors,
             resyncs=stats.resyncs,
             seq_gaps=stats.seq_gaps,
