@@ -305,8 +305,8 @@ def run(
                 )  # fmt: skip
         _check_threading_layer()
         counts = status[:, 4].astype(np.int64)
-        for i in np.flatnonzero((status[:, 0] != module.RUN_OVERFLOW) & (counts > 0)).tolist():
-            events[i] = _compiled_pendulum._events(EV[i, : counts[i]], joint)
+        counts[status[:, 0] == module.RUN_OVERFLOW] = 0  # re-run below
+        events = _compiled_pendulum.events_by_trajectory(EV, counts, joint)
         redo = np.flatnonzero(status[:, 0] == module.RUN_OVERFLOW)
     else:
         redo = np.arange(B)

@@ -24,6 +24,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from plants._validation import FloatArray
 from plants.errors import StepperFailure
@@ -180,6 +181,27 @@ def compile_cache_hits() -> int:
     return int(sum(_fast_pendulum_kernels.advance_batch.stats.cache_hits.values()))
 
 
+def _event(
+    t: float, joint: str, kind: EventKind, position: float, holding: float, velocity: float
+) -> StickSlipEvent:
+    """A :class:`StickSlipEvent` without the frozen dataclass's ``__init__``.
+
+    That ``__init__`` sets each field through ``object.__setattr__`` (~1.6 µs an event; a
+    batch of a thousand trajectories converts a thousand or more of them after the kernel).
+    The fields are written straight into the instance ``__dict__`` (equal, hashable and
+    picklable as if constructed; a test compares them with constructed ones).
+    """
+    ev = _NEW(StickSlipEvent)
+    ev.__dict__.update(
+        t=t, joint=joint, kind=kind, position=position, holding_force=holding,
+        impact_velocity=velocity,
+    )  # fmt: skip
+    return ev
+
+
+_NEW = object.__new__
+
+
 def _events(rows: FloatArray, joint: str, stop_state: str = "x") -> list[StickSlipEvent]:
     """Event rows ``(trajectory, t, kind, x, holding force)`` as StickSlipEvents.
 
@@ -190,9 +212,40 @@ def _events(rows: FloatArray, joint: str, stop_state: str = "x") -> list[StickSl
     for _, t, code, position, last in rows.tolist():  # Python floats, one conversion
         kind = int(code)
         if kind == _IMPACT:
-            out.append(StickSlipEvent(t, stop_state, EventKind.IMPACT, position, 0.0, last))
+            out.append(_event(t, stop_state, EventKind.IMPACT, position, 0.0, last))
         else:
-            out.append(StickSlipEvent(t, joint, _KINDS[kind], position, last))
+            out.append(_event(t, joint, _KINDS[kind], position, last, 0.0))
+    return out
+
+
+def events_by_trajectory(
+    EV: FloatArray, counts: NDArray[np.int64], joint: str
+) -> list[list[StickSlipEvent]]:
+    """The events of every trajectory from per-trajectory slices.
+
+    Parameters
+    ----------
+    EV : ndarray, shape (B, room, 5)
+        Trajectory ``i``'s event rows are ``EV[i, :counts[i]]``.
+    counts : ndarray of int, shape (B,)
+        Rows used per trajectory (0 for none).
+    joint : str
+        Friction joint name.
+
+    Returns
+    -------
+    list of B lists of StickSlipEvent
+        Gathered with one boolean index and one ``tolist`` (per-trajectory slices cost about
+        a microsecond each).
+    """
+    B = EV.shape[0]
+    out: list[list[StickSlipEvent]] = [[] for _ in range(B)]
+    if not counts.any():
+        return out
+    rows = EV[np.arange(EV.shape[1]) < counts[:, None]]
+    owners = np.repeat(np.arange(B), counts).tolist()
+    for i, ev in zip(owners, _events(rows, joint), strict=True):
+        out[i].append(ev)
     return out
 
 

@@ -86,3 +86,28 @@ def test_simulate_batch_names_the_bad_variant() -> None:
         plants.InvalidSignal, match=r"params_batch\[1\] must be a CartPendulumParams"
     ):
         plants.simulate_batch(rig, 0.01, params_batch=[rig.params, plants.ToraParams()])
+
+
+def test_fast_events_equal_constructed_ones() -> None:
+    import pickle
+
+    from plants.events import EventKind, StickSlipEvent
+
+    EV = np.zeros((3, 4, 5))
+    EV[0, 0] = (0, 0.25, 1, 0.01, 2.5)  # SLIP
+    EV[0, 1] = (0, 0.5, 0, 0.02, -1.0)  # STICK
+    EV[2, 0] = (2, 0.75, 3, 0.5, -0.3)  # IMPACT: velocity in the last column
+    got = _compiled_pendulum.events_by_trajectory(EV, np.array([2, 0, 1]), "cart")
+    want = [
+        [
+            StickSlipEvent(0.25, "cart", EventKind.SLIP, 0.01, 2.5),
+            StickSlipEvent(0.5, "cart", EventKind.STICK, 0.02, -1.0),
+        ],
+        [],
+        [StickSlipEvent(0.75, "x", EventKind.IMPACT, 0.5, 0.0, -0.3)],
+    ]
+    assert got == want
+    assert [hash(e) for e in got[0]] == [hash(e) for e in want[0]]
+    assert pickle.loads(pickle.dumps(got)) == want
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        got[0][0].t = 1.0  # type: ignore[misc]
