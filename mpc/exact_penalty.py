@@ -16,8 +16,12 @@ Why: the slack columns and their ``s ≥ 0`` rows, whose multipliers are ρ (lar
 condensed Hessian), make ADMM on the soft QP inaccurate unless polished, and polishing costs
 ~50–60 µs per solve on the rig runner's pendulum MPC (N = 20). The mode QPs need no slacks and
 ~2 iterations: measured on that problem, ~10–18 µs of OSQP time with or without active slacks,
-commands within 1.4e-7 V of a tight solve. :class:`HardShortcut` holds their OSQP workspace;
+commands within 2e-7 V of the exact soft optimum. :class:`HardShortcut` holds their OSQP workspace;
 when a solve is not certified, :class:`mpc.OnlineMPC` solves the soft QP (polished) as before.
+The state rows of the mode QPs are scaled to unit norm in ``U``, and a certificate needs OSQP's
+primal residual below :data:`CERT_MAX_VIOLATION` in those units as well as the multipliers:
+certifying on the multipliers alone, with the rows in state units, let plans that violate a
+first-stage row by 6e-5 rad (0.27 V of ``U``) pass (review S3).
 With σ > 0 only the all-inside mode is used (the penalty is not linear on the other pieces).
 """
 
@@ -27,9 +31,16 @@ import dataclasses
 import logging
 
 import numpy as np
+import scipy.sparse as sp
 
-from mpc.condensed_qp import CondensedVectors, build_condensed, condensed_hessian_data
-from mpc.osqp_ import OSQPSettings, OSQPWorkspace, RawSolve
+from mpc.condensed_qp import (
+    CondensedMaps,
+    CondensedVectors,
+    build_condensed,
+    condensed_hessian_data,
+    condensed_maps,
+)
+from mpc.osqp_ import TIME_LIMIT_STATUS_VAL, OSQPSettings, OSQPWorkspace, RawSolve
 from mpc.spec import MPCSpec
 from mpc.status import SolveStatus
 from mpc.validation import FloatArray
@@ -52,22 +63,64 @@ SLACK_ACTIVE = 1e-9
 HARD_MAX_ITER = 50
 
 
-#: Relative tolerance of the hard attempt at most this: with rows above/below their bounds the
-#: linear cost carries ρ (1e3), and OSQP's relative dual tolerance scales with ‖q‖; at 1e-4 a
-#: few certified commands were off by up to 0.4 V on the pendulum, at 1e-6 by ≤ 1.4e-7 V, for
-#: the same median of 2 iterations.
-HARD_EPS_REL = 1e-6
+#: Tolerances of the hard attempt at most these. The state rows of the hard QP are scaled to
+#: unit norm in ``U`` (:func:`_row_scale`), so OSQP's primal residual on them is a distance in
+#: input units [V for the pendulum], not in state units: unscaled, a first-stage row moves only
+#: ~1e-4 rad per volt at 2 ms, and a row violated by 6e-5 (inside eps_abs 1e-4) with all
+#: ``|y| ≈ 0`` let certified commands be off by 0.27 V (review S3). The relative tolerance is
+#: small because the scaled rows are large (``x/‖G_i‖``, ~3e3 on the first stage) and ‖q‖
+#: carries ρ. Measured on the pendulum-mpc loop with kicks (600 steps, 423 certified) against
+#: the exact soft problem (cvxpy + Clarabel): max |Δu| 3.5e-6 V at (1e-6, 1e-6), 2e-7 V at
+#: (1e-7, 1e-8), still a median of 2 iterations; (1e-9, 1e-9) doubles the median iterations.
+HARD_EPS_ABS = 1e-7
+HARD_EPS_REL = 1e-8
+
+#: A certified plan violates no row of its modes by more than this distance in ``U`` [input
+#: units]: a check of OSQP's primal residual, whose relative part grows with the scaled rows.
+CERT_MAX_VIOLATION = 1e-6
 
 
 def hard_settings(settings: OSQPSettings) -> OSQPSettings:
     """The settings of the hard attempt: the soft solve's, unpolished, at most
-    :data:`HARD_MAX_ITER` iterations and ``eps_rel`` at most :data:`HARD_EPS_REL`."""
+    :data:`HARD_MAX_ITER` iterations, ``eps_abs`` at most :data:`HARD_EPS_ABS` and ``eps_rel``
+    at most :data:`HARD_EPS_REL`."""
     return dataclasses.replace(
         settings,
         polishing=False,
         max_iter=min(settings.max_iter, HARD_MAX_ITER),
+        eps_abs=min(settings.eps_abs, HARD_EPS_ABS),
         eps_rel=min(settings.eps_rel, HARD_EPS_REL),
     )
+
+
+def _row_scale(maps: CondensedMaps, state_rows: slice) -> FloatArray:
+    """``d`` with ``d_i = 1/‖G_i‖₂`` on the state rows (1 elsewhere and on zero rows)."""
+    d = np.ones(maps.G.shape[0])
+    norms = np.linalg.norm(maps.G[state_rows], axis=1)
+    d[state_rows] = np.where(norms > 0.0, 1.0 / np.where(norms > 0.0, norms, 1.0), 1.0)
+    return d
+
+
+def _scaled(maps: CondensedMaps, d: FloatArray) -> CondensedMaps:
+    """The rows of ``maps`` multiplied by ``d`` (``d_i G_i U`` between ``d_i`` times the bounds)."""
+    return dataclasses.replace(
+        maps, G=maps.G * d[:, None], w_l=maps.w_l * d, w_u=maps.w_u * d, S=maps.S * d[:, None]
+    )
+
+
+class _ScaledVectors(CondensedVectors):
+    """:class:`CondensedVectors` of the hard QP with its rows scaled by a fixed ``d``."""
+
+    def __init__(self, spec: MPCSpec, maps: CondensedMaps, infinity: float, d: FloatArray) -> None:
+        self._d = d
+        super().__init__(spec, _scaled(maps, d), infinity)
+
+    def set_bounds(self, spec: MPCSpec) -> None:
+        """Rebuild the maps (same rows, same model: the scale is kept)."""
+        self._use_maps(_scaled(condensed_maps(spec), self._d))
+        self._spec = spec
+
+    refresh_weights = set_bounds
 
 
 class HardShortcut:
@@ -94,27 +147,34 @@ class HardShortcut:
         infinity: float,
     ) -> None:
         hard = dataclasses.replace(spec, state_constraints="hard")
-        P, A, layout, maps = build_condensed(hard)
-        self._vectors = CondensedVectors(hard, maps, infinity)
-        self._vectors.theta = soft_vectors.theta  # shared: one θ for both problems
-        self._vectors.refresh()
-        self._workspace = OSQPWorkspace(
-            P, self._vectors.q, A, self._vectors.l, self._vectors.u, hard_settings(settings)
-        )
-        self._n_soft_vars = soft_vectors.q.size
-        self._n_inputs = maps.H.shape[0]
+        P, _, layout, maps = build_condensed(hard)
         J = spec.bounded_states
         n_state_rows = spec.horizon * J.size
         # two_sided_rows puts the state rows last (input rows, rate rows, state rows).
         self._n_common = layout.n_constraints - n_state_rows
         self._state_rows = slice(self._n_common, layout.n_constraints)
+        d = _row_scale(maps, self._state_rows)
+        self._d = d[self._state_rows]  # scaled row = d · state row; y_state = d · y_scaled
+        self._vectors = _ScaledVectors(hard, maps, infinity, d)
+        self._vectors.theta = soft_vectors.theta  # shared: one θ for both problems
+        self._vectors.refresh()
+        A = sp.csc_matrix(self._vectors.maps.G)
+        A.eliminate_zeros()
+        self._settings = hard_settings(settings)
+        self._workspace = OSQPWorkspace(
+            P, self._vectors.q, A, self._vectors.l, self._vectors.u, self._settings
+        )
+        self._budget = (self._settings.max_iter, self._settings.time_limit_s)
+        self._n_soft_vars = soft_vectors.q.size
+        self._n_inputs = maps.H.shape[0]
+        self._H = maps.H
         # The soft rows after the common ones (mpc.condensed_qp.condensed_maps): x − s ≤ x_max
         # where x_max is finite, x + s ≥ x_min where x_min is finite, then s ≥ 0.
         self._upper = np.isfinite(np.tile(spec.x_max[J], spec.horizon))
         self._lower = np.isfinite(np.tile(spec.x_min[J], spec.horizon))
         self._n_soft_rows = soft_vectors.l.size
         self._set_penalty(spec)
-        self._G_state = np.ascontiguousarray(maps.G[self._state_rows])
+        self._G_state = np.ascontiguousarray(self._vectors.maps.G[self._state_rows])
         self._n_bounded = int(J.size)
         self._infinity = float(infinity)
         self._modes_allowed = float(spec.soft_quadratic) == 0.0
@@ -126,7 +186,9 @@ class HardShortcut:
         self.certified = 0
 
     def _set_penalty(self, spec: MPCSpec) -> None:
-        self._rho = np.tile(spec.soft_penalty[spec.bounded_states], spec.horizon)
+        self._rho_state = np.tile(spec.soft_penalty[spec.bounded_states], spec.horizon)
+        # In the scaled rows: ρ per unit of d·x, so that ρ̃ · d·dist = ρ · dist.
+        self._rho = self._rho_state / self._d
         self._limit = (1.0 - _MARGIN) * self._rho
 
     def soft_warm_start(self) -> tuple[np.ndarray, np.ndarray] | None:
@@ -142,13 +204,14 @@ class HardShortcut:
         z = np.zeros(self._n_soft_vars)
         z[: self._n_inputs] = z_hard
         n = self._n_common
-        yc = np.clip(y_hard[n:], -self._rho, self._rho)
+        rho = self._rho_state
+        yc = np.clip(y_hard[n:] * self._d, -rho, rho)  # back to the state rows' units
         y = np.empty(self._n_soft_rows)
         y[:n] = y_hard[:n]
         n_up, n_lo = int(self._upper.sum()), int(self._lower.sum())
         y[n : n + n_up] = np.maximum(yc, 0.0)[self._upper]
         y[n + n_up : n + n_up + n_lo] = np.minimum(yc, 0.0)[self._lower]
-        y[n + n_up + n_lo :] = np.abs(yc) - self._rho
+        y[n + n_up + n_lo :] = np.abs(yc) - rho
         return z, y
 
     def refresh_weights(self, spec: MPCSpec, *, hessian_changed: bool) -> None:
@@ -163,7 +226,15 @@ class HardShortcut:
 
     def update_settings(self, settings: OSQPSettings) -> None:
         """Follow a settings change of the soft solve."""
-        self._workspace.update_settings(hard_settings(settings))
+        self._settings = hard_settings(settings)
+        self._workspace.update_settings(self._settings)
+        self._budget = (self._settings.max_iter, self._settings.time_limit_s)
+
+    def _set_budget(self, max_iter: int, time_limit_s: float | None) -> None:
+        """The iteration and time budget of the next round (OSQP updated only on a change)."""
+        if (max_iter, time_limit_s) != self._budget:
+            self._workspace.set_budget(max_iter, time_limit_s)
+            self._budget = (max_iter, time_limit_s)
 
     @property
     def modes_allowed(self) -> bool:
@@ -190,10 +261,14 @@ class HardShortcut:
         whose state-row multipliers all satisfy ``|y| ≤ ρ`` satisfies the soft problem's
         optimality conditions (the subgradient of the penalty at a kink is ``[0, ρ]``). A row
         whose multiplier exceeds ρ changes mode and the QP is solved again, warm-started, up to
-        :data:`MAX_ROUNDS` times and :data:`HARD_MAX_ITER` iterations in all. Certified: the
-        returned ``z`` is in the soft layout (with the slacks) and is the soft problem's
-        solution, the objective that of the soft problem. Otherwise the soft QP must be solved;
-        the returned solve then says what the attempt cost.
+        :data:`MAX_ROUNDS` times and :data:`HARD_MAX_ITER` iterations in all (each round gets
+        what the earlier ones left, and so does the time limit of the settings). The state rows
+        are scaled to unit norm in ``U``, so that OSQP's primal tolerance on them is a distance
+        in input units. Certified: the returned ``z`` is in the soft layout (the slacks are the
+        true violations of the plan) and is the soft problem's solution, the objective that of
+        the soft problem at that plan (with the true penalty ``ρ max(0, x − x_max, x_min − x)``).
+        Otherwise the soft QP must be solved; the returned solve then says what the attempt
+        cost.
         """
         self.attempts += 1
         v = self._vectors
@@ -212,6 +287,7 @@ class HardShortcut:
         iterations, solver_time = 0, 0.0
         raw: RawSolve | None = None
         lim = self._limit
+        max_iter, time_limit = self._settings.max_iter, self._settings.time_limit_s
         for _ in range(MAX_ROUNDS):
             if any_modes:
                 q = v.q + self._G_state.T @ (self._rho * modes)
@@ -220,12 +296,28 @@ class HardShortcut:
                 l[rows] = np.where(above, u_in, np.where(below, -self._infinity, l_in))
                 u[rows] = np.where(above, self._infinity, np.where(below, l_in, u_in))
             ws.update_vectors(q=q, l=l, u=u)
-            raw = ws.solve()
-            iterations += raw.iterations
-            solver_time += raw.solver_time_s
-            if raw.status is not SolveStatus.OPTIMAL:
-                if not np.isfinite(raw.z).all():
+            # Solve, and go on (warm, same QP) while the plan is farther than
+            # CERT_MAX_VIOLATION from its rows: OSQP's relative primal tolerance grows with
+            # the scaled rows' values. Each solve gets the budget the earlier ones left.
+            raw = None
+            while raw is None or (
+                raw.status is SolveStatus.OPTIMAL
+                and iterations < HARD_MAX_ITER
+                and ws.primal_residual() > CERT_MAX_VIOLATION
+            ):
+                left_s = None if time_limit is None else time_limit - solver_time
+                if left_s is not None and left_s <= 0.0:
+                    break
+                self._set_budget(min(max_iter, HARD_MAX_ITER - iterations), left_s)
+                raw = ws.solve()
+                iterations += raw.iterations
+                solver_time += raw.solver_time_s
+            if raw is None or raw.status is not SolveStatus.OPTIMAL:
+                if raw is not None and not np.isfinite(raw.z).all():
                     ws.warm_start(z=np.zeros(raw.z.size))
+                break
+            if ws.primal_residual() > CERT_MAX_VIOLATION:
+                _log.debug("hard attempt: primal residual %.2g", ws.primal_residual())
                 break
             y_all = ws.dual()
             y = y_all[rows]
@@ -252,7 +344,15 @@ class HardShortcut:
             any_modes = bool(np.count_nonzero(modes))
         if self._modes_allowed:
             self._modes = modes
-        assert raw is not None
+        if raw is None:  # no time left for even one solve
+            raw = RawSolve(
+                np.zeros(self._n_inputs),
+                SolveStatus.TIME_LIMIT,
+                TIME_LIMIT_STATUS_VAL,
+                0,
+                0.0,
+                float("nan"),
+            )
         return raw._replace(iterations=iterations, solver_time_s=solver_time), False
 
     def _certified(
@@ -270,14 +370,16 @@ class HardShortcut:
         z[: self._n_inputs] = U
         objective = raw.objective
         if any_modes:
-            r = self._G_state @ U
-            z[self._n_inputs :] = np.maximum(0.0, np.maximum(r - u_in, l_in - r))
-            above, below = modes > 0, modes < 0
-            # The QP's linear term is ρ·r on a row above (−ρ·r below); the penalty is
-            # ρ (r − x_max) (ρ (x_min − r)): add the constants.
-            objective += float(
-                -np.dot(self._rho[above], u_in[above]) + np.dot(self._rho[below], l_in[below])
-            )
+            r = self._G_state @ U  # scaled rows: d·x
+            s = np.maximum(0.0, np.maximum(r - u_in, l_in - r))  # d times the violation
+            z[self._n_inputs :] = s / self._d
+            # The QP's linear term carries ρ̃·r on a row above (−ρ̃·r below); the soft
+            # objective has the true penalty ρ̃ max(0, r − ũ, l̃ − r) instead, never negative
+            # (an "above" row that ended slightly below its bound costs nothing, review S3).
+            rho = self._rho
+            objective += float(np.dot(rho, s) - np.dot(rho * modes, r))
+        # All inside: the plan is within CERT_MAX_VIOLATION (in U) of every row; its slacks
+        # and penalty are taken as zero.
         return raw._replace(
             z=z, objective=objective, iterations=iterations, solver_time_s=solver_time
         )

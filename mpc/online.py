@@ -416,6 +416,10 @@ class OnlineMPC:
         self._vectors.refresh_weights(spec)
         if self._shortcut is not None:
             self._shortcut.refresh_weights(spec, hessian_changed=weights_changed)
+            # The σ > 0 rule turned the attempts off on an active slack; with the new weights
+            # (e.g. σ = 0, where violated rows can be certified too) try again: the next soft
+            # solve turns them off again if the rule still applies.
+            self._try_shortcut = True
         if weights_changed:
             if isinstance(self._vectors, CondensedVectors):
                 self._workspace.update_hessian(condensed_hessian_data(self._vectors.maps))

@@ -40,10 +40,11 @@ solve along a closed loop with active slacks, max 11 V). Polishing (one reduced 
 the active set ADMM identified) makes it exact: median |Δu| 1e-9 V with the slacks active, but
 costs ~50–60 µs of OSQP time per solve at these sizes. So :class:`mpc.OnlineMPC` first solves
 slack-free QPs with the rows of the hard-bounded one, each state row inside its bounds or
-beyond them with the linear ℓ1 cost (:mod:`mpc.exact_penalty`, unpolished, eps_rel ≤ 1e-6,
-≤ 50 iterations), and keeps the plan when its multipliers certify it (all ``|y| ≤ ρ``): ~2
-iterations and 10–18 µs instead of 70–90 µs, with or without active slacks, the command within
-1.4e-7 V of a tight solve. The polished soft solve is the fallback of an uncertified one. Where
+beyond them with the linear ℓ1 cost (:mod:`mpc.exact_penalty`, unpolished, state rows scaled
+to unit norm, eps_abs ≤ 1e-7, eps_rel ≤ 1e-8, ≤ 50 iterations), and keeps the plan when its
+multipliers certify it (all ``|y| ≤ ρ``, primal residual ≤ 1e-6 in input units): ~2 iterations
+and 10–18 µs instead of 70–90 µs, with or without active slacks, the command within 2e-7 V of
+the exact soft optimum. The polished soft solve is the fallback of an uncertified one. Where
 ADMM does not identify the active set within ``max_iter`` (kicks far outside the bounds that a
 40 ms horizon cannot undo) the soft solve stops inaccurate or falls back like any other; the
 sparse preset is no better there and is inaccurate everywhere else on this problem (median
@@ -129,6 +130,11 @@ def map_status(status_val: int) -> SolveStatus:
 
 
 _STATUS_TABLE: dict[int, SolveStatus] = _status_table()
+
+#: OSQP's ``status_val`` of a time-limit stop (also used for a budget spent before a solve).
+TIME_LIMIT_STATUS_VAL: int = next(
+    k for k, v in _STATUS_TABLE.items() if v is SolveStatus.TIME_LIMIT
+)
 
 
 def osqp_infinity() -> float:
@@ -323,6 +329,7 @@ class OSQPWorkspace:
         self._solver.setup(P, q, A, self.clip(l), self.clip(u), **settings.as_osqp_kwargs())
         self._quiet_polish = settings.polishing
         self._last_y: FloatArray = np.zeros(A.shape[0])
+        self._last_info: Any = None
         ext = getattr(self._solver, "_solver", None)
         needed = ("update_data_vec", "solve", "info", "solution")
         self._ext = ext if ext is not None and all(hasattr(ext, n) for n in needed) else None
@@ -359,6 +366,30 @@ class OSQPWorkspace:
         self._solver.update_settings(**kwargs)
         self.settings = settings
         self._quiet_polish = settings.polishing
+
+    def set_budget(self, max_iter: int, time_limit_s: float | None) -> None:
+        """Change only the iteration and time budget of the next solves.
+
+        Parameters
+        ----------
+        max_iter : int
+            ≥ 1.
+        time_limit_s : float or None
+            Wall-clock budget [s], > 0; None for no limit.
+        """
+        if max_iter < 1:
+            raise InvalidParameter("max_iter", "an integer ≥ 1", max_iter)
+        if time_limit_s is not None and not time_limit_s > 0:
+            raise InvalidParameter("time_limit_s", "None or a time > 0 [s]", time_limit_s)
+        self._solver.update_settings(
+            max_iter=int(max_iter), time_limit=1e10 if time_limit_s is None else time_limit_s
+        )
+
+    def primal_residual(self) -> float:
+        """OSQP's primal residual ``‖A z − z̄‖∞`` of the last solve (``z̄`` within the bounds):
+        an upper bound on how far ``A z`` is outside them, in the rows' units."""
+        info = self._ext.info if self._ext is not None else self._last_info
+        return float(info.prim_res)
 
     def dual(self) -> FloatArray:
         """The dual iterate ``y`` (one multiplier per constraint row) of the last solve.
@@ -404,6 +435,7 @@ class OSQPWorkspace:
             res = self._solver.solve(raise_error=False)
             info, z = res.info, res.x
             self._last_y = res.y
+            self._last_info = info
         code = int(info.status_val)
         return RawSolve(
             z,
