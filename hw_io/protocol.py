@@ -255,6 +255,14 @@ class StreamDecoder:
             if end == -1:
                 self._append(view[start:])
                 return frames
+            if not self._buffer and not self._discarding and 0 < end - start <= MAX_ENCODED_BYTES:
+                # A whole frame inside this chunk (the usual case): decode it in place, without
+                # the copy into and out of the partial-frame buffer.
+                frame = self._decode(view[start:end])
+                start = end + 1
+                if frame is not None:
+                    frames.append(frame)
+                continue
             self._append(view[start:end])
             start = end + 1
             if self._discarding:

@@ -240,6 +240,34 @@ def test_decoder_fuzz_never_raises(garbage: bytes, chunks: list[int]) -> None:
     assert decoder.stats.bytes_in == len(stream)
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.one_of(
+            st.binary(max_size=40),  # garbage, often with zeros in it
+            st.just(b"\x01" * (MAX_ENCODED_BYTES + 3)),  # an oversize run
+            st.integers(0, 0xFFFF).map(lambda s: encode_frame(Heartbeat(), seq=s, timestamp_us=s)),
+        ),
+        max_size=12,
+    ),
+    st.data(),
+)
+def test_any_chunking_equals_byte_by_byte(pieces: list[bytes], data: st.DataObject) -> None:
+    """Frames and counters are the same in any chunking (whole frames inside a chunk are
+    decoded in place) as one byte at a time (always through the partial-frame buffer)."""
+    stream = b"".join(pieces)
+    cuts = sorted(data.draw(st.lists(st.integers(0, len(stream)), max_size=8)))
+    chunked, by_byte = StreamDecoder(), StreamDecoder()
+    frames = [
+        f
+        for lo, hi in zip([0, *cuts], [*cuts, len(stream)], strict=True)
+        for f in chunked.feed(stream[lo:hi])
+    ]
+    reference = [f for i in range(len(stream)) for f in by_byte.feed(stream[i : i + 1])]
+    assert frames == reference
+    assert chunked.stats == by_byte.stats
+
+
 @pytest.mark.parametrize(
     ("message", "seq", "timestamp_us", "wire_hex"),
     [
