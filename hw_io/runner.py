@@ -269,10 +269,46 @@ class _TimestampUnwrapper:
         return (stamp_us + self._offset) * 1e-6
 
 
-def _percentile_us(values_ns: array, q: float) -> float:
-    if not len(values_ns):
-        return math.nan
-    return float(np.percentile(np.frombuffer(values_ns, dtype=np.int64), q) * 1e-3)
+class NsSeries:
+    """Integer nanosecond values, preallocated for a run so that appending never reallocates.
+
+    Parameters
+    ----------
+    capacity : int
+        Values expected (e.g. ``duration × rate``); more are still accepted (the buffer then
+        grows, which a run should not need).
+
+    Examples
+    --------
+    >>> s = NsSeries(2)
+    >>> for v in (3_000, 1_000, 2_000):
+    ...     s.append(v)
+    >>> len(s), s.percentile_us(50)
+    (3, 2.0)
+    """
+
+    def __init__(self, capacity: int) -> None:
+        self._values = array("q", bytes(8 * max(0, int(capacity))))
+        self._n = 0
+
+    def append(self, value_ns: int) -> None:
+        """Add one value [ns]."""
+        i = self._n
+        if i < len(self._values):
+            self._values[i] = value_ns
+        else:
+            self._values.append(value_ns)
+        self._n = i + 1
+
+    def __len__(self) -> int:
+        return self._n
+
+    def percentile_us(self, q: float) -> float:
+        """The ``q``-th percentile (linear interpolation) [µs]; NaN when empty."""
+        if not self._n:
+            return math.nan
+        values = np.frombuffer(self._values, dtype=np.int64, count=self._n)
+        return float(np.percentile(values, q) * 1e-3)
 
 
 def run(
@@ -377,8 +413,7 @@ class _ControlLoop:
         self.row = np.zeros(_N_TIMING + self.n_y + self.n_u)
         # One lateness per deadline waited for, preallocated for the whole run (plus a margin):
         # appending would regrow the array (a copy and fresh pages) every few hundred ticks.
-        self.lateness_ns = array("q", bytes(8 * (math.ceil(opts.duration_s * rate_hz) + 16)))
-        self.n_lateness = 0
+        self.lateness_ns = NsSeries(math.ceil(opts.duration_s * rate_hz) + 16)
         self.faults: list[str] = []
         self.counts = {"samples": 0, "no_sample": 0, "superseded": 0, "commands": 0, "waited": 0}
         self.unwrap = _TimestampUnwrapper()
@@ -502,12 +537,7 @@ class _ControlLoop:
         while True:
             late = self.clock.wait()
             now_ns = time.monotonic_ns()
-            i = self.n_lateness
-            if i < len(self.lateness_ns):
-                self.lateness_ns[i] = late
-            else:  # more deadlines than the run has (not expected): grow
-                self.lateness_ns.append(late)
-            self.n_lateness = i + 1
+            self.lateness_ns.append(late)
             if stop_flag.is_set():
                 raise _Stop(StopReason.INTERRUPTED, "SIGINT/SIGTERM")
             if now_ns >= end_ns:
@@ -653,8 +683,8 @@ class _ControlLoop:
         summary = RunSummary(
             samples=self.counts["samples"],
             deadline_misses=self.clock.missed,
-            lateness_p50_us=_percentile_us(self.lateness_ns[: self.n_lateness], 50),
-            lateness_p99_us=_percentile_us(self.lateness_ns[: self.n_lateness], 99),
+            lateness_p50_us=self.lateness_ns.percentile_us(50),
+            lateness_p99_us=self.lateness_ns.percentile_us(99),
             crc_errors=stats.crc_errors,
             resyncs=stats.resyncs,
             seq_gaps=stats.seq_gaps,
