@@ -30,7 +30,13 @@ from mpc.condensed_qp import (
 from mpc.errors import DimensionMismatch, InfeasibleTarget, InvalidParameter, NonFiniteInput
 from mpc.exact_penalty import SLACK_ACTIVE, HardShortcut
 from mpc.indexing import QPLayout
-from mpc.osqp_ import OSQPSettings, OSQPWorkspace, RawSolve, osqp_infinity
+from mpc.osqp_ import (
+    TIME_LIMIT_STATUS_VAL,
+    OSQPSettings,
+    OSQPWorkspace,
+    RawSolve,
+    osqp_infinity,
+)
 from mpc.qp_builder import QPVectors, build_qp, hessian_data
 from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost
 from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
@@ -292,6 +298,7 @@ class OnlineMPC:
             self._shortcut = HardShortcut(self.spec, self._vectors, self.settings, self._infinity)
         self._try_shortcut = True
         self._soft_stale = False  # the soft workspace's iterate is older than the last step
+        self._soft_time_limit = self.settings.time_limit_s  # the soft workspace's current one
         self._recorder = StatisticsRecorder()
         # Hot-loop constants: slices and clipped bound copies kept in sync with the templates.
         self._u_index = self.layout.u(0)
@@ -437,6 +444,7 @@ class OnlineMPC:
         if self._shortcut is not None:
             self._shortcut.update_settings(settings)
         self.settings = settings
+        self._soft_time_limit = settings.time_limit_s
 
     # ---- the control step -------------------------------------------------------------------
     def step(
@@ -724,7 +732,7 @@ class OnlineMPC:
                 np.add(self._du_max_c, self._u_prev, out=u_c[rate])
             self._workspace.update_vectors(l=l_c, u=u_c)
         if raw is None:
-            raw = self._workspace.solve()
+            raw = self._soft_solve(spent)
             shortcut = self._shortcut
             if shortcut is not None:
                 if shortcut.modes_allowed:  # next attempt starts from this plan's violations
@@ -751,6 +759,20 @@ class OnlineMPC:
             u, source = self._fallback(xv, raw)
         self._u_prev = u.copy()
         return u, raw, source
+
+    def _soft_solve(self, spent: RawSolve | None) -> RawSolve:
+        """Solve the main QP; with a time limit, within what a failed hard attempt left."""
+        limit = self.settings.time_limit_s
+        if limit is None or self._shortcut is None:
+            return self._workspace.solve()
+        left = limit - (spent.solver_time_s if spent is not None else 0.0)
+        if left <= 0.0:  # the hard attempt took the whole budget: no solve this sample
+            z = self._last_z if self._last_z is not None else np.zeros(self.layout.n_variables)
+            return RawSolve(z, SolveStatus.TIME_LIMIT, TIME_LIMIT_STATUS_VAL, 0, 0.0, math.nan)
+        if left != self._soft_time_limit:
+            self._workspace.set_budget(self.settings.max_iter, left)
+            self._soft_time_limit = left
+        return self._workspace.solve()
 
     def _fallback(self, x: FloatArray, raw: RawSolve) -> tuple[FloatArray, CommandSource]:
         self._plan_age += 1

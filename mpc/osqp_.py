@@ -131,6 +131,12 @@ def map_status(status_val: int) -> SolveStatus:
 
 _STATUS_TABLE: dict[int, SolveStatus] = _status_table()
 
+#: ``info.status_polish`` values of a polish that did its job: 1 (successful) and 2 (no active
+#: constraint at the ADMM solution: nothing to polish, OSQP prints "Polishing not needed").
+#: Failed (−1), a linear-system error (−2) or not performed (0) with polishing requested make
+#: a solved status OPTIMAL_INACCURATE (:meth:`OSQPWorkspace.solve`).
+_POLISH_OK = frozenset({1, 2})
+
 #: OSQP's ``status_val`` of a time-limit stop (also used for a budget spent before a solve).
 TIME_LIMIT_STATUS_VAL: int = next(
     k for k, v in _STATUS_TABLE.items() if v is SolveStatus.TIME_LIMIT
@@ -437,9 +443,17 @@ class OSQPWorkspace:
             self._last_y = res.y
             self._last_info = info
         code = int(info.status_val)
+        status = _STATUS_TABLE.get(code, SolveStatus.ERROR)
+        if status is SolveStatus.OPTIMAL and self.settings.polishing:
+            polish = int(info.status_polish)
+            if polish not in _POLISH_OK:
+                # The answer is ADMM's at eps (the soft condensed QP: 1e-2–1 V off), not the
+                # polished one that was asked for: say so (review S3).
+                _log.debug("OSQP solved, but the polish did not take (status %d)", polish)
+                status = SolveStatus.OPTIMAL_INACCURATE
         return RawSolve(
             z,
-            _STATUS_TABLE.get(code, SolveStatus.ERROR),
+            status,
             code,
             int(info.iter),
             float(info.run_time),
