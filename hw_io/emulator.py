@@ -38,7 +38,7 @@ from hw_io.errors import EmulatorError, LinkClosed
 from hw_io.heartbeat import (
     HOST_HEARTBEAT_INTERVAL_S,
     HOST_LOST_TIMEOUT_S,
-    MIN_TIMEOUT_INTERVALS,
+    heartbeat_announcement_problem,
 )
 from hw_io.messages import (
     SCHEMA_HASH,
@@ -202,19 +202,11 @@ class EmulatorConfig:
             )
         if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 20_000.0):
             raise ValueError(f"rate_hz must be in [1, 20000] Hz; got {self.rate_hz!r}")
-        if not (math.isfinite(self.heartbeat_interval_s) and self.heartbeat_interval_s > 0):
-            raise ValueError(
-                f"heartbeat_interval_s must be finite and > 0 s; got {self.heartbeat_interval_s!r}"
-            )
-        if not (
-            math.isfinite(self.host_lost_timeout_s)
-            and self.host_lost_timeout_s >= MIN_TIMEOUT_INTERVALS * self.heartbeat_interval_s
-        ):
-            raise ValueError(
-                f"host_lost_timeout_s must be finite and >= {MIN_TIMEOUT_INTERVALS:g} x "
-                f"heartbeat_interval_s = {MIN_TIMEOUT_INTERVALS * self.heartbeat_interval_s:g} s; "
-                f"got {self.host_lost_timeout_s!r}"
-            )
+        problem = heartbeat_announcement_problem(
+            self.heartbeat_interval_s, self.host_lost_timeout_s
+        )
+        if problem is not None:
+            raise ValueError(problem)
         if not self.watchdog_periods >= 1.0:
             raise ValueError(f"watchdog_periods must be >= 1; got {self.watchdog_periods!r}")
         if self.physics_dt_s is not None and not 0 < self.physics_dt_s <= 1.0 / self.rate_hz:

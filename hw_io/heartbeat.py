@@ -40,6 +40,49 @@ MIN_TIMEOUT_INTERVALS = 2.0
 #: Host: a heartbeat unanswered for longer than this [s] ⇒ device unresponsive.
 DEVICE_UNRESPONSIVE_TIMEOUT_S = 0.5
 
+#: The heartbeat intervals a Hello may announce [s]: below 1 ms the host would heartbeat on every
+#: poll of a 1 kHz loop; above 60 s a lost host would go unnoticed for minutes.
+HEARTBEAT_INTERVAL_RANGE_S = (1e-3, 60.0)
+
+#: The longest host-lost timeout a Hello may announce [s] (the wire field is u32 µs, 4295 s).
+MAX_HOST_LOST_TIMEOUT_S = 600.0
+
+
+def heartbeat_announcement_problem(interval_s: float, lost_s: float) -> str | None:
+    """What is wrong with an announced heartbeat interval and host-lost timeout, or None.
+
+    Parameters
+    ----------
+    interval_s : float
+        Host heartbeat interval [s]; must lie in :data:`HEARTBEAT_INTERVAL_RANGE_S`.
+    lost_s : float
+        Host-lost timeout [s]; at least :data:`MIN_TIMEOUT_INTERVALS` intervals and at most
+        :data:`MAX_HOST_LOST_TIMEOUT_S`.
+
+    Returns
+    -------
+    str or None
+        A sentence naming the value, what was expected and what arrived; None when both are
+        acceptable.
+
+    Examples
+    --------
+    >>> heartbeat_announcement_problem(0.1, 0.5) is None
+    True
+    >>> heartbeat_announcement_problem(1e-6, 2e-6)
+    'heartbeat_interval_s must be finite and in [0.001, 60] s; got 1e-06'
+    """
+    lo, hi = HEARTBEAT_INTERVAL_RANGE_S
+    if not (math.isfinite(interval_s) and lo <= interval_s <= hi):
+        return f"heartbeat_interval_s must be finite and in [{lo:g}, {hi:g}] s; got {interval_s!r}"
+    least = MIN_TIMEOUT_INTERVALS * interval_s
+    if not (math.isfinite(lost_s) and least <= lost_s <= MAX_HOST_LOST_TIMEOUT_S):
+        return (
+            f"host_lost_timeout_s must be finite and in [{MIN_TIMEOUT_INTERVALS:g} x "
+            f"heartbeat_interval_s = {least:g}, {MAX_HOST_LOST_TIMEOUT_S:g}] s; got {lost_s!r}"
+        )
+    return None
+
 
 class HeartbeatSchedule:
     """When the host's next heartbeat is due, and how long the oldest one is unanswered.

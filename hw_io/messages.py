@@ -69,6 +69,8 @@ class EStopReason(enum.IntEnum):
 
 
 _U8 = struct.Struct("<B")
+#: The largest value of a u32 wire field.
+_U32_MAX = 0xFFFF_FFFF
 _F32 = struct.Struct("<f")
 
 #: Every flags byte as a :class:`DeviceFlags`, so decoding a sample builds no enum.
@@ -76,6 +78,23 @@ _DEVICE_FLAGS: tuple[DeviceFlags, ...] = tuple(DeviceFlags(i) for i in range(256
 
 #: ``n × f32`` layouts by ``n`` (0 … 255).
 _F32_ARRAYS: tuple[struct.Struct, ...] = tuple(struct.Struct(f"<{n}f") for n in range(256))
+
+
+def _u32_microseconds(seconds: float, field: str) -> int:
+    """``seconds`` as the u32 µs of the wire; :class:`PayloadError` when it does not fit.
+
+    Only what the wire can carry is checked here (the codec round-trips any such value); whether
+    an announced heartbeat is sensible is the session's and the emulator's check
+    (:func:`hw_io.heartbeat.heartbeat_announcement_problem`).
+    """
+    us = round(seconds * 1e6) if math.isfinite(seconds) else -1
+    if not 0 <= us <= _U32_MAX or (seconds > 0 and us == 0):
+        raise PayloadError(
+            MessageType.HELLO,
+            f"{field} must be finite and in [1e-06, {_U32_MAX * 1e-6:g}] s (u32 µs) or 0; "
+            f"got {seconds!r}",
+        )
+    return us
 
 
 def _pack_str8(text: str, field: str) -> bytes:
@@ -246,9 +265,9 @@ class Hello:
                 self.protocol_version,
                 self.schema_hash,
                 self.sample_rate_hz,
-                round(self.watchdog_timeout_s * 1e6),
-                round(self.heartbeat_interval_s * 1e6),
-                round(self.host_lost_timeout_s * 1e6),
+                _u32_microseconds(self.watchdog_timeout_s, "watchdog_timeout_s"),
+                _u32_microseconds(self.heartbeat_interval_s, "heartbeat_interval_s"),
+                _u32_microseconds(self.host_lost_timeout_s, "host_lost_timeout_s"),
             ),
             _pack_str8(self.rig, "rig"),
             _U8.pack(len(self.sensors)),

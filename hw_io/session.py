@@ -20,8 +20,8 @@ from hw_io.command_frame import CommandFrameEncoder
 from hw_io.errors import DeviceFault, HandshakeMismatch, LinkTimeout
 from hw_io.heartbeat import (
     HOST_HEARTBEAT_INTERVAL_S,
-    MIN_TIMEOUT_INTERVALS,
     HeartbeatSchedule,
+    heartbeat_announcement_problem,
 )
 from hw_io.messages import (
     SCHEMA_HASH,
@@ -232,12 +232,10 @@ class RigSession:
             if expected != received:
                 raise HandshakeMismatch(field, expected, received)
         interval_s, lost_s = hello.heartbeat_interval_s, hello.host_lost_timeout_s
-        if not (interval_s > 0 and lost_s >= MIN_TIMEOUT_INTERVALS * interval_s):
+        problem = heartbeat_announcement_problem(interval_s, lost_s)
+        if problem is not None:
             raise HandshakeMismatch(
-                "host_lost_timeout_s",
-                f">= {MIN_TIMEOUT_INTERVALS:g} x heartbeat_interval_s "
-                f"({MIN_TIMEOUT_INTERVALS * interval_s:g} s) with heartbeat_interval_s > 0",
-                (lost_s, interval_s),
+                "heartbeat_interval_s, host_lost_timeout_s", problem, (interval_s, lost_s)
             )
         self.heartbeats.set_interval(interval_s)  # at least as often as the device asks
         self.hello = hello

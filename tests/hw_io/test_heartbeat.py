@@ -226,5 +226,5 @@ def test_both_sides_honour_the_heartbeat_values_announced_in_the_hello(tmp_path:
     # The device lost the host after its announced timeout, not the 0.5 s default.
     silent_s = t[zero] - armed_beats[-1]
     assert 0.2 < silent_s <= 0.2 + SCHEDULING_SLACK_S < HOST_LOST_TIMEOUT_S
-    with pytest.raises(ValueError, match="host_lost_timeout_s must be finite and >= 2 x"):
+    with pytest.raises(ValueError, match="host_lost_timeout_s must be finite and in \\[2 x"):
         EmulatorConfig("pendulum", heartbeat_interval_s=0.1, host_lost_timeout_s=0.15)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import struct
 import threading
 
 import control
@@ -9,7 +12,7 @@ import pytest
 
 from controllers import LTIController
 from hw_io.emulator import EmulatorConfig, RigEmulator
-from hw_io.errors import HandshakeMismatch, LinkTimeout
+from hw_io.errors import HandshakeMismatch, LinkTimeout, PayloadError
 from hw_io.messages import SCHEMA_HASH, ChannelInfo, Hello, HelloRequest, SensorSample
 from hw_io.protocol import PROTOCOL_VERSION, StreamDecoder, encode_frame
 from hw_io.pseudo_terminal import PtyEndpoint
@@ -104,12 +107,58 @@ def test_host_heartbeats_at_least_as_often_as_the_device_announces(
     assert session.heartbeats.interval_ns == host_interval_ns
 
 
-def test_handshake_refuses_a_host_lost_timeout_under_two_intervals() -> None:
+@dataclasses.dataclass(frozen=True)
+class _UncheckedHello(Hello):
+    """A Hello from firmware that announces whatever it likes (our ``Hello.pack`` refuses)."""
+
+    raw_interval_us: int = 0
+    raw_lost_us: int = 0
+
+    def pack(self) -> bytes:
+        payload = bytearray(_hello(0.1, 0.5).pack())
+        # u8 version, u32 schema hash, f32 rate, u32 watchdog µs, then the two heartbeat fields.
+        struct.pack_into("<II", payload, 13, self.raw_interval_us, self.raw_lost_us)
+        return bytes(payload)
+
+
+@pytest.mark.parametrize(
+    ("interval_us", "lost_us", "words"),
+    [
+        (100_000, 150_000, "host_lost_timeout_s must be finite and in [2 x"),
+        (1, 2, "heartbeat_interval_s must be finite and in [0.001, 60] s"),
+        (0, 500_000, "heartbeat_interval_s must be finite and in [0.001, 60] s"),
+        (100_000, 4_000_000_000, "host_lost_timeout_s must be finite and in [2 x"),
+    ],
+)
+def test_handshake_refuses_heartbeat_values_out_of_range(
+    interval_us: int, lost_us: int, words: str
+) -> None:
+    firmware = dataclasses.replace(
+        _UncheckedHello(*dataclasses.astuple(_hello(0.1, 0.5))[:7]),
+        raw_interval_us=interval_us,
+        raw_lost_us=lost_us,
+    )
     with pytest.raises(HandshakeMismatch) as info:
-        _handshake_with(_hello(0.1, 0.15))
-    assert info.value.field == "host_lost_timeout_s"
-    assert info.value.received == (pytest.approx(0.15), pytest.approx(0.1))
-    assert "2 x heartbeat_interval_s" in str(info.value)
+        _handshake_with(firmware)
+    assert info.value.field == "heartbeat_interval_s, host_lost_timeout_s"
+    assert info.value.received == (pytest.approx(interval_us * 1e-6), pytest.approx(lost_us * 1e-6))
+    assert words in str(info.value)
+
+
+@pytest.mark.parametrize(("interval_s", "lost_s"), [(5000.0, 1e4), (1e-7, 0.5), (0.1, 0.15)])
+def test_emulator_refuses_to_announce_heartbeat_values_out_of_range(
+    interval_s: float, lost_s: float
+) -> None:
+    with pytest.raises(ValueError, match="must be finite and in"):
+        EmulatorConfig("pendulum", heartbeat_interval_s=interval_s, host_lost_timeout_s=lost_s)
+
+
+@pytest.mark.parametrize(("interval_s", "lost_s"), [(5000.0, 1e4), (1e-7, 0.5), (0.1, math.inf)])
+def test_hello_refuses_values_the_u32_microsecond_fields_cannot_carry(
+    interval_s: float, lost_s: float
+) -> None:
+    with pytest.raises(PayloadError, match=r"must be finite and in \[1e-06, 4294.97\] s"):
+        _hello(interval_s, lost_s).pack()
 
 
 def test_silent_device_times_out_the_handshake() -> None:
