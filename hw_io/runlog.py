@@ -21,7 +21,8 @@ FOOTER      4      UTF-8 JSON summary; present only if the writer closed normall
 
 The writer buffers rows and appends one CHUNK every ``chunk_rows`` rows or ``flush_interval_s``
 seconds, flushing the file each time, so a crash (or ``kill -9``) of the writer loses at most the
-rows since the last chunk; the loader stops at the first truncated or CRC-failing record and
+rows since the last chunk (with ``auto_flush=False``, as the runner writes chunks only in the
+slack between ticks, up to two chunks: ``2 * chunk_rows`` rows); the loader stops at the first truncated or CRC-failing record and
 reports that the log is incomplete.
 
 Columns belong to a group — ``"t"`` (the time column, named ``t``), ``"x"`` (state), ``"u"``
