@@ -15,12 +15,16 @@ and a libm call stops LLVM from vectorising a loop over trajectories. Here inste
 - :func:`rotate` — :math:`\\sin(\\alpha + \\delta)`, :math:`\\cos(\\alpha + \\delta)` from
   those of :math:`\\alpha` by the angle-addition formulas, with Taylor polynomials of the small
   stage increment :math:`\\delta` (:math:`\\sin\\delta` to :math:`\\delta^9`,
-  :math:`\\cos\\delta` to :math:`\\delta^8`; truncation :math:`< 2 \\cdot 10^{-20}` relative
+  :math:`\\cos\\delta` to :math:`\\delta^8`; truncation :math:`< 3 \\cdot 10^{-19}`
   for :math:`|\\delta| \\le` :data:`DELTA_MAX`). An RK4 stage moves the angle by at most
   :math:`h |\\dot\\alpha|` (0.0625 rad is 62.5 rad/s at 1 ms); callers fall back to
   :func:`sincos` beyond the bound.
 
-Both agree with libm to a few ulp (tested against ``math.sin``/``math.cos``), not bit for bit.
+:func:`sincos` agrees with libm to 2 ulp (tested against ``math.sin``/``math.cos``), not bit
+for bit. :func:`rotate` is accurate in absolute terms (≈ 1e-17, tested to ``2 * eps(1)``), not
+in ulp of its result: near a zero of the sine or cosine its relative error is unbounded, which
+which does not matter here: the kernels use these values only in products and sums (no division
+by a sine or cosine), where the absolute error is what counts.
 The polynomials use :func:`fma`: the fused multiply-add instruction where the CPU has one (an
 explicit operation, so the scalar and the vectorised kernels round alike, unlike letting
 LLVM contract ``a * b + c`` wherever it likes), else ``a * b + c``.
