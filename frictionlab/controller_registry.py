@@ -204,12 +204,24 @@ def _lti(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     return LTIController(K, u_offset=p["u_offset"], y_offset=p["y_offset"], name="lti")
 
 
-def _pendulum_mpc(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+#: The defaults of ``pendulum-mpc`` (also its MPC law's, :func:`pendulum_mpc_law`).
+_PENDULUM_MPC_DEFAULTS: dict[str, Any] = {
+    "horizon": 20,
+    "Q": [100.0, 1.0, 50.0, 1.0],
+    "R": [0.1],
+    "V": [1e-6, 1e-8, 1e-4],
+    "process_noise": 1e-6,
+    # Drift of the input disturbance (friction in volts) per sample, squared.
+    "disturbance_noise": 1e-2,
+    "reference_m": 0.0,
+}
+
+
+def _pendulum_volt_model(sample_time_s: float) -> tuple[Any, Any]:
+    """The pendulum rig and its linearisation (volt input only) discretised by ZOH."""
     import control
 
     import plants
-    from mpc import MPCController, OnlineMPC
-    from mpc.observer import DisturbanceKalmanFilter
 
     plant = plants.get_rig("pendulum")
     lin = plant.linearize(plant.default_x0, np.zeros(plant.n_inputs))
@@ -218,14 +230,42 @@ def _pendulum_mpc(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
         control.ss(lin.A, np.asarray(lin.B)[:, :n_u], lin.C, np.zeros((lin.C.shape[0], n_u))),
         sample_time_s,
     )
+    return plant, model
+
+
+def pendulum_mpc_law(
+    sample_time_s: float, params: Mapping[str, Any] | None = None, **options: Any
+) -> Any:
+    """The :class:`mpc.OnlineMPC` behind ``pendulum-mpc`` (without its observer).
+
+    The pendulum's linearisation (volt input) discretised at ``sample_time_s`` [s], horizon
+    and diagonal weights from ``params`` (default: the registry's), |u| within the amplifier
+    limits, the rig's state limits as soft bounds (ℓ1), the cart position tracked. Benchmarks
+    and tests build the runner's problem with this, so they cannot drift from it.
+
+    Parameters
+    ----------
+    sample_time_s : float
+        Controller sample time [s].
+    params : mapping, optional
+        ``horizon``, ``Q`` (4 diagonal entries), ``R`` (1 entry); missing keys take the
+        defaults of ``pendulum-mpc``.
+    **options
+        Passed to :class:`mpc.OnlineMPC` (e.g. ``formulation=``, ``settings=``,
+        ``soft_penalty=``).
+    """
+    from mpc import OnlineMPC
+
+    p = {**_PENDULUM_MPC_DEFAULTS, **(params or {})}
+    plant, model = _pendulum_volt_model(sample_time_s)
     lo, hi = plant.input_limits
     x_lo = np.full(plant.n_states, -np.inf)
     x_hi = np.full(plant.n_states, np.inf)
     for name, (a, b) in plant.state_limits.items():
         i = plant.state_names.index(name)
         x_lo[i], x_hi[i] = a, b
-    # Typed as Any: mpc.MPCLaw declares n_x/n_u/n_r as settable, OnlineMPC has properties.
-    law: Any = OnlineMPC(
+    options.setdefault("name", "pendulum-mpc")
+    return OnlineMPC(
         model,
         int(p["horizon"]),
         np.diag(np.asarray(p["Q"], dtype=float)),
@@ -235,8 +275,17 @@ def _pendulum_mpc(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
         x_min=x_lo,
         x_max=x_hi,
         tracked_outputs=[plant.output_names.index("x")],
-        name="pendulum-mpc",
+        **options,
     )
+
+
+def _pendulum_mpc(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
+    from mpc import MPCController
+    from mpc.observer import DisturbanceKalmanFilter
+
+    # Typed as Any: mpc.MPCLaw declares n_x/n_u/n_r as settable, OnlineMPC has properties.
+    law: Any = pendulum_mpc_law(sample_time_s, p)
+    _, model = _pendulum_volt_model(sample_time_s)
     observer = DisturbanceKalmanFilter(
         model,
         float(p["process_noise"]),
@@ -314,16 +363,7 @@ _SPECS = (
         "pendulum",
         "online OSQP MPC with observer (mpc.MPCController)",
         ("mpc:MPCController", "mpc.observer:DisturbanceKalmanFilter", "plants"),
-        {
-            "horizon": 20,
-            "Q": [100.0, 1.0, 50.0, 1.0],
-            "R": [0.1],
-            "V": [1e-6, 1e-8, 1e-4],
-            "process_noise": 1e-6,
-            # Drift of the input disturbance (friction in volts) per sample, squared.
-            "disturbance_noise": 1e-2,
-            "reference_m": 0.0,
-        },
+        _PENDULUM_MPC_DEFAULTS,
         _pendulum_mpc,
     ),
     ControllerSpec(

@@ -22,35 +22,9 @@ import numpy as np
 
 def pendulum_mpc_law(sample_time_s: float, **kw: Any) -> Any:
     """The ``OnlineMPC`` of the registry's ``pendulum-mpc`` (its default parameters)."""
-    import control
+    from frictionlab.controller_registry import pendulum_mpc_law as registry_law
 
-    import plants
-    from mpc import OnlineMPC
-
-    plant = plants.get_rig("pendulum")
-    lin = plant.linearize(plant.default_x0, np.zeros(plant.n_inputs))
-    n_u = plant.n_inputs
-    model = control.c2d(
-        control.ss(lin.A, np.asarray(lin.B)[:, :n_u], lin.C, np.zeros((lin.C.shape[0], n_u))),
-        sample_time_s,
-    )
-    x_lo, x_hi = np.full(plant.n_states, -np.inf), np.full(plant.n_states, np.inf)
-    for name, (a, b) in plant.state_limits.items():
-        i = plant.state_names.index(name)
-        x_lo[i], x_hi[i] = a, b
-    lo, hi = plant.input_limits
-    return OnlineMPC(
-        model,
-        20,
-        np.diag([100.0, 1.0, 50.0, 1.0]),
-        np.diag([0.1]),
-        u_min=lo,
-        u_max=hi,
-        x_min=x_lo,
-        x_max=x_hi,
-        tracked_outputs=[plant.output_names.index("x")],
-        **kw,
-    )
+    return registry_law(sample_time_s, **kw)
 
 
 def _soft_problem(spec: Any, x0: Any, x_s: Any, u_s: Any) -> tuple[Any, Any]:

@@ -4,39 +4,17 @@ commands match a tight solve of the same problem along a closed loop with the sl
 
 from __future__ import annotations
 
-import control
 import numpy as np
 
-import plants
+from frictionlab.controller_registry import pendulum_mpc_law
 from mpc import OnlineMPC, OSQPSettings, SolveStatus
 from mpc.online import CONDENSED_SOFT_MAX_PENALTY_RATIO, soft_penalty_ratio
 
 
 def _pendulum_mpc(sample_time_s: float, **kw: object) -> OnlineMPC:
     """The ``pendulum-mpc`` law of ``frictionlab.controller_registry`` (its defaults)."""
-    plant = plants.get_rig("pendulum")
-    lin = plant.linearize(plant.default_x0, np.zeros(plant.n_inputs))
-    model = control.c2d(
-        control.ss(lin.A, np.asarray(lin.B)[:, :1], lin.C, np.zeros((lin.C.shape[0], 1))),
-        sample_time_s,
-    )
-    x_lo, x_hi = np.full(4, -np.inf), np.full(4, np.inf)
-    for name, (a, b) in plant.state_limits.items():
-        i = plant.state_names.index(name)
-        x_lo[i], x_hi[i] = a, b
-    lo, hi = plant.input_limits
-    return OnlineMPC(
-        model,
-        20,
-        np.diag([100.0, 1.0, 50.0, 1.0]),
-        np.diag([0.1]),
-        u_min=lo,
-        u_max=hi,
-        x_min=x_lo,
-        x_max=x_hi,
-        tracked_outputs=[plant.output_names.index("x")],
-        **kw,
-    )
+    mpc: OnlineMPC = pendulum_mpc_law(sample_time_s, **kw)
+    return mpc
 
 
 def test_auto_condenses_the_soft_pendulum_problem_and_polishes() -> None:
