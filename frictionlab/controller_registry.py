@@ -254,10 +254,17 @@ def pendulum_mpc_law(
         Passed to :class:`mpc.OnlineMPC` (e.g. ``formulation=``, ``settings=``,
         ``soft_penalty=``).
     """
+    plant, model = _pendulum_volt_model(sample_time_s)
+    return _pendulum_mpc_law(plant, model, params, **options)
+
+
+def _pendulum_mpc_law(
+    plant: Any, model: Any, params: Mapping[str, Any] | None, **options: Any
+) -> Any:
+    """:func:`pendulum_mpc_law` on an already discretised ``model`` of ``plant``."""
     from mpc import OnlineMPC
 
     p = {**_PENDULUM_MPC_DEFAULTS, **(params or {})}
-    plant, model = _pendulum_volt_model(sample_time_s)
     lo, hi = plant.input_limits
     x_lo = np.full(plant.n_states, -np.inf)
     x_hi = np.full(plant.n_states, np.inf)
@@ -284,8 +291,8 @@ def _pendulum_mpc(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     from mpc.observer import DisturbanceKalmanFilter
 
     # Typed as Any: mpc.MPCLaw declares n_x/n_u/n_r as settable, OnlineMPC has properties.
-    law: Any = pendulum_mpc_law(sample_time_s, p)
-    _, model = _pendulum_volt_model(sample_time_s)
+    plant, model = _pendulum_volt_model(sample_time_s)  # one model for the law and observer
+    law: Any = _pendulum_mpc_law(plant, model, p)
     observer = DisturbanceKalmanFilter(
         model,
         float(p["process_noise"]),
