@@ -41,6 +41,7 @@ from mpc.condensed_qp import (
     condensed_maps,
 )
 from mpc.osqp_ import TIME_LIMIT_STATUS_VAL, OSQPSettings, OSQPWorkspace, RawSolve
+from mpc.penalty_kkt import PenaltyKKT, PenaltyKKTCheck
 from mpc.spec import MPCSpec
 from mpc.status import SolveStatus
 from mpc.validation import FloatArray
@@ -167,12 +168,12 @@ class HardShortcut:
         self._budget = (self._settings.max_iter, self._settings.time_limit_s)
         self._n_soft_vars = soft_vectors.q.size
         self._n_inputs = maps.H.shape[0]
-        self._H = maps.H
         # The soft rows after the common ones (mpc.condensed_qp.condensed_maps): x − s ≤ x_max
         # where x_max is finite, x + s ≥ x_min where x_min is finite, then s ≥ 0.
         self._upper = np.isfinite(np.tile(spec.x_max[J], spec.horizon))
         self._lower = np.isfinite(np.tile(spec.x_min[J], spec.horizon))
         self._n_soft_rows = soft_vectors.l.size
+        self._n_up, self._n_lo = int(self._upper.sum()), int(self._lower.sum())
         self._set_penalty(spec)
         self._G_state = np.ascontiguousarray(self._vectors.maps.G[self._state_rows])
         self._n_bounded = int(J.size)
@@ -190,6 +191,15 @@ class HardShortcut:
         # In the scaled rows: ρ per unit of d·x, so that ρ̃ · d·dist = ρ · dist.
         self._rho = self._rho_state / self._d
         self._limit = (1.0 - _MARGIN) * self._rho
+        # The exact-penalty KKT check of a plan (mpc.penalty_kkt), on the scaled rows: hard
+        # input and rate rows (ρ = inf), soft state rows with ρ̃ = ρ/d and σ̃ = σ/d².
+        n = self._n_common
+        rho_rows = np.concatenate([np.full(n, np.inf), self._rho])
+        sigma = float(spec.soft_quadratic)
+        sigma_rows = np.concatenate([np.zeros(n), sigma / self._d**2])
+        maps = self._vectors.maps  # rebuilt by refresh_weights: its H may be new
+        self.kkt = PenaltyKKT(maps.H, maps.G, rho_rows, sigma_rows)
+        self.last_check: PenaltyKKTCheck | None = None
 
     def soft_warm_start(self) -> tuple[np.ndarray, np.ndarray] | None:
         """A primal–dual starting point for the soft QP from the last optimal hard solve.
@@ -208,11 +218,30 @@ class HardShortcut:
         yc = np.clip(y_hard[n:] * self._d, -rho, rho)  # back to the state rows' units
         y = np.empty(self._n_soft_rows)
         y[:n] = y_hard[:n]
-        n_up, n_lo = int(self._upper.sum()), int(self._lower.sum())
+        n_up, n_lo = self._n_up, self._n_lo
         y[n : n + n_up] = np.maximum(yc, 0.0)[self._upper]
         y[n + n_up : n + n_up + n_lo] = np.minimum(yc, 0.0)[self._lower]
         y[n + n_up + n_lo :] = np.abs(yc) - rho
         return z, y
+
+    def check_soft(self, z: FloatArray, y: FloatArray) -> PenaltyKKTCheck:
+        """The exact-penalty KKT check of a soft QP solution (soft layout ``z``, multipliers
+        ``y`` of its rows) at the current ``θ``.
+
+        The state-row multiplier is ``y_up + y_lo`` of the row's soft rows (``x − s ≤ x_max``,
+        ``x + s ≥ x_min``), in the scaled rows' units ``y / d``; the slacks are not needed (the
+        exact-penalty problem in ``U`` alone, :mod:`mpc.penalty_kkt`).
+        """
+        v = self._vectors
+        v.refresh()
+        n, n_up, n_lo = self._n_common, self._n_up, self._n_lo
+        y_state = np.zeros(self._d.size)
+        y_state[self._upper] += y[n : n + n_up]
+        y_state[self._lower] += y[n + n_up : n + n_up + n_lo]
+        y_rows = np.concatenate([y[:n], y_state / self._d])
+        check = self.kkt.check(z[: self._n_inputs], v.q, v.l, v.u, y_rows)
+        self.last_check = check
+        return check
 
     def refresh_weights(self, spec: MPCSpec, *, hessian_changed: bool) -> None:
         """Follow a weight or bound change of the soft problem (same rows)."""
@@ -324,6 +353,15 @@ class HardShortcut:
             if not any_modes:
                 self._last_optimal = (raw.z, y_all)
             if not np.count_nonzero(np.abs(y) > lim):
+                # The plan's multipliers of the exact-penalty problem: OSQP's plus ρ̃ on rows
+                # above (−ρ̃ below), the linear cost of the mode moved onto its row.
+                y_rows = y_all.copy()
+                y_rows[rows] += self._rho * modes
+                check = self.kkt.check(raw.z, v.q, v.l, v.u, y_rows)
+                self.last_check = check
+                if not check.passed:
+                    _log.debug("hard attempt: KKT check failed %s", check)
+                    break
                 self._modes = modes
                 self.certified += 1
                 return (

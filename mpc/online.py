@@ -734,6 +734,15 @@ class OnlineMPC:
         if raw is None:
             raw = self._soft_solve(spent)
             shortcut = self._shortcut
+            if shortcut is not None and raw.status is _OPTIMAL and self.settings.polishing:
+                # A polished "solved" claims the exact optimum, but a polish can succeed on a
+                # wrong active set (review S3): OPTIMAL only if the plan passes the
+                # exact-penalty KKT check (mpc.penalty_kkt). Unpolished, OPTIMAL keeps OSQP's
+                # meaning (within the settings' eps).
+                check = shortcut.check_soft(raw.z, self._workspace.dual())
+                if not check.passed:
+                    _log.debug("%s: soft plan fails the KKT check %s", self.name, check)
+                    raw = raw._replace(status=_INACCURATE)
             if shortcut is not None:
                 if shortcut.modes_allowed:  # next attempt starts from this plan's violations
                     shortcut.observe_soft(raw.z)
