@@ -138,6 +138,7 @@ class _SideParameters:
         bound: float | None,
         discrete: bool,
         strictness: float,
+        scaled_strictness: bool = False,
     ) -> None:
         n, m1 = B1.shape
         p1 = C1.shape[0]
@@ -161,7 +162,7 @@ class _SideParameters:
         C0 = V.T @ Bc @ V
         self.C0.value = (C0 + C0.T) / 2
         T_inv = np.linalg.inv(T)
-        S = V.T @ V
+        S = np.eye(V.shape[1]) if scaled_strictness else V.T @ V
         self.S.value = strictness * (S + S.T) / 2
         Bx = T_inv @ T_inv.T
         self.bound.value = (1.0 if bound is None else bound) * (Bx + Bx.T) / 2
@@ -182,6 +183,7 @@ class LevelProblem:
         self.x_side = _SideParameters(n, kx, shape.discrete, "X")
         self.y_side = _SideParameters(n, ky, shape.discrete, "Y")
         self.coupling_offdiag = cp.Parameter((n, n), name="Txinv_TyinvT")
+        self.coupling_margin = cp.Parameter(nonneg=True, name="coupling_margin", value=0.0)
         dup = duplication_matrix(n)
         self.xs = cp.Variable(n * (n + 1) // 2, name="svec_Xs")
         self.ys = cp.Variable(n * (n + 1) // 2, name="svec_Ys")
@@ -192,7 +194,7 @@ class LevelProblem:
         constraints = [
             *self.x_side.lmi(self.xs, self.Xs, self.gamma, shape.discrete),
             *self.y_side.lmi(self.ys, self.Ys, self.gamma, shape.discrete),
-            cp.bmat([[self.Xs, C], [C.T, self.Ys]]) >> 0,
+            cp.bmat([[self.Xs, C], [C.T, self.Ys]]) >> self.coupling_margin * np.eye(2 * n),
         ]
         if shape.bounded:
             constraints += [self.Xs << self.x_side.bound, self.Ys << self.y_side.bound]
@@ -207,8 +209,14 @@ class LevelProblem:
         bound: float | None = None,
         scaling: LevelScaling | None = None,
         strictness: float = STRICTNESS,
+        scaled_strictness: bool = False,
     ) -> None:
         """Set the parameters to plant ``b`` (``D22`` is ignored) in the coordinates ``scaling``.
+
+        ``scaled_strictness``: impose the margins in the solve's coordinates, ``F_s ⪯ −ε I`` for
+        the congruenced LMIs ``F_s = Wᵀ F W`` and ``[[X_s, ·], [·, Y_s]] ⪰ ε I`` (relative to
+        the solution the coordinates came from, see :func:`slack_congruence`); otherwise
+        ``F ⪯ −ε I`` on the unscaled projected LMIs and a plain coupling ``⪰ 0``.
 
         Raises
         ------
@@ -223,15 +231,28 @@ class LevelProblem:
         if scaling is None:
             kx, ky = N_X.shape[1] + b.m1, N_Y.shape[1] + b.p1
             scaling = LevelScaling(np.eye(n), np.eye(n), np.eye(kx), np.eye(ky))
-        d = shape.discrete
+        d, eps, rel = shape.discrete, strictness, scaled_strictness
         self.x_side.assign(
-            b.A, b.B1, b.C1, b.D11, N_X, scaling.T_X, scaling.W_X, bound, d, strictness
+            b.A, b.B1, b.C1, b.D11, N_X, scaling.T_X, scaling.W_X, bound, d, eps, rel
         )
         self.y_side.assign(
-            b.A.T, b.C1.T, b.B1.T, b.D11.T, N_Y, scaling.T_Y, scaling.W_Y, bound, d, strictness
+            b.A.T, b.C1.T, b.B1.T, b.D11.T, N_Y, scaling.T_Y, scaling.W_Y, bound, d, eps, rel
         )
+        self.coupling_margin.value = strictness if scaled_strictness else 0.0
         self.coupling_offdiag.value = np.linalg.solve(scaling.T_X, np.linalg.inv(scaling.T_Y).T)
         self._T_X, self._T_Y = scaling.T_X, scaling.T_Y
+
+    def lmi_values(self) -> tuple[np.ndarray, np.ndarray]:
+        """The two LMIs ``F_X, F_Y`` (shapes (k_X, k_X), (k_Y, k_Y)) at the last solution, in the
+        solve's coordinates (the plain projected LMIs when no scaling was assigned)."""
+        gamma = float(alg.value(self.gamma))
+        out = []
+        for side, xs in ((self.x_side, self.xs), (self.y_side, self.ys)):
+            k = side.k
+            F = (side.K.value @ alg.value(xs)).reshape((k, k), order="F")
+            F = F - gamma * side.Q.value + side.C0.value
+            out.append((F + F.T) / 2)
+        return out[0], out[1]
 
     def solution(self) -> tuple[float, np.ndarray, np.ndarray]:
         """``(γ, X, Y)`` of the last solve, in the coordinates of the assigned plant."""
@@ -245,3 +266,20 @@ def level_shape(b: PlantPartition, *, bounded: bool) -> LevelShape:
     """The :class:`LevelShape` of plant ``b``."""
     N_X, N_Y = null_space_bases(b.B2, b.C2, b.D12, b.D21)
     return LevelShape(b.n, b.m1, b.p1, N_X.shape[1], N_Y.shape[1], b.is_discrete, bounded)
+
+
+SLACK_CLAMP: float = 1e-3
+"""Smallest slack eigenvalue normalised by :func:`slack_congruence`, relative to the largest."""
+
+
+def slack_congruence(F: np.ndarray, clamp: float = SLACK_CLAMP) -> np.ndarray:
+    """Right factor ``W`` with ``Wᵀ(−F)W ≈ I`` for a solution's LMI ``F ⪯ 0``, shape (k, k).
+
+    ``−F = U diag(w) Uᵀ`` and ``W = U diag(max(w, clamp·max w))^{-1/2}``: the congruence that
+    makes the slack of the LMI the identity, except that eigenvalues below ``clamp`` (relative)
+    are raised to it (they are the directions where the optimum drops rank).
+    """
+    w, U = np.linalg.eigh(-(F + F.T) / 2)
+    top = float(w[-1]) if w.size and w[-1] > 0 else 1.0
+    w = np.maximum(w, clamp * top)
+    return U / np.sqrt(w)[None, :]

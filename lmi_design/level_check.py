@@ -24,7 +24,7 @@ import numpy as np
 from lmi_design.hinf_lmi import null_space_bases, projected_lmis
 from lmi_design.partition import PlantPartition
 
-PROOF_RTOL: float = 1e-10
+PROOF_RTOL: float = 1e-12
 """Relative margin of the floating-point check: ``λ_max(F) ≤ −PROOF_RTOL·‖F‖`` and
 ``λ_min(XY) ≥ 1 + PROOF_RTOL`` (far above the ~1e-15 rounding of the eigenvalues)."""
 

@@ -43,7 +43,7 @@ from lmi_design import _algebra as alg
 from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
 from lmi_design.errors import CertificateFailed, InfeasibleLMI
-from lmi_design.hinf_level import LevelProblem, LevelScaling, level_shape
+from lmi_design.hinf_level import LevelProblem, LevelScaling, level_shape, slack_congruence
 from lmi_design.level_check import proven_level
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.problem_cache import PROBLEM_CACHE, ProblemCache
@@ -119,20 +119,58 @@ def _level_solve(
     clock: _Clock,
     cache: ProblemCache | None,
     scaling: LevelScaling | None = None,
+    *,
+    recentred: bool = False,
+    lmis: list[np.ndarray] | None = None,
 ) -> tuple[float, SolveStatus, np.ndarray, np.ndarray]:
+    """One optimal-level solve; ``recentred``: margins relative to ``scaling``
+    (:data:`_RECENTRE_STRICTNESS`); ``lmis``, when given, receives ``F_X, F_Y`` of the solution.
+
+    An ``OPTIMAL_INACCURATE`` first solve is expected (see :mod:`lmi_design.hinf_margin`'s
+    diagnosis) and is logged at INFO here; what the synthesis keeps is logged by the caller.
+    """
     t0 = time.perf_counter()
     shape = level_shape(b, bounded=bound is not None)
     with _problem(
         cache, ("hinf-level", shape, solver.upper()), lambda: LevelProblem(shape), clock
     ) as lp:
-        lp.assign(b, bound=bound, scaling=scaling)
-        report = solve(lp.problem, solver)
+        if recentred:
+            lp.assign(
+                b, bound=bound, scaling=scaling, strictness=_RECENTRE_STRICTNESS,
+                scaled_strictness=True,
+            )  # fmt: skip
+        else:
+            lp.assign(b, bound=bound, scaling=scaling)
+        report = solve(lp.problem, solver, quiet=True)
         clock.add(time.perf_counter() - t0, report.solve_time_s)
         if not report.status.has_solution:
             _log.info("optimal-level solve with bound %s: %s", bound, report.raw_status)
             return np.inf, report.status, np.empty((0, 0)), np.empty((0, 0))
         level, X, Y = lp.solution()
+        if lmis is not None:
+            lmis.extend(lp.lmi_values())
     return level, report.status, X, Y
+
+
+_RECENTRE_STRICTNESS = 1e-7
+"""Margin ``ε`` of the re-centred solve, relative to the first solution's slack (``F_s ⪯ −εI``
+with ``W``ᵀ(−F)``W ≈ I``; coupling ``⪰ εI`` with ``X_s, Y_s ≈ I``).  Measured on random_plant
+(10, 1000), (10, 1001), (10, 0), (8, 801), (6, 601) and S&P 2.11: proven levels 7.8e-6, 5e-7,
+7e-7, 2.2e-6, 4.5e-7, 4.1e-5 above the Riccati optimum (1e-6: 7.3e-5, ..., 4.1e-4 on S&P 2.11;
+the plain margin ``F ⪯ −εI`` of the first solve: no proof on random_plant(10, 1000))."""
+
+
+def _recentred_scaling(
+    X: np.ndarray, Y: np.ndarray, lmis: list[np.ndarray], k_x: int, k_y: int
+) -> LevelScaling | None:
+    """Coordinates where the first solution's ``X, Y`` and both LMI slacks are ≈ ``I``."""
+    base = _refinement_scaling(X, Y, k_x, k_y, 0.5)
+    if base is None or len(lmis) != 2:
+        return None
+    W_X, W_Y = (slack_congruence(F) for F in lmis)
+    if not (np.all(np.isfinite(W_X)) and np.all(np.isfinite(W_Y))):
+        return None
+    return LevelScaling(base.T_X, base.T_Y, W_X, W_Y)
 
 
 _REFINE_POWERS = (0.5, 0.0)
@@ -184,8 +222,10 @@ def _optimal_level(
     up to 100× wider (COMPleib DIS4, HE1).
     """
     status = SolveStatus.SOLVER_ERROR
+    lmis: list[np.ndarray] = []
     for bound in _LEVEL_BOUNDS:
-        level, status, X, Y = _level_solve(bs, bound, solver, clock, cache)
+        lmis.clear()
+        level, status, X, Y = _level_solve(bs, bound, solver, clock, cache, lmis=lmis)
         if status.has_solution:
             break
     else:
@@ -193,9 +233,23 @@ def _optimal_level(
     kept = 0
     proven = proven_level(bs, level, X, Y)
     if not refine or status is SolveStatus.OPTIMAL:
-        return _Level(level, status, X, Y, kept, proven)
+        return _kept(_Level(level, status, X, Y, kept, proven))
     shape = level_shape(bs, bounded=bound is not None)
     k_x, k_y = shape.k_x + shape.m1, shape.k_y + shape.p1
+    # Re-centred solve: X, Y and both LMI slacks of the first solution become ≈ I, where the
+    # first solve stalled (AlmostSolved) with X, Y and the slacks over 5+ decades.
+    scaling = _recentred_scaling(X, Y, lmis, k_x, k_y)
+    if scaling is not None:
+        level2, status2, X2, Y2 = _level_solve(
+            bs, bound, solver, clock, cache, scaling, recentred=True
+        )
+        proven2 = proven_level(bs, level2, X2, Y2) if status2.has_solution else np.inf
+        if proven2 < proven:
+            # The rebuild is balanced on the first solution's X, Y: the re-centred one reaches
+            # the optimum with X, Y ~30x larger (random_plant(10, 1000): eigenvalues to 3e5),
+            # and rebuilding on it needed a back-off 4x wider (1.2e-3, not certified to 1e-3).
+            return _kept(_Level(level2, status2, X, Y, 1, proven2))
+        _log.info("re-centred level solve: %s, proven %s; rescaled refinements", status2, proven2)
     powers = list(_REFINE_POWERS)
     for _ in range(_REFINE_PASSES):
         # Full normalisation (p = 1/2) resolves the most; where the solver fails on it (S&P
@@ -217,7 +271,17 @@ def _optimal_level(
         level, status, X, Y, kept = level2, status2, X2, Y2, kept + 1
         if improvement < _REFINE_STOP:
             break
-    return _Level(level, status, X, Y, kept, proven)
+    return _kept(_Level(level, status, X, Y, kept, proven))
+
+
+def _kept(found: _Level) -> _Level:
+    """``found``, logging a warning when the kept level solve is not a converged one."""
+    if found.status is SolveStatus.OPTIMAL_INACCURATE:
+        _log.warning(
+            "optimal level from an OPTIMAL_INACCURATE solve (proven level %.6g, solver %.6g)",
+            found.proven, found.level,
+        )  # fmt: skip
+    return found
 
 
 def _usable_balancing(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -275,7 +339,8 @@ def hinfsyn_lmi(
     backoff : float
         First relative back-off ``δ`` from the optimal level (a requested level is tried first).
     max_retries : int
-        Number of widenings of ``δ`` (×4 each) before :class:`CertificateFailed`.
+        Number of widenings of ``δ`` (×4 each, after one extra ×2 rung) before
+        :class:`CertificateFailed`.
     balance_variables : bool
         Before the rebuild, apply the state similarity that makes the optimal-level ``X`` and
         ``Y`` equal and diagonal (:func:`lmi_design.scaling.pair_balancing`), so the rebuild
@@ -325,7 +390,11 @@ def hinfsyn_lmi(
     # that level first, using all the slack it gives (near the optimum the controller's poles
     # run off to infinity: a barely backed-off rebuild can put them far above any sampling
     # rate), and fall back to smaller back-offs only if that rebuild fails to certify.
+    # One ×2 rung before the ×4 ladder: a level within ~1e-5 of the optimum (the re-centred
+    # solve) leaves some plants uncertifiable at δ = 3e-4 (random_plant(10, 1000)), and ×4 would
+    # land at 1.2e-3, past the 1e-3 a certified optimal design should stay within.
     deltas = [backoff * 4.0**k for k in range(max_retries + 1)]
+    deltas = sorted({*deltas, 2.0 * backoff})
     if gamma is not None:
         cap = float(gamma) / level - 1.0
         deltas = [cap, *sorted((d for d in deltas if d < cap), reverse=True)]

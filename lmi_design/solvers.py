@@ -204,7 +204,9 @@ class SolveReport:
     solve_time_s: float
 
 
-def solve(problem: cp.Problem, solver: str = "CLARABEL", **overrides: Any) -> SolveReport:
+def solve(
+    problem: cp.Problem, solver: str = "CLARABEL", *, quiet: bool = False, **overrides: Any
+) -> SolveReport:
     """Solve ``problem`` with the policy's settings and map its status.
 
     ``OPTIMAL_INACCURATE`` is returned as such and logged as a warning; it is never reported as
@@ -216,6 +218,9 @@ def solve(problem: cp.Problem, solver: str = "CLARABEL", **overrides: Any) -> So
         A compiled (or DPP-parametrised) problem.
     solver : str
         Backend name, see :data:`SOLVERS`.
+    quiet : bool
+        Log ``OPTIMAL_INACCURATE`` and backend failures at INFO instead of WARNING (for a
+        caller that handles them and reports what it keeps).
     **overrides
         Options replacing the defaults of :data:`SOLVERS` (and ``warm_start=False``).
     """
@@ -237,13 +242,15 @@ def solve(problem: cp.Problem, solver: str = "CLARABEL", **overrides: Any) -> So
             problem.solve(solver=spec.name, **options)
         raw = str(problem.status)
     except cp.error.SolverError as exc:
-        _log.warning("%s failed: %s", spec.name, exc)
+        _log.log(logging.INFO if quiet else logging.WARNING, "%s failed: %s", spec.name, exc)
         raw = cp.SOLVER_ERROR
         failed = True
     status = STATUS_TABLE.get(raw, SolveStatus.SOLVER_ERROR)
     if status is SolveStatus.OPTIMAL_INACCURATE:
-        _log.warning(
-            "%s returned OPTIMAL_INACCURATE; the result is checked, not trusted", spec.name
+        _log.log(
+            logging.INFO if quiet else logging.WARNING,
+            "%s returned OPTIMAL_INACCURATE; the result is checked, not trusted",
+            spec.name,
         )
     stats = problem.solver_stats
     compile_time = float(getattr(problem, "compilation_time", 0.0) or 0.0)
