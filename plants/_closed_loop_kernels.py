@@ -409,7 +409,7 @@ def _loop_block(
     code = np.zeros(nb, dtype=np.int64)
     done = np.zeros(nb, dtype=np.int64)
     active = np.ones(nb, dtype=np.bool_)
-    cap = EV.shape[1]
+    cap = EV.shape[0]
     for j in range(nb):
         i = b0 + j
         cf = lane_constants(P[i])
@@ -464,7 +464,7 @@ def _loop_block(
                 )  # fmt: skip
                 al, ald, xp, xd, mem, n_ev, st, t_st = fast_step(
                     cf, L[OLD, j], L[OLD + 1, j], L[OLD + 2, j], L[OLD + 3, j], L[FORCE, j],
-                    t, dt, int(L[OLD + 4, j]), EV[i], ne[j], i,
+                    t, dt, int(L[OLD + 4, j]), EV[:, i], ne[j], i,
                 )  # fmt: skip
                 ne[j] = n_ev
                 if st == FAILED:
@@ -505,7 +505,11 @@ def closed_loop_lanes(
     stepped as vectorised lanes (:func:`_loop_block`), the blocks spread over threads.
 
     Same arguments as :func:`closed_loop_parallel` without ``stop``, plus ``width``; the same
-    results, bit for bit (each lane runs :func:`_loop_one`'s operations).
+    results, bit for bit (each lane runs :func:`_loop_one`'s operations). One difference:
+    the event slices are laid out row-major over the batch, ``EV`` shape (cap, B, 5) with
+    trajectory ``i``'s rows ``EV[:, i]``, so that the first few events of all trajectories
+    share a few pages (``(B, cap, 5)`` put every trajectory's first row on its own page: a
+    page fault per trajectory on a fresh buffer, ~1,000 of them for B = 1000).
     """
     B = X0.shape[0]
     n_blocks = (B + width - 1) // width

@@ -28,13 +28,15 @@ slice, and the rare trajectory that fills it is re-run serially.
 from __future__ import annotations
 
 import logging
+import operator
 import os
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from types import ModuleType
-from typing import Any
+from typing import Any, cast, overload
 
 import numpy as np
+from numpy.typing import NDArray
 
 from plants import _compiled_pendulum
 from plants._validation import FloatArray
@@ -190,6 +192,111 @@ def _noise(suite: SensorSuite, rng: np.random.Generator, B: int, rows: int) -> F
     return Z
 
 
+def _outputs(B: int, rows: int, p: int, m: int) -> tuple[FloatArray, ...]:
+    """Fresh ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m).
+
+    Contiguous views of one buffer: at B = 1000 the four arrays are ~8 MB that the kernel
+    touches for the first time, and separately each was below the 4 MiB from which numpy
+    asks the kernel for transparent huge pages, so ~1,800 page faults (4 KiB each) landed
+    in the timed kernel; one buffer gets huge pages where the OS allows them.
+    """
+    widths = (4, p, m, m)
+    buf = np.empty(B * rows * sum(widths))
+    out = []
+    at = 0
+    for w in widths:
+        out.append(buf[at : at + B * rows * w].reshape(B, rows, w))
+        at += B * rows * w
+    return tuple(out)
+
+
+class BatchEvents(Sequence[tuple[StickSlipEvent, ...]]):
+    """The stick–slip events of ``B`` trajectories, kept as rows until they are read.
+
+    ``events[i]`` is trajectory ``i``'s tuple of :class:`~plants.events.StickSlipEvent`
+    (built on first access, then kept); ``len(events)`` is ``B``; iteration, slicing and
+    ``==`` (with any sequence of sequences) behave as for a tuple of tuples. Building the
+    event objects costs ~1 µs each, more than the compiled batch's physics of a typical
+    trajectory-second, and many studies read only statistics: :attr:`counts` and
+    :attr:`rows` give those without building objects.
+
+    Parameters
+    ----------
+    rows : ndarray, shape (N, 5)
+        Event rows ``(trajectory, t [s], kind, position [m], holding force [N] or impact
+        velocity [m/s])`` grouped by trajectory, in time order within each.
+    counts : ndarray of int, shape (B,)
+        Rows per trajectory.
+    joint : str
+        The friction joint's name.
+    """
+
+    def __init__(self, rows: FloatArray, counts: NDArray[np.int64], joint: str) -> None:
+        self.rows = rows
+        self.counts = counts
+        self._offsets = np.concatenate(([0], np.cumsum(counts))).tolist()
+        self._joint = joint
+        self._built: list[tuple[StickSlipEvent, ...] | None] = [None] * len(counts)
+
+    @classmethod
+    def from_rows(cls, pieces: Sequence[FloatArray], B: int, joint: str) -> BatchEvents:
+        """From blocks of event rows, each grouped by trajectory (column 0, float)."""
+        pieces = [piece for piece in pieces if piece.shape[0]]
+        if not pieces:
+            return cls(np.empty((0, 5)), np.zeros(B, dtype=np.int64), joint)
+        rows = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
+        owner = rows[:, 0].astype(np.int64)
+        if len(pieces) > 1:
+            order = np.argsort(owner, kind="stable")
+            rows, owner = rows[order], owner[order]
+        return cls(rows, np.bincount(owner, minlength=B), joint)
+
+    def __len__(self) -> int:
+        return len(self._built)
+
+    @overload
+    def __getitem__(self, index: int) -> tuple[StickSlipEvent, ...]: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> tuple[tuple[StickSlipEvent, ...], ...]: ...
+
+    def __getitem__(self, index: int | slice) -> Any:
+        if isinstance(index, slice):
+            return tuple(self[i] for i in range(*index.indices(len(self))))
+        i = operator.index(index)
+        if i < 0:
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError(f"trajectory index {index} out of range for {len(self)}")
+        built = self._built[i]
+        if built is None:
+            a, b = self._offsets[i], self._offsets[i + 1]
+            built = self._built[i] = tuple(_compiled_pendulum._events(self.rows[a:b], self._joint))
+        return built
+
+    def __iter__(self) -> Iterator[tuple[StickSlipEvent, ...]]:
+        if any(built is None for built in self._built):
+            # All at once: one conversion of every row instead of one per trajectory.
+            every = _compiled_pendulum._events(self.rows, self._joint)
+            offsets = self._offsets
+            for i, built in enumerate(self._built):
+                if built is None:
+                    self._built[i] = tuple(every[offsets[i] : offsets[i + 1]])
+        return iter(cast("list[tuple[StickSlipEvent, ...]]", self._built))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Sequence) or isinstance(other, str | bytes):
+            return NotImplemented
+        return len(self) == len(other) and all(
+            mine == tuple(theirs) for mine, theirs in zip(self, other, strict=True)
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # mutable cache, compared by value
+
+    def __repr__(self) -> str:
+        return f"BatchEvents({len(self)} trajectories, {self.rows.shape[0]} events)"
+
+
 def run(
     models: Sequence[Rig],
     law: LinearLaw,
@@ -249,8 +356,8 @@ def run(
     Returns
     -------
     dict
-        ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m),
-        ``events`` (list of B lists of StickSlipEvent).
+        ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m)
+        (views of one buffer, :func:`_outputs`), ``events`` (:class:`BatchEvents`).
 
     Raises
     ------
@@ -277,8 +384,7 @@ def run(
     X0c = np.ascontiguousarray(X0, dtype=float)
     dist = np.ascontiguousarray(disturbance[:, 0], dtype=float)
     loc, hic = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
-    Xo, Yo = np.empty((B, rows, 4)), np.empty((B, rows, p))
-    Uo, Uro = np.empty((B, rows, m)), np.empty((B, rows, m))
+    Xo, Yo, Uo, Uro = _outputs(B, rows, p, m)
     status = np.zeros((B, module.STATUS_COLUMNS))
     bad = np.zeros((B, max(4, m)))
     args = (
@@ -286,28 +392,31 @@ def run(
         mats["x_init"], mats["E"], loc, hic, bool(saturate), out_idx, gain, offset, std,
         quantum,
     )  # fmt: skip
-    events: list[list[StickSlipEvent]] = [[] for _ in range(B)]
     joint = models[0].friction_joint_names[0]
     stop_arg = np.empty(0) if stop is None else np.ascontiguousarray(stop, dtype=float)
+    pieces: list[FloatArray] = []
     if parallel and B > 1:
         room = EVENTS_PER_TRAJECTORY + (0 if stop is None else module.EVENTS_PER_STOP_STEP_BOUND)
-        EV = np.empty((B, room, 5))
         with _PARALLEL_LOCK:
             if stop is None:
+                EV = np.empty((room, B, 5))  # row r of every trajectory side by side
                 module.closed_loop_lanes(
                     P, X0c, n_samples, per_sample, dt, *args, Z, dist, _lane_width(B),
                     Xo, Yo, Uo, Uro, EV, status, bad,
                 )  # fmt: skip
+                by_trajectory = EV.transpose(1, 0, 2)
             else:
+                by_trajectory = np.empty((B, room, 5))
                 module.closed_loop_parallel(
                     P, X0c, n_samples, per_sample, dt, *args, Z, dist, stop_arg,
-                    Xo, Yo, Uo, Uro, EV, status, bad,
+                    Xo, Yo, Uo, Uro, by_trajectory, status, bad,
                 )  # fmt: skip
         _check_threading_layer()
-        counts = status[:, 4].astype(np.int64)
-        counts[status[:, 0] == module.RUN_OVERFLOW] = 0  # re-run below
-        events = _compiled_pendulum.events_by_trajectory(EV, counts, joint)
         redo = np.flatnonzero(status[:, 0] == module.RUN_OVERFLOW)
+        counts = status[:, 4].astype(np.int64)
+        counts[redo] = 0  # re-run below
+        if counts.any():
+            pieces.append(by_trajectory[np.arange(room) < counts[:, None]])
     else:
         redo = np.arange(B)
     if redo.size:
@@ -326,10 +435,9 @@ def run(
         Xo[redo], Yo[redo], Uo[redo], Uro[redo] = Xs, Ys, Us, Urs
         status[redo], bad[redo] = st, bd
         if ev.shape[0]:
-            index = ev[:, 0].astype(np.int64)
-            cuts = np.flatnonzero(np.diff(index)) + 1
-            for chunk in np.split(ev, cuts):
-                events[int(redo[int(chunk[0, 0])])] = _compiled_pendulum._events(chunk, joint)
+            ev[:, 0] = redo[ev[:, 0].astype(np.int64)]  # sub-batch index -> batch index
+            pieces.append(ev)
+    events = BatchEvents.from_rows(pieces, B, joint)
     _check(module, status, bad, m, source)
     return {"x": Xo, "y": Yo, "u": Uo, "u_requested": Uro, "events": events}
 

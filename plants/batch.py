@@ -53,8 +53,11 @@ class BatchTrajectory:
     u, u_requested : ndarray, shape (B, N, n_inputs)
     y : ndarray, shape (B, N, n_outputs)
     d : ndarray, shape (B, N, n_disturbances)
-    events : tuple of tuple of StickSlipEvent
-        Per trajectory.
+    events : sequence of tuple of StickSlipEvent
+        Per trajectory: a tuple of tuples, or from the compiled closed loop a
+        :class:`plants._compiled_closed_loop.BatchEvents` that builds each trajectory's
+        events when first read (indexing, iteration, ``len`` and ``==`` as for the tuple;
+        ``events.counts`` and ``events.rows`` give them as arrays).
     params : tuple
         The parameter set of each trajectory.
     state_names, input_names, output_names, disturbance_names : tuple of str
@@ -67,7 +70,7 @@ class BatchTrajectory:
     u_requested: FloatArray
     y: FloatArray
     d: FloatArray
-    events: tuple[tuple[StickSlipEvent, ...], ...]
+    events: Sequence[tuple[StickSlipEvent, ...]]
     params: tuple[Any, ...]
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
@@ -320,7 +323,7 @@ def simulate_batch(
             u_requested=out["u_requested"],
             y=out["y"],
             d=np.repeat(D0[:, None, :], rows, axis=1),
-            events=tuple(tuple(e) for e in out["events"]),
+            events=out["events"],
             params=all_params,
             state_names=plant.state_names,
             input_names=plant.input_names,
