@@ -19,7 +19,7 @@ from lmi_design.hinf_lmi import null_space_bases, projected_lmis
 from lmi_design.level_check import PROOF_RTOL, proven_level
 from lmi_design.lmi_synthesis import hinfsyn_lmi
 from lmi_design.partition import partition
-from lmi_design.reference_plants import random_plant, sgc_example7
+from lmi_design.reference_plants import random_plant, sgc_example7, sp_example_2_11
 from lmi_design.scaling import balancing_scaling, scale_states
 from lmi_design.solvers import solve
 
@@ -80,3 +80,17 @@ def test_synthesis_reports_a_proven_level_above_the_riccati_optimum() -> None:
     assert proven / optimum - 1 < 1e-3
     assert res.gamma >= optimum * (1 - 1e-9)
     assert np.isnan(hinfsyn(P, 1, 1, method="riccati").diagnostics.level_proven)
+
+
+@pytest.mark.parametrize(
+    "make", [lambda: random_plant(8, 801), lambda: sp_example_2_11()], ids=["rand8-801", "SP2.11"]
+)
+def test_recentred_level_is_proven_within_1e4_of_the_riccati_optimum(make):
+    # Before the re-centred solve (slack congruence): 2.1e-4 and 3.5e-4 above the optimum.
+    P = make()
+    ref = hinfsyn(P, 1, 1, method="riccati").gamma_lmi
+    res = hinfsyn_lmi(P, 1, 1)
+    proven = res.diagnostics.level_proven
+    assert ref * (1 - 1e-8) <= proven <= ref * (1 + 1e-4)
+    assert res.diagnostics.solver_status == "optimal"
+    assert res.gamma <= res.gamma_lmi * (1 + 1e-3)
