@@ -249,8 +249,8 @@ class LevelProblem:
         out = []
         for side, xs in ((self.x_side, self.xs), (self.y_side, self.ys)):
             k = side.k
-            F = (side.K.value @ alg.value(xs)).reshape((k, k), order="F")
-            F = F - gamma * side.Q.value + side.C0.value
+            F = (alg.value(side.K) @ alg.value(xs)).reshape((k, k), order="F")
+            F = F - gamma * alg.value(side.Q) + alg.value(side.C0)
             out.append((F + F.T) / 2)
         return out[0], out[1]
 

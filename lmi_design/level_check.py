@@ -26,7 +26,10 @@ from lmi_design.partition import PlantPartition
 
 PROOF_RTOL: float = 1e-12
 """Relative margin of the floating-point check: ``λ_max(F) ≤ −PROOF_RTOL·‖F‖`` and
-``λ_min(XY) ≥ 1 + PROOF_RTOL`` (far above the ~1e-15 rounding of the eigenvalues)."""
+``λ_min(XY) ≥ 1 + PROOF_RTOL``.  The symmetric eigensolver's error is ~k·eps·‖F‖ ≈ 5e-15·‖F‖ for
+the k ≤ 20 rows here, and forming ``F`` from ``X, Y`` adds as much: 1e-12 is ~100× above both.
+(It was 1e-10: the re-centred level solve of random_plant(10, 1000) reaches the optimum with
+``‖F‖ ≈ 1.5e6`` and ``λ_max(F) ≈ −2e-5``, i.e. −1.3e-11 relative, a valid proof it rejected.)"""
 
 _MAX_WIDENING = 1e-2
 """Largest relative increase of ``γ`` searched before the solution is declared unusable."""

@@ -5,7 +5,8 @@
 3. Optimal level: one solve of the projected LMIs (:class:`lmi_design.hinf_level.LevelProblem`,
    γ a variable). A solve without a bound on ``X, Y`` is tried first (singular problems need
    large ones), then bounded ones if the backend fails. An inaccurate solve of a regular
-   problem is refined by re-solving in coordinates taken from its solution. Each solution's
+   problem is re-solved in coordinates taken from its solution and its LMI slacks (see
+   "Why the level is re-centred" below). Each solution's
    ``X, Y`` are re-checked in double precision; the lowest level they prove is
    ``diagnostics.level_proven`` (:mod:`lmi_design.level_check`).
 4. Rebuild: the plant's performance output is divided by the optimum (level ≈ 1), the states
@@ -22,6 +23,27 @@ The level and rebuild problems take the plant as cvxpy parameters (DPP) and are 
 per shape and solver, kept in :data:`lmi_design.problem_cache.PROBLEM_CACHE` (bounded LRU,
 thread-safe): a second synthesis of a plant of the same shape costs parameter updates and
 solves only.
+
+Why the level is re-centred
+---------------------------
+The first ``minimise γ`` solve stalls: Clarabel stops with ``AlmostSolved``
+(``OPTIMAL_INACCURATE``, step length 0) at the *same iteration and the same level* for
+``tol_feas = tol_gap_abs = tol_gap_rel`` of 1e-8, 1e-10 and 1e-12 (random_plant(10, 1000): 20
+iterations, 5.2e-4 above the Riccati optimum, duality gap 1e-7 relative; random_plant(8, 801):
+2.0e-4; S&P 2.11: 38 iterations, 2.8e-4), and the strictness margin does not move it either
+(1e-6, 1e-8, 0: 5.2e-4, 6.7e-4, 1.1e-3).  Not a tolerance (no ``√tol`` law) and not the margin:
+at the optimum the LMIs and the coupling drop rank while ``X, Y`` and the two LMI slacks span
+5+ decades, and Clarabel's one-scalar-per-cone equilibration cannot resolve them.  A fixed-γ
+margin problem (``max t`` with the LMIs ``⪯ −tI``, ``X, Y`` bounded) in coordinates with
+``X_s, Y_s ≈ I`` stalled the same way (``t*`` ≈ −8e-6 at 1e-4 above the optimum, not
+monotone), and so did the earlier refinements in those coordinates on some plants (solver
+errors).  What converges is a second solve in coordinates where the first solution's ``X, Y``
+*and both LMI slacks* are ≈ I (:func:`lmi_design.hinf_level.slack_congruence`, the ``W``
+factors of :class:`lmi_design.hinf_level.LevelScaling`), with its margins relative to those
+coordinates: Clarabel returns ``OPTIMAL`` in 15–29 iterations, and the level is *proven*
+(:mod:`lmi_design.level_check`) within 4.1e-5 of the Riccati optimum on S&P 2.11 and within
+7.8e-6 on the benchmark's random plants of order 4–10.  When that solve fails or proves less,
+the older rescaled refinements run.
 
 ``D22 ≠ 0`` is handled by a loop shift: the design runs on ``D22 = 0`` and
 ``K = K̃ (I + D22 K̃)⁻¹``.
@@ -126,8 +148,8 @@ def _level_solve(
     """One optimal-level solve; ``recentred``: margins relative to ``scaling``
     (:data:`_RECENTRE_STRICTNESS`); ``lmis``, when given, receives ``F_X, F_Y`` of the solution.
 
-    An ``OPTIMAL_INACCURATE`` first solve is expected (see :mod:`lmi_design.hinf_margin`'s
-    diagnosis) and is logged at INFO here; what the synthesis keeps is logged by the caller.
+    An ``OPTIMAL_INACCURATE`` first solve is expected (see the module doc, "Why the level is
+    re-centred") and is logged at INFO here; what the synthesis keeps is logged by the caller.
     """
     t0 = time.perf_counter()
     shape = level_shape(b, bounded=bound is not None)

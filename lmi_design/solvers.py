@@ -12,9 +12,10 @@ order: its answers are checked, not trusted).  Interior-point residuals scale wi
 ``X, Y``, so certificate checks of an LMI solution are relative to the matrix norm
 (``tests/solver_tolerances.py``: ``lmi_eig_rel``).  Near the optimum the H∞ SDP is degenerate
 (the coupling ``[[X, I], [I, Y]]`` turns singular) and ``X, Y`` span several decades, so the
-solver often stops at ``OPTIMAL_INACCURATE`` short of it; the synthesis re-solves in rescaled
-coordinates (:mod:`lmi_design.hinf_level`), which brings the level within ~1e-5 of the Riccati
-optimum on most random plants up to order 14 but not all (worst measured 3.8e-4, order 10).
+solver stalls at ``OPTIMAL_INACCURATE`` short of it, whatever the tolerances; the synthesis
+re-solves in coordinates where the first solution's ``X, Y`` and LMI slacks are ≈ I
+(:mod:`lmi_design.lmi_synthesis`, "Why the level is re-centred"), which converges and proves
+the level within 4.1e-5 of the Riccati optimum on the benchmark's plants up to order 10.
 Such an inaccurate level is not a bound (the same LMIs solved in other coordinates reported
 levels on both sides of the optimum); :func:`lmi_design.level_check.proven_level` re-checks the
 solution in double precision and reports the level it does prove.  No level is taken from the
