@@ -19,18 +19,28 @@ def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() ->
     1e-4) steps 27 and 39–42 were certified with commands off by 8e-3–0.27 V (a first-stage
     state row moves ~1e-4 per volt: violated by 6e-5 with all |y| ≈ 0), and rows "above" that
     ended below x_max were charged a negative penalty. Measured after: max |Δu| 2e-7 V over the
-    600-step loop (423 certified)."""
+    600-step loop (423 certified).
+
+    Every plan labelled OPTIMAL, a certified mode plan or a polished slack QP, passed the
+    exact-penalty KKT check (:mod:`mpc.penalty_kkt`) and is the exact optimum (measured on these
+    60 steps: 22 certified, 4 polished; the others are the transient's ADMM solves at the
+    iteration budget, OPTIMAL_INACCURATE)."""
     fast = _pendulum_mpc(0.002)
     spec = fast.spec
+    shortcut = fast._shortcut
+    assert shortcut is not None
     rng = np.random.default_rng(3)
     x = np.array([0.3, 0.0, 0.4, 0.0]) + rng.normal(0, [0.1, 0.5, 0.2, 0.3])
-    errors, cost_errors, slack_errors = [], [], []
+    errors, cost_errors, slack_errors, polished_errors = [], [], [], []
     for k in range(60):
         n_certified = fast.hard_shortcut_counts[1]
+        shortcut.last_check = None
         sol = fast.solve(x, [0.4 * np.sign(np.sin(k / 50))])
+        if sol.status is SolveStatus.OPTIMAL:
+            assert shortcut.last_check is not None and shortcut.last_check.passed
+            cost, U = cvxpy_peer(spec, x, x_s=sol.target.x_s, u_s=sol.target.u_s)
         if fast.hard_shortcut_counts[1] > n_certified:
             assert sol.status is SolveStatus.OPTIMAL
-            cost, U = cvxpy_peer(spec, x, x_s=sol.target.x_s, u_s=sol.target.u_s)
             errors.append(float(np.max(np.abs(sol.U - U))))
             cost_errors.append((sol.cost - cost) / abs(cost))
             X = [x]
@@ -40,10 +50,13 @@ def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() ->
             Xb = np.array(X[1:])[:, J]
             slack = np.maximum(0.0, np.maximum(Xb - spec.x_max[J], spec.x_min[J] - Xb))
             slack_errors.append(float(np.max(np.abs(sol.slack - slack))))
+        elif sol.status is SolveStatus.OPTIMAL:
+            polished_errors.append(float(np.max(np.abs(sol.U - U))))
         x = spec.A @ x + spec.B @ sol.u
     e = np.array(errors)
-    assert e.size >= 20  # the steps after the transient (measured: 25 of 60)
+    assert e.size >= 20  # the steps after the transient (measured: 22 of 60)
     assert e.max() <= 1e-6, f"certified plans off by up to {e.max():.3g} V"
+    assert len(polished_errors) >= 1 and max(polished_errors) <= 1e-6
     # The reported cost is the soft objective of the plan: the exact optimum to ~1e-9.
     assert np.max(np.abs(cost_errors)) <= 1e-8
     assert max(slack_errors) <= 1e-8
@@ -84,8 +97,8 @@ def test_optimal_soft_solves_are_exact_and_failed_polishes_are_inaccurate() -> N
     random states. OSQP says "solved" with a failed polish (status_polish −1) and ADMM's
     answer is 1e-2–0.25 V off (trials 24, 67, 89 and 102 were labelled OPTIMAL); now those
     are OPTIMAL_INACCURATE and every OPTIMAL command matches a tight sparse solve. (Trial 171,
-    beyond this range, is a polish that reports success on a wrong active set: still OPTIMAL
-    and 2.6e-2 V off; not caught by the polish status.)"""
+    beyond this range, is a polish that reports success on a wrong active set, 2.6e-2 V off:
+    not caught by the polish status but by the KKT check, tests.mpc.test_penalty_kkt.)"""
     import control
 
     from mpc import OnlineMPC

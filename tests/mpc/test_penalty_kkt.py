@@ -1,0 +1,126 @@
+"""The exact-penalty KKT check (:mod:`mpc.penalty_kkt`) and the OPTIMAL label it guards.
+
+Known answers on problems solvable by hand and a polish that succeeds on a wrong active set (review S3, trial 171 of the double integrator). The kicked pendulum-mpc loop against cvxpy +
+Clarabel on the exact soft problem, every OPTIMAL plan: :mod:`tests.mpc.test_exact_penalty_accuracy`.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+
+from mpc import OnlineMPC, OSQPSettings, SolveStatus
+from mpc.penalty_kkt import ACTIVE_TOL, PenaltyKKT
+from tests.mpc.peers import cvxpy_peer
+
+INF = np.inf
+
+
+def _one_row(rho: float, sigma: float = 0.0) -> PenaltyKKT:
+    """``min ½u² − 3u + φ(u)``, one row ``g = 1`` (soft: ``φ = ρ d + σ d²`` beyond ``u ≤ 1``;
+    hard: ``ρ = inf``)."""
+    return PenaltyKKT(np.eye(1), np.eye(1), np.array([rho]), np.array([sigma]))
+
+
+Q_LIN = np.array([-3.0])
+
+
+def _check(kkt: PenaltyKKT, u: float, y: float, lo: float = -INF, hi: float = 1.0):
+    return kkt.check(np.array([u]), Q_LIN, np.array([lo]), np.array([hi]), np.array([y]))
+
+
+def test_soft_row_beyond_its_bound_needs_the_full_penalty_slope() -> None:
+    """ρ = 1: the optimum is u = 2 (u − 3 + ρ = 0 beyond u = 1) with y = ρ. A multiplier below ρ
+    there is not a subgradient of the penalty (stationarity may even hold with the wrong u)."""
+    kkt = _one_row(1.0)
+    assert _check(kkt, 2.0, 1.0).passed
+    bad = _check(kkt, 2.5, 0.5)  # stationary (2.5 − 3 + 0.5 = 0) but y ∉ {ρ}
+    assert bad.stationarity == 0.0 and bad.multiplier == pytest.approx(0.5)
+    assert not bad.passed
+    assert not _check(kkt, 2.0, 0.5).passed  # not stationary either
+
+
+def test_soft_row_at_its_bound_takes_any_multiplier_in_zero_rho() -> None:
+    """ρ = 3: the optimum is the kink u = 1 with y = 2 ∈ [0, ρ]; y = 2 with ρ = 1.5 is outside
+    [0, ρ] (the plan u = 1 is then not optimal: u = 1.5 is)."""
+    assert _check(_one_row(3.0), 1.0, 2.0).passed
+    wrong = _check(_one_row(1.5), 1.0, 2.0)
+    assert wrong.stationarity == 0.0 and wrong.multiplier == pytest.approx(0.5)
+    assert not wrong.passed
+
+
+def test_quadratic_soft_penalty_slope_grows_with_the_violation() -> None:
+    """ρ = 1, σ = 0.25: beyond u = 1, u − 3 + 1 + 0.5(u − 1) = 0 gives u = 5/3, y = 4/3."""
+    kkt = _one_row(1.0, 0.25)
+    assert _check(kkt, 5.0 / 3.0, 4.0 / 3.0).passed
+    assert not _check(kkt, 2.0, 1.0).passed  # the ℓ1 answer
+
+
+def test_hard_rows_sign_by_side_and_feasibility() -> None:
+    """Hard ``u ≤ 1``: optimum u = 1, y = 2 ≥ 0. A negative multiplier at the upper bound (the
+    wrong side), a multiplier on an inactive row and a violated row all fail."""
+    kkt = _one_row(INF)
+    assert _check(kkt, 1.0, 2.0).passed
+    # min ½u² + 3u on [−1, 1]: u = −1 at the lower bound, y = −2 (OSQP's sign: ≤ 0 there).
+    q = np.array([3.0])
+
+    def check(u: float, y: float):
+        return kkt.check(np.array([u]), q, np.array([-1.0]), np.array([1.0]), np.array([y]))
+
+    assert check(-1.0, -2.0).passed
+    assert check(-1.0, 2.0).multiplier == pytest.approx(2.0)  # + at a lower bound
+    inside = _check(kkt, 0.5, 2.5)  # stationary, but the row is inactive
+    assert inside.stationarity == 0.0 and not inside.passed
+    assert _check(kkt, 1.0 + 10 * ACTIVE_TOL, 2.0 - 10 * ACTIVE_TOL).primal == pytest.approx(
+        10 * ACTIVE_TOL
+    )
+    assert not _check(kkt, 1.0 + 10 * ACTIVE_TOL, 2.0 - 10 * ACTIVE_TOL).passed
+
+
+def test_a_polish_on_a_wrong_active_set_is_not_labelled_optimal(caplog) -> None:
+    """Review S3 (trial 171 of the rate-bounded double integrator, reduced to two solves): the
+    soft QP warm-started from x = (−45.7, −16.6), far below the bounds (every soft row in the
+    wrong mode for the next state), then solved at x = (0.065, −0.002). OSQP says solved and its
+    polish succeeded, but the plan is 2.6e-2 off the exact optimum (cvxpy + Clarabel): its
+    stationarity residual is 8.9e-3 against a tolerance of 2.4e-6. Before the KKT check this
+    plan was OPTIMAL; now OPTIMAL_INACCURATE."""
+    import control
+
+    sys_d = control.ss([[1, 0.1], [0, 1]], [[0.005], [0.1]], np.eye(2), 0, 0.1)
+    kw: dict = dict(u_min=[-1], u_max=[1], du_min=[-0.3], du_max=[0.3], x_min=[-1, -0.5],
+                    x_max=[1, 0.5])  # fmt: skip
+    fast = OnlineMPC(sys_d, 15, np.diag([10.0, 1.0]), np.diag([0.1]), formulation="condensed", **kw)
+    assert fast.settings.polishing
+    fast.solve([-45.72445091, -16.6494929], np.zeros(0), u_prev=[-0.63431424])
+    osqp_says: list = []
+    solve = fast._workspace.solve
+
+    def spied():
+        raw = solve()
+        info = fast._workspace._ext.info if fast._workspace._ext is not None else None
+        osqp_says.append((raw.status, None if info is None else int(info.status_polish)))
+        return raw
+
+    fast._workspace.solve = spied  # type: ignore[method-assign]
+    x, u_prev = np.array([0.06520109, -0.00185388]), np.array([-0.76206968])
+    with caplog.at_level(logging.DEBUG, logger="mpc.online"):
+        sol = fast.solve(x, np.zeros(0), u_prev=u_prev)
+    _, U = cvxpy_peer(fast.spec, x, u_prev=u_prev)
+    assert osqp_says[-1][0] is SolveStatus.OPTIMAL  # "solved" ...
+    assert osqp_says[-1][1] in (None, 1)  # ... with a successful polish
+    assert abs(sol.u[0] - U[0, 0]) > 1e-2  # ... and wrong
+    check = fast._shortcut.last_check if fast._shortcut is not None else None
+    assert check is not None and check.stationarity > 1e3 * check.dual_tol
+    assert sol.status is SolveStatus.OPTIMAL_INACCURATE
+    assert "fails the KKT check" in caplog.text
+    # The same problem solved from a cold start is exact and passes.
+    cold = OnlineMPC(sys_d, 15, np.diag([10.0, 1.0]), np.diag([0.1]), formulation="condensed", **kw)
+    ref = cold.solve(x, np.zeros(0), u_prev=u_prev)
+    assert ref.status is SolveStatus.OPTIMAL
+    np.testing.assert_allclose(ref.U, U, atol=1e-6)
+    tight = OnlineMPC(
+        sys_d, 15, np.diag([10.0, 1.0]), np.diag([0.1]), settings=OSQPSettings.tight(), **kw
+    )
+    assert abs(tight.solve(x, np.zeros(0), u_prev=u_prev).u[0] - U[0, 0]) <= 1e-6
