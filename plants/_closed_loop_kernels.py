@@ -41,6 +41,7 @@ from plants._fast_pendulum_kernels import (
     CONST0,
     FORCE,
     LANE_ROWS,
+    LANE_WIDTH,
     MEM,
     OLD,
     SPECIAL,
@@ -54,6 +55,7 @@ from plants._pendulum_kernels import (
     EVENT_COLUMNS,
     EVENTS_PER_STEP_BOUND,
     FAILED,
+    STUCK,
     TOO_MANY_EVENTS,
     UNKNOWN,
     _grow_room,
@@ -289,7 +291,7 @@ def _lane_sample(
     :func:`_sample`'s: the same bits. Every lane is computed (a stopped one harmlessly); the
     caller checks the commands' finiteness.
     """
-    nb = L.shape[1]
+    nb = acc.shape[0]
     nc = AT.shape[0]
     p = Yb.shape[1]
     m = Ub.shape[1]
@@ -361,13 +363,15 @@ def _loop_block(
     """Trajectories ``b0 .. b0 + nb - 1`` (no end stops) stepped together as lanes.
 
     The physics of the block lives in one structure-of-arrays block
-    (:data:`plants._fast_pendulum_kernels.LANE_ROWS`, ``nb``): each physics step is one
+    (:data:`~plants._fast_pendulum_kernels.LANE_ROWS`, :data:`~plants._fast_pendulum_kernels.LANE_WIDTH`): each physics step is one
     vectorised :func:`~plants._fast_pendulum_kernels.lane_step` over the lanes, then the
     scalar :func:`~plants._fast_pendulum_kernels.step` for each lane it flagged (events,
     reversals, first steps), so every trajectory gets the bits of :func:`_loop_one`. Lanes
     that stop (non-finite command, failure, a full event slice) are left out from then on.
     """
-    L = np.zeros((LANE_ROWS, nb))
+    # Always LANE_WIDTH lanes (lane_step's compile-time width); lanes nb.. are padding that
+    # sits exactly at rest (angle 0, stuck, no force: never flagged) and is never read.
+    L = np.zeros((LANE_ROWS, LANE_WIDTH))
     # The block's outputs, lane index fastest in memory: a sample's writes from all lanes
     # land in a few cache lines (into (B, rows, .) directly they were ~100 ns per lane and
     # sample of scattered stores); copied out at the end.
@@ -417,6 +421,10 @@ def _loop_block(
             L[CONST0 + r, j] = cf[r]
         L[AL, j], L[ALD, j], L[XP, j], L[XD, j] = X0[i, 0], X0[i, 1], X0[i, 2], X0[i, 3]
         L[MEM, j] = UNKNOWN
+    for j in range(nb, LANE_WIDTH):
+        for r in range(11):
+            L[CONST0 + r, j] = L[CONST0 + r, 0]
+        L[MEM, j] = STUCK
     n_active = nb
     for k in range(rows):
         _lane_sample(

@@ -52,11 +52,10 @@ _UNLOADED: Any = object()
 _kernels: Any = _UNLOADED
 #: Event rows each trajectory of a parallel batch may keep before it is re-run serially.
 EVENTS_PER_TRAJECTORY = 128
-#: Largest number of trajectories per lane block of the parallel batch without end stops
-#: (:func:`plants._closed_loop_kernels.closed_loop_lanes`): a multiple of the 4 doubles of an
-#: AVX2 register. Measured (CPU time per step, B=1000, one thread): 128 lanes ~28 ns, 64 ~29,
-#: 32 ~32, 8 ~45 (loop overhead per step); the block's lane rows (23 x 128 doubles) stay in L1.
-LANE_WIDTH = 128
+#: Largest number of trajectories per lane block of the parallel batch without end stops:
+#: :data:`plants._fast_pendulum_kernels.LANE_WIDTH` (a block always steps that many lanes,
+#: the ones beyond its trajectories being padding at rest).
+LANE_WIDTH = 64
 
 
 def _lane_width(B: int) -> int:

@@ -64,6 +64,9 @@ CONST0 = 6
 SPECIAL = CONST0 + 11
 OLD = SPECIAL + 1
 LANE_ROWS = OLD + 5
+#: Lanes of a block (a compile-time constant: with it every row's offset is a constant, so
+#: LLVM vectorises :func:`lane_step` without run-time alias checks).
+LANE_WIDTH = 64
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -245,9 +248,61 @@ def lane_constants(row):  # pragma: no cover - compiled
     )  # fmt: skip
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _lane(F, j, dt):  # pragma: no cover - compiled
+    """Lane ``j``'s common-case step: ``(al, ald, xp, xd, mem, ok)`` (``ok`` False: flag it).
+
+    ``F`` is the block flattened, row ``r`` of lane ``j`` at ``r * LANE_WIDTH + j``.
+    """
+    W = LANE_WIDTH
+    al, ald, xp, xd = F[AL * W + j], F[ALD * W + j], F[XP * W + j], F[XD * W + j]
+    mem, force = F[MEM * W + j], F[FORCE * W + j]
+    k = CONST0 * W + j
+    c = (
+        F[k], F[k + W], F[k + 2 * W], F[k + 3 * W], F[k + 4 * W], F[k + 5 * W],
+        F[k + 6 * W], F[k + 7 * W], F[k + 8 * W], F[k + 9 * W], F[k + 10 * W],
+    )  # fmt: skip
+    in_range = abs(al) <= ANGLE_MAX
+    s, co = sincos(al)
+    moving = xd != 0.0
+    held = xd == 0.0
+    hold = _holding_force(c, s, co, ald, xd, force)
+    # Non-short-circuit & and |: with `and`/`or` LLVM branched and if-converted the
+    # branches into masked stores of the results (vmaskmovpd, slow on AMD cores); lane
+    # steps ~25 -> ~16 ns (CPU time, one thread). A NaN holding force makes `stays`
+    # False here (the lane is flagged either way: its results are not finite).
+    stays = held & (mem == STUCK) & (abs(hold) - c[9] <= 0.0)
+    sign = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
+    friction = -sign * c[8]
+    n0, n1, n2, n3, dmax = _rk4_core(c, force, friction, held, al, s, co, ald, xp, xd, dt)
+    ok = (
+        in_range
+        & (dmax <= DELTA_MAX)
+        & (stays | (moving & (sign * n3 > 0.0)))
+        & math.isfinite(n0)
+        & math.isfinite(n1)
+        & math.isfinite(n2)
+        & math.isfinite(n3)
+    )
+    return n0, n1, n2, n3, (SLIPPING if moving else STUCK), ok
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _store(F, j, n0, n1, n2, n3, mem, ok):  # pragma: no cover - compiled
+    """Write lane ``j``'s step into the flat block ``F``; 1 if the lane is flagged, else 0."""
+    W = LANE_WIDTH
+    F[AL * W + j] = n0
+    F[ALD * W + j] = n1
+    F[XP * W + j] = n2
+    F[XD * W + j] = n3
+    F[MEM * W + j] = mem
+    F[SPECIAL * W + j] = 0.0 if ok else 1.0
+    return 0 if ok else 1
+
+
 @numba.njit(cache=True, error_model="numpy")
 def lane_step(L, dt):  # pragma: no cover - compiled
-    """Advance every common-case lane of block ``L`` (shape (LANE_ROWS, W)) by ``dt`` [s].
+    """Advance every common-case lane of block ``L`` (shape (LANE_ROWS, LANE_WIDTH)) by ``dt``.
 
     A lane is common when it slides without its velocity reaching zero in the step, or sits
     stuck (``mem`` STUCK, velocity exactly 0) under a holding force within the break-away
@@ -257,53 +312,27 @@ def lane_step(L, dt):  # pragma: no cover - compiled
     of flagged lanes.
 
     The rows are written unconditionally: selecting between the new and the old value in
-    place made LLVM emit masked stores, which are slow on AMD cores.
+    place made LLVM emit masked stores, which are slow on AMD cores. The block has exactly
+    :data:`LANE_WIDTH` lanes and is indexed flat with that compile-time width: every row's
+    offset is then a constant, and the loop vectorises without the run-time alias checks
+    the variable width needed (~10 % less CPU per lane step measured against a width of
+    ``L.shape[1]``, B = 1000, one thread; stepping two lanes half a block apart per
+    iteration to hide the step's latency gained nothing measurable: register spills).
     """
-    W = L.shape[1]
+    if L.shape[1] != LANE_WIDTH:
+        raise ValueError("lane_step: the block must have LANE_WIDTH lanes")
+    F = L.reshape(-1)
+    W = LANE_WIDTH
     for j in range(W):
-        L[OLD, j] = L[AL, j]
-        L[OLD + 1, j] = L[ALD, j]
-        L[OLD + 2, j] = L[XP, j]
-        L[OLD + 3, j] = L[XD, j]
-        L[OLD + 4, j] = L[MEM, j]
+        F[OLD * W + j] = F[AL * W + j]
+        F[(OLD + 1) * W + j] = F[ALD * W + j]
+        F[(OLD + 2) * W + j] = F[XP * W + j]
+        F[(OLD + 3) * W + j] = F[XD * W + j]
+        F[(OLD + 4) * W + j] = F[MEM * W + j]
     flagged = 0
     for j in range(W):
-        al, ald, xp, xd = L[AL, j], L[ALD, j], L[XP, j], L[XD, j]
-        mem, force = L[MEM, j], L[FORCE, j]
-        c = (
-            L[CONST0, j], L[CONST0 + 1, j], L[CONST0 + 2, j], L[CONST0 + 3, j],
-            L[CONST0 + 4, j], L[CONST0 + 5, j], L[CONST0 + 6, j], L[CONST0 + 7, j],
-            L[CONST0 + 8, j], L[CONST0 + 9, j], L[CONST0 + 10, j],
-        )  # fmt: skip
-        in_range = abs(al) <= ANGLE_MAX
-        s, co = sincos(al)
-        moving = xd != 0.0
-        held = xd == 0.0
-        hold = _holding_force(c, s, co, ald, xd, force)
-        # Non-short-circuit & and |: with `and`/`or` LLVM branched and if-converted the
-        # branches into masked stores of the results (vmaskmovpd, slow on AMD cores); lane
-        # steps ~25 -> ~16 ns (CPU time, one thread). A NaN holding force makes `stays`
-        # False here (the lane is flagged either way: its results are not finite).
-        stays = held & (mem == STUCK) & (abs(hold) - c[9] <= 0.0)
-        sign = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
-        friction = -sign * c[8]
-        n0, n1, n2, n3, dmax = _rk4_core(c, force, friction, held, al, s, co, ald, xp, xd, dt)
-        ok = (
-            in_range
-            & (dmax <= DELTA_MAX)
-            & (stays | (moving & (sign * n3 > 0.0)))
-            & math.isfinite(n0)
-            & math.isfinite(n1)
-            & math.isfinite(n2)
-            & math.isfinite(n3)
-        )
-        L[AL, j] = n0
-        L[ALD, j] = n1
-        L[XP, j] = n2
-        L[XD, j] = n3
-        L[MEM, j] = SLIPPING if moving else STUCK
-        L[SPECIAL, j] = 0.0 if ok else 1.0
-        flagged += 0 if ok else 1
+        a0, a1, a2, a3, am, aok = _lane(F, j, dt)
+        flagged += _store(F, j, a0, a1, a2, a3, am, aok)
     return flagged
 
 

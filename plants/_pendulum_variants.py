@@ -79,11 +79,13 @@ def field_array(params_batch: Sequence[Any], expected: type) -> FloatArray:
         A field is not finite, not > 0 / >= 0, or a break-away force is below the Coulomb
         force; the owner is ``params_batch[i]``.
     """
-    rows = []
-    for i, p in enumerate(params_batch):
-        if not isinstance(p, expected):
-            raise InvalidSignal(f"params_batch[{i}]", f"a {expected.__name__}", type(p).__name__)
-        rows.append(_GET(p))
+    if set(map(type, params_batch)) - {expected}:  # one pass over types, not B isinstance
+        for i, p in enumerate(params_batch):
+            if not isinstance(p, expected):
+                raise InvalidSignal(
+                    f"params_batch[{i}]", f"a {expected.__name__}", type(p).__name__
+                )
+    rows = list(map(_GET, params_batch))
     try:
         F = np.array(rows, dtype=float).reshape(len(rows), len(FIELDS))
     except (TypeError, ValueError) as exc:  # a field that is not a number
