@@ -414,8 +414,9 @@ def run(
         redo = np.flatnonzero(status[:, 0] == module.RUN_OVERFLOW)
         counts = status[:, 4].astype(np.int64)
         counts[redo] = 0  # re-run below
-        if counts.any():
-            pieces.append(by_trajectory[np.arange(room) < counts[:, None]])
+        used = int(counts.max())  # gather from the first rows only, not all `room`
+        if used:
+            pieces.append(by_trajectory[:, :used][np.arange(used) < counts[:, None]])
     else:
         redo = np.arange(B)
     if redo.size:
