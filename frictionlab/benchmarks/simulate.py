@@ -25,8 +25,10 @@ Reported: median (and p99) wall time over ``--repeats`` runs after one warm-up r
 solve_ivp peer: one run, within its wall-time budget), simulated seconds per wall second (the
 real-time factor), ratios to the peer, the wall time per physics step per trajectory [ns] and
 that times the threads used (the cost per core), the lane kernel's own share of the batch row
-(the rest is Python set-up: building the B rigs, stacking constants, converting events), the
-goals and whether they are met, numba's thread count and the load average before and after
+(the rest is Python set-up: the variants' constants, the noise, the event rows), the
+goals and whether they are met (the goal line is the B x 1 s row on all threads; two extra,
+labelled rows run the same batch 10x longer, which amortises the set-up, with the 1-thread /
+all-threads wall ratio of each pair), numba's thread count and the load average before and after
 (other work on the machine slows every row; the ratios, measured in the same run, are what
 carry over). The JIT cost is kept out of the timings and reported
 on its own: the warm-up (import numba, load the kernels from numba's disk cache or compile
@@ -335,6 +337,7 @@ def run(
     t_final: float = 5.0,
     batch: int = 1000,
     batch_t_final: float = 1.0,
+    long_batch_t_final: float = 10.0,
     repeats: int = 5,
     budget_s: float = 20.0,
     cold_jit: bool = False,
@@ -380,11 +383,13 @@ def run(
     X0 = np.zeros((batch, 4))
     X0[:, 0] = rng.uniform(-0.05, 0.05, batch)
 
-    def in_batch(compiled: bool | None, controller: Any = ctrl) -> tuple[float, Any]:
+    def in_batch(
+        compiled: bool | None, controller: Any = ctrl, t_final: float = batch_t_final
+    ) -> tuple[float, Any]:
         return _median_time(
             lambda: plants.simulate_batch(
                 rig,
-                batch_t_final,
+                t_final,
                 controller=controller,
                 params_batch=params,
                 x0_batch=X0,
@@ -393,13 +398,23 @@ def run(
             repeats,
         )
 
-    with _KernelClock() as clock:
-        batch_s, res = in_batch(None)
-    # The first call is the untimed warm-up of _median_time.
-    kernel_s = float(np.median(clock.seconds[1:])) if len(clock.seconds) > 1 else None
+    def clocked(fn: Callable[[], tuple[float, Any]]) -> tuple[float, Any, float | None]:
+        """``fn()``'s median and result, and the lane kernel's median inside it [s]."""
+        with _KernelClock() as clock:
+            wall_s, out = fn()
+        # The first call is the untimed warm-up of _median_time.
+        inside = float(np.median(clock.seconds[1:])) if len(clock.seconds) > 1 else None
+        return wall_s, out, inside
+
+    batch_s, res, kernel_s = clocked(lambda: in_batch(None))
     threads = _threads()
     one_thread = 1 if threads is not None and jit["available"] else None
-    batch_1t_s = _with_threads(one_thread, lambda: in_batch(None))[0]
+    batch_1t_s, _, kernel_1t_s = clocked(lambda: _with_threads(one_thread, lambda: in_batch(None)))
+    # Labelled extra rows (not the goal's): a 10x longer batch amortises the set-up.
+    long_s, _, long_kernel_s = clocked(lambda: in_batch(None, t_final=long_batch_t_final))
+    long_1t_s, _, long_kernel_1t_s = clocked(
+        lambda: _with_threads(one_thread, lambda: in_batch(None, t_final=long_batch_t_final))
+    )
     batch_py_s, res_py = in_batch(None, hidden)
     batch_ref_s, res_ref = in_batch(False)
     creep = _creep(plants.CartPendulum(input_form="force"), 3.0, budget_s)
@@ -456,8 +471,29 @@ def run(
             batch_ref_s,
         ),
     ]
-    rows[5]["threads"] = threads or 1
-    rows[6]["threads"] = 1
+    long_label = f"B={batch} x {long_batch_t_final:g} s, extra row: set-up amortised"
+    rows += [
+        row(
+            f"plants.simulate_batch ({lanes}; {long_label}, {threads or 1} threads)",
+            batch,
+            batch * long_batch_t_final,
+            long_s,
+        ),
+        row(
+            f"plants.simulate_batch ({lanes}; {long_label}, 1 thread)",
+            batch,
+            batch * long_batch_t_final,
+            long_1t_s,
+        ),
+    ]
+    rows[5]["threads"] = rows[9]["threads"] = threads or 1
+    rows[6]["threads"] = rows[10]["threads"] = 1
+    # The lane kernel's share of each lane row's wall time, and what the threads buy.
+    for i, inside in ((5, kernel_s), (6, kernel_1t_s), (9, long_kernel_s), (10, long_kernel_1t_s)):
+        rows[i]["kernel_wall_s"] = inside
+        rows[i]["kernel_share"] = None if inside is None else inside / rows[i]["wall_s"]
+    for multi, single_row in ((5, 6), (9, 10)):
+        rows[multi]["one_thread_over_threads"] = rows[single_row]["wall_s"] / rows[multi]["wall_s"]
     peer_rate = rows[1]["realtime_factor"]
     steps_per_sim_s = 1.0 / 1e-3  # the 1 kHz physics rate
     for r in rows:
@@ -554,6 +590,14 @@ def _print_table(result: dict[str, Any]) -> None:
             f"({result['batch_kernel_ns_per_step_per_trajectory']:.1f} ns per step per "
             f"trajectory on {result['threads']} thread(s)); the rest is Python set-up"
         )
+    for r in result["rows"]:
+        if r.get("kernel_share") is not None:
+            ratio = r.get("one_thread_over_threads")
+            scaling = "" if ratio is None else f"; 1 thread / {r['threads']} threads x{ratio:.2f}"
+            print(
+                f"  {r['method']}: kernel {r['kernel_wall_s'] * 1e3:.1f} ms "
+                f"({100 * r['kernel_share']:.0f} % of the wall time){scaling}"
+            )
     c = result["creep"]
     print(f"stick phase: the cart stops at {c['t_stop_s']:.3f} s and must stay put to 3 s")
     for label in ("ours", "solve_ivp_sign", "solve_ivp_tanh_1e-4"):
@@ -581,6 +625,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--t-final", type=float, default=5.0, help="single run length [s]")
     parser.add_argument("--batch", type=int, default=1000, help="batch size")
     parser.add_argument("--batch-t-final", type=float, default=1.0, help="batch run length [s]")
+    parser.add_argument(
+        "--long-batch-t-final",
+        type=float,
+        default=10.0,
+        help="run length of the extra, set-up-amortising batch rows [s]",
+    )
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats (median)")
     parser.add_argument(
         "--peer-budget", type=float, default=20.0, help="wall-time budget of each solve_ivp run [s]"
@@ -594,12 +644,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.batch < 1 or args.repeats < 1:
         parser.error("--batch and --repeats must be >= 1")
-    if min(args.t_final, args.batch_t_final, args.peer_budget) <= 0:
-        parser.error("--t-final, --batch-t-final and --peer-budget must be > 0")
+    if min(args.t_final, args.batch_t_final, args.long_batch_t_final, args.peer_budget) <= 0:
+        parser.error(
+            "--t-final, --batch-t-final, --long-batch-t-final and --peer-budget must be > 0"
+        )
     result = run(
         t_final=args.t_final,
         batch=args.batch,
         batch_t_final=args.batch_t_final,
+        long_batch_t_final=args.long_batch_t_final,
         repeats=args.repeats,
         budget_s=args.peer_budget,
         cold_jit=args.cold_jit,

@@ -9,6 +9,7 @@ from frictionlab.benchmarks.simulate import main
 
 def test_benchmark_json_and_stick_phase_creep(capsys):
     argv = ["--t-final", "0.3", "--batch", "4", "--batch-t-final", "0.1", "--repeats", "1"]
+    argv += ["--long-batch-t-final", "0.2"]
     assert main([*argv, "--peer-budget", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     methods = [r["method"] for r in result["rows"]]
@@ -20,7 +21,13 @@ def test_benchmark_json_and_stick_phase_creep(capsys):
     assert goals["batch_ns_per_step_per_core_needed"] == 10.0 * (result["threads"] or 1)
     lanes = [r for r in result["rows"] if "vectorised lanes" in r["method"]]
     if result["jit"]["available"]:
-        assert len(lanes) == 2 and lanes[1]["threads"] == 1
+        # The goal's pair (B x 1 s) and the labelled, set-up-amortising pair (10x longer).
+        assert len(lanes) == 4 and [r["threads"] for r in lanes[1::2]] == [1, 1]
+        assert "extra row" in lanes[2]["method"] and "extra row" not in lanes[0]["method"]
+        assert lanes[2]["sim_s"] == 2 * lanes[0]["sim_s"]
+        for r in lanes:
+            assert 0.0 < r["kernel_share"] <= 1.0
+        assert lanes[0]["one_thread_over_threads"] == lanes[1]["wall_s"] / lanes[0]["wall_s"]
     for r in result["rows"]:
         assert r["ns_per_step_per_core"] == r["ns_per_step_per_trajectory"] * r["threads"]
     # The compiled closed loop, the Python-stepped controller and the reference agree.
