@@ -142,11 +142,11 @@ def _level_solve(
     cache: ProblemCache | None,
     scaling: LevelScaling | None = None,
     *,
-    recentred: bool = False,
+    recentred: float | None = None,
     lmis: list[np.ndarray] | None = None,
 ) -> tuple[float, SolveStatus, np.ndarray, np.ndarray]:
-    """One optimal-level solve; ``recentred``: margins relative to ``scaling``
-    (:data:`_RECENTRE_STRICTNESS`); ``lmis``, when given, receives ``F_X, F_Y`` of the solution.
+    """One optimal-level solve; ``recentred``: a margin relative to ``scaling`` (one of
+    :data:`_RECENTRE_STRICTNESS`); ``lmis``, when given, receives ``F_X, F_Y`` of the solution.
 
     An ``OPTIMAL_INACCURATE`` first solve is expected (see the module doc, "Why the level is
     re-centred") and is logged at INFO here; what the synthesis keeps is logged by the caller.
@@ -156,11 +156,8 @@ def _level_solve(
     with _problem(
         cache, ("hinf-level", shape, solver.upper()), lambda: LevelProblem(shape), clock
     ) as lp:
-        if recentred:
-            lp.assign(
-                b, bound=bound, scaling=scaling, strictness=_RECENTRE_STRICTNESS,
-                scaled_strictness=True,
-            )  # fmt: skip
+        if recentred is not None:
+            lp.assign(b, bound=bound, scaling=scaling, strictness=recentred, scaled_strictness=True)
         else:
             lp.assign(b, bound=bound, scaling=scaling)
         report = solve(lp.problem, solver, quiet=True)
@@ -174,12 +171,15 @@ def _level_solve(
     return level, report.status, X, Y
 
 
-_RECENTRE_STRICTNESS = 1e-7
-"""Margin ``ε`` of the re-centred solve, relative to the first solution's slack (``F_s ⪯ −εI``
-with ``W``ᵀ(−F)``W ≈ I``; coupling ``⪰ εI`` with ``X_s, Y_s ≈ I``).  Measured on random_plant
-(10, 1000), (10, 1001), (10, 0), (8, 801), (6, 601) and S&P 2.11: proven levels 7.8e-6, 5e-7,
-7e-7, 2.2e-6, 4.5e-7, 4.1e-5 above the Riccati optimum (1e-6: 7.3e-5, ..., 4.1e-4 on S&P 2.11;
-the plain margin ``F ⪯ −εI`` of the first solve: no proof on random_plant(10, 1000))."""
+_RECENTRE_STRICTNESS = (1e-7, 1e-6)
+"""Margins ``ε`` of the re-centred solve, relative to the first solution's slack (``F_s ⪯ −εI``
+with ``W``ᵀ(−F)``W ≈ I``; coupling ``⪰ εI`` with ``X_s, Y_s ≈ I``), the second tried only when
+the first proves nothing.  1e-7, measured on random_plant (10, 1000), (10, 1001), (10, 0),
+(8, 801), (6, 601) and S&P 2.11: proven levels 7.8e-6, 5e-7, 7e-7, 2.2e-6, 4.5e-7, 4.1e-5 above
+the Riccati optimum (1e-6: 7.3e-5, ..., 4.1e-4 on S&P 2.11; the plain margin ``F ⪯ −εI`` of the
+first solve: no proof on random_plant(10, 1000)).  The ZOH sample of random_plant(10, 1000)
+(dt = 0.1 s) at 1e-7 comes out with ``λ_max(F) ≈ −9e-8`` for ``‖F‖ ≈ 8e5``, below the proof's
+relative margin; at 1e-6 it proves 4.3e-5."""
 
 
 def _recentred_scaling(
@@ -261,9 +261,9 @@ def _optimal_level(
     # Re-centred solve: X, Y and both LMI slacks of the first solution become ≈ I, where the
     # first solve stalled (AlmostSolved) with X, Y and the slacks over 5+ decades.
     scaling = _recentred_scaling(X, Y, lmis, k_x, k_y)
-    if scaling is not None:
+    for eps in _RECENTRE_STRICTNESS if scaling is not None else ():
         level2, status2, X2, Y2 = _level_solve(
-            bs, bound, solver, clock, cache, scaling, recentred=True
+            bs, bound, solver, clock, cache, scaling, recentred=eps
         )
         proven2 = proven_level(bs, level2, X2, Y2) if status2.has_solution else np.inf
         if proven2 < proven:
@@ -271,7 +271,9 @@ def _optimal_level(
             # the optimum with X, Y ~30x larger (random_plant(10, 1000): eigenvalues to 3e5),
             # and rebuilding on it needed a back-off 4x wider (1.2e-3, not certified to 1e-3).
             return _kept(_Level(level2, status2, X, Y, 1, proven2))
-        _log.info("re-centred level solve: %s, proven %s; rescaled refinements", status2, proven2)
+        _log.info("re-centred level solve (ε = %g): %s, proven %s", eps, status2, proven2)
+        if np.isfinite(proven2):
+            break  # a proof, only not a better one: a wider margin would not help
     powers = list(_REFINE_POWERS)
     for _ in range(_REFINE_PASSES):
         # Full normalisation (p = 1/2) resolves the most; where the solver fails on it (S&P
