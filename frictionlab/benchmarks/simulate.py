@@ -57,6 +57,9 @@ CREEP_FORCE_N = 2.0
 
 #: p99 wall time [s] of every timed call, by the median it was reported with (see row()).
 _P99: dict[float, float] = {}
+#: Median process CPU time [s] (all threads) of the same calls, keyed likewise: on a shared
+#: machine wall time over CPU time shows whether the threads got their cores.
+_CPU: dict[float, float] = {}
 
 
 def _median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
@@ -66,13 +69,16 @@ def _median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
     it is close to the slowest call).
     """
     out = fn()
-    times = []
+    times, cpu = [], []
     for _ in range(repeats):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     median = float(np.median(times))
     _P99[median] = float(np.percentile(times, 99))
+    _CPU[median] = float(np.median(cpu))
     return median, out
 
 
@@ -428,6 +434,7 @@ def run(
             "sim_s": sim_s,
             "wall_s": wall_s,
             "wall_s_p99": _P99.get(wall_s, wall_s),
+            "cpu_s": _CPU.get(wall_s),
             "realtime_factor": sim_s / wall_s,
             "stalled": stalled,
         }
@@ -488,14 +495,18 @@ def run(
     ]
     rows[5]["threads"] = rows[9]["threads"] = threads or 1
     rows[6]["threads"] = rows[10]["threads"] = 1
+    steps_per_sim_s = 1.0 / 1e-3  # the 1 kHz physics rate
     # The lane kernel's share of each lane row's wall time, and what the threads buy.
     for i, inside in ((5, kernel_s), (6, kernel_1t_s), (9, long_kernel_s), (10, long_kernel_1t_s)):
         rows[i]["kernel_wall_s"] = inside
         rows[i]["kernel_share"] = None if inside is None else inside / rows[i]["wall_s"]
+        cpu_s = rows[i]["cpu_s"]
+        rows[i]["cpu_ns_per_step_per_trajectory"] = (
+            None if cpu_s is None else 1e9 * cpu_s / (rows[i]["sim_s"] * steps_per_sim_s)
+        )
     for multi, single_row in ((5, 6), (9, 10)):
         rows[multi]["one_thread_over_threads"] = rows[single_row]["wall_s"] / rows[multi]["wall_s"]
     peer_rate = rows[1]["realtime_factor"]
-    steps_per_sim_s = 1.0 / 1e-3  # the 1 kHz physics rate
     for r in rows:
         r.setdefault("threads", 1)
         r["ratio_to_solve_ivp"] = r["realtime_factor"] / peer_rate
@@ -596,7 +607,9 @@ def _print_table(result: dict[str, Any]) -> None:
             scaling = "" if ratio is None else f"; 1 thread / {r['threads']} threads x{ratio:.2f}"
             print(
                 f"  {r['method']}: kernel {r['kernel_wall_s'] * 1e3:.1f} ms "
-                f"({100 * r['kernel_share']:.0f} % of the wall time){scaling}"
+                f"({100 * r['kernel_share']:.0f} % of the wall time){scaling}; CPU "
+                f"{r['cpu_ns_per_step_per_trajectory']:.1f} ns per step per trajectory (all "
+                f"threads: wall x threads above it means the threads lacked cores)"
             )
     c = result["creep"]
     print(f"stick phase: the cart stops at {c['t_stop_s']:.3f} s and must stay put to 3 s")

@@ -27,6 +27,7 @@ def test_benchmark_json_and_stick_phase_creep(capsys):
         assert lanes[2]["sim_s"] == 2 * lanes[0]["sim_s"]
         for r in lanes:
             assert 0.0 < r["kernel_share"] <= 1.0
+            assert r["cpu_ns_per_step_per_trajectory"] > 0.0
         assert lanes[0]["one_thread_over_threads"] == lanes[1]["wall_s"] / lanes[0]["wall_s"]
     for r in result["rows"]:
         assert r["ns_per_step_per_core"] == r["ns_per_step_per_trajectory"] * r["threads"]
