@@ -59,12 +59,15 @@ LANE_WIDTH = 64
 
 
 def _lane_width(B: int) -> int:
-    """Lanes per block for ``B`` trajectories: at most :data:`LANE_WIDTH`, and small enough
-    that every numba thread gets a block (rounded up to a multiple of 4)."""
-    import numba
+    """Trajectories per block for ``B``: as few blocks as cover ``B``, filled equally.
 
-    per_thread = -(-B // max(1, int(numba.get_num_threads())))
-    return max(4, min(LANE_WIDTH, 4 * -(-per_thread // 4)))
+    A block always steps :data:`LANE_WIDTH` lanes (the rest padding), so splitting fewer
+    than ``2 * LANE_WIDTH`` trajectories into more blocks to give every thread one would
+    cost CPU and gain no wall time. A multiple of the 4 doubles of an AVX2 register.
+    """
+    n_blocks = -(-B // LANE_WIDTH)
+    per_block = -(-B // n_blocks)
+    return min(LANE_WIDTH, 4 * -(-per_block // 4))
 
 
 #: One parallel kernel launch at a time: the fork-safe "workqueue" threading layer is not

@@ -82,8 +82,8 @@ def test_rotate_is_the_angle_addition_to_rounding(trig):
 
 
 def _scenarios():
-    """37 trajectories (blocks of 20 and 17 lanes on 2 threads, or 36 and 1 on one: a width
-    that is not a multiple of the 4-lane registers either way) covering every branch."""
+    """37 trajectories (one block of 37 of its 64 lanes: a count that is not a multiple of
+    the 4-lane registers) covering every branch."""
     B = 37
     rng = np.random.default_rng(5)
     X0 = np.zeros((B, 4))
@@ -153,6 +153,20 @@ def test_lane_batch_equals_the_serial_kernel_with_noise(monkeypatch):
     other = plants.simulate_batch(rig, 1.0, controller=ctrls, x0_batch=X0)
     monkeypatch.setattr(_compiled_closed_loop, "EVENTS_PER_TRAJECTORY", 0)
     _same_bits(other, plants.simulate_batch(rig, 1.0, controller=ctrls, x0_batch=X0))
+
+
+def test_lane_blocks_side_by_side_equal_the_serial_kernel(monkeypatch):
+    # 150 trajectories: three blocks of 52, 52 and 46 lanes (two threads share them), each
+    # padded to LANE_WIDTH; every trajectory must get the serial kernel's bits and events.
+    X0, ctrls = _scenarios()
+    reps = 150 // len(ctrls) + 1
+    X0, ctrls = np.tile(X0, (reps, 1))[:150], (ctrls * reps)[:150]
+    X0[:, 3] += np.linspace(0.0, 0.05, 150)  # not 4 copies of the same runs
+    assert _compiled_closed_loop._lane_width(150) == 52
+    rig = plants.CartPendulum()
+    lanes = plants.simulate_batch(rig, 0.4, controller=ctrls, x0_batch=X0)
+    monkeypatch.setattr(_compiled_closed_loop, "EVENTS_PER_TRAJECTORY", 0)
+    _same_bits(lanes, plants.simulate_batch(rig, 0.4, controller=ctrls, x0_batch=X0))
 
 
 def test_fma_is_fused_where_the_cpu_has_it(trig):
