@@ -325,6 +325,13 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     return result
 
 
+#: What "zero static error" is taken to mean [mm]: the cart within 1 mm of its target. The
+#: simulated sensor reads the cart to 10 µm with 0.1 mm noise (:class:`plants.Macha`), so 1 mm is
+#: ten noise standard deviations, and it is a third of the 3 mm static error the paper calls
+#: non-zero for the fixed-ρ sliding mode, so a loop inside it is clearly better than that one.
+ZERO_STATIC_ERROR_BAND_MM = 1.0
+
+
 def _within(ours: float, paper: float, rel: float) -> bool:
     return abs(ours - paper) <= rel * abs(paper)
 
@@ -378,7 +385,8 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             0.0,
             round(a["static_error_mm"], 2),
             "mm",
-            a["static_error_mm"] < 1.0,
+            a["static_error_mm"] <= ZERO_STATIC_ERROR_BAND_MM,
+            f"zero holds within {ZERO_STATIC_ERROR_BAND_MM:g} mm (10x the sensor noise); "
             "with the paper's weak cart loop (k1c = 2, λ = 0.1: a 10 s error time constant) and "
             "Γ = 0.1 the cart creeps at the friction limit and the estimates grow slowly; the "
             "paper's Fig. 7 used varying commands instead (next rows)",
@@ -396,15 +404,13 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             "zero static error",
             [round(e, 1) for e in r["adaptive_varying_commands"]["plateau_errors_mm"]],
             "mm",
-            (
-                r["adaptive_varying_commands"]["plateau_errors_mm"][-1]
-                < 0.5 * r["adaptive_varying_commands"]["plateau_errors_mm"][0]
-            )
+            (r["adaptive_varying_commands"]["plateau_errors_mm"][-1] <= ZERO_STATIC_ERROR_BAND_MM)
             if long_runs
             else None,
-            "holds when the last plateau's error is below half the first's: adaptation helps "
-            "from command to command, as the paper says it needs varying commands, but with "
-            "the paper's gains on our model the error stays far from zero",
+            f"zero holds when the last plateau ends within {ZERO_STATIC_ERROR_BAND_MM:g} mm "
+            "(10x the sensor noise); adaptation helps from command to command (the error "
+            "falls from plateau to plateau, as the paper says it needs varying commands), but "
+            "with the paper's gains on our model the error stays far from zero",
         ),
         _row(
             "sliding mode (experiment-like, 0.22 m + 1 m): static error",

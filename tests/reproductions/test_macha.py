@@ -83,3 +83,34 @@ def test_artifacts_and_comparison(quick_run: dict[str, Any]) -> None:
         assert set(row) == {"quantity", "paper", "ours", "unit", "holds", "note"}
         assert row["holds"] in (True, False, None) and row["note"]
     assert rows[0]["holds"] is True and rows[1]["holds"] is True
+
+
+def _full_length(result: dict[str, Any], plateau_errors_mm: list[float]) -> dict[str, Any]:
+    """The quick result re-judged as a full run with the given plateau errors [mm]."""
+    r = dict(result, quick=False)
+    r["adaptive_varying_commands"] = dict(
+        result["adaptive_varying_commands"], plateau_errors_mm=plateau_errors_mm
+    )
+    return r
+
+
+def test_zero_static_error_rows_need_the_error_inside_the_band(quick_run: dict[str, Any]) -> None:
+    # The full run's plateau errors (reproduce macha --json, 2026-12): falling, but 56 mm off at
+    # the end. "Zero static error" is within ZERO_STATIC_ERROR_BAND_MM (1 mm), not "halved".
+    full = [166.0, 131.2, 122.4, 110.0, 98.7, 87.8, 85.4, 68.4, 56.2]
+    band = macha.ZERO_STATIC_ERROR_BAND_MM
+    assert band == 1.0
+
+    def varying_row(errors: list[float]) -> dict[str, Any]:
+        rows = macha._comparison(_full_length(quick_run, errors))
+        return next(r for r in rows if r["quantity"].startswith("adaptive, varying commands"))
+
+    row = varying_row(full)
+    assert row["holds"] is False and row["paper"] == "zero static error"
+    assert "1 mm" in row["note"] and "far from zero" in row["note"]
+    assert varying_row([*full[:-1], 0.8])["holds"] is True
+    assert varying_row([*full[:-1], 1.2])["holds"] is False
+    plain = next(
+        r for r in quick_run["comparison"] if r["quantity"] == "adaptive (simulation): static error"
+    )
+    assert plain["holds"] is (quick_run["adaptive"]["static_error_mm"] <= band)
