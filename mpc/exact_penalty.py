@@ -33,6 +33,7 @@ import logging
 import numpy as np
 import scipy.sparse as sp
 
+from mpc.active_set import ActiveSetFinish
 from mpc.condensed_qp import (
     CondensedMaps,
     CondensedVectors,
@@ -40,7 +41,13 @@ from mpc.condensed_qp import (
     condensed_hessian_data,
     condensed_maps,
 )
-from mpc.osqp_ import TIME_LIMIT_STATUS_VAL, OSQPSettings, OSQPWorkspace, RawSolve
+from mpc.osqp_ import (
+    SOLVED_STATUS_VAL,
+    TIME_LIMIT_STATUS_VAL,
+    OSQPSettings,
+    OSQPWorkspace,
+    RawSolve,
+)
 from mpc.penalty_kkt import PenaltyKKT, PenaltyKKTCheck
 from mpc.spec import MPCSpec
 from mpc.status import SolveStatus
@@ -51,7 +58,12 @@ _log = logging.getLogger(__name__)
 #: A multiplier within this fraction of ρ does not certify (ADMM's duals are approximate).
 _MARGIN = 1e-3
 #: Rounds of mode changes (rows moved between inside / above / below) per attempt.
-MAX_ROUNDS = 3
+MAX_ROUNDS = 6
+#: Iterations of the first solve of a round at most: a mode QP that has not converged by then
+#: changes the modes its multipliers point to (review weak point: on kicked transients the
+#: shifted modes leave an "inside" row the plan cannot satisfy, the QP is infeasible and ADMM
+#: spent the whole budget on it).
+ROUND_MAX_ITER = 25
 #: A soft-solution row beyond its bound by more than this [state units] starts "above"/"below".
 _MODE_TOL = 1e-9
 #: Soft-plan slacks above this [state units] keep the shortcut off for the next sample.
@@ -62,6 +74,23 @@ SLACK_ACTIVE = 1e-9
 #: one that has not converged by then is a transient the soft solve handles (and the cap
 #: bounds the extra cost of trying first).
 HARD_MAX_ITER = 50
+
+#: Statuses of a round whose iterate can still point to better modes.
+_ROUND_STATUSES = (SolveStatus.OPTIMAL, SolveStatus.MAX_ITER, SolveStatus.INFEASIBLE)
+
+
+def _shifted_duals(
+    y: FloatArray, rows: slice, rho: FloatArray, old: FloatArray, new: FloatArray
+) -> FloatArray:
+    """OSQP multipliers of the mode QP ``new`` with the total ones of the mode QP ``old``.
+
+    A state row's multiplier of the exact-penalty problem is OSQP's plus ``ρ̃·mode`` (the
+    linear cost of an "above" row is ``ρ̃`` per unit); keeping it fixed across a mode change,
+    OSQP's part becomes ``y + ρ̃ (old − new)``.
+    """
+    out = y.copy()
+    out[rows] += rho * (old - new)
+    return out
 
 
 #: Tolerances of the hard attempt at most these. The state rows of the hard QP are scaled to
@@ -199,6 +228,8 @@ class HardShortcut:
         sigma_rows = np.concatenate([np.zeros(n), sigma / self._d**2])
         maps = self._vectors.maps  # rebuilt by refresh_weights: its H may be new
         self.kkt = PenaltyKKT(maps.H, maps.G, rho_rows, sigma_rows)
+        self._finish = ActiveSetFinish(maps.H, maps.G, rho_rows) if sigma == 0.0 else None
+        self.finished = 0  # certified plans that came from the active-set finish
         self.last_check: PenaltyKKTCheck | None = None
 
     def soft_warm_start(self) -> tuple[np.ndarray, np.ndarray] | None:
@@ -317,17 +348,24 @@ class HardShortcut:
         raw: RawSolve | None = None
         lim = self._limit
         max_iter, time_limit = self._settings.max_iter, self._settings.time_limit_s
+        vectors_stale = True
         for _ in range(MAX_ROUNDS):
-            if any_modes:
-                q = v.q + self._G_state.T @ (self._rho * modes)
-                l, u = v.l.copy(), v.u.copy()
-                above, below = modes > 0, modes < 0
-                l[rows] = np.where(above, u_in, np.where(below, -self._infinity, l_in))
-                u[rows] = np.where(above, self._infinity, np.where(below, l_in, u_in))
-            ws.update_vectors(q=q, l=l, u=u)
+            if vectors_stale:
+                if any_modes:
+                    q = v.q + self._G_state.T @ (self._rho * modes)
+                    l, u = v.l.copy(), v.u.copy()
+                    above, below = modes > 0, modes < 0
+                    l[rows] = np.where(above, u_in, np.where(below, -self._infinity, l_in))
+                    u[rows] = np.where(above, self._infinity, np.where(below, l_in, u_in))
+                else:
+                    q, l, u = v.q, v.l, v.u
+                ws.update_vectors(q=q, l=l, u=u)
             # Solve, and go on (warm, same QP) while the plan is farther than
             # CERT_MAX_VIOLATION from its rows: OSQP's relative primal tolerance grows with
-            # the scaled rows' values. Each solve gets the budget the earlier ones left.
+            # the scaled rows' values. Each solve gets the budget the earlier ones left; the
+            # first of a round at most ROUND_MAX_ITER, so that a mode QP that cannot converge
+            # (an "inside" row the plan cannot satisfy makes it infeasible) still leaves
+            # iterations for the modes its multipliers point to.
             raw = None
             while raw is None or (
                 raw.status is SolveStatus.OPTIMAL
@@ -337,22 +375,25 @@ class HardShortcut:
                 left_s = None if time_limit is None else time_limit - solver_time
                 if left_s is not None and left_s <= 0.0:
                     break
-                self._set_budget(min(max_iter, HARD_MAX_ITER - iterations), left_s)
+                cap = HARD_MAX_ITER - iterations
+                if raw is None:
+                    cap = min(cap, ROUND_MAX_ITER)
+                self._set_budget(min(max_iter, cap), left_s)
                 raw = ws.solve()
                 iterations += raw.iterations
                 solver_time += raw.solver_time_s
-            if raw is None or raw.status is not SolveStatus.OPTIMAL:
+            if raw is None or raw.status not in _ROUND_STATUSES or not np.isfinite(raw.z).all():
                 if raw is not None and not np.isfinite(raw.z).all():
                     ws.warm_start(z=np.zeros(raw.z.size))
                 break
-            if ws.primal_residual() > CERT_MAX_VIOLATION:
-                _log.debug("hard attempt: primal residual %.2g", ws.primal_residual())
-                break
+            converged = (
+                raw.status is SolveStatus.OPTIMAL and ws.primal_residual() <= CERT_MAX_VIOLATION
+            )
             y_all = ws.dual()
             y = y_all[rows]
-            if not any_modes:
+            if converged and not any_modes:
                 self._last_optimal = (raw.z, y_all)
-            if not np.count_nonzero(np.abs(y) > lim):
+            if converged and not np.count_nonzero(np.abs(y) > lim):
                 # The plan's multipliers of the exact-penalty problem: OSQP's plus ρ̃ on rows
                 # above (−ρ̃ below), the linear cost of the mode moved onto its row.
                 y_rows = y_all.copy()
@@ -368,18 +409,36 @@ class HardShortcut:
                     self._certified(raw, modes, any_modes, l_in, u_in, iterations, solver_time),
                     True,
                 )
-            if not self._modes_allowed:
+            if iterations >= HARD_MAX_ITER:
                 break
-            up, down = y > lim, y < -lim
-            new = modes.copy()
-            new[(modes == 0) & up] = 1.0
-            new[(modes == 0) & down] = -1.0
-            new[(modes > 0) & down] = 0.0
-            new[(modes < 0) & up] = 0.0
-            if np.array_equal(new, modes) or iterations >= HARD_MAX_ITER:
-                break
+            new = modes
+            if self._modes_allowed:
+                up, down = y > lim, y < -lim
+                new = modes.copy()
+                new[(modes == 0) & up] = 1.0
+                new[(modes == 0) & down] = -1.0
+                new[(modes > 0) & down] = 0.0
+                new[(modes < 0) & up] = 0.0
+            if np.array_equal(new, modes):
+                if converged:
+                    break  # a converged plan whose multipliers ask for no change: not certified
+                vectors_stale = False  # not converged yet: the same QP, more iterations
+                continue
+            # Warm start of the next mode QP: the same plan and total multipliers
+            # (y + ρ̃·mode: a row moved onto its linear cost keeps its subgradient).
+            ws.warm_start(z=raw.z, y=_shifted_duals(y_all, rows, self._rho, modes, new))
             modes = new
             any_modes = bool(np.count_nonzero(modes))
+            vectors_stale = True
+        if (
+            self._finish is not None
+            and raw is not None
+            and raw.status in _ROUND_STATUSES
+            and np.isfinite(raw.z).all()
+        ):
+            finished = self._finish_from(raw, modes, l_in, u_in, iterations, solver_time)
+            if finished is not None:
+                return finished, True
         if self._modes_allowed:
             self._modes = modes
         if raw is None:  # no time left for even one solve
@@ -392,6 +451,48 @@ class HardShortcut:
                 float("nan"),
             )
         return raw._replace(iterations=iterations, solver_time_s=solver_time), False
+
+    def _finish_from(
+        self,
+        raw: RawSolve,
+        modes: FloatArray,
+        l_in: FloatArray,
+        u_in: FloatArray,
+        iterations: int,
+        solver_time: float,
+    ) -> RawSolve | None:
+        """The active-set finish (:mod:`mpc.active_set`) from the last round's iterate: its
+        certified plan (the KKT check passed) in the soft layout, or None."""
+        finish = self._finish
+        assert finish is not None
+        v = self._vectors
+        rows = self._state_rows
+        y_rows = self._workspace.dual()
+        y_rows[rows] += self._rho * modes
+        state = finish.guess(v.maps.G @ raw.z, y_rows, v.l, v.u)
+        result = finish.solve(v.q, v.l, v.u, state)
+        if result is None:
+            return None
+        U, y = result
+        check = self.kkt.check(U, v.q, v.l, v.u, y)
+        self.last_check = check
+        if not check.passed:
+            _log.debug("active-set finish: KKT check failed %s", check)
+            return None
+        r = self._G_state @ U
+        modes = np.zeros(r.size)
+        modes[r > u_in + _MODE_TOL] = 1.0
+        modes[r < l_in - _MODE_TOL] = -1.0
+        self._modes = modes
+        self.certified += 1
+        self.finished += 1
+        # The mode QP's objective at U, as _certified expects it (it swaps in the penalty).
+        q_mode = v.q + self._G_state.T @ (self._rho * modes)
+        objective = float(0.5 * U @ (v.maps.H @ U) + q_mode @ U)
+        solved = raw._replace(
+            z=U, status=SolveStatus.OPTIMAL, status_val=SOLVED_STATUS_VAL, objective=objective
+        )
+        return self._certified(solved, modes, True, l_in, u_in, iterations, solver_time)
 
     def _certified(
         self,

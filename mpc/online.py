@@ -31,6 +31,7 @@ from mpc.errors import DimensionMismatch, InfeasibleTarget, InvalidParameter, No
 from mpc.exact_penalty import SLACK_ACTIVE, HardShortcut
 from mpc.indexing import QPLayout
 from mpc.osqp_ import (
+    SOLVED_STATUS_VAL,
     TIME_LIMIT_STATUS_VAL,
     OSQPSettings,
     OSQPWorkspace,
@@ -734,15 +735,18 @@ class OnlineMPC:
         if raw is None:
             raw = self._soft_solve(spent)
             shortcut = self._shortcut
-            if shortcut is not None and raw.status is _OPTIMAL and self.settings.polishing:
+            solved = raw.status is _OPTIMAL or raw.status_val == SOLVED_STATUS_VAL
+            if shortcut is not None and solved and self.settings.polishing:
                 # A polished "solved" claims the exact optimum, but a polish can succeed on a
                 # wrong active set (review S3): OPTIMAL only if the plan passes the
-                # exact-penalty KKT check (mpc.penalty_kkt). Unpolished, OPTIMAL keeps OSQP's
-                # meaning (within the settings' eps).
+                # exact-penalty KKT check (mpc.penalty_kkt). A solved one whose polish failed
+                # (OPTIMAL_INACCURATE, mpc.osqp_) is OPTIMAL when ADMM's plan passes it.
+                # Unpolished, OPTIMAL keeps OSQP's meaning (within the settings' eps).
                 check = shortcut.check_soft(raw.z, self._workspace.dual())
-                if not check.passed:
-                    _log.debug("%s: soft plan fails the KKT check %s", self.name, check)
-                    raw = raw._replace(status=_INACCURATE)
+                status = _OPTIMAL if check.passed else _INACCURATE
+                if status is not raw.status:
+                    _log.debug("%s: soft plan KKT check %s: %s", self.name, check, status.value)
+                    raw = raw._replace(status=status)
             if shortcut is not None:
                 if shortcut.modes_allowed:  # next attempt starts from this plan's violations
                     shortcut.observe_soft(raw.z)

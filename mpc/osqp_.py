@@ -141,6 +141,9 @@ _POLISH_OK = frozenset({1, 2})
 TIME_LIMIT_STATUS_VAL: int = next(
     k for k, v in _STATUS_TABLE.items() if v is SolveStatus.TIME_LIMIT
 )
+#: OSQP's code of a solved problem: the status value of a plan certified without OSQP's own
+#: "solved" (the active-set finish of :mod:`mpc.exact_penalty`).
+SOLVED_STATUS_VAL: int = next(k for k, v in _STATUS_TABLE.items() if v is SolveStatus.OPTIMAL)
 
 
 def osqp_infinity() -> float:

@@ -64,6 +64,8 @@ class SolveStatistics:
     step_median_s, step_p99_s, step_max_s : float
     solver_median_s, solver_p99_s, solver_max_s : float
     iterations_median, iterations_max : float
+    iterations_p99 : float
+        99th percentile of the iterations (NaN before any step).
     status_counts : dict[str, int]
         Number of steps per :class:`SolveStatus` value (zero counts omitted).
     source_counts : dict[str, int]
@@ -87,6 +89,7 @@ class SolveStatistics:
     source_counts: dict[str, int] = field(default_factory=dict)
     n_inaccurate: int = 0
     events: tuple[FallbackEvent, ...] = ()
+    iterations_p99: float = float("nan")
 
     @property
     def n_fallbacks(self) -> int:
@@ -205,6 +208,7 @@ class StatisticsRecorder:
             solver_max_s=float(sv.max()),
             iterations_median=float(np.median(it)),
             iterations_max=float(it.max()),
+            iterations_p99=float(np.percentile(it, 99)),
             status_counts=status_counts,
             source_counts=source_counts,
             n_inaccurate=inaccurate,

@@ -405,7 +405,11 @@ def _table(res: dict) -> str:
                 f"  sparse/auto median {seg['ratio_sparse_vs_auto']:.2f}; speed-up vs naive "
                 f"{seg['speedup_vs_naive']:.0f}×, vs cvxpy Parameters "
                 f"{seg['speedup_vs_cvxpy_param']:.1f}×; hard shortcut certified "
-                f"{seg['hard_shortcut_certified']} steps"
+                f"{seg['hard_shortcut_certified']} steps ({seg['active_set_finished']} by the "
+                f"active-set finish); auto: {seg['inaccurate_steps']} inaccurate, "
+                f"{seg['fallbacks']} fallbacks, iterations p99 {seg['iterations_p99']:.0f}, "
+                f"|Δu| p99 {seg['abs_diff_u_p99']:.1e}; exact references "
+                f"{seg['reference_exact_steps']}"
             )
     return "\n".join(lines)
 

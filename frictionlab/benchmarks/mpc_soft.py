@@ -5,7 +5,10 @@ linearisation, force-free volt input, N = 20, Q = diag(100, 1, 50, 1), R = 0.1, 
 soft |α| ≤ 15° and |x| ≤ 0.5 m with the ℓ1 penalty ρ = 1e3) at the runner's 500 Hz. The
 closed loop starts outside the bounds, steps the cart setpoint and is kicked every 500 steps,
 so that the slacks are active on part of the run; every controller sees the same states (the
-loop is driven by a tight solve, which is also the accuracy reference).
+loop is driven by a tight solve, which is also the accuracy reference). Where the tight solve
+does not finish (OSQP at eps 1e-10 stops at its 2·10⁵-iteration budget on a few kicked steps,
+up to 0.46 V off), the reference is the exact soft problem solved by cvxpy + Clarabel instead
+(``reference_exact_steps``).
 
 Timed on the same states: ``OnlineMPC`` with ``formulation="auto"`` (the condensed, polished
 form), the sparse form with its real-time preset, the naive cvxpy rebuild and the parametrised
@@ -53,6 +56,16 @@ def _soft_problem(spec: Any, x0: Any, x_s: Any, u_s: Any) -> tuple[Any, Any]:
     hi, lo = np.tile(spec.x_max[J], (N, 1)), np.tile(spec.x_min[J], (N, 1))
     cons += [x[1:, J] <= hi + s, x[1:, J] >= lo - s]
     return cp.Problem(cp.Minimize(cost), cons), u
+
+
+def _exact_soft(spec: Any, x0: Any, x_s: Any, u_s: Any) -> tuple[np.ndarray, float]:
+    """First input and largest slack of the soft problem solved by cvxpy + Clarabel at 1e-12."""
+    import cvxpy as cp
+
+    problem, u = _soft_problem(spec, x0, x_s, u_s)
+    problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    s = next(v for v in problem.variables() if v.attributes["nonneg"])
+    return np.asarray(u.value[0]), float(np.max(s.value))
 
 
 def _naive_us(spec: Any, states: np.ndarray, targets: list) -> np.ndarray:
@@ -110,7 +123,7 @@ def _segment(
     normal operation). Otherwise: from outside the bounds (α = 0.3 rad > 15°), setpoint steps
     to 0.4 m and a kick every 500 steps, the slacks active on most steps.
     """
-    from mpc import OSQPSettings
+    from mpc import OSQPSettings, SolveStatus
 
     tight = pendulum_mpc_law(sample_time_s, formulation="sparse", settings=OSQPSettings.tight())
     fast = pendulum_mpc_law(sample_time_s)
@@ -119,18 +132,23 @@ def _segment(
     rng = np.random.default_rng(seed)
     x = np.array([0.02, 0.0, 0.0, 0.0]) if calm else np.array([0.3, 0.0, 0.4, 0.0])
     states, refs, targets, u_ref, active = [], [], [], [], []
+    n_exact = 0
     for k in range(steps):
         if calm:
             r = [0.1 if (k // 500) % 2 else -0.1]
         else:
             r = [0.0 if (k // 500) % 2 == 0 else 0.4]
         ref = tight.solve(x, r)
+        u_k, slack_max = ref.u, float(ref.slack.max())
+        if ref.status is not SolveStatus.OPTIMAL:
+            u_k, slack_max = _exact_soft(tight.spec, x, ref.target.x_s, ref.target.u_s)
+            n_exact += 1
         states.append(x.copy())
         refs.append(r)
         targets.append((ref.target.x_s.copy(), ref.target.u_s.copy()))
-        u_ref.append(float(ref.u[0]))
-        active.append(bool(ref.slack.max() > 1e-6))
-        x = A @ x + B @ ref.u + rng.normal(0.0, [1e-4, 1e-2, 1e-5, 1e-3])
+        u_ref.append(float(u_k[0]))
+        active.append(slack_max > 1e-6)
+        x = A @ x + B @ u_k + rng.normal(0.0, [1e-4, 1e-2, 1e-5, 1e-3])
         if not calm and k % 500 == 250:
             x = x + np.array([0.08, 0.5, 0.0, 0.3])
     # Each controller alone over the recorded states (as in a control loop: no other solver
@@ -170,6 +188,10 @@ def _segment(
         "statuses": st.status_counts,
         "fallbacks": st.n_fallbacks,
         "hard_shortcut_certified": fast.hard_shortcut_counts[1],
+        "active_set_finished": shortcut_finished(fast),
+        "reference_exact_steps": n_exact,
+        "iterations_p99": st.iterations_p99,
+        "inaccurate_steps": int(st.status_counts.get("optimal_inaccurate", 0)),
         **errs(np.asarray(err_fast), ""),
         "sparse_median_us": sp_st.step_median_s * 1e6,
         "sparse_p99_us": sp_st.step_p99_s * 1e6,
@@ -192,6 +214,12 @@ def _segment(
         ),
         "speedup_vs_cvxpy_param": float(np.median(param)) / median_us,
     }
+
+
+def shortcut_finished(law: Any) -> int:
+    """Plans of ``law`` certified by the active-set finish (:mod:`mpc.active_set`), 0 if none."""
+    shortcut = getattr(law, "_shortcut", None)
+    return int(getattr(shortcut, "finished", 0))
 
 
 def run_soft(

@@ -27,6 +27,21 @@ def rollout_cost(
     return float(cost + dx @ spec.P_N @ dx)
 
 
+def soft_objective(
+    spec: MPCSpec, x0: np.ndarray, U: np.ndarray, x_s: np.ndarray, u_s: np.ndarray
+) -> float:
+    """The soft MPC objective of ``U`` by simulation: :func:`rollout_cost` plus the penalty
+    ``ρ d + σ d²`` of each bounded state's distance ``d`` outside its bounds."""
+    X = [np.asarray(x0, dtype=float)]
+    for u in np.asarray(U, dtype=float).reshape(spec.horizon, spec.n_u):
+        X.append(spec.A @ X[-1] + spec.B @ u)
+    J = spec.bounded_states
+    Xb = np.array(X[1:])[:, J]
+    d = np.maximum(0.0, np.maximum(Xb - spec.x_max[J], spec.x_min[J] - Xb))
+    penalty = float(np.sum(d * spec.soft_penalty[J]) + spec.soft_quadratic * np.sum(d**2))
+    return rollout_cost(spec, x0, U, x_s, u_s) + penalty
+
+
 def cvxpy_peer(
     spec: MPCSpec,
     x0: np.ndarray,

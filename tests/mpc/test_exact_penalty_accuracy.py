@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mpc import OSQPSettings, SolveStatus
-from tests.mpc.peers import cvxpy_peer
+from tests.mpc.peers import cvxpy_peer, soft_objective
 from tests.mpc.test_soft_condensed import _pendulum_mpc
 
 
@@ -21,10 +21,13 @@ def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() ->
     ended below x_max were charged a negative penalty. Measured after: max |Δu| 2e-7 V over the
     600-step loop (423 certified).
 
-    Every plan labelled OPTIMAL, a certified mode plan or a polished slack QP, passed the
-    exact-penalty KKT check (:mod:`mpc.penalty_kkt`) and is the exact optimum (measured on these
-    60 steps: 22 certified, 4 polished; the others are the transient's ADMM solves at the
-    iteration budget, OPTIMAL_INACCURATE)."""
+    Every plan labelled OPTIMAL, a certified mode plan (ADMM or the active-set finish of
+    :mod:`mpc.active_set`) or a polished slack QP, passed the exact-penalty KKT check
+    (:mod:`mpc.penalty_kkt`) and is the exact optimum: within 1e-6 V of the peer, or (where
+    Clarabel stops inside an active bound: step 10, u = 9.99982 against u_max = 10, 1.8e-4 V)
+    with a lower soft objective than the peer's and a distance to it within the strong-convexity
+    bound ``‖ΔU‖² ≤ 2 (J_peer − J) / λ_min(H)``. Measured on these 60 steps: 51 certified (19
+    by the finish), 4 polished, 5 inaccurate (before the finish: 22 certified)."""
     fast = _pendulum_mpc(0.002)
     spec = fast.spec
     shortcut = fast._shortcut
@@ -32,6 +35,8 @@ def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() ->
     rng = np.random.default_rng(3)
     x = np.array([0.3, 0.0, 0.4, 0.0]) + rng.normal(0, [0.1, 0.5, 0.2, 0.3])
     errors, cost_errors, slack_errors, polished_errors = [], [], [], []
+    lam_min = float(np.linalg.eigvalsh(shortcut.kkt._H).min())  # ½UᵀHU: modulus λ_min(H)
+    peer_inexact = 0
     for k in range(60):
         n_certified = fast.hard_shortcut_counts[1]
         shortcut.last_check = None
@@ -39,6 +44,15 @@ def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() ->
         if sol.status is SolveStatus.OPTIMAL:
             assert shortcut.last_check is not None and shortcut.last_check.passed
             cost, U = cvxpy_peer(spec, x, x_s=sol.target.x_s, u_s=sol.target.u_s)
+            # Our plan against the peer's, both scored by simulation (no code of the QPs).
+            j_ours = soft_objective(spec, x, sol.U, sol.target.x_s, sol.target.u_s)
+            j_peer = soft_objective(spec, x, U, sol.target.x_s, sol.target.u_s)
+            assert j_ours <= j_peer + 1e-10 * abs(j_peer)
+            gap = np.sum((sol.U - U) ** 2)
+            if np.max(np.abs(sol.U - U)) > 1e-6:  # the peer is the inexact one
+                assert gap <= 2.0 * (j_peer - j_ours) / lam_min + 1e-12
+                peer_inexact += 1
+                U = sol.U
         if fast.hard_shortcut_counts[1] > n_certified:
             assert sol.status is SolveStatus.OPTIMAL
             errors.append(float(np.max(np.abs(sol.U - U))))
@@ -54,9 +68,10 @@ def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() ->
             polished_errors.append(float(np.max(np.abs(sol.U - U))))
         x = spec.A @ x + spec.B @ sol.u
     e = np.array(errors)
-    assert e.size >= 20  # the steps after the transient (measured: 22 of 60)
+    assert e.size >= 45  # measured 51 of 60
     assert e.max() <= 1e-6, f"certified plans off by up to {e.max():.3g} V"
-    assert len(polished_errors) >= 1 and max(polished_errors) <= 1e-6
+    assert max(polished_errors, default=0.0) <= 1e-6
+    assert peer_inexact <= 2  # measured 1
     # The reported cost is the soft objective of the plan: the exact optimum to ~1e-9.
     assert np.max(np.abs(cost_errors)) <= 1e-8
     assert max(slack_errors) <= 1e-8

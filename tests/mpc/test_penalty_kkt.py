@@ -114,7 +114,7 @@ def test_a_polish_on_a_wrong_active_set_is_not_labelled_optimal(caplog) -> None:
     check = fast._shortcut.last_check if fast._shortcut is not None else None
     assert check is not None and check.stationarity > 1e3 * check.dual_tol
     assert sol.status is SolveStatus.OPTIMAL_INACCURATE
-    assert "fails the KKT check" in caplog.text
+    assert "KKT check" in caplog.text and "optimal_inaccurate" in caplog.text
     # The same problem solved from a cold start is exact and passes.
     cold = OnlineMPC(sys_d, 15, np.diag([10.0, 1.0]), np.diag([0.1]), formulation="condensed", **kw)
     ref = cold.solve(x, np.zeros(0), u_prev=u_prev)

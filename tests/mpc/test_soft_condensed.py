@@ -31,11 +31,13 @@ def test_soft_condensed_commands_match_a_tight_solve_with_active_slacks() -> Non
     """From outside the bounds (α = 0.3 rad > 15°), a setpoint step and a kick; 300 steps.
 
     Reference: the same problem in the sparse form at eps 1e-10 with polishing. Measured
-    (2026-12): slacks active on 287 steps, 240 of them certified mode QPs
-    (:mod:`mpc.exact_penalty`: |Δu| ≤ 1.4e-7 V, slacks to 1e-10, cost to 1e-14 relative), the
-    others polished soft solves (all but 2 within 1e-6 V) and, after the kick, ADMM solves that
-    stop inaccurate at the budget (up to 2.1 V) and 2 fallbacks. The sparse real-time preset is
-    off by 1 V in the median on the same loop.
+    (2026-12, with the active-set finish of :mod:`mpc.active_set`): slacks active on 287
+    steps; 286 steps certified (273 with active slacks, 40 by the finish; |Δu| ≤ 2.5e-7 V,
+    slacks to 1e-10, cost to 1e-14 relative), 1 polished soft solve, 13 inaccurate (|Δu| ≤
+    2.6e-6 V), no fallback. Before the finish: 240 certified, the others polished soft solves
+    (all but 2 within 1e-6 V) and, after the kick, ADMM solves that stopped inaccurate at the
+    budget (up to 2.1 V) and 2 fallbacks. The sparse real-time preset is off by 1 V in the
+    median on the same loop.
     """
     fast = _pendulum_mpc(0.002)
     tight = _pendulum_mpc(0.002, formulation="sparse", settings=OSQPSettings.tight())
@@ -63,13 +65,13 @@ def test_soft_condensed_commands_match_a_tight_solve_with_active_slacks() -> Non
     assert act.sum() >= 250  # the slacks are active on most steps
     assert np.median(e[act]) <= 1e-6 and np.median(e) <= 1e-6
     # Certified mode QPs, most of them with active slacks: exact.
-    assert (cert & act).sum() >= 200
+    assert (cert & act).sum() >= 260
     assert e[cert].max() <= 1e-6 and es[cert].max() <= 1e-6 and ec[cert].max() <= 1e-9
-    # Polished soft solves: nearly all exact, two whose polish did not take (≤ 7e-2 V).
-    assert pol.sum() >= 20 and np.mean(e[pol] <= 1e-6) >= 0.9 and e[pol].max() <= 0.2
-    # The inaccurate ADMM solves of the kick transient: bounded, within the ±10 V.
-    assert (e > 1e-6).sum() <= 20 and e.max() <= 3.0
-    assert fast.statistics().n_fallbacks <= 5
+    # Polished soft solves (OPTIMAL only when they pass the KKT check): exact.
+    assert e[pol].max(initial=0.0) <= 1e-6
+    # The inaccurate solves of the kick transient: few and close.
+    assert (e > 1e-6).sum() <= 5 and e.max() <= 1e-3
+    assert fast.statistics().n_fallbacks == 0
 
 
 def test_hard_shortcut_is_exact_where_no_slack_is_active() -> None:
