@@ -216,8 +216,26 @@ class Rig:
         return xdot
 
     def _smooth_rhs(self, x: Sequence[Any], u: Sequence[Any], d: Sequence[Any]) -> list[Any]:
-        a0, Minv = self._smooth_accelerations(self._c, x, u, d, _ops.COMPLEX)
-        return self._assemble(x, a0, Minv, [0.0] * len(self.friction_coordinates))
+        """The right-hand side :meth:`linearize` differentiates (complex-step backend).
+
+        A friction joint that slides at the operating point (real part of its velocity
+        non-zero) keeps its kinetic dry friction :math:`-\\operatorname{sgn}(v)\\,F_k(|v|)`,
+        smooth there; one at rest (``v == 0``, where the law is not differentiable) contributes
+        no dry friction.
+        """
+        ops = _ops.COMPLEX
+        a0, Minv = self._smooth_accelerations(self._c, x, u, d, ops)
+        forces: list[Any] = []
+        for j, qi in enumerate(self.friction_coordinates):
+            v = x[self.v_index[qi]]
+            v_real = ops.real(v)
+            if v_real == 0.0:
+                forces.append(0.0)
+                continue
+            sgn = 1.0 if v_real > 0.0 else -1.0
+            # |v| through its analytic branch (sgn * v), so the complex step sees its slope.
+            forces.append(-sgn * self._kinetic_magnitude(self._c, j, sgn * v, ops))
+        return self._assemble(x, a0, Minv, forces)
 
     def output(self, x: object) -> FloatArray:
         """Noise-free measured outputs ``y`` (n_outputs,) for the state ``x``."""
@@ -231,9 +249,19 @@ class Rig:
         :math:`\\operatorname{Im} f(x + i h e_k) / h` with :math:`h = 10^{-30}`: exact to
         rounding (no subtractive cancellation, unlike finite differences).
 
-        Dry friction (Coulomb, stiction, the non-viscous part of Stribeck) is not differentiable
-        at zero velocity and is left out; viscous friction is kept. ``(x0, u0, d0)`` need not be
-        an equilibrium (then the affine term is dropped).
+        Dry friction at a joint that **slides** at the operating point (its velocity in ``x0``
+        non-zero) is the smooth kinetic law :math:`-\\operatorname{sgn}(v)\\,F_k(|v|)` there; it
+        is kept, with its Stribeck slope :math:`-F_k'(|v|)` in the velocity column and its
+        configuration dependence through :math:`M^{-1}(q)`, so the result is the Jacobian of
+        :meth:`dynamics` at such points.
+
+        At a joint **at rest** (velocity exactly 0) the dry friction (Coulomb, stiction, the
+        non-viscous part of Stribeck) is not differentiable and is left out: the linearisation
+        there is that of the rig with its dry friction removed (viscous friction kept), the
+        model the controllers designed at equilibria (every caller in the package linearises
+        at rest) expect. Its columns for the other states and the inputs still equal the
+        partial derivatives of :meth:`dynamics`, whose friction vanishes at ``v = 0``.
+        ``(x0, u0, d0)`` need not be an equilibrium (then the affine term is dropped).
 
         Parameters
         ----------

@@ -272,11 +272,15 @@ class Tora(Rig):
     Notes
     -----
     Input ``T_u`` [N·m] (arm torque), disturbance ``F_d`` [N] on the cart, outputs
-    ``(e, e_dot, theta, theta_dot)``. For ``"hbridge"`` :meth:`linearize` drops the dry friction
-    (and the Coulomb part of its compensation), keeps the viscous terms and the viscous part of
-    the compensation (with its fade: zero slope at ``e_dot = 0``), the residual cogging, and
-    linearises the gear contact law where the teeth touch, or treats the gear as engaged through
-    the centre of the gap when the operating point is inside it.
+    ``(e, e_dot, theta, theta_dot)``. For ``"hbridge"`` :meth:`linearize` keeps the dry friction
+    and the Coulomb part of its compensation (with its fade) at a joint that slides at the
+    operating point, and drops both at a joint at rest (``e_dot == 0`` for the cart,
+    ``phi_dot == 0`` for the gear: not differentiable there); it keeps the viscous terms and
+    the viscous part of the compensation, the residual cogging, and linearises the gear
+    contact law where the teeth touch, or treats the gear as engaged through the centre of the
+    gap when the operating point is inside it. The cart amplifier's saturation
+    (``cart_force_gain_n_per_v * cart_amplifier_limit_v``) is left out. Away from the gap, the
+    saturation and rest, the result is the Jacobian of :meth:`dynamics`.
 
     Examples
     --------
@@ -404,11 +408,11 @@ class Tora(Rig):
         # |e_dot| through its analytic branch, so the complex-step derivative stays exact.
         speed = where(ops.real(ed) >= 0, ed, -ed)
         fade = where(ops.real(speed) < c.fade, speed / c.fade, 1.0)
-        if smooth:
-            dry_estimate = 0.0  # the Coulomb part of the estimate is dry friction: left out
-        else:
-            sgn = where(ed > 0, 1.0, where(ed < 0, -1.0, 0.0))
-            dry_estimate = c.fc_cart * sgn
+        # The Coulomb part of the estimate, sgn(e_dot) decided on the real part: constant (and
+        # so exact under the complex step) while sliding, zero at rest, in both models.
+        r_ed = ops.real(ed)
+        sgn = where(r_ed > 0, 1.0, where(r_ed < 0, -1.0, 0.0))
+        dry_estimate = c.fc_cart * sgn
         comp = c.comp * (dry_estimate + c.be * ed) * fade
         motor = d[0] - c.k * e + comp - cog_comp
         if not smooth:  # the linear motor's amplifier saturates at k_F * 10 V
