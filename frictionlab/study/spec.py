@@ -47,6 +47,7 @@ from typing import Any
 
 from frictionlab.study.distributions import Entry, Fixed, Grid, parse_entry
 from frictionlab.study.errors import SpecError
+from frictionlab.study.spec_checks import check_parameter_bounds, check_x0
 
 
 @dataclass(frozen=True)
@@ -173,7 +174,9 @@ def parse_spec(
     ------
     SpecError
         Naming the offending key: unknown parameter, controller kind, option or metric; an
-        empty distribution or grid; missing sections; a non-positive run count.
+        empty distribution or grid; missing sections; a non-positive run count; an initial
+        state ``scenario.x0`` whose length is not the rig's state count; a parameter spread
+        reaching outside the parameter's static bounds (:mod:`frictionlab.study.spec_checks`).
     """
     _check_unknown(data, ["study", "scenario", "parameters", "controllers", "metrics"], "spec")
     study = _require(data, "study", "spec", dict)
@@ -185,6 +188,7 @@ def parse_spec(
         raise SpecError("study.runs", f"must be >= 1; got {runs}")
     seed = int(study.get("seed", 0))
 
+    rig_parameter_names_given = rig_parameter_names is not None
     if rig_parameter_names is None:
         rig_parameter_names = _rig_parameter_names(rig)
     if controller_options is None:
@@ -250,6 +254,11 @@ def parse_spec(
                 "metrics.names", f"unknown metric {metric!r}; known: {sorted(metric_names)}"
             )
 
+    plant = _nominal_rig(rig, required=not rig_parameter_names_given)
+    if plant is not None:
+        check_x0(scenario.x0, rig, plant)
+        check_parameter_bounds(parameters, plant)
+
     return StudySpec(
         name=name,
         rig=rig,
@@ -267,6 +276,22 @@ def _is_single_choice(entry: Entry) -> bool:
     from frictionlab.study.distributions import Choice
 
     return isinstance(entry, Choice) and len(entry.values) == 1
+
+
+def _nominal_rig(rig: str, *, required: bool) -> Any:
+    """The nominal rig named ``rig``; ``None`` if it does not exist and ``required`` is false.
+
+    (``required`` false: the caller supplied the parameter names itself, e.g. a test's made-up
+    rig, so there is nothing to check against.)
+    """
+    import plants
+
+    try:
+        return plants.get_rig(rig)
+    except (KeyError, ValueError) as exc:
+        if not required:
+            return None
+        raise SpecError("study.rig", str(exc)) from exc
 
 
 def _rig_parameter_names(rig: str) -> tuple[str, ...]:

@@ -3,6 +3,7 @@ runs only what is missing, failures are rows, bad specs and schedulers fail befo
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import pytest
@@ -103,7 +104,10 @@ def test_resume_runs_only_missing_tasks(tmp_path) -> None:
 
 
 def test_a_failing_run_is_recorded_with_its_error() -> None:
-    spec = _spec(runs=2, x0=[0.05, 0.0])  # wrong state length: every run fails
+    # parse_spec refuses a wrong-length x0 (test_spec_rig_checks.py); put one in behind its
+    # back so every run fails in the runner, which must still return a row per task.
+    spec = _spec(runs=2)
+    spec = dataclasses.replace(spec, scenario=dataclasses.replace(spec.scenario, x0=(0.05, 0.0)))
     rows = _rows(spec, chunk_size=2)
     assert all(r["status"] == "failed" and "x0" in r["error"] for r in rows.values())
     assert all(r.get("limit_cycle_pp_m") is None for r in rows.values())
