@@ -117,11 +117,12 @@ class PendulumDesignChoices:
         1e-2,
         "chosen: the OCR shows '10^-?·I'. 1e-2 in SI units (10 mrad, 10 mm, 10 mm/s) is a "
         "few times the paper's '< 1 %' sensor errors (1 % of ±0.26 rad and of ±0.5 m). The "
-        "controllers' fastest poles are set by the LMI rebuild, not by W_n alone: ≈ 175, "
-        "3440 and 234 rad/s (tracking, disturbance, combined; controller-variable penalty "
-        "1e-7 in the rebuild) against the 1571 rad/s Nyquist frequency of the 2 ms loop, so "
-        "only the disturbance design is above it; the sampled loops still keep the designed "
-        "force excursion (run()'s 'sampled_force_excursion_m')",
+        "controllers' fastest poles are set by the LMI rebuild, not by W_n alone: ≈ 177, "
+        "3900 and 410 rad/s (tracking, disturbance, combined; full run, 2026-12) against the "
+        "1571 rad/s Nyquist frequency of the 2 ms loop, so only the disturbance design is "
+        "above it (flagged in the comparison: its limit cycle is the sampled controller's); "
+        "the sampled loops still keep the designed force excursion (run()'s "
+        "'sampled_force_excursion_m')",
         "rad, m, m/s per unit n",
     )
     tiny_force_weight_n: float = _choice(
@@ -542,7 +543,9 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         ``nyquist_rad_s``, ``controller_fastest_pole_rad_s`` and
         ``closed_loop_fastest_pole_rad_s`` per design,
         ``limit_cycle_mm`` (``tracking``, ``combined``, ``disturbance``, ``tracking_dither``,
-        ``tracking_coulomb_comp``), ``rise_time_s`` per design, ``closed_loop_norm`` per
+        ``tracking_coulomb_comp``), ``limit_cycle_of_sampled_controller_only`` (those of
+        them whose design has a controller pole above ``nyquist_rad_s``: their limit cycle is
+        the sampled controller's, not the design's), ``rise_time_s`` per design, ``closed_loop_norm`` per
         design, ``controller_order``, ``choices`` (the assumed values with reasons), timings
         and ``comparison``.
     """
@@ -614,6 +617,11 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         "controller_fastest_pole_rad_s": {d: fastest_pole_rad_s(designed[d]) for d in DESIGNS},
         "closed_loop_fastest_pole_rad_s": closed_loop_pole,
         "limit_cycle_mm": limit_cycle,
+        "limit_cycle_of_sampled_controller_only": _sampled_only(
+            {d: fastest_pole_rad_s(designed[d]) for d in DESIGNS},
+            math.pi / c.sample_time_s,
+            limit_cycle,
+        ),
         "search_steps": {d: searches[d].iterations for d in DESIGNS},
         "search_solve_time_s": {d: float(sum(searches[d].solve_times_s)) for d in DESIGNS},
         "choices": c.describe(),
@@ -621,6 +629,33 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
     }
     result["comparison"] = _comparison(result)
     return result
+
+
+def _design_of(controller_name: str) -> str:
+    """The design a simulated controller is built from (``tracking_dither`` -> ``tracking``)."""
+    return next(d for d in DESIGNS if controller_name == d or controller_name.startswith(d + "_"))
+
+
+def _sampled_only(
+    poles_rad_s: dict[str, float], nyquist_rad_s: float, limit_cycle_mm: dict[str, float]
+) -> list[str]:
+    """The simulated controllers whose design has a controller pole above Nyquist.
+
+    Their 2 ms Tustin controller is not the designed one (the pole lands on the negative real
+    z axis), so their limit cycle is that of the sampled controller, not of the design.
+    """
+    return [n for n in limit_cycle_mm if poles_rad_s[_design_of(n)] > nyquist_rad_s]
+
+
+def _sampled_caveat(r: dict[str, Any], *names: str) -> str:
+    """A note suffix flagging limit cycles of controllers that are not the design sampled."""
+    flagged = [n for n in names if n in r["limit_cycle_of_sampled_controller_only"]]
+    if not flagged:
+        return ""
+    return (
+        f"; FLAG: {', '.join(flagged)} has a controller pole above the Nyquist frequency, so "
+        "its limit cycle is that of the sampled controller, not of the design"
+    )
 
 
 def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
@@ -741,16 +776,40 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             "halves the combined design's advantage)",
         )
     )
-    rows.append(
-        _row(
-            "limit cycle, tracking controller (simulated)",
-            PAPER["limit_cycle_tracking_mm"],
-            lc["tracking"],
-            "mm",
-            None,
-            "absolute size depends on our assumed friction levels and force gain",
+    nyquist = r["nyquist_rad_s"]
+    for d in DESIGNS:
+        above_it = poles[d] > nyquist
+        rows.append(
+            _row(
+                f"fastest controller pole, {d} design, vs Nyquist {nyquist:.0f} rad/s",
+                None,
+                poles[d],
+                "rad/s",
+                not above_it,
+                (
+                    f"{poles[d] / nyquist:.2g}x the Nyquist frequency π/T_s of the 2 ms loop: "
+                    "the Tustin controller that runs is not the design (the pole lands on the "
+                    "negative real z axis), so simulated results of this design are the "
+                    "sampled controller's"
+                )
+                if above_it
+                else f"below the Nyquist frequency π/T_s ({poles[d] / nyquist:.2g}x); the 2 ms "
+                "controller approximates the design",
+            )
         )
-    )
+    for d in DESIGNS:
+        rows.append(
+            _row(
+                f"limit cycle, {d} controller (simulated)",
+                PAPER.get(f"limit_cycle_{d}_mm"),
+                lc[d],
+                "mm",
+                None,
+                "absolute size depends on our assumed friction levels and force gain"
+                + ("; paper: measured on the rig" if d == "combined" else "")
+                + _sampled_caveat(r, d),
+            )
+        )
     red = lc["tracking"] / max(lc["combined"], 1e-6)
     rows.append(
         _row(
@@ -759,7 +818,8 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             red,
             "1",
             red >= 5.0,
-            "paper: 180 mm simulated vs 5 mm measured (different sources); ours: both simulated",
+            "paper: 180 mm simulated vs 5 mm measured (different sources); ours: both simulated"
+            + _sampled_caveat(r, "tracking", "combined"),
         )
     )
     why = {
@@ -781,7 +841,8 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
                 "1",
                 1.2 <= gain <= 5.0 and gain < red / 2,
                 "paper: about a factor 2, far less than the combined redesign (holds for a "
-                f"factor 1.2-5 that is under half the redesign's); ours: {why[fix]}",
+                f"factor 1.2-5 that is under half the redesign's); ours: {why[fix]}"
+                + _sampled_caveat(r, fix),
             )
         )
     return rows

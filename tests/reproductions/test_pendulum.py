@@ -213,3 +213,29 @@ def test_bad_design_names_are_rejected_clearly() -> None:
         pendulum.find_design("tracking", method="h2")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="voltage input"):
         pendulum.design_plant("tracking", 0.03, rig=CartPendulum(input_form="force"))
+
+
+def test_controller_poles_above_nyquist_flag_the_limit_cycle(quick_run) -> None:
+    # The disturbance design's controller has a pole near 3.9e3 rad/s (full run; 3.3-3.9e3 on
+    # the quick run's coarser θ), above π/T_s ≈ 1571 rad/s of the 2 ms loop; tracking (≈ 177)
+    # and combined (≈ 413) are below. Every design gets a pole-vs-Nyquist row, and a limit
+    # cycle of a design above Nyquist is flagged as the sampled controller's.
+    result, _ = quick_run
+    nyquist = result["nyquist_rad_s"]
+    poles = result["controller_fastest_pole_rad_s"]
+    assert poles["disturbance"] > nyquist > max(poles["tracking"], poles["combined"])
+    assert result["limit_cycle_of_sampled_controller_only"] == ["disturbance"]
+    rows = {r["quantity"]: r for r in result["comparison"]}
+    for d in pendulum.DESIGNS:
+        row = rows[f"fastest controller pole, {d} design, vs Nyquist 1571 rad/s"]
+        assert row["ours"] == pytest.approx(poles[d]) and row["unit"] == "rad/s"
+        assert row["holds"] is (poles[d] < nyquist)
+        lc_row = rows[f"limit cycle, {d} controller (simulated)"]
+        assert lc_row["ours"] == pytest.approx(result["limit_cycle_mm"][d])
+        flagged = "not of the design" in lc_row["note"]
+        assert flagged is (d == "disturbance"), d
+    assert (
+        "sampled controller's"
+        in rows["fastest controller pole, disturbance design, vs Nyquist 1571 rad/s"]["note"]
+    )
+    assert "FLAG" not in rows["limit cycle reduction, tracking / combined"]["note"]
