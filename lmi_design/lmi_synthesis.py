@@ -253,9 +253,15 @@ def _optimal_level(
     else:
         raise InfeasibleLMI(None, status.value, solver)
     kept = 0
-    proven = proven_level(bs, level, X, Y)
     if not refine or status is SolveStatus.OPTIMAL:
-        return _kept(_Level(level, status, X, Y, kept, proven))
+        return _kept(_Level(level, status, X, Y, kept, proven_level(bs, level, X, Y)))
+    first_proof: list[float] = []  # the first solution's proof, computed when first needed
+
+    def first_proven() -> float:
+        if not first_proof:
+            first_proof.append(proven_level(bs, level, X, Y))
+        return first_proof[0]
+
     shape = level_shape(bs, bounded=bound is not None)
     k_x, k_y = shape.k_x + shape.m1, shape.k_y + shape.p1
     # Re-centred solve: X, Y and both LMI slacks of the first solution become ≈ I, where the
@@ -266,7 +272,8 @@ def _optimal_level(
             bs, bound, solver, clock, cache, scaling, recentred=eps
         )
         proven2 = proven_level(bs, level2, X2, Y2) if status2.has_solution else np.inf
-        if proven2 < proven:
+        # A proof ≤ the first solver level beats the first proof (which is ≥ that level).
+        if proven2 <= level or proven2 < first_proven():
             # The rebuild is balanced on the first solution's X, Y: the re-centred one reaches
             # the optimum with X, Y ~30x larger (random_plant(10, 1000): eigenvalues to 3e5),
             # and rebuilding on it needed a back-off 4x wider (1.2e-3, not certified to 1e-3).
@@ -274,6 +281,7 @@ def _optimal_level(
         _log.info("re-centred level solve (ε = %g): %s, proven %s", eps, status2, proven2)
         if np.isfinite(proven2):
             break  # a proof, only not a better one: a wider margin would not help
+    proven = first_proven()
     powers = list(_REFINE_POWERS)
     for _ in range(_REFINE_PASSES):
         # Full normalisation (p = 1/2) resolves the most; where the solver fails on it (S&P
