@@ -28,7 +28,10 @@ class _OncePerMessage(logging.Filter):
 
     def __init__(self) -> None:
         super().__init__()
+        #: Per (logger name, message template): how many records came, and the first one's
+        #: formatted message (the template filled with its arguments).
         self.repeats: dict[tuple[str, str], int] = {}
+        self.first_message: dict[tuple[str, str], str] = {}
 
     def filter(self, record: logging.LogRecord) -> bool:
         if record.levelno >= logging.ERROR:
@@ -36,15 +39,26 @@ class _OncePerMessage(logging.Filter):
         key = (record.name, str(record.msg))
         count = self.repeats.get(key, 0)
         self.repeats[key] = count + 1
+        if count == 0:
+            self.first_message[key] = _formatted(record)
         return count == 0
 
     def report(self) -> None:
-        for (name, msg), count in self.repeats.items():
+        for key, count in self.repeats.items():
             if count > 1:
                 print(
-                    f"({name}: a message like {msg!r} was repeated {count - 1} more times)",
+                    f"({key[0]}: a message like {self.first_message[key]!r} was repeated "
+                    f"{count - 1} more times)",
                     file=sys.stderr,
                 )
+
+
+def _formatted(record: logging.LogRecord) -> str:
+    """The record's message with its arguments filled in (the raw template if they don't fit)."""
+    try:
+        return record.getMessage()
+    except (TypeError, ValueError):
+        return str(record.msg)
 
 
 def _package_errors() -> tuple[type[BaseException], ...]:

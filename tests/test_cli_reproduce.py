@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import sys
 import types
 from collections.abc import Iterator
@@ -208,3 +209,25 @@ def test_reproduce_all_without_failures_tolerates_a_missing_one(
     assert cli.main(["reproduce", "all", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["pendulum"]["status"] == "ok" and out["macha"]["status"] == "unavailable"
+
+
+def test_repeat_counter_shows_the_first_message_formatted(capsys) -> None:
+    # Library warnings are %-templates; the closing line must show a real message, not the
+    # template ("'%s failed: %s' repeated 15 more times" was printed before).
+    once = cli._OncePerMessage()
+
+    def record(*args: object) -> logging.LogRecord:
+        return logging.LogRecord(
+            "lmi_design.solve", logging.WARNING, __file__, 1, "%s failed: %s", args, None
+        )
+
+    passed = [once.filter(record("CLARABEL", f"status {k}")) for k in range(16)]
+    assert passed == [True] + [False] * 15
+    odd = logging.LogRecord("mpc", logging.WARNING, __file__, 1, "%d of %s", ("x",), None)
+    assert once.filter(odd) and not once.filter(odd)  # arguments that don't fit the template
+    once.report()
+    err = capsys.readouterr().err.splitlines()
+    assert err == [
+        "(lmi_design.solve: a message like 'CLARABEL failed: status 0' was repeated 15 more times)",
+        "(mpc: a message like '%d of %s' was repeated 1 more times)",
+    ]
