@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -14,6 +16,68 @@ from plants.events import StickSlipEvent
 
 _ARRAYS = ("t", "x", "u", "u_requested", "y", "d")
 _NAMES = ("state_names", "input_names", "output_names", "disturbance_names")
+_JSON_LEAVES = (str, bool, int, float, type(None))
+_HINTS = {
+    "ndarray": "store it as .tolist() (it loads back as a list)",
+    "tuple": "store it as a list (JSON has no tuples: it would load back as a list)",
+    "Path": "store it as str(...)",
+}
+
+
+def json_ready_meta(meta: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``meta`` that :meth:`Trajectory.save` writes and ``load`` reads back equal.
+
+    ``meta`` may hold ``str``, ``int``, ``float``, ``bool``, ``None``, lists and dicts with
+    ``str`` keys, nested. numpy scalars (``np.float32(1.5)``, ``np.int64(3)``, ``np.bool_``)
+    are converted to the Python number of the same value (so the loaded meta compares equal).
+    Everything else is refused rather than changed silently on the way through JSON: tuples
+    (they would load back as lists), non-``str`` dict keys (``1`` would load back as ``"1"``),
+    arrays, paths and other objects.
+
+    Parameters
+    ----------
+    meta : dict of str to object
+        The metadata.
+
+    Returns
+    -------
+    dict
+        The converted copy.
+
+    Raises
+    ------
+    TypeError
+        Naming the offending entry (``meta['controller']['K']``), what is allowed and the
+        type that came in.
+    """
+    if not isinstance(meta, dict):
+        raise TypeError(f"Trajectory.meta must be a dict; got {type(meta).__name__}")
+    return dict(_json_ready(meta, "meta"))
+
+
+def _json_ready(value: Any, where: str) -> Any:
+    if isinstance(value, (np.bool_, np.integer, np.floating)):
+        return value.item()
+    if isinstance(value, _JSON_LEAVES):
+        return value
+    if isinstance(value, list):
+        return [_json_ready(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, dict):
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise TypeError(
+                    f"Trajectory {where} keys must be str (JSON object keys; {k!r} would load "
+                    f"back as {json.dumps(str(k))}); got key {k!r} of type {type(k).__name__}"
+                )
+            out[k] = _json_ready(v, f"{where}[{k!r}]")
+        return out
+    kind = type(value).__name__
+    hint = next((h for name, h in _HINTS.items() if name in kind), "convert it to one of those")
+    raise TypeError(
+        f"Trajectory {where} must be JSON-ready (str, int, float, bool, None, numpy scalar, "
+        f"list, dict with str keys); got {type(value).__module__}.{kind}: {hint}"
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,7 +107,8 @@ class Trajectory:
     state_names, input_names, output_names, disturbance_names : tuple of str
         Column names.
     meta : dict
-        JSON-ready run description (rig, parameters, dt, seed, controller, ...).
+        JSON-ready run description (rig, parameters, dt, seed, controller, ...): what it may
+        hold is in :func:`json_ready_meta` (checked by :meth:`save`).
     """
 
     t: FloatArray
@@ -118,17 +183,46 @@ class Trajectory:
         return tuple(e for e in self.events if e.kind.value == "stick")
 
     def save(self, path: str | Path) -> Path:
-        """Write the trajectory to a ``.npz`` file (arrays, plus names/events/meta as JSON)."""
+        """Write the trajectory to a ``.npz`` file (arrays, plus names/events/meta as JSON).
+
+        The header is serialised first and the file written to a temporary file in the same
+        directory, then moved over ``path`` (:func:`os.replace`): a failure leaves an existing
+        file at ``path`` untouched.
+
+        Parameters
+        ----------
+        path : str or Path
+            Destination (written as given; no ``.npz`` is appended).
+
+        Returns
+        -------
+        Path
+            ``path``.
+
+        Raises
+        ------
+        TypeError
+            If :attr:`meta` is not JSON-ready (see :func:`json_ready_meta`); nothing is written.
+        """
         path = Path(path)
         header = {
             "format": "frictionlab.trajectory/1",
             **{n: list(getattr(self, n)) for n in _NAMES},
             "events": [e.to_dict() for e in self.events],
-            "meta": self.meta,
+            "meta": json_ready_meta(self.meta),
         }
+        text = json.dumps(header)
         arrays = {n: getattr(self, n) for n in _ARRAYS}
-        with path.open("wb") as fh:
-            np.savez_compressed(fh, header=np.array(json.dumps(header)), **arrays)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+        # os.open with 0o666 so the file gets the usual umask-derived permissions.
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez_compressed(fh, header=np.array(text), **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
         return path
 
     @classmethod
