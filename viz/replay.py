@@ -211,6 +211,10 @@ def as_run_record(run: Any, *, rig: str | None = None, source: str = "") -> RunR
     return RunRecord(rig=name, t=np.asarray(t, dtype=float), x=X, source=label, meta=meta_dict)
 
 
+#: The first bytes of a ``.npz`` file (a zip archive), as :meth:`plants.Trajectory.save` writes.
+_NPZ_MAGIC = b"PK\x03\x04"
+
+
 def load_run(path: str | Path, *, rig: str | None = None) -> RunRecord:
     """Read a run log (:mod:`hw_io.runlog` format) or a saved :class:`plants.Trajectory`.
 
@@ -228,6 +232,14 @@ def load_run(path: str | Path, *, rig: str | None = None) -> RunRecord:
         from hw_io.runlog import load_run_log
 
         return as_run_record(load_run_log(p), rig=rig, source=p.name)
+    if not magic.startswith(_NPZ_MAGIC):
+        # Without this, np.load takes any other bytes for a pickle and blames allow_pickle.
+        raise RunLogError(
+            str(p),
+            "not a run log or a saved Trajectory: expected a binary run log starting with "
+            "b'FLRUNLOG' (hw_io.runlog) or a NumPy .npz archive (plants.Trajectory.save); "
+            f"the file starts with {magic!r}",
+        )
     try:
         from plants import Trajectory  # type: ignore[attr-defined]
     except ImportError as exc:

@@ -182,3 +182,22 @@ def test_fast_tracks_equal_meshcats_per_frame_animation(rig: str) -> None:
     assert mine.keys() == peer.keys()
     for key, values in mine.items():
         np.testing.assert_allclose(values, peer[key], atol=1e-12, err_msg=str(key))
+
+
+def test_a_text_file_is_refused_as_neither_log_nor_npz(tmp_path: Path) -> None:
+    # `frictionlab view bad.log` on a text file used to blame "pickled (object) data ...
+    # allow_pickle" (np.load's guess); the error says what the file is not and what was expected.
+    bad = tmp_path / "bad.log"
+    bad.write_text("garbage\n")
+    with pytest.raises(RunLogError) as info:
+        load_run(bad)
+    message = str(info.value)
+    assert "pickle" not in message
+    assert "bad.log" in message and "not a run log or a saved Trajectory" in message
+    assert "b'FLRUNLOG'" in message and ".npz" in message
+    assert "starts with b'garbage\\n'" in message
+    # A damaged .npz still reaches np.load and is reported with its reason.
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"PK\x03\x04" + b"\x00" * 20)
+    with pytest.raises(RunLogError, match="neither a run log nor a saved Trajectory"):
+        load_run(broken)
