@@ -315,9 +315,11 @@ def lane_step(L, dt):  # pragma: no cover - compiled
     place made LLVM emit masked stores, which are slow on AMD cores. The block has exactly
     :data:`LANE_WIDTH` lanes and is indexed flat with that compile-time width: every row's
     offset is then a constant, and the loop vectorises without the run-time alias checks
-    the variable width needed (~10 % less CPU per lane step measured against a width of
-    ``L.shape[1]``, B = 1000, one thread; stepping two lanes half a block apart per
-    iteration to hide the step's latency gained nothing measurable: register spills).
+    the variable width needed (CPU per lane step against a width of ``L.shape[1]``: equal
+    to ~10 % less, B = 1000, one thread, A/B on a loaded machine; stepping two lanes half
+    a block apart per iteration to hide the step's latency gained nothing measurable: the
+    two chains spill registers). One lane step is ~16 ns of CPU, most of it the latency of
+    its dependent chain (sincos, four accelerations each with a division, three rotations).
     """
     if L.shape[1] != LANE_WIDTH:
         raise ValueError("lane_step: the block must have LANE_WIDTH lanes")
