@@ -23,6 +23,17 @@ primal residual below :data:`CERT_MAX_VIOLATION` in those units as well as the m
 certifying on the multipliers alone, with the rows in state units, let plans that violate a
 first-stage row by 6e-5 rad (0.27 V of ``U``) pass (review S3).
 With σ > 0 only the all-inside mode is used (the penalty is not linear on the other pieces).
+
+A plan is certified only when it passes the full KKT check of the exact-penalty problem
+(:mod:`mpc.penalty_kkt`: stationarity, hard-row feasibility, every multiplier's sign and size
+for its row's side), not on ``|y| ≤ ρ`` alone. On kicked transients the mode QPs' ADMM is slow
+(an "inside" row the plan cannot satisfy makes a mode QP infeasible; otherwise the primal
+residual falls 0.3 → 0.06 in 25 iterations), so a round gets at most :data:`ROUND_MAX_ITER`
+iterations, an unconverged round still moves rows to the modes its multipliers point to, and
+when no round certifies, the active-set finish (:mod:`mpc.active_set`) solves the equality
+QP of ADMM's sign pattern exactly and is certified by the same check. On the bench's kicked
+segment (2000 steps) that leaves 12 uncertified-and-inaccurate steps instead of 78 (inaccurate
+or at the budget) and no command more than 2.5e-6 V off (3.1 V before).
 """
 
 from __future__ import annotations

@@ -29,11 +29,32 @@ multipliers' intervals (a multiplier wrong by δ moves the stationarity by δ on
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
 from mpc.validation import FloatArray
+
+_log = logging.getLogger(__name__)
+_UNLOADED = object()
+_kernel: object = _UNLOADED
+
+
+def kernel() -> ModuleType | None:
+    """The compiled check (:mod:`mpc._penalty_kkt_kernel`), or None without numba."""
+    global _kernel
+    if _kernel is _UNLOADED:
+        try:
+            from mpc import _penalty_kkt_kernel
+        except ImportError as exc:  # numba missing or broken: the NumPy check serves
+            _log.debug("numba unavailable (%s): NumPy KKT check", exc)
+            _kernel = None
+        else:
+            _kernel = _penalty_kkt_kernel
+    return _kernel  # type: ignore[return-value]
+
 
 #: A row is at a bound within this distance [input units, rows of unit norm in U].
 ACTIVE_TOL = 1e-6
@@ -89,11 +110,22 @@ class PenaltyKKT:
         ℓ1 weight per row in the rows' units (``inf`` on hard rows).
     sigma : ndarray, shape (m,)
         Quadratic weight σ per row in the rows' units (0 on hard rows).
+    compiled : bool
+        Use the numba kernel when numba imports (same result as the NumPy check, tested).
     """
 
-    def __init__(self, H: FloatArray, G: FloatArray, rho: FloatArray, sigma: FloatArray) -> None:
-        self._H = H
-        self._G = G
+    def __init__(
+        self,
+        H: FloatArray,
+        G: FloatArray,
+        rho: FloatArray,
+        sigma: FloatArray,
+        *,
+        compiled: bool = True,
+    ) -> None:
+        self._H = np.ascontiguousarray(H)
+        self._G = np.ascontiguousarray(G)
+        self._kernel = kernel() if compiled else None
         self._GT = np.ascontiguousarray(G.T)
         self._rho = rho
         self._two_sigma = 2.0 * sigma
@@ -120,6 +152,13 @@ class PenaltyKKT:
         -------
         PenaltyKKTCheck
         """
+        if self._kernel is not None:
+            stationarity, scale, primal, multiplier = self._kernel.kkt_residuals(
+                self._H, self._G, self._rho, self._two_sigma, self._hard, U, q, l, u, y, ACTIVE_TOL
+            )
+            return PenaltyKKTCheck(stationarity, primal, multiplier, DUAL_TOL_REL * scale)
+        if not (np.isfinite(U).all() and np.isfinite(y).all()):
+            return PenaltyKKTCheck(np.inf, np.inf, np.inf, DUAL_TOL_REL)
         HU = self._H @ U
         Gty = self._GT @ y
         stationarity = float(np.abs(HU + q + Gty).max())

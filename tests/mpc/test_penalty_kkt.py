@@ -124,3 +124,38 @@ def test_a_polish_on_a_wrong_active_set_is_not_labelled_optimal(caplog) -> None:
         sys_d, 15, np.diag([10.0, 1.0]), np.diag([0.1]), settings=OSQPSettings.tight(), **kw
     )
     assert abs(tight.solve(x, np.zeros(0), u_prev=u_prev).u[0] - U[0, 0]) <= 1e-6
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.3])
+def test_compiled_check_equals_the_numpy_check(sigma: float) -> None:
+    """The numba kernel and the NumPy check give the same four numbers on random plans near
+    and away from the rows' bounds (hard and soft rows), and both fail a NaN or inf entry."""
+    from mpc.penalty_kkt import kernel
+
+    if kernel() is None:
+        pytest.skip("numba not importable: only the NumPy check exists")
+    rng = np.random.default_rng(5)
+    n, m_hard, m_soft = 5, 4, 6
+    for _ in range(50):
+        A = rng.normal(size=(n, n))
+        H = A @ A.T + np.eye(n)
+        G = rng.normal(size=(m_hard + m_soft, n))
+        rho = np.concatenate([np.full(m_hard, INF), rng.uniform(0.5, 3.0, m_soft)])
+        sig = np.concatenate([np.zeros(m_hard), np.full(m_soft, sigma)])
+        U, q = rng.normal(size=n), rng.normal(size=n)
+        r = G @ U
+        # bounds through some rows (active), others away; one-sided rows too
+        u = r + rng.choice([0.0, 0.5, -0.5, INF], size=r.size)
+        l = np.minimum(u, r - rng.choice([0.0, 0.5, INF], size=r.size))
+        y = rng.normal(size=r.size) * rng.choice([0.0, 1.0], size=r.size)
+        args = (U, q, l, u, y)
+        fast = PenaltyKKT(H, G, rho, sig).check(*args)
+        slow = PenaltyKKT(H, G, rho, sig, compiled=False).check(*args)
+        for name in ("stationarity", "primal", "multiplier", "dual_tol"):
+            assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-12, abs=1e-14)
+        assert fast.passed is slow.passed
+    for bad in (np.nan, np.inf):
+        U_bad = U.copy()
+        U_bad[0] = bad
+        assert not PenaltyKKT(H, G, rho, sig).check(U_bad, q, l, u, y).passed
+        assert not PenaltyKKT(H, G, rho, sig, compiled=False).check(U_bad, q, l, u, y).passed
