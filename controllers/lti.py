@@ -3,17 +3,78 @@
 from __future__ import annotations
 
 import logging
+import math
 from typing import TYPE_CHECKING
 
 import control
 import numpy as np
 
+from controllers.errors import NonFiniteCommand
 from controllers.protocol import FloatArray, check_measurement
 
 if TYPE_CHECKING:
     from plants.linear_law import LinearLaw
 
 _log = logging.getLogger(__name__)
+
+
+#: Vectors up to this length are checked on their Python floats (``math.isfinite``), cheaper
+#: per tick than a NumPy ufunc call on a tiny array.
+_SMALL = 32
+
+
+def _all_finite(v: FloatArray) -> bool:
+    """Whether every entry of the vector ``v`` is finite."""
+    if v.size <= _SMALL:
+        return all(map(math.isfinite, v.tolist()))
+    return bool(np.isfinite(v).all())
+
+
+class NonFiniteControllerState(NonFiniteCommand):
+    """An :class:`LTIController`'s command or state went non-finite (an unstable ``K`` overflowed).
+
+    Raised instead of emitting the command; the controller keeps its last finite state.
+
+    Attributes
+    ----------
+    source : str
+        The controller's name.
+    sample : int
+        Index of the sample (``step`` calls since the last reset, from 0).
+    command : ndarray, shape (n_inputs,)
+        The command that would have been emitted.
+    state_entries : tuple of int
+        Indices of the non-finite entries of the next state (or, for a batch, of the
+        flattened ``(B, n_states)`` state).
+    rows : tuple of int
+        For :meth:`LTIController.step_batch`: the batch rows with a non-finite command or state.
+    """
+
+    def __init__(
+        self,
+        source: str,
+        sample: int,
+        command: FloatArray,
+        state: FloatArray,
+        *,
+        rows: tuple[int, ...] = (),
+    ) -> None:
+        bad_u = np.flatnonzero(~np.isfinite(command))
+        bad_x = np.flatnonzero(~np.isfinite(state))
+        self.sample = int(sample)
+        self.state_entries = tuple(int(i) for i in bad_x)
+        self.rows = rows
+        NonFiniteCommand.__init__(self, source, command)
+        shown = ", ".join(f"x[{i}]={np.ravel(state)[i]}" for i in bad_x[:6])
+        if bad_x.size > 6:
+            shown += f", ... ({bad_x.size} in all)"
+        where = f" in batch rows {list(rows)}" if rows else ""
+        message = (
+            f"{source}: command or state non-finite at sample {self.sample}{where} (the "
+            f"controller is unstable or its state overflowed); non-finite command entries "
+            f"{bad_u.tolist()}, non-finite state entries: {shown or 'none'}"
+        )
+        self.args = (message,)
 
 
 class LTIController:
@@ -69,6 +130,8 @@ class LTIController:
         self.name = name
         self._xk = np.zeros(self.A.shape[0])
         self._xb = np.zeros((1, self.A.shape[0]))
+        self._sample = 0
+        self._sample_batch = 0
 
     @staticmethod
     def _vector(value: object | None, n: int, name: str) -> FloatArray:
@@ -105,14 +168,26 @@ class LTIController:
         )
 
     def reset(self) -> None:
-        """Zero the controller state."""
+        """Zero the controller state (and the sample count)."""
         self._xk = np.zeros(self.A.shape[0])
+        self._sample = 0
 
     def step(self, t: float, y: FloatArray) -> FloatArray:
-        """Output ``u = C x + D (y − y_offset) + u_offset`` and advance the state one sample."""
+        """Output ``u = C x + D (y − y_offset) + u_offset`` and advance the state one sample.
+
+        Raises
+        ------
+        NonFiniteControllerState
+            If the command or the next state has a NaN or infinite entry (the state is then
+            left at its last finite value and no command is emitted).
+        """
         dy = check_measurement(y, self.n_outputs) - self.y_offset
         u = self.C @ self._xk + self.D @ dy + self.u_offset
-        self._xk = self.A @ self._xk + self.B @ dy
+        x_next = self.A @ self._xk + self.B @ dy
+        if not (_all_finite(u) and _all_finite(x_next)):
+            raise NonFiniteControllerState(self.name, self._sample, u, x_next)
+        self._xk = x_next
+        self._sample += 1
         return u
 
     def reset_batch(self, batch_size: int) -> None:
@@ -120,9 +195,13 @@ class LTIController:
         if int(batch_size) < 1:
             raise ValueError(f"batch_size must be >= 1; got {batch_size}")
         self._xb = np.zeros((int(batch_size), self.A.shape[0]))
+        self._sample_batch = 0
 
     def step_batch(self, t: float, Y: FloatArray) -> FloatArray:
-        """:meth:`step` for a batch: ``Y`` shape (B, n_outputs) → ``U`` shape (B, n_inputs)."""
+        """:meth:`step` for a batch: ``Y`` shape (B, n_outputs) → ``U`` shape (B, n_inputs).
+
+        Raises :class:`NonFiniteControllerState` (naming the rows) like :meth:`step`.
+        """
         Y = np.asarray(Y, dtype=float)
         if Y.ndim != 2 or Y.shape != (self._xb.shape[0], self.n_outputs):
             raise ValueError(
@@ -132,5 +211,14 @@ class LTIController:
             raise ValueError("Y must be finite")
         dY = Y - self.y_offset
         U = self._xb @ self.C.T + dY @ self.D.T + self.u_offset
-        self._xb = self._xb @ self.A.T + dY @ self.B.T
+        X_next = self._xb @ self.A.T + dY @ self.B.T
+        if not math.isfinite(float(U.sum()) + float(X_next.sum())):
+            bad = ~(np.all(np.isfinite(U), axis=1) & np.all(np.isfinite(X_next), axis=1))
+            if bad.any():
+                rows = tuple(int(i) for i in np.flatnonzero(bad))
+                raise NonFiniteControllerState(
+                    self.name, self._sample_batch, U[rows[0]], X_next, rows=rows
+                )
+        self._xb = X_next
+        self._sample_batch += 1
         return U
