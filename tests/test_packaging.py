@@ -55,7 +55,28 @@ def test_readme_python_example_runs_and_lmi_matches_riccati() -> None:
     out = subprocess.run(
         [sys.executable, "-c", blocks[0]], capture_output=True, text=True, check=True, timeout=300
     )
-    gamma_lmi, gamma_riccati = (float(v) for v in out.stdout.split()[:2])
+    lines = out.stdout.splitlines()
+    gamma_lmi, gamma_riccati, gamma_recomputed = (float(v) for v in lines[0].split())
     # Both are certified closed-loop norms at the same suboptimal θ: the optimal levels agree.
     assert gamma_lmi <= 1.0 and gamma_riccati <= 1.0
     assert abs(gamma_lmi - gamma_riccati) <= 1e-2 * gamma_riccati
+    assert abs(gamma_recomputed - gamma_lmi) <= 1e-6 * gamma_lmi
+    # The example solves cleanly, as its comment says: no inaccurate status, no solver failure
+    # logged (it used to return OPTIMAL_INACCURATE with "CLARABEL failed" warnings).
+    assert lines[1].split() == ["OPTIMAL", "OPTIMAL"], lines[1]
+    assert "# OPTIMAL OPTIMAL" in blocks[0]
+    assert "failed" not in out.stderr and "INACCURATE" not in out.stderr, out.stderr
+
+
+def test_readme_golden_data_paths_exist() -> None:
+    text = (REPO_ROOT / "README.md").read_text()
+    section = text.split("## Solver regression tests", 1)[1].split("\n## ", 1)[0]
+    paths = re.findall(r"`(tests/[^`\s]+)`", section)
+    assert "tests/mpc/golden/" in paths and "tests/reference/" in paths, paths
+    for path in paths:
+        assert (REPO_ROOT / path).exists(), path
+    for name in ("hinf_golden.json", "regenerate_hinf.py", "pendulum_golden.json"):
+        assert (REPO_ROOT / "tests" / "reference" / name).is_file(), name
+    assert list((REPO_ROOT / "tests" / "mpc" / "golden").glob("*.npz"))
+    assert (REPO_ROOT / "tests" / "mpc" / "golden" / "make_golden.py").is_file()
+    assert "MPC costs and trajectories) per solver" not in section
