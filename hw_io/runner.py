@@ -138,14 +138,57 @@ class RunOptions:
     warmup_steps: int = 10
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.warmup_steps, int) and self.warmup_steps >= 0):
+        if not (
+            isinstance(self.warmup_steps, int)
+            and not isinstance(self.warmup_steps, bool)
+            and self.warmup_steps >= 0
+        ):
             raise ValueError(f"warmup_steps must be an int >= 0; got {self.warmup_steps!r}")
-        if not (math.isfinite(self.duration_s) and self.duration_s > 0):
-            raise ValueError(f"duration_s must be finite and > 0; got {self.duration_s!r}")
-        if self.rate_hz is not None and not (0 < self.rate_hz <= 20_000):
+        _check_seconds("duration_s", self.duration_s)
+        if self.rate_hz is not None and not (
+            _is_real(self.rate_hz) and math.isfinite(self.rate_hz) and 0 < self.rate_hz <= 20_000
+        ):
             raise ValueError(f"rate_hz must be in (0, 20000] Hz; got {self.rate_hz!r}")
-        if self.silence_timeout_s is not None and not self.silence_timeout_s > 0:
-            raise ValueError(f"silence_timeout_s must be > 0; got {self.silence_timeout_s!r}")
+        if self.silence_timeout_s is not None:
+            _check_seconds("silence_timeout_s", self.silence_timeout_s)
+        _check_seconds("handshake_timeout_s", self.handshake_timeout_s)
+        _check_seconds("arm_timeout_s", self.arm_timeout_s)
+        if self.phase_s is not None:
+            _check_seconds("phase_s", self.phase_s, allow_zero=True)
+            if self.rate_hz is not None:
+                check_phase(self.phase_s, 1.0 / self.rate_hz)
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _check_seconds(name: str, value: object, *, allow_zero: bool = False) -> None:
+    """Raise ``ValueError`` unless ``value`` is a finite real > 0 (>= 0 with ``allow_zero``)."""
+    ok = (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and (value >= 0 if allow_zero else value > 0)
+    )
+    if not ok:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be a finite number of seconds {bound}; got {value!r}")
+
+
+def check_phase(phase_s: float, period_s: float) -> None:
+    """Raise ``ValueError`` unless ``0 <= phase_s < period_s`` (the tick's offset in a period).
+
+    Examples
+    --------
+    >>> check_phase(0.0008, 0.002)
+    >>> check_phase(0.002, 0.002)
+    Traceback (most recent call last):
+    ...
+    ValueError: phase_s must be in [0, period) = [0, 0.002) s; got 0.002
+    """
+    if not 0 <= phase_s < period_s:
+        raise ValueError(f"phase_s must be in [0, period) = [0, {period_s:g}) s; got {phase_s!r}")
 
 
 @dataclass(frozen=True)
@@ -269,14 +312,42 @@ class _TimestampUnwrapper:
         return (stamp_us + self._offset) * 1e-6
 
 
+#: Log-linear bins of :class:`NsSeries`: 1 ns wide below 1024 ns, then 512 per octave (each
+#: at most 1/512 = 0.2 % of its lower bound wide), up to 2**44 ns (4.9 h).
+_SUB_BITS = 9
+_SUB = 1 << _SUB_BITS
+_MAX_SHIFT = 34
+_N_BINS = 2 * _SUB + _MAX_SHIFT * _SUB
+
+
+def _bin_lower_bounds_ns() -> np.ndarray:
+    """Lower bound [ns] of every bin of :class:`NsSeries`, increasing, shape (``_N_BINS``,)."""
+    shifts = np.arange(1, _MAX_SHIFT + 1, dtype=np.int64)[:, None]
+    mantissas = np.arange(_SUB, 2 * _SUB, dtype=np.int64)[None, :]
+    return np.concatenate([np.arange(2 * _SUB, dtype=np.int64), (mantissas << shifts).ravel()])
+
+
 class NsSeries:
-    """Integer nanosecond values, preallocated for a run so that appending never reallocates.
+    """Integer nanosecond values in bounded memory, preallocated so that appending never allocates.
+
+    The first ``exact_capacity`` values (``capacity`` clamped to ``[min_exact, max_exact]``)
+    are stored as they are; later ones go into a histogram of log-linear bins: 1 ns wide below
+    1.024 µs, then 512 per octave, so a bin is at most 0.2 % of its value wide, up to 2**44 ns
+    (4.9 h; beyond: an overflow count). The maximum is kept exactly. Memory is at most
+    ``8 × (max_exact + 18432)`` bytes (1.2 MB by default) whatever the number of values, so a
+    run of any duration fits.
+
+    Percentiles follow :func:`numpy.percentile` (linear interpolation between order
+    statistics): exact while every value is stored; past that, each order statistic is its
+    bin's lower bound (exact below 1.024 µs, at most 0.2 % low above) and one in the overflow
+    is reported as the maximum (an upper bound).
 
     Parameters
     ----------
     capacity : int
-        Values expected (e.g. ``duration × rate``); more are still accepted (the buffer then
-        grows, which a run should not need).
+        Values expected (e.g. ``duration × rate``).
+    min_exact, max_exact : int
+        Bounds of the exact store [values].
 
     Examples
     --------
@@ -285,30 +356,91 @@ class NsSeries:
     ...     s.append(v)
     >>> len(s), s.percentile_us(50)
     (3, 2.0)
+    >>> h = NsSeries(0, min_exact=1, max_exact=1)  # one exact slot, the rest binned
+    >>> for v in (3_000, 1_000, 2_001):  # 2_001 ns is binned to [2_000, 2_004)
+    ...     h.append(v)
+    >>> h.percentile_us(50), h.max_us
+    (2.0, 3.0)
     """
 
-    def __init__(self, capacity: int) -> None:
-        self._values = array("q", bytes(8 * max(0, int(capacity))))
+    def __init__(self, capacity: int, *, min_exact: int = 4096, max_exact: int = 1 << 17) -> None:
+        n_exact = min(max(int(capacity), int(min_exact)), int(max_exact))
+        if n_exact < 1:
+            raise ValueError(f"the exact store must hold >= 1 value; got {n_exact}")
+        # array * n builds the buffer in place (array("q", bytes(8n)) needs 16n transiently).
+        self._values = array("q", [0]) * n_exact
+        self._bins = array("q", [0]) * _N_BINS
         self._n = 0
+        self._overflow = 0
+        self._max_ns = 0
 
     def append(self, value_ns: int) -> None:
-        """Add one value [ns]."""
+        """Add one value [ns] (>= 0; a negative value counts as 0 once binned)."""
         i = self._n
+        self._n = i + 1
+        if value_ns > self._max_ns:
+            self._max_ns = value_ns
         if i < len(self._values):
             self._values[i] = value_ns
+        elif value_ns < 2 * _SUB:
+            self._bins[value_ns if value_ns > 0 else 0] += 1
         else:
-            self._values.append(value_ns)
-        self._n = i + 1
+            shift = value_ns.bit_length() - _SUB_BITS - 1
+            if shift > _MAX_SHIFT:
+                self._overflow += 1
+            else:
+                self._bins[shift * _SUB + (value_ns >> shift)] += 1
 
     def __len__(self) -> int:
         return self._n
 
+    @property
+    def exact(self) -> bool:
+        """Whether every value is stored (percentiles are then exact)."""
+        return self._n <= len(self._values)
+
+    @property
+    def overflow(self) -> int:
+        """Binned values at or above 2**44 ns (their percentiles are reported as the max)."""
+        return self._overflow
+
+    @property
+    def nbytes(self) -> int:
+        """Memory of the preallocated buffers [bytes] (fixed at construction)."""
+        return (len(self._values) + len(self._bins)) * self._values.itemsize
+
+    @property
+    def max_us(self) -> float:
+        """The largest value [µs] (exact); NaN when empty."""
+        return self._max_ns * 1e-3 if self._n else math.nan
+
     def percentile_us(self, q: float) -> float:
         """The ``q``-th percentile (linear interpolation) [µs]; NaN when empty."""
+        if not 0 <= q <= 100:
+            raise ValueError(f"q must be in [0, 100]; got {q!r}")
         if not self._n:
             return math.nan
-        values = np.frombuffer(self._values, dtype=np.int64, count=self._n)
-        return float(np.percentile(values, q) * 1e-3)
+        n_stored = min(self._n, len(self._values))
+        stored = np.frombuffer(self._values, dtype=np.int64, count=n_stored)
+        if self.exact:
+            return float(np.percentile(stored, q) * 1e-3)
+        # Every value binned: the stored ones added to the histogram of the later ones.
+        bounds = _bin_lower_bounds_ns()
+        below = stored[stored < (1 << (_MAX_SHIFT + _SUB_BITS + 1))]
+        index = np.searchsorted(bounds, np.clip(below, 0, None), side="right") - 1
+        counts = np.frombuffer(self._bins, dtype=np.int64).copy()
+        counts += np.bincount(index, minlength=_N_BINS)
+        cum = np.cumsum(counts)  # the values above cum[-1] are the overflow
+        rank = (self._n - 1) * q / 100.0
+        lo = math.floor(rank)
+        hi = min(lo + 1, self._n - 1)
+
+        def order_statistic_ns(k: int) -> float:
+            b = int(np.searchsorted(cum, k, side="right"))
+            return float(bounds[b]) if b < _N_BINS else float(self._max_ns)
+
+        v_lo = order_statistic_ns(lo)
+        return (v_lo + (rank - lo) * (order_statistic_ns(hi) - v_lo)) * 1e-3
 
 
 def run(
@@ -360,6 +492,8 @@ def run(
             f"controller.sample_time is {controller.sample_time} s but the loop runs at "
             f"{rate_hz:g} Hz ({1.0 / rate_hz:g} s); design the controller for the loop rate"
         )
+    if opts.phase_s is not None:
+        check_phase(opts.phase_s, 1.0 / rate_hz)  # before the handshake: nothing armed yet
     session = RigSession(link)
     hello = session.handshake(timeout_s=opts.handshake_timeout_s, expected_rig=opts.expected_rig)
     loop = _ControlLoop(controller, session, hello, rate_hz, opts)
@@ -411,8 +545,8 @@ class _ControlLoop:
         self.margin_ns = round(0.05 * self.period_ns)
         self.writer = self._open_log()
         self.row = np.zeros(_N_TIMING + self.n_y + self.n_u)
-        # One lateness per deadline waited for, preallocated for the whole run (plus a margin):
-        # appending would regrow the array (a copy and fresh pages) every few hundred ticks.
+        # One lateness per deadline waited for, preallocated (appending never allocates) and
+        # bounded (exact for runs up to 2**17 ticks, then 0.2 % bins: 1.2 MB for any duration).
         self.lateness_ns = NsSeries(math.ceil(opts.duration_s * rate_hz) + 16)
         self.faults: list[str] = []
         self.counts = {"samples": 0, "no_sample": 0, "superseded": 0, "commands": 0, "waited": 0}
@@ -680,6 +814,13 @@ class _ControlLoop:
 
     def _summarise(self, reason: StopReason, detail: str, rt_report: RealtimeReport) -> RunSummary:
         stats = self.session.stats
+        if reason is StopReason.COMPLETED and self.counts["samples"] == 0:
+            # A run that never controlled anything did not complete, whatever the clock says.
+            reason = StopReason.RIG_SILENT
+            detail = (
+                f"duration reached after {self.clock.ticks} tick(s) without one sensor sample "
+                f"processed (no command sent)"
+            )
         summary = RunSummary(
             samples=self.counts["samples"],
             deadline_misses=self.clock.missed,

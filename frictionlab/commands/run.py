@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from hw_io.runner import RunOptions
 
 RIGS = ("pendulum", "macha", "tora")
 
@@ -67,8 +70,7 @@ def run_rig(args: argparse.Namespace) -> int:
         load_controller_config,
     )
     from frictionlab.output import print_json
-    from hw_io.realtime import RealtimeSettings
-    from hw_io.runner import OutOfRange, RunOptions, StopReason, run
+    from hw_io.runner import StopReason, run
 
     if args.list_controllers:
         for name in available_controllers(args.rig):
@@ -92,31 +94,20 @@ def run_rig(args: argparse.Namespace) -> int:
         math.isfinite(rate_hz) and rate_hz > 0
     ):
         raise ValueError(f"--rate-hz: expected a finite rate > 0 Hz; got {rate_hz!r}")
+    try:  # before the controller is built (an MPC set-up can take seconds)
+        options = _run_options(args, rate_hz, chosen)
+    except ValueError as exc:
+        # RunOptions names its field; the user typed the option.
+        field = str(exc).split(" ", 1)[0]
+        raise ValueError(
+            f"{_OPTION_OF[field]}: {exc}" if field in _OPTION_OF else str(exc)
+        ) from exc
     controller = build_controller(
         chosen.name,
         sample_time_s=1.0 / rate_hz,
         params=chosen.params,
         rig=args.rig,
         source=chosen.source,
-    )
-    options = RunOptions(
-        duration_s=args.duration_s,
-        rate_hz=rate_hz,
-        silence_timeout_s=args.silence_timeout_s,
-        out_of_range=OutOfRange(args.out_of_range),
-        realtime=RealtimeSettings(
-            fifo_priority=None if args.no_fifo else args.fifo_priority,
-            cpus=None if not args.cpu else frozenset(args.cpu),
-            lock_memory=not args.no_mlock,
-        ),
-        expected_rig=args.rig,
-        log_path=args.log,
-        warmup_steps=args.warmup_steps,
-        config={
-            "controller_name": chosen.name,
-            "params": dict(chosen.params),
-            "source": chosen.source,
-        },
     )
     summary = run(controller, args.port, options)
     if args.json:
@@ -138,3 +129,38 @@ def run_rig(args: argparse.Namespace) -> int:
         for note in rt["notes"]:
             print(f"{'note':>16}: {note}")
     return 0 if summary.stop_reason is StopReason.COMPLETED else 1
+
+
+#: RunOptions fields set from the command line, and their options.
+_OPTION_OF = {
+    "duration_s": "--duration-s",
+    "rate_hz": "--rate-hz",
+    "silence_timeout_s": "--silence-timeout-s",
+    "warmup_steps": "--warmup-steps",
+}
+
+
+def _run_options(args: argparse.Namespace, rate_hz: float, chosen: Any) -> RunOptions:
+    """The :class:`hw_io.runner.RunOptions` of the command line (``ValueError`` if bad)."""
+    from hw_io.realtime import RealtimeSettings
+    from hw_io.runner import OutOfRange, RunOptions
+
+    return RunOptions(
+        duration_s=args.duration_s,
+        rate_hz=rate_hz,
+        silence_timeout_s=args.silence_timeout_s,
+        out_of_range=OutOfRange(args.out_of_range),
+        realtime=RealtimeSettings(
+            fifo_priority=None if args.no_fifo else args.fifo_priority,
+            cpus=None if not args.cpu else frozenset(args.cpu),
+            lock_memory=not args.no_mlock,
+        ),
+        expected_rig=args.rig,
+        log_path=args.log,
+        warmup_steps=args.warmup_steps,
+        config={
+            "controller_name": chosen.name,
+            "params": dict(chosen.params),
+            "source": chosen.source,
+        },
+    )
