@@ -77,6 +77,11 @@ class AppliedEvent(enum.IntEnum):
     HOST_HEARTBEAT = 6
 
 
+#: Largest injected send delay [s]: the frames in flight (latency × rate) are held in memory,
+#: and a host gives up long before (handshake 2 s, silence tens of ms by default).
+MAX_LATENCY_S = 1.0
+
+
 @dataclass(frozen=True)
 class FaultInjection:
     """Faults the emulator injects, for tests of the host's robustness.
@@ -123,6 +128,11 @@ class FaultInjection:
             value = getattr(self, name)
             if not value >= 0:
                 raise ValueError(f"{name} must be >= 0; got {value!r}")
+        if not self.latency_s <= MAX_LATENCY_S:
+            raise ValueError(
+                f"latency_s must be finite and <= {MAX_LATENCY_S:g} s (every frame is held that "
+                f"long: the host's handshake would time out first); got {self.latency_s!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -192,6 +202,10 @@ class EmulatorConfig:
     disturbance_omega_rad_s: float = 2.0 * math.pi
 
     def __post_init__(self) -> None:
+        if self.seed is not None and not (
+            isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0
+        ):
+            raise ValueError(f"seed must be None or an int >= 0; got {self.seed!r}")
         if not (math.isfinite(self.disturbance_amplitude) and self.disturbance_amplitude >= 0):
             raise ValueError(
                 f"disturbance_amplitude must be finite and >= 0; got {self.disturbance_amplitude!r}"
@@ -530,7 +544,14 @@ class RigEmulator:
         -------
         EmulatorReport
             Counts of the run.
+
+        Raises
+        ------
+        ValueError
+            If ``duration_s`` is not > 0 (``inf`` is: until ``stop``).
         """
+        if not (isinstance(duration_s, int | float) and duration_s > 0):
+            raise ValueError(f"duration_s must be > 0 [s] (inf: until stopped); got {duration_s!r}")
         cfg = self.config
         self._open_log()
         if self.channel is not None:

@@ -14,7 +14,10 @@ import math
 import signal
 import sys
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from hw_io.emulator import EmulatorConfig
 
 RIGS = ("pendulum", "macha", "tora")
 
@@ -107,9 +110,68 @@ def run_emulate(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
     from frictionlab.output import print_json
-    from hw_io.emulator import EmulatorConfig, FaultInjection, RigEmulator
+    from hw_io.emulator import RigEmulator
 
-    config = EmulatorConfig(
+    if not args.duration_s > 0:
+        raise ValueError(
+            f"--duration-s: expected > 0 s (default: until Ctrl-C); got {args.duration_s!r}"
+        )
+    try:
+        config = _config(args)
+    except ValueError as exc:
+        # The configuration names its field; the user typed the option.
+        field = str(exc).split(" ", 1)[0]
+        raise ValueError(
+            f"{_OPTION_OF[field]}: {exc}" if field in _OPTION_OF else str(exc)
+        ) from exc
+    if args.port:
+        from hw_io.transport import SerialLink
+
+        channel: Any = SerialLink(args.port)
+        where = args.port
+    else:
+        from hw_io.pseudo_terminal import PtyEndpoint
+
+        channel = PtyEndpoint()
+        where = channel.slave_path
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        emulator = RigEmulator(config, channel)
+        print(f"emulating {args.rig} at {args.rate_hz:g} Hz on {where}", flush=True)
+        report = emulator.run(stop=stop, duration_s=args.duration_s)
+    finally:
+        channel.close()
+    if args.json:
+        print_json(asdict(report))
+    else:
+        for key, value in asdict(report).items():
+            print(f"{key:>18}: {value}")
+    sys.stdout.flush()
+    return 0
+
+
+#: EmulatorConfig / FaultInjection fields set from the command line, and their options.
+_OPTION_OF = {
+    "rate_hz": "--rate-hz",
+    "watchdog_periods": "--watchdog-periods",
+    "seed": "--seed",
+    "disturbance_amplitude": "--disturbance-amplitude",
+    "disturbance_omega_rad_s": "--disturbance-omega",
+    "corrupt_rate": "--corrupt-rate",
+    "drop_rate": "--drop-rate",
+    "latency_s": "--latency-s",
+    "stall_s": "--stall-s",
+    "wedge_s": "--wedge-s",
+}
+
+
+def _config(args: argparse.Namespace) -> EmulatorConfig:
+    """The emulator configuration of the command line (``ValueError`` if bad)."""
+    from hw_io.emulator import EmulatorConfig, FaultInjection
+
+    return EmulatorConfig(
         rig=args.rig,
         rate_hz=args.rate_hz,
         watchdog_periods=args.watchdog_periods,
@@ -137,29 +199,3 @@ def run_emulate(args: argparse.Namespace) -> int:
             wedge_s=args.wedge_s,
         ),
     )
-    if args.port:
-        from hw_io.transport import SerialLink
-
-        channel: Any = SerialLink(args.port)
-        where = args.port
-    else:
-        from hw_io.pseudo_terminal import PtyEndpoint
-
-        channel = PtyEndpoint()
-        where = channel.slave_path
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    try:
-        emulator = RigEmulator(config, channel)
-        print(f"emulating {args.rig} at {args.rate_hz:g} Hz on {where}", flush=True)
-        report = emulator.run(stop=stop, duration_s=args.duration_s)
-    finally:
-        channel.close()
-    if args.json:
-        print_json(asdict(report))
-    else:
-        for key, value in asdict(report).items():
-            print(f"{key:>18}: {value}")
-    sys.stdout.flush()
-    return 0
