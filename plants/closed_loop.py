@@ -81,7 +81,8 @@ def simulate(
         :class:`plants.OpenLoop` plays a fixed command. ``sample_time`` must be an integer
         multiple of ``dt``.
     t_final : float
-        Duration [s]; the run has ``floor(t_final / sample_time) + 1`` samples from t = 0.
+        Duration [s], finite and > 0; the run has ``floor(t_final / sample_time) + 1``
+        samples from t = 0.
     x0 : array_like, shape (n_states,), optional
         Initial state (default ``plant.default_x0``).
     dt : float
@@ -92,7 +93,7 @@ def simulate(
     sensors : SensorSuite, "ideal", "default" or None
         Sensor models (None: noise-free).
     seed : int or numpy.random.Generator, optional
-        Seed of the sensor noise; the same seed gives the same trajectory.
+        Seed of the sensor noise (an integer >= 0); the same seed gives the same trajectory.
     saturate : bool
         Apply the actuator saturation.
     friction : bool
@@ -139,7 +140,7 @@ def simulate(
     dt = check_step(dt)
     per_sample = controller_steps(controller.sample_time, dt)
     ts = per_sample * dt
-    tf = check_step(t_final, "t_final") if t_final != 0 else 0.0
+    tf = check_step(t_final, "t_final")  # > 0: a run has at least one step to take
     n_samples = math.floor(tf / ts + 1e-9)
     sim = RigSimulation(
         plant,

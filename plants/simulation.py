@@ -86,7 +86,7 @@ class RigSimulation:
         self.sensors = resolve_sensors(sensors, plant)
         self._ideal_sensors = self.sensors.is_ideal
         self._output_index = plant.output_state_index
-        self._rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        self._rng = _noise_rng(seed)
         start = plant.default_x0 if x0 is None else x0
         self._x = as_vector(start, plant.n_states, "x0").tolist()
         self._steps = 0
@@ -235,3 +235,24 @@ class RigSimulation:
         if self._lags is not None:
             y = self._lags.apply(y)
         return self.sensors.measure(y, self._rng)
+
+
+def _noise_rng(seed: object) -> np.random.Generator:
+    """The sensor-noise generator for ``seed`` (None, an integer >= 0 or a Generator).
+
+    Raises
+    ------
+    InvalidSignal
+        Naming ``seed`` (numpy's own message does not) for a negative or non-integer seed.
+    """
+    if isinstance(seed, np.random.Generator):
+        return seed
+    expected = "None, an integer >= 0 or a numpy.random.Generator"
+    if isinstance(seed, bool | float | str):
+        raise InvalidSignal("seed", expected, f"{seed!r} ({type(seed).__name__})")
+    if isinstance(seed, int | np.integer) and seed < 0:
+        raise InvalidSignal("seed", expected, repr(seed))
+    try:
+        return np.random.default_rng(seed)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidSignal("seed", expected, f"{seed!r} ({exc})") from exc

@@ -138,11 +138,22 @@ def _end_stops(args: argparse.Namespace, rig: Any) -> Any:
     return rig_end_stops(rig, e)
 
 
+def _check_arguments(args: argparse.Namespace) -> None:
+    """Reject bad ``--t-final`` / ``--seed`` with the option's name (before any work)."""
+    import math
+
+    if not (math.isfinite(args.t_final) and args.t_final > 0):
+        raise ValueError(f"--t-final must be a finite duration > 0 s; got {args.t_final!r}")
+    if args.seed is not None and args.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0 (or omitted); got {args.seed}")
+
+
 def run_simulate(args: argparse.Namespace) -> int:
     """Simulate and print the summary; returns the exit code."""
     import plants
     from frictionlab.output import print_json
 
+    _check_arguments(args)
     rig, controller, x0 = _setup(args)
     traj = plants.simulate(
         rig,
