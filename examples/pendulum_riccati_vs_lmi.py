@@ -48,7 +48,9 @@ class FailedRebuilds(logging.Handler):
     def emit(self, record: logging.LogRecord) -> None:
         args = record.args if isinstance(record.args, tuple) else ()
         if str(record.msg).startswith("design at θ = ") and len(args) == 2:
-            self.records.append((float(args[0]), str(args[1])))
+            theta, reason = args
+            if isinstance(theta, (int, float)):
+                self.records.append((float(theta), str(reason)))
 
 
 @dataclass(frozen=True)
