@@ -11,6 +11,7 @@ from lmi_design.errors import (
     NotStabilizable,
     PartitionError,
     RegionError,
+    RiccatiInfeasible,
     SolverUnavailable,
 )
 from lmi_design.h2 import h2syn
@@ -80,6 +81,7 @@ __all__ = [
     "PlantPartition",
     "ProblemCache",
     "RegionError",
+    "RiccatiInfeasible",
     "SearchPath",
     "SearchStatus",
     "SearchStep",

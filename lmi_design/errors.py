@@ -129,6 +129,35 @@ class InfeasibleLMI(LmiDesignError):
         super().__init__(f"{verdict} at {level}: {why}")
 
 
+class RiccatiInfeasible(InfeasibleLMI):
+    """The Riccati (Glover–Doyle) γ-test fails at the requested level: no controller reaches it.
+
+    Raised by ``hinfsyn(..., method="riccati", gamma=g)`` for ``g`` at or below the optimal
+    level.  The test is exact up to rounding (no conic solver is involved), so
+    ``proven_infeasible`` is True.
+
+    Attributes
+    ----------
+    gamma : float
+        The level that was tested.
+    condition : str
+        Which condition of the test failed, with its numbers (``γ`` not above the ``D11`` bound,
+        no stabilising ``X∞``/``Y∞``, ``X∞``/``Y∞`` not positive semidefinite, or
+        ``ρ(X∞Y∞) ≥ γ²``).
+    optimal_level : float or None
+        The optimal level of the plant (Riccati bisection), when it could be computed.
+    """
+
+    def __init__(self, gamma: float, condition: str, optimal_level: float | None = None) -> None:
+        self.condition = condition
+        super().__init__(gamma, condition, "riccati", optimal_level, proven_infeasible=True)
+        why = f"; the optimal level is {optimal_level:.9g}" if optimal_level is not None else ""
+        self.args = (
+            f"Riccati γ-test failed at gamma = {gamma:.6g}: {condition}, so no controller "
+            f"reaches ‖lft(P, K)‖∞ < gamma{why}",
+        )
+
+
 class SolverUnavailable(LmiDesignError):
     """The requested conic solver is not installed.
 

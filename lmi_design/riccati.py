@@ -52,7 +52,12 @@ from lmi_design import _algebra as alg
 from lmi_design import bilinear
 from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
-from lmi_design.errors import AssumptionViolation, CertificateFailed, InfeasibleLMI
+from lmi_design.errors import (
+    AssumptionViolation,
+    CertificateFailed,
+    InfeasibleLMI,
+    RiccatiInfeasible,
+)
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.result import Diagnostics, HinfResult, SynthesisStatus
 
@@ -60,6 +65,8 @@ _log = logging.getLogger(__name__)
 
 _BISECTION_RTOL = 1e-9
 _PSD_TOL = 1e-9
+_LEVEL_FLOOR = 1e-12
+"""Absolute floor of the level bisection, relative to its first feasible upper bound (≥ 1)."""
 _AXIS_TOL = 1e-9
 
 
@@ -157,38 +164,67 @@ def _stacked_weights(b: PlantPartition, gamma: float) -> tuple[np.ndarray, ...]:
     return B, C, D1, Dc, R, Rt
 
 
-def _riccati_pair(b: PlantPartition, gamma: float) -> tuple[np.ndarray, np.ndarray] | None:
-    if not gamma > level_lower_bound(b):
-        return None
+def _riccati_pair(b: PlantPartition, gamma: float) -> tuple[np.ndarray, np.ndarray] | str:
+    """``(X∞, Y∞)`` at ``gamma``, or why they do not exist (the failing condition, in words)."""
+    bound = level_lower_bound(b)
+    if not gamma > bound:
+        return f"gamma is not above the D11 bound {bound:.6g}"
     n = b.n
     B, C, D1, Dc, R, Rt = _stacked_weights(b, gamma)
     Z = np.zeros((n, n))
-    Hx = np.block([[b.A, Z], [-b.C1.T @ b.C1, -b.A.T]]) - np.vstack(
-        [B, -b.C1.T @ D1]
-    ) @ np.linalg.solve(R, np.hstack([D1.T @ b.C1, B.T]))
-    Hy = np.block([[b.A.T, Z], [-b.B1 @ b.B1.T, -b.A]]) - np.vstack(
-        [C.T, -b.B1 @ Dc.T]
-    ) @ np.linalg.solve(Rt.T, np.hstack([Dc @ b.B1.T, C]))
+    overflow = f"the Hamiltonians overflow at gamma = {gamma:.3g} (gamma too small to test)"
+    try:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            Hx = np.block([[b.A, Z], [-b.C1.T @ b.C1, -b.A.T]]) - np.vstack(
+                [B, -b.C1.T @ D1]
+            ) @ np.linalg.solve(R, np.hstack([D1.T @ b.C1, B.T]))
+            Hy = np.block([[b.A.T, Z], [-b.B1 @ b.B1.T, -b.A]]) - np.vstack(
+                [C.T, -b.B1 @ Dc.T]
+            ) @ np.linalg.solve(Rt.T, np.hstack([Dc @ b.B1.T, C]))
+    except np.linalg.LinAlgError:  # γ² = 0 in floating point: R singular
+        return overflow
+    if not (np.all(np.isfinite(Hx)) and np.all(np.isfinite(Hy))):
+        # γ² so small that R⁻¹ overflows: nothing can be decided in double precision.
+        return overflow
     X = stabilizing_solution(Hx)
+    if X is None:
+        return "the X∞ Hamiltonian has no stabilising solution (imaginary-axis eigenvalues)"
     Y = stabilizing_solution(Hy)
-    if X is None or Y is None:
-        return None
+    if Y is None:
+        return "the Y∞ Hamiltonian has no stabilising solution (imaginary-axis eigenvalues)"
     return X, Y
 
 
-def _feasible(b: PlantPartition, gamma: float) -> bool:
+def _gamma_test(b: PlantPartition, gamma: float) -> str | None:
+    """Glover–Doyle γ-test: ``None`` when ``gamma`` is achievable, else the failed condition."""
     pair = _riccati_pair(b, gamma)
-    if pair is None:
-        return False
+    if isinstance(pair, str):
+        return pair
     X, Y = pair
     tol = _PSD_TOL * max(1.0, np.abs(X).max(), np.abs(Y).max())
-    if np.linalg.eigvalsh(X).min() < -tol or np.linalg.eigvalsh(Y).min() < -tol:
-        return False
-    return bool(np.max(np.abs(np.linalg.eigvals(X @ Y))) < gamma**2)
+    for name, M in (("X∞", X), ("Y∞", Y)):
+        lam = float(np.linalg.eigvalsh(M).min())
+        if lam < -tol:
+            return f"{name} is not positive semidefinite (λ_min = {lam:.3g})"
+    rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y))))
+    if not rho < gamma**2:
+        return f"ρ(X∞Y∞) = {rho:.6g} ≥ gamma² = {gamma**2:.6g}"
+    return None
+
+
+def _feasible(b: PlantPartition, gamma: float) -> bool:
+    return _gamma_test(b, gamma) is None
 
 
 def optimal_level(b: PlantPartition) -> float:
-    """Smallest feasible γ of the normalised plant ``b`` by bisection (relative tolerance 1e-9)."""
+    """Smallest feasible γ of the normalised plant ``b`` by bisection.
+
+    The bracket ``[lo, hi]`` is halved until ``hi − lo ≤ rtol·hi + atol`` with ``rtol = 1e-9``
+    and ``atol = 1e-12·hi₀`` (``hi₀`` the first feasible upper bound, ≥ 1): the absolute floor
+    ends the bisection on plants whose optimal level is 0 (perfect disturbance rejection),
+    where ``lo`` stays 0 and a relative test alone would halve γ until γ² underflows.  Such a
+    plant's level is then reported as ``hi ≤ 2e-12·hi₀`` ("level ≈ 0", logged at INFO).
+    """
     lo = level_lower_bound(b)
     hi = max(1.0, 2.0 * lo)
     for _ in range(200):
@@ -197,12 +233,15 @@ def optimal_level(b: PlantPartition) -> float:
         hi *= 2.0
     else:
         raise InfeasibleLMI(None, "no feasible level below 2^200", "riccati")
-    while hi - lo > _BISECTION_RTOL * hi:
+    atol = _LEVEL_FLOOR * hi
+    while hi - lo > _BISECTION_RTOL * hi + atol:
         mid = (lo + hi) / 2.0
         if _feasible(b, mid):
             hi = mid
         else:
             lo = mid
+    if hi <= 2.0 * atol:
+        _log.info("Riccati level ≈ 0 reached: γ ≤ %.3g (the bisection's absolute floor)", hi)
     return hi
 
 
@@ -211,8 +250,8 @@ def central_controller(
 ) -> tuple[control.StateSpace, float, np.ndarray, np.ndarray]:
     """Central controller at level ``gamma`` of the normalised plant, with ``cond(I − γ⁻²YX)``."""
     pair = _riccati_pair(b, gamma)
-    if pair is None:
-        raise InfeasibleLMI(gamma, "Hamiltonian has imaginary-axis eigenvalues", "riccati")
+    if isinstance(pair, str):
+        raise RiccatiInfeasible(gamma, pair)
     X, Y = pair
     n, m1, p1, m2, p2 = b.n, b.m1, b.p1, b.m2, b.p2
     g2 = gamma**2
@@ -259,6 +298,14 @@ def _design_plant(
     return bc, lambda K: bilinear.statespace_to_discrete(K, b.dt)
 
 
+def _optimal_level_or_none(b: PlantPartition) -> float | None:
+    """The optimal level for an error message; ``None`` when the bisection itself fails."""
+    try:
+        return optimal_level(b)
+    except InfeasibleLMI:
+        return None
+
+
 def hinfsyn_riccati(
     P: control.StateSpace,
     nmeas: int,
@@ -282,8 +329,9 @@ def hinfsyn_riccati(
         ``z = −1``.  (``D11 ≠ 0`` is accepted in continuous and discrete time.)
     NotStabilizable, PartitionError, NonFiniteData
         Bad plant.
-    InfeasibleLMI
-        The requested ``gamma`` is below the optimum.
+    RiccatiInfeasible
+        (an :class:`InfeasibleLMI`) The requested ``gamma`` is at or below the optimum: the
+        failed γ-test condition and the optimal level are in the message.
     CertificateFailed
         No certified controller.
     """
@@ -297,8 +345,9 @@ def hinfsyn_riccati(
         level = optimal_level(nb)
         deltas = [backoff * 10.0**k for k in range(max_retries + 1)]
     else:
-        if not _feasible(nb, float(gamma)):
-            raise InfeasibleLMI(float(gamma), "γ-test failed", "riccati")
+        failed = _gamma_test(nb, float(gamma))
+        if failed is not None:
+            raise RiccatiInfeasible(float(gamma), failed, _optimal_level_or_none(nb))
         level, deltas = float(gamma), [0.0]
     last = np.inf
     for attempt, delta in enumerate(deltas):

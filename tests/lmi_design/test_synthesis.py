@@ -13,6 +13,7 @@ from lmi_design import (
     NonFiniteData,
     NotStabilizable,
     PartitionError,
+    RiccatiInfeasible,
     SynthesisStatus,
     hinfnorm,
     hinfsyn,
@@ -163,8 +164,30 @@ def test_suboptimal_level_is_met_and_infeasible_level_is_reported() -> None:
         hinfsyn(P, 1, 1, gamma=9.0)
     assert info.value.gamma == 9.0
     assert info.value.optimal_level == pytest.approx(9.508, abs=1e-3)
-    with pytest.raises(InfeasibleLMI):
+    with pytest.raises(RiccatiInfeasible, match="Riccati γ-test failed at gamma = 9") as ric:
         hinfsyn(P, 1, 1, gamma=9.0, method="riccati")
+    assert isinstance(ric.value, InfeasibleLMI) and ric.value.proven_infeasible
+    assert ric.value.optimal_level == pytest.approx(9.508, abs=1e-3)
+    assert "ρ(X∞Y∞)" in ric.value.condition or "stabilising" in ric.value.condition
+
+
+def test_riccati_level_zero_plant_ends_at_the_absolute_floor() -> None:
+    """ẋ = −x + w + u, z = x + u, y = x + w: level 0 (analytic).
+
+    w = y − x, so the observer x̂' = −2x̂ + y + u copies x exactly (error e' = −2e) and
+    u = −x̂ gives z ≡ 0.
+
+    The bisection's lower end stays 0, so only the absolute floor ends it (it used to halve γ
+    until γ² underflowed and NaN reached the Schur form).  The central controller is exact:
+    its closed loop, recomputed, has norm ~1e-16.
+    """
+    P = control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]], [[0.0, 1.0], [1.0, 0.0]])
+    result = hinfsyn(P, 1, 1, method="riccati")
+    assert result.gamma_lmi <= 2e-12  # the floor: 1e-12 of the first feasible bound (1)
+    assert hinfnorm(P.lft(result.K)).norm <= 1e-12
+    assert np.all(np.isfinite(result.K.A)) and np.all(np.isfinite(result.K.D))
+    with pytest.raises(RiccatiInfeasible, match="gamma too small to test"):
+        hinfsyn(P, 1, 1, gamma=1e-200, method="riccati")
 
 
 def test_discrete_synthesis_matches_continuous_under_tustin() -> None:
