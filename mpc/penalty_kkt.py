@@ -131,6 +131,12 @@ class PenaltyKKT:
         self._two_sigma = 2.0 * sigma
         self._hard = ~np.isfinite(rho)
         self._any_sigma = bool(np.count_nonzero(sigma))
+        if self._kernel is not None:
+            # Load (or compile) the kernel for these argument types now, at setup: the first
+            # call costs ~1 s, which must not land on a control step.
+            n, m = self._H.shape[0], self._G.shape[0]
+            zeros_n, zeros_m = np.zeros(n), np.zeros(m)
+            self.check(zeros_n, zeros_n, zeros_m, zeros_m, zeros_m)
 
     def check(
         self, U: FloatArray, q: FloatArray, l: FloatArray, u: FloatArray, y: FloatArray
