@@ -15,7 +15,9 @@ defaults; unknown parameters are refused by name. A config file (TOML, read with
 
 Registered now: ``pendulum-lqg`` (LQR + Kalman filter from the rig's linearisation, see
 :mod:`controllers.lqg`), ``pendulum-lqr`` (:func:`controllers.state_feedback.pendulum_lqr`:
-LQR on a dirty-derivative state estimate), ``lti`` (any discrete state-space controller given by its matrices),
+LQR on a dirty-derivative state estimate), ``lti`` (a design saved by ``frictionlab design --save``, ``design = "K.npz"``, discretised
+by Tustin at the loop rate and checked against the rig's signals; or discrete A, B, C, D given
+inline),
 ``pendulum-mpc`` (:class:`mpc.OnlineMPC` with a disturbance Kalman filter behind
 :class:`mpc.MPCController`), ``macha-sliding-mode``
 (:class:`controllers.macha_sliding_mode.MachaSlidingMode`), ``macha-adaptive``
@@ -108,7 +110,10 @@ class ControllerSpec:
     defaults : mapping
         Parameter names and default values.
     factory : callable
-        ``factory(sample_time_s, params) -> Controller``.
+        ``factory(sample_time_s, params) -> Controller``, or with ``takes_context``
+        ``factory(sample_time_s, params, context)`` (a :class:`BuildContext`).
+    takes_context : bool
+        Whether the factory wants the rig and source of the build (:class:`BuildContext`).
     """
 
     name: str
@@ -116,7 +121,8 @@ class ControllerSpec:
     description: str
     requires: tuple[str, ...]
     defaults: Mapping[str, Any]
-    factory: Factory = field(repr=False)
+    factory: Callable[..., Controller] = field(repr=False)
+    takes_context: bool = False
 
     def unavailable_reason(self) -> str | None:
         """``None`` if every requirement imports, else why not."""
@@ -153,6 +159,31 @@ class ControllerConfig:
     source: str = "<cli>"
 
 
+@dataclass(frozen=True)
+class BuildContext:
+    """What a factory may need beyond its parameters.
+
+    Attributes
+    ----------
+    rig : str or None
+        The rig the controller will run on (``None``: not known).
+    source : str
+        Where the parameters came from (a config file path, or ``"<params>"``); relative
+        file names in the parameters are looked up beside a config file.
+    """
+
+    rig: str | None
+    source: str
+
+    def resolve(self, name: str) -> Path:
+        """``name`` as given if it exists (or is absolute), else beside the config file."""
+        path = Path(name)
+        if path.is_absolute() or path.exists():
+            return path
+        beside = Path(self.source).parent / path
+        return beside if Path(self.source).is_file() and beside.exists() else path
+
+
 # ---------------------------------------------------------------------------------- factories
 def _pendulum_lqg(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     import plants
@@ -187,21 +218,166 @@ def _pendulum_lqr(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
     return design.controller
 
 
-def _lti(sample_time_s: float, p: Mapping[str, Any]) -> Controller:
-    import control
+#: A discrete controller whose state grows more than this factor per sample is refused as
+#: "probably continuous-time matrices": no controller meant to run at the loop rate does that,
+#: while the continuous A of a design (poles of tens to thousands of rad/s) always does.
+_LTI_MAX_SPECTRAL_RADIUS = 2.0
 
+
+def _lti(sample_time_s: float, p: Mapping[str, Any], ctx: BuildContext) -> Controller:
     from controllers import LTIController
 
+    matrices = [k for k in ("A", "B", "C", "D") if p[k] is not None]
+    if p["design"] is not None:
+        if matrices or p["dt"] is not None:
+            raise ControllerConfigError(
+                ctx.source,
+                "design",
+                f"give either design (a saved design file) or A/B/C/D (with dt); got both "
+                f"design and {matrices + (['dt'] if p['dt'] is not None else [])}",
+            )
+        K = _lti_from_design(sample_time_s, p, ctx)
+    else:
+        K = _lti_from_matrices(sample_time_s, p, ctx, matrices)
+    return LTIController(K, u_offset=p["u_offset"], y_offset=p["y_offset"], name="lti")
+
+
+def _lti_from_matrices(
+    sample_time_s: float, p: Mapping[str, Any], ctx: BuildContext, given: list[str]
+) -> Any:
+    """The discrete K of inline A, B, C, D at the loop rate, refusing continuous matrices."""
+    import control
+
+    if len(given) != 4:
+        raise ControllerConfigError(
+            ctx.source,
+            "A/B/C/D",
+            f"the lti controller needs all four matrices (or design = FILE); got {given}",
+        )
+    if p["prewarp_rad_s"] is not None:
+        raise ControllerConfigError(
+            ctx.source, "prewarp_rad_s", "only used when discretising a saved design (design)"
+        )
     try:
         A, B, C, D = (np.atleast_2d(np.asarray(p[k], dtype=float)) for k in ("A", "B", "C", "D"))
     except (TypeError, ValueError) as exc:
-        raise ControllerConfigError("<params>", "A/B/C/D", f"not numeric matrices: {exc}") from exc
-    if any(v is None for v in (p["A"], p["B"], p["C"], p["D"])):
+        raise ControllerConfigError(ctx.source, "A/B/C/D", f"not numeric matrices: {exc}") from exc
+    dt = p["dt"]
+    if dt is not None:
+        if isinstance(dt, bool) or not isinstance(dt, int | float) or not math.isfinite(dt):
+            raise ControllerConfigError(
+                ctx.source, "dt", f"expected the matrices' sample time [s]; got {dt!r}"
+            )
+        if dt == 0:
+            raise ControllerConfigError(
+                ctx.source,
+                "dt",
+                "the matrices are continuous-time (dt = 0) but the lti controller runs discrete "
+                "matrices at the loop rate; save the design (`frictionlab design --save K.npz`) "
+                'and give design = "K.npz" (discretised by Tustin at the loop rate), or '
+                "discretise them with lmi_design.discretize_controller",
+            )
+        if not math.isclose(float(dt), sample_time_s, rel_tol=1e-9):
+            raise ControllerConfigError(
+                ctx.source,
+                "dt",
+                f"the matrices are discrete at dt = {dt} s but the loop runs at "
+                f"{sample_time_s} s ({1.0 / sample_time_s:g} Hz); discretise at the loop rate",
+            )
+    if A.shape[0] and A.shape[0] == A.shape[1] and np.all(np.isfinite(A)):
+        radius = float(np.max(np.abs(np.linalg.eigvals(A))))
+        if radius > _LTI_MAX_SPECTRAL_RADIUS:
+            raise ControllerConfigError(
+                ctx.source,
+                "A",
+                f"spectral radius {radius:.3g} > {_LTI_MAX_SPECTRAL_RADIUS:g}: as a discrete "
+                f"controller at {sample_time_s} s its state would grow {radius:.3g}-fold per "
+                "sample. Are these continuous-time matrices? Give design = FILE (a saved "
+                "design, discretised at the loop rate) instead",
+            )
+    try:
+        K = control.ss(A, B, C, D, sample_time_s)
+    except ValueError as exc:
+        raise ControllerConfigError(ctx.source, "A/B/C/D", str(exc)) from exc
+    _check_signal_counts(K, ctx, ctx.rig, what="A/B/C/D")
+    return K
+
+
+def _rig_signals(rig: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(measured outputs, inputs) of the rig named ``rig``."""
+    import plants
+
+    plant = plants.get_rig(rig)
+    return tuple(plant.output_names), tuple(plant.input_names)
+
+
+def _check_signal_counts(K: Any, ctx: BuildContext, rig: str | None, *, what: str) -> None:
+    if rig is None:
+        return
+    measured, commanded = _rig_signals(rig)
+    if K.ninputs != len(measured) or K.noutputs != len(commanded):
         raise ControllerConfigError(
-            "<params>", "A/B/C/D", "the lti controller needs all four matrices"
+            ctx.source,
+            what,
+            f"K takes {K.ninputs} measurements and gives {K.noutputs} commands; rig {rig!r} "
+            f"measures {len(measured)} ({', '.join(measured)}) and takes {len(commanded)} "
+            f"({', '.join(commanded)})",
         )
-    K = control.ss(A, B, C, D, sample_time_s)
-    return LTIController(K, u_offset=p["u_offset"], y_offset=p["y_offset"], name="lti")
+
+
+def _lti_from_design(sample_time_s: float, p: Mapping[str, Any], ctx: BuildContext) -> Any:
+    """The saved design ``p["design"]``, checked against the rig, at the loop rate."""
+    from frictionlab.design_file import DesignFileError, load_design
+
+    if not isinstance(p["design"], str | Path):
+        raise ControllerConfigError(
+            ctx.source, "design", f"expected a design file path; got {p['design']!r}"
+        )
+    try:
+        saved = load_design(ctx.resolve(str(p["design"])))
+    except DesignFileError as exc:
+        raise ControllerConfigError(ctx.source, "design", str(exc)) from exc
+    if ctx.rig is not None and saved.rig is not None and saved.rig != ctx.rig:
+        raise ControllerConfigError(
+            ctx.source, "design", f"{saved.path} is designed for rig {saved.rig!r}, not {ctx.rig!r}"
+        )
+    rig = ctx.rig or saved.rig
+    _check_signal_counts(saved.K, ctx, rig, what="design")
+    if rig is not None:
+        measured, commanded = _rig_signals(rig)
+        if saved.inputs != measured or saved.outputs != commanded:
+            raise ControllerConfigError(
+                ctx.source,
+                "design",
+                f"{saved.path}: K's inputs {list(saved.inputs)} and outputs "
+                f"{list(saved.outputs)} must be rig {rig!r}'s measured outputs "
+                f"{list(measured)} and inputs {list(commanded)}, in that order",
+            )
+    if saved.is_continuous:
+        from lmi_design import LmiDesignError, discretize_controller
+
+        # Tustin keeps the controller's unstable-pole count (checked) and its H∞ behaviour
+        # up to the frequency warp; prewarp_rad_s makes it exact at one frequency.
+
+        try:
+            return discretize_controller(
+                saved.K, sample_time_s, method="tustin", prewarp_rad_s=p["prewarp_rad_s"]
+            )
+        except (LmiDesignError, ValueError) as exc:
+            key = "prewarp_rad_s" if "prewarp" in str(exc) else "design"
+            raise ControllerConfigError(ctx.source, key, f"{saved.path}: {exc}") from exc
+    if p["prewarp_rad_s"] is not None:
+        raise ControllerConfigError(
+            ctx.source, "prewarp_rad_s", f"{saved.path} is discrete already; nothing to pre-warp"
+        )
+    if not math.isclose(float(saved.K.dt), sample_time_s, rel_tol=1e-9):
+        raise ControllerConfigError(
+            ctx.source,
+            "design",
+            f"{saved.path} is discrete at dt = {saved.K.dt} s but the loop runs at "
+            f"{sample_time_s} s; save the continuous design instead",
+        )
+    return saved.K
 
 
 #: The defaults of ``pendulum-mpc`` (also its MPC law's, :func:`pendulum_mpc_law`).
@@ -360,10 +536,21 @@ _SPECS = (
     ControllerSpec(
         "lti",
         None,
-        "any discrete state-space controller u = K y given by A, B, C, D",
+        "a saved design (design = FILE, discretised at the loop rate) or discrete A, B, C, D",
         (),
-        {"A": None, "B": None, "C": None, "D": None, "u_offset": None, "y_offset": None},
+        {
+            "design": None,
+            "prewarp_rad_s": None,
+            "A": None,
+            "B": None,
+            "C": None,
+            "D": None,
+            "dt": None,
+            "u_offset": None,
+            "y_offset": None,
+        },
         _lti,
+        takes_context=True,
     ),
     ControllerSpec(
         "pendulum-mpc",
@@ -480,7 +667,10 @@ def build_controller(
             )
         merged[key] = value
     try:
-        return spec.factory(float(sample_time_s), MappingProxyType(merged))
+        frozen = MappingProxyType(merged)
+        if spec.takes_context:
+            return spec.factory(float(sample_time_s), frozen, BuildContext(rig, source))
+        return spec.factory(float(sample_time_s), frozen)
     except ControllerConfigError:
         raise
     except (ValueError, TypeError, KeyError) as exc:

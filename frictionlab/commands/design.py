@@ -3,7 +3,9 @@
 Examples
 --------
 ``frictionlab design pendulum --design combined --method lmi --json``
-``frictionlab design pendulum --design tracking --save K_tracking.npz``
+``frictionlab design pendulum --design tracking --save K_tracking.npz``, then run it with a
+config ``{"controller": {"name": "lti", "params": {"design": "K_tracking.npz"}}}``
+(:mod:`frictionlab.design_file` describes the file).
 """
 
 from __future__ import annotations
@@ -38,7 +40,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument(
-        "--save", metavar="FILE", type=Path, help="write K (A, B, C, D) and the result to .npz"
+        "--save",
+        metavar="FILE",
+        type=Path,
+        help=(
+            "write the continuous K (A, B, C, D, dt = 0, signal names) and the result to .npz; "
+            "run it with `frictionlab run` and an lti config whose params give design = FILE"
+        ),
     )
     parser.set_defaults(func=run_design)
     return parser
@@ -73,21 +81,26 @@ def run_design(args: argparse.Namespace) -> int:
     if args.save is not None:
         if K is None:
             raise ValueError("no controller to save: the search returned no design")
-        path = args.save if args.save.suffix == ".npz" else args.save.with_suffix(".npz")
-        np.savez(
-            path,
-            A=np.asarray(K.A),
-            B=np.asarray(K.B),
-            C=np.asarray(K.C),
-            D=np.asarray(K.D),
-            inputs=np.array(K.input_labels),
-            outputs=np.array(K.output_labels),
-            theta=float(res.theta_design if res.theta_design is not None else np.nan),
-            closed_loop_norm=float(
-                res.closed_loop_norm if res.closed_loop_norm is not None else np.nan
-            ),
-            design=args.design,
-            method=args.method,
+        from frictionlab.design_file import save_design
+        from frictionlab.reproductions.pendulum import MEASUREMENTS
+        from plants import CartPendulum
+
+        # K is continuous (dt = 0): its inputs are the rig's measurements, its output the
+        # rig's input. `run --controller lti` with `design = FILE` discretises it at the loop rate.
+        path = save_design(
+            args.save,
+            K,
+            inputs=MEASUREMENTS,
+            outputs=CartPendulum().input_names,
+            rig=args.rig,
+            meta={
+                "theta": float(res.theta_design if res.theta_design is not None else np.nan),
+                "closed_loop_norm": float(
+                    res.closed_loop_norm if res.closed_loop_norm is not None else np.nan
+                ),
+                "design": args.design,
+                "method": args.method,
+            },
         )
         summary["saved"] = str(path)
     if args.json:
