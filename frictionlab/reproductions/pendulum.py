@@ -648,13 +648,16 @@ def _sampled_only(
 
 
 def _sampled_caveat(r: dict[str, Any], *names: str) -> str:
-    """A note suffix flagging limit cycles of controllers that are not the design sampled."""
+    """A note prefix flagging limit cycles of controllers that are not the design sampled.
+
+    A prefix, not a suffix: the text table cuts long notes.
+    """
     flagged = [n for n in names if n in r["limit_cycle_of_sampled_controller_only"]]
     if not flagged:
         return ""
     return (
-        f"; FLAG: {', '.join(flagged)} has a controller pole above the Nyquist frequency, so "
-        "its limit cycle is that of the sampled controller, not of the design"
+        f"FLAG: {', '.join(flagged)} has a controller pole above the Nyquist frequency, so "
+        "its limit cycle is that of the sampled controller, not of the design; "
     )
 
 
@@ -805,9 +808,9 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
                 lc[d],
                 "mm",
                 None,
-                "absolute size depends on our assumed friction levels and force gain"
-                + ("; paper: measured on the rig" if d == "combined" else "")
-                + _sampled_caveat(r, d),
+                _sampled_caveat(r, d)
+                + "absolute size depends on our assumed friction levels and force gain"
+                + ("; paper: measured on the rig" if d == "combined" else ""),
             )
         )
     red = lc["tracking"] / max(lc["combined"], 1e-6)
@@ -818,8 +821,9 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
             red,
             "1",
             red >= 5.0,
-            "paper: 180 mm simulated vs 5 mm measured (different sources); ours: both simulated"
-            + _sampled_caveat(r, "tracking", "combined"),
+            _sampled_caveat(r, "tracking", "combined")
+            + "paper: 180 mm simulated vs 5 mm measured (different sources); ours: both "
+            "simulated",
         )
     )
     why = {
@@ -840,9 +844,9 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
                 gain,
                 "1",
                 1.2 <= gain <= 5.0 and gain < red / 2,
-                "paper: about a factor 2, far less than the combined redesign (holds for a "
-                f"factor 1.2-5 that is under half the redesign's); ours: {why[fix]}"
-                + _sampled_caveat(r, fix),
+                _sampled_caveat(r, fix)
+                + "paper: about a factor 2, far less than the combined redesign (holds for a "
+                f"factor 1.2-5 that is under half the redesign's); ours: {why[fix]}",
             )
         )
     return rows

@@ -232,7 +232,7 @@ def test_controller_poles_above_nyquist_flag_the_limit_cycle(quick_run) -> None:
         assert row["holds"] is (poles[d] < nyquist)
         lc_row = rows[f"limit cycle, {d} controller (simulated)"]
         assert lc_row["ours"] == pytest.approx(result["limit_cycle_mm"][d])
-        flagged = "not of the design" in lc_row["note"]
+        flagged = lc_row["note"].startswith("FLAG: ") and "not of the design" in lc_row["note"]
         assert flagged is (d == "disturbance"), d
     assert (
         "sampled controller's"
