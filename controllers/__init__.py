@@ -4,7 +4,7 @@ from controllers.baselines import CoulombCompensation, Dither, PIDController
 from controllers.errors import ControllerError, NonFiniteCommand
 from controllers.law_errors import ExosystemAmplitudeTooLarge, InvalidParameter
 from controllers.lqg import LQGDesign, design_lqg
-from controllers.lti import LTIController
+from controllers.lti import LTIController, NonFiniteControllerState
 from controllers.macha_adaptive import MachaAdaptive
 from controllers.macha_sliding_mode import MachaSlidingMode, VariableRho
 from controllers.protocol import Controller, check_measurement, checked_command
@@ -35,6 +35,7 @@ __all__ = [
     "MachaAdaptive",
     "MachaSlidingMode",
     "NonFiniteCommand",
+    "NonFiniteControllerState",
     "PIDController",
     "StateFeedbackController",
     "ToraOutputRegulator",
