@@ -14,6 +14,26 @@ import cvxpy as cp
 import numpy as np
 
 
+def set_parameter(param: cp.Parameter, value: Any) -> None:
+    """``param.value = value`` for a parameter without sign or structure attributes, minus
+    cvxpy's projection check (~0.1 ms a call, ~40 calls a warm H∞ design: 3.5 ms of S&P 2.11's
+    ~50 ms).  The shape is checked; finiteness is the caller's (the plant data are validated on
+    entry).
+
+    Raises
+    ------
+    ValueError
+        ``value`` does not have the parameter's shape, or the parameter has attributes (their
+        check cannot be skipped).
+    """
+    array = np.asarray(value, dtype=float)
+    if array.shape != param.shape:
+        raise ValueError(f"{param.name()}: expected shape {param.shape}; got {array.shape}")
+    if any(param.attributes.values()):
+        raise ValueError(f"{param.name()}: has attributes; assign through .value")
+    param.save_value(array)
+
+
 def is_expression(value: object) -> bool:
     """True for a cvxpy expression (variable, parameter or affine combination)."""
     return isinstance(value, cp.Expression)

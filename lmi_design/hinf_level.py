@@ -155,17 +155,17 @@ class _SideParameters:
             K = np.kron(G, G) - np.kron(H.T, H.T)
         else:
             K = np.kron(H.T, G) + np.kron(G, H.T)
-        self.K.value = K @ self._dup
-        self.G.value = G
+        alg.set_parameter(self.K, K @ self._dup)
+        alg.set_parameter(self.G, G)
         Q = V.T @ E @ V
-        self.Q.value = (Q + Q.T) / 2
+        alg.set_parameter(self.Q, (Q + Q.T) / 2)
         C0 = V.T @ Bc @ V
-        self.C0.value = (C0 + C0.T) / 2
+        alg.set_parameter(self.C0, (C0 + C0.T) / 2)
         T_inv = np.linalg.inv(T)
         S = np.eye(V.shape[1]) if scaled_strictness else V.T @ V
-        self.S.value = strictness * (S + S.T) / 2
+        alg.set_parameter(self.S, strictness * (S + S.T) / 2)
         Bx = T_inv @ T_inv.T
-        self.bound.value = (1.0 if bound is None else bound) * (Bx + Bx.T) / 2
+        alg.set_parameter(self.bound, (1.0 if bound is None else bound) * (Bx + Bx.T) / 2)
 
 
 class LevelProblem:
@@ -239,7 +239,9 @@ class LevelProblem:
             b.A.T, b.C1.T, b.B1.T, b.D11.T, N_Y, scaling.T_Y, scaling.W_Y, bound, d, eps, rel
         )
         self.coupling_margin.value = strictness if scaled_strictness else 0.0
-        self.coupling_offdiag.value = np.linalg.solve(scaling.T_X, np.linalg.inv(scaling.T_Y).T)
+        alg.set_parameter(
+            self.coupling_offdiag, np.linalg.solve(scaling.T_X, np.linalg.inv(scaling.T_Y).T)
+        )
         self._T_X, self._T_Y = scaling.T_X, scaling.T_Y
 
     def lmi_values(self) -> tuple[np.ndarray, np.ndarray]:

@@ -144,9 +144,13 @@ def _level_solve(
     *,
     recentred: float | None = None,
     lmis: list[np.ndarray] | None = None,
+    centring: bool = False,
 ) -> tuple[float, SolveStatus, np.ndarray, np.ndarray]:
     """One optimal-level solve; ``recentred``: a margin relative to ``scaling`` (one of
     :data:`_RECENTRE_STRICTNESS`); ``lmis``, when given, receives ``F_X, F_Y`` of the solution.
+    ``centring``: a first solve that only centres the next one, stopped after
+    :data:`CENTRING_MAX_ITER` iterations (Clarabel); a stopped solve returns its iterate with
+    status ``ITERATION_LIMIT``.
 
     An ``OPTIMAL_INACCURATE`` first solve is expected (see the module doc, "Why the level is
     re-centred") and is logged at INFO here; what the synthesis keeps is logged by the caller.
@@ -160,15 +164,38 @@ def _level_solve(
             lp.assign(b, bound=bound, scaling=scaling, strictness=recentred, scaled_strictness=True)
         else:
             lp.assign(b, bound=bound, scaling=scaling)
-        report = solve(lp.problem, solver, quiet=True)
+        options = _centring_options(solver) if centring else {}
+        report = solve(lp.problem, solver, quiet=True, **options)
         clock.add(time.perf_counter() - t0, report.solve_time_s)
-        if not report.status.has_solution:
+        stopped = report.status is SolveStatus.ITERATION_LIMIT and lp.gamma.value is not None
+        if options and stopped:
+            _log.info("centring level solve stopped after %d iterations", CENTRING_MAX_ITER)
+        elif not report.status.has_solution:
             _log.info("optimal-level solve with bound %s: %s", bound, report.raw_status)
             return np.inf, report.status, np.empty((0, 0)), np.empty((0, 0))
         level, X, Y = lp.solution()
         if lmis is not None:
             lmis.extend(lp.lmi_values())
     return level, report.status, X, Y
+
+
+CENTRING_MAX_ITER: int | None = 25
+"""Interior-point iterations after which the first level solve of a regular problem stops
+(Clarabel; ``None``: no cap).  That solve only sets the coordinates of the re-centred one, and
+where it does not converge it stalls: S&P 2.11 spends iterations 21–38 with the duality gap
+between 1e-5 and 4e-4 before ``AlmostSolved``.  The iterates do not depend on the tolerances,
+so a solve that converges (SGC7: 21 iterations, random plants of order 4–8: 13–20) or stalls
+(random order 6–10: 20–24) within the cap is unchanged; S&P 2.11 stops at 25 and its re-centred
+solve, started from there, proves a level 4.7e-6 above the Riccati optimum (4.1e-5 from
+iteration 38), in 25 + 33 + 25 iterations with the rebuild instead of 38 + 29 + 23.  A stopped solve whose re-centring proves nothing is solved again without the
+cap before the rescaled refinements."""
+
+
+def _centring_options(solver: str) -> dict[str, int]:
+    """Options of the first (centring) level solve: the iteration cap, for Clarabel only."""
+    if CENTRING_MAX_ITER is None or solver.upper() != "CLARABEL":
+        return {}
+    return {"max_iter": CENTRING_MAX_ITER}
 
 
 _RECENTRE_STRICTNESS = (1e-7, 1e-6)
@@ -247,8 +274,11 @@ def _optimal_level(
     lmis: list[np.ndarray] = []
     for bound in _LEVEL_BOUNDS:
         lmis.clear()
-        level, status, X, Y = _level_solve(bs, bound, solver, clock, cache, lmis=lmis)
-        if status.has_solution:
+        level, status, X, Y = _level_solve(
+            bs, bound, solver, clock, cache, lmis=lmis, centring=refine
+        )
+        stopped = status is SolveStatus.ITERATION_LIMIT and X.size > 0
+        if status.has_solution or stopped:
             break
     else:
         raise InfeasibleLMI(None, status.value, solver)
@@ -281,6 +311,15 @@ def _optimal_level(
         _log.info("re-centred level solve (ε = %g): %s, proven %s", eps, status2, proven2)
         if np.isfinite(proven2):
             break  # a proof, only not a better one: a wider margin would not help
+    if stopped:
+        # The re-centring did not do it: the first solve again without the iteration cap, as
+        # the start of the rescaled refinements.
+        level, status, X, Y = _level_solve(bs, bound, solver, clock, cache)
+        if not status.has_solution:
+            raise InfeasibleLMI(None, status.value, solver)
+        first_proof.clear()
+        if status is SolveStatus.OPTIMAL:
+            return _kept(_Level(level, status, X, Y, kept, first_proven()))
     proven = first_proven()
     powers = list(_REFINE_POWERS)
     for _ in range(_REFINE_PASSES):

@@ -161,11 +161,11 @@ class PlantParameters:
     def assign(self, b: PlantPartition) -> None:
         """Set every parameter to the block of ``b`` of the same name."""
         for name, param in self.params.items():
-            param.value = np.asarray(getattr(b, name), dtype=float)
+            alg.set_parameter(param, getattr(b, name))
         for (left, right), param in self.kron.items():
             L = np.asarray(getattr(b, left), dtype=float)
             R = np.asarray(getattr(b, right), dtype=float)
-            param.value = np.kron(R.T, L)
+            alg.set_parameter(param, np.kron(R.T, L))
 
 
 @dataclass(frozen=True)
