@@ -13,19 +13,20 @@ from frictionlab.cli import main
     [
         (["--duration-s", "-1"], "--duration-s: expected > 0 s (default: until Ctrl-C); got -1.0"),
         (["--duration-s", "nan"], "--duration-s: expected > 0 s (default: until Ctrl-C); got nan"),
-        (["--latency-s", "1e9"], "--latency-s: latency_s must be finite and <= 1 s"),
-        (["--latency-s", "inf"], "--latency-s: latency_s must be finite and <= 1 s"),
-        (["--seed", "-1"], "--seed: seed must be None or an int >= 0; got -1"),
+        (["--latency-s", "1e9", "--duration-s", "0.5"], "--latency-s: latency_s must be finite and <= 1 s"),
+        (["--latency-s", "inf", "--duration-s", "0.5"], "--latency-s: latency_s must be finite and <= 1 s"),
+        (["--seed", "-1", "--duration-s", "0.5"], "--seed: seed must be None or an int >= 0; got -1"),
         (["--drop-rate", "1.5"], "--drop-rate: drop_rate must be in [0, 1); got 1.5"),
     ],
 )  # fmt: skip
 def test_emulate_names_the_bad_option(
     argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    # A finite --duration-s with the others: were the option accepted, the test fails, not hangs.
     assert main(["emulate", "pendulum", "--pty", *argv]) != 0
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
     assert message in err, err
-    assert "emulating" not in capsys.readouterr().out  # nothing was served
+    assert "emulating" not in out  # nothing was served
 
 
 @pytest.mark.parametrize(
