@@ -73,3 +73,18 @@ def assert_hinf_certified(
     # evaluated near ω = 1e-3 scatters by 2e-6 relative from one frequency to the next.
     assert reported >= peer * (1 - PEER_RTOL), (reported, peer)
     assert peer <= level * (1 + rtol), (peer, level)
+
+
+RICCATI_BISECTION_RTOL = 1e-9
+"""Relative width of our Riccati level bisection (lmi_design.riccati): how far a proven upper
+bound may lie below the Riccati level it is compared with."""
+
+
+def assert_proven_level_near(result, optimum: float, rtol: float) -> None:  # type: ignore[no-untyped-def]
+    """The level ``result``'s X, Y prove (``diagnostics.level_proven``, an upper bound on the
+    optimum) is within ``rtol`` above ``optimum`` (the Riccati optimum): one-sided."""
+    proven = result.diagnostics.level_proven
+    assert np.isfinite(proven), "the LMI solution proves no level"
+    assert proven >= result.gamma_lmi * (1 - 1e-12)  # the solver's level or above it
+    rel = proven / optimum - 1.0
+    assert -RICCATI_BISECTION_RTOL <= rel <= rtol, (proven, optimum, rel)

@@ -18,6 +18,8 @@ def test_benchmark_json_reports_certified_agreeing_designs(capsys) -> None:
     assert "discrete" not in result  # opt-in only: the default run is unchanged
     (row,) = result["rows"]
     assert row["order"] == 4 and row["lmi_certified"] and row["riccati_certified"]
+    # The solver's level (not a bound) agrees too: it is the re-centred solve's, which its
+    # X, Y prove (checked below).
     assert abs(row["gamma_rel_lmi_vs_riccati"]) <= tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
     assert row["lmi_gamma_certified"] <= row["lmi_gamma_opt"] * (1 + 2 * row["lmi_backoff"]) * (
         1 + tol("CLARABEL", "certificate_rel")
@@ -87,6 +89,7 @@ def test_discrete_section_reports_certified_agreeing_designs(capsys) -> None:
         # The level its X, Y prove (discrete projected LMIs, re-checked) is an upper bound too.
         assert row["lmi_gamma_proven"] >= row["lmi_gamma_opt"]
         assert row["gamma_rel_proven_vs_riccati"] >= -1e-9
+        assert row["gamma_rel_proven_vs_riccati"] <= tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
         assert abs(row["gamma_rel_lmi_vs_riccati"]) <= tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
         assert row["lmi_cold_problems_compiled"] == 2 and row["lmi_warm_problems_compiled"] == [0]
         assert row["h2_lmi_certified"] and row["h2_riccati_certified"]
@@ -96,7 +99,9 @@ def test_discrete_section_reports_certified_agreeing_designs(capsys) -> None:
             # SLICOT's γ is its own controller's recomputed norm, so it cannot beat the optimum.
             assert row["slicot_certified"]
             assert row["slicot_gamma_certified"] >= row["riccati_gamma_opt"] * (1 - 1e-9)
-            assert row["gamma_rel_slicot_vs_riccati"] <= tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
+            assert row["gamma_rel_slicot_vs_riccati"] <= tol(
+                "SLICOT", "gamma_certified_vs_riccati_rel"
+            )
     # SB10DD "succeeds" below the SGC7 optimum with destabilising controllers; the search saw it.
     if result["slicot_available"]:
         assert rows["SGC7-zoh"]["slicot_false_successes"] > 0

@@ -118,7 +118,9 @@ def test_pole_regions_are_met_at_a_price(sgc7, free_at_20, regions, inside) -> N
 def test_hinf_only_with_a_region_minimises_gamma(sgc7) -> None:
     _, Pinf = sgc7
     free = mixed_h2_hinf(1, 1, hinf_plant=Pinf)
-    assert free.gamma_bound == pytest.approx(SGC7_HINF, abs=2e-3)
+    assert free.gamma_bound == pytest.approx(
+        SGC7_HINF, abs=tol("CLARABEL", "mixed_hinf_bound_vs_published_abs")
+    )
     assert free.gamma <= free.gamma_bound * (1 + CERT)
     placed = mixed_h2_hinf(1, 1, hinf_plant=Pinf, regions=(half_plane(2.0),))
     assert placed.poles.real.max() < -2.0

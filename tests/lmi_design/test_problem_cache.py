@@ -184,7 +184,10 @@ def test_eliminated_Ah_satisfies_the_full_transformed_lmi() -> None:
     M = hinf_matrix(b, values, 1.05)
     assert np.linalg.eigvalsh(M).max() < 0
     P = closed_loop_blocks(b, values)[0]
-    assert np.linalg.eigvalsh(P).min() == pytest.approx(float(rebuild.margin.value), rel=1e-4)
+    margin = float(rebuild.margin.value)
+    assert np.linalg.eigvalsh(P).min() == pytest.approx(
+        margin, rel=tol("CLARABEL", "rebuild_margin_rel")
+    )
 
 
 def test_eliminated_Ah_satisfies_the_full_discrete_transformed_lmi() -> None:

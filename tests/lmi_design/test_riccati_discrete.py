@@ -13,7 +13,7 @@ import pytest
 
 from lmi_design import AssumptionViolation, InfeasibleLMI, SynthesisStatus, hinfnorm, hinfsyn, sigma
 from lmi_design.bilinear import statespace_to_discrete, to_continuous, to_discrete
-from tests.lmi_design.peer_norms import assert_hinf_certified
+from tests.lmi_design.peer_norms import assert_hinf_certified, assert_proven_level_near
 from tests.lmi_design.problems import compleib_plant, random_plant, sgc_example7, sp_example_2_11
 from tests.solver_tolerances import tol
 
@@ -95,7 +95,7 @@ def test_discrete_riccati_agrees_with_the_discrete_lmi(plant) -> None:
     ric = hinfsyn(Pd, nmeas, 1, method="riccati")
     lmi = hinfsyn(Pd, nmeas, 1, method="lmi")
     assert_certified_discrete(Pd, ric)
-    assert lmi.gamma_lmi == pytest.approx(ric.gamma_lmi, rel=LMI_VS_RICCATI)
+    assert_proven_level_near(lmi, ric.gamma_lmi, LMI_VS_RICCATI)
     # The Riccati level is the infimum: no certified LMI controller beats it.
     assert lmi.gamma >= ric.gamma_lmi * (1 - 1e-9)
 

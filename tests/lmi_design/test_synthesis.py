@@ -20,13 +20,12 @@ from lmi_design import (
     partition,
 )
 from lmi_design.hinf_lmi import null_space_bases, projected_lmis
-from tests.lmi_design.peer_norms import assert_hinf_certified
+from tests.lmi_design.peer_norms import assert_hinf_certified, assert_proven_level_near
 from tests.lmi_design.problems import compleib_plant, random_plant, sgc_example7, sp_example_2_11
 from tests.solver_tolerances import tol
 
 CERT = tol("CLARABEL", "certificate_rel")
-# LMI optimum vs the Riccati optimum: the optimal face of the H∞ SDP is degenerate (the coupling
-# [[X, I], [I, Y]] becomes singular), so interior-point accuracy there is ~√tol_gap, not tol_gap.
+# The level the LMI solution proves vs the Riccati optimum (see the table for the measurements).
 LMI_VS_RICCATI = tol("CLARABEL", "gamma_lmi_vs_riccati_rel")
 
 
@@ -60,8 +59,7 @@ def test_sgc_example7_lmi_riccati_and_slicot_agree() -> None:
     ric = hinfsyn(P, 1, 1, method="riccati")
     assert lmi.gamma_lmi == pytest.approx(9.508, abs=1e-3)
     assert ric.gamma_lmi == pytest.approx(9.508, abs=1e-3)
-    assert lmi.gamma_lmi <= ric.gamma_lmi * (1 + LMI_VS_RICCATI)
-    assert lmi.gamma_lmi == pytest.approx(ric.gamma_lmi, rel=LMI_VS_RICCATI)
+    assert_proven_level_near(lmi, ric.gamma_lmi, LMI_VS_RICCATI)
     assert lmi.status is SynthesisStatus.OPTIMAL and ric.status is SynthesisStatus.OPTIMAL
     assert_certified(P, lmi)
     assert_certified(P, ric)
@@ -91,9 +89,9 @@ def test_skogestad_postlethwaite_example_2_11_mixed_sensitivity() -> None:
     ric = hinfsyn(P, 1, 1, method="riccati")
     assert ric.gamma == pytest.approx(1.37, abs=0.01)
     assert_certified(P, ric)
-    # The LMI optimum is S&P 2.11's inexact entry in the golden table; compare at the
-    # certificate tolerance, not the regular-problem agreement key.
-    assert ric.gamma_lmi == pytest.approx(result.gamma_lmi, rel=1e-3)
+    # Since the re-centred level solve its X, Y prove a level 4.7e-6 above the Riccati optimum
+    # (the first solve alone stalled 2.8e-4 above it).
+    assert_proven_level_near(result, ric.gamma_lmi, LMI_VS_RICCATI)
 
 
 @pytest.mark.parametrize(("order", "seed"), [(4, 0), (6, 2), (8, 4), (10, 6)])
@@ -103,8 +101,7 @@ def test_random_plants_lmi_at_most_riccati(order: int, seed: int) -> None:
     ric = hinfsyn(P, 1, 1, method="riccati")
     assert_certified(P, lmi)
     assert_certified(P, ric)
-    assert lmi.gamma_lmi <= ric.gamma_lmi * (1 + LMI_VS_RICCATI)
-    assert lmi.gamma_lmi == pytest.approx(ric.gamma_lmi, rel=LMI_VS_RICCATI)
+    assert_proven_level_near(lmi, ric.gamma_lmi, LMI_VS_RICCATI)
 
 
 # Every COMPleib problem of the shared set except AC4 is singular (D12/D21 rank-deficient).
@@ -192,10 +189,12 @@ def test_riccati_level_zero_plant_ends_at_the_absolute_floor() -> None:
 
 def test_discrete_synthesis_matches_continuous_under_tustin() -> None:
     """Tustin preserves the optimal level; the discrete LMIs (not a bilinear map) reach it."""
-    Pd = control.c2d(sgc_example7("hinf"), 0.05, "tustin")
+    P = sgc_example7("hinf")
+    Pd = control.c2d(P, 0.05, "tustin")
     result = hinfsyn(Pd, 1, 1)
     assert result.K.dt == pytest.approx(0.05)
-    assert result.gamma_lmi == pytest.approx(9.508, abs=2e-3)
+    # Against the continuous Riccati optimum (9.5081, the published 9.508): 1.5e-5 measured.
+    assert_proven_level_near(result, hinfsyn(P, 1, 1, method="riccati").gamma_lmi, LMI_VS_RICCATI)
     cl = Pd.lft(result.K)
     assert np.max(np.abs(np.linalg.eigvals(cl.A))) < 1
     level = result.gamma_lmi * (1 + result.diagnostics.backoff)
@@ -209,7 +208,8 @@ def test_nonzero_d22_is_loop_shifted() -> None:
     D[-1, -1] = 0.5
     P = control.ss(P0.A, P0.B, P0.C, D)
     result = hinfsyn(P, 1, 1)
-    assert result.gamma_lmi == pytest.approx(9.508, abs=2e-3)  # D22 does not change the optimum
+    # D22 does not change the optimum: the D22 = 0 plant's Riccati level.
+    assert_proven_level_near(result, hinfsyn(P0, 1, 1, method="riccati").gamma_lmi, LMI_VS_RICCATI)
     assert_certified(P, result)
 
 
