@@ -790,6 +790,8 @@ class _ControlLoop:
         """The controller's command, checked: finite, right size, inside the actuator range."""
         try:
             raw = self.controller.step(t, y)
+        except NonFiniteCommand as exc:  # e.g. LTIController's NonFiniteControllerState
+            raise _Stop(StopReason.NON_FINITE_COMMAND, f"{self.name}.step: {exc}") from exc
         except Exception as exc:
             raise _Stop(StopReason.CONTROLLER_ERROR, f"{self.name}.step raised {exc!r}") from exc
         try:

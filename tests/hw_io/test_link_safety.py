@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers import NonFiniteCommand
 from frictionlab.controller_registry import build_controller
 from hw_io.emulator import AppliedEvent, EmulatorConfig, FaultInjection
 from hw_io.errors import HandshakeMismatch
@@ -206,6 +207,8 @@ class _BadController:
             return np.array([math.inf])
         if self.mode == "raise":
             raise RuntimeError("solver exploded")
+        if self.mode == "raise_nonfinite":  # as LTIController does when its state overflows
+            raise NonFiniteCommand(self.name, np.array([math.nan]))
         return np.array([1e3])  # far outside the ±10 V amplifier range
 
 
@@ -216,6 +219,7 @@ class _BadController:
         ("nan", StopReason.NON_FINITE_COMMAND),
         ("inf", StopReason.NON_FINITE_COMMAND),
         ("raise", StopReason.CONTROLLER_ERROR),
+        ("raise_nonfinite", StopReason.NON_FINITE_COMMAND),
         ("range", StopReason.COMMAND_OUT_OF_RANGE),
     ],
 )
