@@ -43,7 +43,9 @@ factors of :class:`lmi_design.hinf_level.LevelScaling`), with its margins relati
 coordinates: Clarabel returns ``OPTIMAL`` in 15–29 iterations, and the level is *proven*
 (:mod:`lmi_design.level_check`) within 4.1e-5 of the Riccati optimum on S&P 2.11 and within
 7.8e-6 on the benchmark's random plants of order 4–10.  When that solve fails or proves less,
-the older rescaled refinements run.
+the older rescaled refinements run.  As the first solve only centres the second, it is
+stopped after :data:`CENTRING_MAX_ITER` iterations (S&P 2.11 otherwise stalls from iteration 21
+to 38; from iteration 25 the re-centred solve proves 4.7e-6 instead of 4.1e-5).
 
 ``D22 ≠ 0`` is handled by a loop shift: the design runs on ``D22 = 0`` and
 ``K = K̃ (I + D22 K̃)⁻¹``.

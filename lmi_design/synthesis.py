@@ -65,6 +65,9 @@ def hinfsyn(
     ------
     PartitionError, NonFiniteData, NotStabilizable, AssumptionViolation, InfeasibleLMI,
     CertificateFailed, SolverUnavailable
+        ``method="riccati"`` with a ``gamma`` at or below the optimum raises
+        :class:`~lmi_design.errors.RiccatiInfeasible` (an ``InfeasibleLMI``) naming the failed
+        γ-test condition and the optimal level.
 
     Examples
     --------
