@@ -27,6 +27,7 @@ from mpc.condensed_qp import (
     condensed_hessian_data,
     condensed_maps,
 )
+from mpc.dense_finish import DenseSoftFinish
 from mpc.errors import DimensionMismatch, InfeasibleTarget, InvalidParameter, NonFiniteInput
 from mpc.exact_penalty import SLACK_ACTIVE, HardShortcut
 from mpc.indexing import QPLayout
@@ -99,6 +100,17 @@ def choose_formulation(spec: MPCSpec) -> str:
     if spec.uses_slacks and soft_penalty_ratio(spec) > CONDENSED_SOFT_MAX_PENALTY_RATIO:
         return "sparse"
     return "condensed"
+
+
+def _sparse_settings(settings: OSQPSettings) -> OSQPSettings:
+    """The sparse preset with the tolerances and budget of ``settings`` (the sparse peer's)."""
+    return OSQPSettings.control(
+        "sparse",
+        eps_abs=settings.eps_abs,
+        eps_rel=settings.eps_rel,
+        max_iter=settings.max_iter,
+        time_limit_s=settings.time_limit_s,
+    )
 
 
 def soft_penalty_ratio(spec: MPCSpec) -> float:
@@ -267,7 +279,8 @@ class OnlineMPC:
         self.name = name
         if formulation not in ("auto", "sparse", "condensed"):
             raise InvalidParameter("formulation", "'auto', 'sparse' or 'condensed'", formulation)
-        if formulation == "auto":
+        auto = formulation == "auto"
+        if auto:
             formulation = choose_formulation(self.spec)
         self.formulation = formulation
         self.settings = (
@@ -295,12 +308,43 @@ class OnlineMPC:
         self._infinity = self._workspace.infinity
         # Soft bounds, condensed: try the hard QP first and certify it (mpc.exact_penalty).
         self._shortcut: HardShortcut | None = None
+        self._dense_finish: DenseSoftFinish | None = None
+        self._dense_finishes = 0
         if isinstance(self._vectors, CondensedVectors) and self.spec.uses_slacks:
             self._shortcut = HardShortcut(self.spec, self._vectors, self.settings, self._infinity)
+            self._dense_finish = DenseSoftFinish(P, A)
         self._try_shortcut = True
         self._soft_stale = False  # the soft workspace's iterate is older than the last step
         self._soft_time_limit = self.settings.time_limit_s  # the soft workspace's current one
         self._recorder = StatisticsRecorder()
+        # "auto" with soft bounds, condensed: a sparse peer solves the steps whose condensed
+        # solve (and its exact finish) is not usable, before any fallback plan.
+        self._sparse_peer: OnlineMPC | None = None
+        self._sparse_solves = 0
+        if auto and self._shortcut is not None:
+            self._sparse_peer = OnlineMPC(
+                model,
+                horizon,
+                Q,
+                R,
+                terminal=terminal,
+                u_min=u_min,
+                u_max=u_max,
+                du_min=du_min,
+                du_max=du_max,
+                x_min=x_min,
+                x_max=x_max,
+                state_constraints=state_constraints,
+                soft_penalty=soft_penalty,
+                soft_quadratic=soft_quadratic,
+                tracked_outputs=tracked_outputs,
+                control_inputs=control_inputs,
+                input_target_gain=input_target_gain,
+                settings=_sparse_settings(self.settings),
+                formulation="sparse",
+                infeasible_target=infeasible_target,
+                name=f"{name}/sparse",
+            )
         # Hot-loop constants: slices and clipped bound copies kept in sync with the templates.
         self._u_index = self.layout.u(0)
         self._inputs = self.layout.inputs
@@ -370,6 +414,9 @@ class OnlineMPC:
         self._try_shortcut = True
         self._soft_stale = False
         self._recorder.reset()
+        peer = getattr(self, "_sparse_peer", None)
+        if peer is not None:
+            peer.reset(u_prev=u_prev)
 
     def update(self, **changes: object) -> None:
         """Change weights or bounds without a new OSQP setup.
@@ -431,6 +478,9 @@ class OnlineMPC:
         if weights_changed:
             if isinstance(self._vectors, CondensedVectors):
                 self._workspace.update_hessian(condensed_hessian_data(self._vectors.maps))
+                if self._dense_finish is not None:
+                    P, _, _, _ = build_condensed(spec)
+                    self._dense_finish.update_hessian(P)
             else:
                 assert isinstance(self.layout, QPLayout)
                 self._workspace.update_hessian(hessian_data(spec, self.layout))
@@ -438,6 +488,8 @@ class OnlineMPC:
         self._cache_bounds()
         self._vectors.set_target(self._target.x_s, self._target.u_s)
         self._push_all_vectors()
+        if self._sparse_peer is not None:
+            self._sparse_peer.update(**changes)
 
     def update_settings(self, settings: OSQPSettings) -> None:
         """Change OSQP tolerances, budgets or polishing without a new setup."""
@@ -446,6 +498,8 @@ class OnlineMPC:
             self._shortcut.update_settings(settings)
         self.settings = settings
         self._soft_time_limit = settings.time_limit_s
+        if self._sparse_peer is not None:
+            self._sparse_peer.update_settings(_sparse_settings(settings))
 
     # ---- the control step -------------------------------------------------------------------
     def step(
@@ -747,6 +801,8 @@ class OnlineMPC:
                 if status is not raw.status:
                     _log.debug("%s: soft plan KKT check %s: %s", self.name, check, status.value)
                     raw = raw._replace(status=status)
+            if shortcut is not None and raw.status is not _OPTIMAL:
+                raw = self._finish_soft(raw, spent)
             if shortcut is not None:
                 if shortcut.modes_allowed:  # next attempt starts from this plan's violations
                     shortcut.observe_soft(raw.z)
@@ -769,9 +825,99 @@ class OnlineMPC:
             self._plan_age = 0
             source = CommandSource.QP
         else:
-            u, source = self._fallback(xv, raw)
+            peer = self._sparse_peer
+            by_peer = None if peer is None else self._solve_sparse_peer(peer, xv, raw)
+            if by_peer is not None:
+                raw = by_peer
+                u = self._saturate(raw.z[self._u_index])
+                self._last_z = raw.z
+                self._plan_age = 0
+                source = CommandSource.QP
+            else:
+                u, source = self._fallback(xv, raw)
         self._u_prev = u.copy()
         return u, raw, source
+
+    def _finish_soft(self, raw: RawSolve, spent: RawSolve | None) -> RawSolve:
+        """The dense exact finish (:mod:`mpc.dense_finish`) of a soft condensed solve that is
+        not OPTIMAL: its plan, OPTIMAL, when the exact-penalty KKT check passes it, else ``raw``.
+
+        Skipped when a time limit is set and the attempts used it up. The OSQP workspace is
+        warm-started from the finished plan, so the next sample's ADMM starts at an optimum.
+        """
+        finish, shortcut = self._dense_finish, self._shortcut
+        if finish is None or shortcut is None:
+            return raw
+        limit = self.settings.time_limit_s
+        if limit is not None:
+            used = raw.solver_time_s + (spent.solver_time_s if spent is not None else 0.0)
+            if used >= limit:
+                return raw
+        vec = self._vectors
+        result = finish.solve(vec.q, vec.l, vec.u)
+        elapsed = finish.last_time_s
+        if result is None:
+            return raw._replace(solver_time_s=raw.solver_time_s + elapsed)
+        z, y = result
+        check = shortcut.check_soft(z, y)
+        if not check.passed:
+            _log.debug("%s: dense finish failed the KKT check: %s", self.name, check)
+            return raw._replace(solver_time_s=raw.solver_time_s + elapsed)
+        self._dense_finishes += 1
+        self._workspace.warm_start(z=z, y=y)
+        objective = float(0.5 * z @ (finish.hessian @ z) + vec.q @ z)
+        return raw._replace(
+            z=z,
+            status=_OPTIMAL,
+            status_val=SOLVED_STATUS_VAL,
+            objective=objective,
+            solver_time_s=raw.solver_time_s + elapsed,
+        )
+
+    def _solve_sparse_peer(self, peer: OnlineMPC, x: FloatArray, raw: RawSolve) -> RawSolve | None:
+        """The sparse peer's solve of this step (same state, previous input, reference and
+        affine term) in the condensed layout, adding ``raw``'s iterations and time; None when
+        it is not usable or the time limit is used up."""
+        limit = self.settings.time_limit_s
+        if limit is not None:
+            left = limit - raw.solver_time_s
+            if left <= 0.0:
+                return None
+            peer._workspace.set_budget(peer.settings.max_iter, left)
+            peer._soft_time_limit = left
+        self._sparse_solves += 1
+        sol = peer.solve(
+            x,
+            self._reference if self.n_r else None,
+            u_prev=self._u_prev,
+            affine=self._affine_e,
+        )
+        iterations = raw.iterations + sol.iterations
+        solver_time = raw.solver_time_s + sol.solver_time_s
+        if sol.source is not CommandSource.QP:
+            _log.warning("%s: the sparse peer did not solve either (%s)", self.name, sol.status)
+            return None
+        _log.info("%s: condensed solve %s; the sparse peer solved the step", self.name, raw.status)
+        z = np.concatenate([sol.U.ravel(), sol.slack.ravel()])
+        return RawSolve(
+            z,
+            sol.status,
+            SOLVED_STATUS_VAL if sol.status is _OPTIMAL else raw.status_val,
+            iterations,
+            solver_time,
+            sol.cost - self._vectors.constant(),
+        )
+
+    @property
+    def sparse_peer_solves(self) -> int:
+        """Steps handed to the sparse peer (``formulation="auto"``, condensed with soft bounds)
+        since setup."""
+        return self._sparse_solves
+
+    @property
+    def dense_finishes(self) -> int:
+        """Soft condensed solves finished exactly by DAQP (:mod:`mpc.dense_finish`) since setup."""
+        return self._dense_finishes
 
     def _soft_solve(self, spent: RawSolve | None) -> RawSolve:
         """Solve the main QP; with a time limit, within what a failed hard attempt left."""

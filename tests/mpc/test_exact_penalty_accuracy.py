@@ -11,6 +11,7 @@ import pytest
 from mpc import OSQPSettings, SolveStatus
 from tests.mpc.peers import cvxpy_peer, soft_objective
 from tests.mpc.test_soft_condensed import _pendulum_mpc
+from tests.solver_tolerances import tol
 
 
 def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() -> None:
@@ -133,9 +134,15 @@ def test_optimal_soft_solves_are_exact_and_failed_polishes_are_inaccurate() -> N
         ref = tight.solve(x, np.zeros(0), u_prev=u_prev)
         if sol.status is SolveStatus.OPTIMAL:
             n_optimal += 1
-            assert abs(sol.u[0] - ref.u[0]) <= 1e-6
+            if ref.status is SolveStatus.OPTIMAL:
+                u_ref = ref.u[0]
+            else:  # the tight sparse solve itself stops at max_iter on 5 of these states
+                u_ref = cvxpy_peer(tight.spec, x, u_prev=u_prev)[1][0, 0]
+            assert abs(sol.u[0] - u_ref) <= tol("OSQP", "u_abs_tight")
         n_inaccurate += sol.status is SolveStatus.OPTIMAL_INACCURATE
-    assert n_optimal >= 60 and n_inaccurate >= 30  # measured 80 and 45 (19 of them exact)
+    # Measured 80 and 45 before the dense finish (mpc.dense_finish), which now solves every
+    # inaccurate one exactly: 150 OPTIMAL.
+    assert n_optimal >= 140
 
 
 def test_hard_attempt_rounds_share_one_iteration_budget(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -14,6 +14,7 @@ import pytest
 from mpc import OnlineMPC, OSQPSettings, SolveStatus
 from mpc.penalty_kkt import ACTIVE_TOL, PenaltyKKT
 from tests.mpc.peers import cvxpy_peer
+from tests.solver_tolerances import tol
 
 INF = np.inf
 
@@ -85,7 +86,7 @@ def test_a_polish_on_a_wrong_active_set_is_not_labelled_optimal(caplog) -> None:
     wrong mode for the next state), then solved at x = (0.065, −0.002). OSQP says solved and its
     polish succeeded, but the plan is 2.6e-2 off the exact optimum (cvxpy + Clarabel): its
     stationarity residual is 8.9e-3 against a tolerance of 2.4e-6. Before the KKT check this
-    plan was OPTIMAL; now OPTIMAL_INACCURATE."""
+    plan was OPTIMAL; now the check rejects it and the dense finish (DAQP) solves the step."""
     import control
 
     sys_d = control.ss([[1, 0.1], [0, 1]], [[0.005], [0.1]], np.eye(2), 0, 0.1)
@@ -100,21 +101,27 @@ def test_a_polish_on_a_wrong_active_set_is_not_labelled_optimal(caplog) -> None:
     def spied():
         raw = solve()
         info = fast._workspace._ext.info if fast._workspace._ext is not None else None
-        osqp_says.append((raw.status, None if info is None else int(info.status_polish)))
+        polish = None if info is None else int(info.status_polish)
+        osqp_says.append((raw.status, polish, float(raw.z[0])))
         return raw
 
     fast._workspace.solve = spied  # type: ignore[method-assign]
+    finishes = fast.dense_finishes
     x, u_prev = np.array([0.06520109, -0.00185388]), np.array([-0.76206968])
     with caplog.at_level(logging.DEBUG, logger="mpc.online"):
         sol = fast.solve(x, np.zeros(0), u_prev=u_prev)
     _, U = cvxpy_peer(fast.spec, x, u_prev=u_prev)
     assert osqp_says[-1][0] is SolveStatus.OPTIMAL  # "solved" ...
     assert osqp_says[-1][1] in (None, 1)  # ... with a successful polish
-    assert abs(sol.u[0] - U[0, 0]) > 1e-2  # ... and wrong
-    check = fast._shortcut.last_check if fast._shortcut is not None else None
-    assert check is not None and check.stationarity > 1e3 * check.dual_tol
-    assert sol.status is SolveStatus.OPTIMAL_INACCURATE
+    assert abs(osqp_says[-1][2] - U[0, 0]) > 1e-2  # ... and wrong
+    # The KKT check relabels it inaccurate, and the dense finish (mpc.dense_finish) replaces
+    # it by DAQP's exact plan, certified by the same check.
     assert "KKT check" in caplog.text and "optimal_inaccurate" in caplog.text
+    assert fast.dense_finishes == finishes + 1
+    check = fast._shortcut.last_check if fast._shortcut is not None else None
+    assert check is not None and check.passed
+    assert sol.status is SolveStatus.OPTIMAL
+    assert abs(sol.u[0] - U[0, 0]) <= tol("OSQP", "u_abs_tight")
     # The same problem solved from a cold start is exact and passes.
     cold = OnlineMPC(sys_d, 15, np.diag([10.0, 1.0]), np.diag([0.1]), formulation="condensed", **kw)
     ref = cold.solve(x, np.zeros(0), u_prev=u_prev)

@@ -1,0 +1,98 @@
+"""An exact dense finish of the condensed soft QP (DAQP), for solves ADMM leaves unfinished.
+
+With soft state bounds the condensed QP of :mod:`mpc.condensed_qp` (inputs ``U`` and slacks
+``s``, linear slack cost ρ, σ = 0 in the usual case) is nearly a linear program in ``s``:
+every slack's ``s ≥ 0`` row carries a multiplier ρ large against the Hessian of ``U``, and the
+slack block of the Hessian is zero (σ = 0) or small. ADMM identifies the command early but its
+residuals fall slowly on such degenerate ℓ1 problems, whatever OSQP's ``rho``, scaling or
+relaxation: on a double integrator (dt = 0.1 s, N = 15, ρ = 50, |u| ≤ 1, |Δu| ≤ 0.3,
+|v| ≤ 0.5 soft) from a state 1e-3 m/s beyond the velocity bound, 20 of 24 combinations of
+``alpha ∈ {1, 1.6}``, ``adaptive_rho_interval ∈ {0, 10, 25}``, ``scaling ∈ {0, 10}``,
+``rho ∈ {0.1, 1}`` stop at 20 000 iterations at eps 1e-6 with the command already within
+1e-4 of the optimum; the mode QPs and the active-set finish of :mod:`mpc.exact_penalty` start
+from a wrong sign pattern on cold states (7–10 of 20 random states fell back at the
+400-iteration budget).
+
+DAQP (a dense dual active-set solver, exact to rounding when it ends optimal) solves the same
+QP in ~0.2 ms at that size (30 variables, 75 rows), with proximal-point iterations
+(``eps_prox``) for the semidefinite slack block. Its plan is used only when the exact-penalty
+KKT check (:mod:`mpc.penalty_kkt`) passes it with DAQP's multipliers, so a wrong answer costs
+time, never accuracy. :class:`mpc.OnlineMPC` runs it when the soft ADMM solve is not OPTIMAL.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from mpc.validation import FloatArray
+
+_log = logging.getLogger(__name__)
+
+#: DAQP's proximal weight: needed for the zero slack block of the Hessian (σ = 0); 1e-4–1e-2
+#: all solved the 20 cold states of the double-integrator review problem.
+EPS_PROX = 1e-3
+#: Stop of its outer proximal iterations (the change of the iterate).
+ETA_PROX = 1e-12
+
+
+class DenseSoftFinish:
+    """DAQP on one condensed soft QP ``min ½zᵀPz + qᵀz, l ≤ Az ≤ u`` (matrices fixed).
+
+    Parameters
+    ----------
+    P : sparse matrix, shape (n, n)
+        Upper triangle of the Hessian (OSQP's format) or the full symmetric matrix.
+    A : sparse matrix, shape (m, n)
+        The constraint rows.
+    """
+
+    def __init__(self, P: sp.spmatrix | sp.sparray, A: sp.spmatrix | sp.sparray) -> None:
+        import daqp
+
+        self._daqp = daqp
+        upper = sp.triu(sp.csc_matrix(P)).toarray()
+        self._H = np.ascontiguousarray(upper + np.triu(upper, 1).T)
+        self._A = np.ascontiguousarray(sp.csc_matrix(A).toarray())
+        self._sense = np.zeros(self._A.shape[0], dtype=np.int32)
+        self.solves = 0
+        self.last_time_s = 0.0
+
+    @property
+    def hessian(self) -> FloatArray:
+        """The full symmetric Hessian, shape (n, n)."""
+        return self._H
+
+    def update_hessian(self, P: sp.spmatrix | sp.sparray) -> None:
+        """A new Hessian (same sparsity as OSQP's upper triangle)."""
+        upper = sp.triu(sp.csc_matrix(P)).toarray()
+        self._H = np.ascontiguousarray(upper + np.triu(upper, 1).T)
+
+    def solve(
+        self, q: FloatArray, l: FloatArray, u: FloatArray
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """The QP's solution ``z`` (shape (n,)) and row multipliers ``y`` (shape (m,), OSQP's
+        sign: positive at an upper bound), or None unless DAQP ends optimal with finite values.
+
+        ``l``, ``u`` may hold OSQP's infinity (1e30), which DAQP also reads as unbounded.
+        """
+        self.solves += 1
+        t0 = time.perf_counter()
+        try:
+            z, _, exitflag, info = self._daqp.solve(
+                self._H, np.array(q, dtype=float), self._A, np.array(u, dtype=float),
+                np.array(l, dtype=float), self._sense, eps_prox=EPS_PROX, eta_prox=ETA_PROX,
+            )  # fmt: skip
+        finally:
+            self.last_time_s = time.perf_counter() - t0
+        if exitflag != 1:
+            _log.debug("dense finish: DAQP exit flag %s", exitflag)
+            return None
+        z = np.asarray(z, dtype=float)
+        y = np.asarray(info["lam"], dtype=float)
+        if not (np.isfinite(z).all() and np.isfinite(y).all()):
+            return None
+        return z, y
