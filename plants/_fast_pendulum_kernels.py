@@ -63,7 +63,16 @@ AL, ALD, XP, XD, MEM, FORCE = 0, 1, 2, 3, 4, 5
 CONST0 = 6
 SPECIAL = CONST0 + 11
 OLD = SPECIAL + 1
-LANE_ROWS = OLD + 5
+#: Scratch rows of :func:`lane_step`'s stage loops: the sine and cosine of the start angle,
+#: those of the next RK4 stage's angle and its two velocities, the four RK4 sums being
+#: carried (``ald + 2 ald2 + ...``, ``xd + ...``, ``a1 + 2 a2 + ...``, ``b1 + ...``), the
+#: |stage increments| of stages 2, 3, 4 [rad], and two flags as 1.0 / 0.0 (angle within
+#: :func:`sincos`'s range; stuck and staying stuck).
+S0, C0 = OLD + 5, OLD + 6
+SK, CK, ALDK, XDK = OLD + 7, OLD + 8, OLD + 9, OLD + 10
+SUM_ALD, SUM_XD, SUM_A, SUM_B = OLD + 11, OLD + 12, OLD + 13, OLD + 14
+D2, D3, D4, IN_RANGE, STAYS = OLD + 15, OLD + 16, OLD + 17, OLD + 18, OLD + 19
+LANE_ROWS = OLD + 20
 #: Lanes of a block (a compile-time constant: with it every row's offset is a constant, so
 #: LLVM vectorises :func:`lane_step` without run-time alias checks).
 LANE_WIDTH = 64
@@ -249,53 +258,156 @@ def lane_constants(row):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _lane(F, j, dt):  # pragma: no cover - compiled
-    """Lane ``j``'s common-case step: ``(al, ald, xp, xd, mem, ok)`` (``ok`` False: flag it).
-
-    ``F`` is the block flattened, row ``r`` of lane ``j`` at ``r * LANE_WIDTH + j``.
-    """
+def _constants(F, j):  # pragma: no cover - compiled
+    """Lane ``j``'s 11 constants from the flat block ``F``."""
     W = LANE_WIDTH
-    al, ald, xp, xd = F[AL * W + j], F[ALD * W + j], F[XP * W + j], F[XD * W + j]
-    mem, force = F[MEM * W + j], F[FORCE * W + j]
     k = CONST0 * W + j
-    c = (
+    return (
         F[k], F[k + W], F[k + 2 * W], F[k + 3 * W], F[k + 4 * W], F[k + 5 * W],
         F[k + 6 * W], F[k + 7 * W], F[k + 8 * W], F[k + 9 * W], F[k + 10 * W],
     )  # fmt: skip
-    in_range = abs(al) <= ANGLE_MAX
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _frozen_mode(F, j, c):  # pragma: no cover - compiled
+    """Lane ``j``'s ``(force, friction, held)`` for the step, from its start velocity.
+
+    The common case's mode: sliding with the friction against the velocity, or held at rest.
+    """
+    xd = F[XD * LANE_WIDTH + j]
+    sign = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
+    return F[FORCE * LANE_WIDTH + j], -sign * c[8], xd == 0.0
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _start(F, j):  # pragma: no cover - compiled
+    """Lane ``j``'s step start: the start state kept, ``sincos`` of the angle, mode checks."""
+    W = LANE_WIDTH
+    al, ald, xd = F[AL * W + j], F[ALD * W + j], F[XD * W + j]
+    mem, force = F[MEM * W + j], F[FORCE * W + j]
+    F[OLD * W + j] = al
+    F[(OLD + 1) * W + j] = ald
+    F[(OLD + 2) * W + j] = F[XP * W + j]
+    F[(OLD + 3) * W + j] = xd
+    F[(OLD + 4) * W + j] = mem
+    c = _constants(F, j)
     s, co = sincos(al)
-    moving = xd != 0.0
-    held = xd == 0.0
     hold = _holding_force(c, s, co, ald, xd, force)
     # Non-short-circuit & and |: with `and`/`or` LLVM branched and if-converted the
-    # branches into masked stores of the results (vmaskmovpd, slow on AMD cores); lane
-    # steps ~25 -> ~16 ns (CPU time, one thread). A NaN holding force makes `stays`
-    # False here (the lane is flagged either way: its results are not finite).
-    stays = held & (mem == STUCK) & (abs(hold) - c[9] <= 0.0)
+    # branches into masked stores of the results (vmaskmovpd, slow on AMD cores). A NaN
+    # holding force makes `stays` False here (the lane is flagged either way: its results
+    # are not finite).
+    stays = (xd == 0.0) & (mem == STUCK) & (abs(hold) - c[9] <= 0.0)
+    F[S0 * W + j] = s
+    F[C0 * W + j] = co
+    F[IN_RANGE * W + j] = 1.0 if abs(al) <= ANGLE_MAX else 0.0
+    F[STAYS * W + j] = 1.0 if stays else 0.0
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _stage_1(F, j, hh):  # pragma: no cover - compiled
+    """RK4 stage 1 of lane ``j`` (:func:`_rk4_core`'s operations): the rows of stage 2."""
+    W = LANE_WIDTH
+    c = _constants(F, j)
+    force, friction, held = _frozen_mode(F, j, c)
+    s, co = F[S0 * W + j], F[C0 * W + j]
+    ald, xd = F[ALD * W + j], F[XD * W + j]
+    a1, b1 = _acc(c, force, friction, held, s, co, ald, xd)
+    d2 = hh * ald
+    ald2, xd2 = fma(hh, a1, ald), fma(hh, b1, xd)
+    s2, c2 = rotate(s, co, d2)
+    F[SK * W + j], F[CK * W + j] = s2, c2
+    F[ALDK * W + j], F[XDK * W + j] = ald2, xd2
+    F[SUM_ALD * W + j] = fma(2.0, ald2, ald)
+    F[SUM_XD * W + j] = fma(2.0, xd2, xd)
+    F[SUM_A * W + j] = a1
+    F[SUM_B * W + j] = b1
+    F[D2 * W + j] = abs(d2)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _stage_2(F, j, hh):  # pragma: no cover - compiled
+    """RK4 stage 2 of lane ``j``: the rows of stage 3, the sums carried on."""
+    W = LANE_WIDTH
+    c = _constants(F, j)
+    force, friction, held = _frozen_mode(F, j, c)
+    s, co = F[S0 * W + j], F[C0 * W + j]
+    ald, xd = F[ALD * W + j], F[XD * W + j]
+    ald2, xd2 = F[ALDK * W + j], F[XDK * W + j]
+    a2, b2 = _acc(c, force, friction, held, F[SK * W + j], F[CK * W + j], ald2, xd2)
+    d3 = hh * ald2
+    ald3, xd3 = fma(hh, a2, ald), fma(hh, b2, xd)
+    s3, c3 = rotate(s, co, d3)
+    F[SK * W + j], F[CK * W + j] = s3, c3
+    F[ALDK * W + j], F[XDK * W + j] = ald3, xd3
+    F[SUM_ALD * W + j] = fma(2.0, ald3, F[SUM_ALD * W + j])
+    F[SUM_XD * W + j] = fma(2.0, xd3, F[SUM_XD * W + j])
+    F[SUM_A * W + j] = fma(2.0, a2, F[SUM_A * W + j])
+    F[SUM_B * W + j] = fma(2.0, b2, F[SUM_B * W + j])
+    F[D3 * W + j] = abs(d3)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _stage_3(F, j, h):  # pragma: no cover - compiled
+    """RK4 stage 3 of lane ``j``: the rows of stage 4, the velocity sums completed."""
+    W = LANE_WIDTH
+    c = _constants(F, j)
+    force, friction, held = _frozen_mode(F, j, c)
+    s, co = F[S0 * W + j], F[C0 * W + j]
+    ald, xd = F[ALD * W + j], F[XD * W + j]
+    ald3, xd3 = F[ALDK * W + j], F[XDK * W + j]
+    a3, b3 = _acc(c, force, friction, held, F[SK * W + j], F[CK * W + j], ald3, xd3)
+    d4 = h * ald3
+    ald4, xd4 = fma(h, a3, ald), fma(h, b3, xd)
+    s4, c4 = rotate(s, co, d4)
+    F[SK * W + j], F[CK * W + j] = s4, c4
+    F[ALDK * W + j], F[XDK * W + j] = ald4, xd4
+    F[SUM_ALD * W + j] = F[SUM_ALD * W + j] + ald4
+    F[SUM_XD * W + j] = F[SUM_XD * W + j] + xd4
+    F[SUM_A * W + j] = fma(2.0, a3, F[SUM_A * W + j])
+    F[SUM_B * W + j] = fma(2.0, b3, F[SUM_B * W + j])
+    F[D4 * W + j] = abs(d4)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _stage_4(F, j, h6):  # pragma: no cover - compiled
+    """RK4 stage 4 of lane ``j``, the update (:func:`_combine`), the checks, the store.
+
+    Writes the new state and memory and ``F[SPECIAL]`` (1.0: flagged); returns 1 if the lane
+    is flagged, else 0.
+    """
+    W = LANE_WIDTH
+    c = _constants(F, j)
+    force, friction, held = _frozen_mode(F, j, c)
+    al, ald, xp, xd = F[AL * W + j], F[ALD * W + j], F[XP * W + j], F[XD * W + j]
+    a4, b4 = _acc(
+        c, force, friction, held, F[SK * W + j], F[CK * W + j], F[ALDK * W + j], F[XDK * W + j]
+    )
+    n0 = fma(h6, F[SUM_ALD * W + j], al)
+    n1 = fma(h6, F[SUM_A * W + j] + a4, ald)
+    n2 = fma(h6, F[SUM_XD * W + j], xp)
+    n3 = fma(h6, F[SUM_B * W + j] + b4, xd)
+    moving = xd != 0.0
     sign = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
-    friction = -sign * c[8]
-    n0, n1, n2, n3, dmax = _rk4_core(c, force, friction, held, al, s, co, ald, xp, xd, dt)
     ok = (
-        in_range
-        & (dmax <= DELTA_MAX)
-        & (stays | (moving & (sign * n3 > 0.0)))
+        (F[IN_RANGE * W + j] != 0.0)
+        # max(|d2|, |d3|, |d4|) <= DELTA_MAX as three comparisons (with `max` LLVM did
+        # not vectorise the loop); they differ only for a NaN increment, whose lane has a
+        # non-finite n0 and is flagged either way.
+        & (F[D2 * W + j] <= DELTA_MAX)
+        & (F[D3 * W + j] <= DELTA_MAX)
+        & (F[D4 * W + j] <= DELTA_MAX)
+        & ((F[STAYS * W + j] != 0.0) | (moving & (sign * n3 > 0.0)))
         & math.isfinite(n0)
         & math.isfinite(n1)
         & math.isfinite(n2)
         & math.isfinite(n3)
     )
-    return n0, n1, n2, n3, (SLIPPING if moving else STUCK), ok
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _store(F, j, n0, n1, n2, n3, mem, ok):  # pragma: no cover - compiled
-    """Write lane ``j``'s step into the flat block ``F``; 1 if the lane is flagged, else 0."""
-    W = LANE_WIDTH
     F[AL * W + j] = n0
     F[ALD * W + j] = n1
     F[XP * W + j] = n2
     F[XD * W + j] = n3
-    F[MEM * W + j] = mem
+    F[MEM * W + j] = SLIPPING if moving else STUCK
     F[SPECIAL * W + j] = 0.0 if ok else 1.0
     return 0 if ok else 1
 
@@ -311,30 +423,40 @@ def lane_step(L, dt):  # pragma: no cover - compiled
     :func:`step` from its start state, kept in rows ``OLD .. OLD + 4``. Returns the number
     of flagged lanes.
 
+    Stage-major: one short loop over the lanes per part of the step (start and trigonometry,
+    RK4 stages 1, 2, 3, stage 4 with the update and the store), each passing its results to
+    the next through scratch rows of the block (all in L1: the block is 18 KiB). Each lane
+    gets :func:`_rk4_core`'s operations in its order (the RK4 sums are carried in the order
+    :func:`_combine` adds them), so its bits are :func:`step`'s. Why: one lane's whole step
+    is a long dependent chain (sincos, four accelerations each with a division, three
+    rotations); in one loop body per lane it was longer than the out-of-order window can
+    overlap across lanes, and the loop ran at the chain's latency (~16 ns a lane step). A
+    loop per part has short independent iterations the core overlaps.
+
     The rows are written unconditionally: selecting between the new and the old value in
     place made LLVM emit masked stores, which are slow on AMD cores. The block has exactly
     :data:`LANE_WIDTH` lanes and is indexed flat with that compile-time width: every row's
-    offset is then a constant, and the loop vectorises without the run-time alias checks
+    offset is then a constant, and the loops vectorise without the run-time alias checks
     the variable width needed (CPU per lane step against a width of ``L.shape[1]``: equal
-    to ~10 % less, B = 1000, one thread, A/B on a loaded machine; stepping two lanes half
-    a block apart per iteration to hide the step's latency gained nothing measurable: the
-    two chains spill registers). One lane step is ~16 ns of CPU, most of it the latency of
-    its dependent chain (sincos, four accelerations each with a division, three rotations).
+    to ~10 % less, B = 1000, one thread, A/B on a loaded machine).
     """
-    if L.shape[1] != LANE_WIDTH:
-        raise ValueError("lane_step: the block must have LANE_WIDTH lanes")
+    if L.shape[1] != LANE_WIDTH or L.shape[0] != LANE_ROWS:
+        raise ValueError("lane_step: the block must have shape (LANE_ROWS, LANE_WIDTH)")
     F = L.reshape(-1)
     W = LANE_WIDTH
+    hh = 0.5 * dt
+    h6 = dt / 6.0
     for j in range(W):
-        F[OLD * W + j] = F[AL * W + j]
-        F[(OLD + 1) * W + j] = F[ALD * W + j]
-        F[(OLD + 2) * W + j] = F[XP * W + j]
-        F[(OLD + 3) * W + j] = F[XD * W + j]
-        F[(OLD + 4) * W + j] = F[MEM * W + j]
+        _start(F, j)
+    for j in range(W):
+        _stage_1(F, j, hh)
+    for j in range(W):
+        _stage_2(F, j, hh)
+    for j in range(W):
+        _stage_3(F, j, dt)
     flagged = 0
     for j in range(W):
-        a0, a1, a2, a3, am, aok = _lane(F, j, dt)
-        flagged += _store(F, j, a0, a1, a2, a3, am, aok)
+        flagged += _stage_4(F, j, h6)
     return flagged
 
 
