@@ -322,7 +322,7 @@ class HardShortcut:
         modes[r < self._l_in - _MODE_TOL] = -1.0
         self._modes = modes
 
-    def solve(self) -> tuple[RawSolve, bool]:
+    def solve(self, *, finish: bool = True) -> tuple[RawSolve, bool]:
         """Solve the hard-structured QP at the current ``θ``; return it and whether it is
         certified.
 
@@ -339,7 +339,8 @@ class HardShortcut:
         true violations of the plan) and is the soft problem's solution, the objective that of
         the soft problem at that plan (with the true penalty ``ρ max(0, x − x_max, x_min − x)``).
         Otherwise the soft QP must be solved; the returned solve then says what the attempt
-        cost.
+        cost. ``finish=False`` skips the active-set finish (:class:`mpc.OnlineMPC` on a cold
+        step, where the dense finish of :mod:`mpc.dense_finish` follows instead).
         """
         self.attempts += 1
         v = self._vectors
@@ -442,7 +443,8 @@ class HardShortcut:
             any_modes = bool(np.count_nonzero(modes))
             vectors_stale = True
         if (
-            self._finish is not None
+            finish
+            and self._finish is not None
             and raw is not None
             and raw.status in _ROUND_STATUSES
             and np.isfinite(raw.z).all()

@@ -57,6 +57,17 @@ _INACCURATE = SolveStatus.OPTIMAL_INACCURATE
 CONDENSED_MAX_VARIABLES = 200
 
 
+#: A soft condensed step counts as cold (:meth:`OnlineMPC._is_cold`: the exact dense finish
+#: before ADMM) when a bounded state with finite bounds on both sides is off its one-step
+#: prediction by more than this fraction of its bound interval.
+COLD_JUMP_FRACTION = 0.1
+
+#: ``status_val`` of a plan from the dense finish (OSQP's "solved") and of a cold-step
+#: finish that failed (OSQP's "maximum iterations reached", with 0 iterations).
+_FINISHED = SOLVED_STATUS_VAL
+_FINISH_FAILED = 7
+
+
 #: With soft state bounds "auto" condenses only while ``max ρ / λ_min(H)`` (the ℓ1 slack
 #: penalty against the condensed Hessian's smallest curvature) stays below this. Measured:
 #: the rig runner's ``pendulum-mpc`` (N = 20 at 1–10 ms, ratio 5e3) and the pendulum study
@@ -310,6 +321,8 @@ class OnlineMPC:
         self._shortcut: HardShortcut | None = None
         self._dense_finish: DenseSoftFinish | None = None
         self._dense_finishes = 0
+        self._cold_finishes = 0
+        self._x_next: FloatArray | None = None  # one-step prediction of the accepted plan
         if isinstance(self._vectors, CondensedVectors) and self.spec.uses_slacks:
             self._shortcut = HardShortcut(self.spec, self._vectors, self.settings, self._infinity)
             self._dense_finish = DenseSoftFinish(P, A)
@@ -413,6 +426,7 @@ class OnlineMPC:
         self._last_raw: RawSolve | None = None
         self._try_shortcut = True
         self._soft_stale = False
+        self._x_next = None
         self._recorder.reset()
         peer = getattr(self, "_sparse_peer", None)
         if peer is not None:
@@ -659,6 +673,9 @@ class OnlineMPC:
         """Hot-loop copies of the bounds (clipped to the solver's infinity where summed)."""
         spec, inf = self.spec, self._infinity
         self._has_rate = spec.has_rate_bounds
+        width = spec.x_max - spec.x_min
+        self._cold_states = np.flatnonzero(np.isfinite(width))
+        self._cold_jump = COLD_JUMP_FRACTION * width[self._cold_states]
         self._du_min_c = np.clip(spec.du_min, -inf, inf)
         self._du_max_c = np.clip(spec.du_max, -inf, inf)
         # Plain floats: for the few inputs of a rig, clipping in Python is 2-3× cheaper than
@@ -746,12 +763,23 @@ class OnlineMPC:
         vec = self._vectors
         raw: RawSolve | None = None
         spent: RawSolve | None = None  # a hard attempt that did not certify
+        cold_tried = cold_done = False
         if isinstance(vec, CondensedVectors):
             vec.set_state(xv)
             vec.set_u_prev(self._u_prev)
             shortcut = self._shortcut
+            # A cold step (no plan from the last sample, or a state far from its prediction):
+            # ADMM from an unrelated iterate is what stalls, and the active-set finish of the
+            # mode rounds starts from a wrong sign pattern (mpc.dense_finish), so after the
+            # hard attempt (without that finish) the exact dense finish goes first. Not with a
+            # time limit: DAQP has no budget of ours; those steps keep the ADMM route.
+            cold = (
+                self._dense_finish is not None
+                and self.settings.time_limit_s is None
+                and self._is_cold(xv)
+            )
             if shortcut is not None and self._try_shortcut:
-                attempt, certified = shortcut.solve()
+                attempt, certified = shortcut.solve(finish=not cold)
                 if certified:
                     raw = attempt
                 else:
@@ -762,6 +790,19 @@ class OnlineMPC:
                     if start is not None:
                         self._workspace.warm_start(z=start[0], y=start[1])
                 self._soft_stale = certified
+            if raw is None and cold:
+                cold_tried = True
+                vec.refresh()
+                first = self._finish_soft(None, spent)
+                if first.status is _OPTIMAL:
+                    raw, cold_done = first, True
+                    self._cold_finishes += 1
+                    self._soft_stale = False  # the soft workspace starts from this plan
+                else:  # its time counts against this sample
+                    spent = first._replace(
+                        iterations=first.iterations + (spent.iterations if spent else 0),
+                        solver_time_s=first.solver_time_s + (spent.solver_time_s if spent else 0.0),
+                    )
             if raw is None:
                 vec.refresh()
                 if vec.bounds_vary:
@@ -786,23 +827,25 @@ class OnlineMPC:
                 np.add(self._du_min_c, self._u_prev, out=l_c[rate])
                 np.add(self._du_max_c, self._u_prev, out=u_c[rate])
             self._workspace.update_vectors(l=l_c, u=u_c)
-        if raw is None:
-            raw = self._soft_solve(spent)
+        if raw is None or cold_done:
+            if raw is None:
+                raw = self._soft_solve(spent)
+                shortcut = self._shortcut
+                solved = raw.status is _OPTIMAL or raw.status_val == SOLVED_STATUS_VAL
+                if shortcut is not None and solved and self.settings.polishing:
+                    # A polished "solved" claims the exact optimum, but a polish can succeed
+                    # on a wrong active set (review S3): OPTIMAL only if the plan passes the
+                    # exact-penalty KKT check (mpc.penalty_kkt). A solved one whose polish
+                    # failed (OPTIMAL_INACCURATE, mpc.osqp_) is OPTIMAL when ADMM's plan
+                    # passes it. Unpolished, OPTIMAL keeps OSQP's meaning (within the eps).
+                    check = shortcut.check_soft(raw.z, self._workspace.dual())
+                    status = _OPTIMAL if check.passed else _INACCURATE
+                    if status is not raw.status:
+                        _log.debug("%s: soft plan KKT check %s: %s", self.name, check, status.value)
+                        raw = raw._replace(status=status)
+                if shortcut is not None and raw.status is not _OPTIMAL and not cold_tried:
+                    raw = self._finish_soft(raw, spent)
             shortcut = self._shortcut
-            solved = raw.status is _OPTIMAL or raw.status_val == SOLVED_STATUS_VAL
-            if shortcut is not None and solved and self.settings.polishing:
-                # A polished "solved" claims the exact optimum, but a polish can succeed on a
-                # wrong active set (review S3): OPTIMAL only if the plan passes the
-                # exact-penalty KKT check (mpc.penalty_kkt). A solved one whose polish failed
-                # (OPTIMAL_INACCURATE, mpc.osqp_) is OPTIMAL when ADMM's plan passes it.
-                # Unpolished, OPTIMAL keeps OSQP's meaning (within the settings' eps).
-                check = shortcut.check_soft(raw.z, self._workspace.dual())
-                status = _OPTIMAL if check.passed else _INACCURATE
-                if status is not raw.status:
-                    _log.debug("%s: soft plan KKT check %s: %s", self.name, check, status.value)
-                    raw = raw._replace(status=status)
-            if shortcut is not None and raw.status is not _OPTIMAL:
-                raw = self._finish_soft(raw, spent)
             if shortcut is not None:
                 if shortcut.modes_allowed:  # next attempt starts from this plan's violations
                     shortcut.observe_soft(raw.z)
@@ -814,6 +857,8 @@ class OnlineMPC:
                         iterations=raw.iterations + spent.iterations,
                         solver_time_s=raw.solver_time_s + spent.solver_time_s,
                     )
+        if self._dense_finish is not None:
+            self._x_next = None  # set below from an accepted plan
         z = raw.z
         status = raw.status
         u = z[self._u_index]
@@ -836,16 +881,25 @@ class OnlineMPC:
             else:
                 u, source = self._fallback(xv, raw)
         self._u_prev = u.copy()
+        if self._dense_finish is not None and source is CommandSource.QP:
+            spec = self.spec
+            self._x_next = spec.A @ xv + spec.B @ u + self._affine_e
         return u, raw, source
 
-    def _finish_soft(self, raw: RawSolve, spent: RawSolve | None) -> RawSolve:
-        """The dense exact finish (:mod:`mpc.dense_finish`) of a soft condensed solve that is
-        not OPTIMAL: its plan, OPTIMAL, when the exact-penalty KKT check passes it, else ``raw``.
+    def _finish_soft(self, raw: RawSolve | None, spent: RawSolve | None) -> RawSolve:
+        """The dense exact finish (:mod:`mpc.dense_finish`) of this sample's soft QP: its plan,
+        OPTIMAL, when the exact-penalty KKT check passes it; else ``raw`` (the soft ADMM
+        solve it was to finish) with the finish's time added, or, with ``raw`` None (a cold
+        step, no ADMM solve yet), a MAX_ITER solve of 0 iterations holding that time.
 
-        Skipped when a time limit is set and the attempts used it up. The OSQP workspace is
-        warm-started from the finished plan, so the next sample's ADMM starts at an optimum.
+        Skipped when a time limit is set and the earlier attempts used it up. The OSQP
+        workspace is warm-started from the finished plan, so the next sample's ADMM starts at
+        an optimum.
         """
         finish, shortcut = self._dense_finish, self._shortcut
+        if raw is None:
+            z0 = self._last_z if self._last_z is not None else np.zeros(self.layout.n_variables)
+            raw = RawSolve(z0, SolveStatus.MAX_ITER, _FINISH_FAILED, 0, 0.0, math.nan)
         if finish is None or shortcut is None:
             return raw
         limit = self.settings.time_limit_s
@@ -869,10 +923,26 @@ class OnlineMPC:
         return raw._replace(
             z=z,
             status=_OPTIMAL,
-            status_val=SOLVED_STATUS_VAL,
+            status_val=_FINISHED,
             objective=objective,
             solver_time_s=raw.solver_time_s + elapsed,
         )
+
+    def _is_cold(self, x: FloatArray) -> bool:
+        """Whether ADMM starts this sample from an unrelated iterate: no accepted plan in the
+        last sample, or a bounded state off its one-step prediction by more than
+        :data:`COLD_JUMP_FRACTION` of its bound interval (a reset, a kick, a new setpoint
+        jump of the estimate)."""
+        x_next = self._x_next
+        if x_next is None or self._plan_age > 0:
+            return True
+        jump = np.abs(x[self._cold_states] - x_next[self._cold_states])
+        return bool(np.count_nonzero(jump > self._cold_jump))
+
+    @property
+    def cold_finishes(self) -> int:
+        """Cold steps solved by the dense finish before any ADMM iteration since setup."""
+        return self._cold_finishes
 
     def _solve_sparse_peer(self, peer: OnlineMPC, x: FloatArray, raw: RawSolve) -> RawSolve | None:
         """The sparse peer's solve of this step (same state, previous input, reference and

@@ -200,6 +200,7 @@ def run(
     naive_steps: int = 50,
     param_steps: int = 300,
     soft_steps: int = 2000,
+    cold_states: int = 50,
     seed: int = 0,
 ) -> dict:
     """Run the benchmark and return the JSON-ready result.
@@ -207,7 +208,9 @@ def run(
     ``soft_steps`` > 0 adds the key ``soft_pendulum_mpc``: the soft-constraint problem of the
     rig runner's ``pendulum-mpc`` (:mod:`frictionlab.benchmarks.mpc_soft`), auto (condensed)
     vs the sparse form vs the cvxpy peers on the same states, with the command errors against
-    a tight solve.
+    a tight solve. ``cold_states`` > 0 adds the key ``cold_soft_states``: cold solves of the
+    review double integrator (:func:`frictionlab.benchmarks.mpc_soft.run_cold`), auto vs
+    sparse against cvxpy + Clarabel.
     """
     from mpc import OnlineMPC, TargetCalculator
 
@@ -257,6 +260,11 @@ def run(
             param_steps=min(param_steps, 150),
             seed=seed,
         )
+    cold_rows: dict = {}
+    if cold_states > 0:
+        from frictionlab.benchmarks.mpc_soft import run_cold
+
+        cold_rows = run_cold(states=cold_states, seed=seed)
     return {
         "benchmark": "mpc",
         "rig": rig.name,
@@ -302,6 +310,7 @@ def run(
         "ratio_vs_daqp": daqp_median / median_us,
         "goal": "median ≤ 50 µs, p99 ≤ 200 µs, ≥ 100× naive",
         **({"soft_pendulum_mpc": soft_rows} if soft_rows else {}),
+        **({"cold_soft_states": cold_rows} if cold_rows else {}),
     }
 
 
@@ -411,6 +420,31 @@ def _table(res: dict) -> str:
                 f"|Δu| p99 {seg['abs_diff_u_p99']:.1e}; exact references "
                 f"{seg['reference_exact_steps']}"
             )
+    cold = res.get("cold_soft_states")
+    if cold:
+        lines.append("")
+        lines.append(
+            f"cold soft solves: {cold['problem']}, {cold['states']} random states, default "
+            f"settings (400 iterations); |Δu| against cvxpy + Clarabel"
+        )
+        lines.append(
+            f"{'method':40s} {'median µs':>10s} {'p99 µs':>10s} {'fallbk':>7s} {'inacc':>6s} "
+            f"{'|Δu| med':>9s} {'|Δu| max':>9s}"
+        )
+        for name in ("auto", "sparse"):
+            row = cold[name]
+            lines.append(
+                f"{'  OnlineMPC ' + name + ' (' + row['formulation'] + ')':40s} "
+                f"{row['median_us']:10.1f} {row['p99_us']:10.1f} {row['fallbacks']:7d} "
+                f"{row['inaccurate_steps']:6d} {row['abs_diff_u_median']:9.1e} "
+                f"{row['abs_diff_u_max']:9.1e}"
+            )
+        auto = cold["auto"]
+        lines.append(
+            f"  sparse/auto median {cold['ratio_sparse_vs_auto']:.2f}; auto: dense finishes "
+            f"{auto['dense_finishes']} ({auto['cold_finishes']} on cold steps), sparse peer "
+            f"solves {auto['sparse_peer_solves']}"
+        )
     return "\n".join(lines)
 
 
@@ -430,6 +464,12 @@ def main(argv: list[str] | None = None) -> int:
         default=2000,
         help="steps of the soft-constraint pendulum-mpc rows (0: skip them)",
     )
+    parser.add_argument(
+        "--cold-states",
+        type=int,
+        default=50,
+        help="cold random states of the soft double-integrator rows (0: skip them)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     res = run(
@@ -438,6 +478,7 @@ def main(argv: list[str] | None = None) -> int:
         naive_steps=args.naive_steps,
         param_steps=args.param_steps,
         soft_steps=args.soft_steps,
+        cold_states=args.cold_states,
         seed=args.seed,
     )
     if args.json:

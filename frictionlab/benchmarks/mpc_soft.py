@@ -244,3 +244,84 @@ def run_soft(
         "calm": _segment(sample_time_s, calm=True, **kw),
         "active_slacks": _segment(sample_time_s, calm=False, **kw),
     }
+
+
+def review_double_integrator(**kw: Any) -> Any:
+    """The reviewer's cold-start problem: a double integrator (dt = 0.1 s, N = 15,
+    Q = diag(10, 1), R = 0.1, |u| ≤ 1, |Δu| ≤ 0.3, soft |v| ≤ 0.5 with ρ = 50) as
+    ``OnlineMPC(**kw)``."""
+    import control
+
+    from mpc import OnlineMPC
+
+    dt = 0.1
+    A = np.array([[1.0, dt], [0.0, 1.0]])
+    B = np.array([[0.5 * dt**2], [dt]])
+    sys_d = control.ss(A, B, np.eye(2), np.zeros((2, 1)), dt)
+    return OnlineMPC(
+        sys_d, 15, np.diag([10.0, 1.0]), [[0.1]], u_min=-1, u_max=1, du_min=-0.3, du_max=0.3,
+        x_min=[-np.inf, -0.5], x_max=[np.inf, 0.5], soft_penalty=50.0, **kw,
+    )  # fmt: skip
+
+
+def _cold_reference(spec: Any, x0: np.ndarray, u_prev: float) -> float:
+    """First input of the review problem by cvxpy + Clarabel (with the rate rows)."""
+    import cvxpy as cp
+
+    N = spec.horizon
+    x = cp.Variable((N + 1, 2))
+    u = cp.Variable((N, 1))
+    s = cp.Variable(N, nonneg=True)
+    cons = [x[0] == x0]
+    cost = 0
+    for k in range(N):
+        prev = u[k - 1] if k else np.array([u_prev])
+        cons += [x[k + 1] == spec.A @ x[k] + spec.B @ u[k], cp.abs(u[k]) <= 1]
+        cons += [cp.abs(u[k] - prev) <= 0.3, cp.abs(x[k + 1, 1]) <= 0.5 + s[k]]
+        cost += cp.quad_form(x[k], spec.Q) + cp.quad_form(u[k], spec.R) + 50.0 * s[k]
+    cost += cp.quad_form(x[N], spec.P_N)
+    problem = cp.Problem(cp.Minimize(cost), cons)
+    problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    return float(u.value[0, 0])
+
+
+def run_cold(*, states: int = 50, seed: int = 0) -> dict:
+    """Cold soft solves (JSON-ready): the review double integrator from ``states`` seeded
+    random states and previous inputs, one controller per form for all of them (every solve
+    starts from an unrelated iterate), at the default settings (400 iterations). For ``auto``
+    (condensed with the dense finish and the sparse peer) and ``sparse``: QP fallbacks,
+    inaccurate steps, |Δu| against cvxpy + Clarabel, step median / p99 [µs]."""
+    rng = np.random.default_rng(seed)
+    cases = [(rng.uniform([-3, -0.8], [3, 0.8]), float(rng.uniform(-1, 1))) for _ in range(states)]
+    laws = {
+        "auto": review_double_integrator(),
+        "sparse": review_double_integrator(formulation="sparse"),
+    }
+    refs = [_cold_reference(laws["sparse"].spec, x0, up) for x0, up in cases]
+    out: dict = {"problem": "review double integrator (N = 15, ρ = 50)", "states": states}
+    for name, law in laws.items():
+        law.solve(cases[0][0], u_prev=[cases[0][1]])  # first call outside the timing
+        times, errs, fallbacks, inaccurate = [], [], 0, 0
+        for (x0, up), u_ref in zip(cases, refs, strict=True):
+            t0 = time.perf_counter()
+            sol = law.solve(x0, u_prev=[up])
+            times.append(time.perf_counter() - t0)
+            errs.append(abs(float(sol.u[0]) - u_ref))
+            fallbacks += sol.source.name != "QP"
+            inaccurate += sol.status.name == "OPTIMAL_INACCURATE"
+        t = np.asarray(times) * 1e6
+        e = np.asarray(errs)
+        out[name] = {
+            "formulation": law.formulation,
+            "fallbacks": fallbacks,
+            "inaccurate_steps": inaccurate,
+            "abs_diff_u_median": float(np.median(e)),
+            "abs_diff_u_max": float(e.max()),
+            "median_us": float(np.median(t)),
+            "p99_us": float(np.percentile(t, 99)),
+            "dense_finishes": int(getattr(law, "dense_finishes", 0)),
+            "cold_finishes": int(getattr(law, "cold_finishes", 0)),
+            "sparse_peer_solves": int(getattr(law, "sparse_peer_solves", 0)),
+        }
+    out["ratio_sparse_vs_auto"] = out["sparse"]["median_us"] / out["auto"]["median_us"]
+    return out

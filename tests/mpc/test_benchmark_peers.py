@@ -13,7 +13,7 @@ def test_benchmark_peers_agree_with_online_mpc_on_a_short_run() -> None:
     pytest.importorskip("daqp", reason="daqp (the benchmark's peer) not installed")
     from frictionlab.benchmarks.mpc import run
 
-    res = run(horizon=10, steps=60, naive_steps=2, param_steps=30, soft_steps=0)
+    res = run(horizon=10, steps=60, naive_steps=2, param_steps=30, soft_steps=0, cold_states=0)
     assert "soft_pendulum_mpc" not in res
     assert res["formulation"] == "condensed"
     assert res["qp_variables"] == 10 and res["sparse_qp_variables"] == 11 * 4 + 10

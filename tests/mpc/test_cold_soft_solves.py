@@ -47,15 +47,30 @@ def references() -> list[float]:
 
 def test_auto_solves_every_cold_state_exactly(references: list[float]) -> None:
     """Default settings (400 iterations): 20 of 20 OPTIMAL from the QP, each within
-    OSQP u_abs_tight of cvxpy+Clarabel (measured max 2.9e-7); the DAQP finish did the work
-    on the states ADMM left unfinished (16 of 20 here)."""
+    OSQP u_abs_tight of cvxpy+Clarabel (measured max 7e-8). Every state is a jump from the
+    last plan's prediction (the first has none), so after the hard attempt the DAQP finish
+    goes first (measured 19 of 20; the 20th, a small jump, finished after ADMM)."""
     m = _review_mpc()
     assert m.formulation == "condensed"
     for (x0, up), u_ref in zip(_states(), references, strict=True):
         sol = m.solve(x0, u_prev=[up])
         assert sol.source is CommandSource.QP and sol.status is SolveStatus.OPTIMAL
         assert abs(sol.u[0] - u_ref) <= tol("OSQP", "u_abs_tight")
-    assert m.dense_finishes >= 10
+    assert m.cold_finishes >= 15
+
+
+def test_warm_loop_from_beyond_the_bound_keeps_the_admm_route() -> None:
+    """A closed loop from v = 0.6 (beyond |v| ≤ 0.5): only the first step is cold (no plan
+    yet); the other 59 predict their state exactly and take the hard attempt (measured 55
+    certified) or the polished ADMM solve (4 of those finished by DAQP); every step is
+    OPTIMAL and the hard attempts certify most steps."""
+    m = _review_mpc()
+    x = np.array([-2.0, 0.6])
+    for _ in range(60):
+        sol = m.solve(x)
+        assert sol.status is SolveStatus.OPTIMAL and sol.source is CommandSource.QP
+        x = m.spec.A @ x + m.spec.B @ sol.u
+    assert m.cold_finishes == 1 and m.hard_shortcut_counts[1] >= 50
 
 
 def test_long_budget_state_of_the_review_is_exact() -> None:

@@ -160,8 +160,8 @@ def test_hard_attempt_rounds_share_one_iteration_budget(monkeypatch: pytest.Monk
     attempts: list[int] = []
     solve = shortcut.solve
 
-    def counted() -> tuple:
-        raw, certified = solve()
+    def counted(**kw: bool) -> tuple:
+        raw, certified = solve(**kw)
         attempts.append(raw.iterations)
         return raw, certified
 

@@ -106,6 +106,9 @@ def test_a_polish_on_a_wrong_active_set_is_not_labelled_optimal(caplog) -> None:
         return raw
 
     fast._workspace.solve = spied  # type: ignore[method-assign]
+    # The jump from x = (−45.7, −16.6) makes this a cold step, which now goes to the dense
+    # finish before ADMM (exact); the ADMM route and its KKT check are what is tested here.
+    fast._is_cold = lambda x: False  # type: ignore[method-assign]
     finishes = fast.dense_finishes
     x, u_prev = np.array([0.06520109, -0.00185388]), np.array([-0.76206968])
     with caplog.at_level(logging.DEBUG, logger="mpc.online"):
