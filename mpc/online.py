@@ -4,10 +4,13 @@
 :mod:`mpc.qp_builder`, sets it up in OSQP once, and at every :meth:`OnlineMPC.step` writes only
 the vectors (initial state, previous input, target) before a warm-started solve (with soft state
 bounds in the condensed form, slack-free solves certified by their multipliers first,
-:mod:`mpc.exact_penalty`). A solve that is
-not usable within the budget falls back to the shifted previous plan, then to the saturated LQR
-law (or, when the model has no LQR law, to the saturated steady input, labelled so); the command
-is always finite.
+:mod:`mpc.exact_penalty`; a soft solve ADMM leaves unfinished, and every cold step, is
+finished exactly by DAQP, :mod:`mpc.dense_finish`). With ``formulation="auto"`` and soft
+bounds in the condensed form, a step whose condensed solve is still not usable goes to a sparse
+peer (the same problem in the sparse form, set up alongside) before any fallback. A solve that
+is not usable within the budget falls back to the shifted previous plan, then to the saturated
+LQR law (or, when the model has no LQR law, to the saturated steady input, labelled so); the
+command is always finite.
 """
 
 from __future__ import annotations

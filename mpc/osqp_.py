@@ -63,6 +63,15 @@ Common to both:
   resolution (a 12-bit DAC on ±10 V is 5e-3 V); tighter tolerances cost iterations every sample.
 * ``max_iter = 400`` and an optional ``time_limit_s``: a bounded budget per sample. A solve that
   does not finish inside it is not used; the controller falls back (shifted plan, then LQR).
+  400 iterations is a warm-start budget: a closed loop needs ~2–30 per sample. From a cold
+  start (the first step, or a state far from the last plan's prediction) ADMM needs
+  thousands on degenerate soft problems: on the review double integrator (N = 15, ρ = 50,
+  50 seeded random states, ``frictionlab bench mpc``, key ``cold_soft_states``) the sparse
+  preset falls back on 10 and is inaccurate on 28 (|Δu| up to 0.6 against cvxpy + Clarabel),
+  and the condensed soft solve without the finish below fell back on 33 (the same states
+  without the bench's untimed first solve). :class:`mpc.OnlineMPC` therefore
+  finishes soft condensed solves exactly with DAQP (:mod:`mpc.dense_finish`): on cold steps
+  before ADMM, otherwise when ADMM ends not OPTIMAL; now 0 fallbacks, |Δu| ≤ 2e-11.
 * ``polishing = False``: polishing factorises a reduced KKT system after ADMM, as expensive as a
   setup; in a real-time loop it adds latency for accuracy the command does not need. The
   reference checks use :meth:`OSQPSettings.tight` (polishing on, eps 1e-10).
