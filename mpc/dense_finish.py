@@ -17,7 +17,14 @@ DAQP (a dense dual active-set solver, exact to rounding when it ends optimal) so
 QP in ~0.2 ms at that size (30 variables, 75 rows), with proximal-point iterations
 (``eps_prox``) for the semidefinite slack block. Its plan is used only when the exact-penalty
 KKT check (:mod:`mpc.penalty_kkt`) passes it with DAQP's multipliers, so a wrong answer costs
-time, never accuracy. :class:`mpc.OnlineMPC` runs it when the soft ADMM solve is not OPTIMAL.
+time, never accuracy. :class:`mpc.OnlineMPC` runs it on cold steps (no accepted plan in the
+last sample, or a bounded state off its one-step prediction by more than
+:data:`mpc.online.COLD_JUMP_FRACTION` of its bound interval) after the hard attempt and before
+any ADMM iteration, and otherwise when the soft ADMM solve ends not OPTIMAL. On the review
+problem's 50 cold states (``frictionlab bench mpc``, ``cold_soft_states``): 0 fallbacks and
+|Δu| ≤ 2e-11 against cvxpy + Clarabel, where the condensed ADMM route fell back on 33 and the
+sparse form falls back on 10 (28 more inaccurate, up to 0.6 off). DAQP has no time budget of
+ours: with ``time_limit_s`` the cold route is off and the finish runs only on time left.
 """
 
 from __future__ import annotations

@@ -282,7 +282,7 @@ def _cold_reference(spec: Any, x0: np.ndarray, u_prev: float) -> float:
     cost += cp.quad_form(x[N], spec.P_N)
     problem = cp.Problem(cp.Minimize(cost), cons)
     problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
-    return float(u.value[0, 0])
+    return float(np.asarray(u.value)[0, 0])
 
 
 def run_cold(*, states: int = 50, seed: int = 0) -> dict:
