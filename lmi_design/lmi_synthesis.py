@@ -58,17 +58,19 @@ import dataclasses
 import logging
 import time
 from collections.abc import Callable, Iterator
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import control
 import numpy as np
 
 from lmi_design import _algebra as alg
 from lmi_design.assumptions import check_stabilizable, riccati_violations
-from lmi_design.certify import CERTIFICATE_RTOL, certify_hinf
+from lmi_design.certify import CERTIFICATE_RTOL, Certificate, certify_hinf
 from lmi_design.errors import CertificateFailed, InfeasibleLMI
+from lmi_design.explicit_controller import ExplicitControllerError, explicit_controller
 from lmi_design.hinf_level import LevelProblem, LevelScaling, level_shape, slack_congruence
 from lmi_design.level_check import proven_level
+from lmi_design.level_margin import LevelMarginProblem
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.problem_cache import PROBLEM_CACHE, ProblemCache
 from lmi_design.reconstruct import (
@@ -393,6 +395,7 @@ def hinfsyn_lmi(
     balance_variables: bool = True,
     cache: ProblemCache | None = PROBLEM_CACHE,
     pole_region: LMIRegion | None = None,
+    explicit: bool | None = None,
 ) -> HinfResult:
     """H∞ synthesis by LMIs (see the module doc for the steps); use :func:`lmi_design.hinfsyn`.
 
@@ -427,6 +430,10 @@ def hinfsyn_lmi(
         poles, and in practice the controller's, below a sampling rate's Nyquist frequency)
         imposed in the rebuild with the H∞ Lyapunov matrix (conservative: it may need a wider
         back-off); the certificate then also checks every closed-loop pole is in the region.
+    explicit : bool, optional
+        Try the closed-form rebuild first (:data:`EXPLICIT_REBUILD` when ``None``): a margin
+        re-solve of the projected LMIs and the explicit controller
+        (:mod:`lmi_design.explicit_controller`), regular problems without a pole region only; the LMI rebuild runs when it does not certify.
 
     Raises
     ------
@@ -490,6 +497,26 @@ def hinfsyn_lmi(
     ladder = [(f, d) for f in (1.0, 1e3) for d in deltas]
     shape = RebuildShape.of(bp, pole_region)
     key = ("hinf-rebuild", shape, solver.upper())
+    if explicit is None:
+        explicit = EXPLICIT_REBUILD
+    if explicit and not violations and pole_region is None:
+        found_explicit = _explicit_ladder(
+            P,
+            b,
+            bp,
+            ladder[:EXPLICIT_RUNGS],
+            bound,
+            level,
+            level_status,
+            gamma,
+            solver,
+            clock,
+            S,
+            found,
+            store,
+        )
+        if found_explicit is not None:
+            return found_explicit
     with _problem(store, key, lambda: build_rebuild_problem(shape), clock) as rebuild:
         t0 = time.perf_counter()
         rebuild.assign(bp, bound=bound)
@@ -556,43 +583,146 @@ def _rebuild_ladder(
                     "δ = %.2e: %d closed-loop poles outside %s", delta, len(outside), region.name
                 )
                 continue
-        if gamma is not None:
-            status = SynthesisStatus.SUBOPTIMAL
-        elif level_status is SolveStatus.OPTIMAL_INACCURATE:
-            status = SynthesisStatus.OPTIMAL_INACCURATE
-        elif violations:
-            status = SynthesisStatus.SUBOPTIMAL_SINGULAR
-        else:
-            status = SynthesisStatus.OPTIMAL
-        # Back to the original plant: the performance scaling z' = z/level maps a closed-loop
-        # Lyapunov matrix 𝒳' to level·𝒳' (so X = X'/level, Y = level·Y'), and the state
-        # similarity x = S x̃ maps X̃ to S X̃ Sᵀ and Ỹ to S⁻ᵀ Ỹ S⁻¹.
-        S_inv = np.linalg.inv(S)
-        X = S @ values["X"] @ S.T / level
-        Y = S_inv.T @ values["Y"] @ S_inv * level
-        return HinfResult(
-            K=K,
-            gamma=float(cert.norm),
-            gamma_lmi=float(level),
-            closed_loop=cert.closed_loop,
-            status=status,
-            method="lmi",
-            X=X,
-            Y=Y,
-            solver=solver.upper(),
-            build_time_s=clock.build_s,
-            solve_time_s=clock.solve_s,
-            diagnostics=Diagnostics(
-                backoff=delta,
-                certification_retries=attempt,
-                cond_rebuild=cm.cond_I_minus_XY,
-                coupling_margin=margin,
-                solver_status=level_status.value,
-                assumptions_violated=violations,
-                problems_compiled=clock.compiled,
-                problems_reused=clock.reused,
-                level_refinements=found.refinements,
-                level_proven=found.proven,
-            ),
-        )
+        return _result(
+            K, cert, values, cm.cond_I_minus_XY, margin, delta, attempt, level, level_status,
+            gamma, violations, solver, clock, S, found,
+        )  # fmt: skip
     return last_norm, attempts
+
+
+def _result(
+    K: control.StateSpace,
+    cert: Certificate,
+    values: dict[str, np.ndarray],
+    cond: float,
+    margin: float,
+    delta: float,
+    attempt: int,
+    level: float,
+    level_status: SolveStatus,
+    gamma: float | None,
+    violations: tuple[str, ...],
+    solver: str,
+    clock: _Clock,
+    S: np.ndarray,
+    found: _Level,
+    rebuild: str = "lmi",
+) -> HinfResult:
+    """The :class:`HinfResult` of a certified rebuild (``values``: its ``X, Y`` in the
+    rebuild coordinates)."""
+    if gamma is not None:
+        status = SynthesisStatus.SUBOPTIMAL
+    elif level_status is SolveStatus.OPTIMAL_INACCURATE:
+        status = SynthesisStatus.OPTIMAL_INACCURATE
+    elif violations:
+        status = SynthesisStatus.SUBOPTIMAL_SINGULAR
+    else:
+        status = SynthesisStatus.OPTIMAL
+    # Back to the original plant: the performance scaling z' = z/level maps a closed-loop
+    # Lyapunov matrix 𝒳' to level·𝒳' (so X = X'/level, Y = level·Y'), and the state
+    # similarity x = S x̃ maps X̃ to S X̃ Sᵀ and Ỹ to S⁻ᵀ Ỹ S⁻¹.
+    S_inv = np.linalg.inv(S)
+    X = S @ values["X"] @ S.T / level
+    Y = S_inv.T @ values["Y"] @ S_inv * level
+    return HinfResult(
+        K=K,
+        gamma=float(cert.norm),
+        gamma_lmi=float(level),
+        closed_loop=cert.closed_loop,
+        status=status,
+        method="lmi",
+        X=X,
+        Y=Y,
+        solver=solver.upper(),
+        build_time_s=clock.build_s,
+        solve_time_s=clock.solve_s,
+        diagnostics=Diagnostics(
+            backoff=delta,
+            certification_retries=attempt,
+            cond_rebuild=cond,
+            coupling_margin=margin,
+            solver_status=level_status.value,
+            assumptions_violated=violations,
+            problems_compiled=clock.compiled,
+            problems_reused=clock.reused,
+            level_refinements=found.refinements,
+            level_proven=found.proven,
+            rebuild=rebuild,
+        ),
+    )
+
+
+EXPLICIT_REBUILD: bool = False
+"""Default of ``hinfsyn_lmi(explicit=...)``: try the closed-form rebuild first."""
+
+
+EXPLICIT_RUNGS = 2
+"""Back-offs of the ladder tried by the closed-form rebuild before the LMI rebuild takes over
+(the first two: ``3e-4``, ``6e-4`` by default).  Where the closed form needs more (discrete
+random order 10: certified only at δ ≥ 5e-3) the LMI rebuild certifies closer to the optimum."""
+
+
+EXPLICIT_MARGIN_MAX_ITER = 40
+"""Iteration cap of the margin re-solve of the closed-form rebuild (Clarabel).  Its ``X, Y``
+need only be feasible with a fair coupling margin, not optimal (the controller is certified on
+the closed loop): S&P 2.11 otherwise polishes ``t`` for 107 iterations."""
+
+
+def _explicit_margin_options(solver: str) -> dict[str, Any]:
+    """Options of the closed-form rebuild's margin solve: the rebuild's, plus the cap."""
+    options: dict[str, Any] = margin_solve_options(solver)
+    if solver.upper() == "CLARABEL":
+        options["max_iter"] = EXPLICIT_MARGIN_MAX_ITER
+    return options
+
+
+def _explicit_ladder(
+    P: control.StateSpace,
+    b: PlantPartition,
+    bp: PlantPartition,
+    ladder: list[tuple[float, float]],
+    bound: float,
+    level: float,
+    level_status: SolveStatus,
+    gamma: float | None,
+    solver: str,
+    clock: _Clock,
+    S: np.ndarray,
+    found: _Level,
+    cache: ProblemCache | None,
+) -> HinfResult | None:
+    """The closed-form rebuild along ``ladder``: for each (bound factor, δ) the margin re-solve
+    of the projected LMIs at ``1 + δ`` (:class:`lmi_design.level_margin.LevelMarginProblem`)
+    and the explicit controller; the first certified result, ``None`` when none certifies."""
+    shape = level_shape(bp, bounded=True)
+    key = ("hinf-level-margin", shape, solver.upper())
+    with _problem(cache, key, lambda: LevelMarginProblem(shape), clock) as mp:
+        for attempt, (factor, delta) in enumerate(ladder):
+            t0 = time.perf_counter()
+            mp.assign(bp, gamma=1.0 + delta, bound=bound * factor)
+            report = solve(mp.problem, solver, quiet=True, **_explicit_margin_options(solver))
+            clock.add(time.perf_counter() - t0, report.solve_time_s)
+            stopped = report.status is SolveStatus.ITERATION_LIMIT and mp.margin.value is not None
+            if not (report.status.has_solution or stopped):
+                _log.info("explicit rebuild at δ = %.2e: margin solve %s", delta, report.raw_status)
+                continue
+            margin, Xm, Ym = mp.solution()
+            try:
+                cm = explicit_controller(bp, Xm, Ym, 1.0 + delta)
+            except ExplicitControllerError as exc:
+                _log.info("explicit rebuild at δ = %.2e: %s", delta, exc)
+                continue
+            if not all(np.all(np.isfinite(M)) for M in (cm.AK, cm.BK, cm.CK, cm.DK)):
+                continue
+            K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
+            cert = certify_hinf(P, K, level * (1.0 + delta) if gamma is None else float(gamma))
+            _log.info(
+                "explicit δ = %.2e: stable %s, ‖T‖∞/γ_lmi − 1 = %.3e, cond(I − XY) = %.2e",
+                delta, cert.stable, cert.norm / level - 1.0, cm.cond_I_minus_XY,
+            )  # fmt: skip
+            if cert.passed:
+                return _result(
+                    K, cert, {"X": Xm, "Y": Ym}, cm.cond_I_minus_XY, margin, delta, attempt, level,
+                    level_status, gamma, (), solver, clock, S, found, "explicit",
+                )  # fmt: skip
+    return None

@@ -54,6 +54,10 @@ class Diagnostics:
         LMI solution alone, unlike ``gamma_lmi`` (the solver's level, which an inaccurate solve
         can put below the optimum); ``inf`` when no solve proves a level within 1% of its own,
         ``nan`` on the Riccati path.
+    rebuild : str
+        LMI path: how the certified controller was rebuilt, ``"lmi"`` (the linearised
+        closed-loop LMI, :mod:`lmi_design.reconstruct`) or ``"explicit"`` (margin re-solve of
+        the projected LMIs and the closed form, :mod:`lmi_design.explicit_controller`).
     """
 
     backoff: float
@@ -66,6 +70,7 @@ class Diagnostics:
     problems_reused: int = 0
     level_refinements: int = 0
     level_proven: float = float("nan")
+    rebuild: str = "lmi"
 
 
 @dataclass(frozen=True)

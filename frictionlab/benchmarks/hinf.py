@@ -72,6 +72,7 @@ def _lmi_timings(prefix: str, results: list[tuple[Any, float]]) -> dict[str, Any
 def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool, repeats: int) -> dict:
     import control
 
+    from frictionlab.benchmarks.hinf_discrete import controller_pole_max_abs
     from lmi_design import LmiDesignError, certify_hinf, hinfsyn
     from lmi_design.lmi_synthesis import hinfsyn_lmi
     from lmi_design.problem_cache import ProblemCache
@@ -108,6 +109,8 @@ def _measure(name: str, order: int, P: Any, *, riccati: bool, slicot: bool, repe
             lmi_warm_problems_compiled=[
                 r.diagnostics.problems_compiled for r, _ in warm if not isinstance(r, Exception)
             ],
+            lmi_rebuild=lmi.diagnostics.rebuild,
+            lmi_controller_pole_max_abs=controller_pole_max_abs(lmi.K),
         )
     if riccati:
         ric, ric_s = _time_call(lambda: hinfsyn(P, 1, 1, method="riccati"))
@@ -151,13 +154,38 @@ def run(
     repeats: int = 3,
     discrete_orders: tuple[int, ...] | None = None,
     continuous: bool = True,
+    explicit: bool | None = None,
 ) -> dict:
     """Measure every case; returns the JSON-ready result with per-row data and summaries.
 
     ``discrete_orders`` (e.g. :data:`~frictionlab.benchmarks.hinf_discrete.DEFAULT_DISCRETE_ORDERS`)
     adds the discrete section under the key ``discrete`` (``None``: no discrete section);
     ``continuous=False`` skips the continuous rows (``rows`` and ``summary`` are then empty).
+    ``explicit`` sets :data:`lmi_design.lmi_synthesis.EXPLICIT_REBUILD` for the run (closed-form
+    rebuild first; ``None``: the library default), restored afterwards.
     """
+    from lmi_design import lmi_synthesis
+
+    default = lmi_synthesis.EXPLICIT_REBUILD
+    if explicit is not None:
+        lmi_synthesis.EXPLICIT_REBUILD = bool(explicit)
+    try:
+        result = _run(orders, seeds, textbook, repeats, discrete_orders, continuous)
+    finally:
+        lmi_synthesis.EXPLICIT_REBUILD = default
+    result["explicit_rebuild"] = lmi_synthesis.EXPLICIT_REBUILD if explicit is None else explicit
+    return result
+
+
+def _run(
+    orders: tuple[int, ...],
+    seeds: int,
+    textbook: bool,
+    repeats: int,
+    discrete_orders: tuple[int, ...] | None,
+    continuous: bool,
+) -> dict:
+    """:func:`run` with the rebuild default already set."""
     from lmi_design.reference_plants import random_plant, sgc_example7, sp_example_2_11
 
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
@@ -245,7 +273,9 @@ def _groups(rows: list[dict]) -> dict[str, list[dict]]:
 
 
 def _lmi_summary(label: str, group: list[dict]) -> dict:
-    """The group's name and size and its LMI timings [ms], the first keys of every summary."""
+    """The group's name and size and its LMI timings [ms], the first keys of every summary;
+    the largest controller ``|pole|`` and the fraction rebuilt in closed form."""
+    poles = [r["lmi_controller_pole_max_abs"] for r in group if "lmi_controller_pole_max_abs" in r]
     return {
         "group": label,
         "cases": len(group),
@@ -256,6 +286,10 @@ def _lmi_summary(label: str, group: list[dict]) -> dict:
         "lmi_warm_solve_ms": _ms(_median(group, "lmi_warm_solve_s")),
         "lmi_warm_wall_ms": _ms(_median(group, "lmi_warm_wall_s")),
         "lmi_warm_wall_p99_ms": _ms(_p99(group, "lmi_warm_wall_s")),
+        "lmi_controller_pole_max_abs": max(poles) if poles else None,
+        "lmi_rebuild_explicit": _rate(
+            [{"x": r.get("lmi_rebuild") == "explicit"} for r in group if "lmi_rebuild" in r], "x"
+        ),
     }
 
 
@@ -378,6 +412,10 @@ def main(argv: list[str] | None = None) -> int:
         "--discrete-orders", type=int, nargs="+", default=list(DEFAULT_DISCRETE_ORDERS),
         help="orders of the discrete random plants",
     )  # fmt: skip
+    parser.add_argument(
+        "--rebuild", choices=("default", "lmi", "explicit"), default="default",
+        help="controller rebuild: the LMI, the closed form first, or the library default",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     discrete = args.discrete or args.discrete_only
     result = run(
@@ -387,6 +425,7 @@ def main(argv: list[str] | None = None) -> int:
         repeats=args.repeats,
         discrete_orders=tuple(args.discrete_orders) if discrete else None,
         continuous=not args.discrete_only,
+        explicit={"default": None, "lmi": False, "explicit": True}[args.rebuild],
     )
     if args.json:
         from frictionlab.output import print_json

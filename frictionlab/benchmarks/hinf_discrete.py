@@ -185,7 +185,18 @@ def _lmi(row: dict, P: Any, repeats: int, between: Any = None) -> None:
         lmi_warm_gamma_opt=[r.gamma_lmi for r, _ in ok],
         lmi_cold_problems_compiled=lmi.diagnostics.problems_compiled,
         lmi_warm_problems_compiled=[r.diagnostics.problems_compiled for r, _ in ok],
+        lmi_rebuild=lmi.diagnostics.rebuild,
+        lmi_controller_pole_max_abs=controller_pole_max_abs(lmi.K),
     )
+
+
+def controller_pole_max_abs(K: Any) -> float:
+    """Largest ``|pole|`` of controller ``K`` (continuous: its fastest pole [rad/s]; discrete:
+    its largest ``|z|``), ``0`` for a static gain: how far the rebuild ran the poles out."""
+    import numpy as np
+
+    A = np.asarray(K.A, dtype=float)
+    return float(np.abs(np.linalg.eigvals(A)).max()) if A.size else 0.0
 
 
 def _riccati(row: dict, P: Any, repeats: int) -> None:
