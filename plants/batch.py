@@ -171,7 +171,7 @@ def simulate_batch(
     plant : Rig
         The rig (its class, variant / input form and default parameters).
     t_final : float
-        Duration [s].
+        Duration [s], > 0.
     controller : optional
         One of: an object with ``sample_time``, ``reset_batch(B)`` and ``step_batch(t, Y) -> U``
         (``Y`` shape (B, n_outputs), ``U`` (B, n_inputs)), e.g. a
@@ -185,7 +185,7 @@ def simulate_batch(
     x0_batch : array_like, shape (B, n_states) or (n_states,), optional
         Initial states (default ``plant.default_x0``).
     sample_time : float
-        Sample time [s] of the open-loop command (a controller brings its own).
+        Sample time [s] of the open-loop command, > 0 (a controller brings its own).
     dt : float
         Physics step [s].
     disturbance : array_like or callable, optional
@@ -231,7 +231,7 @@ def simulate_batch(
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
     if controller is None:
-        ts_source = sample_time
+        ts_source = check_step(sample_time, "sample_time")
     elif controllers is not None:
         ts_values = {float(c.sample_time) for c in controllers}
         if len(ts_values) != 1:
@@ -247,7 +247,7 @@ def simulate_batch(
         ts_source = controller.sample_time
     per_sample = controller_steps(ts_source, dt)
     ts = per_sample * dt
-    tf = check_step(t_final, "t_final") if t_final != 0 else 0.0
+    tf = check_step(t_final, "t_final")
     n_samples = math.floor(tf / ts + 1e-9)
     rows = n_samples + 1
 

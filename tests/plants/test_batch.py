@@ -105,3 +105,22 @@ def test_batch_bad_input():
         plants.simulate_batch(
             rig, 0.1, x0_batch=np.zeros((2, 4)), controller=plants.OpenLoop([0.0])
         )
+
+
+@pytest.mark.parametrize("t_final", [0.0, -0.5, float("nan"), "long"])
+def test_simulate_batch_rejects_a_t_final_that_is_not_positive(t_final):
+    # As plants.simulate does: the error names t_final and says what was expected.
+    rig = plants.Tora()
+    with pytest.raises(plants.InvalidSignal, match=r"t_final.*positive.*seconds") as info:
+        plants.simulate_batch(rig, t_final, x0_batch=np.zeros((2, 4)))
+    assert repr(t_final) in str(info.value)
+    with pytest.raises(plants.InvalidSignal, match=r"^t_final"):
+        plants.simulate(rig, plants.OpenLoop([0.0]), t_final)
+
+
+@pytest.mark.parametrize("sample_time", [-1, 0.0, float("inf"), None])
+def test_open_loop_batch_names_sample_time_in_its_error(sample_time):
+    rig = plants.Tora()
+    with pytest.raises(plants.InvalidSignal, match=r"^sample_time .*positive") as info:
+        plants.simulate_batch(rig, 0.1, x0_batch=np.zeros((2, 4)), sample_time=sample_time)
+    assert "controller" not in str(info.value)
