@@ -48,7 +48,7 @@ from plants._fast_pendulum_kernels import (
     XD,
     XP,
     lane_constants,
-    lane_step,
+    lane_step_flat,
 )
 from plants._fast_pendulum_kernels import step as fast_step
 from plants._pendulum_kernels import (
@@ -372,6 +372,7 @@ def _loop_block(
     # Always LANE_WIDTH lanes (lane_step's compile-time width); lanes nb.. are padding that
     # sits exactly at rest (angle 0, stuck, no force: never flagged) and is never read.
     L = np.zeros((LANE_ROWS, LANE_WIDTH))
+    Lf = L.reshape(-1)  # the same memory, flat, for lane_step_flat
     # The block's outputs, lane index fastest in memory: a sample's writes from all lanes
     # land in a few cache lines (into (B, rows, .) directly they were ~100 ns per lane and
     # sample of scattered stores); copied out at the end.
@@ -452,7 +453,7 @@ def _loop_block(
         if k == n_samples or n_active == 0:
             break
         for q in range(per_sample):
-            flagged = lane_step(L, dt)
+            flagged = lane_step_flat(Lf, dt)
             if flagged == 0:
                 continue
             t = (k * per_sample + q) * dt

@@ -430,8 +430,13 @@ def lane_step(L, dt):  # pragma: no cover - compiled
     :func:`_combine` adds them), so its bits are :func:`step`'s. Why: one lane's whole step
     is a long dependent chain (sincos, four accelerations each with a division, three
     rotations); in one loop body per lane it was longer than the out-of-order window can
-    overlap across lanes, and the loop ran at the chain's latency (~16 ns a lane step). A
-    loop per part has short independent iterations the core overlaps.
+    overlap across lanes, and the loop ran at the chain's latency. A loop per part has short
+    independent iterations the core overlaps. Measured (CPU time, one thread, a loaded
+    2-core machine, A/B in alternating processes): a block stepped alone ~16 -> ~12.5 ns a
+    lane step (min of 9 rounds, 6 pairs); inside the B = 1000 x 1 s closed-loop batch the
+    kernel only ~22.3 -> ~21.6 ms (median of per-process minima, 6 pairs: within the noise),
+    so there the lane step was not the latency-bound ~16 ns the single-loop version cost
+    alone. The loops now run at ~110 vector instructions per 4 lanes (throughput-bound).
 
     The rows are written unconditionally: selecting between the new and the old value in
     place made LLVM emit masked stores, which are slow on AMD cores. The block has exactly
@@ -442,7 +447,15 @@ def lane_step(L, dt):  # pragma: no cover - compiled
     """
     if L.shape[1] != LANE_WIDTH or L.shape[0] != LANE_ROWS:
         raise ValueError("lane_step: the block must have shape (LANE_ROWS, LANE_WIDTH)")
-    F = L.reshape(-1)
+    return lane_step_flat(L.reshape(-1), dt)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def lane_step_flat(F, dt):  # pragma: no cover - compiled
+    """:func:`lane_step` on the block flattened (``F = L.reshape(-1)``, a view made once by
+    the caller: the reshape is a library call, ~1 ns a lane step if made at every step)."""
+    if F.shape[0] != LANE_ROWS * LANE_WIDTH:
+        raise ValueError("lane_step_flat: the block must have LANE_ROWS * LANE_WIDTH values")
     W = LANE_WIDTH
     hh = 0.5 * dt
     h6 = dt / 6.0
