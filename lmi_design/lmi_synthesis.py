@@ -15,7 +15,12 @@
    made every COMPleib problem certify), the level is backed off by ``δ`` and the
    linearised full LMI (:mod:`lmi_design.reconstruct`) is solved
    maximising the coupling margin of ``[[X, I], [I, Y]]`` under a bound on ``X, Y``; the
-   controller follows from explicit formulas.
+   controller follows from explicit formulas.  With ``explicit`` (:data:`EXPLICIT_REBUILD`)
+   the first :data:`EXPLICIT_RUNGS` back-offs are tried in closed form first: the same margin
+   problem on the *projected* LMIs (:mod:`lmi_design.level_margin`: the level's small cones,
+   ``X, Y`` only) and the controller from ``X, Y`` by completing the square
+   (:mod:`lmi_design.explicit_controller`); the LMI rebuild runs (and is only compiled) when
+   that does not certify.
 5. Certificate: ``lft(P, K)`` is closed on the **original** plant, checked for stability and its
    ``‖·‖∞`` recomputed; it must be ``≤ γ(1 + δ)(1 + 1e-3)``.  On failure ``δ`` is widened ×4.
 
@@ -433,7 +438,9 @@ def hinfsyn_lmi(
     explicit : bool, optional
         Try the closed-form rebuild first (:data:`EXPLICIT_REBUILD` when ``None``): a margin
         re-solve of the projected LMIs and the explicit controller
-        (:mod:`lmi_design.explicit_controller`), regular problems without a pole region only; the LMI rebuild runs when it does not certify.
+        (:mod:`lmi_design.explicit_controller`), optimal designs (``gamma=None``) of regular
+        problems without a pole region only (see :data:`EXPLICIT_REBUILD` for why not a
+        requested level); the LMI rebuild runs when it does not certify.
 
     Raises
     ------
@@ -499,7 +506,7 @@ def hinfsyn_lmi(
     key = ("hinf-rebuild", shape, solver.upper())
     if explicit is None:
         explicit = EXPLICIT_REBUILD
-    if explicit and not violations and pole_region is None:
+    if explicit and gamma is None and not violations and pole_region is None:
         found_explicit = _explicit_ladder(
             P,
             b,
@@ -652,8 +659,20 @@ def _result(
     )
 
 
-EXPLICIT_REBUILD: bool = False
-"""Default of ``hinfsyn_lmi(explicit=...)``: try the closed-form rebuild first."""
+EXPLICIT_REBUILD: bool = True
+"""Default of ``hinfsyn_lmi(explicit=...)``: try the closed-form rebuild first.
+
+Measured (``frictionlab bench hinf --discrete --rebuild lmi|explicit``, orders 4–10, 2 seeds,
+SGC7 and S&P 2.11, continuous and ZOH): certified on all 30 plants either way (all 30 in closed
+form), the same back-offs except one (ZOH rand4-1: δ 6e-4 instead of 3e-4, certified 5.2e-4
+above the optimum instead of 2.1e-4), fastest controller poles per plant 0.67–1.15× the LMI
+rebuild's (discrete: largest ``|z|`` 1.0–1.12×), warm designs as fast
+continuous (ratio to SLICOT within noise) and 1.6–3.6× faster discrete at order 6–10 (order 10:
+4.7× SB10DD instead of 14.7×); cold S&P 2.11 ~40% less (no rebuild compile).
+A requested level (``gamma=``, a suboptimal design) keeps the LMI rebuild: with the slack of
+the pendulum paper's combined design at γ = 1 the closed form's central ``Ĉ, B̂`` put a
+controller pole at 3.1e3 rad/s where the LMI rebuild's is ≈ 413 (above the 2 ms loop's
+Nyquist frequency, which the reproduction flags)."""
 
 
 EXPLICIT_RUNGS = 2

@@ -109,3 +109,12 @@ def test_level_below_feedthrough_is_an_error():
     norm_D11 = np.linalg.norm(b.D11, 2)
     with pytest.raises(ExplicitControllerError, match="gamma: expected above"):
         explicit_controller(b, X, Y, 0.5 * norm_D11 if norm_D11 > 0 else 1e-300)
+
+
+def test_requested_level_keeps_the_lmi_rebuild():
+    # A suboptimal design uses the LMI rebuild (its controller poles stay slower; see
+    # lmi_synthesis.EXPLICIT_REBUILD), and still meets the requested level.
+    P = sgc_example7("hinf")
+    r = hinfsyn_lmi(P, 1, 1, gamma=10.0, explicit=True)
+    assert r.diagnostics.rebuild == "lmi"
+    assert_hinf_certified(r.closed_loop, r.gamma, 10.0, CERT)
