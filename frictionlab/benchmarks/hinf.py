@@ -31,6 +31,11 @@ proves none), and the certified closed-loop norm of the rebuilt controller
 Opt-in discrete-time section (``--discrete``, or ``--discrete-only``; JSON key ``discrete``):
 ZOH-sampled random plants and SGC Example 7, discrete LMI cold/warm vs our discrete Riccati vs
 SLICOT SB10DD, and discrete H2 by LMI vs DARE; see :mod:`frictionlab.benchmarks.hinf_discrete`.
+
+``--rebuild lmi|explicit`` fixes the controller rebuild for the run (the LMI one, or the closed
+form of :mod:`lmi_design.explicit_controller` first; default: the library's); every row records
+``lmi_rebuild`` and ``lmi_controller_pole_max_abs`` (fastest controller pole [rad/s], discrete:
+largest ``|z|``), the summaries the largest of those and the fraction rebuilt in closed form.
 """
 
 from __future__ import annotations
