@@ -194,15 +194,17 @@ def _noise(suite: SensorSuite, rng: np.random.Generator, B: int, rows: int) -> F
     return Z
 
 
-def _outputs(B: int, rows: int, p: int, m: int) -> tuple[FloatArray, ...]:
-    """Fresh ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m).
+def _outputs(B: int, rows: int, p: int, m: int, q: int) -> tuple[FloatArray, ...]:
+    """Fresh ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m),
+    ``d`` (B, rows, q).
 
-    Contiguous views of one buffer: at B = 1000 the four arrays are ~8 MB that the kernel
+    Contiguous views of one buffer: at B = 1000 the arrays are ~8 MB that the kernel
     touches for the first time, and separately each was below the 4 MiB from which numpy
     asks the kernel for transparent huge pages, so ~1,800 page faults (4 KiB each) landed
-    in the timed kernel; one buffer gets huge pages where the OS allows them.
+    in the timed kernel; one buffer gets huge pages where the OS allows them (``d`` on its
+    own, ``np.repeat`` of the constant disturbance, was ~0.9 ms of page faults a call).
     """
-    widths = (4, p, m, m)
+    widths = (4, p, m, m, q)
     buf = np.empty(B * rows * sum(widths))
     out = []
     at = 0
@@ -337,8 +339,8 @@ def run(
         Without lags.
     rng : numpy.random.Generator
         Noise source (advanced as the Python path advances it).
-    disturbance : ndarray, shape (B, 1)
-        Constant cart force [N].
+    disturbance : ndarray, shape (B, q)
+        Constant disturbance (column 0: the cart force [N]).
     lo, hi : ndarray, shape (B, m)
         Actuator limits.
     saturate : bool
@@ -359,7 +361,8 @@ def run(
     -------
     dict
         ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m)
-        (views of one buffer, :func:`_outputs`), ``events`` (:class:`BatchEvents`).
+        ``d`` (B, rows, q) the constant disturbance (views of one buffer, :func:`_outputs`),
+        ``events`` (:class:`BatchEvents`).
 
     Raises
     ------
@@ -386,7 +389,8 @@ def run(
     X0c = np.ascontiguousarray(X0, dtype=float)
     dist = np.ascontiguousarray(disturbance[:, 0], dtype=float)
     loc, hic = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
-    Xo, Yo, Uo, Uro = _outputs(B, rows, p, m)
+    Xo, Yo, Uo, Uro, Do = _outputs(B, rows, p, m, disturbance.shape[1])
+    Do[...] = disturbance[:, None, :]
     status = np.zeros((B, module.STATUS_COLUMNS))
     bad = np.zeros((B, max(4, m)))
     args = (
@@ -442,7 +446,7 @@ def run(
             pieces.append(ev)
     events = BatchEvents.from_rows(pieces, B, joint)
     _check(module, status, bad, m, source)
-    return {"x": Xo, "y": Yo, "u": Uo, "u_requested": Uro, "events": events}
+    return {"x": Xo, "y": Yo, "u": Uo, "u_requested": Uro, "d": Do, "events": events}
 
 
 def _check(module: ModuleType, status: FloatArray, bad: FloatArray, m: int, source: str) -> None:

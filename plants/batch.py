@@ -322,7 +322,7 @@ def simulate_batch(
             u=out["u"],
             u_requested=out["u_requested"],
             y=out["y"],
-            d=np.repeat(D0[:, None, :], rows, axis=1),
+            d=out["d"],
             events=out["events"],
             params=all_params,
             state_names=plant.state_names,
