@@ -427,29 +427,42 @@ def _loop_block(
             L[CONST0 + r, j] = L[CONST0 + r, 0]
         L[MEM, j] = STUCK
     n_active = nb
+    k_done = 0
     for k in range(rows):
         _lane_sample(
             k, b0, L, xc, xn, dy, acc, AT, BT, CT, DT, uoffT, yoffT, ET, loT, hiT, saturate,
             out_idx, gain, offset, std, quantum, Z, Xb, Yb, Ub, Urb,
         )  # fmt: skip
+        # One vectorised pass: every lane's held force (a stopped lane's is never used: its
+        # physics is never re-stepped nor read) and a count of non-finite commands.
+        n_bad = 0
         for j in range(nb):
-            if not active[j]:
-                continue
-            i = b0 + j
-            finite = True
-            for r in range(m):
-                if not math.isfinite(Urb[k, r, j]):
-                    finite = False
-            if not finite:
+            Lf[FORCE * LANE_WIDTH + j] = (
+                Lf[(CONST0 + 7) * LANE_WIDTH + j] * Ub[k, 0, j] + dist[b0 + j]
+            )
+            n_bad += not math.isfinite(Urb[k, 0, j])
+        for r in range(1, m):
+            for j in range(nb):
+                n_bad += not math.isfinite(Urb[k, r, j])
+        if n_bad:
+            for j in range(nb):
+                if not active[j]:
+                    continue
+                finite = True
+                for r in range(m):
+                    if not math.isfinite(Urb[k, r, j]):
+                        finite = False
+                if finite:
+                    continue
+                i = b0 + j
                 code[j] = RUN_NONFINITE_COMMAND
                 t_note[j] = k * per_sample * dt
                 for r in range(m):
                     bad[i, r] = Urb[k, r, j]
+                done[j] = k
                 active[j] = False
                 n_active -= 1
-                continue
-            done[j] = k + 1
-            L[FORCE, j] = L[CONST0 + 7, j] * Ub[k, 0, j] + dist[i]
+        k_done = k + 1  # samples completed by every lane still active
         if k == n_samples or n_active == 0:
             break
         for q in range(per_sample):
@@ -463,6 +476,7 @@ def _loop_block(
                 i = b0 + j
                 if ne[j] + EVENTS_PER_STEP_BOUND > cap:
                     code[j] = RUN_OVERFLOW
+                    done[j] = k_done
                     active[j] = False
                     n_active -= 1
                     continue
@@ -480,6 +494,7 @@ def _loop_block(
                     code[j] = RUN_FAILED
                     t_note[j] = t_st
                     bad[i, 0], bad[i, 1], bad[i, 2], bad[i, 3] = al, ald, xp, xd
+                    done[j] = k_done
                     active[j] = False
                     n_active -= 1
                     continue
@@ -497,7 +512,7 @@ def _loop_block(
         Uo[i] = Ub[:, :, j]
         Uro[i] = Urb[:, :, j]
         status[i, 0] = code[j]
-        status[i, 1] = done[j]
+        status[i, 1] = done[j] if not active[j] else k_done
         status[i, 2] = t_note[j]
         status[i, 3] = crowded[j]
         status[i, 4] = ne[j]

@@ -197,3 +197,51 @@ def test_a_failing_lane_reports_what_the_serial_kernel_reports(monkeypatch):
     serial = failure()
     assert (lanes.t, lanes.x) == (serial.t, serial.x)
     assert lanes.t == 0.0 and all(math.isfinite(v) for v in lanes.x)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_lane_status_rows_equal_the_serial_kernels(monkeypatch):
+    # The lane kernel's per-trajectory status (code, samples completed, time, crowded steps,
+    # events) and failure rows must be the serial kernel's: a rod spun until RK4 overflows
+    # (a physics failure), a command that overflows after a few samples (the cart slides
+    # past 1.797 m: 1e308 * x is inf), and trajectories that run to the end.
+    from controllers.errors import NonFiniteCommand
+    from plants.errors import StepperFailure
+
+    module = _compiled_closed_loop.kernels()
+    calls = []
+    inner = module.closed_loop_lanes
+
+    def grab(*args):
+        calls.append(args)
+        return inner(*args)
+
+    monkeypatch.setattr(module, "closed_loop_lanes", grab)
+    rig = plants.CartPendulum()
+    lqr = pendulum_lqr(rig).controller
+
+    def lti(gain):
+        return LTIController(
+            control.ss([[0.0]], [[0.0, 0.0, 0.0]], [[0.0]], [[0.0, gain, 0.0]], 0.01)
+        )
+
+    for x_bad, ctrls, error in (
+        ([0.0, 1e154, 0.0, 0.0], [lqr] * 7, StepperFailure),
+        ([0.0, 0.0, 1.7969, 0.5], [lti(1.0)] * 4 + [lti(1e308)] + [lti(1.0)] * 2, NonFiniteCommand),
+    ):
+        X0 = np.zeros((7, 4))
+        X0[:, 0] = np.linspace(-0.03, 0.03, 7)
+        X0[4] = x_bad
+        n_calls = len(calls)
+        with pytest.raises(error):
+            plants.simulate_batch(rig, 0.3, controller=ctrls, x0_batch=X0)
+        assert len(calls) == n_calls + 1  # the lane kernel ran
+        args = calls[-1]
+        status, bad = args[-2], args[-1]
+        st, bd = np.zeros_like(status), np.zeros_like(bad)
+        Xs, Ys, Us, Urs = (np.empty_like(a) for a in args[24:28])
+        module.closed_loop_serial(*args[:23], np.empty(0), Xs, Ys, Us, Urs, st, bd)
+        np.testing.assert_array_equal(status, st)
+        np.testing.assert_array_equal(bad, bd)
+        assert status[4, 0] != module.RUN_OK and 0 < status[4, 1] < Xs.shape[1]
+        assert np.all(status[[0, 1, 2, 3, 5, 6], 1] == Xs.shape[1])
