@@ -40,6 +40,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -88,6 +90,12 @@ HARD_MAX_ITER = 50
 
 #: Statuses of a round whose iterate can still point to better modes.
 _ROUND_STATUSES = (SolveStatus.OPTIMAL, SolveStatus.MAX_ITER, SolveStatus.INFEASIBLE)
+
+
+def _finite(z: FloatArray) -> bool:
+    """Whether every entry of ``z`` is finite: one dot product on the hot path
+    (``isfinite(...).all()`` costs a few µs), the exact test only when it overflows."""
+    return math.isfinite(z.dot(z)) or bool(np.isfinite(z).all())
 
 
 def _shifted_duals(
@@ -238,7 +246,10 @@ class HardShortcut:
         sigma = float(spec.soft_quadratic)
         sigma_rows = np.concatenate([np.zeros(n), sigma / self._d**2])
         maps = self._vectors.maps  # rebuilt by refresh_weights: its H may be new
-        self.kkt = PenaltyKKT(maps.H, maps.G, rho_rows, sigma_rows)
+        # The check also counts state rows with |y| above the certificate's limit (the
+        # all-inside rounds ask it there, in the same compiled call).
+        limit_rows = np.concatenate([np.full(n, np.inf), self._limit])
+        self.kkt = PenaltyKKT(maps.H, maps.G, rho_rows, sigma_rows, limit_rows)
         self._finish = ActiveSetFinish(maps.H, maps.G, rho_rows) if sigma == 0.0 else None
         self.finished = 0  # certified plans that came from the active-set finish
         self.last_check: PenaltyKKTCheck | None = None
@@ -322,7 +333,7 @@ class HardShortcut:
         modes[r < self._l_in - _MODE_TOL] = -1.0
         self._modes = modes
 
-    def solve(self, *, finish: bool = True) -> tuple[RawSolve, bool]:
+    def solve(self, *, finish: bool | Callable[[], bool] = True) -> tuple[RawSolve, bool]:
         """Solve the hard-structured QP at the current ``θ``; return it and whether it is
         certified.
 
@@ -340,7 +351,9 @@ class HardShortcut:
         the soft problem at that plan (with the true penalty ``ρ max(0, x − x_max, x_min − x)``).
         Otherwise the soft QP must be solved; the returned solve then says what the attempt
         cost. ``finish=False`` skips the active-set finish (:class:`mpc.OnlineMPC` on a cold
-        step, where the dense finish of :mod:`mpc.dense_finish` follows instead).
+        step, where the dense finish of :mod:`mpc.dense_finish` follows instead); a callable
+        is asked only when the finish would run (the cold test costs µs per step, and a
+        certified round does not need it).
         """
         self.attempts += 1
         v = self._vectors
@@ -379,10 +392,11 @@ class HardShortcut:
             # (an "inside" row the plan cannot satisfy makes it infeasible) still leaves
             # iterations for the modes its multipliers point to.
             raw = None
+            residual = math.inf  # OSQP's primal residual of an OPTIMAL solve (else inf)
             while raw is None or (
                 raw.status is SolveStatus.OPTIMAL
                 and iterations < HARD_MAX_ITER
-                and ws.primal_residual() > CERT_MAX_VIOLATION
+                and residual > CERT_MAX_VIOLATION
             ):
                 left_s = None if time_limit is None else time_limit - solver_time
                 if left_s is not None and left_s <= 0.0:
@@ -392,28 +406,46 @@ class HardShortcut:
                     cap = min(cap, ROUND_MAX_ITER)
                 self._set_budget(min(max_iter, cap), left_s)
                 raw = ws.solve()
+                residual = ws.primal_residual() if raw.status is SolveStatus.OPTIMAL else math.inf
                 iterations += raw.iterations
                 solver_time += raw.solver_time_s
-            if raw is None or raw.status not in _ROUND_STATUSES or not np.isfinite(raw.z).all():
-                if raw is not None and not np.isfinite(raw.z).all():
+            # A NaN residual (a non-finite plan) is not converged; a converged plan's
+            # finiteness is the KKT check's first test.
+            converged = raw is not None and residual <= CERT_MAX_VIOLATION
+            if (
+                raw is None
+                or raw.status not in _ROUND_STATUSES
+                or (not converged and not _finite(raw.z))
+            ):
+                if raw is not None and not _finite(raw.z):
                     ws.warm_start(z=np.zeros(raw.z.size))
                 break
-            converged = (
-                raw.status is SolveStatus.OPTIMAL and ws.primal_residual() <= CERT_MAX_VIOLATION
-            )
             y_all = ws.dual()
             y = y_all[rows]
             if converged and not any_modes:
                 self._last_optimal = (raw.z, y_all)
-            if converged and not np.count_nonzero(np.abs(y) > lim):
-                # The plan's multipliers of the exact-penalty problem: OSQP's plus ρ̃ on rows
-                # above (−ρ̃ below), the linear cost of the mode moved onto its row.
-                y_rows = y_all.copy()
-                y_rows[rows] += self._rho * modes
-                check = self.kkt.check(raw.z, v.q, v.l, v.u, y_rows)
+            check = None
+            if converged:
+                if any_modes:
+                    # Certified only with every |y| ≤ lim; the plan's multipliers of the
+                    # exact-penalty problem are then OSQP's plus ρ̃ on rows above (−ρ̃
+                    # below), the linear cost of the mode moved onto its row.
+                    if not np.count_nonzero(np.abs(y) > lim):
+                        y_rows = y_all.copy()
+                        y_rows[rows] += self._rho * modes
+                        check = self.kkt.check(raw.z, v.q, v.l, v.u, y_rows)
+                else:
+                    # All rows inside: OSQP's multipliers are the plan's; the check counts
+                    # the rows with |y| > lim in the same call (the hot path of a calm loop).
+                    check = self.kkt.check(raw.z, v.q, v.l, v.u, y_all)
+                    if check.saturated:
+                        check = None
+            if check is not None:
                 self.last_check = check
                 if not check.passed:
                     _log.debug("hard attempt: KKT check failed %s", check)
+                    if not _finite(raw.z):
+                        ws.warm_start(z=np.zeros(raw.z.size))
                     break
                 self._modes = modes
                 self.certified += 1
@@ -443,11 +475,11 @@ class HardShortcut:
             any_modes = bool(np.count_nonzero(modes))
             vectors_stale = True
         if (
-            finish
-            and self._finish is not None
+            self._finish is not None
             and raw is not None
             and raw.status in _ROUND_STATUSES
-            and np.isfinite(raw.z).all()
+            and _finite(raw.z)
+            and (finish if isinstance(finish, bool) else finish())
         ):
             finished = self._finish_from(raw, modes, l_in, u_in, iterations, solver_time)
             if finished is not None:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from mpc.cold_step import ColdStepTest
 from mpc.condensed_qp import (
     CondensedLayout,
     CondensedVectors,
@@ -325,7 +326,14 @@ class OnlineMPC:
         self._dense_finish: DenseSoftFinish | None = None
         self._dense_finishes = 0
         self._cold_finishes = 0
-        self._x_next: FloatArray | None = None  # one-step prediction of the accepted plan
+        # The last accepted sample (state, command, affine term) for the cold-step test;
+        # x_prev None: no accepted plan then.
+        self._x_prev: FloatArray | None = None
+        self._u_last: FloatArray | None = None
+        self._e_last: FloatArray | None = None
+        self._cold_test: ColdStepTest | None = None
+        self._cold_flag: bool | None = None  # this step's cold test, once asked
+        self._x_now: FloatArray = np.zeros(0)  # this step's state, for that test
         if isinstance(self._vectors, CondensedVectors) and self.spec.uses_slacks:
             self._shortcut = HardShortcut(self.spec, self._vectors, self.settings, self._infinity)
             self._dense_finish = DenseSoftFinish(P, A)
@@ -429,7 +437,7 @@ class OnlineMPC:
         self._last_raw: RawSolve | None = None
         self._try_shortcut = True
         self._soft_stale = False
-        self._x_next = None
+        self._x_prev = None
         self._recorder.reset()
         peer = getattr(self, "_sparse_peer", None)
         if peer is not None:
@@ -676,9 +684,10 @@ class OnlineMPC:
         """Hot-loop copies of the bounds (clipped to the solver's infinity where summed)."""
         spec, inf = self.spec, self._infinity
         self._has_rate = spec.has_rate_bounds
-        width = spec.x_max - spec.x_min
-        self._cold_states = np.flatnonzero(np.isfinite(width))
-        self._cold_jump = COLD_JUMP_FRACTION * width[self._cold_states]
+        if getattr(self, "_dense_finish", None) is not None:
+            self._cold_test = ColdStepTest(
+                spec.A, spec.B, spec.x_min, spec.x_max, COLD_JUMP_FRACTION
+            )
         self._du_min_c = np.clip(spec.du_min, -inf, inf)
         self._du_max_c = np.clip(spec.du_max, -inf, inf)
         # Plain floats: for the few inputs of a rig, clipping in Python is 2-3× cheaper than
@@ -775,14 +784,11 @@ class OnlineMPC:
             # ADMM from an unrelated iterate is what stalls, and the active-set finish of the
             # mode rounds starts from a wrong sign pattern (mpc.dense_finish), so after the
             # hard attempt (without that finish) the exact dense finish goes first. Not with a
-            # time limit: DAQP has no budget of ours; those steps keep the ADMM route.
-            cold = (
-                self._dense_finish is not None
-                and self.settings.time_limit_s is None
-                and self._is_cold(xv)
-            )
+            # time limit: DAQP has no budget of ours; those steps keep the ADMM route. Tested
+            # only when the answer is used (a step the mode rounds certify does not need it).
+            self._cold_flag, self._x_now = None, xv
             if shortcut is not None and self._try_shortcut:
-                attempt, certified = shortcut.solve(finish=not cold)
+                attempt, certified = shortcut.solve(finish=self._hard_finish_wanted)
                 if certified:
                     raw = attempt
                 else:
@@ -793,7 +799,7 @@ class OnlineMPC:
                     if start is not None:
                         self._workspace.warm_start(z=start[0], y=start[1])
                 self._soft_stale = certified
-            if raw is None and cold:
+            if raw is None and self._step_is_cold():
                 cold_tried = True
                 vec.refresh()
                 first = self._finish_soft(None, spent)
@@ -860,8 +866,6 @@ class OnlineMPC:
                         iterations=raw.iterations + spent.iterations,
                         solver_time_s=raw.solver_time_s + spent.solver_time_s,
                     )
-        if self._dense_finish is not None:
-            self._x_next = None  # set below from an accepted plan
         z = raw.z
         status = raw.status
         u = z[self._u_index]
@@ -884,9 +888,13 @@ class OnlineMPC:
             else:
                 u, source = self._fallback(xv, raw)
         self._u_prev = u.copy()
-        if self._dense_finish is not None and source is CommandSource.QP:
-            spec = self.spec
-            self._x_next = spec.A @ xv + spec.B @ u + self._affine_e
+        if self._dense_finish is not None:
+            # The next sample's cold-step test predicts from these (arrays replaced, never
+            # written in place: references kept; x may be the caller's, so copied).
+            if source is CommandSource.QP:
+                self._x_prev, self._u_last, self._e_last = xv.copy(), self._u_prev, self._affine_e
+            else:
+                self._x_prev = None
         return u, raw, source
 
     def _finish_soft(self, raw: RawSolve | None, spent: RawSolve | None) -> RawSolve:
@@ -931,16 +939,34 @@ class OnlineMPC:
             solver_time_s=raw.solver_time_s + elapsed,
         )
 
+    def _step_is_cold(self) -> bool:
+        """This step's cold test (:meth:`_is_cold` of its state, not with a time limit),
+        computed once, when first asked."""
+        flag = self._cold_flag
+        if flag is None:
+            flag = (
+                self._dense_finish is not None
+                and self.settings.time_limit_s is None
+                and self._is_cold(self._x_now)
+            )
+            self._cold_flag = flag
+        return flag
+
+    def _hard_finish_wanted(self) -> bool:
+        """Whether the hard attempt may run its active-set finish: not on a cold step (the
+        dense finish goes first there)."""
+        return not self._step_is_cold()
+
     def _is_cold(self, x: FloatArray) -> bool:
         """Whether ADMM starts this sample from an unrelated iterate: no accepted plan in the
         last sample, or a bounded state off its one-step prediction by more than
         :data:`COLD_JUMP_FRACTION` of its bound interval (a reset, a kick, a new setpoint
         jump of the estimate)."""
-        x_next = self._x_next
-        if x_next is None or self._plan_age > 0:
+        x_prev, test = self._x_prev, self._cold_test
+        if x_prev is None or test is None or self._plan_age > 0:
             return True
-        jump = np.abs(x[self._cold_states] - x_next[self._cold_states])
-        return bool(np.count_nonzero(jump > self._cold_jump))
+        assert self._u_last is not None and self._e_last is not None
+        return test.missed(x, x_prev, self._u_last, self._e_last)
 
     @property
     def cold_finishes(self) -> int:

@@ -30,8 +30,8 @@ multipliers' intervals (a multiplier wrong by δ moves the stationarity by δ on
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
 from types import ModuleType
+from typing import NamedTuple
 
 import numpy as np
 
@@ -63,8 +63,7 @@ ACTIVE_TOL = 1e-6
 DUAL_TOL_REL = 1e-6
 
 
-@dataclass(frozen=True)
-class PenaltyKKTCheck:
+class PenaltyKKTCheck(NamedTuple):
     """How far a plan and its multipliers are from the exact-penalty KKT conditions.
 
     Attributes
@@ -80,12 +79,19 @@ class PenaltyKKTCheck:
     dual_tol : float
         The tolerance of ``stationarity`` and ``multiplier`` (:data:`DUAL_TOL_REL` times the
         gradient scale).
+    saturated : int
+        Rows whose multiplier exceeds the ``limit`` given to :class:`PenaltyKKT` (no part of
+        :attr:`passed`: :mod:`mpc.exact_penalty` asks it of a certificate besides).
+
+    A named tuple (immutable, built in a fraction of a frozen dataclass's time: the check runs
+    on every certified control step).
     """
 
     stationarity: float
     primal: float
     multiplier: float
     dual_tol: float
+    saturated: int = 0
 
     @property
     def passed(self) -> bool:
@@ -110,6 +116,8 @@ class PenaltyKKT:
         ℓ1 weight per row in the rows' units (``inf`` on hard rows).
     sigma : ndarray, shape (m,)
         Quadratic weight σ per row in the rows' units (0 on hard rows).
+    limit : ndarray, shape (m,), optional
+        A check also counts the rows with ``|y_i| > limit_i`` (default: none, ``inf``).
     compiled : bool
         Use the numba kernel when numba imports (same result as the NumPy check, tested).
     """
@@ -120,17 +128,33 @@ class PenaltyKKT:
         G: FloatArray,
         rho: FloatArray,
         sigma: FloatArray,
+        limit: FloatArray | None = None,
         *,
         compiled: bool = True,
     ) -> None:
-        self._H = np.ascontiguousarray(H)
-        self._G = np.ascontiguousarray(G)
-        self._kernel = kernel() if compiled else None
-        self._GT = np.ascontiguousarray(G.T)
+        self._H = np.ascontiguousarray(H, dtype=float)
+        self._G = np.ascontiguousarray(G, dtype=float)
+        compiled_module = kernel() if compiled else None
+        self._kernel = compiled_module
+        self._GT = np.ascontiguousarray(self._G.T)
         self._rho = rho
         self._two_sigma = 2.0 * sigma
         self._hard = ~np.isfinite(rho)
         self._any_sigma = bool(np.count_nonzero(sigma))
+        m, n = self._G.shape
+        self._limit = np.full(m, np.inf) if limit is None else np.asarray(limit, dtype=float)
+        # The kernel's constant operands in one array (mpc._penalty_kkt_kernel: each argument
+        # costs a fraction of a µs to unbox, per call): Gᵀ, Hᵀ, ρ, 2σ, hard flag, limit, tol.
+        C = np.zeros((2 * n + 5, max(n, m)))
+        C[:n, :m] = self._GT
+        C[n : 2 * n, :n] = self._H.T
+        C[2 * n, :m] = np.where(self._hard, 0.0, rho)
+        C[2 * n + 1, :m] = self._two_sigma
+        C[2 * n + 2, :m] = self._hard
+        C[2 * n + 3, :m] = self._limit
+        C[2 * n + 4, 0] = ACTIVE_TOL
+        self._packed = C
+        self._kkt = None if compiled_module is None else compiled_module.kkt_residuals
         if self._kernel is not None:
             # Load (or compile) the kernel for these argument types now, at setup: the first
             # call costs ~1 s, which must not land on a control step.
@@ -158,13 +182,14 @@ class PenaltyKKT:
         -------
         PenaltyKKTCheck
         """
-        if self._kernel is not None:
-            stationarity, scale, primal, multiplier = self._kernel.kkt_residuals(
-                self._H, self._G, self._rho, self._two_sigma, self._hard, U, q, l, u, y, ACTIVE_TOL
+        kkt = self._kkt
+        if kkt is not None:
+            stationarity, scale, primal, multiplier, saturated = kkt(self._packed, U, q, l, u, y)
+            return PenaltyKKTCheck(
+                stationarity, primal, multiplier, DUAL_TOL_REL * scale, saturated
             )
-            return PenaltyKKTCheck(stationarity, primal, multiplier, DUAL_TOL_REL * scale)
         if not (np.isfinite(U).all() and np.isfinite(y).all()):
-            return PenaltyKKTCheck(np.inf, np.inf, np.inf, DUAL_TOL_REL)
+            return PenaltyKKTCheck(np.inf, np.inf, np.inf, DUAL_TOL_REL, y.size)
         HU = self._H @ U
         Gty = self._GT @ y
         stationarity = float(np.abs(HU + q + Gty).max())
@@ -189,4 +214,5 @@ class PenaltyKKT:
         bad = np.maximum(lo - y, y - hi)
         bad[hard & (above | below)] = 0.0  # counted as primal, not as an infinite multiplier
         multiplier = float(max(bad.max(initial=0.0), 0.0))
-        return PenaltyKKTCheck(stationarity, primal, multiplier, DUAL_TOL_REL * scale)
+        saturated = int(np.count_nonzero(np.abs(y) > self._limit))
+        return PenaltyKKTCheck(stationarity, primal, multiplier, DUAL_TOL_REL * scale, saturated)

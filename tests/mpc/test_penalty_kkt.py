@@ -138,15 +138,18 @@ def test_a_polish_on_a_wrong_active_set_is_not_labelled_optimal(caplog) -> None:
 
 @pytest.mark.parametrize("sigma", [0.0, 0.3])
 def test_compiled_check_equals_the_numpy_check(sigma: float) -> None:
-    """The numba kernel and the NumPy check give the same four numbers on random plans near
-    and away from the rows' bounds (hard and soft rows), and both fail a NaN or inf entry."""
+    """The numba kernel and the NumPy check give the same four numbers and the same count of
+    rows above their multiplier limit on random plans near and away from the rows' bounds
+    (hard and soft rows, more rows than plan entries and fewer), and both fail a NaN or inf
+    entry."""
     from mpc.penalty_kkt import kernel
 
     if kernel() is None:
         pytest.skip("numba not importable: only the NumPy check exists")
     rng = np.random.default_rng(5)
-    n, m_hard, m_soft = 5, 4, 6
-    for _ in range(50):
+    n = 5
+    for trial in range(60):
+        m_hard, m_soft = (4, 6) if trial % 3 else (1, 2)  # m > n, and m < n
         A = rng.normal(size=(n, n))
         H = A @ A.T + np.eye(n)
         G = rng.normal(size=(m_hard + m_soft, n))
@@ -159,11 +162,14 @@ def test_compiled_check_equals_the_numpy_check(sigma: float) -> None:
         l = np.minimum(u, r - rng.choice([0.0, 0.5, INF], size=r.size))
         y = rng.normal(size=r.size) * rng.choice([0.0, 1.0], size=r.size)
         args = (U, q, l, u, y)
-        fast = PenaltyKKT(H, G, rho, sig).check(*args)
-        slow = PenaltyKKT(H, G, rho, sig, compiled=False).check(*args)
+        limit = np.concatenate([np.full(m_hard, INF), rng.uniform(0.0, 1.0, m_soft)])
+        fast = PenaltyKKT(H, G, rho, sig, limit).check(*args)
+        slow = PenaltyKKT(H, G, rho, sig, limit, compiled=False).check(*args)
         for name in ("stationarity", "primal", "multiplier", "dual_tol"):
             assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-12, abs=1e-14)
         assert fast.passed is slow.passed
+        assert fast.saturated == slow.saturated == np.count_nonzero(np.abs(y) > limit)
+        assert PenaltyKKT(H, G, rho, sig).check(*args).saturated == 0  # no limit given
     for bad in (np.nan, np.inf):
         U_bad = U.copy()
         U_bad[0] = bad
