@@ -285,6 +285,8 @@ def _lane_sample(
 ):  # fmt: skip  # pragma: no cover - compiled
     """:func:`_sample` for every lane of a block at once, the lane index innermost.
 
+    The outputs are the whole batch's, time-major (``Xb[k, c, b0 + j]`` is trajectory
+    ``b0 + j``'s ``x[k, c]``): a sample's writes from all lanes are a few contiguous runs.
     The block's law matrices are laid out lane-fastest (``AT[r, c, j]`` is trajectory
     ``b0 + j``'s ``A[r, c]``; ``xc``, ``xn``, ``dy`` likewise, ``acc`` is scratch of length
     ``nb``), so the loops over lanes vectorise. Per lane the operations and their order are
@@ -297,7 +299,7 @@ def _lane_sample(
     m = Ub.shape[1]
     for c in range(4):
         for j in range(nb):
-            Xb[k, c, j] = L[c, j]
+            Xb[k, c, b0 + j] = L[c, j]
     for ch in range(p):
         src = out_idx[ch]
         g, o, sd, q = gain[ch], offset[ch], std[ch], quantum[ch]
@@ -307,7 +309,7 @@ def _lane_sample(
                 v = v + sd * Z[b0 + j, k, ch]
             if q > 0.0:
                 v = q * np.rint(v / q)
-            Yb[k, ch, j] = v
+            Yb[k, ch, b0 + j] = v
             dy[ch, j] = v - yoffT[ch, j]
     if k == 0:
         for r in range(nc):
@@ -325,18 +327,18 @@ def _lane_sample(
             for j in range(nb):
                 acc[j] += CT[r, c, j] * xc[c, j]
         for j in range(nb):
-            Urb[k, r, j] = acc[j]  # acc_c, for the moment
+            Urb[k, r, b0 + j] = acc[j]  # acc_c, for the moment
             acc[j] = 0.0
         for ch in range(p):
             for j in range(nb):
                 acc[j] += DT[r, ch, j] * dy[ch, j]
         for j in range(nb):
-            ur = (Urb[k, r, j] + acc[j]) + uoffT[r, j]
-            Urb[k, r, j] = ur
+            ur = (Urb[k, r, b0 + j] + acc[j]) + uoffT[r, j]
+            Urb[k, r, b0 + j] = ur
             ua = ur
             if saturate:
                 ua = min(max(ur, loT[r, j]), hiT[r, j])
-            Ub[k, r, j] = ua
+            Ub[k, r, b0 + j] = ua
     for r in range(nc):
         for j in range(nb):
             acc[j] = 0.0
@@ -373,17 +375,15 @@ def _loop_block(
     # sits exactly at rest (angle 0, stuck, no force: never flagged) and is never read.
     L = np.zeros((LANE_ROWS, LANE_WIDTH))
     Lf = L.reshape(-1)  # the same memory, flat, for lane_step_flat
-    # The block's outputs, lane index fastest in memory: a sample's writes from all lanes
-    # land in a few cache lines (into (B, rows, .) directly they were ~100 ns per lane and
-    # sample of scattered stores); copied out at the end.
-    Xb = np.empty((Xo.shape[1], 4, nb))
-    Yb = np.empty((Xo.shape[1], Yo.shape[2], nb))
-    Ub = np.empty((Xo.shape[1], Uo.shape[2], nb))
-    Urb = np.empty((Xo.shape[1], Uo.shape[2], nb))
+    # The outputs are time-major, (rows, channels, B): a sample's writes from all lanes land
+    # in a few contiguous runs, each value written once (into (B, rows, .) directly they
+    # were ~100 ns per lane and sample of scattered stores; into a per-block buffer copied
+    # out at the end ~1.4 ms CPU of a B = 1000 x 1 s batch for the copy).
+    Xb, Yb, Ub, Urb = Xo, Yo, Uo, Uro
     nc = A.shape[1]
-    p = Yo.shape[2]
-    m = Uo.shape[2]
-    rows = Xo.shape[1]
+    p = Yo.shape[1]
+    m = Uo.shape[1]
+    rows = Xo.shape[0]
     xc = np.empty((nc, nb))
     xn = np.empty((nc, nb))
     dy = np.empty((p, nb))
@@ -438,19 +438,19 @@ def _loop_block(
         n_bad = 0
         for j in range(nb):
             Lf[FORCE * LANE_WIDTH + j] = (
-                Lf[(CONST0 + 7) * LANE_WIDTH + j] * Ub[k, 0, j] + dist[b0 + j]
+                Lf[(CONST0 + 7) * LANE_WIDTH + j] * Ub[k, 0, b0 + j] + dist[b0 + j]
             )
-            n_bad += not math.isfinite(Urb[k, 0, j])
+            n_bad += not math.isfinite(Urb[k, 0, b0 + j])
         for r in range(1, m):
             for j in range(nb):
-                n_bad += not math.isfinite(Urb[k, r, j])
+                n_bad += not math.isfinite(Urb[k, r, b0 + j])
         if n_bad:
             for j in range(nb):
                 if not active[j]:
                     continue
                 finite = True
                 for r in range(m):
-                    if not math.isfinite(Urb[k, r, j]):
+                    if not math.isfinite(Urb[k, r, b0 + j]):
                         finite = False
                 if finite:
                     continue
@@ -458,7 +458,7 @@ def _loop_block(
                 code[j] = RUN_NONFINITE_COMMAND
                 t_note[j] = k * per_sample * dt
                 for r in range(m):
-                    bad[i, r] = Urb[k, r, j]
+                    bad[i, r] = Urb[k, r, b0 + j]
                 done[j] = k
                 active[j] = False
                 n_active -= 1
@@ -507,10 +507,6 @@ def _loop_block(
             break
     for j in range(nb):
         i = b0 + j
-        Xo[i] = Xb[:, :, j]
-        Yo[i] = Yb[:, :, j]
-        Uo[i] = Ub[:, :, j]
-        Uro[i] = Urb[:, :, j]
         status[i, 0] = code[j]
         status[i, 1] = done[j] if not active[j] else k_done
         status[i, 2] = t_note[j]
@@ -529,7 +525,9 @@ def closed_loop_lanes(
     stepped as vectorised lanes (:func:`_loop_block`), the blocks spread over threads.
 
     Same arguments as :func:`closed_loop_parallel` without ``stop``, plus ``width``; the same
-    results, bit for bit (each lane runs :func:`_loop_one`'s operations). One difference:
+    results, bit for bit (each lane runs :func:`_loop_one`'s operations). The outputs are
+    time-major: ``Xo`` (rows, 4, B), ``Yo`` (rows, p, B), ``Uo``/``Uro`` (rows, m, B)
+    (:func:`_loop_block` writes each value once, contiguous across a block's lanes). And:
     the event slices are laid out row-major over the batch, ``EV`` shape (cap, B, 5) with
     trajectory ``i``'s rows ``EV[:, i]``, so that the first few events of all trajectories
     share a few pages (``(B, cap, 5)`` put every trajectory's first row on its own page: a

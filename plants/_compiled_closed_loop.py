@@ -194,7 +194,9 @@ def _noise(suite: SensorSuite, rng: np.random.Generator, B: int, rows: int) -> F
     return Z
 
 
-def _outputs(B: int, rows: int, p: int, m: int, q: int) -> tuple[FloatArray, ...]:
+def _outputs(
+    B: int, rows: int, p: int, m: int, q: int, *, time_major: bool = False
+) -> tuple[FloatArray, ...]:
     """Fresh ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m),
     ``d`` (B, rows, q).
 
@@ -203,13 +205,21 @@ def _outputs(B: int, rows: int, p: int, m: int, q: int) -> tuple[FloatArray, ...
     asks the kernel for transparent huge pages, so ~1,800 page faults (4 KiB each) landed
     in the timed kernel; one buffer gets huge pages where the OS allows them (``d`` on its
     own, ``np.repeat`` of the constant disturbance, was ~0.9 ms of page faults a call).
+
+    ``time_major``: ``x``, ``y``, ``u``, ``u_requested`` laid out (rows, w, B) in memory
+    and returned as (B, rows, w) views of it (not C-contiguous), as the lane kernel writes
+    them (:func:`plants._closed_loop_kernels.closed_loop_lanes`); ``d`` stays (B, rows, q).
     """
     widths = (4, p, m, m, q)
     buf = np.empty(B * rows * sum(widths))
     out = []
     at = 0
-    for w in widths:
-        out.append(buf[at : at + B * rows * w].reshape(B, rows, w))
+    for n, w in enumerate(widths):
+        part = buf[at : at + B * rows * w]
+        if time_major and n < 4:
+            out.append(part.reshape(rows, w, B).transpose(2, 0, 1))
+        else:
+            out.append(part.reshape(B, rows, w))
         at += B * rows * w
     return tuple(out)
 
@@ -361,7 +371,8 @@ def run(
     -------
     dict
         ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m)
-        ``d`` (B, rows, q) the constant disturbance (views of one buffer, :func:`_outputs`),
+        ``d`` (B, rows, q) the constant disturbance (views of one buffer, :func:`_outputs`;
+        from the lane kernel ``x``, ``y``, ``u``, ``u_requested`` are time-major in memory),
         ``events`` (:class:`BatchEvents`).
 
     Raises
@@ -389,7 +400,8 @@ def run(
     X0c = np.ascontiguousarray(X0, dtype=float)
     dist = np.ascontiguousarray(disturbance[:, 0], dtype=float)
     loc, hic = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
-    Xo, Yo, Uo, Uro, Do = _outputs(B, rows, p, m, disturbance.shape[1])
+    lanes = parallel and B > 1 and stop is None
+    Xo, Yo, Uo, Uro, Do = _outputs(B, rows, p, m, disturbance.shape[1], time_major=lanes)
     Do[...] = disturbance[:, None, :]
     status = np.zeros((B, module.STATUS_COLUMNS))
     bad = np.zeros((B, max(4, m)))
@@ -408,7 +420,7 @@ def run(
                 EV = np.empty((room, B, 5))  # row r of every trajectory side by side
                 module.closed_loop_lanes(
                     P, X0c, n_samples, per_sample, dt, *args, Z, dist, _lane_width(B),
-                    Xo, Yo, Uo, Uro, EV, status, bad,
+                    *(a.transpose(1, 2, 0) for a in (Xo, Yo, Uo, Uro)), EV, status, bad,
                 )  # fmt: skip
                 by_trajectory = EV.transpose(1, 0, 2)
             else:

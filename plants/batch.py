@@ -45,6 +45,10 @@ from plants.trajectory import Trajectory
 class BatchTrajectory:
     """Results of :func:`simulate_batch`; arrays have a leading batch axis ``B``.
 
+    From the compiled closed loop's lane kernel (no end stops) ``x``, ``y``, ``u`` and
+    ``u_requested`` are views of time-major memory, (N, channels, B), as the kernel writes
+    them: the shapes below, but not C-contiguous (``np.ascontiguousarray`` for a copy that is).
+
     Attributes
     ----------
     t : ndarray, shape (N,)

@@ -239,9 +239,14 @@ def test_lane_status_rows_equal_the_serial_kernels(monkeypatch):
         args = calls[-1]
         status, bad = args[-2], args[-1]
         st, bd = np.zeros_like(status), np.zeros_like(bad)
-        Xs, Ys, Us, Urs = (np.empty_like(a) for a in args[24:28])
-        module.closed_loop_serial(*args[:23], np.empty(0), Xs, Ys, Us, Urs, st, bd)
+        lane_out = [a.transpose(2, 0, 1) for a in args[24:28]]  # time-major in the kernel
+        serial_out = [np.empty(a.shape) for a in lane_out]
+        module.closed_loop_serial(*args[:23], np.empty(0), *serial_out, st, bd)
         np.testing.assert_array_equal(status, st)
         np.testing.assert_array_equal(bad, bd)
-        assert status[4, 0] != module.RUN_OK and 0 < status[4, 1] < Xs.shape[1]
-        assert np.all(status[[0, 1, 2, 3, 5, 6], 1] == Xs.shape[1])
+        ran = [0, 1, 2, 3, 5, 6]
+        for a, b in zip(lane_out, serial_out, strict=True):
+            np.testing.assert_array_equal(a[ran], b[ran])
+        rows = lane_out[0].shape[1]
+        assert status[4, 0] != module.RUN_OK and 0 < status[4, 1] < rows
+        assert np.all(status[ran, 1] == rows)
