@@ -16,6 +16,7 @@ in a batch must still raise an error that names the field *and the variant index
 
 from __future__ import annotations
 
+import itertools
 import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -85,11 +86,12 @@ def field_array(params_batch: Sequence[Any], expected: type) -> FloatArray:
                 raise InvalidSignal(
                     f"params_batch[{i}]", f"a {expected.__name__}", type(p).__name__
                 )
-    rows = list(map(_GET, params_batch))
-    try:
-        F = np.array(rows, dtype=float).reshape(len(rows), len(FIELDS))
+    n = len(params_batch)
+    try:  # one pass, no list of rows (np.array of B tuples was ~0.5 ms at B = 1000)
+        values = itertools.chain.from_iterable(map(_GET, params_batch))
+        F = np.fromiter(values, dtype=float, count=n * len(FIELDS)).reshape(n, len(FIELDS))
     except (TypeError, ValueError) as exc:  # a field that is not a number
-        for i, row in enumerate(rows):
+        for i, row in enumerate(map(_GET, params_batch)):
             for name, value in zip(FIELDS, row, strict=True):
                 if not isinstance(value, int | float) or isinstance(value, bool):
                     raise InvalidParameter(
