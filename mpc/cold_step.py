@@ -16,25 +16,15 @@ from types import ModuleType
 
 import numpy as np
 
+from mpc._optional_kernel import optional_kernel
 from mpc.validation import FloatArray
 
 _log = logging.getLogger(__name__)
-_UNLOADED = object()
-_kernel: object = _UNLOADED
 
 
 def kernel() -> ModuleType | None:
     """The compiled test (:mod:`mpc._cold_step_kernel`), or None without numba."""
-    global _kernel
-    if _kernel is _UNLOADED:
-        try:
-            from mpc import _cold_step_kernel
-        except ImportError as exc:  # numba missing or broken: the NumPy test serves
-            _log.debug("numba unavailable (%s): NumPy cold-step test", exc)
-            _kernel = None
-        else:
-            _kernel = _cold_step_kernel
-    return _kernel  # type: ignore[return-value]
+    return optional_kernel("mpc._cold_step_kernel", "NumPy cold-step test")
 
 
 class ColdStepTest:

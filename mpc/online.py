@@ -19,6 +19,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import numpy as np
@@ -272,11 +273,8 @@ class OnlineMPC:
         if infeasible_target not in ("raise", "saturate"):
             raise InvalidParameter("infeasible_target", "'raise' or 'saturate'", infeasible_target)
         self.infeasible_target = infeasible_target
-        self.spec = MPCSpec.from_model(
-            model,
-            horizon,
-            Q,
-            R,
+        # The problem's arguments, kept together: the sparse peer below is built from them too.
+        problem_args: dict[str, Any] = dict(
             terminal=terminal,
             u_min=u_min,
             u_max=u_max,
@@ -291,6 +289,7 @@ class OnlineMPC:
             control_inputs=control_inputs,
             input_target_gain=input_target_gain,
         )
+        self.spec = MPCSpec.from_model(model, horizon, Q, R, **problem_args)
         self.name = name
         if formulation not in ("auto", "sparse", "condensed"):
             raise InvalidParameter("formulation", "'auto', 'sparse' or 'condensed'", formulation)
@@ -351,19 +350,7 @@ class OnlineMPC:
                 horizon,
                 Q,
                 R,
-                terminal=terminal,
-                u_min=u_min,
-                u_max=u_max,
-                du_min=du_min,
-                du_max=du_max,
-                x_min=x_min,
-                x_max=x_max,
-                state_constraints=state_constraints,
-                soft_penalty=soft_penalty,
-                soft_quadratic=soft_quadratic,
-                tracked_outputs=tracked_outputs,
-                control_inputs=control_inputs,
-                input_target_gain=input_target_gain,
+                **problem_args,
                 settings=_sparse_settings(self.settings),
                 formulation="sparse",
                 infeasible_target=infeasible_target,

@@ -35,25 +35,15 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mpc._optional_kernel import optional_kernel
 from mpc.validation import FloatArray
 
 _log = logging.getLogger(__name__)
-_UNLOADED = object()
-_kernel: object = _UNLOADED
 
 
 def kernel() -> ModuleType | None:
     """The compiled check (:mod:`mpc._penalty_kkt_kernel`), or None without numba."""
-    global _kernel
-    if _kernel is _UNLOADED:
-        try:
-            from mpc import _penalty_kkt_kernel
-        except ImportError as exc:  # numba missing or broken: the NumPy check serves
-            _log.debug("numba unavailable (%s): NumPy KKT check", exc)
-            _kernel = None
-        else:
-            _kernel = _penalty_kkt_kernel
-    return _kernel  # type: ignore[return-value]
+    return optional_kernel("mpc._penalty_kkt_kernel", "NumPy KKT check")
 
 
 #: A row is at a bound within this distance [input units, rows of unit norm in U].

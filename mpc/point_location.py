@@ -19,11 +19,11 @@ import logging
 import time
 from collections.abc import Sequence
 from types import ModuleType
-from typing import Any
 
 import numpy as np
 
 from mpc import region_grid
+from mpc._optional_kernel import optional_kernel
 from mpc.errors import RegionTableError
 from mpc.region_grid import RegionGrid
 from mpc.validation import FloatArray
@@ -33,22 +33,10 @@ _log = logging.getLogger(__name__)
 INSIDE_TOL = 1e-9  # [θ units] slack of the point-location test (rows have unit normals)
 GRID_MIN_REGIONS = 64  # smaller tables are scanned whole: as fast, no bounding-box LPs
 
-_UNLOADED: Any = object()
-_kernels: Any = _UNLOADED
-
 
 def kernels() -> ModuleType | None:
     """The compiled kernel module, or None when numba cannot be imported (logged at debug)."""
-    global _kernels
-    if _kernels is _UNLOADED:
-        try:
-            from mpc import _point_location_kernels
-        except ImportError as exc:  # numba missing or broken: the NumPy search serves
-            _log.debug("numba unavailable (%s): NumPy point location", exc)
-            _kernels = None
-        else:
-            _kernels = _point_location_kernels
-    return _kernels
+    return optional_kernel("mpc._point_location_kernels", "NumPy point location")
 
 
 class RegionTable:
