@@ -153,6 +153,14 @@ class RunOptions:
             _check_seconds("silence_timeout_s", self.silence_timeout_s)
         _check_seconds("handshake_timeout_s", self.handshake_timeout_s)
         _check_seconds("arm_timeout_s", self.arm_timeout_s)
+        if self.expected_rig is not None and not (
+            isinstance(self.expected_rig, str) and 0 < len(self.expected_rig.encode("utf-8")) <= 255
+        ):
+            # Compared with the Hello's rig name, a str8 field: any other value can never match.
+            raise ValueError(
+                "expected_rig must be None or a rig name of 1 to 255 UTF-8 bytes (as a device's "
+                f"Hello announces it); got {self.expected_rig!r}"
+            )
         if self.phase_s is not None:
             _check_seconds("phase_s", self.phase_s, allow_zero=True)
             if self.rate_hz is not None:

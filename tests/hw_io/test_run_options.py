@@ -30,6 +30,9 @@ NAN, INF = math.nan, math.inf
         ({"duration_s": -1.0}, "duration_s must be a finite number of seconds > 0; got -1.0"),
         ({"rate_hz": NAN}, "rate_hz must be in (0, 20000] Hz; got nan"),
         ({"warmup_steps": True}, "warmup_steps must be an int >= 0; got True"),
+        ({"expected_rig": ""}, "expected_rig must be None or a rig name of 1 to 255 UTF-8 bytes"),
+        ({"expected_rig": "x" * 256}, "expected_rig must be None or a rig name of 1 to 255 UTF-8"),
+        ({"expected_rig": 3}, "(as a device's Hello announces it); got 3"),
     ],
 )  # fmt: skip
 def test_bad_timing_is_refused_naming_the_option_and_the_value(
@@ -43,6 +46,7 @@ def test_bad_timing_is_refused_naming_the_option_and_the_value(
 def test_good_timing_is_accepted() -> None:
     opts = RunOptions(duration_s=1e9, phase_s=0.0, rate_hz=500.0, arm_timeout_s=0.5)
     assert opts.duration_s == 1e9 and opts.phase_s == 0.0
+    assert RunOptions(expected_rig="custom-rig").expected_rig == "custom-rig"  # any str8 name
 
 
 def test_phase_past_the_controllers_period_is_refused_before_the_handshake() -> None:
