@@ -470,7 +470,7 @@ def hinfsyn_lmi(
 
     S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
     found = _optimal_level(bs, solver, clock, store, refine=not violations)
-    level, level_status, X1, Y1 = found.level, found.status, found.X, found.Y
+    level, X1, Y1 = found.level, found.X, found.Y
     if gamma is not None and level > gamma:
         raise InfeasibleLMI(float(gamma), "infeasible", solver, optimal_level=level)
     # Relative back-offs from the optimum. A requested level is a suboptimal design: rebuild at
@@ -498,7 +498,6 @@ def hinfsyn_lmi(
     size = max(np.linalg.eigvalsh((Xb + Xb.T) / 2)[-1], np.linalg.eigvalsh((Yb + Yb.T) / 2)[-1])
     bound = 10.0 * size
 
-    last_norm, attempts = np.inf, 0
     # A bound too tight for the backed-off level shows as a failed certificate at every δ: the
     # whole ladder is repeated once with a looser bound.
     ladder = [(f, d) for f in (1.0, 1e3) for d in deltas]
@@ -513,9 +512,6 @@ def hinfsyn_lmi(
             bp,
             ladder[:EXPLICIT_RUNGS],
             bound,
-            level,
-            level_status,
-            gamma,
             solver,
             clock,
             S,
@@ -529,8 +525,7 @@ def hinfsyn_lmi(
         rebuild.assign(bp, bound=bound)
         clock.add(time.perf_counter() - t0, 0.0)
         result = _rebuild_ladder(
-            P, b, bp, rebuild, ladder, bound, level, level_status, gamma, violations,
-            solver, clock, S, found,
+            P, b, bp, rebuild, ladder, bound, gamma, violations, solver, clock, S, found,
         )  # fmt: skip
     if isinstance(result, HinfResult):
         return result
@@ -547,8 +542,6 @@ def _rebuild_ladder(
     rebuild: RebuildProblem,
     ladder: list[tuple[float, float]],
     bound: float,
-    level: float,
-    level_status: SolveStatus,
     gamma: float | None,
     violations: tuple[str, ...],
     solver: str,
@@ -557,7 +550,8 @@ def _rebuild_ladder(
     found: _Level,
 ) -> HinfResult | tuple[float, int]:
     """Rebuild and certify along ``ladder`` (bound factor, δ); the first certified result, or
-    ``(last norm, attempts)`` when none certifies."""
+    ``(last norm, attempts)`` when none certifies. ``found`` is the optimal level solve."""
+    level = found.level
     last_norm, attempts = np.inf, 0
     for attempt, (factor, delta) in enumerate(ladder):
         attempts = attempt + 1
@@ -591,8 +585,8 @@ def _rebuild_ladder(
                 )
                 continue
         return _result(
-            K, cert, values, cm.cond_I_minus_XY, margin, delta, attempt, level, level_status,
-            gamma, violations, solver, clock, S, found,
+            K, cert, values, cm.cond_I_minus_XY, margin, delta, attempt, gamma, violations,
+            solver, clock, S, found,
         )  # fmt: skip
     return last_norm, attempts
 
@@ -605,8 +599,6 @@ def _result(
     margin: float,
     delta: float,
     attempt: int,
-    level: float,
-    level_status: SolveStatus,
     gamma: float | None,
     violations: tuple[str, ...],
     solver: str,
@@ -616,10 +608,11 @@ def _result(
     rebuild: str = "lmi",
 ) -> HinfResult:
     """The :class:`HinfResult` of a certified rebuild (``values``: its ``X, Y`` in the
-    rebuild coordinates)."""
+    rebuild coordinates; ``found``: the optimal level solve)."""
+    level = found.level
     if gamma is not None:
         status = SynthesisStatus.SUBOPTIMAL
-    elif level_status is SolveStatus.OPTIMAL_INACCURATE:
+    elif found.status is SolveStatus.OPTIMAL_INACCURATE:
         status = SynthesisStatus.OPTIMAL_INACCURATE
     elif violations:
         status = SynthesisStatus.SUBOPTIMAL_SINGULAR
@@ -648,7 +641,7 @@ def _result(
             certification_retries=attempt,
             cond_rebuild=cond,
             coupling_margin=margin,
-            solver_status=level_status.value,
+            solver_status=found.status.value,
             assumptions_violated=violations,
             problems_compiled=clock.compiled,
             problems_reused=clock.reused,
@@ -701,9 +694,6 @@ def _explicit_ladder(
     bp: PlantPartition,
     ladder: list[tuple[float, float]],
     bound: float,
-    level: float,
-    level_status: SolveStatus,
-    gamma: float | None,
     solver: str,
     clock: _Clock,
     S: np.ndarray,
@@ -712,7 +702,9 @@ def _explicit_ladder(
 ) -> HinfResult | None:
     """The closed-form rebuild along ``ladder``: for each (bound factor, δ) the margin re-solve
     of the projected LMIs at ``1 + δ`` (:class:`lmi_design.level_margin.LevelMarginProblem`)
-    and the explicit controller; the first certified result, ``None`` when none certifies."""
+    and the explicit controller; the first certified result, ``None`` when none certifies.
+    Optimal designs only (no requested level): ``found`` is the optimal level solve."""
+    level = found.level
     shape = level_shape(bp, bounded=True)
     key = ("hinf-level-margin", shape, solver.upper())
     with _problem(cache, key, lambda: LevelMarginProblem(shape), clock) as mp:
@@ -734,14 +726,14 @@ def _explicit_ladder(
             if not all(np.all(np.isfinite(M)) for M in (cm.AK, cm.BK, cm.CK, cm.DK)):
                 continue
             K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
-            cert = certify_hinf(P, K, level * (1.0 + delta) if gamma is None else float(gamma))
+            cert = certify_hinf(P, K, level * (1.0 + delta))
             _log.info(
                 "explicit δ = %.2e: stable %s, ‖T‖∞/γ_lmi − 1 = %.3e, cond(I − XY) = %.2e",
                 delta, cert.stable, cert.norm / level - 1.0, cm.cond_I_minus_XY,
             )  # fmt: skip
             if cert.passed:
                 return _result(
-                    K, cert, {"X": Xm, "Y": Ym}, cm.cond_I_minus_XY, margin, delta, attempt, level,
-                    level_status, gamma, (), solver, clock, S, found, "explicit",
+                    K, cert, {"X": Xm, "Y": Ym}, cm.cond_I_minus_XY, margin, delta, attempt,
+                    None, (), solver, clock, S, found, "explicit",
                 )  # fmt: skip
     return None
