@@ -18,8 +18,19 @@ Three ways to evaluate ``γ*(θ)`` (:class:`SearchPath`):
 - ``RICCATI``: every step designs a Glover–Doyle controller (:func:`lmi_design.hinfsyn` with
   ``method="riccati"``) and takes its recomputed closed-loop norm as the level.
 
+A step's verdict ``γ*(θ) ≤ 1`` is taken from the level its LMI solution *proves*
+(:func:`lmi_design.level_check.proven_level`: the solution's ``X, Y`` re-checked in double
+precision), not from the solver's ``γ``: near the optimum the solves of these (often singular)
+problems end ``OPTIMAL_INACCURATE`` (the pendulum's combined design: 13 of its 15 steps), and
+an inaccurate level is not a bound — it can sit on either side of the optimum.  A step whose
+solver level is ≤ 1 but whose solution proves no level ≤ 1 counts as infeasible (θ* can only
+come out lower, never unproven).  No step designs a controller; only the final design does.
+
 The design returned is made at ``θ_d = θ*·(1 − backoff)`` and certified by recomputing the
-closed loop: stable and ``‖lft(P(θ_d), K)‖∞ ≤ 1``; the back-off is widened until it is.
+closed loop: stable and ``‖lft(P(θ_d), K)‖∞ ≤ 1``; the back-off is doubled while the
+certificate fails, and quadrupled when the synthesis itself failed (no controller: on the
+singular tracking plant the rebuild's conic solve fails with a numerical error when the slack
+of level 1 over ``γ*(θ_d)`` is below ~5e-3, whatever the back-off ladder inside the synthesis).
 """
 
 from __future__ import annotations
@@ -37,8 +48,16 @@ import control
 import cvxpy as cp
 import numpy as np
 
-from lmi_design.errors import AssumptionViolation, LmiDesignError, NotStabilizable
-from lmi_design.hinf_lmi import build_hinf_feasibility
+from lmi_design.assumptions import riccati_violations
+from lmi_design.errors import (
+    AssumptionViolation,
+    CertificateFailed,
+    InfeasibleLMI,
+    LmiDesignError,
+    NotStabilizable,
+)
+from lmi_design.hinf_lmi import HinfFeasibilityProblem, build_hinf_feasibility
+from lmi_design.level_check import proven_level
 from lmi_design.norms import hinfnorm
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.regions import LMIRegion
@@ -165,9 +184,14 @@ class SearchStep:
     feasible : bool
         ``level ≤ 1``.
     solve_time_s : float
-        Wall time of the step [s] (build + solve; the parametric path compiles only once).
+        Wall time of the step [s] (build + solve + proof; the parametric path compiles only
+        once).
     status : str
         The solver's mapped status (or ``"riccati"``/error name).
+    proven : float
+        The level the step's LMI solution proves (:func:`_proof`; ``≤ 1`` exactly when
+        ``feasible``); ``inf`` when it proves none.  For Riccati steps the recomputed
+        closed-loop norm, itself a certificate (equal to ``level``).
     """
 
     theta: float
@@ -175,6 +199,7 @@ class SearchStep:
     feasible: bool
     solve_time_s: float
     status: str
+    proven: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -250,6 +275,71 @@ def _balanced(b: PlantPartition, t: np.ndarray | None = None) -> dict[str, np.nd
     return {name: getattr(s, name) for name in (*_PARAM_BLOCKS, *_FIXED_BLOCKS)}
 
 
+def _partition_of(blocks: dict[str, np.ndarray], dt: float) -> PlantPartition:
+    """A :class:`PlantPartition` of numeric ``blocks`` (``D22 = 0``: it enters no H∞ LMI)."""
+    p2, m2 = blocks["C2"].shape[0], blocks["B2"].shape[1]
+    return PlantPartition(
+        A=blocks["A"], B1=blocks["B1"], B2=blocks["B2"], C1=blocks["C1"], C2=blocks["C2"],
+        D11=blocks["D11"], D12=blocks["D12"], D21=blocks["D21"], D22=np.zeros((p2, m2)), dt=dt,
+    )  # fmt: skip
+
+
+def _proof(b: PlantPartition, lmi: HinfFeasibilityProblem, level: float) -> float:
+    """The level the solution ``X, Y`` of ``lmi`` proves on ``b`` (``inf``: none).
+
+    :func:`lmi_design.level_check.proven_level` from the solver's level; when that finds no
+    proof (it widens the level by 1 % at most) but the solver's level is below 1, level 1
+    itself is checked — all a bisection step has to decide.
+    """
+    X, Y = lmi.X.value, lmi.Y.value
+    if X is None or Y is None or not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
+        return math.inf
+    proven = proven_level(b, level, X, Y)
+    if not np.isfinite(proven) and level < 1.0:
+        proven = proven_level(b, 1.0, X, Y)
+    return float(proven)
+
+
+def _resolved_proof(build: PlantBuilder, theta: float, solver: str) -> float:
+    """A level ``P(θ)`` provably reaches, by stronger means than the step's one-shot solve.
+
+    For the few steps (those next to θ*) whose one-shot solve reports a level ≤ 1 that its
+    ``X, Y`` do not prove: the parametric problem is compiled once with the scaling of the
+    bracket's mean, and its solutions there can violate the LMIs by ~1e-3 of the level
+    (pendulum disturbance design at θ = 24.8045: solver 0.99994, proven 1.00032; the Riccati
+    optimum is 0.99953).  First the synthesis' own optimal-level solve (re-centred on a first
+    solution, see :mod:`lmi_design.lmi_synthesis`; a private entry point of that module,
+    reached only here) and the level its ``X, Y`` prove; when that proves no level ≤ 1 on a
+    regular plant (Riccati's assumptions hold), the recomputed closed-loop norm of the
+    Glover–Doyle optimal controller, itself a certificate (a plant of ``test_search``: LMI
+    proofs 1.0019 at a θ where the Riccati controller reaches 0.99773).  ``inf``: no proof.
+    """
+    from lmi_design import hinfsyn  # type: ignore[attr-defined]
+    from lmi_design import lmi_synthesis as syn
+
+    gp = build(theta)
+    b = partition(gp.P, gp.nmeas, gp.ncon)
+    b = dataclasses.replace(b, D22=np.zeros_like(b.D22))
+    bs = scale_states(b, balancing_scaling(b))
+    regular = not tuple(riccati_violations(bs))
+    try:
+        found = syn._optimal_level(bs, solver, syn._Clock(), syn.PROBLEM_CACHE, refine=regular)
+        proven = float(found.proven)
+    except LmiDesignError as exc:
+        _log.info("θ = %.6g: optimal-level re-solve failed: %s", theta, exc)
+        proven = math.inf
+    if proven <= 1.0 or not regular:
+        return proven
+    try:
+        K = hinfsyn(gp.P, gp.nmeas, gp.ncon, method="riccati").K
+    except LmiDesignError as exc:
+        _log.info("θ = %.6g: Riccati design failed: %s", theta, exc)
+        return proven
+    norm = closed_loop_norm(gp, K)
+    _log.info("θ = %.6g: LMI proof %.6g, Riccati controller certifies %.6g", theta, proven, norm)
+    return min(proven, norm)
+
+
 @dataclass(frozen=True)
 class _AffinePlant:
     """``M(θ) = M₀ + θ·M₁`` for the blocks in ``_PARAM_BLOCKS``, constants for the rest."""
@@ -257,8 +347,18 @@ class _AffinePlant:
     offset: dict[str, np.ndarray]
     slope: dict[str, np.ndarray]
     fixed: dict[str, np.ndarray]
-    #: Discrete-time plant family (the discrete bounded-real LMIs are used).
-    discrete: bool = False
+    #: Sample time [s] of the plant family (0: continuous; else the discrete LMIs are used).
+    dt: float = 0.0
+
+    @property
+    def discrete(self) -> bool:
+        """Discrete-time plant family."""
+        return self.dt != 0
+
+    def at(self, theta: float) -> PlantPartition:
+        """The balanced blocks at ``θ`` as a partition (numeric, for the proof)."""
+        blocks = {n: self.offset[n] + theta * self.slope[n] for n in _PARAM_BLOCKS}
+        return _partition_of({**blocks, **self.fixed}, self.dt)
 
 
 def _affine_decomposition(build: PlantBuilder, lo: float, hi: float) -> _AffinePlant:
@@ -292,7 +392,7 @@ def _affine_decomposition(build: PlantBuilder, lo: float, hi: float) -> _AffineP
         if not np.allclose(predicted, s_mid[name], rtol=0, atol=_AFFINE_RTOL * scale):
             raise ParameterNotAffine(name, "is not affine in θ")
         offset[name], slope[name] = m0, m1
-    return _AffinePlant(offset, slope, fixed, discrete=parts[2].is_discrete)
+    return _AffinePlant(offset, slope, fixed, dt=float(parts[2].dt))
 
 
 # --------------------------------------------------------------------------------------------
@@ -317,9 +417,15 @@ class _RebuildLevel:
             s["A"], s["B1"], s["B2"], s["C1"], s["C2"], s["D11"], s["D12"], s["D21"],
             gamma=None, discrete=b.is_discrete,
         )  # fmt: skip
-        report = solve(lmi.problem, self.solver)
-        level = lmi.gamma_value if report.status.has_solution else math.inf
-        return _step(theta, level, time.perf_counter() - t0, report.status.value)
+        # quiet: an inaccurate solve is expected near θ*; its level is proven, not trusted.
+        report = solve(lmi.problem, self.solver, quiet=True)
+        if not report.status.has_solution:
+            return _step(theta, math.inf, time.perf_counter() - t0, report.status.value)
+        level = lmi.gamma_value
+        proven = _proof(_partition_of(s, b.dt), lmi, level)
+        if level <= 1.0 < proven:
+            proven = _resolved_proof(self.build, theta, self.solver)
+        return _step(theta, level, time.perf_counter() - t0, report.status.value, proven)
 
 
 class _ParametricLevel:
@@ -347,17 +453,23 @@ class _ParametricLevel:
             discrete=affine.discrete,
         )
         self.solver = solver
+        self.affine = affine
 
     def __call__(self, theta: float) -> SearchStep:
         t0 = time.perf_counter()
         self.theta.value = float(theta)
-        report = solve(self.lmi.problem, self.solver)
+        # quiet: an inaccurate solve is expected near θ*; its level is proven, not trusted.
+        report = solve(self.lmi.problem, self.solver, quiet=True)
         if not report.status.has_solution:
             # A backend failure on one θ is usually numerical (the scaling was fixed at the
             # bracket's mean); the same θ rebuilt with its own scaling decides instead.
             _log.info("parametric solve at θ = %.6g: %s; rebuilding", theta, report.status.value)
             return self.fallback(theta)
-        return _step(theta, self.lmi.gamma_value, time.perf_counter() - t0, report.status.value)
+        level = self.lmi.gamma_value
+        proven = _proof(self.affine.at(float(theta)), self.lmi, level)
+        if level <= 1.0 < proven:
+            proven = _resolved_proof(self.fallback.build, theta, self.solver)
+        return _step(theta, level, time.perf_counter() - t0, report.status.value, proven)
 
 
 class _RiccatiLevel:
@@ -380,13 +492,27 @@ class _RiccatiLevel:
             return _step(theta, math.inf, time.perf_counter() - t0, type(exc).__name__)
         level = closed_loop_norm(gp, K)
         self.designs[theta] = (gp, K, level)
-        return _step(theta, level, time.perf_counter() - t0, "riccati")
+        # The recomputed closed-loop norm is a certificate: it proves itself.
+        return _step(theta, level, time.perf_counter() - t0, "riccati", level)
 
 
-def _step(theta: float, level: float, seconds: float, status: str) -> SearchStep:
+def _step(
+    theta: float, level: float, seconds: float, status: str, proven: float = math.inf
+) -> SearchStep:
+    """A :class:`SearchStep`: feasible when the ``proven`` level is ≤ 1."""
     level = float(level) if np.isfinite(level) else math.inf
-    step = SearchStep(float(theta), level, level <= 1.0, seconds, status)
-    _log.debug("θ = %.6g: level %.6g (%s) in %.3f s", theta, level, status, seconds)
+    proven = float(proven) if np.isfinite(proven) else math.inf
+    step = SearchStep(float(theta), level, proven <= 1.0, seconds, status, proven)
+    if level <= 1.0 < proven:
+        _log.info(
+            "θ = %.6g: solver level %.6g (%s) but its X, Y prove %.6g: counted infeasible",
+            theta, level, status, proven,
+        )  # fmt: skip
+    else:
+        _log.debug(
+            "θ = %.6g: level %.6g, proven %.6g (%s) in %.3f s", theta, level, proven, status,
+            seconds,
+        )  # fmt: skip
     return step
 
 
@@ -571,7 +697,7 @@ def largest_weight_parameter(
         return steps[-1].feasible
 
     if not evaluate(lo):
-        raise NoFeasibleParameter(lo, steps[-1].level)
+        raise NoFeasibleParameter(lo, min(steps[-1].level, steps[-1].proven))
     if evaluate(hi):
         status, theta_ok, theta_bad = SearchStatus.UPPER_BOUND_FEASIBLE, hi, None
     else:
@@ -582,13 +708,21 @@ def largest_weight_parameter(
                 theta_ok = mid
             else:
                 theta_bad = mid
+    inaccurate = sum(s.status == "optimal_inaccurate" for s in steps)
+    unproven = sum(s.level <= 1.0 < s.proven for s in steps)
     _log.info(
-        "largest weight parameter %.6g (%s, %d steps, %s)",
-        theta_ok,
-        path.value,
-        len(steps),
-        status.value,
-    )
+        "largest weight parameter %.6g (%s, %d steps, %d of them OPTIMAL_INACCURATE, decided by "
+        "their proven levels; %s)",
+        theta_ok, path.value, len(steps), inaccurate, status.value,
+    )  # fmt: skip
+    if unproven:
+        # Not a warning: the bisection stays honest (θ* is a proven-feasible parameter), the
+        # bracket is only wider than rtol on the side of the unproven steps.
+        _log.info(
+            "%d bisection steps had a solver level ≤ 1 their X, Y do not prove; counted "
+            "infeasible, so θ* = %.6g may be low",
+            unproven, theta_ok,
+        )  # fmt: skip
     if not design:
         return WeightSearchResult(
             status,
@@ -615,6 +749,18 @@ def largest_weight_parameter(
     return dataclasses.replace(result, setup_time_s=setup_time_s)
 
 
+SINGULAR_BACKOFF_FACTOR: float = 4.0
+"""The first design back-off is ``backoff`` times this on a singular plant (Riccati's
+assumptions violated, e.g. the imaginary-axis zero of the pendulum's tracking plant).
+
+There the level-1 rebuild needs more slack over ``γ*(θ_d)`` than a regular plant's: measured
+on the tracking design at θ*·(1 − b), the rebuild's conic solve ends in a numerical error
+(Clarabel NumericalError, step length 0 after ~22 iterations) at every rung of the
+synthesis' ladder for ``b = 2e-3`` (slack 2.5e-3) and, run after run, intermittently at
+``4e-3``; ``8e-3`` certified in every run tried.  Starting there saves the failed syntheses
+(8 failed solves each) the doubling ladder spent first."""
+
+
 def _certified_design(
     build_plant: PlantBuilder,
     status: SearchStatus,
@@ -626,16 +772,34 @@ def _certified_design(
     steps: list[SearchStep],
     pole_region: LMIRegion | None = None,
 ) -> WeightSearchResult:
-    """LMI design at ``θ*·(1 − b)``, doubling ``b`` until the closed loop certifies ≤ 1."""
+    """LMI design at ``θ*·(1 − b)``, widening ``b`` until the closed loop certifies ≤ 1.
+
+    ``b`` doubles after a controller that misses the certificate and quadruples after a
+    synthesis that returned none (its rebuild solves failed or never gave a stable loop at
+    any of its own back-offs): the latter is the singular problems' failure mode, where the
+    slack of level 1 over the optimum, not a finer ladder, is what is missing.
+    """
     b = backoff
+    first = build_plant(theta_ok)
+    if tuple(riccati_violations(partition(first.P, first.nmeas, first.ncon))):
+        b = min(SINGULAR_BACKOFF_FACTOR * backoff, 0.5)
+        _log.info("singular plant: first design back-off %.3g (×%g)", b, SINGULAR_BACKOFF_FACTOR)
     gp, K, norm, theta_d = None, None, math.inf, theta_ok
     for attempt in range(1, attempts + 1):
         theta_d = theta_ok * (1.0 - b)
         gp = build_plant(theta_d)
+        widen = 2.0
         try:
             K = _synthesize(gp, "lmi", pole_region)
         except LmiDesignError as exc:
-            _log.warning("design at θ = %.6g failed (%s); backing off", theta_d, exc)
+            no_controller = isinstance(exc, CertificateFailed) and not math.isfinite(
+                exc.gamma_achieved
+            )
+            widen = 4.0 if no_controller else 2.0
+            # Expected on singular plants close to θ* (and handled by backing off): INFO; a
+            # design that never certifies is warned about below.
+            log = _log.info if isinstance(exc, CertificateFailed | InfeasibleLMI) else _log.warning
+            log("design at θ = %.6g failed (%s); backing off ×%g", theta_d, exc, widen)
             K, norm = None, math.inf
         else:
             norm = closed_loop_norm(gp, K)
@@ -644,7 +808,7 @@ def _certified_design(
             return WeightSearchResult(
                 status, path, theta_ok, theta_bad, theta_d, gp, K, norm, True, tuple(steps)
             )
-        b = min(2 * b, 0.5)
+        b = min(widen * b, 0.5)
     _log.warning("no certified design below θ* = %.6g after %d attempts", theta_ok, attempts)
     return WeightSearchResult(
         status, path, theta_ok, theta_bad, theta_d, gp, K, norm, False, tuple(steps)

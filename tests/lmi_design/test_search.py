@@ -91,7 +91,8 @@ def test_known_answer_when_the_control_cannot_act(parametric: bool) -> None:
     assert res.path is (SearchPath.PARAMETRIC if parametric else SearchPath.REBUILD)
     assert res.theta <= res.theta_infeasible <= res.theta * (1 + RTOL)
     assert res.theta == pytest.approx(expected, rel=RTOL + tol("CLARABEL", "gamma_rel"))
-    assert all(s.feasible == (s.level <= 1.0) for s in res.steps)
+    # Each verdict is the proven level (an upper bound on the optimum), never the solver's alone.
+    assert all(s.feasible == (s.proven <= 1.0) and s.level <= s.proven for s in res.steps)
     # Geometric bisection from a 1000:1 bracket to 1e-3: 2 end points + ceil(log2(ln 1000/ln 1.001)).
     assert res.iterations == 2 + math.ceil(math.log2(math.log(1000) / math.log(1 + RTOL)))
 
@@ -102,8 +103,8 @@ def test_parametric_and_rebuild_paths_agree_and_bracket_is_tight() -> None:
     assert par.path is SearchPath.PARAMETRIC and reb.path is SearchPath.REBUILD
     assert par.theta == pytest.approx(reb.theta, rel=RTOL)
     for res in (par, reb):
-        levels = {s.theta: s.level for s in res.steps}
-        assert levels[res.theta] <= 1.0 < levels[res.theta_infeasible]
+        proven = {s.theta: s.proven for s in res.steps}
+        assert proven[res.theta] <= 1.0 < proven[res.theta_infeasible]
         assert res.theta_infeasible / res.theta <= 1 + RTOL
     # Infeasible slightly above θ*, feasible slightly below, by an independent rebuild solve.
     check = largest_weight_parameter(
@@ -114,7 +115,7 @@ def test_parametric_and_rebuild_paths_agree_and_bracket_is_tight() -> None:
         design=False,
         rtol=0.5,
     )
-    assert check.steps[0].level < 1.0 < check.steps[1].level
+    assert check.steps[0].proven < 1.0 < check.steps[1].proven
 
 
 def test_non_affine_parameter_falls_back_to_rebuild() -> None:
@@ -190,3 +191,20 @@ def test_pole_region_constrains_the_certified_design_not_the_search() -> None:
         largest_weight_parameter(
             _tracking_plant, 1e-3, 1.0, method="riccati", pole_region=disk(0.0, 200.0)
         )
+
+
+def test_step_verdicts_are_proofs_and_theta_star_is_achievable() -> None:
+    # Near θ* the one-shot solves of this plant report levels their X, Y do not satisfy
+    # (measured: solver 0.99969 at θ = 0.026536, X, Y prove 1.0019); such a step is decided by
+    # the synthesis' level solve or, this plant being regular, a Riccati controller.
+    _hinfsyn_or_skip()
+    from lmi_design import hinfsyn
+
+    res = largest_weight_parameter(_tracking_plant, 1e-3, 1.0, design=False)
+    for s in res.steps:
+        assert s.feasible == (s.proven <= 1.0)
+    # θ* is achievable, by an independent Glover–Doyle design at θ* (its recomputed norm).
+    gp = _tracking_plant(res.theta)
+    K = hinfsyn(gp.P, gp.nmeas, gp.ncon, method="riccati").K
+    assert closed_loop_norm(gp, K) <= 1.0
+    assert res.theta_infeasible / res.theta <= 1 + RTOL
