@@ -201,10 +201,25 @@ class MPCController:
         self._zero_d = np.zeros(
             0 if observer is None or observer.estimate_disturbance else observer.n_d
         )
-        self.reset()
+        self._reset_state()
 
     def reset(self) -> None:
-        """Reset the MPC, the observer (estimate at the operating point) and the adaptation."""
+        """Reset the MPC, the observer (estimate at the operating point) and the adaptation,
+        and build what the law builds on first need (:meth:`warm_up`), once.
+
+        A loop that resets its controller before it starts never pays for that build on the
+        clock: ``hw_io``'s runner resets before its disarmed warm-up steps and arming.
+        """
+        self.warm_up()
+        self._reset_state()
+
+    def warm_up(self) -> float:
+        """Build the law's lazily built parts now (``OnlineMPC.warm_up``: the sparse peer of a
+        soft ``"auto"`` MPC); the seconds it took, 0 when there is nothing left to build."""
+        warm_up = getattr(self.mpc, "warm_up", None)
+        return float(warm_up()) if callable(warm_up) else 0.0
+
+    def _reset_state(self) -> None:
         self.mpc.reset()
         if self.observer is not None:
             self.observer.reset()

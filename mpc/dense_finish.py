@@ -23,8 +23,15 @@ last sample, or a bounded state off its one-step prediction by more than
 any ADMM iteration, and otherwise when the soft ADMM solve ends not OPTIMAL. On the review
 problem's 50 cold states (``frictionlab bench mpc``, ``cold_soft_states``): 0 fallbacks and
 |Δu| ≤ 2e-11 against cvxpy + Clarabel, where the condensed ADMM route fell back on 33 and the
-sparse form falls back on 10 (28 more inaccurate, up to 0.6 off). DAQP has no time budget of
-ours: with ``time_limit_s`` the cold route is off and the finish runs only on time left.
+sparse form falls back on 10 (28 more inaccurate, up to 0.6 off).
+
+With ``time_limit_s`` the cold route is off, and the finish after ADMM gets only the time the
+earlier attempts left (none left: not run) as DAQP's own ``time_limit``. DAQP reads its clock
+between iterations, so it stops after the limit, not at it: on a 60-variable, 150-row random QP
+that takes 110 iterations (~1 ms), a 1e-7 s limit stopped it after 32 iterations, ~0.4 ms
+(setup, a dense factorisation of the Hessian, is not interruptible). A finish that hits the
+limit gives no plan and says so (:attr:`DenseSoftFinish.last_time_limited`); the step is then
+reported TIME_LIMIT unless ADMM's inaccurate plan is usable (:meth:`mpc.OnlineMPC.step`).
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from mpc.errors import InvalidParameter
 from mpc.validation import FloatArray
 
 _log = logging.getLogger(__name__)
@@ -44,6 +52,9 @@ _log = logging.getLogger(__name__)
 EPS_PROX = 1e-3
 #: Stop of its outer proximal iterations (the change of the iterate).
 ETA_PROX = 1e-12
+#: DAQP's exit flag of a solve stopped by its ``time_limit`` (DAQP_EXIT_TIMELIMIT in daqp's C
+#: header ``constants.h``); 1 is optimal.
+EXIT_TIME_LIMIT = -7
 
 
 class DenseSoftFinish:
@@ -67,6 +78,8 @@ class DenseSoftFinish:
         self._sense = np.zeros(self._A.shape[0], dtype=np.int32)
         self.solves = 0
         self.last_time_s = 0.0
+        #: Whether the last :meth:`solve` stopped at its time limit.
+        self.last_time_limited = False
 
     @property
     def hessian(self) -> FloatArray:
@@ -79,22 +92,33 @@ class DenseSoftFinish:
         self._H = np.ascontiguousarray(upper + np.triu(upper, 1).T)
 
     def solve(
-        self, q: FloatArray, l: FloatArray, u: FloatArray
+        self, q: FloatArray, l: FloatArray, u: FloatArray, *, time_limit_s: float | None = None
     ) -> tuple[FloatArray, FloatArray] | None:
         """The QP's solution ``z`` (shape (n,)) and row multipliers ``y`` (shape (m,), OSQP's
         sign: positive at an upper bound), or None unless DAQP ends optimal with finite values.
 
-        ``l``, ``u`` may hold OSQP's infinity (1e30), which DAQP also reads as unbounded.
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+        l, u : ndarray, shape (m,)
+            May hold OSQP's infinity (1e30), which DAQP also reads as unbounded.
+        time_limit_s : float, optional
+            DAQP's time budget [s] (> 0; None: none). A solve it stops returns None and sets
+            :attr:`last_time_limited`.
         """
+        if time_limit_s is not None and not time_limit_s > 0.0:
+            raise InvalidParameter("time_limit_s", "None or a time > 0 [s]", time_limit_s)
         self.solves += 1
         t0 = time.perf_counter()
         try:
             z, _, exitflag, info = self._daqp.solve(
                 self._H, np.array(q, dtype=float), self._A, np.array(u, dtype=float),
                 np.array(l, dtype=float), self._sense, eps_prox=EPS_PROX, eta_prox=ETA_PROX,
+                time_limit=0.0 if time_limit_s is None else float(time_limit_s),
             )  # fmt: skip
         finally:
             self.last_time_s = time.perf_counter() - t0
+        self.last_time_limited = exitflag == EXIT_TIME_LIMIT
         if exitflag != 1:
             _log.debug("dense finish: DAQP exit flag %s", exitflag)
             return None

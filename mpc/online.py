@@ -7,7 +7,8 @@ bounds in the condensed form, slack-free solves certified by their multipliers f
 :mod:`mpc.exact_penalty`; a soft solve ADMM leaves unfinished, and every cold step, is
 finished exactly by DAQP, :mod:`mpc.dense_finish`). With ``formulation="auto"`` and soft
 bounds in the condensed form, a step whose condensed solve is still not usable goes to a sparse
-peer (the same problem in the sparse form, set up alongside) before any fallback. A solve that
+peer (the same problem in the sparse form, :mod:`mpc.sparse_peer`, built on first need or by
+:meth:`OnlineMPC.warm_up`) before any fallback. A solve that
 is not usable within the budget falls back to the shifted previous plan, then to the saturated
 LQR law (or, when the model has no LQR law, to the saturated steady input, labelled so); the
 command is always finite.
@@ -45,6 +46,7 @@ from mpc.osqp_ import (
     osqp_infinity,
 )
 from mpc.qp_builder import QPVectors, build_qp, hessian_data
+from mpc.sparse_peer import SparsePeer
 from mpc.spec import MPCSpec, StateConstraintKind, TerminalCost
 from mpc.statistics import FallbackEvent, SolveStatistics, StatisticsRecorder
 from mpc.status import CommandSource, SolveStatus
@@ -119,13 +121,16 @@ def choose_formulation(spec: MPCSpec) -> str:
 
 
 def _sparse_settings(settings: OSQPSettings) -> OSQPSettings:
-    """The sparse preset with the tolerances and budget of ``settings`` (the sparse peer's)."""
+    """The sparse preset with the tolerances, budget and polishing of ``settings`` (the sparse
+    peer's: polished when the condensed soft solve is, so that its plan can pass the
+    exact-penalty KKT check that an OPTIMAL label needs, :mod:`mpc.sparse_peer`)."""
     return OSQPSettings.control(
         "sparse",
         eps_abs=settings.eps_abs,
         eps_rel=settings.eps_rel,
         max_iter=settings.max_iter,
         time_limit_s=settings.time_limit_s,
+        polishing=settings.polishing,
     )
 
 
@@ -324,6 +329,7 @@ class OnlineMPC:
         self._shortcut: HardShortcut | None = None
         self._dense_finish: DenseSoftFinish | None = None
         self._dense_finishes = 0
+        self._finish_time_limits = 0
         self._cold_finishes = 0
         # The last accepted sample (state, command, affine term) for the cold-step test;
         # x_prev None: no accepted plan then.
@@ -341,21 +347,26 @@ class OnlineMPC:
         self._soft_time_limit = self.settings.time_limit_s  # the soft workspace's current one
         self._recorder = StatisticsRecorder()
         # "auto" with soft bounds, condensed: a sparse peer solves the steps whose condensed
-        # solve (and its exact finish) is not usable, before any fallback plan.
-        self._sparse_peer: OnlineMPC | None = None
+        # solve (and its exact finish) is not usable, before any fallback plan. Built on first
+        # need or by warm_up() (its OSQP setup is ~0.15 s; mpc.sparse_peer).
+        self._sparse_peer: SparsePeer | None = None
         self._sparse_solves = 0
         if auto and self._shortcut is not None:
-            self._sparse_peer = OnlineMPC(
-                model,
-                horizon,
-                Q,
-                R,
-                **problem_args,
-                settings=_sparse_settings(self.settings),
-                formulation="sparse",
-                infeasible_target=infeasible_target,
-                name=f"{name}/sparse",
-            )
+
+            def build_peer(peer_settings: OSQPSettings) -> OnlineMPC:
+                return OnlineMPC(
+                    model,
+                    horizon,
+                    Q,
+                    R,
+                    **problem_args,
+                    settings=peer_settings,
+                    formulation="sparse",
+                    infeasible_target=infeasible_target,
+                    name=f"{name}/sparse",
+                )
+
+            self._sparse_peer = SparsePeer(build_peer, _sparse_settings(self.settings), name)
         # Hot-loop constants: slices and clipped bound copies kept in sync with the templates.
         self._u_index = self.layout.u(0)
         self._inputs = self.layout.inputs
@@ -428,7 +439,7 @@ class OnlineMPC:
         self._recorder.reset()
         peer = getattr(self, "_sparse_peer", None)
         if peer is not None:
-            peer.reset(u_prev=u_prev)
+            peer.reset(u_prev)
 
     def update(self, **changes: object) -> None:
         """Change weights or bounds without a new OSQP setup.
@@ -501,7 +512,7 @@ class OnlineMPC:
         self._vectors.set_target(self._target.x_s, self._target.u_s)
         self._push_all_vectors()
         if self._sparse_peer is not None:
-            self._sparse_peer.update(**changes)
+            self._sparse_peer.update(changes)
 
     def update_settings(self, settings: OSQPSettings) -> None:
         """Change OSQP tolerances, budgets or polishing without a new setup."""
@@ -890,7 +901,8 @@ class OnlineMPC:
         solve it was to finish) with the finish's time added, or, with ``raw`` None (a cold
         step, no ADMM solve yet), a MAX_ITER solve of 0 iterations holding that time.
 
-        Skipped when a time limit is set and the earlier attempts used it up. The OSQP
+        With a time limit, DAQP gets what the earlier attempts left (none left: skipped); a
+        finish that hits it returns ``raw`` as TIME_LIMIT unless ``raw`` is usable. The OSQP
         workspace is warm-started from the finished plan, so the next sample's ADMM starts at
         an optimum.
         """
@@ -901,15 +913,27 @@ class OnlineMPC:
         if finish is None or shortcut is None:
             return raw
         limit = self.settings.time_limit_s
+        left: float | None = None
         if limit is not None:
             used = raw.solver_time_s + (spent.solver_time_s if spent is not None else 0.0)
-            if used >= limit:
+            left = limit - used
+            if left <= 0.0:
                 return raw
         vec = self._vectors
-        result = finish.solve(vec.q, vec.l, vec.u)
+        result = finish.solve(vec.q, vec.l, vec.u, time_limit_s=left)
         elapsed = finish.last_time_s
         if result is None:
-            return raw._replace(solver_time_s=raw.solver_time_s + elapsed)
+            raw = raw._replace(solver_time_s=raw.solver_time_s + elapsed)
+            if finish.last_time_limited:
+                # The budget ran out in the finish: say so, unless ADMM's inaccurate plan is
+                # still usable (then that plan is applied, and counted inaccurate).
+                self._finish_time_limits += 1
+                _log.debug("%s: dense finish stopped at its time limit", self.name)
+                if not raw.status.usable:
+                    raw = raw._replace(
+                        status=SolveStatus.TIME_LIMIT, status_val=TIME_LIMIT_STATUS_VAL
+                    )
+            return raw
         z, y = result
         check = shortcut.check_soft(z, y)
         if not check.passed:
@@ -960,15 +984,18 @@ class OnlineMPC:
         """Cold steps solved by the dense finish before any ADMM iteration since setup."""
         return self._cold_finishes
 
-    def _solve_sparse_peer(self, peer: OnlineMPC, x: FloatArray, raw: RawSolve) -> RawSolve | None:
+    def _solve_sparse_peer(
+        self, sparse_peer: SparsePeer, x: FloatArray, raw: RawSolve
+    ) -> RawSolve | None:
         """The sparse peer's solve of this step (same state, previous input, reference and
         affine term) in the condensed layout, adding ``raw``'s iterations and time; None when
-        it is not usable or the time limit is used up."""
+        it is not usable or the time limit is used up (then the peer is not even built)."""
         limit = self.settings.time_limit_s
-        if limit is not None:
-            left = limit - raw.solver_time_s
-            if left <= 0.0:
-                return None
+        left = None if limit is None else limit - raw.solver_time_s
+        if left is not None and left <= 0.0:
+            return None
+        peer = sparse_peer.get()
+        if left is not None:
             peer._workspace.set_budget(peer.settings.max_iter, left)
             peer._soft_time_limit = left
         self._sparse_solves += 1
@@ -985,20 +1012,50 @@ class OnlineMPC:
             return None
         _log.info("%s: condensed solve %s; the sparse peer solved the step", self.name, raw.status)
         z = np.concatenate([sol.U.ravel(), sol.slack.ravel()])
+        status = sol.status
+        shortcut = self._shortcut
+        if status is _OPTIMAL and shortcut is not None:
+            # OPTIMAL means what it means on the condensed path: the plan passes the
+            # exact-penalty KKT check (mpc.sparse_peer: same rows, same multipliers).
+            y = sparse_peer.condensed_multipliers(peer._workspace.dual())
+            check = shortcut.check_soft(z, y)
+            if not check.passed:
+                _log.debug("%s: sparse peer plan KKT check %s: inaccurate", self.name, check)
+                status = _INACCURATE
         return RawSolve(
             z,
-            sol.status,
-            SOLVED_STATUS_VAL if sol.status is _OPTIMAL else raw.status_val,
+            status,
+            SOLVED_STATUS_VAL if status is _OPTIMAL else raw.status_val,
             iterations,
             solver_time,
             sol.cost - self._vectors.constant(),
         )
+
+    def warm_up(self) -> float:
+        """Build what is otherwise built on first need (the sparse peer of ``"auto"`` with soft
+        bounds, :mod:`mpc.sparse_peer`), so that no control step pays for it.
+
+        Call it before a real-time loop (:meth:`mpc.MPCController.reset` does). Returns the
+        seconds it took (0 when there is nothing to build).
+        """
+        peer = self._sparse_peer
+        return 0.0 if peer is None else peer.warm_up()
+
+    @property
+    def sparse_peer_built(self) -> bool:
+        """Whether the sparse peer exists (False also when there is none)."""
+        return self._sparse_peer is not None and self._sparse_peer.built
 
     @property
     def sparse_peer_solves(self) -> int:
         """Steps handed to the sparse peer (``formulation="auto"``, condensed with soft bounds)
         since setup."""
         return self._sparse_solves
+
+    @property
+    def dense_finish_time_limits(self) -> int:
+        """Dense finishes (:mod:`mpc.dense_finish`) stopped by ``time_limit_s`` since setup."""
+        return self._finish_time_limits
 
     @property
     def dense_finishes(self) -> int:
