@@ -79,9 +79,13 @@ _layer_checked = False
 
 
 def _renew_lock_in_child() -> None:
-    """A forked child gets a fresh lock: the parent's may have been held by another thread."""
-    global _PARALLEL_LOCK
+    """A forked child gets a fresh lock: the parent's may have been held by another thread.
+
+    And its new workers are checked (and pinned, if asked) after its first launch.
+    """
+    global _PARALLEL_LOCK, _layer_checked
     _PARALLEL_LOCK = threading.Lock()
+    _layer_checked = False
 
 
 if hasattr(os, "register_at_fork"):  # POSIX
@@ -89,7 +93,8 @@ if hasattr(os, "register_at_fork"):  # POSIX
 
 
 def _check_threading_layer() -> None:
-    """After the first parallel launch: warn if numba's layer is not fork-safe.
+    """After the first parallel launch: warn if numba's layer is not fork-safe; pin the
+    workers if :data:`plants._thread_pinning.PIN_ENV` asks for it (from the next launch on).
 
     Someone may have started another layer before :func:`kernels` asked for "forksafe".
     """
@@ -98,6 +103,11 @@ def _check_threading_layer() -> None:
         return
     _layer_checked = True
     import numba
+
+    from plants import _thread_pinning
+
+    if _thread_pinning.requested() and _thread_pinning.pinned_cpus() is None:
+        _thread_pinning.pin_worker_threads()
 
     layer = numba.threading_layer()
     if layer not in _FORK_SAFE_LAYERS:

@@ -33,6 +33,12 @@ all-threads wall ratio of each pair), numba's thread count and the load average 
 carry over). The JIT cost is kept out of the timings and reported
 on its own: the warm-up (import numba, load the kernels from numba's disk cache or compile
 them) and, with ``--cold-jit``, a compile from scratch in a subprocess with an empty cache.
+
+Threads: the lane rows run with numba's workers pinned one to a CPU
+(:mod:`plants._thread_pinning`; ``--no-pin`` leaves them free), and the goal's batch is timed
+once more unpinned in the same run as the peer of that choice. Why: on the 2-vCPU
+development VM the scheduler often woke both workers on one vCPU, where they ran one after the
+other for a whole call (2 threads as slow as 1 on the B x 1 s row).
 """
 
 from __future__ import annotations
@@ -316,6 +322,18 @@ class _KernelClock:
             self._module.closed_loop_lanes = self._inner
 
 
+def _pin(wanted: bool, rig: Any, ctrl: Any, params: Any, X0: Any) -> list[int] | None:
+    """Pin numba's workers one to a CPU (after a small parallel batch chose the threading
+    layer); the CPUs, or None if not wanted or not possible."""
+    if not wanted:
+        return None
+    import plants
+    from plants import _thread_pinning
+
+    plants.simulate_batch(rig, 0.02, controller=ctrl, params_batch=params, x0_batch=X0)
+    return _thread_pinning.pin_worker_threads()
+
+
 def _load_average() -> list[float] | None:
     """The 1, 5 and 15 minute load averages (None where the OS has none)."""
     try:
@@ -347,11 +365,17 @@ def run(
     repeats: int = 5,
     budget_s: float = 20.0,
     cold_jit: bool = False,
+    pin_threads: bool = True,
 ) -> dict[str, Any]:
-    """Measure everything; returns a JSON-ready dict."""
+    """Measure everything; returns a JSON-ready dict.
+
+    ``pin_threads``: pin numba's workers one to a CPU for the batch rows
+    (:func:`plants._thread_pinning.pin_worker_threads`; undone at the end), and time the
+    goal's batch once more unpinned, in the same run, as its peer (``batch_unpinned``).
+    """
     import plants
     from controllers.state_feedback import pendulum_lqr
-    from plants import _compiled_pendulum
+    from plants import _compiled_pendulum, _thread_pinning
 
     load_before = _load_average()
     rig = plants.CartPendulum()
@@ -412,15 +436,35 @@ def run(
         inside = float(np.median(clock.seconds[1:])) if len(clock.seconds) > 1 else None
         return wall_s, out, inside
 
-    batch_s, res, kernel_s = clocked(lambda: in_batch(None))
-    threads = _threads()
-    one_thread = 1 if threads is not None and jit["available"] else None
-    batch_1t_s, _, kernel_1t_s = clocked(lambda: _with_threads(one_thread, lambda: in_batch(None)))
-    # Labelled extra rows (not the goal's): a 10x longer batch amortises the set-up.
-    long_s, _, long_kernel_s = clocked(lambda: in_batch(None, t_final=long_batch_t_final))
-    long_1t_s, _, long_kernel_1t_s = clocked(
-        lambda: _with_threads(one_thread, lambda: in_batch(None, t_final=long_batch_t_final))
-    )
+    pinned = _pin(pin_threads and jit["available"], rig, ctrl, params, X0)
+    try:
+        batch_s, res, kernel_s = clocked(lambda: in_batch(None))
+        unpinned: dict[str, Any] | None = None
+        if pinned is not None:
+            # The peer: the same batch with the workers free to run where the OS puts them.
+            _thread_pinning.unpin_worker_threads()
+            unpinned_s, _, unpinned_kernel_s = clocked(lambda: in_batch(None))
+            unpinned = {
+                "wall_s": unpinned_s,
+                "wall_s_p99": _P99.get(unpinned_s, unpinned_s),
+                "cpu_s": _CPU.get(unpinned_s),
+                "kernel_wall_s": unpinned_kernel_s,
+                "over_pinned": unpinned_s / batch_s,
+            }
+            _thread_pinning.pin_worker_threads(pinned)
+        threads = _threads()
+        one_thread = 1 if threads is not None and jit["available"] else None
+        batch_1t_s, _, kernel_1t_s = clocked(
+            lambda: _with_threads(one_thread, lambda: in_batch(None))
+        )
+        # Labelled extra rows (not the goal's): a 10x longer batch amortises the set-up.
+        long_s, _, long_kernel_s = clocked(lambda: in_batch(None, t_final=long_batch_t_final))
+        long_1t_s, _, long_kernel_1t_s = clocked(
+            lambda: _with_threads(one_thread, lambda: in_batch(None, t_final=long_batch_t_final))
+        )
+    finally:
+        if pinned is not None:
+            _thread_pinning.unpin_worker_threads()
     batch_py_s, res_py = in_batch(None, hidden)
     batch_ref_s, res_ref = in_batch(False)
     creep = _creep(plants.CartPendulum(input_form="force"), 3.0, budget_s)
@@ -534,6 +578,10 @@ def run(
         if kernel_s is None
         else 1e9 * kernel_s / (batch * batch_t_final * steps_per_sim_s),
         "threads": threads,
+        # CPUs numba's workers were pinned to for the lane rows (None: not pinned), and the
+        # goal's batch timed unpinned in the same run (over_pinned: its wall / the pinned).
+        "pinned_cpus": pinned,
+        "batch_unpinned": unpinned,
         "load_average_before": load_before,
         "load_average_after": _load_average(),
         "batch_max_state_difference": batch_difference,
@@ -601,6 +649,18 @@ def _print_table(result: dict[str, Any]) -> None:
             f"({result['batch_kernel_ns_per_step_per_trajectory']:.1f} ns per step per "
             f"trajectory on {result['threads']} thread(s)); the rest is Python set-up"
         )
+    un = result["batch_unpinned"]
+    if un is not None:
+        kernel = (
+            "" if un["kernel_wall_s"] is None else f", kernel {un['kernel_wall_s'] * 1e3:.1f} ms"
+        )
+        print(
+            f"lane rows with numba's workers pinned to CPUs {result['pinned_cpus']}; the goal's "
+            f"batch unpinned (same run): {un['wall_s'] * 1e3:.1f} ms (p99 "
+            f"{un['wall_s_p99'] * 1e3:.1f}){kernel}, x{un['over_pinned']:.2f} the pinned wall"
+        )
+    elif result["pinned_cpus"] is None:
+        print("lane rows with numba's workers unpinned")
     for r in result["rows"]:
         if r.get("kernel_share") is not None:
             ratio = r.get("one_thread_over_threads")
@@ -653,6 +713,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="also time a compile of the kernels from scratch (subprocess, empty numba cache)",
     )
+    parser.add_argument(
+        "--no-pin",
+        action="store_true",
+        help="leave numba's workers unpinned for the lane rows (default: one per CPU, with an "
+        "unpinned peer of the goal's batch)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON")
     args = parser.parse_args(argv)
     if args.batch < 1 or args.repeats < 1:
@@ -669,6 +735,7 @@ def main(argv: list[str] | None = None) -> int:
         repeats=args.repeats,
         budget_s=args.peer_budget,
         cold_jit=args.cold_jit,
+        pin_threads=not args.no_pin,
     )
     if args.json:
         from frictionlab.output import print_json
