@@ -45,7 +45,6 @@ from typing import Any
 
 import cvxpy as cp
 import numpy as np
-import scipy.linalg
 
 from lmi_design import _algebra as alg
 from lmi_design.hinf_lmi import null_space_bases
@@ -102,29 +101,65 @@ def duplication_matrix(n: int) -> np.ndarray:
     return D
 
 
-class _SideParameters:
-    """Parameters of one projected LMI (X side or Y side).
+def lower_rows(k: int) -> np.ndarray:
+    """Row indices of the lower triangle of a ``k × k`` matrix in column-major ``vec``, in the
+    ``svec`` order of :func:`duplication_matrix` (so ``vec(F)[lower_rows(k)] = svec(F)``)."""
+    return np.array([i + j * k for j in range(k) for i in range(j, k)], dtype=int)
 
-    The sandwiched term ``G X_s H + Hᵀ X_s Gᵀ`` enters through its Kronecker operator on the
-    half-vectorised variable, ``K = (Hᵀ ⊗ G + G ⊗ Hᵀ) D`` (``D`` the duplication matrix), a
-    parameter times a variable (DPP), with as many solver variables as the plain form.
+
+class _SideParameters:
+    """Parameters of one projected LMI (X side or Y side), in half-vectorised form.
+
+    The LMI is affine in ``svec(X_s)`` and ``γ``: ``svec(F) = K svec(X_s) − γ q + c`` with the
+    sandwich's Kronecker operator restricted to the lower triangle,
+    ``K = [(Hᵀ ⊗ G + G ⊗ Hᵀ) D]_{lower rows}`` (``D`` the duplication matrix; the operator maps
+    symmetric ``X_s`` to symmetric matrices, so the upper rows repeat the lower ones), ``q =
+    svec(Q)`` and ``c = svec(C_0 + S)`` (the strictness ``F ⪯ −S`` folded into the constant).
+    The constraint is ``unsvec(·) ⪯ 0`` through a constant duplication.  A parameter times a
+    variable (DPP), as many solver variables and the same cone rows as the full ``k × k`` form,
+    about half the parameter entries (what cvxpy's first compile costs grows with).
     """
 
     def __init__(self, n: int, k: int, discrete: bool, tag: str) -> None:
         self.n, self.k = n, k
-        self.K = cp.Parameter((k * k, n * (n + 1) // 2), name=f"K_{tag}")
-        self.G = cp.Parameter((k, n), name=f"G_{tag}")
-        self.Q = cp.Parameter((k, k), name=f"Q_{tag}")
-        self.C0 = cp.Parameter((k, k), name=f"C0_{tag}")
-        self.S = cp.Parameter((k, k), name=f"S_{tag}")
+        kt = k * (k + 1) // 2
+        self.K = cp.Parameter((kt, n * (n + 1) // 2), name=f"K_{tag}")
+        self.q = cp.Parameter(kt, name=f"q_{tag}")
+        self.c = cp.Parameter(kt, name=f"c_{tag}")
         self.bound = cp.Parameter((n, n), name=f"bound_{tag}")
         self._dup = duplication_matrix(n)
+        self._dup_k = duplication_matrix(k)
+        self._lower = lower_rows(k)
+        # Numeric copies of the last assignment (F's value without the strictness).
+        self.Q = np.zeros((k, k))
+        self.C0 = np.zeros((k, k))
+        self.S = np.zeros((k, k))
 
-    def lmi(self, xs: cp.Variable, Xs: Any, gamma: cp.Variable, discrete: bool) -> list:
-        k = self.k
-        sandwich = cp.reshape(self.K @ xs, (k, k), order="F")
-        F = sandwich - gamma * self.Q + self.C0
-        return [alg.sym(F) << -self.S]
+    def matrix(self, svec_F: Any) -> Any:
+        """``unsvec``: the symmetric ``k × k`` matrix (expression) of a half-vectorised one."""
+        return cp.reshape(self._dup_k @ svec_F, (self.k, self.k), order="F")
+
+    def lmi(self, xs: cp.Variable, gamma: cp.Variable | None) -> list:
+        """``F(X_s, γ) ⪯ −S`` (``gamma=None``: the level is already in ``c``)."""
+        affine = self.K @ xs + self.c
+        if gamma is not None:
+            affine = affine - gamma * self.q
+        return [self.matrix(affine) << 0]
+
+    def svec(self, M: np.ndarray) -> np.ndarray:
+        """Lower triangle of a symmetric ``k × k`` array, in ``svec`` order."""
+        return M.reshape(-1, order="F")[self._lower]
+
+    def set_constant(self, C: np.ndarray) -> None:
+        """Set ``c = svec(C + S)`` for a constant term ``C`` (k, k) (e.g. ``C_0 − γQ``)."""
+        alg.set_parameter(self.c, self.svec(C + self.S))
+
+    def value(self, xs: np.ndarray, gamma: float) -> np.ndarray:
+        """``F(X_s, γ)`` (k, k) at numeric values, without the strictness."""
+        K = alg.value(self.K)
+        full = self._dup_k @ (K @ xs)
+        F = full.reshape((self.k, self.k), order="F") - gamma * self.Q + self.C0
+        return (F + F.T) / 2
 
     def assign(
         self,
@@ -140,30 +175,30 @@ class _SideParameters:
         strictness: float,
         scaled_strictness: bool = False,
     ) -> None:
-        n, m1 = B1.shape
+        n = B1.shape[0]
         p1 = C1.shape[0]
-        V = scipy.linalg.block_diag(N, np.eye(m1)) @ W
-        L = np.vstack([A, C1, np.zeros((m1, n))])
-        J = np.vstack([np.eye(n), np.zeros((p1 + m1, n))])
-        E = scipy.linalg.block_diag(np.zeros((n, n)), np.eye(p1 + m1))
-        Bc = np.zeros((n + p1 + m1, n + p1 + m1))
-        Bc[: n + p1, n + p1 :] = np.vstack([B1, D11])
-        Bc = Bc + Bc.T
-        G = V.T @ L @ T
-        H = T.T @ J.T @ V
+        # V = blkdiag(N, I_m1) W and the products with L = [A; C1; 0], J = [I; 0; 0],
+        # E = blkdiag(0, I_{p1+m1}) and B_c written out by row blocks of V (the same numbers as
+        # the dense products, without forming them: this runs on every parameter update).
+        k0 = N.shape[1]
+        V = np.vstack([N @ W[:k0], W[k0:]])
+        V_x, V_z, V_w = V[:n], V[n : n + p1], V[n + p1 :]
+        G = (V_x.T @ A + V_z.T @ C1) @ T
+        H = T.T @ V_x
+        Q = V[n:].T @ V[n:]
+        coupling = V[: n + p1].T @ np.vstack([B1, D11]) @ V_w
         if discrete:  # G X_s Gᵀ − Hᵀ X_s H: L X Lᵀ and the (−X) block of M₀, congruenced
             K = np.kron(G, G) - np.kron(H.T, H.T)
         else:
             K = np.kron(H.T, G) + np.kron(G, H.T)
-        alg.set_parameter(self.K, K @ self._dup)
-        alg.set_parameter(self.G, G)
-        Q = V.T @ E @ V
-        alg.set_parameter(self.Q, (Q + Q.T) / 2)
-        C0 = V.T @ Bc @ V
-        alg.set_parameter(self.C0, (C0 + C0.T) / 2)
-        T_inv = np.linalg.inv(T)
+        alg.set_parameter(self.K, K[self._lower] @ self._dup)
+        self.Q = (Q + Q.T) / 2
+        self.C0 = coupling + coupling.T
         S = np.eye(V.shape[1]) if scaled_strictness else V.T @ V
-        alg.set_parameter(self.S, strictness * (S + S.T) / 2)
+        self.S = strictness * (S + S.T) / 2
+        alg.set_parameter(self.q, self.svec(self.Q))
+        self.set_constant(self.C0)
+        T_inv = np.linalg.inv(T)
         Bx = T_inv @ T_inv.T
         alg.set_parameter(self.bound, (1.0 if bound is None else bound) * (Bx + Bx.T) / 2)
 
@@ -192,8 +227,8 @@ class LevelProblem:
         self.gamma = cp.Variable(nonneg=True, name="gamma")
         C = self.coupling_offdiag
         constraints = [
-            *self.x_side.lmi(self.xs, self.Xs, self.gamma, shape.discrete),
-            *self.y_side.lmi(self.ys, self.Ys, self.gamma, shape.discrete),
+            *self.x_side.lmi(self.xs, self.gamma),
+            *self.y_side.lmi(self.ys, self.gamma),
             cp.bmat([[self.Xs, C], [C.T, self.Ys]]) >> self.coupling_margin * np.eye(2 * n),
         ]
         if shape.bounded:
@@ -248,13 +283,9 @@ class LevelProblem:
         """The two LMIs ``F_X, F_Y`` (shapes (k_X, k_X), (k_Y, k_Y)) at the last solution, in the
         solve's coordinates (the plain projected LMIs when no scaling was assigned)."""
         gamma = float(alg.value(self.gamma))
-        out = []
-        for side, xs in ((self.x_side, self.xs), (self.y_side, self.ys)):
-            k = side.k
-            F = (alg.value(side.K) @ alg.value(xs)).reshape((k, k), order="F")
-            F = F - gamma * alg.value(side.Q) + alg.value(side.C0)
-            out.append((F + F.T) / 2)
-        return out[0], out[1]
+        F_X = self.x_side.value(alg.value(self.xs), gamma)
+        F_Y = self.y_side.value(alg.value(self.ys), gamma)
+        return F_X, F_Y
 
     def solution(self) -> tuple[float, np.ndarray, np.ndarray]:
         """``(γ, X, Y)`` of the last solve, in the coordinates of the assigned plant."""

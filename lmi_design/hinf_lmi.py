@@ -31,6 +31,7 @@ and its dual in ``Y`` with ``(Aᵀ, C1ᵀ, B1ᵀ)``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -172,11 +173,30 @@ def null_space_bases(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal bases ``N_X`` of ``ker [B2ᵀ D12ᵀ]`` and ``N_Y`` of ``ker [C2 D21]``.
 
+    A synthesis asks for the bases of one plant a dozen times (shape keys, parameter updates,
+    proofs): the last few are memoised by the bytes of the inputs, so a repeat costs a hash
+    instead of two SVDs (fresh copies are returned).
+
     Returns
     -------
     N_X : ndarray, shape (n + p1, k_X)
     N_Y : ndarray, shape (n + m1, k_Y)
     """
+    key = tuple(_array_key(M) for M in (B2, C2, D12, D21))
+    N_X, N_Y = _null_space_bases_cached(key)
+    return N_X.copy(), N_Y.copy()
+
+
+def _array_key(M: np.ndarray) -> tuple[tuple[int, ...], bytes]:
+    array = np.ascontiguousarray(M, dtype=float)
+    return array.shape, array.tobytes()
+
+
+@functools.lru_cache(maxsize=16)
+def _null_space_bases_cached(
+    key: tuple[tuple[tuple[int, ...], bytes], ...],
+) -> tuple[np.ndarray, np.ndarray]:
+    B2, C2, D12, D21 = (np.frombuffer(data, dtype=float).reshape(shape) for shape, data in key)
     N_X = alg.null_basis(np.hstack([B2.T, D12.T]))
     N_Y = alg.null_basis(np.hstack([C2, D21]))
     return N_X, N_Y

@@ -45,21 +45,14 @@ class LevelMarginProblem:
         self.margin = cp.Variable(name="t")
         self.bound = cp.Parameter(nonneg=True, name="bound")
         constraints = [
-            *self._lmi(self.x_side, self.xs),
-            *self._lmi(self.y_side, self.ys),
+            *self.x_side.lmi(self.xs, None),
+            *self.y_side.lmi(self.ys, None),
             cp.bmat([[self.X, np.eye(n)], [np.eye(n), self.Y]]) >> self.margin * np.eye(2 * n),
             self.X << self.bound * np.eye(n),
             self.Y << self.bound * np.eye(n),
         ]
         self.problem = cp.Problem(cp.Maximize(self.margin), constraints)
         self.gamma = np.nan
-
-    @staticmethod
-    def _lmi(side: _SideParameters, xs: cp.Variable) -> list:
-        """``F = sandwich(X) + (C0 − γQ) ⪯ −S`` (the level folded into the constant)."""
-        k = side.k
-        F = cp.reshape(side.K @ xs, (k, k), order="F") + side.C0
-        return [alg.sym(F) << -side.S]
 
     def assign(
         self, b: PlantPartition, *, gamma: float, bound: float, strictness: float = STRICTNESS
@@ -87,7 +80,7 @@ class LevelMarginProblem:
         for side, (A, B1, C1, D11), N in sides:
             k = N.shape[1] + B1.shape[1]
             side.assign(A, B1, C1, D11, N, I_n, np.eye(k), None, d, strictness)
-            alg.set_parameter(side.C0, alg.value(side.C0) - gamma * alg.value(side.Q))
+            side.set_constant(side.C0 - gamma * side.Q)
         self.bound.value = float(bound)
         self.gamma = float(gamma)
 
