@@ -8,6 +8,7 @@ import pytest
 
 from mpc.active_set import ActiveSetFinish
 from mpc.penalty_kkt import PenaltyKKT
+from tests.solver_tolerances import tol
 
 
 def _problem(rng: np.random.Generator) -> tuple:
@@ -54,11 +55,12 @@ def _states_of(G, l, u, U, m_hard) -> np.ndarray:
     """Row states (free 0, at upper 1, at lower 2, above 3, below 4) of a plan."""
     r = G @ U
     state = np.zeros(r.size, dtype=int)
-    state[np.abs(r - u) <= 1e-7] = 1
-    state[np.abs(r - l) <= 1e-7] = 2
+    at = tol("CVXPY_CLARABEL_QP", "active_abs")
+    state[np.abs(r - u) <= at] = 1
+    state[np.abs(r - l) <= at] = 2
     soft = np.arange(r.size) >= m_hard
-    state[soft & (r > u + 1e-7)] = 3
-    state[soft & (r < l - 1e-7)] = 4
+    state[soft & (r > u + at)] = 3
+    state[soft & (r < l - at)] = 4
     return state
 
 
@@ -84,7 +86,7 @@ def test_finish_from_a_nearly_right_guess_reaches_the_exact_penalty_optimum() ->
             continue
         certified += 1
         j, j_ref = _objective(*problem, U), _objective(*problem, U_ref)
-        assert j <= j_ref + 1e-10 * max(1.0, abs(j_ref))
+        assert j <= j_ref + tol("EXACT_PENALTY", "objective_rel") * max(1.0, abs(j_ref))
         lam_min = float(np.linalg.eigvalsh(H).min())
         assert np.sum((U - U_ref) ** 2) <= 2.0 * max(j_ref - j, 0.0) / lam_min + 1e-12
     assert certified >= 16
@@ -111,7 +113,9 @@ def test_a_wrong_final_active_set_does_not_pass_the_check() -> None:
             check = PenaltyKKT(H, G, rho, np.zeros(rho.size)).check(U, q, l, u, y)
             _, j_ref = _exact(*problem)
             if check.passed:
-                assert _objective(*problem, U) <= j_ref + 1e-9 * max(1.0, abs(j_ref))
+                assert _objective(*problem, U) <= j_ref + tol(
+                    "EXACT_PENALTY", "objective_rel_loose"
+                ) * max(1.0, abs(j_ref))
             else:
                 refused += 1
     finally:

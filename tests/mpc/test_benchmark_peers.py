@@ -45,9 +45,10 @@ def test_soft_rows_use_the_condensed_form_and_the_peers_solve_the_same_problem()
     # Against the tight solve of the same soft problem (measured: calm 1e-8 V, active 1.2e-9
     # V; the sparse real-time preset 5e-2 and 0.4 V); the parametrised cvxpy peer at eps 1e-4
     # agrees too (1.3e-6 V).
-    assert calm["abs_diff_u_median"] <= 1e-6 and calm["abs_diff_u_max"] <= 1e-5
-    assert active["abs_diff_u_active_median"] <= 1e-6
+    assert calm["abs_diff_u_median"] <= tol("EXACT_PENALTY", "u_abs")
+    assert calm["abs_diff_u_max"] <= tol("EXACT_PENALTY", "u_abs_calm_max")
+    assert active["abs_diff_u_active_median"] <= tol("EXACT_PENALTY", "u_abs")
     for seg in (calm, active):
-        assert seg["cvxpy_param_abs_diff_u_median"] <= 1e-3
+        assert seg["cvxpy_param_abs_diff_u_median"] <= tol("OSQP_CONTROL", "u0_abs")
         for key in ("ratio_sparse_vs_auto", "speedup_vs_naive", "speedup_vs_cvxpy_param"):
             assert np.isfinite(seg[key]) and seg[key] > 0

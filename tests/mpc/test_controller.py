@@ -16,6 +16,7 @@ from mpc.friction_ff import FrictionFeedforward
 from mpc.observer import DisturbanceKalmanFilter
 from plants.friction import CoulombFriction
 from tests.mpc.models import cart_pendulum
+from tests.solver_tolerances import tol
 
 DT = 0.01
 # A mass on a spring with an offset equilibrium: states (position [m], velocity [m/s]).
@@ -246,7 +247,7 @@ def test_step_equals_the_unfused_computation_on_a_recorded_loop(
         u_ref, d_ref, z = _reference_step(ref_ctrl, ref_mpc, z, k * DT, y)
         # The filter's fused products round differently (1e-14); once in a while OSQP's
         # termination test flips on that and the commands differ at its tolerance.
-        tol = 1e-12 if exact else 1e-6
-        np.testing.assert_allclose(us[k], u_ref, rtol=0, atol=tol)
-        np.testing.assert_allclose(ds[k], d_ref, rtol=0, atol=tol)
+        atol = 1e-12 if exact else tol("OSQP", "u_abs_rounding_flip")
+        np.testing.assert_allclose(us[k], u_ref, rtol=0, atol=atol)
+        np.testing.assert_allclose(ds[k], d_ref, rtol=0, atol=atol)
     assert np.ptp(np.asarray(us)) > 1.0  # the loop moved: the check is not of a constant

@@ -48,9 +48,9 @@ def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() ->
             # Our plan against the peer's, both scored by simulation (no code of the QPs).
             j_ours = soft_objective(spec, x, sol.U, sol.target.x_s, sol.target.u_s)
             j_peer = soft_objective(spec, x, U, sol.target.x_s, sol.target.u_s)
-            assert j_ours <= j_peer + 1e-10 * abs(j_peer)
+            assert j_ours <= j_peer + tol("EXACT_PENALTY", "objective_rel") * abs(j_peer)
             gap = np.sum((sol.U - U) ** 2)
-            if np.max(np.abs(sol.U - U)) > 1e-6:  # the peer is the inexact one
+            if np.max(np.abs(sol.U - U)) > tol("EXACT_PENALTY", "u_abs"):  # the peer is inexact
                 assert gap <= 2.0 * (j_peer - j_ours) / lam_min + 1e-12
                 peer_inexact += 1
                 U = sol.U
@@ -70,12 +70,12 @@ def test_certified_mode_plans_match_the_exact_soft_optimum_on_a_kicked_loop() ->
         x = spec.A @ x + spec.B @ sol.u
     e = np.array(errors)
     assert e.size >= 45  # measured 51 of 60
-    assert e.max() <= 1e-6, f"certified plans off by up to {e.max():.3g} V"
-    assert max(polished_errors, default=0.0) <= 1e-6
+    assert e.max() <= tol("EXACT_PENALTY", "u_abs"), f"certified plans off by up to {e.max():.3g} V"
+    assert max(polished_errors, default=0.0) <= tol("EXACT_PENALTY", "u_abs")
     assert peer_inexact <= 2  # measured 1
     # The reported cost is the soft objective of the plan: the exact optimum to ~1e-9.
-    assert np.max(np.abs(cost_errors)) <= 1e-8
-    assert max(slack_errors) <= 1e-8
+    assert np.max(np.abs(cost_errors)) <= tol("EXACT_PENALTY", "cost_rel_vs_cvxpy")
+    assert max(slack_errors) <= tol("EXACT_PENALTY", "slack_abs_vs_rollout")
 
 
 def test_cvxpy_peer_solves_the_soft_problem_of_the_tight_sparse_mpc() -> None:
@@ -85,8 +85,8 @@ def test_cvxpy_peer_solves_the_soft_problem_of_the_tight_sparse_mpc() -> None:
     sol = tight.solve(x, [0.0])
     assert sol.slack.max() > 1e-3  # slacks active
     cost, U = cvxpy_peer(tight.spec, x, x_s=sol.target.x_s, u_s=sol.target.u_s)
-    np.testing.assert_allclose(sol.U, U, atol=1e-7)
-    assert sol.cost == pytest.approx(cost, rel=1e-9)
+    np.testing.assert_allclose(sol.U, U, atol=tol("CVXPY_CLARABEL_QP", "u_abs_vs_osqp_tight"))
+    assert sol.cost == pytest.approx(cost, rel=tol("CVXPY_CLARABEL_QP", "cost_rel_vs_osqp_tight"))
 
 
 def test_update_to_a_linear_penalty_turns_the_hard_attempts_back_on() -> None:
@@ -104,8 +104,8 @@ def test_update_to_a_linear_penalty_turns_the_hard_attempts_back_on() -> None:
     assert fast.hard_shortcut_counts[0] - before[0] == 20
     assert fast.hard_shortcut_counts[1] - before[1] >= 15  # measured 18: the jump inside
     ref = tight.solve(inside, [0.0])
-    assert ref.slack.max() <= 1e-9
-    assert abs(u[0] - ref.u[0]) <= 1e-6
+    assert ref.slack.max() <= tol("OSQP", "slack_zero_abs")
+    assert abs(u[0] - ref.u[0]) <= tol("EXACT_PENALTY", "u_abs")
 
 
 def test_optimal_soft_solves_are_exact_and_failed_polishes_are_inaccurate() -> None:

@@ -220,5 +220,5 @@ def test_rate_bounded_table_matches_exact_peer_with_u_prev_in_theta() -> None:
         sol = law.solve(x, u_prev=u_prev)
         assert sol.status is SolveStatus.OPTIMAL, (x, u_prev)
         _, U = daqp_peer(law.spec, x, u_prev=u_prev)
-        assert sol.u[0] == pytest.approx(U[0, 0], abs=1e-9)
+        assert sol.u[0] == pytest.approx(U[0, 0], abs=tol("DAQP", "explicit_u_abs"))
         assert abs(sol.u[0] - u_prev[0]) <= 0.3 + 1e-9

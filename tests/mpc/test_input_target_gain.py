@@ -122,4 +122,4 @@ def test_exosystem_on_the_manifold_costs_nothing() -> None:
     sol = mpc.solve(np.concatenate([Pi @ w, w]))
     expected = np.array([Gamma @ np.linalg.matrix_power(S, k) @ w for k in range(15)])
     np.testing.assert_allclose(sol.U, expected, atol=tol("OSQP", "u_abs_tight"))
-    assert abs(sol.cost) < 1e-8
+    assert abs(sol.cost) <= tol("OSQP", "cost_zero_abs")

@@ -142,7 +142,7 @@ def test_soft_constraints_exact_penalty_and_always_feasible() -> None:
     )
     s, h = soft.solve(x_feasible), hard.solve(x_feasible)
     np.testing.assert_allclose(s.U, h.U, atol=tol("OSQP", "u_abs_tight"))
-    assert np.max(s.slack) < 1e-8
+    assert np.max(s.slack) <= tol("OSQP", "slack_zero_abs")
     # From x0 = [4.9, 3] the cart must overshoot x_1 ≤ 5 whatever u does: hard is infeasible.
     x_bad = np.array([4.9, 3.0])
     sol = soft.solve(x_bad)
@@ -263,7 +263,7 @@ def test_condensed_and_sparse_closed_loops_agree() -> None:
         x_b = sys.A @ x_b + sys.B @ (u_b + 0.5)
     a, b = sparse.solve(x_a, [0.0]), condensed.solve(x_b, [0.0])
     assert b.cost == pytest.approx(a.cost, rel=tol("OSQP", "cost_rel"))
-    np.testing.assert_allclose(b.X, a.X, atol=1e-6)
+    np.testing.assert_allclose(b.X, a.X, atol=tol("OSQP", "x_abs_tight"))
     condensed.update(R=0.1, u_max=10.0, u_min=-10.0)
     sparse.update(R=0.1, u_max=10.0, u_min=-10.0)
     np.testing.assert_allclose(
@@ -283,8 +283,8 @@ def test_condensed_soft_state_bounds_match_the_sparse_form() -> None:
     a, b = sparse.solve(x, [0.1]), condensed.solve(x, [0.1])
     assert np.max(a.slack) > 1e-3
     np.testing.assert_allclose(b.U, a.U, atol=tol("OSQP", "u_abs_tight"))
-    np.testing.assert_allclose(b.slack, a.slack, atol=1e-6)
-    np.testing.assert_allclose(b.X, a.X, atol=1e-6)
+    np.testing.assert_allclose(b.slack, a.slack, atol=tol("OSQP", "x_abs_tight"))
+    np.testing.assert_allclose(b.X, a.X, atol=tol("OSQP", "x_abs_tight"))
     assert b.cost == pytest.approx(a.cost, rel=tol("OSQP", "cost_rel"))
     for k in range(6):  # and in closed loop, with the weights changed on the way
         if k == 3:

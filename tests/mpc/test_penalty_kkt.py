@@ -129,11 +129,13 @@ def test_a_polish_on_a_wrong_active_set_is_not_labelled_optimal(caplog) -> None:
     cold = OnlineMPC(sys_d, 15, np.diag([10.0, 1.0]), np.diag([0.1]), formulation="condensed", **kw)
     ref = cold.solve(x, np.zeros(0), u_prev=u_prev)
     assert ref.status is SolveStatus.OPTIMAL
-    np.testing.assert_allclose(ref.U, U, atol=1e-6)
+    np.testing.assert_allclose(ref.U, U, atol=tol("EXACT_PENALTY", "u_abs"))
     tight = OnlineMPC(
         sys_d, 15, np.diag([10.0, 1.0]), np.diag([0.1]), settings=OSQPSettings.tight(), **kw
     )
-    assert abs(tight.solve(x, np.zeros(0), u_prev=u_prev).u[0] - U[0, 0]) <= 1e-6
+    assert abs(tight.solve(x, np.zeros(0), u_prev=u_prev).u[0] - U[0, 0]) <= tol(
+        "OSQP", "u_abs_tight"
+    )
 
 
 @pytest.mark.parametrize("sigma", [0.0, 0.3])

@@ -93,8 +93,9 @@ def test_rate_limit_variant_against_peers() -> None:
     np.testing.assert_allclose(sol.U, U_cvx, atol=tol("CVXPY_CLARABEL_QP", "u_abs"))
     # The rate bounds hold on the plan, including the first move from u_prev.
     moves = np.diff(np.concatenate([u_prev, sol.U.ravel()]))
-    assert np.all(np.abs(moves) <= 0.5 + 1e-9)
-    assert moves[0] == pytest.approx(-0.5, abs=1e-9)
+    at = tol("OSQP", "active_abs_polished")
+    assert np.all(np.abs(moves) <= 0.5 + at)
+    assert moves[0] == pytest.approx(-0.5, abs=at)
 
 
 def test_condensed_formulation_solves_the_reference_problems() -> None:

@@ -14,6 +14,7 @@ from mpc import ExplorationStatus, MPCSpec, condense, explore
 from mpc.chebyshev import ChebyshevLP
 from mpc.point_location import RegionTable
 from tests.mpc.models import double_integrator
+from tests.solver_tolerances import tol
 
 
 def _backends() -> list[str]:
@@ -65,7 +66,7 @@ def test_chebyshev_backends_agree_on_random_polytopes() -> None:
         keep = np.arange(A.shape[0]) != (trial % 20 if eq is not None else -1)
         _, r_daqp = daqp_lp.ball(A[keep], b[keep], eq)
         _, r_ref = scipy_lp.ball(A[keep], b[keep], eq)
-        assert r_daqp == pytest.approx(r_ref, abs=1e-9)
+        assert r_daqp == pytest.approx(r_ref, abs=tol("DAQP", "chebyshev_radius_abs"))
     assert daqp_lp.fallbacks == 0
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from frictionlab.controller_registry import pendulum_mpc_law
 from mpc import OnlineMPC, OSQPSettings, SolveStatus
 from mpc.online import CONDENSED_SOFT_MAX_PENALTY_RATIO, soft_penalty_ratio
+from tests.solver_tolerances import tol
 
 
 def _pendulum_mpc(sample_time_s: float, **kw: object) -> OnlineMPC:
@@ -63,14 +64,21 @@ def test_soft_condensed_commands_match_a_tight_solve_with_active_slacks() -> Non
     e, es, ec = np.array(errors), np.array(slack_errors), np.array(cost_errors)
     act, cert, pol = np.array(active), np.array(certified), np.array(polished)
     assert act.sum() >= 250  # the slacks are active on most steps
-    assert np.median(e[act]) <= 1e-6 and np.median(e) <= 1e-6
+    assert np.median(e[act]) <= tol("EXACT_PENALTY", "u_abs") and np.median(e) <= tol(
+        "EXACT_PENALTY", "u_abs"
+    )
     # Certified mode QPs, most of them with active slacks: exact.
     assert (cert & act).sum() >= 260
-    assert e[cert].max() <= 1e-6 and es[cert].max() <= 1e-6 and ec[cert].max() <= 1e-9
+    assert e[cert].max() <= tol("EXACT_PENALTY", "u_abs") and es[cert].max() <= tol(
+        "EXACT_PENALTY", "slack_abs"
+    )
+    assert ec[cert].max() <= tol("EXACT_PENALTY", "cost_rel_vs_tight")
     # Polished soft solves (OPTIMAL only when they pass the KKT check): exact.
-    assert e[pol].max(initial=0.0) <= 1e-6
+    assert e[pol].max(initial=0.0) <= tol("EXACT_PENALTY", "u_abs")
     # The inaccurate solves of the kick transient: few and close.
-    assert (e > 1e-6).sum() <= 5 and e.max() <= 1e-3
+    assert (e > tol("EXACT_PENALTY", "u_abs")).sum() <= 5 and e.max() <= tol(
+        "EXACT_PENALTY", "u_abs_transient_max"
+    )
     assert fast.statistics().n_fallbacks == 0
 
 
@@ -85,12 +93,14 @@ def test_hard_shortcut_is_exact_where_no_slack_is_active() -> None:
     for k in range(200):
         r = [0.1 if k >= 100 else -0.1]
         ref = tight.solve(x, r)
-        assert ref.slack.max() <= 1e-9
+        assert ref.slack.max() <= tol("OSQP", "slack_zero_abs")
         errors.append(abs(fast.step(x, r)[0] - ref.u[0]))
         x = A @ x + B @ ref.u + rng.normal(0.0, [1e-4, 1e-2, 1e-5, 1e-3])
     assert fast.hard_shortcut_counts == (200, 200)
     # Measured: median 1.3e-8 V, max 6.3e-7 V.
-    assert np.median(errors) <= 1e-6 and max(errors) <= 1e-5
+    assert np.median(errors) <= tol("EXACT_PENALTY", "u_abs") and max(errors) <= tol(
+        "EXACT_PENALTY", "u_abs_calm_max"
+    )
 
 
 def test_hard_shortcut_follows_updates_of_bounds_weights_and_penalty() -> None:
@@ -104,9 +114,9 @@ def test_hard_shortcut_follows_updates_of_bounds_weights_and_penalty() -> None:
     for _ in range(5):  # a few warm-started samples at the same state
         u_fast = fast.step(x, [0.0])
     ref = tight.solve(x, [0.0])
-    assert ref.slack.max() <= 1e-9  # nothing active: the shortcut applies
+    assert ref.slack.max() <= tol("OSQP", "slack_zero_abs")  # nothing active: the shortcut applies
     assert fast.hard_shortcut_counts[1] - before[1] == 5
-    assert abs(u_fast[0] - ref.u[0]) <= 1e-6
+    assert abs(u_fast[0] - ref.u[0]) <= tol("EXACT_PENALTY", "u_abs")
     # A tighter angle bound that the plan must violate: the soft solve takes over.
     for mpc in (fast, tight):
         mpc.update(x_max=[0.02, np.inf, 0.5, np.inf], x_min=[-0.02, -np.inf, -0.5, -np.inf])
@@ -114,7 +124,7 @@ def test_hard_shortcut_follows_updates_of_bounds_weights_and_penalty() -> None:
         u_fast = fast.step(x, [0.0])
     ref = tight.solve(x, [0.0])
     assert ref.slack.max() > 1e-3
-    assert abs(u_fast[0] - ref.u[0]) <= 1e-6
+    assert abs(u_fast[0] - ref.u[0]) <= tol("EXACT_PENALTY", "u_abs")
 
 
 def test_quadratic_slack_weight_certifies_only_the_hard_solution() -> None:
@@ -130,4 +140,4 @@ def test_quadratic_slack_weight_certifies_only_the_hard_solution() -> None:
         sol, ref = fast.solve(x, [0.0]), tight.solve(x, [0.0])
         assert (fast.hard_shortcut_counts[1] > n_certified) is expect_certified
         assert (ref.slack.max() > 1e-3) is not expect_certified
-        assert abs(sol.u[0] - ref.u[0]) <= 1e-6
+        assert abs(sol.u[0] - ref.u[0]) <= tol("EXACT_PENALTY", "u_abs")
