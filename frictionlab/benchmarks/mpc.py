@@ -383,6 +383,11 @@ def _table(res: dict) -> str:
             f"dt = {soft['sample_time_s'] * 1e3:g} ms, ρ = {soft['soft_penalty']:g}; "
             f"|Δu| against a tight solve [V]"
         )
+        if "setup_median_ms" in soft:
+            lines.append(
+                f"setup {soft['setup_median_ms']:.1f} ms (median of 3) + sparse peer built by "
+                f"warm_up() or on first need {soft['sparse_peer_build_median_ms']:.1f} ms"
+            )
         lines.append(
             f"{'segment / method':40s} {'median µs':>10s} {'p99 µs':>10s} {'it med':>7s} "
             f"{'|Δu| med':>9s} {'|Δu| max':>9s}"

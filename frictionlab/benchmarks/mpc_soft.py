@@ -231,9 +231,18 @@ def run_soft(
     seed: int = 0,
 ) -> dict:
     """The soft-constraint pendulum rows (JSON-ready): a calm and an active-slack segment."""
-    law = pendulum_mpc_law(sample_time_s)
+    setup_s, build_s = [], []
+    for _ in range(3):  # the law's setup, and the sparse peer's build that warm_up() does
+        t0 = time.perf_counter()
+        law = pendulum_mpc_law(sample_time_s)
+        setup_s.append(time.perf_counter() - t0)
+        build_s.append(float(law.warm_up()) if hasattr(law, "warm_up") else 0.0)
     kw = dict(steps=steps, naive_steps=naive_steps, param_steps=param_steps, seed=seed)
     return {
+        # Setup of OnlineMPC without the sparse peer (built on first need or by warm_up()),
+        # and that build: their sum is the setup when the peer was built eagerly.
+        "setup_median_ms": 1e3 * float(np.median(setup_s)),
+        "sparse_peer_build_median_ms": 1e3 * float(np.median(build_s)),
         "problem": "pendulum-mpc (controller registry defaults)",
         "sample_time_s": sample_time_s,
         "horizon": law.spec.horizon,
