@@ -5,6 +5,11 @@ The same object runs in :func:`plants.simulate`, against the rig emulator and on
 measured output vector ``y`` (SI units, ordered as the rig's ``output_names``) and returns the
 actuator command vector ``u`` (ordered as the rig's ``input_names``), held constant (zero-order
 hold) until the next call.
+
+Optional: a controller may also have ``warm_up() -> float``, which builds what it would
+otherwise build on first need (e.g. :meth:`mpc.MPCController.warm_up`) and returns the seconds
+it took. The rig runner (:mod:`hw_io.runner`) calls it before arming, off the real-time clock;
+it is not part of the protocol check.
 """
 
 from __future__ import annotations

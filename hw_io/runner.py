@@ -649,11 +649,23 @@ class _ControlLoop:
         return self._summarise(reason, detail, rt_report)
 
     def _warm_up(self) -> None:
-        """Step the controller on a disarmed sample ``warmup_steps`` times, then reset it.
+        """Call the controller's optional ``warm_up()``, then step it on a disarmed sample
+        ``warmup_steps`` times and reset it.
 
         Nothing is sent. Runs before the real-time context, so the GC freeze that follows
         also covers what the first calls allocated.
         """
+        build = getattr(self.controller, "warm_up", None)
+        if callable(build):
+            # Parts the controller builds lazily (the MPC's sparse peer) are built here, off
+            # the clock, even with warmup_steps = 0 (Controller protocol's optional warm_up()).
+            try:
+                build()
+            except Exception as exc:
+                raise _Stop(
+                    StopReason.CONTROLLER_ERROR,
+                    f"{self.name}.warm_up raised {exc!r} (before arming)",
+                ) from exc
         n = self.opts.warmup_steps
         if n == 0:
             return

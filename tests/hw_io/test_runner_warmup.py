@@ -31,6 +31,10 @@ class _Recording:
         self.calls.append(("reset", 0.0, ()))
         self.inner.reset()
 
+    def warm_up(self) -> float:
+        self.calls.append(("warm_up", 0.0, ()))
+        return 0.0
+
     def step(self, t: float, y: np.ndarray) -> np.ndarray:
         self.calls.append(("step", t, tuple(np.asarray(y, dtype=float))))
         return self.inner.step(t, y)
@@ -67,13 +71,15 @@ def test_warm_up_steps_then_resets_and_sends_nothing(tmp_path: Path, warmup_step
     assert summary.stop_reason is StopReason.COMPLETED, summary.stop_detail
     kinds = [c[0] for c in calls]
     resets = [i for i, k in enumerate(kinds) if k == "reset"]
-    # reset (start) · warm-up steps · reset · the run's steps, one per processed sample.
-    expected_resets = [0, warmup_steps + 1] if warmup_steps else [0]
+    # reset (start) · warm_up() (also with 0 steps) · warm-up steps · reset · the run's steps,
+    # one per processed sample.
+    assert kinds.count("warm_up") == 1 and kinds[1] == "warm_up"
+    expected_resets = [0, warmup_steps + 2] if warmup_steps else [0]
     assert resets == expected_resets
-    warm = calls[1 : warmup_steps + 1]
+    warm = calls[2 : warmup_steps + 2]
     assert [c[1] for c in warm] == pytest.approx([k * 0.002 for k in range(warmup_steps)])
     assert len({c[2] for c in warm}) <= 1  # all on the same (disarmed) sample
-    assert len(calls) - resets[-1] - 1 == summary.samples == summary.commands_sent
+    assert kinds[resets[-1] + 1 :].count("step") == summary.samples == summary.commands_sent
     # The device applied only the run's commands (and the final zero): warm-up sent none.
     assert rows(device, AppliedEvent.COMMAND).size == summary.commands_sent + 1
     assert rows(device, AppliedEvent.REFUSED).size == 0
