@@ -47,6 +47,7 @@ solution of ``(A, B₂, C₁ᵀC₁, D₁₂ᵀD₁₂, C₁ᵀD₁₂)``, ``R =
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
 from typing import Literal
 
@@ -66,8 +67,10 @@ from lmi_design.reconstruct import (
     controller_from_variables,
 )
 from lmi_design.result import H2Result, SynthesisStatus
-from lmi_design.scaling import balancing_scaling, scale_states
-from lmi_design.solvers import STRICTNESS, SolveStatus, solve
+from lmi_design.scaling import balancing_scaling, pair_balancing, scale_states, transform_states
+from lmi_design.solvers import STRICTNESS, SolveStatus, margin_solve_options, solve
+
+_log = logging.getLogger(__name__)
 
 
 def _h2_constraints(
@@ -97,22 +100,129 @@ def _h2_constraints(
     ]
 
 
-def _optimal_trace(bs: PlantPartition, solver: str) -> tuple[float, SolveStatus, float, float]:
-    """``(ν*, status, max eig of X and Y, solve time)`` of ``min trace W`` on a scaled plant."""
-    v = LinearisedVariables.create(bs.n, bs.m2, bs.p2)
-    W = cp.Variable((bs.p1, bs.p1), symmetric=True, name="W")
-    # The optimum is an infimum over the closure of the strict LMIs; in discrete time the
-    # margin biases it (measured: ε = 1e-6 put two ZOH-sampled plants 1.5e-4 above the DARE
-    # optimum, ε = 0 within 2e-5), so the closure is solved there. Continuous: the margin costs
-    # < 1e-5 on SGC Example 7 and the golden value was taken with it. The rebuild, which must
-    # prove something, keeps the strict margin at a backed-off level.
-    eps = 0.0 if bs.is_discrete else STRICTNESS
-    first = cp.Problem(cp.Minimize(cp.trace(W)), _h2_constraints(bs, v, W, strictness=eps))
-    report = solve(first, solver)
+@dataclasses.dataclass(frozen=True)
+class _Trace:
+    """An optimal-trace solve: ``ν`` = ``min trace W`` on ``plant`` (the plant the rebuild is
+    posed on: ``bs`` with its exogenous input divided by ``w_scale`` and, discrete, its states
+    pair-balanced), so ``ν·w_scale²`` is the squared H2 level of the original plant.  Neither
+    change moves the controller: ``u = K y`` does not see ``w``'s scale, nor the state basis."""
+
+    nu: float
+    status: SolveStatus
+    size: float
+    solve_s: float
+    plant: PlantPartition
+    w_scale: float = 1.0
+
+    @property
+    def level(self) -> float:
+        """``min trace W`` of the original plant (the squared H2 level)."""
+        return self.nu * self.w_scale**2
+
+
+def _scale_w(b: PlantPartition, scale: float) -> PlantPartition:
+    """``b`` with the exogenous input ``w`` divided by ``scale`` (``‖T_zw‖₂`` too)."""
+    return dataclasses.replace(b, B1=b.B1 / scale, D11=b.D11 / scale, D21=b.D21 / scale)
+
+
+def _trace_solve(
+    b: PlantPartition, solver: str, eps: float, *, quiet: bool = False
+) -> tuple[float, SolveStatus, np.ndarray, np.ndarray, float]:
+    """``min trace W`` on ``b``: ``(ν, status, X, Y, solve time)``; ``ν = inf`` on failure."""
+    v = LinearisedVariables.create(b.n, b.m2, b.p2)
+    W = cp.Variable((b.p1, b.p1), symmetric=True, name="W")
+    problem = cp.Problem(cp.Minimize(cp.trace(W)), _h2_constraints(b, v, W, strictness=eps))
+    report = solve(problem, solver, quiet=quiet)
     if not report.status.has_solution:
-        raise InfeasibleLMI(None, report.raw_status, solver)
-    size = max(np.linalg.eigvalsh(alg.value(v.X))[-1], np.linalg.eigvalsh(alg.value(v.Y))[-1])
-    return float(first.value), report.status, float(size), report.solve_time_s
+        _log.info("H2 optimal-trace solve: %s", report.raw_status)
+        return np.inf, report.status, np.empty((0, 0)), np.empty((0, 0)), report.solve_time_s
+    X, Y = alg.value(v.X), alg.value(v.Y)
+    return float(problem.value), report.status, (X + X.T) / 2, (Y + Y.T) / 2, report.solve_time_s
+
+
+def _size(X: np.ndarray, Y: np.ndarray) -> float:
+    return float(max(np.linalg.eigvalsh(X)[-1], np.linalg.eigvalsh(Y)[-1]))
+
+
+_W_SCALES = (1.0, 10.0, 100.0)
+"""Divisors of the exogenous input tried in turn for the first discrete optimal-trace solve."""
+
+
+def _optimal_trace(bs: PlantPartition, solver: str) -> _Trace:
+    """``min trace W`` on a state-balanced plant (discrete: :func:`_discrete_optimal_trace`)."""
+    if bs.is_discrete:
+        return _discrete_optimal_trace(bs, solver)
+    # Continuous: the margin costs < 1e-5 on SGC Example 7 and the golden value was taken with
+    # it. The rebuild, which must prove something, keeps the strict margin at a backed-off level.
+    nu, status, X, Y, solve_s = _trace_solve(bs, solver, STRICTNESS)
+    if not status.has_solution:
+        raise InfeasibleLMI(None, status.value, solver)
+    return _Trace(nu, status, _size(X, Y), solve_s, bs)
+
+
+def _discrete_optimal_trace(bs: PlantPartition, solver: str) -> _Trace:
+    """The discrete optimum: a first solve, then a re-solve in normalised coordinates.
+
+    The optimum is an infimum over the closure of the strict LMIs, and the margin biases it
+    (measured: ε = 1e-6 put two ZOH-sampled plants 1.5e-4 above the DARE optimum, ε = 0 within
+    2e-5), so the closure is solved.  Why not in one solve (ZOH ``random_plant(10, 1000)``,
+    dt = 0.1 s, H2 level 28.77, the benchmark's uncertified order-10 plant): Clarabel stops
+    with ``NumericalError`` at iteration ~15, the trace still 2.6× the optimum — with ε = 0 or
+    1e-6, chordal decomposition on or off, on the plant or its dual, and with ``X, Y`` bounded
+    by 1e2–1e4; dividing the performance output by the level does not help either.  The
+    controllability-Gramian variables scale with ``w``: with ``w`` divided by the level
+    (trace ≈ 1) the solve succeeds (``OPTIMAL_INACCURATE``, 1.1e-3 above the DARE optimum),
+    and a second solve on the states pair-balanced from that solution
+    (:func:`lmi_design.scaling.pair_balancing`: ``X, Y`` equal and diagonal, σ over 1–2e3)
+    converges (``OPTIMAL``, 2.9e-5 above; random_plant(10, 1001): 9.3e-6 → 6.6e-7).  The level
+    is not known before the first solve: ``w`` is divided by :data:`_W_SCALES` in turn until
+    one succeeds, then by the level that solve found.  The second solve is kept when it
+    succeeds and does not raise the trace.
+    """
+    status = SolveStatus.SOLVER_ERROR
+    solve_s = 0.0
+    for scale in _W_SCALES:
+        nu, status, X, Y, t = _trace_solve(_scale_w(bs, scale), solver, 0.0, quiet=True)
+        solve_s += t
+        if status.has_solution:
+            break
+    else:
+        raise InfeasibleLMI(None, status.value, solver)
+    first = _Trace(nu, status, _size(X, Y), solve_s, _scale_w(bs, scale), scale)
+    if not nu > 0:
+        return first
+    w_scale = scale * float(np.sqrt(nu))
+    try:
+        T, sigma = pair_balancing(X, Y)
+    except np.linalg.LinAlgError:
+        return first
+    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > 1e10:
+        return first
+    plant = transform_states(_scale_w(bs, w_scale), T)
+    nu2, status2, X2, Y2, t2 = _trace_solve(plant, solver, 0.0, quiet=True)
+    solve_s += t2
+    _log.info(
+        "discrete H2: w / %.3g, σ in [%.3g, %.3g]: %s, trace %.6g (first %s, %.6g)",
+        w_scale, sigma.min(), sigma.max(), status2.value, nu2 * w_scale**2,
+        status.value, first.level,
+    )  # fmt: skip
+    if status2.has_solution and nu2 * w_scale**2 <= first.level:
+        # The rebuild is posed on coordinates balanced on *this* solution (X, Y → Σ, σ over
+        # 1–277 on random_plant(10, 1000), where this solve's X, Y span 0.12–1.9e3): there its
+        # margin solve at δ = 1e-3 converges (certified 2.3e-4 above the optimum); on the
+        # first solution's coordinates it failed (NumericalError) at every δ up to 6.4e-3.
+        try:
+            T2, sigma2 = pair_balancing(X2, Y2)
+        except np.linalg.LinAlgError:
+            T2 = None
+        if T2 is not None and np.all(np.isfinite(T2)) and np.linalg.cond(T2) < 1e10:
+            return _Trace(
+                nu2, status2, float(sigma2.max()), solve_s, transform_states(plant, T2), w_scale
+            )
+        return _Trace(nu2, status2, _size(X2, Y2), solve_s, plant, w_scale)
+    if status is SolveStatus.OPTIMAL_INACCURATE:
+        _log.warning("discrete H2 optimum from an OPTIMAL_INACCURATE solve (trace %.6g)", nu)
+    return dataclasses.replace(first, solve_s=solve_s)
 
 
 def h2_lmi_optimum(
@@ -121,8 +231,8 @@ def h2_lmi_optimum(
     """Optimal H2 level ``sqrt(min trace W)`` of the LMI (no controller rebuilt) and its status."""
     b = partition(P, nmeas, ncon)
     bs = scale_states(dataclasses.replace(b, D22=np.zeros_like(b.D22)), balancing_scaling(b))
-    nu, status, _, _ = _optimal_trace(bs, solver)
-    return float(np.sqrt(nu)), status
+    found = _optimal_trace(bs, solver)
+    return float(np.sqrt(found.level)), found.status
 
 
 def h2syn_lmi(
@@ -150,9 +260,13 @@ def h2syn_lmi(
     build_s = solve_s = 0.0
 
     t0 = time.perf_counter()
-    nu, first_status, size, report_solve_s = _optimal_trace(bs, solver)
-    solve_s += report_solve_s
-    build_s += time.perf_counter() - t0 - report_solve_s
+    found = _optimal_trace(bs, solver)
+    solve_s += found.solve_s
+    build_s += time.perf_counter() - t0 - found.solve_s
+    # The rebuild is posed where the optimum was found (discrete: w scaled, states balanced);
+    # the controller it gives is the original plant's (see _Trace).
+    nu, first_status, size, w_scale = found.nu, found.status, found.size, found.w_scale
+    bs = found.plant
 
     v2 = LinearisedVariables.create(bs.n, bs.m2, bs.p2)
     W2 = cp.Variable((bs.p1, bs.p1), symmetric=True, name="W")
@@ -176,10 +290,13 @@ def h2syn_lmi(
         delta = backoff * 4.0**attempt
         level.value = nu * (1 + delta)
         t0 = time.perf_counter()
-        rep = solve(second, solver)
+        # The margin is a conditioning aid, not a level: solved to the rebuild's gap (as the H∞
+        # rebuild, lmi_design.solvers.MARGIN_SOLVE_OVERRIDES); a failure is the next δ's cue.
+        rep = solve(second, solver, quiet=True, **margin_solve_options(solver))
         build_s += max(time.perf_counter() - t0 - rep.solve_time_s, 0.0)
         solve_s += rep.solve_time_s
         if not rep.status.has_solution:
+            _log.info("H2 rebuild at δ = %.1e: %s", delta, rep.raw_status)
             continue
         values = v2.values()
         if not b.is_discrete:
@@ -189,7 +306,7 @@ def h2syn_lmi(
             values["Dh"] = values["Dh"] - np.linalg.pinv(bs.D12) @ residual @ np.linalg.pinv(bs.D21)
         cm = controller_from_variables(bs, values)
         K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
-        cert = certify_h2(P, K, np.sqrt(nu * (1 + delta)))
+        cert = certify_h2(P, K, w_scale * np.sqrt(nu * (1 + delta)))
         last = cert.norm
         if cert.passed:
             status = (
@@ -200,10 +317,11 @@ def h2syn_lmi(
                 else SynthesisStatus.OPTIMAL
             )
             return H2Result(
-                K, cert.norm, float(np.sqrt(nu)), cert.closed_loop, status, "lmi",
+                K, cert.norm, float(w_scale * np.sqrt(nu)), cert.closed_loop, status, "lmi",
                 solver.upper(), build_s, solve_s,
             )  # fmt: skip
-    raise CertificateFailed(np.sqrt(nu) * (1 + CERTIFICATE_RTOL), last, max_retries + 1)
+        _log.info("H2 rebuild at δ = %.1e: ‖T‖₂ = %.6g, stable %s", delta, cert.norm, cert.stable)
+    raise CertificateFailed(w_scale * np.sqrt(nu) * (1 + CERTIFICATE_RTOL), last, max_retries + 1)
 
 
 def _continuous_lqg(b: PlantPartition) -> control.StateSpace:

@@ -109,3 +109,24 @@ def test_h2_riccati_loop_shift_and_refusals() -> None:
     D[0, 0] = 1.0
     with pytest.raises(AssumptionViolation, match="D11"):
         h2syn(control.ss(P0.A, P0.B, P0.C, D), 1, 1, method="riccati")
+
+
+@pytest.mark.slow
+def test_order10_benchmark_plant_lmi_certifies_at_the_dare_optimum() -> None:
+    """ZOH random_plant(10, 1000) (dt = 0.1 s, the discrete benchmark's order-10 seed 0): its
+    one-shot optimal-trace solve failed (Clarabel NumericalError, H2 level 28.77); now the
+    input-scaled, pair-balanced re-solve and the rebuild on its coordinates certify it."""
+    from lmi_design.reference_plants import random_plant
+
+    P = control.c2d(random_plant(10, 1000), 0.1, "zoh")
+    ric = h2syn(P, 1, 1, method="riccati")
+    lmi = h2syn(P, 1, 1)
+    # The LMI optimum is the DARE's (an infimum the closure reaches) ...
+    assert lmi.h2_lmi == pytest.approx(ric.h2, rel=H2_REL)
+    # ... and the rebuilt controller, closed on the original plant here, stabilises it with an
+    # H2 norm within the certificate tolerance of that optimum (and not below the DARE's).
+    loop = P.lft(lmi.K)
+    assert np.max(np.abs(np.linalg.eigvals(loop.A))) < 1.0
+    norm = h2norm(loop)
+    assert norm == pytest.approx(lmi.h2, rel=1e-9)
+    assert ric.h2 * (1 - 1e-9) <= norm <= lmi.h2_lmi * (1 + tol("CLARABEL", "certificate_rel"))
