@@ -12,6 +12,12 @@ parameter fields, with the same floating-point operations, in the same order, as
 The parameter sets are checked again as arrays (finite, positive / non-negative,
 break-away >= Coulomb): a frozen dataclass was validated when it was built, but a bad variant
 in a batch must still raise an error that names the field *and the variant index*.
+
+Reading the 13 fields of a thousand dataclasses is ~0.5 ms, more than the rest of the set-up:
+:class:`plants.pendulum_params_batch.CartPendulumParamsBatch` holds them as an array from the
+start (and keeps the constants derived from it), and for sequences of dataclasses the field
+arrays of the last :data:`RECENT_BATCHES` sequences are kept, keyed by the identity of every
+element (see :func:`pendulum_variants`).
 """
 
 from __future__ import annotations
@@ -54,8 +60,9 @@ class PendulumVariants:
 
     Attributes
     ----------
-    params : tuple of CartPendulumParams, length B
-        The parameter sets as given (friction not removed).
+    params : sequence of CartPendulumParams, length B
+        The parameter sets as given (a tuple, or the CartPendulumParamsBatch; friction not
+        removed).
     constants : ndarray, shape (B, 10)
         Kernel constants, order :data:`plants._compiled_pendulum.CONSTANT_NAMES` (friction
         removed if so requested).
@@ -63,7 +70,7 @@ class PendulumVariants:
         Actuator limits [V] (voltage form) or [N] (force form).
     """
 
-    params: tuple[Any, ...]
+    params: Sequence[Any]
     constants: FloatArray
     lo: FloatArray
     hi: FloatArray
@@ -98,12 +105,15 @@ def field_array(params_batch: Sequence[Any], expected: type) -> FloatArray:
                         f"params_batch[{i}]", name, value, "a real number"
                     ) from exc
         raise
-    _check(F)
+    check_field_array(F)
     return F
 
 
-def _check(F: FloatArray) -> None:
-    """Raise :class:`InvalidParameter` for the first variant with a bad field."""
+def check_field_array(F: FloatArray, owner: str = "params_batch") -> None:
+    """Raise :class:`InvalidParameter` for the first variant of ``F`` (B, 13) with a bad field.
+
+    The rules of :class:`plants.CartPendulumParams`; the error's owner is ``owner[i]``.
+    """
     finite = np.isfinite(F)
     bad = ~finite
     bad[:, _POSITIVE] |= ~(F[:, _POSITIVE] > 0.0)
@@ -111,12 +121,12 @@ def _check(F: FloatArray) -> None:
     if bad.any():
         i, j = (int(v) for v in np.argwhere(bad)[0])
         expected = "> 0 and finite" if j in _POSITIVE else ">= 0"
-        raise InvalidParameter(f"params_batch[{i}]", FIELDS[j], F[i, j], expected)
+        raise InvalidParameter(f"{owner}[{i}]", FIELDS[j], F[i, j].item(), expected)
     low = F[:, 7] < F[:, 6]
     if low.any():
         i = int(np.flatnonzero(low)[0])
         raise InvalidParameter(
-            f"params_batch[{i}]", FIELDS[7], F[i, 7], f">= coulomb_force_n = {F[i, 6]}"
+            f"{owner}[{i}]", FIELDS[7], F[i, 7].item(), f">= coulomb_force_n = {F[i, 6]}"
         )
 
 
@@ -125,9 +135,17 @@ def pendulum_variants(
 ) -> PendulumVariants:
     """Kernel constants and actuator limits of ``B`` :class:`CartPendulumParams`.
 
+    A :class:`plants.pendulum_params_batch.CartPendulumParamsBatch` was checked when it was
+    built and keeps its constants. For a sequence of parameter sets, the field array of the
+    last :data:`RECENT_BATCHES` sequences is kept, keyed by the identity of every element
+    (frozen dataclasses, held by the cache so that no identity is reused): a batch of the same
+    objects again (several controllers on one Monte-Carlo sample) is not read and checked
+    again. A frozen instance changed behind its back with ``object.__setattr__`` after its
+    first batch is not seen.
+
     Parameters
     ----------
-    params_batch : sequence of CartPendulumParams, length B
+    params_batch : sequence of CartPendulumParams, or CartPendulumParamsBatch, length B
         The variants.
     input_form : {"voltage", "force"}
         The rig's input form (:class:`plants.CartPendulum`).
@@ -138,22 +156,60 @@ def pendulum_variants(
     Returns
     -------
     PendulumVariants
+        Fresh arrays (the caller may write to them).
     """
     from plants.pendulum import CartPendulumParams  # runtime import: pendulum imports plants
+    from plants.pendulum_params_batch import CartPendulumParamsBatch
 
-    params = tuple(params_batch)
-    F = field_array(params, CartPendulumParams)
+    global _RECENT
+    params: Sequence[Any]
+    if isinstance(params_batch, CartPendulumParamsBatch):
+        batch, params = params_batch, params_batch
+    else:
+        params = as_tuple = tuple(params_batch)
+        kept = _recent(as_tuple)
+        if kept is None:
+            F = field_array(as_tuple, CartPendulumParams)
+            kept = CartPendulumParamsBatch._trusted(F)
+            _RECENT = [(as_tuple, kept), *_RECENT[: RECENT_BATCHES - 1]]
+        batch = kept
+    v = batch._variants(input_form, friction)
+    return PendulumVariants(
+        params=params, constants=v.constants.copy(), lo=v.lo.copy(), hi=v.hi.copy()
+    )
+
+
+#: Sequences of parameter sets whose field arrays :func:`pendulum_variants` keeps.
+RECENT_BATCHES = 4
+_RECENT: list[tuple[tuple[Any, ...], Any]] = []
+
+
+def _recent(params: tuple[Any, ...]) -> Any:
+    """The kept batch of exactly these objects (element by element identity), or None."""
+    for kept, batch in _RECENT:  # a snapshot: the list is replaced, never changed in place
+        if len(kept) == len(params) and all(map(operator.is_, kept, params)):
+            return batch
+    return None
+
+
+def variants_of(
+    F: FloatArray, params: Sequence[Any], *, input_form: str, friction: bool
+) -> PendulumVariants:
+    """:class:`PendulumVariants` from the checked field array ``F`` (B, 13) of ``params``."""
     m, rod_l, g = F[:, 1], F[:, 2], F[:, 3]
+    B = F.shape[0]
     voltage = input_form == "voltage"
-    zero = np.zeros(len(params))
+    zero = np.zeros(B)
     fc, fs = (F[:, 6], F[:, 7]) if friction else (zero, zero)
     cart_visc, pivot_visc = (F[:, 8], F[:, 9]) if friction else (zero, zero)
-    # CartPendulumParams.rod_inertia_pivot_kgm2 is m * L**2 / 3 with Python's float power:
-    # computed per variant with the same operation (numpy's square could differ by rounding).
-    J = np.array([a * b**2 / 3.0 for a, b in zip(m.tolist(), rod_l.tolist(), strict=True)])
+    # CartPendulumParams.rod_inertia_pivot_kgm2 is m * L**2 / 3 with Python's float power
+    # (libm pow): L**2 per variant with the same operation (numpy's square could differ by
+    # rounding), the product and quotient elementwise in the same order.
+    L2 = np.fromiter(map(pow, rod_l.tolist(), itertools.repeat(2)), dtype=float, count=B)
+    J = m * L2 / 3.0
     Mt = F[:, 0] + m
     mlc = m * rod_l / 2.0
-    ku = F[:, 4] if voltage else np.ones(len(params))
+    ku = F[:, 4] if voltage else np.ones(B)
     bx = cart_visc + (F[:, 5] if voltage else 0.0)
     P = np.column_stack([J, Mt, mlc, mlc * g, J * Mt, bx, pivot_visc, ku, fc, fs])
     limit = F[:, 10] if voltage else F[:, 10] * F[:, 4]

@@ -1,8 +1,10 @@
 """``simulate_batch()``: many parameter / initial-condition variations of one rig at once.
 
 Designed for Monte-Carlo studies: build the variations as a list of parameter sets (e.g.
-``dataclasses.replace(rig.params, coulomb_force_n=f)`` for sampled ``f``) and/or a matrix of
-initial states, pick one controller that can run a batch (``step_batch``/``reset_batch``, as
+``dataclasses.replace(rig.params, coulomb_force_n=f)`` for sampled ``f``; for the pendulum,
+quicker for large batches, one
+:class:`~plants.pendulum_params_batch.CartPendulumParamsBatch` of the sampled fields as arrays)
+and/or a matrix of initial states, pick one controller that can run a batch (``step_batch``/``reset_batch``, as
 :class:`controllers.state_feedback.StateFeedbackController`), a list of ordinary controllers
 (one per trajectory, e.g. :class:`controllers.LTIController`), or an open-loop command, and read
 the statistics off the arrays of :class:`BatchTrajectory` (leading axis = trajectory).
@@ -31,7 +33,7 @@ from plants import _compiled_closed_loop, _compiled_pendulum
 from plants._pendulum_variants import PendulumVariants, pendulum_variants
 from plants._validation import FloatArray, check_step
 from plants.batch_stepper import BatchStickSlipStepper
-from plants.closed_loop import controller_steps, rig_meta
+from plants.closed_loop import controller_steps
 from plants.end_stops import EndStop, kernel_stop, rig_end_stops
 from plants.errors import InvalidSignal
 from plants.events import StickSlipEvent
@@ -62,8 +64,9 @@ class BatchTrajectory:
         :class:`plants._compiled_closed_loop.BatchEvents` that builds each trajectory's
         events when first read (indexing, iteration, ``len`` and ``==`` as for the tuple;
         ``events.counts`` and ``events.rows`` give them as arrays).
-    params : tuple
-        The parameter set of each trajectory.
+    params : sequence
+        The parameter set of each trajectory: a tuple, or the
+        :class:`~plants.pendulum_params_batch.CartPendulumParamsBatch` given.
     state_names, input_names, output_names, disturbance_names : tuple of str
     meta : dict
     """
@@ -75,7 +78,7 @@ class BatchTrajectory:
     y: FloatArray
     d: FloatArray
     events: Sequence[tuple[StickSlipEvent, ...]]
-    params: tuple[Any, ...]
+    params: Sequence[Any]
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
     output_names: tuple[str, ...]
@@ -185,7 +188,10 @@ def simulate_batch(
         Open-loop command when ``controller`` is None: (m,), (B, m), or ``u(t)`` returning one
         of those. Zero if omitted.
     params_batch : sequence of parameter dataclasses, optional
-        One parameter set per trajectory (default: ``plant.params`` for all).
+        One parameter set per trajectory (default: ``plant.params`` for all). For the
+        :class:`~plants.CartPendulum` also a
+        :class:`~plants.pendulum_params_batch.CartPendulumParamsBatch` (the fields as arrays,
+        checked once when built; the quickest set-up for large ``B``).
     x0_batch : array_like, shape (B, n_states) or (n_states,), optional
         Initial states (default ``plant.default_x0``).
     sample_time : float
@@ -222,6 +228,7 @@ def simulate_batch(
     # closed loop needs no rig objects, which cost as much as its physics for B ~ 1000.
     light = _light_variants(plant, params_batch, B, friction)
     rigs: list[Rig] | None = None
+    all_params: Sequence[Any]
     if light is None:
         rigs = [plant] * B if params_batch is None else _variants(plant, params_batch)
         lo = np.stack([r.input_limits[0] for r in rigs])
@@ -232,7 +239,7 @@ def simulate_batch(
     n, m, p, q = plant.n_states, plant.n_inputs, plant.n_outputs, plant.n_disturbances
     X = _batch_rows(plant.default_x0 if x0_batch is None else x0_batch, B, n, "x0_batch")
     suite = resolve_sensors(sensors, plant)
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    rng = _generator(seed, suite)
 
     if controller is None:
         ts_source = check_step(sample_time, "sample_time")
@@ -400,6 +407,25 @@ def simulate_batch(
     )
 
 
+#: The generator of unseeded runs with ideal sensors, which draw no noise: never drawn from,
+#: so any generator gives the same results; one from OS entropy cost ~20 µs a call.
+_NEVER_DRAWN = np.random.default_rng(0)
+
+
+def _generator(seed: int | np.random.Generator | None, suite: SensorSuite) -> np.random.Generator:
+    """The run's noise source: ``seed`` if a Generator, else one seeded by ``seed``.
+
+    Unseeded with ideal sensors, :data:`_NEVER_DRAWN`: neither path draws then
+    (:meth:`SensorSuite.measure` is not called, :func:`plants._compiled_closed_loop.run`
+    draws only for the noisy channels of a non-ideal suite).
+    """
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if seed is None and suite.is_ideal:
+        return _NEVER_DRAWN
+    return np.random.default_rng(seed)
+
+
 def _batch_stop(
     plant: Rig, end_stops: bool | Sequence[EndStop], compiled: bool | None, X: FloatArray
 ) -> FloatArray | None:
@@ -427,6 +453,10 @@ def _batch_stop(
     return kernel_stop(s)
 
 
+#: The rig attributes :func:`plants.closed_loop.rig_meta` records besides name and parameters.
+_RIG_ATTRS = ("input_form", "variant", "arm_encoder")
+
+
 def _meta(
     plant: Rig,
     B: int,
@@ -438,8 +468,11 @@ def _meta(
     saturate: bool,
     controller: Any,
 ) -> dict[str, Any]:
-    meta = {
-        **rig_meta(plant),
+    # rig_meta() without its per-parameter dict (asdict deep-copies ~50 µs; a batch has many
+    # parameter sets, which BatchTrajectory.params holds).
+    meta: dict[str, Any] = {"rig": plant.name}
+    meta.update((a, getattr(plant, a)) for a in _RIG_ATTRS if hasattr(plant, a))
+    meta |= {
         "batch_size": B,
         "dt": dt,
         "sample_time": ts,
@@ -449,7 +482,6 @@ def _meta(
         "saturate": saturate,
         "controller": None if controller is None else type(controller).__name__,
     }
-    meta.pop("params")
     return meta
 
 
