@@ -33,6 +33,9 @@ import math
 
 import numba
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from plants._end_stop_kernels import EVENTS_PER_STOP_STEP_BOUND, step_with_stops
 from plants._fast_pendulum_kernels import (
@@ -66,6 +69,24 @@ RUN_OK, RUN_FAILED, RUN_NONFINITE_COMMAND, RUN_OVERFLOW = 0, 1, 2, 3
 #: Status row: code, samples completed, time of the failure or first crowded step [s],
 #: number of crowded steps, then the state (4) at the failure / the offending command (m).
 STATUS_COLUMNS = 5
+
+
+@intrinsic
+def _fetch_add(typingctx, counter, value):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """``counter[0] += value`` atomically (sequentially consistent); returns the old value.
+
+    ``counter`` is a 1-d int64 array shared by the threads of a ``prange``.
+    """
+    sig = types.int64(counter, types.int64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        array_type = signature.args[0]
+        array = context.make_array(array_type)(context, builder, args[0])
+        zero = context.get_constant(types.intp, 0)
+        ptr = cgutils.get_item_pointer(context, builder, array_type, array, [zero])
+        return builder.atomic_rmw("add", ptr, args[1], "seq_cst")
+
+    return sig, codegen
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -532,15 +553,29 @@ def closed_loop_lanes(
     trajectory ``i``'s rows ``EV[:, i]``, so that the first few events of all trajectories
     share a few pages (``(B, cap, 5)`` put every trajectory's first row on its own page: a
     page fault per trajectory on a fresh buffer, ~1,000 of them for B = 1000).
+
+    The blocks are handed out one at a time to whichever thread is free, from an atomic
+    counter (:func:`_fetch_add`): which thread runs a block changes nothing in its results.
     """
     B = X0.shape[0]
     n_blocks = (B + width - 1) // width
-    for b in numba.prange(n_blocks):
-        b0 = b * width
-        nb = min(width, B - b0)
-        _loop_block(
-            b0, nb, P, X0, n_samples, per_sample, dt,
-            A, Bm, C, Dm, uoff, yoff, xinit, E,
-            lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist,
-            Xo, Yo, Uo, Uro, EV, status, bad,
-        )  # fmt: skip
+    # Blocks handed out one at a time from a shared counter, not numba's static split into
+    # one equal chunk per thread: on a shared machine a thread whose core is busy with other
+    # work then takes fewer blocks instead of making every other thread wait for its chunk.
+    # Each thread's first iteration takes blocks until none are left; its other iterations
+    # find none (numba.get_num_threads() here would keep the kernel out of numba's disk
+    # cache: it is a ctypes call).
+    next_block = np.zeros(1, dtype=np.int64)
+    for _ in numba.prange(n_blocks):
+        while True:
+            b = _fetch_add(next_block, 1)
+            if b >= n_blocks:
+                break
+            b0 = b * width
+            nb = min(width, B - b0)
+            _loop_block(
+                b0, nb, P, X0, n_samples, per_sample, dt,
+                A, Bm, C, Dm, uoff, yoff, xinit, E,
+                lo, hi, saturate, out_idx, gain, offset, std, quantum, Z, dist,
+                Xo, Yo, Uo, Uro, EV, status, bad,
+            )  # fmt: skip
