@@ -190,7 +190,8 @@ class SearchStep:
         The solver's mapped status (or ``"riccati"``/error name).
     proven : float
         The level the step's LMI solution proves (:func:`_proof`; ``≤ 1`` exactly when
-        ``feasible``); ``inf`` when it proves none.  For Riccati steps the recomputed
+        ``feasible``); ``inf`` when it proves none, or when the solver's level is above 1 (then
+        no proof can be ≤ 1 and none is computed).  For Riccati steps the recomputed
         closed-loop norm, itself a certificate (equal to ``level``).
     """
 
@@ -291,6 +292,8 @@ def _proof(b: PlantPartition, lmi: HinfFeasibilityProblem, level: float) -> floa
     proof (it widens the level by 1 % at most) but the solver's level is below 1, level 1
     itself is checked — all a bisection step has to decide.
     """
+    if not level <= 1.0:
+        return math.inf  # not computed: a proof is ≥ the solver's level, so it cannot be ≤ 1
     X, Y = lmi.X.value, lmi.Y.value
     if X is None or Y is None or not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
         return math.inf
