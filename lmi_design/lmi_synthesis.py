@@ -20,7 +20,13 @@
    problem on the *projected* LMIs (:mod:`lmi_design.level_margin`: the level's small cones,
    ``X, Y`` only) and the controller from ``X, Y`` by completing the square
    (:mod:`lmi_design.explicit_controller`); the LMI rebuild runs (and is only compiled) when
-   that does not certify.
+   that does not certify.  When the level came from a stopped centring solve and its
+   re-centring, each back-off first tries the ``X, Y`` on the segment between the two
+   solutions at that level (both LMIs and the coupling are affine in ``(X, Y, γ)``, so the
+   segment point is feasible there): no margin solve, and the margin problem is compiled only
+   if that does not certify (S&P 2.11: one solve and one compile fewer, the same coupling
+   margin 0.20 and fastest controller pole 1.7e4 against 1.8e4 rad/s; ``cond(I − XY)`` 4.7e8
+   against 5.2e6, the controller's realisation as well scaled).
 5. Certificate: ``lft(P, K)`` is closed on the **original** plant, checked for stability and its
    ``‖·‖∞`` recomputed; it must be ``≤ γ(1 + δ)(1 + 1e-3)``.  On failure ``δ`` is widened ×4.
 
@@ -249,10 +255,31 @@ def _refinement_scaling(
 
 
 @dataclasses.dataclass(frozen=True)
+class _Segment:
+    """Two solutions of the projected LMIs (coordinates of the balanced plant) with the levels
+    they prove: the stopped centring iterate (interior: a fair coupling margin, a level
+    ``level_interior`` above the optimum) and the re-centred optimum (``level_optimum``).
+
+    Both LMIs and the coupling are affine in ``(X, Y, γ)`` jointly, so every point of the segment
+    between them is strictly feasible at the interpolated level: the ``X, Y`` of the closed-form
+    rebuild at a backed-off level between the two, without the margin solve
+    (:func:`_segment_point`)."""
+
+    level_interior: float
+    X_interior: np.ndarray
+    Y_interior: np.ndarray
+    level_optimum: float
+    X_optimum: np.ndarray
+    Y_optimum: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
 class _Level:
     """Outcome of the optimal-level solves: the kept solution (``X, Y`` in the coordinates of
-    the balanced plant), the refinements that lowered it, and the lowest level any of the
-    solves proves (:func:`lmi_design.level_check.proven_level`; ``inf`` if none)."""
+    the balanced plant), the refinements that lowered it, the lowest level any of the
+    solves proves (:func:`lmi_design.level_check.proven_level`; ``inf`` if none) and, when the
+    level came from a stopped centring solve and its re-centring, the :class:`_Segment`
+    between the two."""
 
     level: float
     status: SolveStatus
@@ -260,6 +287,7 @@ class _Level:
     Y: np.ndarray
     refinements: int
     proven: float
+    segment: _Segment | None = None
 
 
 def _optimal_level(
@@ -316,7 +344,10 @@ def _optimal_level(
             # The rebuild is balanced on the first solution's X, Y: the re-centred one reaches
             # the optimum with X, Y ~30x larger (random_plant(10, 1000): eigenvalues to 3e5),
             # and rebuilding on it needed a back-off 4x wider (1.2e-3, not certified to 1e-3).
-            return _kept(_Level(level2, status2, X, Y, 1, proven2))
+            segment = None
+            if stopped and np.isfinite(first_proven()) and first_proven() > proven2:
+                segment = _Segment(first_proven(), X, Y, proven2, X2, Y2)
+            return _kept(_Level(level2, status2, X, Y, 1, proven2, segment))
         _log.info("re-centred level solve (ε = %g): %s, proven %s", eps, status2, proven2)
         if np.isfinite(proven2):
             break  # a proof, only not a better one: a wider margin would not help
@@ -491,16 +522,20 @@ def hinfsyn_lmi(
     if T is not None:
         bp = transform_states(bp, T)
         S = S @ T
-        Xb = np.linalg.solve(T, np.linalg.solve(T, level * X1).T)
-        Yb = T.T @ (Y1 / level) @ T
-    else:
-        Xb, Yb = level * X1, Y1 / level
+
+    def to_rebuild(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``X, Y`` of ``bs`` in the rebuild coordinates (performance-scaled, balanced)."""
+        if T is None:
+            return level * X, Y / level
+        return np.linalg.solve(T, np.linalg.solve(T, level * X).T), T.T @ (Y / level) @ T
+
+    Xb, Yb = to_rebuild(X1, Y1)
     size = max(np.linalg.eigvalsh((Xb + Xb.T) / 2)[-1], np.linalg.eigvalsh((Yb + Yb.T) / 2)[-1])
     bound = 10.0 * size
 
     # A bound too tight for the backed-off level shows as a failed certificate at every δ: the
     # whole ladder is repeated once with a looser bound.
-    ladder = [(f, d) for f in (1.0, 1e3) for d in deltas]
+    ladder = [(f, d) for f in _BOUND_FACTORS for d in deltas]
     shape = RebuildShape.of(bp, pole_region)
     key = ("hinf-rebuild", shape, solver.upper())
     if explicit is None:
@@ -517,6 +552,7 @@ def hinfsyn_lmi(
             S,
             found,
             store,
+            to_rebuild,
         )
         if found_explicit is not None:
             return found_explicit
@@ -688,6 +724,48 @@ def _explicit_margin_options(solver: str) -> dict[str, Any]:
     return options
 
 
+_BOUND_FACTORS = (1.0, 1e3)
+"""Factors on the rebuild's bound on ``X, Y`` (10× the balanced optimal-level ones): the
+back-off ladder is run with the first, then repeated with the second when nothing certifies."""
+
+
+def _segment_point(
+    found: _Level,
+    delta: float,
+    bound: float,
+    to_rebuild: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """``X, Y`` (rebuild coordinates) at level ``found.level·(1 + δ)`` on ``found.segment``,
+    or ``None`` when there is no segment, the level is not inside it or the point exceeds
+    ``bound``.  The caller passes the looser bound of the ladder (:data:`_BOUND_FACTORS`): the
+    re-centred optimum is large along the directions where the optimum drops rank (S&P 2.11:
+    ``λ_max(Y) ≈ 2e7`` against 5e3 for the centring iterate), yet its segment point at
+    ``δ = 3e-4`` gives a controller as well conditioned as the margin solve's (fastest pole
+    1.7e4 against 1.8e4 rad/s), and the certificate decides anyway."""
+    seg = found.segment
+    if seg is None:
+        return None
+    target = found.level * (1.0 + delta)
+    if not seg.level_optimum < target:
+        return None
+    weight = 1.0  # on the interior iterate
+    if seg.level_interior > target:
+        weight = (target - seg.level_optimum) / (seg.level_interior - seg.level_optimum)
+    X = weight * seg.X_interior + (1.0 - weight) * seg.X_optimum
+    Y = weight * seg.Y_interior + (1.0 - weight) * seg.Y_optimum
+    Xb, Yb = to_rebuild((X + X.T) / 2, (Y + Y.T) / 2)
+    Xb, Yb = (Xb + Xb.T) / 2, (Yb + Yb.T) / 2
+    if max(np.linalg.eigvalsh(Xb)[-1], np.linalg.eigvalsh(Yb)[-1]) > bound:
+        return None
+    return Xb, Yb
+
+
+def _coupling_margin(X: np.ndarray, Y: np.ndarray) -> float:
+    """``λ_min([[X, I], [I, Y]])``."""
+    n = X.shape[0]
+    return float(np.linalg.eigvalsh(np.block([[X, np.eye(n)], [np.eye(n), Y]]))[0])
+
+
 def _explicit_ladder(
     P: control.StateSpace,
     b: PlantPartition,
@@ -699,16 +777,37 @@ def _explicit_ladder(
     S: np.ndarray,
     found: _Level,
     cache: ProblemCache | None,
+    to_rebuild: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
 ) -> HinfResult | None:
-    """The closed-form rebuild along ``ladder``: for each (bound factor, δ) the margin re-solve
-    of the projected LMIs at ``1 + δ`` (:class:`lmi_design.level_margin.LevelMarginProblem`)
-    and the explicit controller; the first certified result, ``None`` when none certifies.
-    Optimal designs only (no requested level): ``found`` is the optimal level solve."""
-    level = found.level
+    """The closed-form rebuild along ``ladder``: for each (bound factor, δ) the explicit
+    controller from ``X, Y`` at ``1 + δ``, first from the point of ``found.segment`` at that
+    level (:func:`_segment_point`; no solve), then from the margin re-solve of the projected
+    LMIs (:class:`lmi_design.level_margin.LevelMarginProblem`, checked out and compiled only
+    when needed); the first certified result, ``None`` when none certifies.  Optimal designs
+    only (no requested level): ``found`` is the optimal level solve."""
     shape = level_shape(bp, bounded=True)
     key = ("hinf-level-margin", shape, solver.upper())
-    with _problem(cache, key, lambda: LevelMarginProblem(shape), clock) as mp:
+    with contextlib.ExitStack() as stack:
+        margin_problem: list[LevelMarginProblem] = []
         for attempt, (factor, delta) in enumerate(ladder):
+            t0 = time.perf_counter()
+            point = _segment_point(found, delta, bound * max(_BOUND_FACTORS), to_rebuild)
+            clock.add(time.perf_counter() - t0, 0.0)
+            if point is not None:
+                Xm, Ym = point
+                result = _explicit_attempt(
+                    P, b, bp, Xm, Ym, _coupling_margin(Xm, Ym), delta, attempt, solver, clock,
+                    S, found, "segment",
+                )  # fmt: skip
+                if result is not None:
+                    return result
+            if not margin_problem:
+                margin_problem.append(
+                    stack.enter_context(
+                        _problem(cache, key, lambda: LevelMarginProblem(shape), clock)
+                    )
+                )
+            mp = margin_problem[0]
             t0 = time.perf_counter()
             mp.assign(bp, gamma=1.0 + delta, bound=bound * factor)
             report = solve(mp.problem, solver, quiet=True, **_explicit_margin_options(solver))
@@ -718,22 +817,48 @@ def _explicit_ladder(
                 _log.info("explicit rebuild at δ = %.2e: margin solve %s", delta, report.raw_status)
                 continue
             margin, Xm, Ym = mp.solution()
-            try:
-                cm = explicit_controller(bp, Xm, Ym, 1.0 + delta)
-            except ExplicitControllerError as exc:
-                _log.info("explicit rebuild at δ = %.2e: %s", delta, exc)
-                continue
-            if not all(np.all(np.isfinite(M)) for M in (cm.AK, cm.BK, cm.CK, cm.DK)):
-                continue
-            K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
-            cert = certify_hinf(P, K, level * (1.0 + delta))
-            _log.info(
-                "explicit δ = %.2e: stable %s, ‖T‖∞/γ_lmi − 1 = %.3e, cond(I − XY) = %.2e",
-                delta, cert.stable, cert.norm / level - 1.0, cm.cond_I_minus_XY,
+            result = _explicit_attempt(
+                P, b, bp, Xm, Ym, margin, delta, attempt, solver, clock, S, found, "margin solve"
             )  # fmt: skip
-            if cert.passed:
-                return _result(
-                    K, cert, {"X": Xm, "Y": Ym}, cm.cond_I_minus_XY, margin, delta, attempt,
-                    None, (), solver, clock, S, found, "explicit",
-                )  # fmt: skip
+            if result is not None:
+                return result
     return None
+
+
+def _explicit_attempt(
+    P: control.StateSpace,
+    b: PlantPartition,
+    bp: PlantPartition,
+    Xm: np.ndarray,
+    Ym: np.ndarray,
+    margin: float,
+    delta: float,
+    attempt: int,
+    solver: str,
+    clock: _Clock,
+    S: np.ndarray,
+    found: _Level,
+    source: str,
+) -> HinfResult | None:
+    """The closed-form controller from ``Xm, Ym`` (rebuild coordinates) at ``1 + δ``, certified
+    on the original plant; its result, or ``None`` when it does not exist or certify."""
+    level = found.level
+    try:
+        cm = explicit_controller(bp, Xm, Ym, 1.0 + delta)
+    except ExplicitControllerError as exc:
+        _log.info("explicit rebuild (%s) at δ = %.2e: %s", source, delta, exc)
+        return None
+    if not all(np.all(np.isfinite(M)) for M in (cm.AK, cm.BK, cm.CK, cm.DK)):
+        return None
+    K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
+    cert = certify_hinf(P, K, level * (1.0 + delta))
+    _log.info(
+        "explicit (%s) δ = %.2e: stable %s, ‖T‖∞/γ_lmi − 1 = %.3e, cond(I − XY) = %.2e",
+        source, delta, cert.stable, cert.norm / level - 1.0, cm.cond_I_minus_XY,
+    )  # fmt: skip
+    if not cert.passed:
+        return None
+    return _result(
+        K, cert, {"X": Xm, "Y": Ym}, cm.cond_I_minus_XY, margin, delta, attempt,
+        None, (), solver, clock, S, found, "explicit",
+    )  # fmt: skip
