@@ -436,7 +436,7 @@ def run(
         inside = float(np.median(clock.seconds[1:])) if len(clock.seconds) > 1 else None
         return wall_s, out, inside
 
-    pinned = _pin(pin_threads and jit["available"], rig, ctrl, params, X0)
+    pinned = _pin(bool(pin_threads and jit["available"]), rig, ctrl, params, X0)
     try:
         batch_s, res, kernel_s = clocked(lambda: in_batch(None))
         unpinned: dict[str, Any] | None = None
