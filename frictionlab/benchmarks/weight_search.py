@@ -9,6 +9,10 @@ weight parameter θ runs three ways in the same process, without the final contr
    design script is written first;
 3. ``riccati`` — a Glover–Doyle design per step (our γ-iteration), where its assumptions hold.
 
+A fourth row, ``design``, is the parametric search as the reproduction runs it: with the final
+certified controller, its total time, its certificate and the WARNING records the library
+logged on the way (failed or inaccurate conic solves the search did not absorb).
+
 Reported per design and path: θ*, steps, median step time, total time, and the ratios
 rebuild/parametric and the θ* relative difference between paths.
 """
@@ -17,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import time
 from typing import Any
 
@@ -26,13 +31,29 @@ import numpy as np
 BRACKETS = {"tracking": (5e-3, 0.5), "disturbance": (0.1, 1e3), "combined": (5e-3, 0.5)}
 
 
-def _run(design: str, method: str, parametric: bool | None) -> dict[str, Any]:
+class _WarningCount(logging.Handler):
+    """Counts the WARNING (and worse) records of the ``lmi_design`` loggers."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.count = 0
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.count += 1
+
+
+def _run(
+    design: str, method: str, parametric: bool | None, *, with_design: bool = False
+) -> dict[str, Any]:
     from frictionlab.reproductions.pendulum import PendulumDesignChoices, design_plant
     from lmi_design.search import largest_weight_parameter
     from plants import CartPendulum
 
     rig, choices = CartPendulum(), PendulumDesignChoices()
     lo, hi = BRACKETS[design]
+    counter = _WarningCount()
+    library = logging.getLogger("lmi_design")
+    library.addHandler(counter)
     start = time.perf_counter()
     try:
         result = largest_weight_parameter(
@@ -44,19 +65,27 @@ def _run(design: str, method: str, parametric: bool | None) -> dict[str, Any]:
             rtol=1e-3,
             method=method,  # type: ignore[arg-type]
             parametric=parametric,
-            design=False,
+            design=with_design,
         )
     except Exception as exc:  # a path that cannot solve this design is a table entry
         return {"error": f"{type(exc).__name__}: {exc}"}
+    finally:
+        library.removeHandler(counter)
     total = time.perf_counter() - start
     steps = [s.solve_time_s for s in result.steps]
-    return {
+    row: dict[str, Any] = {
         "theta": float(result.theta),
         "steps": len(steps),
         "median_step_s": float(np.median(steps)) if steps else float("nan"),
         "setup_s": float(result.setup_time_s),
         "total_s": total,
+        "warnings": counter.count,
     }
+    if with_design:
+        row["certified"] = bool(result.certified)
+        row["theta_design"] = result.theta_design
+        row["closed_loop_norm"] = result.closed_loop_norm
+    return row
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
             "parametric": _run(design, "lmi", True),
             "rebuild": _run(design, "lmi", False),
             "riccati": _run(design, "riccati", None),
+            "design": _run(design, "lmi", None, with_design=True),
         }
         p, r = row["parametric"], row["rebuild"]
         if "error" not in p and "error" not in r:
@@ -88,17 +118,19 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(out, indent=2))
         return 0
     print(
-        f"{'design':<12} {'path':<11} {'theta*':>10} {'steps':>6} {'median step s':>14} {'total s':>8}"
+        f"{'design':<12} {'path':<11} {'theta*':>10} {'steps':>6} {'median step s':>14} "
+        f"{'total s':>8} {'warnings':>8}"
     )
     for design, row in out.items():
-        for path in ("parametric", "rebuild", "riccati"):
+        for path in ("parametric", "rebuild", "riccati", "design"):
             e = row[path]
             if "error" in e:
                 print(f"{design:<12} {path:<11} {'—':>10}  {e['error'][:60]}")
                 continue
+            certified = "" if "certified" not in e else f"  certified {e['certified']}"
             print(
                 f"{design:<12} {path:<11} {e['theta']:>10.5g} {e['steps']:>6} "
-                f"{e['median_step_s']:>14.4f} {e['total_s']:>8.2f}"
+                f"{e['median_step_s']:>14.4f} {e['total_s']:>8.2f} {e['warnings']:>8}{certified}"
             )
         if "rebuild_over_parametric_total" in row:
             print(
