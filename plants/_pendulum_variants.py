@@ -51,6 +51,7 @@ FIELDS = (
 )
 _POSITIVE = (0, 1, 2, 3, 4, 10, 11, 12)
 _NONNEGATIVE = (5, 6, 7, 8, 9)
+_POSITIVE_MASK = np.isin(np.arange(len(FIELDS)), _POSITIVE)
 _GET = operator.attrgetter(*FIELDS)
 
 
@@ -114,6 +115,15 @@ def check_field_array(F: FloatArray, owner: str = "params_batch") -> None:
 
     The rules of :class:`plants.CartPendulumParams`; the error's owner is ``owner[i]``.
     """
+    # The common case in whole-array passes (~25 instead of ~55 µs at B = 1000); only a batch
+    # with a bad entry is searched for the first one.
+    if (
+        np.isfinite(F).all()
+        and (F >= 0.0).all()
+        and ((F > 0.0) | ~_POSITIVE_MASK).all()
+        and (F[:, 7] >= F[:, 6]).all()
+    ):
+        return
     finite = np.isfinite(F)
     bad = ~finite
     bad[:, _POSITIVE] |= ~(F[:, _POSITIVE] > 0.0)
@@ -205,7 +215,8 @@ def variants_of(
     # CartPendulumParams.rod_inertia_pivot_kgm2 is m * L**2 / 3 with Python's float power
     # (libm pow): L**2 per variant with the same operation (numpy's square could differ by
     # rounding), the product and quotient elementwise in the same order.
-    L2 = np.fromiter(map(pow, rod_l.tolist(), itertools.repeat(2)), dtype=float, count=B)
+    # (pow with the float 2.0, as float ** 2 converts it: ~65 instead of ~150 µs at B = 1000.)
+    L2 = np.fromiter(map(pow, rod_l.tolist(), itertools.repeat(2.0)), dtype=float, count=B)
     J = m * L2 / 3.0
     Mt = F[:, 0] + m
     mlc = m * rod_l / 2.0
