@@ -79,7 +79,13 @@ from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, Certificate, certify_hinf
 from lmi_design.errors import CertificateFailed, InfeasibleLMI
 from lmi_design.explicit_controller import ExplicitControllerError, explicit_controller
-from lmi_design.hinf_level import LevelProblem, LevelScaling, level_shape, slack_congruence
+from lmi_design.hinf_level import (
+    CANON_BACKEND,
+    LevelProblem,
+    LevelScaling,
+    level_shape,
+    slack_congruence,
+)
 from lmi_design.level_check import proven_level
 from lmi_design.level_margin import LevelMarginProblem
 from lmi_design.partition import PlantPartition, partition
@@ -179,8 +185,8 @@ def _level_solve(
             lp.assign(b, bound=bound, scaling=scaling, strictness=recentred, scaled_strictness=True)
         else:
             lp.assign(b, bound=bound, scaling=scaling)
-        options = _centring_options(solver) if centring else {}
-        report = solve(lp.problem, solver, quiet=True, **options)
+        options: dict[str, Any] = _centring_options(solver) if centring else {}
+        report = solve(lp.problem, solver, quiet=True, canon_backend=CANON_BACKEND, **options)
         clock.add(time.perf_counter() - t0, report.solve_time_s)
         stopped = report.status is SolveStatus.ITERATION_LIMIT and lp.gamma.value is not None
         if options and stopped:
@@ -810,7 +816,13 @@ def _explicit_ladder(
             mp = margin_problem[0]
             t0 = time.perf_counter()
             mp.assign(bp, gamma=1.0 + delta, bound=bound * factor)
-            report = solve(mp.problem, solver, quiet=True, **_explicit_margin_options(solver))
+            report = solve(
+                mp.problem,
+                solver,
+                quiet=True,
+                canon_backend=CANON_BACKEND,
+                **_explicit_margin_options(solver),
+            )
             clock.add(time.perf_counter() - t0, report.solve_time_s)
             stopped = report.status is SolveStatus.ITERATION_LIMIT and mp.margin.value is not None
             if not (report.status.has_solution or stopped):
