@@ -204,6 +204,25 @@ def _noise(suite: SensorSuite, rng: np.random.Generator, B: int, rows: int) -> F
     return Z
 
 
+#: Bytes of a cache line (x86-64, most AArch64).
+CACHE_LINE = 64
+
+
+def _empty_aligned(n: int) -> FloatArray:
+    """``np.empty(n)`` starting on a cache-line boundary.
+
+    Why: the lane kernel's blocks write neighbouring runs of the time-major outputs and event
+    slices (a block's 64 lanes are 512 bytes of a row), and any thread may run any block;
+    numpy's large buffers start 16 bytes past a page boundary, so every boundary between two
+    blocks' runs shared a cache line that two cores wrote at every sample (false sharing:
+    B = 1000 x 1 s on 2 threads ~1.2 ms slower with blocks handed out one by one). Aligned,
+    a block's runs are whole lines wherever a row of ``B`` doubles is (B a multiple of 8).
+    """
+    raw = np.empty(n + CACHE_LINE // 8)
+    skip = (-raw.ctypes.data % CACHE_LINE) // 8
+    return raw[skip : skip + n]
+
+
 def _outputs(
     B: int, rows: int, p: int, m: int, q: int, *, time_major: bool = False
 ) -> tuple[FloatArray, ...]:
@@ -219,9 +238,10 @@ def _outputs(
     ``time_major``: ``x``, ``y``, ``u``, ``u_requested`` laid out (rows, w, B) in memory
     and returned as (B, rows, w) views of it (not C-contiguous), as the lane kernel writes
     them (:func:`plants._closed_loop_kernels.closed_loop_lanes`); ``d`` stays (B, rows, q).
+    The buffer starts on a cache line (:func:`_empty_aligned`).
     """
     widths = (4, p, m, m, q)
-    buf = np.empty(B * rows * sum(widths))
+    buf = _empty_aligned(B * rows * sum(widths))
     out = []
     at = 0
     for n, w in enumerate(widths):
@@ -427,7 +447,8 @@ def run(
         room = EVENTS_PER_TRAJECTORY + (0 if stop is None else module.EVENTS_PER_STOP_STEP_BOUND)
         with _PARALLEL_LOCK:
             if stop is None:
-                EV = np.empty((room, B, 5))  # row r of every trajectory side by side
+                # Row r of every trajectory side by side, on cache lines as the outputs.
+                EV = _empty_aligned(room * B * 5).reshape(room, B, 5)
                 module.closed_loop_lanes(
                     P, X0c, n_samples, per_sample, dt, *args, Z, dist, _lane_width(B),
                     *(a.transpose(1, 2, 0) for a in (Xo, Yo, Uo, Uro)), EV, status, bad,
