@@ -55,12 +55,12 @@ CANON_BACKEND = "COO"
 """cvxpy canonicalisation backend of the level and margin problems (``canon_backend=`` of
 ``Problem.solve``; it only changes how the first solve compiles the DPP parameter map: the
 Clarabel data ``A, b, c`` came out identical, entry for entry, on S&P 2.11 and a random order-6
-plant).  cvxpy's default C++ backend loops over every
-parameter entry in Python, for the objective and the constraints: the order-10 level problem
-(~10⁴ entries, the Kronecker operators) compiled in 270 ms with it and 19 ms with ``"COO"``
-(S&P 2.11: 19 and 16 ms); warm parameter updates cost the same (0.9 / 1.2 ms).  The rebuild
-LMI of :mod:`lmi_design.reconstruct` compiles faster with the default (41 vs 103 ms on S&P
-2.11) and keeps it."""
+plant).  Measured on fresh level problems, medians of 4 (``get_problem_data``): S&P 2.11
+20.9 ms with cvxpy's default, 17.3 ms with ``"COO"``; order 10 equal (21 ms).  (An explicit
+``canon_backend="CPP"`` is far slower at order 10, 285 ms: that backend loops over every
+parameter entry in Python; the default did not take that path there.)  The rebuild LMI of
+:mod:`lmi_design.reconstruct` keeps the default (41 ms against 103 ms with ``"COO"`` on S&P
+2.11)."""
 
 
 @dataclass(frozen=True)

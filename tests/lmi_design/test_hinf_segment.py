@@ -69,7 +69,9 @@ def test_design_through_the_segment_certifies_at_the_riccati_optimum() -> None:
     P = sp_example_2_11()
     r = ls.hinfsyn_lmi(P, 1, 1, cache=None)
     assert r.diagnostics.rebuild == "explicit"
-    assert r.diagnostics.problems_compiled == 2  # two level solves, no margin problem
+    # The controller came from the segment (two level solves, no margin problem checked out):
+    # otherwise this test would certify the margin-solve path instead.
+    assert r.diagnostics.problems_compiled == 2
     assert_hinf_certified(r.closed_loop, r.gamma, r.gamma_lmi, CERT)
     assert r.gamma <= r.gamma_lmi * (1 + r.diagnostics.backoff) * (1 + CERT)
     assert_proven_level_near(r, hinfsyn(P, 1, 1, method="riccati").gamma_lmi, LMI_VS_RICCATI)
