@@ -556,6 +556,13 @@ def closed_loop_lanes(
 
     The blocks are handed out one at a time to whichever thread is free, from an atomic
     counter (:func:`_fetch_add`): which thread runs a block changes nothing in its results.
+    Measured against numba's static split (B = 1000 x 1 s, 2 threads, kernel alone, in one
+    process alternating, shared 2-vCPU VM): in quiet moments the static split was as fast
+    or up to ~1.2 ms (~15 %) faster (minimum 7.2 vs 8.5 ms in two of five runs, 6.7 vs 6.9
+    in three; cause not settled: the blocks of both threads interleave in memory); under
+    other sessions' load the hand-out with pinned workers
+    (:mod:`plants._thread_pinning`) had medians of 10.5-13.3 ms against 12-16.4 ms for
+    the static split pinned (a pinned thread on a busy CPU held its whole chunk).
     """
     B = X0.shape[0]
     n_blocks = (B + width - 1) // width
