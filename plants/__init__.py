@@ -28,6 +28,7 @@ from plants.linear_law import LinearLaw
 from plants.macha import Macha, MachaGeometry, MachaParams
 from plants.open_loop import OpenLoop
 from plants.pendulum import CartPendulum, CartPendulumGeometry, CartPendulumParams
+from plants.pendulum_params_batch import CartPendulumParamsBatch
 from plants.registry import RIGS, get_rig
 from plants.rig import Rig
 from plants.sensors import (
@@ -47,6 +48,7 @@ __all__ = [
     "CartPendulum",
     "CartPendulumGeometry",
     "CartPendulumParams",
+    "CartPendulumParamsBatch",
     "EventKind",
     "InvalidParameter",
     "InvalidSignal",
