@@ -357,6 +357,12 @@ def pendulum_lqr(
     rig = rig if rig is not None else plants.CartPendulum()
     if not isinstance(rig, plants.CartPendulum):
         raise InvalidParameter("rig", "a plants.CartPendulum", type(rig).__name__)
+    try:
+        sample_time_s = float(sample_time)
+    except (TypeError, ValueError):
+        raise InvalidParameter("sample_time", "a finite float > 0 [s]", sample_time) from None
+    if not (np.isfinite(sample_time_s) and sample_time_s > 0):
+        raise InvalidParameter("sample_time", "a finite float > 0 [s]", sample_time)
     sys = rig.linearize(np.zeros(4), np.zeros(1))
     A, B = np.asarray(sys.A), np.asarray(sys.B)[:, : rig.n_inputs]
     u_max = float(rig.input_limits[1][0])

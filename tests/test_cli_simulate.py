@@ -22,8 +22,11 @@ def test_pendulum_json_summary_matches_a_direct_simulation(capsys):
     assert out["final_state"]["alpha"] == pytest.approx(traj.x[-1, 0], abs=1e-12)
     assert out["peak_abs"]["alpha"] == pytest.approx(0.05)  # it starts at the peak
     assert out["events"]["stick"] == len(traj.stick_events())
-    lc = out["limit_cycle_amplitude"]
-    assert lc["x_m"] == pytest.approx(np.ptp(traj.x[traj.t >= 1.0, 2]) / 2)
+    # Peak to peak, the same measure as the pendulum reproduction's limit_cycle_mm.
+    lc = out["limit_cycle_peak_to_peak"]
+    tail = traj.t >= 1.0
+    assert lc["x_m"] == pytest.approx(traj.x[tail, 2].max() - traj.x[tail, 2].min())
+    assert lc["alpha_rad"] == pytest.approx(traj.x[tail, 0].max() - traj.x[tail, 0].min())
     assert abs(out["final_state"]["alpha"]) < 0.05  # stabilised
     assert out["soft_limits_exceeded"] == {"alpha": False, "x": False}
 

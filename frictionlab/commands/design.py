@@ -61,6 +61,10 @@ def run_design(args: argparse.Namespace) -> int:
 
     if not 0 < args.rtol < 1:
         raise ValueError(f"--rtol must be in (0, 1); got {args.rtol}")
+    if args.save is not None:
+        from frictionlab.commands.output_paths import check_output_file
+
+        check_output_file(args.save, "--save")  # before the ~15 s design
     res = find_design(args.design, method=args.method, rtol=args.rtol)
     K = res.controller
     summary = {

@@ -58,6 +58,9 @@ def run_reproduce(args: argparse.Namespace) -> int:
         else [report.find_reproduction(args.name, report.REPRODUCTIONS)]
     )
     if args.report is not None:
+        from frictionlab.commands.output_paths import check_output_folder
+
+        check_output_folder(args.report, "--report")
         summary = report.write_report(
             args.report, reproductions=chosen, quick=args.quick, progress=_progress
         )

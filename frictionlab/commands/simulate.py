@@ -29,7 +29,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="simulate a rig (pendulum under LQR, MACHA and TORA open loop)",
         description=(
             "Run a rig's nonlinear model with exact stick-slip friction and print the final "
-            "state, peak values, stick-slip events and (pendulum) the limit-cycle amplitude."
+            "state, peak values, stick-slip events and (pendulum) the limit cycle peak to peak."
         ),
     )
     parser.add_argument("rig", choices=RIGS, help="which rig")
@@ -95,7 +95,12 @@ def _setup(args: argparse.Namespace) -> tuple[Any, Any, Any]:
 
 
 def summarize(traj: Any, rig: Any) -> dict[str, Any]:
-    """The printed summary of a run: final state, peaks, events, limit cycle."""
+    """The printed summary of a run: final state, peaks, events, limit cycle.
+
+    For the pendulum, ``limit_cycle_peak_to_peak`` holds max − min of the cart position
+    ``x_m`` [m] and the angle ``alpha_rad`` [rad] over the second half of the run
+    (``window_s`` [s]): the same measure as the pendulum reproduction's ``limit_cycle_mm``.
+    """
     import numpy as np
 
     from plants.events import EventKind
@@ -118,9 +123,10 @@ def summarize(traj: Any, rig: Any) -> dict[str, Any]:
     }
     if rig.name == "pendulum":
         half = traj.t >= traj.t[-1] / 2
-        summary["limit_cycle_amplitude"] = {
-            "x_m": float(np.ptp(traj.x[half, 2]) / 2),
-            "alpha_rad": float(np.ptp(traj.x[half, 0]) / 2),
+        # Peak to peak (max - min), the measure of the pendulum reproduction's limit_cycle_mm.
+        summary["limit_cycle_peak_to_peak"] = {
+            "x_m": float(np.ptp(traj.x[half, 2])),
+            "alpha_rad": float(np.ptp(traj.x[half, 0])),
             "window_s": [float(traj.t[half][0]), float(traj.t[-1])],
         }
     return summary
@@ -139,13 +145,21 @@ def _end_stops(args: argparse.Namespace, rig: Any) -> Any:
 
 
 def _check_arguments(args: argparse.Namespace) -> None:
-    """Reject bad ``--t-final`` / ``--seed`` with the option's name (before any work)."""
+    """Reject bad ``--t-final`` / ``--sample-time`` / ``--seed`` / ``--save`` before any work."""
     import math
 
     if not (math.isfinite(args.t_final) and args.t_final > 0):
         raise ValueError(f"--t-final must be a finite duration > 0 s; got {args.t_final!r}")
+    if not (math.isfinite(args.sample_time) and args.sample_time > 0):
+        raise ValueError(
+            f"--sample-time must be a finite controller period > 0 s; got {args.sample_time!r}"
+        )
     if args.seed is not None and args.seed < 0:
         raise ValueError(f"--seed must be an integer >= 0 (or omitted); got {args.seed}")
+    if args.save is not None:
+        from frictionlab.commands.output_paths import check_output_file
+
+        check_output_file(args.save, "--save")
 
 
 def run_simulate(args: argparse.Namespace) -> int:
@@ -181,11 +195,11 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"events: {ev['stick']} stick, {ev['slip']} slip, {ev['reversal']} reversal")
     exceeded = [k for k, v in summary["soft_limits_exceeded"].items() if v]
     print(f"soft limits exceeded: {', '.join(exceeded) if exceeded else 'none'}")
-    if "limit_cycle_amplitude" in summary:
-        lc = summary["limit_cycle_amplitude"]
+    if "limit_cycle_peak_to_peak" in summary:
+        lc = summary["limit_cycle_peak_to_peak"]
         print(
-            f"limit cycle (second half): x ±{lc['x_m'] * 1e3:.3g} mm, "
-            f"alpha ±{lc['alpha_rad'] * 1e3:.3g} mrad"
+            f"limit cycle (second half, peak to peak): x {lc['x_m'] * 1e3:.3g} mm, "
+            f"alpha {lc['alpha_rad'] * 1e3:.3g} mrad"
         )
     if args.save:
         print(f"saved {summary['saved']}")

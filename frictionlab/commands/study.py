@@ -43,6 +43,10 @@ def _run(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec)
     tasks = list(expand(spec))
     out = args.out or args.spec.with_name(f"{spec.name}-results")
+    if args.out is not None:
+        from frictionlab.commands.output_paths import check_output_folder
+
+        check_output_folder(args.out, "--out")
     store = ResultStore(out, spec, n_tasks=len(tasks))
     done = store.finished_ids(include_failed=not args.retry_failed)
     todo = [t for t in tasks if t.task_id not in done]

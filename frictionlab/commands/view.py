@@ -62,6 +62,10 @@ def run_view(args: argparse.Namespace) -> int:
     from viz.errors import MeshcatServerError
     from viz.replay import export_replay_html, load_run, replay
 
+    if args.html is not None:
+        from frictionlab.commands.output_paths import check_output_file
+
+        check_output_file(args.html, "--html")
     if args.follow:
         return _follow(args)
     record = load_run(args.log, rig=args.rig)
