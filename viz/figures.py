@@ -304,8 +304,9 @@ def singular_values(sys: Any, omega_rad_s: ArrayLike) -> np.ndarray:
 
     Parameters
     ----------
-    sys : control.StateSpace
-        Continuous-time system (``dt == 0``); for a discrete one ``G(e^{jωT})``.
+    sys : control.StateSpace, control.TransferFunction or array_like, shape (p, m)
+        Continuous-time system (``dt == 0``); for a discrete one ``G(e^{jωT})``. A transfer
+        function is converted with ``control.ss``; a 2-D array is a static gain ``G = D``.
     omega_rad_s : array_like, shape (K,)
         Frequencies [rad/s].
 
@@ -313,8 +314,13 @@ def singular_values(sys: Any, omega_rad_s: ArrayLike) -> np.ndarray:
     -------
     ndarray, shape (K, min(n_outputs, n_inputs))
         Descending singular values at each frequency.
+
+    Raises
+    ------
+    TypeError
+        If ``sys`` is none of the above.
     """
-    A, B, C, D = (np.asarray(getattr(sys, m), dtype=float) for m in ("A", "B", "C", "D"))
+    A, B, C, D = _state_space_matrices(sys)
     w = np.asarray(omega_rad_s, dtype=float).reshape(-1)
     dt = getattr(sys, "dt", 0)
     if dt is True:  # python-control's "discrete, unspecified sample time": T = 1
@@ -329,6 +335,29 @@ def singular_values(sys: Any, omega_rad_s: ArrayLike) -> np.ndarray:
     return out
 
 
+def _state_space_matrices(sys: Any) -> tuple[np.ndarray, ...]:
+    """``(A, B, C, D)`` of a state-space model, a transfer function or a static gain array."""
+    if isinstance(sys, np.ndarray | list | tuple | float | int):
+        D = np.asarray(sys, dtype=float)
+        if D.ndim != 2:
+            raise TypeError(
+                "sys: expected a control.StateSpace, a control.TransferFunction or a 2-D "
+                f"static gain array; got an array of shape {D.shape}"
+            )
+        p, m = D.shape
+        return np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), D
+    if not all(hasattr(sys, m) for m in ("A", "B", "C", "D")):
+        import control
+
+        if not isinstance(sys, control.LTI):
+            raise TypeError(
+                "sys: expected a control.StateSpace, a control.TransferFunction or a 2-D "
+                f"static gain array; got {type(sys).__name__}"
+            )
+        sys = control.ss(sys)
+    return tuple(np.asarray(getattr(sys, m), dtype=float) for m in ("A", "B", "C", "D"))
+
+
 def singular_value_figure(
     sys: Any,
     *,
@@ -341,8 +370,8 @@ def singular_value_figure(
 
     Parameters
     ----------
-    sys : control.StateSpace
-        E.g. ``HinfResult.closed_loop``.
+    sys : control.StateSpace, control.TransferFunction or array_like, shape (p, m)
+        E.g. ``HinfResult.closed_loop`` (see :func:`singular_values`).
     omega_rad_s : array_like, optional
         Frequencies [rad/s]; default 400 points from 1e-3 to 1e4 rad/s.
     gamma : float, optional

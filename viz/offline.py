@@ -185,9 +185,28 @@ def offline_visualizer(title: str = "frictionlab") -> Any:
     return meshcat.Visualizer(window=OfflineWindow(title))
 
 
-def write_static_html(vis: Any, path: str | Path) -> Path:
-    """Write ``vis.static_html()`` to ``path`` (UTF-8) and return the path."""
+def check_html_path(path: str | Path) -> Path:
+    """Return ``path`` as a Path; raise ``FileNotFoundError`` if its folder does not exist.
+
+    Missing folders are not created: a mistyped folder is an error, as everywhere in the CLI.
+    """
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    if not out.parent.is_dir():
+        raise FileNotFoundError(
+            f"path: expected an HTML file in an existing folder; got {str(out)!r} "
+            f"(folder {str(out.parent)!r} does not exist)"
+        )
+    return out
+
+
+def write_static_html(vis: Any, path: str | Path) -> Path:
+    """Write ``vis.static_html()`` to ``path`` (UTF-8) and return the path.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the folder of ``path`` does not exist (it is not created).
+    """
+    out = check_html_path(path)
     out.write_text(vis.static_html(), encoding="utf-8")
     return out

@@ -396,9 +396,21 @@ def quaternions_xyzw(R: ArrayLike) -> FloatArray:
     return q[:, [1, 2, 3, 0]]
 
 
+def _record(run: Any) -> RunRecord:
+    """``run`` itself if it is a :class:`RunRecord`, else :func:`as_run_record` of it."""
+    if isinstance(run, RunRecord):
+        return run
+    if _field(run, "t") is None:
+        raise TypeError(
+            "record: expected a viz.RunRecord, a plants.Trajectory, a hw_io run log or a dict "
+            f"with 't' and 'x' (or 'y'); got {type(run).__name__}"
+        )
+    return as_run_record(run)
+
+
 def replay(
     vis: Any,
-    record: RunRecord,
+    record: RunRecord | Any,
     *,
     geometry: RigGeometry | None = None,
     fps: float = 30.0,
@@ -410,9 +422,17 @@ def replay(
 
     Works on a live server's visualizer and on :func:`viz.offline.offline_visualizer`. The rig
     is drawn with ``geometry``, or else with the dimensions of the rig :mod:`plants` builds
-    (with the run's ``meta["params"]`` applied).
+    (with the run's ``meta["params"]`` applied). ``record`` may be a :class:`RunRecord` or
+    anything :func:`as_run_record` converts (a :class:`plants.Trajectory`, a run log).
+
+    Raises
+    ------
+    TypeError
+        If ``record`` has no time axis ``t`` (not a run of any kind).
     """
     from viz.scenes import build_scene, draw_state
+
+    record = _record(record)
 
     g = geometry if geometry is not None else plant_geometry(record.rig, record.meta)
     scene = build_scene(vis, record.rig, g)
@@ -430,7 +450,7 @@ def replay(
 
 
 def export_replay_html(
-    record: RunRecord,
+    record: RunRecord | Any,
     path: str | Path,
     *,
     geometry: RigGeometry | None = None,
@@ -440,13 +460,25 @@ def export_replay_html(
 ) -> Path:
     """Write a self-contained HTML replay of ``record`` (no server, no network needed).
 
+    ``record`` is a :class:`RunRecord` or anything :func:`as_run_record` converts (a
+    :class:`plants.Trajectory`, a run log). The folder of ``path`` must exist.
+
     Returns
     -------
     Path
         The written file.
-    """
-    from viz.offline import offline_visualizer, write_static_html
 
+    Raises
+    ------
+    TypeError
+        If ``record`` is not a run (see :func:`replay`).
+    FileNotFoundError
+        If the folder of ``path`` does not exist (checked before the animation is built).
+    """
+    from viz.offline import check_html_path, offline_visualizer, write_static_html
+
+    check_html_path(path)
+    record = _record(record)
     vis = offline_visualizer(title or f"{record.rig} replay: {record.source}")
     replay(vis, record, geometry=geometry, fps=fps, max_frames=max_frames, repetitions=1000)
     return write_static_html(vis, path)

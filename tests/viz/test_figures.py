@@ -151,3 +151,23 @@ def test_trajectory_comparison_puts_each_run_on_one_axis() -> None:
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("time [s]", "x [m]")
     with pytest.raises(BadArgument, match="runs"):
         trajectory_comparison_figure({})
+
+
+def test_singular_values_of_a_static_gain_array_and_a_transfer_function() -> None:
+    import control
+
+    # A 2-D array is the static gain G = D: its singular values at every frequency.
+    D = np.array([[3.0, 0.0], [0.0, 0.5]])
+    np.testing.assert_allclose(singular_values(D, [0.1, 10.0]), [[3.0, 0.5], [3.0, 0.5]])
+    # 1/(s+1) at ω = 1 rad/s: |G| = 1/√2.
+    sv = singular_values(control.tf([1.0], [1.0, 1.0]), [1.0])
+    assert sv[0, 0] == pytest.approx(1 / np.sqrt(2))
+    fig = singular_value_figure(D)
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), 3.0)
+
+
+def test_singular_values_of_something_else_names_the_expected_types() -> None:
+    with pytest.raises(TypeError, match=r"sys: expected a control.StateSpace.*; got str"):
+        singular_value_figure("G")
+    with pytest.raises(TypeError, match=r"2-D static gain array; got an array of shape \(3,\)"):
+        singular_values(np.ones(3), [1.0])

@@ -201,3 +201,35 @@ def test_a_text_file_is_refused_as_neither_log_nor_npz(tmp_path: Path) -> None:
     broken.write_bytes(b"PK\x03\x04" + b"\x00" * 20)
     with pytest.raises(RunLogError, match="neither a run log nor a saved Trajectory"):
         load_run(broken)
+
+
+def test_export_replay_html_takes_a_plants_trajectory(tmp_path: Path) -> None:
+    # A user passes what plants.simulate returned: the page is the one of its RunRecord.
+    import plants
+    from controllers import StateFeedbackController
+
+    rig = plants.CartPendulum()
+    ctrl = StateFeedbackController(
+        np.zeros((1, 4)), 0.01, state_names=rig.state_names, output_names=rig.output_names
+    )
+    traj = plants.simulate(rig, ctrl, 0.3, x0=[0.05, 0.0, 0.0, 0.0])
+    page = export_replay_html(traj, tmp_path / "traj.html", fps=10.0)
+    assert "pendulum replay: Trajectory" in page.read_text()
+    got = replay(offline_visualizer(), traj, fps=10.0)
+    ref = replay(offline_visualizer(), as_run_record(traj), fps=10.0)
+    assert got.frames == ref.frames == 4
+    assert got.animation.lower() == ref.animation.lower()
+
+
+def test_replay_of_something_that_is_not_a_run_names_the_expected_types(tmp_path: Path) -> None:
+    with pytest.raises(TypeError, match=r"record: expected a viz.RunRecord, a plants.Trajectory"):
+        export_replay_html(np.eye(2), tmp_path / "x.html")
+    with pytest.raises(TypeError, match=r"got ndarray"):
+        export_replay_html(np.eye(2), tmp_path / "x.html")
+
+
+def test_replay_into_a_missing_folder_is_an_error_not_a_new_folder(tmp_path: Path) -> None:
+    target = tmp_path / "missing" / "x.html"
+    with pytest.raises(FileNotFoundError, match=r"folder '.*missing' does not exist"):
+        export_replay_html(_tora_record(), target)
+    assert not target.parent.exists()
