@@ -3,7 +3,8 @@
 Linearise the rig, discretise at 100 Hz, build an :class:`mpc.OnlineMPC` (soft angle and track
 bounds, ±10 V), a Kalman filter with an input-disturbance state, optionally a Coulomb
 feedforward, wrap them in :class:`mpc.MPCController`, and simulate the nonlinear rig with
-stick–slip friction and sensor noise. Prints the cart limit cycle, the static error and the
+stick–slip friction and sensor noise. Prints the cart limit cycle (peak to peak,
+the measure of the pendulum reproduction), the static error and the
 solver statistics. Run:  ``python examples/pendulum_mpc.py [--feedforward] [--t-final 10]``
 """
 
@@ -76,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     tail = traj.t >= args.t_final - 3.0
     cart = traj.x[tail, 2]
     stats = ctrl.mpc.statistics()
-    print(f"cart limit cycle: {500 * (cart.max() - cart.min()):.2f} mm (half peak-to-peak)")
+    print(f"cart limit cycle: {1e3 * (cart.max() - cart.min()):.2f} mm peak to peak (last 3 s)")
     print(f"static error:     {1e3 * abs(cart.mean() - 0.1):.2f} mm")
     print(f"peak angle:       {np.degrees(np.abs(traj.x[:, 0]).max()):.2f} deg")
     print(

@@ -84,6 +84,8 @@ PAPER: dict[str, float] = {
     "rise_time_tracking_s": 2.0,
     "rise_time_combined_s": 1.5,
     "force_excursion_ratio": 30.0,
+    # "a limit cycle of about 180 mm" / "about 5 mm": the measure is not named; compared
+    # with our peak-to-peak cart position (see _limit_cycle_mm).
     "limit_cycle_tracking_mm": 180.0,
     "limit_cycle_combined_mm": 5.0,
     "classic_fix_improvement": 2.0,
@@ -367,8 +369,16 @@ def fastest_pole_rad_s(sys: control.StateSpace) -> float:
 # Nonlinear simulation
 
 
+#: The one limit-cycle measure of this reproduction (``limit_cycle_mm``, comparison rows).
+LIMIT_CYCLE_MEASURE = "max − min of the cart position x over the second half of the run"
+
+
 def _limit_cycle_mm(traj: Trajectory, settle_fraction: float = 0.5) -> float:
-    """Peak-to-peak cart position over the last part of a trajectory [mm]."""
+    """Peak-to-peak cart position over the last part of a trajectory [mm].
+
+    Peak to peak (max − min), not the half amplitude: the issue asks for the limit cycle
+    "peak to peak", and the paper's "≈ 180 mm" / "≈ 5 mm" do not name their measure.
+    """
     t = np.asarray(traj.t)
     x = np.asarray(traj.x)[:, 2]
     tail = t >= t[0] + settle_fraction * (t[-1] - t[0])
@@ -543,7 +553,8 @@ def run(*, quick: bool = False, artifacts: dict[str, Any] | None = None) -> dict
         ``nyquist_rad_s``, ``controller_fastest_pole_rad_s`` and
         ``closed_loop_fastest_pole_rad_s`` per design,
         ``limit_cycle_mm`` (``tracking``, ``combined``, ``disturbance``, ``tracking_dither``,
-        ``tracking_coulomb_comp``), ``limit_cycle_of_sampled_controller_only`` (those of
+        ``tracking_coulomb_comp``; cart position peak to peak over the second half of each
+        run [mm]), ``limit_cycle_of_sampled_controller_only`` (those of
         them whose design has a controller pole above ``nyquist_rad_s``: their limit cycle is
         the sampled controller's, not the design's), ``rise_time_s`` per design, ``closed_loop_norm`` per
         design, ``controller_order``, ``choices`` (the assumed values with reasons), timings
@@ -806,9 +817,18 @@ def _comparison(r: dict[str, Any]) -> list[dict[str, Any]]:
                 f"limit cycle, {d} controller (simulated)",
                 PAPER.get(f"limit_cycle_{d}_mm"),
                 lc[d],
-                "mm",
+                "mm peak to peak",
                 None,
                 _sampled_caveat(r, d)
+                + f"ours: cart position peak to peak ({LIMIT_CYCLE_MEASURE}); "
+                + (
+                    "the paper's number is read as peak to peak too (the issue's reading); "
+                    "the paper only says 'a limit cycle of about' and does not name the "
+                    f"measure: as a half peak-to-peak amplitude ours would be {lc[d] / 2:.3g} "
+                    "mm; "
+                    if d in ("tracking", "combined")
+                    else ""
+                )
                 + "absolute size depends on our assumed friction levels and force gain"
                 + ("; paper: measured on the rig" if d == "combined" else ""),
             )

@@ -232,6 +232,13 @@ def test_controller_poles_above_nyquist_flag_the_limit_cycle(quick_run) -> None:
         assert row["holds"] is (poles[d] < nyquist)
         lc_row = rows[f"limit cycle, {d} controller (simulated)"]
         assert lc_row["ours"] == pytest.approx(result["limit_cycle_mm"][d])
+        # One measure, named: max - min of the cart position over the second half.
+        assert lc_row["unit"] == "mm peak to peak"
+        if d != "disturbance":  # the paper gives a number: the other reading is stated too
+            half = (
+                f"half peak-to-peak amplitude ours would be {result['limit_cycle_mm'][d] / 2:.3g}"
+            )
+            assert half in lc_row["note"]
         flagged = lc_row["note"].startswith("FLAG: ") and "not of the design" in lc_row["note"]
         assert flagged is (d == "disturbance"), d
     assert (
@@ -239,3 +246,14 @@ def test_controller_poles_above_nyquist_flag_the_limit_cycle(quick_run) -> None:
         in rows["fastest controller pole, disturbance design, vs Nyquist 1571 rad/s"]["note"]
     )
     assert "FLAG" not in rows["limit cycle reduction, tracking / combined"]["note"]
+
+
+def test_limit_cycle_measure_is_peak_to_peak_of_the_second_half() -> None:
+    # x = 0.3 sin(2π t) for t < 5 s, then 0.09 sin(2π t) + 0.01: over the second half max - min
+    # is 2 · 0.09 m = 180 mm peak to peak (90 mm amplitude); the first half's swing is excluded.
+    from types import SimpleNamespace
+
+    t = np.linspace(0.0, 10.0, 10001)  # the peaks at t = k + 1/4 are samples
+    x = np.where(t < 5.0, 0.3, 0.09) * np.sin(2 * np.pi * t) + np.where(t < 5.0, 0.0, 0.01)
+    traj = SimpleNamespace(t=t, x=np.column_stack([0 * t, 0 * t, x, 0 * t]))
+    assert pendulum._limit_cycle_mm(traj) == pytest.approx(180.0, rel=1e-9)
