@@ -34,11 +34,15 @@ carry over). The JIT cost is kept out of the timings and reported
 on its own: the warm-up (import numba, load the kernels from numba's disk cache or compile
 them) and, with ``--cold-jit``, a compile from scratch in a subprocess with an empty cache.
 
-Threads: the lane rows run with numba's workers pinned one to a CPU
-(:mod:`plants._thread_pinning`; ``--no-pin`` leaves them free), and the goal's batch is timed
-once more unpinned in the same run as the peer of that choice. Why: on the 2-vCPU
-development VM the scheduler often woke both workers on one vCPU, where they ran one after the
-other for a whole call (2 threads as slow as 1 on the B x 1 s row).
+The goal row measures what a user gets from the library's defaults on a first call: numba's
+workers left where the OS puts them (unless ``FRICTIONLAB_PIN_THREADS`` makes the library pin
+them), and for every timed repeat new parameter objects, built outside the timer — a new
+:class:`plants.CartPendulumParamsBatch` (the documented Monte-Carlo path; :data:`GOAL_PATH`),
+so no kernel constants kept on a batch object and no list cache keyed on the elements'
+identity carry over between repeats. Labelled extra rows: the same batch from a new list of
+dataclasses each repeat, and (unless ``--no-pin``) with numba's workers pinned one to a CPU
+(:mod:`plants._thread_pinning`), which on the 2-vCPU development VM avoids the scheduler
+waking both workers on one vCPU (2 threads then as slow as 1).
 """
 
 from __future__ import annotations
@@ -59,6 +63,10 @@ import numpy as np
 #: break-away.
 CREEP_X0 = (np.pi, 0.0, 0.0, 0.3)
 CREEP_FORCE_N = 2.0
+#: How the goal's batch rows pass their parameter variants: a new
+#: :class:`plants.CartPendulumParamsBatch` each repeat (the documented Monte-Carlo path); an
+#: extra row passes a new list of dataclasses each repeat.
+GOAL_PATH = "params batch"
 
 
 #: p99 wall time [s] of every timed call, by the median it was reported with (see row()).
@@ -68,18 +76,25 @@ _P99: dict[float, float] = {}
 _CPU: dict[float, float] = {}
 
 
-def _median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
+def _median_time(
+    fn: Callable[..., Any], repeats: int, fresh: Callable[[], Any] | None = None
+) -> tuple[float, Any]:
     """Median wall time of ``repeats`` calls after one untimed warm-up call.
+
+    ``fresh``: called before every call, outside the timer, its result passed to ``fn``
+    (fresh inputs for each repeat, so that nothing the library keeps with an input object,
+    or keyed on its identity, is reused by the next repeat).
 
     The p99 of the same calls is kept in :data:`_P99` under the median (with few repeats
     it is close to the slowest call).
     """
-    out = fn()
+    out = fn() if fresh is None else fn(fresh())
     times, cpu = [], []
     for _ in range(repeats):
+        args = () if fresh is None else (fresh(),)
         c0 = time.process_time()
         t0 = time.perf_counter()
-        out = fn()
+        out = fn(*args)
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     median = float(np.median(times))
@@ -369,9 +384,9 @@ def run(
 ) -> dict[str, Any]:
     """Measure everything; returns a JSON-ready dict.
 
-    ``pin_threads``: pin numba's workers one to a CPU for the batch rows
-    (:func:`plants._thread_pinning.pin_worker_threads`; undone at the end), and time the
-    goal's batch once more unpinned, in the same run, as its peer (``batch_unpinned``).
+    ``pin_threads``: also time the goal's batch with numba's workers pinned one to a CPU
+    (:func:`plants._thread_pinning.pin_worker_threads`; undone after), a labelled extra row
+    (``batch_pinned``); the goal row keeps the library's default.
     """
     import plants
     from controllers.state_feedback import pendulum_lqr
@@ -407,17 +422,35 @@ def run(
     peer = _solve_ivp_closed_loop(rig, ctrl, t_final, x0, budget_s)
     rng = np.random.default_rng(0)
     fc = rng.uniform(1.0, 5.0, batch)
-    params = [
-        dataclasses.replace(rig.params, coulomb_force_n=f, breakaway_force_n=1.3 * f) for f in fc
-    ]
     X0 = np.zeros((batch, 4))
     X0[:, 0] = rng.uniform(-0.05, 0.05, batch)
 
+    def params_array() -> Any:
+        """The variants as a new CartPendulumParamsBatch (the documented Monte-Carlo path)."""
+        return plants.CartPendulumParamsBatch.from_fields(
+            rig.params, coulomb_force_n=fc, breakaway_force_n=1.3 * fc
+        )
+
+    def params_list() -> list[Any]:
+        """The same variants as a new list of new dataclass instances."""
+        return [
+            dataclasses.replace(rig.params, coulomb_force_n=f, breakaway_force_n=1.3 * f)
+            for f in fc.tolist()
+        ]
+
+    # Every timed repeat gets new parameter objects, built outside the timer: a Monte-Carlo
+    # study samples new rigs for each batch, so neither the constants a params batch keeps
+    # nor the list cache keyed on its elements' identity may carry over from one repeat.
+    fresh_params = {"params batch": params_array, "list": params_list}
+
     def in_batch(
-        compiled: bool | None, controller: Any = ctrl, t_final: float = batch_t_final
+        compiled: bool | None,
+        controller: Any = ctrl,
+        t_final: float = batch_t_final,
+        path: str = GOAL_PATH,
     ) -> tuple[float, Any]:
         return _median_time(
-            lambda: plants.simulate_batch(
+            lambda params: plants.simulate_batch(
                 rig,
                 t_final,
                 controller=controller,
@@ -426,6 +459,7 @@ def run(
                 compiled=compiled,
             ),
             repeats,
+            fresh=fresh_params[path],
         )
 
     def clocked(fn: Callable[[], tuple[float, Any]]) -> tuple[float, Any, float | None]:
@@ -436,35 +470,30 @@ def run(
         inside = float(np.median(clock.seconds[1:])) if len(clock.seconds) > 1 else None
         return wall_s, out, inside
 
-    pinned = _pin(bool(pin_threads and jit["available"]), rig, ctrl, params, X0)
-    try:
-        batch_s, res, kernel_s = clocked(lambda: in_batch(None))
-        unpinned: dict[str, Any] | None = None
+    # The goal's rows with the library's defaults: numba's workers pinned only if the
+    # library pins them by default (FRICTIONLAB_PIN_THREADS set), else left to the OS.
+    default_pinned = bool(jit["available"] and _thread_pinning.requested())
+    batch_s, res, kernel_s = clocked(lambda: in_batch(None))
+    threads = _threads()
+    one_thread = 1 if threads is not None and jit["available"] else None
+    batch_1t_s, _, kernel_1t_s = clocked(lambda: _with_threads(one_thread, lambda: in_batch(None)))
+    # Labelled extra rows (not the goal's): a 10x longer batch amortises the set-up; the list
+    # path; the goal's batch with the workers pinned one to a CPU.
+    long_s, _, long_kernel_s = clocked(lambda: in_batch(None, t_final=long_batch_t_final))
+    long_1t_s, _, long_kernel_1t_s = clocked(
+        lambda: _with_threads(one_thread, lambda: in_batch(None, t_final=long_batch_t_final))
+    )
+    list_s, _, list_kernel_s = clocked(lambda: in_batch(None, path="list"))
+    pinned_row: tuple[float, float | None] | None = None
+    pinned: list[int] | None = None
+    if pin_threads and jit["available"] and _thread_pinning.pinned_cpus() is None:
+        pinned = _pin(True, rig, ctrl, params_array(), X0)
         if pinned is not None:
-            # The peer: the same batch with the workers free to run where the OS puts them.
-            _thread_pinning.unpin_worker_threads()
-            unpinned_s, _, unpinned_kernel_s = clocked(lambda: in_batch(None))
-            unpinned = {
-                "wall_s": unpinned_s,
-                "wall_s_p99": _P99.get(unpinned_s, unpinned_s),
-                "cpu_s": _CPU.get(unpinned_s),
-                "kernel_wall_s": unpinned_kernel_s,
-                "over_pinned": unpinned_s / batch_s,
-            }
-            _thread_pinning.pin_worker_threads(pinned)
-        threads = _threads()
-        one_thread = 1 if threads is not None and jit["available"] else None
-        batch_1t_s, _, kernel_1t_s = clocked(
-            lambda: _with_threads(one_thread, lambda: in_batch(None))
-        )
-        # Labelled extra rows (not the goal's): a 10x longer batch amortises the set-up.
-        long_s, _, long_kernel_s = clocked(lambda: in_batch(None, t_final=long_batch_t_final))
-        long_1t_s, _, long_kernel_1t_s = clocked(
-            lambda: _with_threads(one_thread, lambda: in_batch(None, t_final=long_batch_t_final))
-        )
-    finally:
-        if pinned is not None:
-            _thread_pinning.unpin_worker_threads()
+            try:
+                pinned_s, _, pinned_kernel_s = clocked(lambda: in_batch(None))
+                pinned_row = (pinned_s, pinned_kernel_s)
+            finally:
+                _thread_pinning.unpin_worker_threads()
     batch_py_s, res_py = in_batch(None, hidden)
     batch_ref_s, res_ref = in_batch(False)
     creep = _creep(plants.CartPendulum(input_form="force"), 3.0, budget_s)
@@ -536,12 +565,39 @@ def run(
             batch * long_batch_t_final,
             long_1t_s,
         ),
+        row(
+            f"plants.simulate_batch ({lanes}; B={batch}, extra row: a new list of "
+            f"dataclasses each repeat, {threads or 1} threads)",
+            batch,
+            batch * batch_t_final,
+            list_s,
+        ),
     ]
+    # Which rows are which: the parameter path, and whether numba's workers were pinned.
+    for r in rows[5:9] + rows[9:11]:
+        r["params_path"], r["pinned"] = GOAL_PATH, default_pinned
+    rows[11]["params_path"], rows[11]["pinned"] = "list", default_pinned
+    kernel_of = {5: kernel_s, 6: kernel_1t_s, 9: long_kernel_s, 10: long_kernel_1t_s}
+    kernel_of[11] = list_kernel_s
+    if pinned_row is not None:
+        rows.append(
+            row(
+                f"plants.simulate_batch ({lanes}; B={batch}, extra row: workers pinned to "
+                f"CPUs {pinned}, {threads or 1} threads)",
+                batch,
+                batch * batch_t_final,
+                pinned_row[0],
+            )
+        )
+        rows[12]["params_path"], rows[12]["pinned"] = GOAL_PATH, True
+        kernel_of[12] = pinned_row[1]
+        rows[12]["threads"] = threads or 1
+    rows[11]["threads"] = threads or 1
     rows[5]["threads"] = rows[9]["threads"] = threads or 1
     rows[6]["threads"] = rows[10]["threads"] = 1
     steps_per_sim_s = 1.0 / 1e-3  # the 1 kHz physics rate
     # The lane kernel's share of each lane row's wall time, and what the threads buy.
-    for i, inside in ((5, kernel_s), (6, kernel_1t_s), (9, long_kernel_s), (10, long_kernel_1t_s)):
+    for i, inside in kernel_of.items():
         rows[i]["kernel_wall_s"] = inside
         rows[i]["kernel_share"] = None if inside is None else inside / rows[i]["wall_s"]
         cpu_s = rows[i]["cpu_s"]
@@ -578,10 +634,20 @@ def run(
         if kernel_s is None
         else 1e9 * kernel_s / (batch * batch_t_final * steps_per_sim_s),
         "threads": threads,
-        # CPUs numba's workers were pinned to for the lane rows (None: not pinned), and the
-        # goal's batch timed unpinned in the same run (over_pinned: its wall / the pinned).
+        # The goal row's parameter path and pinning (the library's defaults), and the extra
+        # row of the same batch with the workers pinned (CPUs, None: not measured).
+        "goal_params_path": GOAL_PATH,
+        "goal_pinned": default_pinned,
         "pinned_cpus": pinned,
-        "batch_unpinned": unpinned,
+        "batch_pinned": None
+        if pinned_row is None
+        else {
+            "wall_s": rows[12]["wall_s"],
+            "wall_s_p99": rows[12]["wall_s_p99"],
+            "kernel_wall_s": rows[12]["kernel_wall_s"],
+            "over_default": rows[12]["wall_s"] / rows[5]["wall_s"],
+        },
+        "batch_list_over_params_batch": rows[11]["wall_s"] / rows[5]["wall_s"],
         "load_average_before": load_before,
         "load_average_after": _load_average(),
         "batch_max_state_difference": batch_difference,
@@ -649,18 +715,23 @@ def _print_table(result: dict[str, Any]) -> None:
             f"({result['batch_kernel_ns_per_step_per_trajectory']:.1f} ns per step per "
             f"trajectory on {result['threads']} thread(s)); the rest is Python set-up"
         )
-    un = result["batch_unpinned"]
-    if un is not None:
+    print(
+        f"goal row: parameters as a new {result['goal_params_path']} each repeat (built "
+        f"outside the timer), numba's workers "
+        f"{'pinned (FRICTIONLAB_PIN_THREADS)' if result['goal_pinned'] else 'unpinned'} "
+        f"(the library's default); a new list each repeat: "
+        f"x{result['batch_list_over_params_batch']:.2f} its wall"
+    )
+    pin = result["batch_pinned"]
+    if pin is not None:
         kernel = (
-            "" if un["kernel_wall_s"] is None else f", kernel {un['kernel_wall_s'] * 1e3:.1f} ms"
+            "" if pin["kernel_wall_s"] is None else f", kernel {pin['kernel_wall_s'] * 1e3:.1f} ms"
         )
         print(
-            f"lane rows with numba's workers pinned to CPUs {result['pinned_cpus']}; the goal's "
-            f"batch unpinned (same run): {un['wall_s'] * 1e3:.1f} ms (p99 "
-            f"{un['wall_s_p99'] * 1e3:.1f}){kernel}, x{un['over_pinned']:.2f} the pinned wall"
+            f"extra row, workers pinned to CPUs {result['pinned_cpus']}: "
+            f"{pin['wall_s'] * 1e3:.1f} ms (p99 {pin['wall_s_p99'] * 1e3:.1f}){kernel}, "
+            f"x{pin['over_default']:.2f} the goal row's wall"
         )
-    elif result["pinned_cpus"] is None:
-        print("lane rows with numba's workers unpinned")
     for r in result["rows"]:
         if r.get("kernel_share") is not None:
             ratio = r.get("one_thread_over_threads")
@@ -716,8 +787,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-pin",
         action="store_true",
-        help="leave numba's workers unpinned for the lane rows (default: one per CPU, with an "
-        "unpinned peer of the goal's batch)",
+        help="skip the extra row with numba's workers pinned one to a CPU (the goal row "
+        "always keeps the library's default)",
     )
     parser.add_argument("--json", action="store_true", help="print JSON")
     args = parser.parse_args(argv)

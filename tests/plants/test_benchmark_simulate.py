@@ -7,7 +7,8 @@ import json
 from frictionlab.benchmarks.simulate import main
 
 
-def test_benchmark_json_and_stick_phase_creep(capsys):
+def test_benchmark_json_and_stick_phase_creep(capsys, monkeypatch):
+    monkeypatch.delenv("FRICTIONLAB_PIN_THREADS", raising=False)  # the library default
     argv = ["--t-final", "0.3", "--batch", "4", "--batch-t-final", "0.1", "--repeats", "1"]
     argv += ["--long-batch-t-final", "0.2"]
     assert main([*argv, "--peer-budget", "1", "--json"]) == 0
@@ -21,10 +22,25 @@ def test_benchmark_json_and_stick_phase_creep(capsys):
     assert goals["batch_ns_per_step_per_core_needed"] == 10.0 * (result["threads"] or 1)
     lanes = [r for r in result["rows"] if "vectorised lanes" in r["method"]]
     if result["jit"]["available"]:
-        # The goal's pair (B x 1 s) and the labelled, set-up-amortising pair (10x longer).
-        assert len(lanes) == 4 and [r["threads"] for r in lanes[1::2]] == [1, 1]
+        # The goal's pair (B x 1 s), the labelled set-up-amortising pair (10x longer), the
+        # list path, and (where the OS lets the workers be pinned) the pinned goal batch.
+        pinned = result["pinned_cpus"] is not None
+        assert len(lanes) == 5 + pinned and [r["threads"] for r in lanes[1:4:2]] == [1, 1]
         assert "extra row" in lanes[2]["method"] and "extra row" not in lanes[0]["method"]
         assert lanes[2]["sim_s"] == 2 * lanes[0]["sim_s"]
+        # The goal row: the library's defaults (not pinned unless the library pins by
+        # default), a new params batch each repeat; the list path in a labelled row.
+        assert result["goal_params_path"] == "params batch" == lanes[0]["params_path"]
+        assert lanes[0]["pinned"] is result["goal_pinned"] is False
+        assert lanes[4]["params_path"] == "list" and "list" in lanes[4]["method"]
+        assert "extra row" in lanes[4]["method"] and lanes[4]["pinned"] is False
+        assert result["batch_list_over_params_batch"] == lanes[4]["wall_s"] / lanes[0]["wall_s"]
+        if pinned:
+            assert lanes[5]["pinned"] is True and "pinned" in lanes[5]["method"]
+            assert "extra row" in lanes[5]["method"]
+            assert result["batch_pinned"]["wall_s"] == lanes[5]["wall_s"]
+        else:
+            assert result["batch_pinned"] is None
         for r in lanes:
             assert 0.0 < r["kernel_share"] <= 1.0
             assert r["cpu_ns_per_step_per_trajectory"] > 0.0
