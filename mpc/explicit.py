@@ -201,6 +201,7 @@ class ExplicitMPC:
         cqp = condense(spec)
         lo = [as_vector(x_explore_min, spec.n_x, "x_explore_min")]
         hi = [as_vector(x_explore_max, spec.n_x, "x_explore_max")]
+        _check_box(lo[0], hi[0], "x_explore")
         if cqp.has_u_prev:
             lo.append(np.where(np.isfinite(spec.u_min), spec.u_min, -1e3))
             hi.append(np.where(np.isfinite(spec.u_max), spec.u_max, 1e3))
@@ -211,6 +212,7 @@ class ExplicitMPC:
                 )
             lo.append(as_vector(reference_min, spec.n_r, "reference_min"))
             hi.append(as_vector(reference_max, spec.n_r, "reference_max"))
+            _check_box(lo[-1], hi[-1], "reference")
         start = _start_parameter(cqp, np.concatenate(lo), np.concatenate(hi))
         partition = explore(
             cqp, np.concatenate(lo), np.concatenate(hi), max_regions=max_regions, start=start
@@ -558,6 +560,19 @@ def _neighbour_lists(data: Any) -> list[list[int]] | None:
         return None
     flat, starts = np.asarray(data["adjacency"]), np.asarray(data["adjacency_starts"])
     return [flat[s:e].tolist() for s, e in itertools.pairwise(starts)]
+
+
+def _check_box(lo: FloatArray, hi: FloatArray, name: str) -> None:
+    """Raise :class:`InvalidParameter` unless ``lo[i] < hi[i]`` for every entry of a box."""
+    bad = np.flatnonzero(~(lo < hi))
+    if bad.size:
+        i = int(bad[0])
+        raise InvalidParameter(
+            f"{name}_max",
+            f"> {name}_min entry by entry (a box of nonzero width to explore); entry {i}: "
+            f"{name}_min[{i}] = {lo[i]:g}",
+            float(hi[i]),
+        )
 
 
 def _start_parameter(cqp: CondensedQP, lo: FloatArray, hi: FloatArray) -> FloatArray:

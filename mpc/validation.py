@@ -80,7 +80,12 @@ def symmetric_psd(value: object, n: int, argument: str, *, definite: bool) -> Fl
     round_off = 1e-12 * max(1.0, float(np.abs(eig).max()))
     if lam_min < -round_off or (definite and lam_min <= round_off):
         kind = "positive definite" if definite else "positive semidefinite"
-        raise InvalidParameter(argument, f"{kind} (smallest eigenvalue {lam_min:.3g})", "")
+        op = ">" if definite else ">="
+        raise InvalidParameter(
+            argument,
+            f"{kind} (every eigenvalue {op} 0; this one's smallest is {lam_min:.3g})",
+            M.tolist(),
+        )
     return M
 
 
