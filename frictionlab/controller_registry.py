@@ -325,6 +325,27 @@ def _check_signal_counts(K: Any, ctx: BuildContext, rig: str | None, *, what: st
         )
 
 
+def _check_design_archive(path: Path, ctx: BuildContext) -> None:
+    """Refuse a missing file or one that is not an .npz (zip) archive, before numpy reads it.
+
+    ``np.load`` of a text file answers with a message about ``allow_pickle``, which says nothing
+    to someone who pointed ``design =`` at the wrong file.
+    """
+    import zipfile
+
+    if not path.is_file():
+        raise ControllerConfigError(
+            ctx.source, "design", f"expected a design file (.npz); {str(path)!r} does not exist"
+        )
+    if not zipfile.is_zipfile(path):
+        raise ControllerConfigError(
+            ctx.source,
+            "design",
+            f"expected a design file (.npz, written by `frictionlab design --save`); "
+            f"{str(path)!r} is not an .npz archive",
+        )
+
+
 def _lti_from_design(sample_time_s: float, p: Mapping[str, Any], ctx: BuildContext) -> Any:
     """The saved design ``p["design"]``, checked against the rig, at the loop rate."""
     from frictionlab.design_file import DesignFileError, load_design
@@ -333,8 +354,10 @@ def _lti_from_design(sample_time_s: float, p: Mapping[str, Any], ctx: BuildConte
         raise ControllerConfigError(
             ctx.source, "design", f"expected a design file path; got {p['design']!r}"
         )
+    path = ctx.resolve(str(p["design"]))
+    _check_design_archive(Path(path), ctx)
     try:
-        saved = load_design(ctx.resolve(str(p["design"])))
+        saved = load_design(path)
     except DesignFileError as exc:
         raise ControllerConfigError(ctx.source, "design", str(exc)) from exc
     if ctx.rig is not None and saved.rig is not None and saved.rig != ctx.rig:
@@ -655,9 +678,16 @@ def build_controller(
         raise ControllerConfigError(
             source, "name", f"{name!r} is for rig {spec.rig!r}, not {rig!r}"
         )
-    if not (math.isfinite(sample_time_s) and sample_time_s > 0):
+    try:
+        ts = float(sample_time_s)
+    except (TypeError, ValueError):
+        ts = math.nan
+    if not (math.isfinite(ts) and ts > 0):
+        # The argument's own name: callers that take a rate (rate_hz) check it themselves.
         raise ControllerConfigError(
-            source, "rate_hz", f"sample time must be > 0 s; got {sample_time_s!r}"
+            source,
+            "sample_time_s",
+            f"expected a finite loop period > 0 [s]; got {sample_time_s!r}",
         )
     merged = dict(spec.defaults)
     for key, value in (params or {}).items():

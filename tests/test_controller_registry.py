@@ -101,3 +101,26 @@ def test_config_files_toml_and_json(tmp_path: Path) -> None:
     with pytest.raises(ControllerConfigError, match=r"controller\.name"):
         (tmp_path / "empty.toml").write_text("")
         load_controller_config(tmp_path / "empty.toml")
+
+
+@pytest.mark.parametrize("bad", [-1.0, 0.0, float("nan"), "fast"])
+def test_bad_sample_time_is_blamed_on_sample_time_s(bad) -> None:
+    # Review: the error named rate_hz, which build_controller does not take.
+    with pytest.raises(ControllerConfigError) as e:
+        build_controller("lti", sample_time_s=bad, params={"A": [[0.5]], "B": [[1.0]]})
+    assert e.value.key == "sample_time_s"
+    assert f"expected a finite loop period > 0 [s]; got {bad!r}" in str(e.value)
+
+
+def test_lti_design_that_is_not_an_npz_says_so(tmp_path: Path) -> None:
+    # Review: numpy's "allow_pickle" message came through for a text file.
+    text = tmp_path / "K.toml"
+    text.write_text("A = 1\n")
+    with pytest.raises(ControllerConfigError) as e:
+        build_controller("lti", sample_time_s=0.01, params={"design": str(text)})
+    msg = str(e.value)
+    assert e.value.key == "design" and "allow_pickle" not in msg
+    assert f"{str(text)!r} is not an .npz archive" in msg and "expected a design file" in msg
+    missing = tmp_path / "nope.npz"
+    with pytest.raises(ControllerConfigError, match=r"design: expected a design file .*does not"):
+        build_controller("lti", sample_time_s=0.01, params={"design": str(missing)})
