@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import re
 import time
 from collections.abc import Callable
 
@@ -272,6 +273,19 @@ def central_controller(
     return K, float(np.linalg.cond(W)), X, Y
 
 
+def _violation(violations: list[str], where: str = "") -> AssumptionViolation:
+    """The error for ``riccati_violations`` output, each fact said once.
+
+    A violation reads ``"name (rank r < n)"`` or just ``"name"``: the first one's name is the
+    assumption; its numbers and the other violations are the detail.
+    """
+    match = re.fullmatch(r"(.*) \((rank .*)\)", violations[0])
+    name, numbers = (match.group(1), match.group(2)) if match else (violations[0], "")
+    parts = [numbers] if numbers else []
+    parts += [f"also violated: {v}" for v in violations[1:]]
+    return AssumptionViolation(name + where, "; ".join(parts) or "required by the Riccati formulas")
+
+
 def _design_plant(
     b: PlantPartition,
 ) -> tuple[PlantPartition, Callable[[control.StateSpace], control.StateSpace]]:
@@ -279,7 +293,7 @@ def _design_plant(
     if not b.is_discrete:
         violations = riccati_violations(b)
         if violations:
-            raise AssumptionViolation(violations[0], "; ".join(violations))
+            raise _violation(violations)
         return b, lambda K: K
     P = b.to_statespace()
     A, B, C, D = (np.asarray(m, dtype=float) for m in (P.A, P.B, P.C, P.D))
@@ -291,10 +305,7 @@ def _design_plant(
     )  # fmt: skip
     violations = riccati_violations(bc)
     if violations:
-        raise AssumptionViolation(
-            violations[0] + " of the bilinear image (P(z = -1) plays the part of D)",
-            "; ".join(violations),
-        )
+        raise _violation(violations, " of the bilinear image (P(z = -1) plays the part of D)")
     return bc, lambda K: bilinear.statespace_to_discrete(K, b.dt)
 
 
