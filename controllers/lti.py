@@ -182,8 +182,11 @@ class LTIController:
             left at its last finite value and no command is emitted).
         """
         dy = check_measurement(y, self.n_outputs) - self.y_offset
-        u = self.C @ self._xk + self.D @ dy + self.u_offset
-        x_next = self.A @ self._xk + self.B @ dy
+        # A diverging state overflows here; the check below raises NonFiniteControllerState,
+        # so numpy's RuntimeWarning (printed before the error) would only be noise.
+        with np.errstate(over="ignore", invalid="ignore"):
+            u = self.C @ self._xk + self.D @ dy + self.u_offset
+            x_next = self.A @ self._xk + self.B @ dy
         if not (_all_finite(u) and _all_finite(x_next)):
             raise NonFiniteControllerState(self.name, self._sample, u, x_next)
         self._xk = x_next
@@ -210,9 +213,11 @@ class LTIController:
         if not np.all(np.isfinite(Y)):
             raise ValueError("Y must be finite")
         dY = Y - self.y_offset
-        U = self._xb @ self.C.T + dY @ self.D.T + self.u_offset
-        X_next = self._xb @ self.A.T + dY @ self.B.T
-        if not math.isfinite(float(U.sum()) + float(X_next.sum())):
+        with np.errstate(over="ignore", invalid="ignore"):  # reported below, as in step()
+            U = self._xb @ self.C.T + dY @ self.D.T + self.u_offset
+            X_next = self._xb @ self.A.T + dY @ self.B.T
+            total = float(U.sum()) + float(X_next.sum())
+        if not math.isfinite(total):
             bad = ~(np.all(np.isfinite(U), axis=1) & np.all(np.isfinite(X_next), axis=1))
             if bad.any():
                 rows = tuple(int(i) for i in np.flatnonzero(bad))

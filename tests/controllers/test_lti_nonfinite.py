@@ -69,3 +69,21 @@ def test_batch_names_the_overflowing_rows() -> None:
     # finite, so only row 1 is named.
     assert info.value.rows == (1,) and info.value.sample == 1023
     assert "batch rows [1]" in str(info.value)
+
+
+def test_overflow_raises_without_a_runtime_warning() -> None:
+    # Review: "RuntimeWarning: overflow encountered in matmul" was printed before the error.
+    c = _doubling("quiet")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # any numpy warning fails the test
+        for k in range(1023):
+            c.step(k * 0.01, [1.0])
+        with pytest.raises(NonFiniteControllerState, match=r"sample 1023.*x\[0\]=inf"):
+            c.step(10.23, [1.0])
+        b = _doubling("quiet batch")
+        b.reset_batch(2)
+        for _ in range(1023):
+            b.step_batch(0.0, np.array([[0.0], [1.0]]))
+        with pytest.raises(NonFiniteControllerState) as info:
+            b.step_batch(0.0, np.array([[0.0], [1.0]]))
+        assert info.value.rows == (1,)
