@@ -27,11 +27,12 @@ slice, and the rare trajectory that fills it is re-run serially.
 
 from __future__ import annotations
 
+import functools
 import logging
 import operator
 import os
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from types import ModuleType
 from typing import Any, cast, overload
 
@@ -192,15 +193,24 @@ def _channels(suite: SensorSuite) -> tuple[FloatArray, ...]:
     )
 
 
+#: The noise argument of a run without noisy channels: the kernels read ``Z`` only for a
+#: channel with ``noise_std > 0``, so one shared (1, 1, 1) array of zeros stands in for the
+#: (B, rows, p) one (at B = 1000 x 1 s ~2.4 MB zero-filled a call). Never written; left
+#: writeable because numba compiles a read-only array as another type.
+_NO_NOISE = np.zeros((1, 1, 1))
+
+
 def _noise(suite: SensorSuite, rng: np.random.Generator, B: int, rows: int) -> FloatArray:
-    """Standard normals (B, rows, p) in the Python path's draw order (zero where no noise)."""
-    p = len(suite.channels)
-    Z = np.zeros((B, rows, p))
+    """Standard normals (B, rows, p) in the Python path's draw order (zero where no noise),
+    or :data:`_NO_NOISE` when no channel is noisy (nothing is drawn, as on the Python path).
+    """
     noisy = [i for i, c in enumerate(suite.channels) if c.noise_std > 0]
-    if noisy and not suite.is_ideal:
-        # Python draws per sample, per noisy channel, a vector over the batch.
-        draws = rng.standard_normal((rows, len(noisy), B))
-        Z[:, :, noisy] = draws.transpose(2, 0, 1)
+    if not noisy:
+        return _NO_NOISE
+    Z = np.zeros((B, rows, len(suite.channels)))
+    # Python draws per sample, per noisy channel, a vector over the batch.
+    draws = rng.standard_normal((rows, len(noisy), B))
+    Z[:, :, noisy] = draws.transpose(2, 0, 1)
     return Z
 
 
@@ -224,34 +234,39 @@ def _empty_aligned(n: int) -> FloatArray:
 
 
 def _outputs(
-    B: int, rows: int, p: int, m: int, q: int, *, time_major: bool = False
+    B: int, rows: int, p: int, m: int, *, time_major: bool = False
 ) -> tuple[FloatArray, ...]:
-    """Fresh ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m),
-    ``d`` (B, rows, q).
+    """Fresh ``x`` (B, rows, 4), ``y`` (B, rows, p), ``u``, ``u_requested`` (B, rows, m).
 
-    Contiguous views of one buffer: at B = 1000 the arrays are ~8 MB that the kernel
+    Contiguous views of one buffer: at B = 1000 the arrays are ~7 MB that the kernel
     touches for the first time, and separately each was below the 4 MiB from which numpy
     asks the kernel for transparent huge pages, so ~1,800 page faults (4 KiB each) landed
-    in the timed kernel; one buffer gets huge pages where the OS allows them (``d`` on its
-    own, ``np.repeat`` of the constant disturbance, was ~0.9 ms of page faults a call).
+    in the timed kernel; one buffer gets huge pages where the OS allows them.
 
-    ``time_major``: ``x``, ``y``, ``u``, ``u_requested`` laid out (rows, w, B) in memory
-    and returned as (B, rows, w) views of it (not C-contiguous), as the lane kernel writes
-    them (:func:`plants._closed_loop_kernels.closed_loop_lanes`); ``d`` stays (B, rows, q).
-    The buffer starts on a cache line (:func:`_empty_aligned`).
+    ``time_major``: the arrays laid out (rows, w, B) in memory and returned as (B, rows, w)
+    views of it (not C-contiguous), as the lane kernel writes them
+    (:func:`plants._closed_loop_kernels.closed_loop_lanes`). The buffer starts on a cache
+    line (:func:`_empty_aligned`).
     """
-    widths = (4, p, m, m, q)
+    widths = (4, p, m, m)
     buf = _empty_aligned(B * rows * sum(widths))
     out = []
     at = 0
-    for n, w in enumerate(widths):
+    for w in widths:
         part = buf[at : at + B * rows * w]
-        if time_major and n < 4:
+        if time_major:
             out.append(part.reshape(rows, w, B).transpose(2, 0, 1))
         else:
             out.append(part.reshape(B, rows, w))
         at += B * rows * w
     return tuple(out)
+
+
+def _held_disturbance(disturbance: FloatArray, rows: int) -> FloatArray:
+    """The constant disturbance (B, q) at every sample: a read-only (B, rows, q) view of a
+    copy (no kernel reads it; filled, it was a 0.8 MB write a call at B = 1000 x 1 s)."""
+    d = np.array(disturbance, dtype=float)
+    return np.broadcast_to(d[:, None, :], (d.shape[0], rows, d.shape[1]))
 
 
 class BatchEvents(Sequence[tuple[StickSlipEvent, ...]]):
@@ -276,24 +291,53 @@ class BatchEvents(Sequence[tuple[StickSlipEvent, ...]]):
     """
 
     def __init__(self, rows: FloatArray, counts: NDArray[np.int64], joint: str) -> None:
-        self.rows = rows
+        self._rows: FloatArray | None = rows
+        self._gather: Callable[[], FloatArray] | None = None
         self.counts = counts
-        self._offsets = np.concatenate(([0], np.cumsum(counts))).tolist()
+        self._offset_list: list[int] | None = None
         self._joint = joint
         self._built: list[tuple[StickSlipEvent, ...] | None] = [None] * len(counts)
 
     @classmethod
+    def lazy(
+        cls, gather: Callable[[], FloatArray], counts: NDArray[np.int64], joint: str
+    ) -> BatchEvents:
+        """Events whose rows ``gather()`` returns when first needed (grouped by trajectory,
+        ``counts[i]`` rows for trajectory ``i``).
+
+        Why: gathering the rows out of the kernel's per-trajectory slices was ~0.1-0.25 ms
+        of a B = 1000 x 1 s batch whose events a study may never read. Until then ``gather``
+        (and what it holds: the slices) is kept.
+        """
+        events = cls(np.empty((0, 5)), counts, joint)
+        events._rows, events._gather = None, gather
+        return events
+
+    @classmethod
     def from_rows(cls, pieces: Sequence[FloatArray], B: int, joint: str) -> BatchEvents:
         """From blocks of event rows, each grouped by trajectory (column 0, float)."""
-        pieces = [piece for piece in pieces if piece.shape[0]]
-        if not pieces:
+        rows = _merged(pieces)
+        if rows is None:
             return cls(np.empty((0, 5)), np.zeros(B, dtype=np.int64), joint)
-        rows = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
-        owner = rows[:, 0].astype(np.int64)
-        if len(pieces) > 1:
-            order = np.argsort(owner, kind="stable")
-            rows, owner = rows[order], owner[order]
-        return cls(rows, np.bincount(owner, minlength=B), joint)
+        return cls(rows, np.bincount(rows[:, 0].astype(np.int64), minlength=B), joint)
+
+    @property
+    def rows(self) -> FloatArray:
+        """Event rows, shape (N, 5), grouped by trajectory (see the class docstring)."""
+        if self._rows is None:
+            assert self._gather is not None
+            self._rows, self._gather = self._gather(), None
+        return self._rows
+
+    @property
+    def _offsets(self) -> list[int]:
+        if self._offset_list is None:
+            self._offset_list = np.concatenate(([0], np.cumsum(self.counts))).tolist()
+        return self._offset_list
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # By value: the gathering closure (and its kernel slices) is not kept.
+        return (type(self), (self.rows, self.counts, self._joint))
 
     def __len__(self) -> int:
         return len(self._built)
@@ -338,7 +382,19 @@ class BatchEvents(Sequence[tuple[StickSlipEvent, ...]]):
     __hash__ = None  # type: ignore[assignment]  # mutable cache, compared by value
 
     def __repr__(self) -> str:
-        return f"BatchEvents({len(self)} trajectories, {self.rows.shape[0]} events)"
+        return f"BatchEvents({len(self)} trajectories, {int(self.counts.sum())} events)"
+
+
+def _merged(pieces: Sequence[FloatArray]) -> FloatArray | None:
+    """Blocks of event rows, each grouped by trajectory (column 0), as one block grouped by
+    trajectory (stable: time order kept within each); None if there are no rows."""
+    pieces = [piece for piece in pieces if piece.shape[0]]
+    if not pieces:
+        return None
+    if len(pieces) == 1:
+        return pieces[0]
+    rows = np.concatenate(pieces)
+    return rows[np.argsort(rows[:, 0].astype(np.int64), kind="stable")]
 
 
 def run(
@@ -431,8 +487,8 @@ def run(
     dist = np.ascontiguousarray(disturbance[:, 0], dtype=float)
     loc, hic = np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float)
     lanes = parallel and B > 1 and stop is None
-    Xo, Yo, Uo, Uro, Do = _outputs(B, rows, p, m, disturbance.shape[1], time_major=lanes)
-    Do[...] = disturbance[:, None, :]
+    Xo, Yo, Uo, Uro = _outputs(B, rows, p, m, time_major=lanes)
+    Do = _held_disturbance(disturbance, rows)
     status = np.zeros((B, module.STATUS_COLUMNS))
     bad = np.zeros((B, max(4, m)))
     args = (
@@ -442,7 +498,9 @@ def run(
     )  # fmt: skip
     joint = models[0].friction_joint_names[0]
     stop_arg = np.empty(0) if stop is None else np.ascontiguousarray(stop, dtype=float)
-    pieces: list[FloatArray] = []
+    # Event rows gathered only when first read (BatchEvents.lazy): blocks grouped by
+    # trajectory, merged then.
+    pieces: list[Callable[[], FloatArray]] = []
     if parallel and B > 1:
         room = EVENTS_PER_TRAJECTORY + (0 if stop is None else module.EVENTS_PER_STOP_STEP_BOUND)
         with _PARALLEL_LOCK:
@@ -461,14 +519,16 @@ def run(
                     Xo, Yo, Uo, Uro, by_trajectory, status, bad,
                 )  # fmt: skip
         _check_threading_layer()
-        redo = np.flatnonzero(status[:, 0] == module.RUN_OVERFLOW)
+        codes = status[:, 0]
+        redo = np.flatnonzero(codes == module.RUN_OVERFLOW) if codes.any() else _NONE
         counts = status[:, 4].astype(np.int64)
         counts[redo] = 0  # re-run below
         used = int(counts.max())  # gather from the first rows only, not all `room`
         if used:
-            pieces.append(by_trajectory[:, :used][np.arange(used) < counts[:, None]])
+            pieces.append(functools.partial(_slice_rows, by_trajectory, used, counts.copy()))
     else:
         redo = np.arange(B)
+        counts = np.zeros(B, dtype=np.int64)
     if redo.size:
         sub = (
             [np.ascontiguousarray(a[redo]) for a in args[:8]]
@@ -478,18 +538,37 @@ def run(
         Xs, Ys = np.empty((redo.size, rows, 4)), np.empty((redo.size, rows, p))
         Us, Urs = np.empty((redo.size, rows, m)), np.empty((redo.size, rows, m))
         st, bd = np.zeros((redo.size, module.STATUS_COLUMNS)), np.zeros((redo.size, max(4, m)))
+        Zs = Z if Z is _NO_NOISE else Z[redo]
         ev = module.closed_loop_serial(
-            P[redo], X0c[redo], n_samples, per_sample, dt, *sub, Z[redo], dist[redo], stop_arg,
+            P[redo], X0c[redo], n_samples, per_sample, dt, *sub, Zs, dist[redo], stop_arg,
             Xs, Ys, Us, Urs, st, bd,
         )  # fmt: skip
         Xo[redo], Yo[redo], Uo[redo], Uro[redo] = Xs, Ys, Us, Urs
         status[redo], bad[redo] = st, bd
         if ev.shape[0]:
-            ev[:, 0] = redo[ev[:, 0].astype(np.int64)]  # sub-batch index -> batch index
-            pieces.append(ev)
-    events = BatchEvents.from_rows(pieces, B, joint)
+            owner = ev[:, 0].astype(np.int64)
+            counts[redo] = np.bincount(owner, minlength=redo.size)
+            ev[:, 0] = redo[owner]  # sub-batch index -> batch index
+            pieces.append(functools.partial(np.asarray, ev))
     _check(module, status, bad, m, source)
+    events = BatchEvents.lazy(functools.partial(_gather, pieces), counts, joint)
     return {"x": Xo, "y": Yo, "u": Uo, "u_requested": Uro, "d": Do, "events": events}
+
+
+#: No trajectories (an empty index array).
+_NONE = np.empty(0, dtype=np.int64)
+
+
+def _slice_rows(slices: FloatArray, used: int, counts: NDArray[np.int64]) -> FloatArray:
+    """The first ``counts[i]`` rows of every trajectory's event slice ``slices[i]`` (shape
+    (B, room, 5), ``used`` = ``counts.max()``), grouped by trajectory."""
+    return slices[:, :used][np.arange(used) < counts[:, None]]
+
+
+def _gather(pieces: Sequence[Callable[[], FloatArray]]) -> FloatArray:
+    """The event rows of the pieces (each grouped by trajectory), grouped by trajectory."""
+    rows = _merged([piece() for piece in pieces])
+    return np.empty((0, 5)) if rows is None else rows
 
 
 def _check(module: ModuleType, status: FloatArray, bad: FloatArray, m: int, source: str) -> None:

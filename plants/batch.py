@@ -59,6 +59,8 @@ class BatchTrajectory:
     u, u_requested : ndarray, shape (B, N, n_inputs)
     y : ndarray, shape (B, N, n_outputs)
     d : ndarray, shape (B, N, n_disturbances)
+        From the compiled closed loop the constant disturbance as a read-only broadcast
+        view (every sample the same row; ``np.array(d)`` for a writeable copy).
     events : sequence of tuple of StickSlipEvent
         Per trajectory: a tuple of tuples, or from the compiled closed loop a
         :class:`plants._compiled_closed_loop.BatchEvents` that builds each trajectory's

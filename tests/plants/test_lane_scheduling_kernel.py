@@ -39,9 +39,8 @@ def test_lane_outputs_start_on_cache_lines():
     for n in (1, 7, 1000, 123_457):
         buf = _compiled_closed_loop._empty_aligned(n)
         assert buf.shape == (n,) and buf.ctypes.data % _compiled_closed_loop.CACHE_LINE == 0
-    x, y, u, ur, d = _compiled_closed_loop._outputs(1000, 101, 3, 1, 1, time_major=True)
+    x, y, u, ur = _compiled_closed_loop._outputs(1000, 101, 3, 1, time_major=True)
     for a in (x, y, u, ur):
         rows_first = a.transpose(1, 2, 0)  # (rows, channels, B) as the kernel writes it
         assert rows_first.flags.c_contiguous
         assert rows_first.ctypes.data % 64 == 0 and rows_first.strides[1] % 64 == 0
-    assert d.shape == (1000, 101, 1)
