@@ -47,6 +47,7 @@ if TYPE_CHECKING:
         PayloadError,
         RigLinkError,
         RunLogError,
+        WatchdogTooShort,
     )
     from hw_io.heartbeat import (
         DEVICE_UNRESPONSIVE_TIMEOUT_S,
@@ -144,6 +145,7 @@ _EXPORTS: dict[str, str] = {
     "PayloadError": "hw_io.errors",
     "RigLinkError": "hw_io.errors",
     "RunLogError": "hw_io.errors",
+    "WatchdogTooShort": "hw_io.errors",
     "DEVICE_UNRESPONSIVE_TIMEOUT_S": "hw_io.heartbeat",
     "HOST_HEARTBEAT_INTERVAL_S": "hw_io.heartbeat",
     "HOST_LOST_TIMEOUT_S": "hw_io.heartbeat",
@@ -263,6 +265,7 @@ __all__ = [
     "TimeSyncReply",
     "TimeSyncRequest",
     "TimeSyncResult",
+    "WatchdogTooShort",
     "cobs_decode",
     "cobs_encode",
     "crc16_ccitt_false",

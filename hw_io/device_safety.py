@@ -47,12 +47,15 @@ class SoftLimit:
         Its name.
     lo, hi : float
         Allowed range, SI units of the state.
+    unit : str
+        The state's SI unit (``"rad"``, ``"m"``; ``""`` if not given), for messages.
     """
 
     state_index: int
     state_name: str
     lo: float
     hi: float
+    unit: str = ""
 
     def violated_by(self, x: NDArray[np.float64]) -> bool:
         """Whether ``x[state_index]`` is outside ``[lo, hi]`` (or not finite)."""

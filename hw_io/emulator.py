@@ -14,6 +14,12 @@ received), ``aux.flags`` (:class:`hw_io.messages.DeviceFlags` after the event), 
 (actuator value applied from this instant), ``x.<state>`` (true state), ``y.<output>``
 (measurement sent; NaN on rows that are not samples).
 
+Between runs (:attr:`EmulatorConfig.hold_after_disarm`, the default) a ``Disarm`` puts the rig
+back at its start state and holds it there until the next arm, as an operator who lifts the
+fallen pendulum back up would: every run against one emulator starts as the first did (event
+``held`` in the device log). Without it the rig behaves as a real one left alone: the pendulum
+falls and hangs down, and the device refuses the next arm with ``SOFT_LIMIT``.
+
 :class:`EmulatorProcess` runs an emulator in its own process behind a fresh pseudo-terminal and
 stops it cleanly.
 """
@@ -33,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from hw_io.device_safety import DeviceSafety, SoftLimit
+from hw_io.device_safety import DeviceSafety
 from hw_io.errors import EmulatorError, LinkClosed
 from hw_io.heartbeat import (
     HOST_HEARTBEAT_INTERVAL_S,
@@ -60,6 +66,7 @@ from hw_io.messages import (
 from hw_io.protocol import PROTOCOL_VERSION, StreamDecoder, encode_frame
 from hw_io.realtime import RealtimeSettings, realtime_context
 from hw_io.runlog import Column, RunLogWriter
+from hw_io.soft_limits import soft_limits_of
 from hw_io.transport import ByteChannel
 
 _log = logging.getLogger(__name__)
@@ -153,6 +160,15 @@ class EmulatorConfig:
         Initial state (SI); default the rig's ``default_x0``.
     hold_until_armed : bool
         Keep the rig at ``x0`` until the first arm (an operator holding the pendulum up).
+    hold_after_disarm : bool
+        On a ``Disarm``, put the rig back at ``x0`` (at rest, sensor lags and stiction
+        reset) and hold it there until the next arm, as an operator who catches the pendulum
+        and holds it up for the next run: every run against one emulator starts as the first
+        did. ``False``: after a disarm the rig moves on freely with zero actuation, as a real
+        one does (the pendulum falls and hangs down), and the next arm is refused with
+        ``SOFT_LIMIT`` until the emulator is restarted. A fault that zeroes the actuators
+        without a ``Disarm`` (watchdog, soft limit, host lost) does not re-hold the rig; the
+        host's safe stop sends the ``Disarm`` after it.
     seed : int or None
         Seed of the sensor noise and of the fault injection.
     sensors : bool
@@ -189,6 +205,7 @@ class EmulatorConfig:
     physics_dt_s: float | None = None
     x0: tuple[float, ...] | None = None
     hold_until_armed: bool = True
+    hold_after_disarm: bool = True
     seed: int | None = None
     sensors: bool = True
     applied_log: str | None = None
@@ -202,6 +219,14 @@ class EmulatorConfig:
     disturbance_omega_rad_s: float = 2.0 * math.pi
 
     def __post_init__(self) -> None:
+        if not isinstance(self.faults, FaultInjection):
+            raise TypeError(
+                "faults: expected a hw_io.FaultInjection; got "
+                f"{self.faults!r} ({type(self.faults).__name__})"
+            )
+        for name in ("hold_until_armed", "hold_after_disarm", "sensors"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name}: expected a bool; got {getattr(self, name)!r}")
         if self.seed is not None and not (
             isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0
         ):
@@ -271,14 +296,6 @@ class EmulatorReport:
     duration_s: float
 
 
-def _soft_limits(plant: Any) -> tuple[SoftLimit, ...]:
-    names = tuple(plant.state_names)
-    return tuple(
-        SoftLimit(names.index(name), name, float(lo), float(hi))
-        for name, (lo, hi) in sorted(plant.state_limits.items())
-    )
-
-
 class RigEmulator:
     """Serve one simulated rig on a byte channel in real time.
 
@@ -299,20 +316,13 @@ class RigEmulator:
         self.plant = plants.get_rig(config.rig, **config.rig_options)
         period = config.period_s
         self.physics_dt_s = config.physics_dt_s or min(period / 2.0, 5e-4)
-        x0 = None if config.x0 is None else np.asarray(config.x0, dtype=float)
-        self.sim = plants.RigSimulation(
-            self.plant,
-            x0=x0,
-            dt=self.physics_dt_s,
-            seed=config.seed,
-            sensors="default" if config.sensors else None,
-        )
+        self.sim = self._new_simulation()
         lo, hi = self.plant.input_limits
         self.safety = DeviceSafety(
             np.asarray(lo, dtype=float),
             np.asarray(hi, dtype=float),
             watchdog_timeout_s=config.watchdog_timeout_s,
-            soft_limits=_soft_limits(self.plant),
+            soft_limits=soft_limits_of(self.plant),
             host_lost_timeout_s=config.host_lost_timeout_s,
         )
         self.hello = Hello(
@@ -356,6 +366,26 @@ class RigEmulator:
         self._row = np.empty(0)
 
     # ------------------------------------------------------------------ clock and physics
+    def _new_simulation(self) -> Any:
+        """The rig at ``x0`` (or its ``default_x0``), at rest, with fresh sensor models."""
+        import plants
+
+        config = self.config
+        return plants.RigSimulation(
+            self.plant,
+            x0=None if config.x0 is None else np.asarray(config.x0, dtype=float),
+            dt=self.physics_dt_s,
+            seed=config.seed,
+            sensors="default" if config.sensors else None,
+        )
+
+    def _hold_at_start(self, t: float) -> None:
+        """Put the rig back at its start state and hold it there until the next arm."""
+        self._advance_to(t)  # the physics up to the disarm, as it happened
+        self.sim = self._new_simulation()
+        self._held = True
+        self._event(t, "held", x=[float(v) for v in self.sim.x])
+
     def now_s(self) -> float:
         """Device clock [s] since :meth:`run` started."""
         return (time.monotonic_ns() - self._t0_ns) * 1e-9
@@ -498,6 +528,8 @@ class RigEmulator:
             self.safety.on_disarm()
             self._record(t, AppliedEvent.DISARM, seq)
             self._event(t, "disarm")
+            if self.config.hold_after_disarm:
+                self._hold_at_start(t)
         elif isinstance(message, EStop):
             self._fault(t, self.safety.on_estop())
         elif isinstance(message, TimeSyncRequest):

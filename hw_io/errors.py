@@ -6,6 +6,8 @@ react to it without parsing the message.
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class RigLinkError(Exception):
     """Base class of every error raised by :mod:`hw_io`."""
@@ -120,13 +122,68 @@ class DeviceFault(RigLinkError):
         Index of the limit or channel involved (255 if none).
     value : float
         The offending value in SI units (NaN if none).
+    limit : hw_io.device_safety.SoftLimit or None
+        For ``SOFT_LIMIT``: the limit ``channel`` names in the rig's soft-limit table
+        (:mod:`hw_io.soft_limits`), when the host knows it; the message then says which state
+        left which range.
+    hint : str
+        What to do about it ("" if nothing to add).
     """
 
-    def __init__(self, code: str, channel: int, value: float) -> None:
+    def __init__(
+        self, code: str, channel: int, value: float, *, limit: Any = None, hint: str = ""
+    ) -> None:
         self.code = code
         self.channel = channel
         self.value = value
-        super().__init__(f"device fault {code} (channel {channel}, value {value:g})")
+        self.limit = limit
+        self.hint = hint
+        if limit is not None:
+            from hw_io.soft_limits import describe_soft_limit  # it imports this module
+
+            text = (
+                f"device fault {code}: {describe_soft_limit(limit, value)} (soft limit {channel})"
+            )
+        else:
+            text = f"device fault {code} (channel {channel}, value {value:g})"
+        super().__init__(f"{text}; {hint}" if hint else text)
+
+
+class WatchdogTooShort(RigLinkError, ValueError):
+    """The loop period leaves the device's command watchdog no margin (refused before arming).
+
+    The runner sends at most one command per period and none at a tick whose sample is late, so
+    the device must tolerate ``margin_periods`` loop periods without a command.
+
+    Attributes
+    ----------
+    rig : str
+        The device's rig name (from its Hello).
+    period_s : float
+        The loop period [s].
+    watchdog_timeout_s : float
+        The device's command watchdog [s] (from its Hello).
+    margin_periods : float
+        Loop periods the watchdog must cover.
+    """
+
+    def __init__(
+        self, rig: str, period_s: float, watchdog_timeout_s: float, margin_periods: float
+    ) -> None:
+        self.rig = rig
+        self.period_s = period_s
+        self.watchdog_timeout_s = watchdog_timeout_s
+        self.margin_periods = margin_periods
+        min_rate_hz = margin_periods / watchdog_timeout_s
+        super().__init__(
+            f"loop period {period_s * 1e3:g} ms ({1.0 / period_s:g} Hz) is too long for the "
+            f"device's command watchdog of {watchdog_timeout_s * 1e3:g} ms (rig {rig!r}): the "
+            f"watchdog must cover {margin_periods:g} loop periods (a tick whose sample is late "
+            f"sends no command), so the loop must run at >= {min_rate_hz:g} Hz. Run faster "
+            "(RunOptions.rate_hz and the controller's sample_time; frictionlab run --rate-hz) or "
+            "give the device a longer watchdog (emulator: EmulatorConfig.watchdog_periods; "
+            "frictionlab emulate --watchdog-periods). Nothing was armed."
+        )
 
 
 class LinkClosed(RigLinkError):

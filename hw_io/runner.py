@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from controllers import Controller, NonFiniteCommand, checked_command
-from hw_io.errors import LinkClosed, RigLinkError
+from hw_io.errors import LinkClosed, RigLinkError, WatchdogTooShort
 from hw_io.heartbeat import DEVICE_UNRESPONSIVE_TIMEOUT_S
 from hw_io.messages import DeviceFlags, FaultCode, FaultReport, Hello, SensorSample
 from hw_io.protocol import Frame
@@ -60,6 +60,7 @@ from hw_io.realtime import (
 )
 from hw_io.runlog import Column, RunLogWriter
 from hw_io.session import RigSession
+from hw_io.soft_limits import describe_soft_limit, soft_limit_of_fault
 from hw_io.transport import ByteChannel, SerialLink
 
 _log = logging.getLogger(__name__)
@@ -102,8 +103,9 @@ class RunOptions:
     silence_timeout_s : float or None
         Stop if no sensor sample arrives for this long [s]; default
         ``max(5 / device_rate, 0.02)``.
-    out_of_range : OutOfRange
-        Stop (default) or clip when a command leaves the actuator range.
+    out_of_range : OutOfRange or str
+        Stop (default) or clip when a command leaves the actuator range; ``"stop"`` and
+        ``"clip"`` are coerced to the enum, anything else is a ``ValueError``.
     realtime : RealtimeSettings
         Scheduler, affinity and GC settings for the loop.
     phase_s : float or None
@@ -138,6 +140,19 @@ class RunOptions:
     warmup_steps: int = 10
 
     def __post_init__(self) -> None:
+        # A str ("stop", "clip": what a config file or the CLI holds) is coerced; anything else
+        # is refused here, never compared later with ``is OutOfRange.STOP`` and found false
+        # (which would clip a command the user asked to stop on).
+        object.__setattr__(self, "out_of_range", _out_of_range(self.out_of_range))
+        if not isinstance(self.realtime, RealtimeSettings):
+            raise TypeError(
+                "realtime: expected a hw_io.RealtimeSettings; got "
+                f"{self.realtime!r} ({type(self.realtime).__name__})"
+            )
+        if not isinstance(self.config, Mapping):
+            raise TypeError(
+                f"config: expected a mapping; got {self.config!r} ({type(self.config).__name__})"
+            )
         if not (
             isinstance(self.warmup_steps, int)
             and not isinstance(self.warmup_steps, bool)
@@ -165,6 +180,27 @@ class RunOptions:
             _check_seconds("phase_s", self.phase_s, allow_zero=True)
             if self.rate_hz is not None:
                 check_phase(self.phase_s, 1.0 / self.rate_hz)
+
+
+def _out_of_range(value: object) -> OutOfRange:
+    """``value`` as an :class:`OutOfRange` (the enum or its value); ``ValueError`` otherwise.
+
+    Examples
+    --------
+    >>> _out_of_range("clip")
+    <OutOfRange.CLIP: 'clip'>
+    >>> _out_of_range("Stop")
+    Traceback (most recent call last):
+    ...
+    ValueError: out_of_range: expected 'stop' or 'clip' (or hw_io.OutOfRange); got 'Stop'
+    """
+    if isinstance(value, OutOfRange):
+        return value
+    if isinstance(value, str):
+        with contextlib.suppress(ValueError):
+            return OutOfRange(value)
+    expected = " or ".join(repr(m.value) for m in OutOfRange)
+    raise ValueError(f"out_of_range: expected {expected} (or hw_io.OutOfRange); got {value!r}")
 
 
 def _is_real(value: object) -> bool:
@@ -475,6 +511,13 @@ def run(
     LinkTimeout, HandshakeMismatch, DeviceFault
         If the handshake or arming fails (nothing was commanded); ``DeviceFault`` when the
         device refuses to arm (e.g. a soft limit is violated).
+    TypeError
+        If ``controller`` does not follow the Controller protocol (``reset``, ``step``, a
+        ``sample_time`` > 0) or ``options`` is not a :class:`RunOptions`; checked before the
+        link is opened.
+    WatchdogTooShort
+        If ``WATCHDOG_MARGIN_PERIODS`` loop periods exceed the device's command watchdog (its
+        Hello's ``watchdog_timeout_s``): refused after the handshake, before arming.
     ValueError
         If the controller's sample time disagrees with ``rate_hz`` or its sizes with the rig.
 
@@ -490,7 +533,10 @@ def run(
             summary = run(lqg, emu.port, RunOptions(duration_s=5, log_path="run.fllog"))
         print(summary.stop_reason, summary.lateness_p99_us)
     """
-    opts = options or RunOptions()
+    _check_controller(controller)  # before a port is opened: nothing to undo
+    opts = RunOptions() if options is None else options
+    if not isinstance(opts, RunOptions):
+        raise TypeError(f"options: expected a hw_io.RunOptions or None; got {type(opts).__name__}")
     if isinstance(link, str):
         with SerialLink(link) as opened:
             return run(controller, opened, opts)
@@ -504,8 +550,74 @@ def run(
         check_phase(opts.phase_s, 1.0 / rate_hz)  # before the handshake: nothing armed yet
     session = RigSession(link)
     hello = session.handshake(timeout_s=opts.handshake_timeout_s, expected_rig=opts.expected_rig)
+    check_watchdog_margin(hello, 1.0 / rate_hz)  # before the log is opened and the rig armed
     loop = _ControlLoop(controller, session, hello, rate_hz, opts)
     return loop.run()
+
+
+#: Loop periods the device's command watchdog must cover for :func:`run` to arm it: a tick
+#: whose sample is late sends no command (``ticks_without_sample``) and an overrun skips a
+#: deadline, so two periods without a command happen in normal operation; a shorter watchdog
+#: would trip on them.
+WATCHDOG_MARGIN_PERIODS = 2.0
+
+
+def check_watchdog_margin(hello: Hello, period_s: float) -> None:
+    """Raise :class:`hw_io.errors.WatchdogTooShort` if the device's watchdog cannot be fed.
+
+    Requires ``WATCHDOG_MARGIN_PERIODS × period_s <= hello.watchdog_timeout_s`` (to 1 ppm: the
+    Hello carries whole microseconds).
+
+    Parameters
+    ----------
+    hello : Hello
+        The device's handshake (its ``watchdog_timeout_s`` [s]).
+    period_s : float
+        The loop period [s].
+
+    Examples
+    --------
+    >>> from hw_io.messages import Hello
+    >>> hello = Hello(1, 0, "pendulum", 500.0, 0.006, (), ())
+    >>> check_watchdog_margin(hello, 0.002)  # 2 x 2 ms <= 6 ms
+    >>> check_watchdog_margin(hello, 0.004)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    hw_io.errors.WatchdogTooShort: loop period 4 ms (250 Hz) is too long for the device's command watchdog of 6 ms (rig 'pendulum'): ...
+    """
+    margin = WATCHDOG_MARGIN_PERIODS
+    if margin * period_s > hello.watchdog_timeout_s * (1.0 + 1e-6):
+        raise WatchdogTooShort(hello.rig, period_s, hello.watchdog_timeout_s, margin)
+
+
+def _check_controller(controller: object) -> None:
+    """Raise unless ``controller`` follows the Controller protocol (``TypeError``; a
+    ``sample_time`` that is not finite and > 0: ``ValueError``).
+
+    It needs ``reset()``, ``step(t, y)`` and a ``sample_time`` that is a finite number of
+    seconds > 0 (as :func:`plants.simulate` checks), so a wrong object is refused before the
+    link is opened instead of failing with an ``AttributeError`` in the middle of the start-up.
+    """
+    expected = (
+        "an object following the controllers.Controller protocol (sample_time [s], reset(), "
+        "step(t, y))"
+    )
+    what = type(controller).__name__
+    for attr in ("reset", "step"):
+        if not callable(getattr(controller, attr, None)):
+            raise TypeError(f"controller: expected {expected}; {what} has no method {attr}()")
+    if not hasattr(controller, "sample_time"):
+        raise TypeError(f"controller: expected {expected}; {what} has no 'sample_time'")
+    ts = controller.sample_time  # type: ignore[attr-defined]
+    if not (_is_real(ts) or isinstance(ts, np.floating)):
+        raise TypeError(
+            f"controller: {what}.sample_time must be a number of seconds; got {ts!r} "
+            f"({type(ts).__name__})"
+        )
+    if not (math.isfinite(ts) and ts > 0):
+        raise ValueError(
+            f"controller: {what}.sample_time must be a finite number of seconds > 0; got {ts!r}"
+        )
 
 
 class _ControlLoop:
@@ -904,8 +1016,22 @@ def _newest_sample(
                     value=msg.value,
                 )
             if msg.code is not FaultCode.COMMAND_WHILE_DISARMED:
-                raise _Stop(StopReason.DEVICE_FAULT, f"device reported {msg.code.name}")
+                raise _Stop(StopReason.DEVICE_FAULT, _fault_detail(session, msg))
     return sample_frame
+
+
+def _fault_detail(session: RigSession, report: FaultReport) -> str:
+    """``"device reported SOFT_LIMIT: alpha = 0.264 rad outside ±0.262 rad (soft limit 0)"``."""
+    text = f"device reported {report.code.name}"
+    if report.code is FaultCode.SOFT_LIMIT and session.hello is not None:
+        limit = soft_limit_of_fault(session.hello.rig, report.channel)
+        if limit is not None:
+            return (
+                f"{text}: {describe_soft_limit(limit, report.value)} (soft limit {report.channel})"
+            )
+    if math.isfinite(report.value):
+        return f"{text} (channel {report.channel}, value {report.value:g})"
+    return text
 
 
 def late_sample_wait_s(

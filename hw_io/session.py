@@ -41,6 +41,7 @@ from hw_io.messages import (
     TimeSyncRequest,
 )
 from hw_io.protocol import PROTOCOL_VERSION, DecoderStats, Frame, StreamDecoder, encode_frame
+from hw_io.soft_limits import ARM_REFUSED_SOFT_LIMIT_HINT, soft_limit_of_fault
 from hw_io.transport import ByteChannel
 
 _log = logging.getLogger(__name__)
@@ -281,7 +282,7 @@ class RigSession:
             if isinstance(msg, FaultReport) and msg.code is FaultCode.HOST_LOST:
                 host_lost.append(msg)
             elif isinstance(msg, FaultReport) and msg.code is not FaultCode.COMMAND_WHILE_DISARMED:
-                raise DeviceFault(msg.code.name, msg.channel, msg.value)
+                raise self._arm_fault(msg)
             return (
                 isinstance(msg, SensorSample)
                 and DeviceFlags.ARMED in msg.flags
@@ -295,6 +296,18 @@ class RigSession:
                 last = host_lost[-1]
                 raise DeviceFault(last.code.name, last.channel, last.value) from None
             raise
+
+    def _arm_fault(self, report: FaultReport) -> DeviceFault:
+        """The :class:`DeviceFault` of a fault reported while arming, told in the rig's words."""
+        if report.code is not FaultCode.SOFT_LIMIT or self.hello is None:
+            return DeviceFault(report.code.name, report.channel, report.value)
+        return DeviceFault(
+            report.code.name,
+            report.channel,
+            report.value,
+            limit=soft_limit_of_fault(self.hello.rig, report.channel),
+            hint=ARM_REFUSED_SOFT_LIMIT_HINT,
+        )
 
     def command(self, values: Sequence[float], *, reply_to_seq: int) -> None:
         """Send an actuator command (values must be finite; see

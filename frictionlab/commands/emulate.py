@@ -47,6 +47,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--seed", type=int, default=None, help="seed of noise and faults")
     parser.add_argument("--no-sensors", action="store_true", help="noise-free measurements")
+    parser.add_argument(
+        "--no-hold-after-disarm",
+        action="store_true",
+        help="after a disarm let the rig move on freely (a pendulum falls, and the next arm is "
+        "refused with SOFT_LIMIT) instead of holding it at x0 for the next run",
+    )
     parser.add_argument("--log", metavar="FILE", help="device-side log of what was applied")
     parser.add_argument(
         "--heartbeat-interval-s",
@@ -178,6 +184,7 @@ def _config(args: argparse.Namespace) -> EmulatorConfig:
         x0=None if args.x0 is None else tuple(args.x0),
         seed=args.seed,
         sensors=not args.no_sensors,
+        hold_after_disarm=not args.no_hold_after_disarm,
         applied_log=args.log,
         fifo_priority=None if args.no_fifo else args.fifo_priority,
         cpus=None if not args.cpu else frozenset(args.cpu),

@@ -15,6 +15,7 @@ MODULES = [
     "hw_io.protocol",
     "hw_io.runlog",
     "hw_io.runner",
+    "hw_io.soft_limits",
     "hw_io.transport",
     "frictionlab.controller_registry",
     "controllers.lqg",

@@ -95,7 +95,9 @@ def _check_balanced_and_logged(summary, report, host, device, duration_s: float)
     x = device.x[device.t >= armed_from]
     assert np.max(np.abs(x[:, 0])) < 0.5 * ALPHA_LIMIT_RAD
     assert np.max(np.abs(x[:, 2])) < 0.25
-    last_second = device.t >= device.t[-1] - 1.0
+    # The last second of control (the emulator puts the rig back at x0 after the disarm).
+    disarmed_at = device.t[rows(device, AppliedEvent.DISARM)[0]]
+    last_second = (device.t >= disarmed_at - 1.0) & (device.t < disarmed_at)
     assert np.max(np.abs(device.x[last_second, 0])) < 0.01
 
 
