@@ -194,9 +194,15 @@ def _discrete(rig: Any, x0: np.ndarray, u0: np.ndarray, dt: float) -> control.St
     return control.c2d(rig.linearize(x0, u0), dt)
 
 
-def _limit_cycle_mm(signal: np.ndarray) -> float:
-    """Half peak-to-peak [mm] of a signal [m]."""
-    return float(500.0 * (np.max(signal) - np.min(signal)))
+def _peak_to_peak_mm(signal: np.ndarray) -> float:
+    """Peak to peak (max − min) [mm] of a signal [m]: the pendulum limit-cycle measure, the same
+    as :mod:`frictionlab.reproductions.pendulum`'s ``limit_cycle_mm`` it is compared with."""
+    return float(1000.0 * (np.max(signal) - np.min(signal)))
+
+
+def _amplitude_mm(signal: np.ndarray) -> float:
+    """Amplitude, half the peak to peak [mm], of a signal [m] (TORA cart, MACHA ripple)."""
+    return 0.5 * _peak_to_peak_mm(signal)
 
 
 # ---- 1. pendulum -------------------------------------------------------------------------------
@@ -273,7 +279,7 @@ def pendulum_study(
         cart = traj.x[tail, 2]
         stats = ctrl.mpc.statistics()
         out[variant] = {
-            "limit_cycle_mm": _limit_cycle_mm(cart),
+            "limit_cycle_mm": _peak_to_peak_mm(cart),
             "static_error_mm": float(1e3 * abs(np.mean(cart) - c.pendulum_step_m)),
             "alpha_peak_deg": float(np.degrees(np.max(np.abs(traj.x[:, 0])))),
             "u_rms_v": float(np.sqrt(np.mean(traj.u[tail, 0] ** 2))),
@@ -420,7 +426,7 @@ def tora_study(
             key = f"A{amplitude:g}_{variant}"
             stats = mpc.statistics()
             out[key] = {
-                "cart_amplitude_mm": _limit_cycle_mm(traj.x[tail, 0]),
+                "cart_amplitude_mm": _amplitude_mm(traj.x[tail, 0]),
                 "theta_peak_rad": float(np.max(np.abs(traj.x[tail, 2]))),
                 "torque_peak_nm": float(np.max(np.abs(traj.u_requested[:, 0]))),
                 "step_median_us": stats.step_median_s * 1e6,
@@ -684,7 +690,7 @@ def macha_study(
                     "static_error_mm": (
                         None if failed else float(1e3 * abs(np.mean(traj.x[tail, 0]) - target))
                     ),
-                    "cart_ripple_mm": None if failed else _limit_cycle_mm(traj.x[tail, 0]),
+                    "cart_ripple_mm": None if failed else _amplitude_mm(traj.x[tail, 0]),
                     "theta_peak_rad": float(np.max(np.abs(traj.x[:, 1]))),
                     "force_peak_n": float(np.max(np.abs(traj.u_requested[:, 0]))),
                     "step_median_us": stats.step_median_s * 1e6,
@@ -763,8 +769,9 @@ def _comparison(r: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any]]:
             "pendulum limit cycle, plain MPC (no friction model)",
             PAPER["pendulum_limit_cycle_tracking_mm"],
             pend["plain"]["limit_cycle_mm"],
-            "mm",
+            "mm peak to peak",
             None,
+            "paper's measure unnamed (180 mm matches ours if it means half the peak to peak); "
             "paper: the H∞ tracking design in nonlinear simulation; ours: MPC on the "
             "friction-free model, Kalman filter without disturbance state (not the same law)",
         ),
@@ -772,7 +779,7 @@ def _comparison(r: dict[str, Any], c: MPCStudyChoices) -> list[dict[str, Any]]:
             "pendulum limit cycle, MPC with offset-free estimation",
             PAPER["pendulum_limit_cycle_combined_mm"],
             pend["offset_free"]["limit_cycle_mm"],
-            "mm",
+            "mm peak to peak",
             None,
             "paper: the combined H∞ design (friction as a weighted disturbance) on the real rig; "
             "ours: input-disturbance Kalman filter, the MPC analogue of modelling friction as a "
