@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import uuid
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -227,8 +228,30 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
-        """Read a file written by :meth:`save`."""
-        with np.load(Path(path), allow_pickle=False) as data:
+        """Read a file written by :meth:`save`.
+
+        Raises
+        ------
+        FileNotFoundError
+            ``path`` does not exist.
+        ValueError
+            ``path`` is not an ``.npz`` archive, or not one written by :meth:`save`.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"path: expected a trajectory file (.npz); {str(path)!r} does not exist"
+            )
+        if not zipfile.is_zipfile(path):
+            raise ValueError(
+                f"path: expected a trajectory file (.npz, written by Trajectory.save); "
+                f"{str(path)!r} is not an .npz archive"
+            )
+        with np.load(path, allow_pickle=False) as data:
+            if "header" not in data.files:
+                raise ValueError(
+                    f"path: {str(path)!r} is an .npz archive but not a frictionlab trajectory file (no header)"
+                )
             header = json.loads(str(data["header"]))
             a = {n: np.array(data[n], dtype=float) for n in _ARRAYS}
         if header.get("format") != "frictionlab.trajectory/1":

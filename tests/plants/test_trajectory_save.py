@@ -107,3 +107,20 @@ def test_save_writes_the_path_as_given_with_umask_permissions(tmp_path):
 def test_meta_must_be_a_dict():
     with pytest.raises(TypeError, match=r"Trajectory\.meta must be a dict; got list"):
         json_ready_meta([1, 2])  # type: ignore[arg-type]
+
+
+def test_load_names_what_the_file_is_not(tmp_path):
+    with pytest.raises(
+        FileNotFoundError, match=r"path: expected a trajectory file .* does not exist"
+    ):
+        Trajectory.load(tmp_path / "missing.npz")
+    text = tmp_path / "run.log"
+    text.write_text("not an archive\n")
+    with pytest.raises(
+        ValueError, match=r"path: expected a trajectory file .* is not an \.npz archive"
+    ):
+        Trajectory.load(text)
+    other = tmp_path / "other.npz"
+    np.savez(other, a=np.zeros(3))
+    with pytest.raises(ValueError, match=r"not a frictionlab trajectory file \(no header\)"):
+        Trajectory.load(other)
