@@ -39,6 +39,36 @@ from lmi_design.errors import SolverUnavailable
 
 _log = logging.getLogger(__name__)
 
+INACCURATE_WARNING = "Solution may be inaccurate"
+"""The start of cvxpy's ``UserWarning`` for an inaccurate solve, ignored process-wide once
+this module is imported (by message: cvxpy attributes it to its caller's frame, here
+:func:`solve`): :func:`solve` maps the status and logs
+it (never silently accepted), so the duplicate would only reach a CLI user's terminal
+unformatted.  A filter installed once, not ``warnings.catch_warnings`` around each solve: that
+context manager swaps the process-wide filter list and is not thread-safe (two designs in two
+threads restored each other's filters, and the warning leaked through)."""
+
+
+def _install_inaccurate_filter() -> None:
+    """Put the :data:`INACCURATE_WARNING` filter in place unless it already is.
+
+    Called at import and by :func:`solve` (a ``catch_warnings`` block of the caller's, e.g.
+    pytest's per-test one, may have dropped it since); reading ``warnings.filters`` is safe
+    across threads, and the insert happens once per filter list."""
+    probe = ("ignore", INACCURATE_WARNING, UserWarning, None)
+    for action, message, category, module, _ in warnings.filters:
+        pattern = getattr(message, "pattern", message)
+        mod = getattr(module, "pattern", module)
+        if (action, pattern, category, mod or None) == probe:
+            return
+    try:
+        warnings.filterwarnings("ignore", message=INACCURATE_WARNING, category=UserWarning)
+    except ValueError:  # another thread inserted it between the check and the insert
+        pass
+
+
+_install_inaccurate_filter()
+
 STRICTNESS: float = 1e-6
 """Margin ``ε`` of every strict LMI ``F ⪯ −ε I`` (dimensionless, on the scaled plant)."""
 
@@ -232,15 +262,13 @@ def solve(
     # cached level problem re-solved for another plant failed outright (random order-8 plant,
     # solver_error; fresh: solved). A new backend object per solve costs well under 1 ms.
     options.setdefault("warm_start", False)
+    _install_inaccurate_filter()
     t0 = time.perf_counter()
     failed = False
     try:
-        # cvxpy also warns "Solution may be inaccurate" through the warnings module; the
-        # status is mapped and logged just below (never silently accepted), so the duplicate
-        # warning would only reach a CLI user's terminal unformatted.
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", "Solution may be inaccurate", UserWarning)
-            problem.solve(solver=spec.name, **options)
+        # cvxpy's duplicate "Solution may be inaccurate" warning is filtered at import
+        # (INACCURATE_WARNING); the status is mapped and logged just below.
+        problem.solve(solver=spec.name, **options)
         raw = str(problem.status)
     except cp.error.SolverError as exc:
         _log.log(logging.INFO if quiet else logging.WARNING, "%s failed: %s", spec.name, exc)
