@@ -12,6 +12,7 @@ from lmi_design.errors import (
     PartitionError,
     RegionError,
     RiccatiInfeasible,
+    SolverFailed,
     SolverUnavailable,
 )
 from lmi_design.h2 import h2syn
@@ -86,6 +87,7 @@ __all__ = [
     "SearchStatus",
     "SearchStep",
     "SolveStatus",
+    "SolverFailed",
     "SolverUnavailable",
     "StateFeedbackResult",
     "SynthesisStatus",

@@ -85,7 +85,12 @@ class AssumptionViolation(LmiDesignError):
 
 
 class InfeasibleLMI(LmiDesignError):
-    """The LMIs have no solution at the requested level (or the solver failed).
+    """The LMIs have no solution at the requested level.
+
+    Raised for a level proven out of reach (the backend's infeasibility verdict, or a requested
+    level below a computed optimum); a backend that fails without a verdict raises
+    :class:`SolverFailed` instead (``proven_infeasible`` stays for callers that constructed
+    this error with a failure status themselves).
 
     Attributes
     ----------
@@ -127,6 +132,48 @@ class InfeasibleLMI(LmiDesignError):
             "LMIs infeasible" if self.proven_infeasible else "no solution found (solver failed)"
         )
         super().__init__(f"{verdict} at {level}: {why}")
+
+
+class SolverFailed(LmiDesignError):
+    """The conic solver failed without a verdict: nothing is proven about the level.
+
+    Distinct from :class:`InfeasibleLMI` (a level the LMIs are proven not to reach): the
+    backend stopped on a numerical error, so the problem may well be feasible, and another
+    method or backend may solve it.
+
+    Attributes
+    ----------
+    gamma : float or None
+        The performance level that was tried (``None`` when it was a decision variable).
+    solver_status : str
+        The raw status the backend reported (e.g. cvxpy's ``"solver_error"``).
+    solver : str
+        The backend name.
+    what : str
+        Which solve failed (e.g. ``"H∞ optimal-level solve"``).
+    hint : str
+        What to try instead.
+    """
+
+    def __init__(
+        self,
+        gamma: float | None,
+        solver_status: str,
+        solver: str = "",
+        what: str = "LMI solve",
+        hint: str = "try method='riccati' (regular plants) or another solver (solver='SCS', 'MOSEK')",
+    ) -> None:
+        self.gamma = gamma
+        self.solver_status = solver_status
+        self.solver = solver
+        self.what = what
+        self.hint = hint
+        self.proven_infeasible = False
+        level = "the optimal level" if gamma is None else f"gamma = {gamma:.6g}"
+        super().__init__(
+            f"{what} at {level}: {solver or 'solver'} failed with status {solver_status!r} "
+            f"(nothing is proven about feasibility); {hint}"
+        )
 
 
 class RiccatiInfeasible(InfeasibleLMI):
@@ -213,3 +260,15 @@ class RegionError(LmiDesignError, ValueError):
         self.argument = argument
         self.received = received
         super().__init__(f"{argument}: expected {expected}; got {received!r}")
+
+
+def solve_failure(
+    gamma: float | None, solver_status: str, solver: str, what: str = "LMI solve"
+) -> InfeasibleLMI | SolverFailed:
+    """The error for a conic solve that returned no solution: :class:`InfeasibleLMI` when the
+    backend's status is an infeasibility verdict (``"infeasible"``,
+    ``"infeasible_inaccurate"``), :class:`SolverFailed` otherwise (``"solver_error"``,
+    ``"iteration_limit"``, ``"unbounded"``, ...: nothing proven)."""
+    if solver_status.startswith("infeasible"):
+        return InfeasibleLMI(gamma, solver_status, solver)
+    return SolverFailed(gamma, solver_status, solver, what)

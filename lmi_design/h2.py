@@ -59,7 +59,12 @@ import scipy.linalg
 from lmi_design import _algebra as alg
 from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, certify_h2
-from lmi_design.errors import AssumptionViolation, CertificateFailed, InfeasibleLMI
+from lmi_design.errors import (
+    AssumptionViolation,
+    CertificateFailed,
+    SolverFailed,
+    solve_failure,
+)
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.reconstruct import (
     LinearisedVariables,
@@ -140,6 +145,23 @@ def _trace_solve(
     return float(problem.value), report.status, (X + X.T) / 2, (Y + Y.T) / 2, report.solve_time_s
 
 
+def _strictly_proper_dh(b: PlantPartition, Dh: np.ndarray) -> np.ndarray:
+    """``D̂`` (m2, p2) corrected so that ``D11 + D12 D̂ D21 = 0`` holds beyond solver precision.
+
+    With ``D12`` of full column rank and ``D21`` of full row rank the solution is unique,
+    ``D̂ = −D12⁺ D11 D21⁺``, and taken as such: exactly 0 when ``D11 = 0`` (a least-squares
+    correction of the solver's ``D̂`` left ~1e-17 entries, which the loop shift carried into
+    the closed loop's ``D`` and :func:`lmi_design.norms.h2norm` rightly counted as an infinite
+    H2 norm: pendulum combined design).  Otherwise the least-squares correction of ``D̂``."""
+    pinv12, pinv21 = np.linalg.pinv(b.D12), np.linalg.pinv(b.D21)
+    if np.linalg.matrix_rank(b.D12) == b.m2 and np.linalg.matrix_rank(b.D21) == b.p2:
+        if not np.any(b.D11):
+            return np.zeros_like(Dh)
+        return -pinv12 @ b.D11 @ pinv21
+    residual = b.D11 + b.D12 @ Dh @ b.D21
+    return Dh - pinv12 @ residual @ pinv21
+
+
 def _size(X: np.ndarray, Y: np.ndarray) -> float:
     return float(max(np.linalg.eigvalsh(X)[-1], np.linalg.eigvalsh(Y)[-1]))
 
@@ -154,14 +176,22 @@ def _optimal_trace(bs: PlantPartition, solver: str) -> _Trace:
         return _discrete_optimal_trace(bs, solver)
     # Continuous: the margin costs < 1e-5 on SGC Example 7 and the golden value was taken with
     # it. The rebuild, which must prove something, keeps the strict margin at a backed-off level.
-    nu, status, X, Y, solve_s = _trace_solve(bs, solver, STRICTNESS)
-    if not status.has_solution:
-        raise InfeasibleLMI(None, status.value, solver)
-    return _Trace(nu, status, _size(X, Y), solve_s, bs)
+    nu, status, X, Y, solve_s = _trace_solve(bs, solver, STRICTNESS, quiet=True)
+    if status is SolveStatus.OPTIMAL:
+        return _Trace(nu, status, _size(X, Y), solve_s, bs)
+    # Not converged: the discrete path's rescaled solves (w divided by the level, states
+    # pair-balanced on the first solution).  Pendulum combined design (integrator at s = 0,
+    # weight pole at −0.03): this solve ends in solver_error; the first closure solve is
+    # OPTIMAL_INACCURATE 1.8e-3 above the Riccati optimum, its rescaled re-solve OPTIMAL 5.9e-5
+    # above.
+    _log.info("continuous H2 optimal-trace solve: %s; re-solving rescaled", status.value)
+    found = _discrete_optimal_trace(bs, solver)
+    return dataclasses.replace(found, solve_s=found.solve_s + solve_s)
 
 
 def _discrete_optimal_trace(bs: PlantPartition, solver: str) -> _Trace:
-    """The discrete optimum: a first solve, then a re-solve in normalised coordinates.
+    """The discrete optimum: a first solve, then a re-solve in normalised coordinates (also
+    the continuous fallback when its one strict solve does not converge).
 
     The optimum is an infimum over the closure of the strict LMIs, and the margin biases it
     (measured: ε = 1e-6 put two ZOH-sampled plants 1.5e-4 above the DARE optimum, ε = 0 within
@@ -187,7 +217,7 @@ def _discrete_optimal_trace(bs: PlantPartition, solver: str) -> _Trace:
         if status.has_solution:
             break
     else:
-        raise InfeasibleLMI(None, status.value, solver)
+        raise solve_failure(None, status.value, solver, "H2 optimal-trace solve")
     first = _Trace(nu, status, _size(X, Y), solve_s, _scale_w(bs, scale), scale)
     if not nu > 0:
         return first
@@ -202,7 +232,7 @@ def _discrete_optimal_trace(bs: PlantPartition, solver: str) -> _Trace:
     nu2, status2, X2, Y2, t2 = _trace_solve(plant, solver, 0.0, quiet=True)
     solve_s += t2
     _log.info(
-        "discrete H2: w / %.3g, σ in [%.3g, %.3g]: %s, trace %.6g (first %s, %.6g)",
+        "H2 rescaled: w / %.3g, σ in [%.3g, %.3g]: %s, trace %.6g (first %s, %.6g)",
         w_scale, sigma.min(), sigma.max(), status2.value, nu2 * w_scale**2,
         status.value, first.level,
     )  # fmt: skip
@@ -249,7 +279,10 @@ def h2syn_lmi(
     Raises
     ------
     InfeasibleLMI
-        No controller makes ``D11 + D12 D_K D21 = 0`` (infinite H2 norm) or the solver failed.
+        No controller makes ``D11 + D12 D_K D21 = 0`` (infinite H2 norm).
+    SolverFailed
+        The optimal-trace solve, or every rebuild solve, failed without a verdict (nothing
+        proven).
     CertificateFailed
         No rebuilt controller passed the closed-loop check.
     """
@@ -286,6 +319,8 @@ def h2syn_lmi(
         ],
     )
     last = np.inf
+    rebuilt = False  # whether any rebuild solve gave a controller to certify
+    last_status = "not solved"
     for attempt in range(max_retries + 1):
         delta = backoff * 4.0**attempt
         level.value = nu * (1 + delta)
@@ -297,13 +332,14 @@ def h2syn_lmi(
         solve_s += rep.solve_time_s
         if not rep.status.has_solution:
             _log.info("H2 rebuild at δ = %.1e: %s", delta, rep.raw_status)
+            last_status = rep.raw_status
             continue
+        rebuilt = True
         values = v2.values()
         if not b.is_discrete:
             # 𝐃 = 0 holds to solver precision only; remove the residual exactly (least squares
             # in D̂) so the closed loop is strictly proper and its H2 norm finite.
-            residual = bs.D11 + bs.D12 @ values["Dh"] @ bs.D21
-            values["Dh"] = values["Dh"] - np.linalg.pinv(bs.D12) @ residual @ np.linalg.pinv(bs.D21)
+            values["Dh"] = _strictly_proper_dh(bs, values["Dh"])
         cm = controller_from_variables(bs, values)
         K = alg.loop_shift(control.ss(cm.AK, cm.BK, cm.CK, cm.DK, b.dt), b.D22)
         cert = certify_h2(P, K, w_scale * np.sqrt(nu * (1 + delta)))
@@ -321,6 +357,13 @@ def h2syn_lmi(
                 solver.upper(), build_s, solve_s,
             )  # fmt: skip
         _log.info("H2 rebuild at δ = %.1e: ‖T‖₂ = %.6g, stable %s", delta, cert.norm, cert.stable)
+    if not rebuilt:
+        # No rebuild solve returned anything: nothing was certified or refuted, and the
+        # optimal-trace level itself is unconfirmed (pendulum combined design sampled at 2 ms).
+        raise SolverFailed(
+            float(w_scale * np.sqrt(nu)), last_status, solver.upper(), "H2 rebuild solve",
+            "try method='riccati' (regular plants) or another solver",
+        )  # fmt: skip
     raise CertificateFailed(w_scale * np.sqrt(nu) * (1 + CERTIFICATE_RTOL), last, max_retries + 1)
 
 

@@ -69,15 +69,22 @@ import dataclasses
 import logging
 import time
 from collections.abc import Callable, Iterator
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 import control
 import numpy as np
 
 from lmi_design import _algebra as alg
+from lmi_design import bilinear
 from lmi_design.assumptions import check_stabilizable, riccati_violations
 from lmi_design.certify import CERTIFICATE_RTOL, Certificate, certify_hinf
-from lmi_design.errors import CertificateFailed, InfeasibleLMI
+from lmi_design.errors import (
+    AssumptionViolation,
+    CertificateFailed,
+    InfeasibleLMI,
+    SolverFailed,
+    solve_failure,
+)
 from lmi_design.explicit_controller import ExplicitControllerError, explicit_controller
 from lmi_design.hinf_level import (
     CANON_BACKEND,
@@ -285,7 +292,9 @@ class _Level:
     the balanced plant), the refinements that lowered it, the lowest level any of the
     solves proves (:func:`lmi_design.level_check.proven_level`; ``inf`` if none) and, when the
     level came from a stopped centring solve and its re-centring, the :class:`_Segment`
-    between the two."""
+    between the two.  ``proof``: the ``X, Y`` (same coordinates) that prove ``proven``, which
+    need not be the kept ones (the re-centred solve proves the level, the rebuild is balanced
+    on the first solution)."""
 
     level: float
     status: SolveStatus
@@ -294,6 +303,7 @@ class _Level:
     refinements: int
     proven: float
     segment: _Segment | None = None
+    proof: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def _optimal_level(
@@ -324,10 +334,11 @@ def _optimal_level(
         if status.has_solution or stopped:
             break
     else:
-        raise InfeasibleLMI(None, status.value, solver)
+        raise solve_failure(None, status.value, solver, "H∞ optimal-level solve")
     kept = 0
     if not refine or status is SolveStatus.OPTIMAL:
-        return _kept(_Level(level, status, X, Y, kept, proven_level(bs, level, X, Y)))
+        proven = proven_level(bs, level, X, Y)
+        return _kept(_Level(level, status, X, Y, kept, proven, proof=(X, Y)))
     first_proof: list[float] = []  # the first solution's proof, computed when first needed
 
     def first_proven() -> float:
@@ -353,7 +364,7 @@ def _optimal_level(
             segment = None
             if stopped and np.isfinite(first_proven()) and first_proven() > proven2:
                 segment = _Segment(first_proven(), X, Y, proven2, X2, Y2)
-            return _kept(_Level(level2, status2, X, Y, 1, proven2, segment))
+            return _kept(_Level(level2, status2, X, Y, 1, proven2, segment, (X2, Y2)))
         _log.info("re-centred level solve (ε = %g): %s, proven %s", eps, status2, proven2)
         if np.isfinite(proven2):
             break  # a proof, only not a better one: a wider margin would not help
@@ -362,11 +373,12 @@ def _optimal_level(
         # the start of the rescaled refinements.
         level, status, X, Y = _level_solve(bs, bound, solver, clock, cache)
         if not status.has_solution:
-            raise InfeasibleLMI(None, status.value, solver)
+            raise solve_failure(None, status.value, solver, "H∞ optimal-level solve")
         first_proof.clear()
         if status is SolveStatus.OPTIMAL:
-            return _kept(_Level(level, status, X, Y, kept, first_proven()))
+            return _kept(_Level(level, status, X, Y, kept, first_proven(), proof=(X, Y)))
     proven = first_proven()
+    proof = (X, Y)
     powers = list(_REFINE_POWERS)
     for _ in range(_REFINE_PASSES):
         # Full normalisation (p = 1/2) resolves the most; where the solver fails on it (S&P
@@ -378,7 +390,9 @@ def _optimal_level(
                 break
             level2, status2, X2, Y2 = _level_solve(bs, bound, solver, clock, cache, scaling)
             if status2.has_solution:
-                proven = min(proven, proven_level(bs, level2, X2, Y2))
+                proven2 = proven_level(bs, level2, X2, Y2)
+                if proven2 < proven:
+                    proven, proof = proven2, (X2, Y2)
                 break
             if len(powers) > 1:
                 powers.remove(power)
@@ -388,7 +402,79 @@ def _optimal_level(
         level, status, X, Y, kept = level2, status2, X2, Y2, kept + 1
         if improvement < _REFINE_STOP:
             break
-    return _kept(_Level(level, status, X, Y, kept, proven))
+    return _kept(_Level(level, status, X, Y, kept, proven, proof=proof))
+
+
+class OptimalLevel(NamedTuple):
+    """The optimal H∞ level of a plant by LMIs (:func:`optimal_level`).
+
+    Attributes
+    ----------
+    level : float
+        The solver's optimal level (not a bound: an inaccurate solve can put it below the
+        optimum).
+    status : SolveStatus
+        Status of the level solve kept.
+    proven : float
+        The lowest level its ``X, Y`` satisfy the projected LMIs at, re-checked in double
+        precision (:func:`lmi_design.level_check.proven_level`): an upper bound on the optimum;
+        ``inf`` when nothing is proven.
+    X, Y : ndarray, shape (n, n)
+        The LMI solution that proves ``proven`` (re-checked in the balanced coordinates of
+        :func:`lmi_design.scaling.balancing_scaling`, where the margins are meaningful),
+        returned in the coordinates of the plant passed in.
+    """
+
+    level: float
+    status: SolveStatus
+    proven: float
+    X: np.ndarray
+    Y: np.ndarray
+
+
+def optimal_level(
+    b: PlantPartition, solver: str = "CLARABEL", cache: ProblemCache | None = PROBLEM_CACHE
+) -> OptimalLevel:
+    """The optimal H∞ level of ``b`` by the synthesis' own level solves, without a controller.
+
+    The same steps as :func:`hinfsyn_lmi`'s step 3 (``D22`` dropped, states balanced, the
+    re-centred solve on regular plants), so its ``proven`` level is the one a design would
+    report as ``diagnostics.level_proven``.
+
+    Parameters
+    ----------
+    b : PlantPartition
+        The partitioned plant (:func:`lmi_design.partition.partition`).
+    solver : str
+        Conic backend.
+    cache : ProblemCache or None
+        Where compiled problems are kept (default: the process-wide one).
+
+    Raises
+    ------
+    InfeasibleLMI, SolverFailed
+        The level solves returned no solution (a verdict / a failure).
+
+    Examples
+    --------
+    >>> import control
+    >>> from lmi_design.partition import partition
+    >>> P = control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [0.0], [1.0]],
+    ...                [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+    >>> found = optimal_level(partition(P, 1, 1))
+    >>> found.level <= found.proven < 1.0  # the Riccati optimum is 0.5
+    True
+    """
+    b0 = dataclasses.replace(b, D22=np.zeros_like(b.D22))
+    t = balancing_scaling(b0)
+    bs = scale_states(b0, t)
+    regular = not tuple(riccati_violations(bs))
+    found = _optimal_level(bs, solver, _Clock(), cache, refine=regular)
+    Xs, Ys = found.proof if found.proof is not None else (found.X, found.Y)
+    # x = S x̃ with S = diag(t): X = S X̃ Sᵀ, Y = S⁻ᵀ Ỹ S⁻¹.
+    X = t[:, None] * Xs * t[None, :]
+    Y = Ys / t[:, None] / t[None, :]
+    return OptimalLevel(float(found.level), found.status, float(found.proven), X, Y)
 
 
 def _kept(found: _Level) -> _Level:
@@ -425,6 +511,26 @@ def _variable_balancing(X: np.ndarray, Y: np.ndarray) -> np.ndarray | None:
     return T
 
 
+MAX_BACKOFF = 0.1
+"""Largest first relative back-off ``δ`` accepted (``backoff``), and the largest at which a
+certified design of a regular optimal synthesis is still labelled optimal: one certified only
+at a wider back-off of the ladder is labelled :attr:`SynthesisStatus.SUBOPTIMAL` (its level is
+more than 10% above the optimum; singular designs keep ``SUBOPTIMAL_SINGULAR``)."""
+
+
+def check_backoff(backoff: float | None) -> None:
+    """Refuse a ``backoff`` outside ``(0, MAX_BACKOFF]`` (``None``: the default) by ValueError."""
+    if backoff is None:
+        return
+    if not (isinstance(backoff, int | float) and np.isfinite(backoff)):
+        raise ValueError(f"backoff: expected a finite relative back-off; got {backoff!r}")
+    if not 0 < backoff <= MAX_BACKOFF:
+        raise ValueError(
+            f"backoff: expected a relative back-off in (0, {MAX_BACKOFF}] (an optimal design "
+            f"stays near the optimum; pass gamma= for a suboptimal level); got {backoff!r}"
+        )
+
+
 def hinfsyn_lmi(
     P: control.StateSpace,
     nmeas: int,
@@ -455,7 +561,8 @@ def hinfsyn_lmi(
     solver : str
         Conic backend.
     backoff : float
-        First relative back-off ``δ`` from the optimal level (a requested level is tried first).
+        First relative back-off ``δ`` from the optimal level, in ``(0,`` :data:`MAX_BACKOFF` ``]``
+        (a requested level is tried first).
     max_retries : int
         Number of widenings of ``δ`` (×4 each, after one extra ×2 rung) before
         :class:`CertificateFailed`.
@@ -484,12 +591,17 @@ def hinfsyn_lmi(
     PartitionError, NonFiniteData, NotStabilizable
         Bad plant.
     InfeasibleLMI
-        The requested ``gamma`` is below the optimum (or the solver failed).
+        The requested ``gamma`` is below the optimum (or the backend proved the LMIs
+        infeasible).
+    SolverFailed
+        The optimal-level solve failed without a verdict (nothing proven; try
+        ``method="riccati"`` or another solver).
     CertificateFailed
         No rebuilt controller passed the closed-loop certificate.
     """
     if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
         raise ValueError(f"gamma: expected a finite level > 0 or None; got {gamma!r}")
+    check_backoff(backoff)
     b = partition(P, nmeas, ncon)
     check_stabilizable(b)
     violations = tuple(riccati_violations(b))
@@ -506,7 +618,17 @@ def hinfsyn_lmi(
     store = cache
 
     S = np.diag(t)  # x = S x̃ from the original to the rebuild coordinates
-    found = _optimal_level(bs, solver, clock, store, refine=not violations)
+    try:
+        found = _optimal_level(bs, solver, clock, store, refine=not violations)
+    except SolverFailed:
+        if not b.is_discrete or pole_region is not None:
+            raise
+        _log.info("discrete level solve failed: designing on the plant's bilinear image")
+        return _via_bilinear(
+            P, nmeas, ncon, gamma=gamma, solver=solver, backoff=backoff,
+            max_retries=max_retries, balance_variables=balance_variables, cache=cache,
+            explicit=explicit,
+        )  # fmt: skip
     level, X1, Y1 = found.level, found.X, found.Y
     if gamma is not None and level > gamma:
         raise InfeasibleLMI(float(gamma), "infeasible", solver, optimal_level=level)
@@ -577,6 +699,51 @@ def hinfsyn_lmi(
     )
 
 
+def _via_bilinear(P: control.StateSpace, nmeas: int, ncon: int, **options: Any) -> HinfResult:
+    """The discrete design of ``P`` done on its bilinear (Tustin) image.
+
+    Used when the discrete level LMIs fail in the solver: with a fast sample time the plant's
+    ``A ≈ I`` (pendulum combined design at 2 ms: poles at ``z = 1`` and ``0.99994``) and the
+    discrete LMIs carry their information in differences ``O(dt)`` of ``O(1)`` terms, which
+    Clarabel does not resolve (solver_error at every bound).  The bilinear map preserves the
+    H∞ norm of every closed loop and maps controllers one to one (:mod:`lmi_design.bilinear`),
+    so the image's optimum is the discrete optimum and its controller, mapped back, reaches the
+    same level; the controller is certified again on the discrete plant.  ``X, Y`` of the
+    result are the image's (continuous LMIs, states scaled as below);
+    ``diagnostics.via_bilinear`` is True.
+    """
+    dt = float(P.dt)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (P.A, P.B, P.C, P.D))
+    try:
+        Ac, Bc, Cc, Dc = bilinear.to_continuous(A, B, C, D, dt)
+    except AssumptionViolation as exc:
+        raise SolverFailed(
+            None, "solver_error", str(options["solver"]).upper(), "H∞ optimal-level solve",
+            f"its bilinear image does not exist ({exc}); try method='riccati' or another solver",
+        ) from exc  # fmt: skip
+    # The map's B_c ≈ √(T/2)·B and C_c ≈ C/√(2T) for a sampled plant (A ≈ I + T·A_s): the
+    # state scaling x_c = x/√c (c = 2/T) undoes this lopsidedness and leaves the image close to
+    # the sampled continuous plant (the transfer matrix is unchanged).  Pendulum combined
+    # design at 2 ms: without it the level solve is OPTIMAL_INACCURATE and proves 3.2e-3 above
+    # the Riccati optimum (certified 4.6e-3); with it it is as well posed as the continuous plant.
+    root_c = np.sqrt(2.0 / dt)
+    Pc = control.ss(Ac, Bc * root_c, Cc / root_c, Dc)
+    res = hinfsyn_lmi(Pc, nmeas, ncon, **options)
+    Kd = bilinear.statespace_to_discrete(res.K, dt)
+    gamma = options.get("gamma")
+    target = res.gamma_lmi * (1.0 + res.diagnostics.backoff) if gamma is None else float(gamma)
+    cert = certify_hinf(P, Kd, target)
+    if not cert.passed:
+        raise CertificateFailed(target * (1 + CERTIFICATE_RTOL), cert.norm, 1)
+    return dataclasses.replace(
+        res,
+        K=Kd,
+        gamma=float(cert.norm),
+        closed_loop=cert.closed_loop,
+        diagnostics=dataclasses.replace(res.diagnostics, via_bilinear=True),
+    )
+
+
 def _rebuild_ladder(
     P: control.StateSpace,
     b: PlantPartition,
@@ -595,16 +762,28 @@ def _rebuild_ladder(
     ``(last norm, attempts)`` when none certifies. ``found`` is the optimal level solve."""
     level = found.level
     last_norm, attempts = np.inf, 0
+    cap = ladder[0][1] if gamma is not None and ladder else None
+    skip_factor: float | None = None
     for attempt, (factor, delta) in enumerate(ladder):
+        if factor == skip_factor:
+            continue
         attempts = attempt + 1
         rebuild.bound.value = bound * factor
         rebuild.gamma.value = 1.0 + delta
         t0 = time.perf_counter()
-        report = solve(rebuild.problem, solver, **margin_solve_options(solver))
+        # quiet: a failed rung is logged here (INFO) and the ladder's outcome is what counts
+        # (a result, or CertificateFailed for the caller to report).
+        report = solve(rebuild.problem, solver, quiet=True, **margin_solve_options(solver))
         clock.add(time.perf_counter() - t0, report.solve_time_s)
         margin = float(alg.value(rebuild.margin))
         if not report.status.has_solution or not margin > 0:
             _log.info("rebuild at δ = %.2e: %s, margin %s", delta, report.raw_status, margin)
+            if violations and delta == cap and report.status is SolveStatus.SOLVER_ERROR:
+                # Singular plant, requested level: when the rung with all of the slack fails
+                # in the solver, the smaller back-offs (less slack, the same bound) fail too
+                # (pendulum weight search: 8 failed solves per failed design); go on to the
+                # next bound.
+                skip_factor = factor
             continue
         values = rebuild.solution(bp)
         cm = controller_from_variables(bp, values)
@@ -652,7 +831,10 @@ def _result(
     """The :class:`HinfResult` of a certified rebuild (``values``: its ``X, Y`` in the
     rebuild coordinates; ``found``: the optimal level solve)."""
     level = found.level
-    if gamma is not None:
+    if gamma is not None or (delta > MAX_BACKOFF and not violations):
+        # A regular design certified only far from the optimum is not an optimal one; a
+        # singular one says so by SUBOPTIMAL_SINGULAR (its optimum is an infimum, wide
+        # back-offs are usual: COMPleib NN3).
         status = SynthesisStatus.SUBOPTIMAL
     elif found.status is SolveStatus.OPTIMAL_INACCURATE:
         status = SynthesisStatus.OPTIMAL_INACCURATE

@@ -15,7 +15,8 @@ class SynthesisStatus(enum.Enum):
     OPTIMAL = "optimal"
     """Regular problem: the level is the optimum up to the (reported) back-off."""
     SUBOPTIMAL = "suboptimal"
-    """A level was requested and met."""
+    """A level was requested and met, or a regular optimal design certified only at a back-off
+    wider than :data:`lmi_design.lmi_synthesis.MAX_BACKOFF` (10%) from the optimum."""
     SUBOPTIMAL_SINGULAR = "suboptimal_singular"
     """Singular problem (D12/D21 rank-deficient or imaginary-axis zeros): the optimum is an
     infimum that no controller attains; the certified level is the best reached near it."""
@@ -56,8 +57,14 @@ class Diagnostics:
         ``nan`` on the Riccati path.
     rebuild : str
         LMI path: how the certified controller was rebuilt, ``"lmi"`` (the linearised
-        closed-loop LMI, :mod:`lmi_design.reconstruct`) or ``"explicit"`` (margin re-solve of
-        the projected LMIs and the closed form, :mod:`lmi_design.explicit_controller`).
+        closed-loop LMI, :mod:`lmi_design.reconstruct`) or ``"explicit"`` (the closed form of
+        :mod:`lmi_design.explicit_controller` from ``X, Y`` at the backed-off level: either the
+        point on the segment between the stopped centring solve and the re-centred one, when
+        the level came from those two (no solve), or a margin re-solve of the projected LMIs).
+    via_bilinear : bool
+        LMI path, discrete plants: True when the discrete level LMIs failed in the solver and
+        the design ran on the plant's bilinear image (same H∞ norms; the controller mapped back
+        and certified on the discrete plant; ``X, Y`` are the image's).
     """
 
     backoff: float
@@ -71,6 +78,7 @@ class Diagnostics:
     level_refinements: int = 0
     level_proven: float = float("nan")
     rebuild: str = "lmi"
+    via_bilinear: bool = False
 
 
 @dataclass(frozen=True)

@@ -311,23 +311,20 @@ def _resolved_proof(build: PlantBuilder, theta: float, solver: str) -> float:
     bracket's mean, and its solutions there can violate the LMIs by ~1e-3 of the level
     (pendulum disturbance design at θ = 24.8045: solver 0.99994, proven 1.00032; the Riccati
     optimum is 0.99953).  First the synthesis' own optimal-level solve (re-centred on a first
-    solution, see :mod:`lmi_design.lmi_synthesis`; a private entry point of that module,
-    reached only here) and the level its ``X, Y`` prove; when that proves no level ≤ 1 on a
+    solution: :func:`lmi_design.lmi_synthesis.optimal_level`) and the level its ``X, Y``
+    prove; when that proves no level ≤ 1 on a
     regular plant (Riccati's assumptions hold), the recomputed closed-loop norm of the
     Glover–Doyle optimal controller, itself a certificate (a plant of ``test_search``: LMI
     proofs 1.0019 at a θ where the Riccati controller reaches 0.99773).  ``inf``: no proof.
     """
     from lmi_design import hinfsyn  # type: ignore[attr-defined]
-    from lmi_design import lmi_synthesis as syn
+    from lmi_design.lmi_synthesis import optimal_level
 
     gp = build(theta)
     b = partition(gp.P, gp.nmeas, gp.ncon)
-    b = dataclasses.replace(b, D22=np.zeros_like(b.D22))
-    bs = scale_states(b, balancing_scaling(b))
-    regular = not tuple(riccati_violations(bs))
+    regular = not tuple(riccati_violations(b))
     try:
-        found = syn._optimal_level(bs, solver, syn._Clock(), syn.PROBLEM_CACHE, refine=regular)
-        proven = float(found.proven)
+        proven = optimal_level(b, solver).proven
     except LmiDesignError as exc:
         _log.info("θ = %.6g: optimal-level re-solve failed: %s", theta, exc)
         proven = math.inf

@@ -25,7 +25,12 @@ import numpy as np
 from lmi_design import _algebra as alg
 from lmi_design.assumptions import uncontrollable_modes
 from lmi_design.certify import CERTIFICATE_RTOL
-from lmi_design.errors import CertificateFailed, InfeasibleLMI, NotStabilizable, PartitionError
+from lmi_design.errors import (
+    CertificateFailed,
+    NotStabilizable,
+    PartitionError,
+    solve_failure,
+)
 from lmi_design.norms import h2norm, hinfnorm
 from lmi_design.partition import PlantPartition, sample_time
 from lmi_design.regions import LMIRegion
@@ -142,7 +147,9 @@ def mixed_state_feedback(
     NotStabilizable
         ``(A, B₂)`` not stabilisable.
     InfeasibleLMI
-        The constraints cannot be met together.
+        The constraints cannot be met together (the backend's infeasibility verdict).
+    SolverFailed
+        The backend failed without a verdict.
     """
     if hinf_plant is None and h2_plant is None:
         raise PartitionError("hinf_plant/h2_plant", "at least one plant", None)
@@ -197,7 +204,7 @@ def mixed_state_feedback(
     report = solve(problem, solver)
     build_s = max(time.perf_counter() - t0 - report.solve_time_s, 0.0)
     if not report.status.has_solution:
-        raise InfeasibleLMI(gamma, report.raw_status, solver)
+        raise solve_failure(gamma, report.raw_status, solver, "state-feedback LMI solve")
     K = np.linalg.solve(alg.value(X).T, alg.value(W).T).T
     Acl = ref.A + ref.B2 @ K
     dt = ref.dt

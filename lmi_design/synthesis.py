@@ -7,7 +7,7 @@ from typing import Literal
 import control
 import numpy as np
 
-from lmi_design.lmi_synthesis import hinfsyn_lmi
+from lmi_design.lmi_synthesis import check_backoff, hinfsyn_lmi
 from lmi_design.regions import LMIRegion
 from lmi_design.result import HinfResult
 from lmi_design.riccati import hinfsyn_riccati
@@ -49,7 +49,10 @@ def hinfsyn(
     solver : str
         Conic backend for ``method="lmi"`` (``"CLARABEL"``, ``"SCS"``, ``"MOSEK"``).
     backoff : float, optional
-        First relative back-off from the optimum (defaults: 3e-4 LMI, 1e-6 Riccati).
+        First relative back-off from the optimum, in ``(0, MAX_BACKOFF]``
+        (:data:`lmi_design.lmi_synthesis.MAX_BACKOFF` = 0.1; defaults: 3e-4 LMI, 1e-6 Riccati):
+        an "optimal" design is one near the optimum, so a larger one is refused (ask for a
+        level with ``gamma=`` instead).
     max_retries : int, optional
         Number of back-off widenings before :class:`CertificateFailed`.
     pole_region : LMIRegion, optional
@@ -80,8 +83,7 @@ def hinfsyn(
     """
     if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
         raise ValueError(f"gamma: expected a finite level > 0 or None; got {gamma!r}")
-    if backoff is not None and not (np.isfinite(backoff) and backoff > 0):
-        raise ValueError(f"backoff: expected a finite relative back-off > 0; got {backoff!r}")
+    check_backoff(backoff)
     if max_retries is not None and not (isinstance(max_retries, int) and max_retries >= 0):
         raise ValueError(f"max_retries: expected an integer >= 0; got {max_retries!r}")
     if method == "lmi":

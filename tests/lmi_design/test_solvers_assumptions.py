@@ -110,3 +110,58 @@ def test_infeasible_lmi_says_whether_infeasibility_is_proven(
     assert err.proven_infeasible is proven
     assert str(err).startswith("LMIs infeasible" if proven else "no solution found")
     assert repr(status) in str(err) and "gamma = 2.5" in str(err)
+
+
+class _WarningProblem:
+    """A stand-in for a cvxpy problem whose solve warns as cvxpy does on an inaccurate solve
+    (the same message, attributed to ``cvxpy.problems.problem``)."""
+
+    status = cp.OPTIMAL_INACCURATE
+    solver_stats = None
+    compilation_time = 0.0
+
+    def solve(self, **_: object) -> None:
+        import warnings
+
+        warnings.warn_explicit(
+            "Solution may be inaccurate. Try another solver, adjusting the solver settings, "
+            "or solve with verbose=True for more information.",
+            UserWarning,
+            "problem.py",
+            1446,
+            module="cvxpy.problems.problem",
+        )
+
+
+def test_inaccurate_warning_is_filtered_under_threads() -> None:
+    """cvxpy's duplicate UserWarning stays out from solves in two threads at once, the status
+    is still mapped, and solve leaves the process-wide filter list as it found it (the old
+    per-solve ``catch_warnings`` swapped that list and was not thread-safe)."""
+    import threading
+    import warnings
+
+    statuses: list[SolveStatus] = []
+    with warnings.catch_warnings(record=True) as caught:
+        solve(_WarningProblem(), "CLARABEL", quiet=True)  # type: ignore[arg-type]
+        before = list(warnings.filters)
+        barrier = threading.Barrier(2)
+
+        def run() -> None:
+            barrier.wait()
+            for _ in range(200):
+                statuses.append(solve(_WarningProblem(), "CLARABEL", quiet=True).status)  # type: ignore[arg-type]
+
+        threads = [threading.Thread(target=run) for _ in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        after = list(warnings.filters)
+        warnings.warn_explicit(
+            "another cvxpy warning", UserWarning, "problem.py", 1, module="cvxpy.x"
+        )
+    assert statuses == [SolveStatus.OPTIMAL_INACCURATE] * 400
+    assert after == before
+    messages = [str(w.message) for w in caught]
+    assert not [m for m in messages if m.startswith("Solution may be inaccurate")]
+    assert "another cvxpy warning" in messages  # the capture itself works
