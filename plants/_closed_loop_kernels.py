@@ -563,6 +563,13 @@ def closed_loop_lanes(
     other sessions' load the hand-out with pinned workers
     (:mod:`plants._thread_pinning`) had medians of 10.5-13.3 ms against 12-16.4 ms for
     the static split pinned (a pinned thread on a busy CPU held its whole chunk).
+    Again with the library's default (workers unpinned), one process alternating every call,
+    8 runs of 80-120 calls each at load 2-4.6: 2-thread medians equal (within 0.1 ms) in
+    quiet minutes, the hand-out ~1.8-2.2 ms (~10 %) lower in 4 of the 8 under load; minima
+    mixed (static up to 3 ms lower in three runs, the hand-out up to 5 ms lower in three).
+    Pinned and quiet the static split's median was ~0.15 ms (2 %) lower. Kept: the median
+    is what a caller gets. A variant handing blocks out from both ends (each thread's
+    blocks contiguous in memory) measured as the hand-out.
     """
     B = X0.shape[0]
     n_blocks = (B + width - 1) // width
