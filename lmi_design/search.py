@@ -55,6 +55,7 @@ from lmi_design.errors import (
     InfeasibleLMI,
     LmiDesignError,
     NotStabilizable,
+    SolverFailed,
 )
 from lmi_design.hinf_lmi import HinfFeasibilityProblem, build_hinf_feasibility
 from lmi_design.level_check import proven_level
@@ -798,7 +799,8 @@ def _certified_design(
             widen = 4.0 if no_controller else 2.0
             # Expected on singular plants close to θ* (and handled by backing off): INFO; a
             # design that never certifies is warned about below.
-            log = _log.info if isinstance(exc, CertificateFailed | InfeasibleLMI) else _log.warning
+            expected = CertificateFailed | InfeasibleLMI | SolverFailed
+            log = _log.info if isinstance(exc, expected) else _log.warning
             log("design at θ = %.6g failed (%s); backing off ×%g", theta_d, exc, widen)
             K, norm = None, math.inf
         else:

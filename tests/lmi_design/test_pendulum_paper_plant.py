@@ -144,3 +144,33 @@ def test_backoff_outside_its_range_is_refused(combined, backoff: float) -> None:
     P, nmeas, ncon = combined
     with pytest.raises(ValueError, match="backoff"):
         hinfsyn(P, nmeas, ncon, backoff=backoff)
+
+
+def test_failed_full_slack_rung_skips_the_smaller_backoffs(monkeypatch, caplog) -> None:
+    """Requested level on a singular plant (integrator zero at s = 0): when the rebuild rung
+    with all of the slack fails in the solver, the smaller back-offs of that bound are not
+    solved (one rung per bound factor), and nothing is logged as a warning."""
+    import logging
+
+    P = control.ss(
+        [[0.0]], [[1.0, 0.0, 1.0]], [[0.0], [0.0], [1.0]],
+        [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]],
+    )  # fmt: skip
+    real_solve = syn.solve
+    rebuild_solves: list[float] = []
+
+    def failing_rebuild(problem, solver, **kwargs):  # type: ignore[no-untyped-def]
+        if "canon_backend" in kwargs:  # the level problems: solved for real
+            return real_solve(problem, solver, **kwargs)
+        rebuild_solves.append(1.0)
+        report = real_solve(problem, solver, **kwargs)
+        return dataclasses.replace(
+            report, status=SolveStatus.SOLVER_ERROR, raw_status="solver_error"
+        )
+
+    monkeypatch.setattr(syn, "solve", failing_rebuild)
+    with caplog.at_level(logging.WARNING, logger="lmi_design"):
+        with pytest.raises(LmiDesignError):
+            hinfsyn(P, 1, 1, gamma=2.0)
+    assert len(rebuild_solves) == len(syn._BOUND_FACTORS)
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
