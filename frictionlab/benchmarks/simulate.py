@@ -527,7 +527,9 @@ def run(
         row("plants.simulate (reference: pure Python)", 1, t_final, ref_s),
         row(f"RigSimulation.advance ({fast}; physics only)", 1, t_final, physics_s),
         row(
-            f"plants.simulate_batch ({lanes}; B={batch}, {threads or 1} threads)",
+            f"plants.simulate_batch ({lanes}; B={batch}, goal row: a new {GOAL_PATH} each "
+            f"repeat, workers {'pinned' if default_pinned else 'unpinned'}, "
+            f"{threads or 1} threads)",
             batch,
             batch * batch_t_final,
             batch_s,

@@ -32,6 +32,7 @@ def test_benchmark_json_and_stick_phase_creep(capsys, monkeypatch):
         # default), a new params batch each repeat; the list path in a labelled row.
         assert result["goal_params_path"] == "params batch" == lanes[0]["params_path"]
         assert lanes[0]["pinned"] is result["goal_pinned"] is False
+        assert "goal row: a new params batch each repeat, workers unpinned" in lanes[0]["method"]
         assert lanes[4]["params_path"] == "list" and "list" in lanes[4]["method"]
         assert "extra row" in lanes[4]["method"] and lanes[4]["pinned"] is False
         assert result["batch_list_over_params_batch"] == lanes[4]["wall_s"] / lanes[0]["wall_s"]
