@@ -307,7 +307,7 @@ class BatchEvents(Sequence[tuple[StickSlipEvent, ...]]):
 
         Why: gathering the rows out of the kernel's per-trajectory slices was ~0.1-0.25 ms
         of a B = 1000 x 1 s batch whose events a study may never read. Until then ``gather``
-        (and what it holds: the slices) is kept.
+        (and what it holds: the used rows of the slices) is kept.
         """
         events = cls(np.empty((0, 5)), counts, joint)
         events._rows, events._gather = None, gather
@@ -525,7 +525,11 @@ def run(
         counts[redo] = 0  # re-run below
         used = int(counts.max())  # gather from the first rows only, not all `room`
         if used:
-            pieces.append(functools.partial(_slice_rows, by_trajectory, used, counts.copy()))
+            # Only the first `used` rows of the slices are kept for the gathering (copied in
+            # their memory order: for the lanes a few contiguous rows), not the whole
+            # (room x B x 5) buffer: a result held unread keeps ~40 kB a row, not ~5 MB.
+            head = by_trajectory[:, :used].copy(order="K")
+            pieces.append(functools.partial(_slice_rows, head, used, counts.copy()))
     else:
         redo = np.arange(B)
         counts = np.zeros(B, dtype=np.int64)

@@ -107,8 +107,13 @@ def test_events_gathered_on_first_read_with_a_serial_rerun(lqr, monkeypatch):
     lanes = plants.simulate_batch(rig, 2.0, controller=lqr, x0_batch=_x0())
     monkeypatch.setattr(_compiled_closed_loop, "EVENTS_PER_TRAJECTORY", EVENTS_PER_STEP_BOUND + 1)
     mixed = plants.simulate_batch(rig, 2.0, controller=lqr, x0_batch=_x0())
-    for ev in (lanes.events, mixed.events):
+    for ev, used, serial in ((lanes.events, 3, 0), (mixed.events, 2, 1)):
         assert ev._rows is None  # not gathered yet
+        # Held until then: the used rows of the slices (the most any trajectory kept), not
+        # the whole buffer, and in the mixed run trajectory 0's serial re-run (3 events).
+        pieces = ev._gather.args[0]
+        assert [p.args[0].shape for p in pieces[:1]] == [(5, used, 5)]
+        assert [p.args[0].shape for p in pieces[1:]] == [(3, 5)] * serial
         assert ev.counts.tolist() == [len(e) for e in py.events] == [3, 0, 2, 1, 1]
     assert pickle.loads(pickle.dumps(mixed.events)) == lanes.events  # by value; gathers
     assert mixed.events._rows is not None
