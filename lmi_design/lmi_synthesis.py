@@ -762,11 +762,7 @@ def _rebuild_ladder(
     ``(last norm, attempts)`` when none certifies. ``found`` is the optimal level solve."""
     level = found.level
     last_norm, attempts = np.inf, 0
-    cap = ladder[0][1] if gamma is not None and ladder else None
-    skip_factor: float | None = None
     for attempt, (factor, delta) in enumerate(ladder):
-        if factor == skip_factor:
-            continue
         attempts = attempt + 1
         rebuild.bound.value = bound * factor
         rebuild.gamma.value = 1.0 + delta
@@ -777,13 +773,11 @@ def _rebuild_ladder(
         clock.add(time.perf_counter() - t0, report.solve_time_s)
         margin = float(alg.value(rebuild.margin))
         if not report.status.has_solution or not margin > 0:
+            # Every rung is tried: on the singular pendulum tracking plant a smaller back-off
+            # of the same bound solves where the full-slack rung failed in the solver (skipping
+            # them moved the weight search's design 13 % below θ* and its sampled controller
+            # let the pendulum fall).
             _log.info("rebuild at δ = %.2e: %s, margin %s", delta, report.raw_status, margin)
-            if violations and delta == cap and report.status is SolveStatus.SOLVER_ERROR:
-                # Singular plant, requested level: when the rung with all of the slack fails
-                # in the solver, the smaller back-offs (less slack, the same bound) fail too
-                # (pendulum weight search: 8 failed solves per failed design); go on to the
-                # next bound.
-                skip_factor = factor
             continue
         values = rebuild.solution(bp)
         cm = controller_from_variables(bp, values)

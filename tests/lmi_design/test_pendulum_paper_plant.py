@@ -146,10 +146,11 @@ def test_backoff_outside_its_range_is_refused(combined, backoff: float) -> None:
         hinfsyn(P, nmeas, ncon, backoff=backoff)
 
 
-def test_failed_full_slack_rung_skips_the_smaller_backoffs(monkeypatch, caplog) -> None:
-    """Requested level on a singular plant (integrator zero at s = 0): when the rebuild rung
-    with all of the slack fails in the solver, the smaller back-offs of that bound are not
-    solved (one rung per bound factor), and nothing is logged as a warning."""
+def test_failed_rebuild_rungs_are_all_tried_quietly(monkeypatch, caplog) -> None:
+    """Requested level on a singular plant (integrator zero at s = 0): when the rebuild rungs
+    fail in the solver, every rung of the ladder is still tried (a smaller back-off can solve
+    where the full-slack rung failed: the pendulum tracking design), and nothing is logged as a
+    warning."""
     import logging
 
     P = control.ss(
@@ -172,5 +173,5 @@ def test_failed_full_slack_rung_skips_the_smaller_backoffs(monkeypatch, caplog) 
     with caplog.at_level(logging.WARNING, logger="lmi_design"):
         with pytest.raises(LmiDesignError):
             hinfsyn(P, 1, 1, gamma=2.0)
-    assert len(rebuild_solves) == len(syn._BOUND_FACTORS)
+    assert len(rebuild_solves) > len(syn._BOUND_FACTORS)  # more than one rung per bound
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
