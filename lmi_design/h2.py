@@ -72,7 +72,13 @@ from lmi_design.reconstruct import (
     controller_from_variables,
 )
 from lmi_design.result import H2Result, SynthesisStatus
-from lmi_design.scaling import balancing_scaling, pair_balancing, scale_states, transform_states
+from lmi_design.scaling import (
+    balancing_scaling,
+    pair_balancing,
+    scale_states,
+    transform_states,
+    usable_pair_balancing,
+)
 from lmi_design.solvers import STRICTNESS, SolveStatus, margin_solve_options, solve
 
 _log = logging.getLogger(__name__)
@@ -222,12 +228,10 @@ def _discrete_optimal_trace(bs: PlantPartition, solver: str) -> _Trace:
     if not nu > 0:
         return first
     w_scale = scale * float(np.sqrt(nu))
-    try:
-        T, sigma = pair_balancing(X, Y)
-    except np.linalg.LinAlgError:
+    balanced = usable_pair_balancing(X, Y)
+    if balanced is None:
         return first
-    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > 1e10:
-        return first
+    T, sigma = balanced
     plant = transform_states(_scale_w(bs, w_scale), T)
     nu2, status2, X2, Y2, t2 = _trace_solve(plant, solver, 0.0, quiet=True)
     solve_s += t2

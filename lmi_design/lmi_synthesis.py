@@ -111,6 +111,7 @@ from lmi_design.scaling import (
     scale_performance,
     scale_states,
     transform_states,
+    usable_pair_balancing,
 )
 from lmi_design.solvers import SolveStatus, margin_solve_options, solve
 
@@ -487,23 +488,9 @@ def _kept(found: _Level) -> _Level:
     return found
 
 
-def _usable_balancing(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """:func:`lmi_design.scaling.pair_balancing` of ``X, Y`` (n, n), or ``None`` if unusable.
-
-    Unusable: ``X, Y`` not SPD, or ``T`` non-finite or with condition number above 1e10.
-    """
-    try:
-        T, sigma = pair_balancing(X, Y)
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > 1e10:
-        return None
-    return T, sigma
-
-
 def _variable_balancing(X: np.ndarray, Y: np.ndarray) -> np.ndarray | None:
     """The balancing similarity of the pair, or ``None`` if it is not usable (X, Y not SPD)."""
-    balanced = _usable_balancing(X, Y)
+    balanced = usable_pair_balancing(X, Y)
     if balanced is None:
         return None
     T, sigma = balanced

@@ -43,7 +43,6 @@ from lmi_design.assumptions import check_stabilizable
 from lmi_design.certify import CERTIFICATE_RTOL
 from lmi_design.errors import CertificateFailed, InfeasibleLMI, LmiDesignError, PartitionError
 from lmi_design.h2 import _h2_constraints, h2syn_riccati
-from lmi_design.lmi_synthesis import _usable_balancing
 from lmi_design.norms import h2norm, hinfnorm, is_stable
 from lmi_design.partition import PlantPartition, partition
 from lmi_design.reconstruct import (
@@ -59,6 +58,7 @@ from lmi_design.scaling import (
     scale_performance,
     scale_states,
     transform_states,
+    usable_pair_balancing,
 )
 from lmi_design.solvers import STRICTNESS, SolveStatus, solve
 
@@ -496,7 +496,7 @@ def _pair_balancing(relaxation: _Relaxation) -> np.ndarray | None:
     """The balancing similarity of the relaxation's ``X, Y``, or ``None`` if not usable."""
     if relaxation.X is None or relaxation.Y is None:
         return None
-    balanced = _usable_balancing(relaxation.X, relaxation.Y)
+    balanced = usable_pair_balancing(relaxation.X, relaxation.Y)
     return None if balanced is None else balanced[0]
 
 

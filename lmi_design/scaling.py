@@ -93,3 +93,19 @@ def pair_balancing(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray
     sigma = np.sqrt(np.maximum(w, np.finfo(float).tiny))
     T = (L @ U) / np.sqrt(sigma)[None, :]
     return T, sigma
+
+
+def usable_pair_balancing(
+    X: np.ndarray, Y: np.ndarray, max_cond: float = 1e10
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`pair_balancing` of ``X, Y`` (n, n), or ``None`` if it is unusable.
+
+    Unusable: ``X, Y`` not SPD, or ``T`` non-finite or with condition number above ``max_cond``.
+    """
+    try:
+        T, sigma = pair_balancing(X, Y)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > max_cond:
+        return None
+    return T, sigma

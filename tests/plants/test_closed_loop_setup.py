@@ -19,31 +19,12 @@ from controllers.state_feedback import pendulum_lqr
 from plants import _compiled_closed_loop, _compiled_pendulum
 from plants._pendulum_kernels import EVENTS_PER_STEP_BOUND
 from plants.sensors import SensorChannel, SensorSuite, ideal_sensors
+from tests.plants.test_compiled_closed_loop import Hidden  # the protocol-only controller
 
 pytestmark = pytest.mark.skipif(
     _compiled_pendulum.kernels() is None,
     reason="numba is not installed: the compiled closed loop is optional",
 )
-
-
-class Hidden:
-    """The controller through the protocol only: the Python loop steps it."""
-
-    def __init__(self, inner):
-        self.inner = inner
-        self.sample_time = inner.sample_time
-
-    def reset(self):
-        self.inner.reset()
-
-    def step(self, t, y):
-        return self.inner.step(t, y)
-
-    def reset_batch(self, B):
-        self.inner.reset_batch(B)
-
-    def step_batch(self, t, Y):
-        return self.inner.step_batch(t, Y)
 
 
 @pytest.fixture(scope="module")
