@@ -28,12 +28,13 @@ from dataclasses import dataclass
 from frictionlab.reproductions.pendulum import DESIGNS, find_design
 from lmi_design.errors import LmiDesignError
 
-#: The logger whose warnings name each failed controller rebuild of the search.
+#: The logger whose INFO records name each failed controller rebuild of the search.
 SEARCH_LOGGER = "lmi_design.search"
 
 
 class FailedRebuilds(logging.Handler):
-    """Collects the search's "design at θ = … failed (…); backing off" warnings.
+    """Collects the search's "design at θ = … failed (…); backing off ×k" records (INFO: a
+    failed rebuild near θ* is expected on singular plants and handled by backing off).
 
     Attributes
     ----------
@@ -42,13 +43,13 @@ class FailedRebuilds(logging.Handler):
     """
 
     def __init__(self) -> None:
-        super().__init__(level=logging.WARNING)
+        super().__init__(level=logging.INFO)
         self.records: list[tuple[float, str]] = []
 
     def emit(self, record: logging.LogRecord) -> None:
         args = record.args if isinstance(record.args, tuple) else ()
-        if str(record.msg).startswith("design at θ = ") and len(args) == 2:
-            theta, reason = args
+        if str(record.msg).startswith("design at θ = ") and len(args) >= 2:
+            theta, reason = args[:2]
             if isinstance(theta, (int, float)):
                 self.records.append((float(theta), str(reason)))
 
@@ -103,6 +104,9 @@ def compare(design: str, method: str, rtol: float) -> Row:
     """Search one design with one method and collect what the search had to do."""
     failed = FailedRebuilds()
     logger = logging.getLogger(SEARCH_LOGGER)
+    level = logger.level
+    if not logger.isEnabledFor(logging.INFO):
+        logger.setLevel(logging.INFO)  # the records exist only if the logger passes INFO
     logger.addHandler(failed)
     t0 = time.perf_counter()
     try:
@@ -114,6 +118,7 @@ def compare(design: str, method: str, rtol: float) -> Row:
         )  # fmt: skip
     finally:
         logger.removeHandler(failed)
+        logger.setLevel(level)
     return Row(
         design=design,
         method=method,

@@ -9,11 +9,13 @@ used to hide behind θ* and a wall of warnings.
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import logging
 import sys
 
 import pytest
 
+from lmi_design.search import SINGULAR_BACKOFF_FACTOR
 from tests.conftest import REPO_ROOT
 
 #: ``largest_weight_parameter``'s first certification back-off, doubled per failed rebuild.
@@ -54,11 +56,15 @@ def test_tracking_lmi_row_reports_the_certified_theta_and_the_failed_rebuilds() 
     assert row.certified and row.closed_loop_norm <= 1.0
     k = len(row.failed_rebuilds)
     assert k <= 4
-    # The certified θ and every failed one sit on the search's back-off ladder.
-    assert row.theta_design == pytest.approx(row.theta * (1 - FIRST_BACKOFF * 2**k), rel=1e-12)
-    for i, (theta, reason) in enumerate(row.failed_rebuilds):
-        assert theta == pytest.approx(row.theta * (1 - FIRST_BACKOFF * 2**i), rel=1e-5)
-        assert reason
+    # The certified θ and every failed one sit on the search's back-off ladder: the tracking
+    # plant is singular, so the first back-off is SINGULAR_BACKOFF_FACTOR × 2e-3; each failure
+    # doubles it (a controller that misses the certificate) or quadruples it (no controller).
+    backoffs = [1 - theta / row.theta for theta, _ in row.failed_rebuilds]
+    backoffs.append(1 - row.theta_design / row.theta)
+    assert backoffs[0] == pytest.approx(SINGULAR_BACKOFF_FACTOR * FIRST_BACKOFF, rel=1e-6)
+    for a, b in itertools.pairwise(backoffs):
+        assert b / a == pytest.approx(2.0, rel=1e-6) or b / a == pytest.approx(4.0, rel=1e-6)
+    assert all(reason for _, reason in row.failed_rebuilds)
     line = ex.format_row(row)
-    assert f"{100 * FIRST_BACKOFF * 2**k:.2f} %" in line
+    assert f"{100 * backoffs[-1]:.2f} %" in line
     assert (f"{k} rebuild" in line) is (k > 0)
