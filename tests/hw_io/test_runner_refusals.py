@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import math
+import re
 import time
 from pathlib import Path
 
@@ -271,7 +272,11 @@ def test_a_soft_limit_stop_during_the_run_names_the_state_and_its_range() -> Non
         summary = run(_Constant(50.0), emu.port, RunOptions(duration_s=3.0, out_of_range="clip"))  # type: ignore[arg-type]
     assert summary.stop_reason is StopReason.DEVICE_FAULT
     detail = summary.stop_detail
-    assert detail.startswith("device reported SOFT_LIMIT: alpha = -0.26") or detail.startswith(
-        "device reported SOFT_LIMIT: alpha = 0.26"
-    ), detail
-    assert detail.endswith(" rad outside ±0.262 rad (soft limit 0)"), detail
+    # The value is the state at the device's check: past the limit by how far the pendulum
+    # moved in the tick that crossed it (more when the shared machine stalls the emulator).
+    match = re.fullmatch(
+        r"device reported SOFT_LIMIT: alpha = (-?[0-9.]+) rad outside ±0\.262 rad \(soft limit 0\)",
+        detail,
+    )
+    assert match is not None, detail
+    assert np.radians(15) <= abs(float(match.group(1))) < 1.0, detail
