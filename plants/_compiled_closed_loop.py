@@ -39,7 +39,7 @@ from typing import Any, cast, overload
 import numpy as np
 from numpy.typing import NDArray
 
-from plants import _compiled_pendulum
+from plants import _compiled_pendulum, _thread_pinning
 from plants._validation import FloatArray
 from plants.errors import InvalidSignal, StepperFailure
 from plants.events import StickSlipEvent
@@ -82,7 +82,7 @@ _layer_checked = False
 def _renew_lock_in_child() -> None:
     """A forked child gets a fresh lock: the parent's may have been held by another thread.
 
-    And its new workers are checked (and pinned, if asked) after its first launch.
+    And its new workers are checked (and pinned, unless turned off) after its first launch.
     """
     global _PARALLEL_LOCK, _layer_checked
     _PARALLEL_LOCK = threading.Lock()
@@ -94,21 +94,19 @@ if hasattr(os, "register_at_fork"):  # POSIX
 
 
 def _check_threading_layer() -> None:
-    """After the first parallel launch: warn if numba's layer is not fork-safe; pin the
-    workers if :data:`plants._thread_pinning.PIN_ENV` asks for it (from the next launch on).
+    """After a parallel launch: pin numba's workers one to a CPU once per process (and again
+    in a forked child; :func:`plants._thread_pinning.pin_by_default`, off with
+    ``FRICTIONLAB_PIN_THREADS=0``; from the next launch on); the first time, warn if numba's
+    layer is not fork-safe.
 
     Someone may have started another layer before :func:`kernels` asked for "forksafe".
     """
     global _layer_checked
+    _thread_pinning.pin_by_default()
     if _layer_checked:
         return
     _layer_checked = True
     import numba
-
-    from plants import _thread_pinning
-
-    if _thread_pinning.requested() and _thread_pinning.pinned_cpus() is None:
-        _thread_pinning.pin_worker_threads()
 
     layer = numba.threading_layer()
     if layer not in _FORK_SAFE_LAYERS:
@@ -518,7 +516,7 @@ def run(
                     P, X0c, n_samples, per_sample, dt, *args, Z, dist, stop_arg,
                     Xo, Yo, Uo, Uro, by_trajectory, status, bad,
                 )  # fmt: skip
-        _check_threading_layer()
+            _check_threading_layer()  # may launch the pin kernel: inside the lock
         codes = status[:, 0]
         redo = np.flatnonzero(codes == module.RUN_OVERFLOW) if codes.any() else _NONE
         counts = status[:, 4].astype(np.int64)

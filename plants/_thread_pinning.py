@@ -1,4 +1,4 @@
-"""Pin numba's worker threads one to a CPU, for the parallel batch (opt-in, Linux only).
+"""Pin numba's worker threads one to a CPU, for the parallel batch (the default, Linux only).
 
 Why: on a VM whose scheduler packs runnable threads onto as few vCPUs as it can (seen on
 the 2-vCPU development machine, kernel knob ``sched_vcpu_pack``), the two workers of numba's
@@ -7,17 +7,23 @@ batch call: the B = 1000 x 1 s lane kernel then took as long on 2 threads as on 
 (~14 ms wall, ~14 ms CPU), and the load balancer split them only after tens of ms (why a
 10 s batch still scaled ~1.7x). Pinned, every call runs on both vCPUs.
 
-Pinning changes numba's shared thread pool for the whole process (every later parallel
-numba function runs on those CPUs), so it is opt-in: :func:`pin_worker_threads`, or the
-environment variable :data:`PIN_ENV` = ``1`` read by the compiled closed loop before its
-first parallel launch. Only the "workqueue" layer is pinned: its workers run the chunks
-while the launching thread waits; TBB and OpenMP run chunks on the launching thread too,
-which is the user's thread and is never pinned here.
+Default: after the first parallel launch of the compiled closed loop in a process (which
+chooses numba's threading layer), :func:`pin_by_default` pins worker ``t`` to the ``t``-th
+CPU the process may use, if numba runs the "workqueue" layer with at least 2 threads and
+there are at least as many allowed CPUs (``os.sched_getaffinity``). This changes numba's
+shared thread pool for the whole process: every later parallel numba function runs its
+chunks on those CPUs. The launching (user's) thread is never pinned; nor are TBB and OpenMP,
+which run chunks on the launching thread too. A forked child starts new, unpinned workers
+and pins them after its own first launch. Turn it off with the environment variable
+:data:`PIN_ENV` = ``0`` (read at that first launch); :func:`pin_worker_threads` and
+:func:`unpin_worker_threads` pin and release by hand (released stays released).
+
+The pin kernel calls libc by symbol name (:mod:`plants._thread_pinning_kernel`), so numba's
+disk cache keeps it: a new process loads it in a few ms instead of ~0.3 s of JIT.
 """
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import os
 from typing import Any
@@ -26,19 +32,22 @@ import numpy as np
 
 _log = logging.getLogger(__name__)
 
-#: Environment variable: ``1`` makes the compiled closed loop pin numba's workers.
+#: Environment variable: ``0`` stops the compiled closed loop pinning numba's workers.
 PIN_ENV = "FRICTIONLAB_PIN_THREADS"
 #: Words of a ``cpu_set_t`` (1024 bits) as uint64.
 _MASK_WORDS = 16
 
 _pinned: list[int] | None = None
-_pin_kernel: Any = None
+#: True once :func:`pin_by_default` has decided, in this process.
+_default_decided = False
 
 
 def _forget_in_child() -> None:
-    """A forked child's workqueue starts new, unpinned workers."""
-    global _pinned
+    """A forked child's workqueue starts new, unpinned workers: pin them after its first
+    launch again."""
+    global _pinned, _default_decided
     _pinned = None
+    _default_decided = False
 
 
 if hasattr(os, "register_at_fork"):  # POSIX
@@ -50,34 +59,33 @@ def pinned_cpus() -> list[int] | None:
     return None if _pinned is None else list(_pinned)
 
 
-def requested() -> bool:
-    """True if :data:`PIN_ENV` asks for pinning."""
-    return os.environ.get(PIN_ENV, "").strip() == "1"
+def enabled() -> bool:
+    """False if :data:`PIN_ENV` is ``0`` (pinning turned off), else True (the default)."""
+    return os.environ.get(PIN_ENV, "").strip() != "0"
+
+
+def pin_by_default() -> list[int] | None:
+    """The library's default, once per process (again in a forked child): pin numba's
+    workers as :func:`pin_worker_threads` does, unless :func:`enabled` is False.
+
+    Call after a parallel launch (the threading layer is chosen then). Returns the CPUs
+    pinned now, or None (already decided, turned off, or nothing to pin).
+    """
+    global _default_decided
+    if _default_decided:
+        return None
+    _default_decided = True
+    if not enabled() or _pinned is not None:
+        return None
+    return pin_worker_threads()
 
 
 def _kernel() -> Any:
-    """The parallel function that pins each worker (compiled on first use, not cached: it
-    calls libc through ctypes, whose address numba's disk cache cannot keep)."""
-    global _pin_kernel
-    if _pin_kernel is None:
-        import numba
+    """The parallel function that pins each worker (from numba's disk cache after the first
+    compile: :mod:`plants._thread_pinning_kernel`)."""
+    from plants import _thread_pinning_kernel
 
-        libc = ctypes.CDLL(None, use_errno=True)
-        set_affinity = libc.sched_setaffinity
-        set_affinity.restype = ctypes.c_int
-        set_affinity.argtypes = (ctypes.c_int, ctypes.c_size_t, ctypes.c_void_p)
-        nbytes = 8 * _MASK_WORDS
-
-        @numba.njit(parallel=True)
-        def pin(masks, result):  # pragma: no cover - compiled
-            # One iteration per worker: each pins itself (pid 0: the calling thread) to
-            # the mask of its thread id.
-            for _ in numba.prange(masks.shape[0]):
-                t = numba.get_thread_id()
-                result[t] = set_affinity(0, nbytes, masks[t].ctypes.data)
-
-        _pin_kernel = pin
-    return _pin_kernel
+    return _thread_pinning_kernel.pin
 
 
 def _masks(cpu_sets: list[list[int]]) -> np.ndarray:

@@ -35,14 +35,16 @@ on its own: the warm-up (import numba, load the kernels from numba's disk cache 
 them) and, with ``--cold-jit``, a compile from scratch in a subprocess with an empty cache.
 
 The goal row measures what a user gets from the library's defaults on a first call: numba's
-workers left where the OS puts them (unless ``FRICTIONLAB_PIN_THREADS`` makes the library pin
-them), and for every timed repeat new parameter objects, built outside the timer — a new
+workers pinned one to a CPU where the library pins them by default (:mod:`plants._thread_pinning`:
+the workqueue layer, 2+ threads, as many allowed CPUs; not with ``FRICTIONLAB_PIN_THREADS=0``),
+and for every timed repeat new parameter objects, built outside the timer — a new
 :class:`plants.CartPendulumParamsBatch` (the documented Monte-Carlo path; :data:`GOAL_PATH`),
 so no kernel constants kept on a batch object and no list cache keyed on the elements'
 identity carry over between repeats. Labelled extra rows: the same batch from a new list of
-dataclasses each repeat, and (unless ``--no-pin``) with numba's workers pinned one to a CPU
-(:mod:`plants._thread_pinning`), which on the 2-vCPU development VM avoids the scheduler
-waking both workers on one vCPU (2 threads then as slow as 1).
+dataclasses each repeat, and (where the library pinned, unless ``--no-unpinned-row``) with
+numba's workers released to the OS (as with ``FRICTIONLAB_PIN_THREADS=0``; pinned again
+after): the pinning avoids the 2-vCPU development VM's scheduler waking both workers on one
+vCPU (2 threads then as slow as 1).
 """
 
 from __future__ import annotations
@@ -337,18 +339,6 @@ class _KernelClock:
             self._module.closed_loop_lanes = self._inner
 
 
-def _pin(wanted: bool, rig: Any, ctrl: Any, params: Any, X0: Any) -> list[int] | None:
-    """Pin numba's workers one to a CPU (after a small parallel batch chose the threading
-    layer); the CPUs, or None if not wanted or not possible."""
-    if not wanted:
-        return None
-    import plants
-    from plants import _thread_pinning
-
-    plants.simulate_batch(rig, 0.02, controller=ctrl, params_batch=params, x0_batch=X0)
-    return _thread_pinning.pin_worker_threads()
-
-
 def _load_average() -> list[float] | None:
     """The 1, 5 and 15 minute load averages (None where the OS has none)."""
     try:
@@ -380,13 +370,14 @@ def run(
     repeats: int = 5,
     budget_s: float = 20.0,
     cold_jit: bool = False,
-    pin_threads: bool = True,
+    unpinned_row: bool = True,
 ) -> dict[str, Any]:
     """Measure everything; returns a JSON-ready dict.
 
-    ``pin_threads``: also time the goal's batch with numba's workers pinned one to a CPU
-    (:func:`plants._thread_pinning.pin_worker_threads`; undone after), a labelled extra row
-    (``batch_pinned``); the goal row keeps the library's default.
+    ``unpinned_row``: where the library pinned numba's workers (its default), also time the
+    goal's batch with them released to the OS (as ``FRICTIONLAB_PIN_THREADS=0`` would
+    leave them; :func:`plants._thread_pinning.unpin_worker_threads`, pinned again after), a
+    labelled extra row (``batch_unpinned``); the goal row keeps the library's default.
     """
     import plants
     from controllers.state_feedback import pendulum_lqr
@@ -470,30 +461,28 @@ def run(
         inside = float(np.median(clock.seconds[1:])) if len(clock.seconds) > 1 else None
         return wall_s, out, inside
 
-    # The goal's rows with the library's defaults: numba's workers pinned only if the
-    # library pins them by default (FRICTIONLAB_PIN_THREADS set), else left to the OS.
-    default_pinned = bool(jit["available"] and _thread_pinning.requested())
+    # The goal's rows with the library's defaults: numba's workers pinned one to a CPU by
+    # the first parallel batch where the library can (off with FRICTIONLAB_PIN_THREADS=0).
     batch_s, res, kernel_s = clocked(lambda: in_batch(None))
+    pinned = _thread_pinning.pinned_cpus() if jit["available"] else None
+    default_pinned = pinned is not None
     threads = _threads()
     one_thread = 1 if threads is not None and jit["available"] else None
     batch_1t_s, _, kernel_1t_s = clocked(lambda: _with_threads(one_thread, lambda: in_batch(None)))
     # Labelled extra rows (not the goal's): a 10x longer batch amortises the set-up; the list
-    # path; the goal's batch with the workers pinned one to a CPU.
+    # path; the goal's batch with the workers released to the OS.
     long_s, _, long_kernel_s = clocked(lambda: in_batch(None, t_final=long_batch_t_final))
     long_1t_s, _, long_kernel_1t_s = clocked(
         lambda: _with_threads(one_thread, lambda: in_batch(None, t_final=long_batch_t_final))
     )
     list_s, _, list_kernel_s = clocked(lambda: in_batch(None, path="list"))
-    pinned_row: tuple[float, float | None] | None = None
-    pinned: list[int] | None = None
-    if pin_threads and jit["available"] and _thread_pinning.pinned_cpus() is None:
-        pinned = _pin(True, rig, ctrl, params_array(), X0)
-        if pinned is not None:
-            try:
-                pinned_s, _, pinned_kernel_s = clocked(lambda: in_batch(None))
-                pinned_row = (pinned_s, pinned_kernel_s)
-            finally:
-                _thread_pinning.unpin_worker_threads()
+    unpinned: tuple[float, float | None] | None = None
+    if unpinned_row and pinned is not None and _thread_pinning.unpin_worker_threads():
+        try:
+            unpinned_s, _, unpinned_kernel_s = clocked(lambda: in_batch(None))
+            unpinned = (unpinned_s, unpinned_kernel_s)
+        finally:
+            _thread_pinning.pin_worker_threads(pinned)  # back to the library's default
     batch_py_s, res_py = in_batch(None, hidden)
     batch_ref_s, res_ref = in_batch(False)
     creep = _creep(plants.CartPendulum(input_form="force"), 3.0, budget_s)
@@ -581,18 +570,18 @@ def run(
     rows[11]["params_path"], rows[11]["pinned"] = "list", default_pinned
     kernel_of = {5: kernel_s, 6: kernel_1t_s, 9: long_kernel_s, 10: long_kernel_1t_s}
     kernel_of[11] = list_kernel_s
-    if pinned_row is not None:
+    if unpinned is not None:
         rows.append(
             row(
-                f"plants.simulate_batch ({lanes}; B={batch}, extra row: workers pinned to "
-                f"CPUs {pinned}, {threads or 1} threads)",
+                f"plants.simulate_batch ({lanes}; B={batch}, extra row: workers unpinned, "
+                f"left to the OS as with FRICTIONLAB_PIN_THREADS=0, {threads or 1} threads)",
                 batch,
                 batch * batch_t_final,
-                pinned_row[0],
+                unpinned[0],
             )
         )
-        rows[12]["params_path"], rows[12]["pinned"] = GOAL_PATH, True
-        kernel_of[12] = pinned_row[1]
+        rows[12]["params_path"], rows[12]["pinned"] = GOAL_PATH, False
+        kernel_of[12] = unpinned[1]
         rows[12]["threads"] = threads or 1
     rows[11]["threads"] = threads or 1
     rows[5]["threads"] = rows[9]["threads"] = threads or 1
@@ -636,13 +625,14 @@ def run(
         if kernel_s is None
         else 1e9 * kernel_s / (batch * batch_t_final * steps_per_sim_s),
         "threads": threads,
-        # The goal row's parameter path and pinning (the library's defaults), and the extra
-        # row of the same batch with the workers pinned (CPUs, None: not measured).
+        # The goal row's parameter path and pinning (the library's defaults: the CPUs, None
+        # if not pinned), and the extra row of the same batch with the workers unpinned
+        # (None: not measured).
         "goal_params_path": GOAL_PATH,
         "goal_pinned": default_pinned,
         "pinned_cpus": pinned,
-        "batch_pinned": None
-        if pinned_row is None
+        "batch_unpinned": None
+        if unpinned is None
         else {
             "wall_s": rows[12]["wall_s"],
             "wall_s_p99": rows[12]["wall_s_p99"],
@@ -717,20 +707,20 @@ def _print_table(result: dict[str, Any]) -> None:
             f"({result['batch_kernel_ns_per_step_per_trajectory']:.1f} ns per step per "
             f"trajectory on {result['threads']} thread(s)); the rest is Python set-up"
         )
+    workers = f"pinned to CPUs {result['pinned_cpus']}" if result["goal_pinned"] else "unpinned"
     print(
         f"goal row: parameters as a new {result['goal_params_path']} each repeat (built "
-        f"outside the timer), numba's workers "
-        f"{'pinned (FRICTIONLAB_PIN_THREADS)' if result['goal_pinned'] else 'unpinned'} "
+        f"outside the timer), numba's workers {workers} "
         f"(the library's default); a new list each repeat: "
         f"x{result['batch_list_over_params_batch']:.2f} its wall"
     )
-    pin = result["batch_pinned"]
+    pin = result["batch_unpinned"]
     if pin is not None:
         kernel = (
             "" if pin["kernel_wall_s"] is None else f", kernel {pin['kernel_wall_s'] * 1e3:.1f} ms"
         )
         print(
-            f"extra row, workers pinned to CPUs {result['pinned_cpus']}: "
+            f"extra row, workers unpinned (FRICTIONLAB_PIN_THREADS=0): "
             f"{pin['wall_s'] * 1e3:.1f} ms (p99 {pin['wall_s_p99'] * 1e3:.1f}){kernel}, "
             f"x{pin['over_default']:.2f} the goal row's wall"
         )
@@ -787,10 +777,10 @@ def main(argv: list[str] | None = None) -> int:
         help="also time a compile of the kernels from scratch (subprocess, empty numba cache)",
     )
     parser.add_argument(
-        "--no-pin",
+        "--no-unpinned-row",
         action="store_true",
-        help="skip the extra row with numba's workers pinned one to a CPU (the goal row "
-        "always keeps the library's default)",
+        help="skip the extra row with numba's workers unpinned (the goal row always keeps "
+        "the library's default: pinned where it can)",
     )
     parser.add_argument("--json", action="store_true", help="print JSON")
     args = parser.parse_args(argv)
@@ -808,7 +798,7 @@ def main(argv: list[str] | None = None) -> int:
         repeats=args.repeats,
         budget_s=args.peer_budget,
         cold_jit=args.cold_jit,
-        pin_threads=not args.no_pin,
+        unpinned_row=not args.no_unpinned_row,
     )
     if args.json:
         from frictionlab.output import print_json

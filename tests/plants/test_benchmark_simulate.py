@@ -23,25 +23,34 @@ def test_benchmark_json_and_stick_phase_creep(capsys, monkeypatch):
     lanes = [r for r in result["rows"] if "vectorised lanes" in r["method"]]
     if result["jit"]["available"]:
         # The goal's pair (B x 1 s), the labelled set-up-amortising pair (10x longer), the
-        # list path, and (where the OS lets the workers be pinned) the pinned goal batch.
+        # list path, and (where the library pinned the workers, its default) the goal batch
+        # with the workers unpinned.
         pinned = result["pinned_cpus"] is not None
         assert len(lanes) == 5 + pinned and [r["threads"] for r in lanes[1:4:2]] == [1, 1]
         assert "extra row" in lanes[2]["method"] and "extra row" not in lanes[0]["method"]
         assert lanes[2]["sim_s"] == 2 * lanes[0]["sim_s"]
-        # The goal row: the library's defaults (not pinned unless the library pins by
-        # default), a new params batch each repeat; the list path in a labelled row.
+        # The goal row: the library's defaults (pinned where numba runs the workqueue layer
+        # on 2+ threads and CPUs), a new params batch each repeat; the list path labelled.
         assert result["goal_params_path"] == "params batch" == lanes[0]["params_path"]
-        assert lanes[0]["pinned"] is result["goal_pinned"] is False
-        assert "goal row: a new params batch each repeat, workers unpinned" in lanes[0]["method"]
+        assert lanes[0]["pinned"] is result["goal_pinned"] is pinned
+        workers = "pinned" if pinned else "unpinned"
+        assert f"goal row: a new params batch each repeat, workers {workers}" in lanes[0]["method"]
         assert lanes[4]["params_path"] == "list" and "list" in lanes[4]["method"]
-        assert "extra row" in lanes[4]["method"] and lanes[4]["pinned"] is False
+        assert "extra row" in lanes[4]["method"] and lanes[4]["pinned"] is pinned
         assert result["batch_list_over_params_batch"] == lanes[4]["wall_s"] / lanes[0]["wall_s"]
         if pinned:
-            assert lanes[5]["pinned"] is True and "pinned" in lanes[5]["method"]
-            assert "extra row" in lanes[5]["method"]
-            assert result["batch_pinned"]["wall_s"] == lanes[5]["wall_s"]
+            assert lanes[5]["pinned"] is False and "unpinned" in lanes[5]["method"]
+            assert "extra row" in lanes[5]["method"] and "PIN_THREADS=0" in lanes[5]["method"]
+            assert result["batch_unpinned"]["wall_s"] == lanes[5]["wall_s"]
+            assert result["batch_unpinned"]["over_default"] == (
+                lanes[5]["wall_s"] / lanes[0]["wall_s"]
+            )
+            # The library's default is back after the extra row.
+            from plants import _thread_pinning
+
+            assert _thread_pinning.pinned_cpus() == result["pinned_cpus"]
         else:
-            assert result["batch_pinned"] is None
+            assert result["batch_unpinned"] is None
         for r in lanes:
             assert 0.0 < r["kernel_share"] <= 1.0
             assert r["cpu_ns_per_step_per_trajectory"] > 0.0
