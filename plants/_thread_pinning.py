@@ -10,7 +10,8 @@ batch call: the B = 1000 x 1 s lane kernel then took as long on 2 threads as on 
 Default: after the first parallel launch of the compiled closed loop in a process (which
 chooses numba's threading layer), :func:`pin_by_default` pins worker ``t`` to the ``t``-th
 CPU the process may use, if numba runs the "workqueue" layer with at least 2 threads and
-there are at least as many allowed CPUs (``os.sched_getaffinity``). This changes numba's
+there are at least as many allowed CPUs (``os.sched_getaffinity``; threads: the pool's
+``NUMBA_NUM_THREADS``, whatever ``numba.set_num_threads`` asks for). This changes numba's
 shared thread pool for the whole process: every later parallel numba function runs its
 chunks on those CPUs. The launching (user's) thread is never pinned; nor are TBB and OpenMP,
 which run chunks on the launching thread too. A forked child starts new, unpinned workers
@@ -108,10 +109,28 @@ def _workqueue_running() -> bool:
         return False
 
 
+def _pool_size() -> int:
+    """Workers in numba's pool (``NUMBA_NUM_THREADS``), whatever ``numba.set_num_threads``
+    asked for on the calling thread."""
+    import numba
+
+    config: Any = numba.config  # numba ships no type stubs for its config
+    return int(config.NUMBA_NUM_THREADS)
+
+
 def _apply(cpu_sets: list[list[int]]) -> bool:
-    """Worker ``t`` restricted to ``cpu_sets[t]`` (one set per thread); True if all took."""
+    """Worker ``t`` restricted to ``cpu_sets[t]`` (one set per worker of the pool); True if
+    all took. The calling thread's ``numba.set_num_threads`` is lifted for the launch, so
+    every worker gets its chunk (one each), then restored."""
+    import numba
+
     result = np.full(len(cpu_sets), -1, dtype=np.int64)
-    _kernel()(_masks(cpu_sets), result)
+    asked = numba.get_num_threads()
+    numba.set_num_threads(len(cpu_sets))
+    try:
+        _kernel()(_masks(cpu_sets), result)
+    finally:
+        numba.set_num_threads(asked)
     if np.any(result != 0):
         _log.warning(
             "numba worker affinity not set (sched_setaffinity results %s)", result.tolist()
@@ -126,8 +145,8 @@ def pin_worker_threads(cpus: list[int] | None = None) -> list[int] | None:
     Parameters
     ----------
     cpus : list of int, optional
-        CPU numbers, at least one per thread (``numba.get_num_threads()``); default the
-        process's allowed CPUs in order.
+        CPU numbers, at least one per worker of numba's pool (``NUMBA_NUM_THREADS``, not
+        lowered by ``numba.set_num_threads``); default the process's allowed CPUs in order.
 
     Returns
     -------
@@ -141,14 +160,14 @@ def pin_worker_threads(cpus: list[int] | None = None) -> list[int] | None:
     if not hasattr(os, "sched_getaffinity"):
         return None
     try:
-        import numba
+        import numba  # noqa: F401  (without numba there is nothing to pin)
     except ImportError:
         return None
     if not _workqueue_running():
         return None
     allowed = sorted(os.sched_getaffinity(0))
     chosen = allowed if cpus is None else [int(c) for c in cpus]
-    threads = int(numba.get_num_threads())
+    threads = _pool_size()
     if threads < 2 or len(chosen) < threads or any(c not in allowed for c in chosen):
         return None
     if not _apply([[cpu] for cpu in chosen[:threads]]):
@@ -163,12 +182,10 @@ def unpin_worker_threads() -> bool:
     global _pinned
     if not hasattr(os, "sched_getaffinity"):
         return False
-    import numba
-
     if not _workqueue_running():
         return False
     allowed = sorted(os.sched_getaffinity(0))
-    if not _apply([allowed] * int(numba.get_num_threads())):
+    if not _apply([allowed] * _pool_size()):
         return False
     _pinned = None
     return True

@@ -90,6 +90,29 @@ def test_workers_pinned_one_per_cpu_then_released():
         assert _thread_pinning.pin_worker_threads() == was_pinned  # as the other tests had it
 
 
+def test_whole_pool_pinned_under_set_num_threads_one():
+    import numba
+
+    _batch()
+    threads, allowed = _pinnable()
+    if numba.threading_layer() != "workqueue":
+        pytest.skip("only the workqueue layer is pinned")
+    was_pinned = _thread_pinning.pinned_cpus()
+    numba.set_num_threads(1)
+    try:
+        assert _thread_pinning.unpin_worker_threads()
+        assert all(a == frozenset(allowed) for a in _affinities())
+        assert _thread_pinning.pin_worker_threads() == allowed[:threads]
+        assert numba.get_num_threads() == 1  # the caller's choice restored
+    finally:
+        numba.set_num_threads(threads)
+    # Every worker of the pool pinned, not only the one a 1-thread launch would use.
+    assert sorted(next(iter(a)) for a in _affinities() if len(a) == 1) == allowed[:threads]
+    assert all(cpu == allowed[t] for t, cpu in _ran_on())
+    if was_pinned is None:
+        assert _thread_pinning.unpin_worker_threads()
+
+
 def test_bad_cpu_lists_pin_nothing():
     import numba
 
