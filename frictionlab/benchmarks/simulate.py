@@ -316,6 +316,8 @@ class _KernelClock:
 
     def __init__(self) -> None:
         self.seconds: list[float] = []
+        self._module: Any = None
+        self._inner: Any = None
 
     def __enter__(self) -> _KernelClock:
         from plants import _compiled_closed_loop
@@ -409,7 +411,7 @@ def run(
     ours_s = single(None)
     python_ctrl_s = single(None, hidden)
     ref_s = single(False)
-    physics_s = _physics_only(rig, t_final, x0, repeats, compiled=jit["available"])
+    physics_s = _physics_only(rig, t_final, x0, repeats, compiled=bool(jit["available"]))
     peer = _solve_ivp_closed_loop(rig, ctrl, t_final, x0, budget_s)
     rng = np.random.default_rng(0)
     fc = rng.uniform(1.0, 5.0, batch)
