@@ -41,19 +41,26 @@ from plants._end_stop_kernels import EVENTS_PER_STOP_STEP_BOUND, step_with_stops
 from plants._fast_pendulum_kernels import (
     AL,
     ALD,
+    ANCHOR_STEPS,
+    C0,
+    CK,
     CONST0,
     FORCE,
     LANE_ROWS,
     LANE_WIDTH,
     MEM,
     OLD,
+    S0,
+    SK,
     SPECIAL,
     XD,
     XP,
+    _trig,
     lane_constants,
+    lane_step_carried_flat,
     lane_step_flat,
+    step_from,
 )
-from plants._fast_pendulum_kernels import step as fast_step
 from plants._pendulum_kernels import (
     EVENT_COLUMNS,
     EVENTS_PER_STEP_BOUND,
@@ -177,6 +184,7 @@ def _loop_one(
     p = Y.shape[2]
     m = U.shape[2]
     al, ald, xp, xd = X0[i, 0], X0[i, 1], X0[i, 2], X0[i, 3]
+    s_al, c_al = 0.0, 1.0  # sin, cos of al: anew every ANCHOR_STEPS steps of a sample
     xc = np.empty((1, nc))
     xc[0, :] = xinit[i]
     Xb, Yb = np.empty((rows, 4, 1)), np.empty((rows, p, 1))
@@ -218,8 +226,10 @@ def _loop_one(
                     c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i, stop
                 )
             else:
-                al, ald, xp, xd, mem, ne, st, t_st = fast_step(
-                    cf, al, ald, xp, xd, force, t, dt, mem, ev, ne, i
+                if q % ANCHOR_STEPS == 0:
+                    s_al, c_al = _trig(al)
+                al, ald, xp, xd, mem, ne, st, t_st, s_al, c_al = step_from(
+                    cf, al, ald, xp, xd, force, t, dt, mem, ev, ne, i, s_al, c_al
                 )
             if st == FAILED:
                 code = RUN_FAILED
@@ -487,7 +497,14 @@ def _loop_block(
         if k == n_samples or n_active == 0:
             break
         for q in range(per_sample):
-            flagged = lane_step_flat(Lf, dt)
+            # The start angle's sine and cosine: anew (sincos) at each sample's first step
+            # and every ANCHOR_STEPS steps, carried from the last step's end (one rotate) at
+            # the others; _loop_one does the
+            # same, so the bits stay those of a trajectory run alone.
+            if q % ANCHOR_STEPS == 0:
+                flagged = lane_step_flat(Lf, dt)
+            else:
+                flagged = lane_step_carried_flat(Lf, dt)
             if flagged == 0:
                 continue
             t = (k * per_sample + q) * dt
@@ -506,9 +523,13 @@ def _loop_block(
                     L[CONST0 + 4, j], L[CONST0 + 5, j], L[CONST0 + 6, j], L[CONST0 + 7, j],
                     L[CONST0 + 8, j], L[CONST0 + 9, j], L[CONST0 + 10, j],
                 )  # fmt: skip
-                al, ald, xp, xd, mem, n_ev, st, t_st = fast_step(
+                if q % ANCHOR_STEPS == 0:
+                    s_al, c_al = _trig(L[OLD, j])
+                else:
+                    s_al, c_al = L[S0, j], L[C0, j]
+                al, ald, xp, xd, mem, n_ev, st, t_st, s_end, c_end = step_from(
                     cf, L[OLD, j], L[OLD + 1, j], L[OLD + 2, j], L[OLD + 3, j], L[FORCE, j],
-                    t, dt, int(L[OLD + 4, j]), EV[:, i], ne[j], i,
+                    t, dt, int(L[OLD + 4, j]), EV[:, i], ne[j], i, s_al, c_al,
                 )  # fmt: skip
                 ne[j] = n_ev
                 if st == FAILED:
@@ -524,6 +545,7 @@ def _loop_block(
                         t_note[j] = t_st
                     crowded[j] += 1
                 L[AL, j], L[ALD, j], L[XP, j], L[XD, j], L[MEM, j] = al, ald, xp, xd, mem
+                L[SK, j], L[CK, j] = s_end, c_end
         if n_active == 0:
             break
     for j in range(nb):

@@ -5,9 +5,17 @@ the mode frozen, Illinois regula falsi on a velocity reversal, events), with fou
 move results only by rounding (a few ulp per step; the tests bound the difference to the
 pure-Python reference):
 
-1. trigonometry: one :func:`plants._fast_trig.sincos` of the angle at a (sub-)step start and
-   :func:`plants._fast_trig.rotate` for the three later RK4 stages (libm / full reduction only
-   when an angle or a stage increment is out of their range);
+1. trigonometry: :func:`plants._fast_trig.rotate` for the three later RK4 stages, and for
+   the step-start angle's sine and cosine either one :func:`plants._fast_trig.sincos` (at
+   every :data:`ANCHOR_STEPS`-th step of a run, after an event, a velocity reversal or an
+   angle increment beyond :data:`~plants._fast_trig.DELTA_MAX`) or the previous step's end
+   values carried by one ``rotate`` by the angle's increment (:func:`carry`,
+   :func:`step_from`, :func:`lane_step_carried_flat`); libm / full reduction only when an
+   angle or a stage increment is out of their range. Carrying saves a ``sincos`` (~100
+   instructions) for a ``rotate`` (~25) in 9 of 10 steps: the B = 1000 x 1 s closed-loop
+   batch's lane kernel ~8 % faster (13.8 -> 12.6 ms on one thread, 7.1 -> 6.5 ms on two,
+   medians, A/B in alternating processes); the carried values stay within 4 eps of libm
+   (tests/plants/test_carried_trig.py);
 2. the stuck cart's rod equation is :math:`J \\ddot\\alpha = r_\\alpha` (what
    :math:`M^{-1}` with the holding force reduces to), and the holding force is
    :math:`f_h = m l_c \\cos\\alpha \\, r_\\alpha / J - r_x`;
@@ -64,7 +72,8 @@ CONST0 = 6
 SPECIAL = CONST0 + 11
 OLD = SPECIAL + 1
 #: Scratch rows of :func:`lane_step`'s stage loops: the sine and cosine of the start angle,
-#: those of the next RK4 stage's angle and its two velocities, the four RK4 sums being
+#: those of the next RK4 stage's angle (after the step: of the end angle, carried to the next
+#: step by :func:`lane_step_carried_flat`) and its two velocities, the four RK4 sums being
 #: carried (``ald + 2 ald2 + ...``, ``xd + ...``, ``a1 + 2 a2 + ...``, ``b1 + ...``), the
 #: |stage increments| of stages 2, 3, 4 [rad], and two flags as 1.0 / 0.0 (angle within
 #: :func:`sincos`'s range; stuck and staying stuck).
@@ -73,6 +82,13 @@ SK, CK, ALDK, XDK = OLD + 7, OLD + 8, OLD + 9, OLD + 10
 SUM_ALD, SUM_XD, SUM_A, SUM_B = OLD + 11, OLD + 12, OLD + 13, OLD + 14
 D2, D3, D4, IN_RANGE, STAYS = OLD + 15, OLD + 16, OLD + 17, OLD + 18, OLD + 19
 LANE_ROWS = OLD + 20
+#: Steps between fresh evaluations of the angle's sine and cosine: a step whose index within
+#: a run of steps (a controller sample, a call of :func:`advance_batch`) is a multiple of this
+#: starts from :func:`~plants._fast_trig.sincos`; the others from the last step's end values
+#: carried by one :func:`~plants._fast_trig.rotate` (:func:`carry`). The carried error is
+#: then at most ``ANCHOR_STEPS - 1`` rotations' rounding (each at most ~eps/2 absolute):
+#: within 4 eps of libm on long trajectories (tests/plants/test_carried_trig.py).
+ANCHOR_STEPS = 10
 #: Lanes of a block (a compile-time constant: with it every row's offset is a constant, so
 #: LLVM vectorises :func:`lane_step` without run-time alias checks).
 LANE_WIDTH = 64
@@ -194,22 +210,55 @@ def _select(c, s, co, ald, xd, force, landed, mem):  # pragma: no cover - compil
 
 @numba.njit(cache=True, error_model="numpy")
 def step(c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i):  # pragma: no cover - compiled
-    """One physics step; arguments and returns as :func:`plants._pendulum_kernels._step`."""
+    """One physics step; arguments and returns as :func:`plants._pendulum_kernels._step`.
+
+    :func:`step_from` with the start angle's trigonometry by :func:`_trig`.
+    """
+    s, co = _trig(al)
+    al, ald, xp, xd, mem, ne, code, t, _s, _c = step_from(
+        c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i, s, co
+    )
+    return al, ald, xp, xd, mem, ne, code, t
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def carry(s, co, al, n0):  # pragma: no cover - compiled
+    """``(sin, cos)`` of the step-end angle ``n0`` from those of the start angle ``al``.
+
+    :func:`rotate` by ``n0 - al`` (the callers check ``|n0 - al| <= DELTA_MAX``).
+    """
+    return rotate(s, co, n0 - al)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def step_from(c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i, s, co):  # pragma: no cover
+    """:func:`step` with ``s, co`` the sine and cosine of the start angle ``al`` given.
+
+    Returns :func:`step`'s eight values and the sine and cosine of the end angle: carried by
+    :func:`carry` when the step ended in its first RK4 with no event and an angle increment
+    within :data:`~plants._fast_trig.DELTA_MAX` (the lane kernel's common case), else
+    evaluated anew by :func:`_trig` (re-anchored: after an event, a velocity reversal, a
+    large increment). A failed step returns its start state and ``s, co``.
+    """
     remaining = dt
     landed = False
     for _ in range(MAX_EVENTS_PER_STEP):
-        s, co = _trig(al)
         sign, held, mem, kind, hold = _select(c, s, co, ald, xd, force, landed, mem)
         ne = _record(ev, ne, i, t, kind, xp, hold)
         friction = -sign * c[8]
         n0, n1, n2, n3 = rk4(c, force, friction, held, al, s, co, ald, xp, xd, remaining)
         if not _finite(n0, n1, n2, n3):
-            return al, ald, xp, xd, mem, ne, FAILED, t
+            return al, ald, xp, xd, mem, ne, FAILED, t, s, co
         if held or sign * n3 > 0.0:
-            return n0, n1, n2, n3, mem, ne, OK, t
+            if (not landed) and kind == -1 and abs(n0 - al) <= DELTA_MAX:
+                se, ce = carry(s, co, al, n0)
+            else:
+                se, ce = _trig(n0)
+            return n0, n1, n2, n3, mem, ne, OK, t, se, ce
         if xd == 0.0:
             # Released from rest this step and already back at zero: it barely moved.
-            return n0, n1, n2, 0.0, mem, ne, OK, t
+            se, ce = _trig(n0)
+            return n0, n1, n2, 0.0, mem, ne, OK, t, se, ce
         a, ga = 0.0, sign * xd
         b, gb = 1.0, sign * n3
         side = 0
@@ -235,17 +284,17 @@ def step(c, al, ald, xp, xd, force, t, dt, mem, ev, ne, i):  # pragma: no cover 
         t += tau * remaining
         remaining *= 1.0 - tau
         landed = True
+        s, co = _trig(al)
         if remaining <= 1e-15 * dt:
-            s, co = _trig(al)
             sign, held, mem, kind, hold = _select(c, s, co, ald, xd, force, landed, mem)
             ne = _record(ev, ne, i, t, kind, xp, hold)
-            return al, ald, xp, xd, mem, ne, OK, t
-    s, co = _trig(al)
+            return al, ald, xp, xd, mem, ne, OK, t, s, co
     sign, held, mem, kind, hold = _select(c, s, co, ald, xd, force, landed, mem)
     ne = _record(ev, ne, i, t, kind, xp, hold)
     friction = -sign * c[8]
     n0, n1, n2, n3 = rk4(c, force, friction, held, al, s, co, ald, xp, xd, remaining)
-    return n0, n1, n2, n3, mem, ne, TOO_MANY_EVENTS, t
+    se, ce = _trig(n0)
+    return n0, n1, n2, n3, mem, ne, TOO_MANY_EVENTS, t, se, ce
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -283,6 +332,25 @@ def _frozen_mode(F, j, c):  # pragma: no cover - compiled
 def _start(F, j):  # pragma: no cover - compiled
     """Lane ``j``'s step start: the start state kept, ``sincos`` of the angle, mode checks."""
     W = LANE_WIDTH
+    al = F[AL * W + j]
+    s, co = sincos(al)
+    _start_with(F, j, s, co)
+    F[IN_RANGE * W + j] = 1.0 if abs(al) <= ANGLE_MAX else 0.0
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _start_carried(F, j):  # pragma: no cover - compiled
+    """:func:`_start` with the angle's sine and cosine carried from the last step (rows
+    ``SK``, ``CK``, written by :func:`_stage_4` or the caller), accurate at any angle."""
+    W = LANE_WIDTH
+    _start_with(F, j, F[SK * W + j], F[CK * W + j])
+    F[IN_RANGE * W + j] = 1.0
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _start_with(F, j, s, co):  # pragma: no cover - compiled
+    """Lane ``j``'s step start with ``s, co`` the trigonometry of its angle."""
+    W = LANE_WIDTH
     al, ald, xd = F[AL * W + j], F[ALD * W + j], F[XD * W + j]
     mem, force = F[MEM * W + j], F[FORCE * W + j]
     F[OLD * W + j] = al
@@ -291,7 +359,6 @@ def _start(F, j):  # pragma: no cover - compiled
     F[(OLD + 3) * W + j] = xd
     F[(OLD + 4) * W + j] = mem
     c = _constants(F, j)
-    s, co = sincos(al)
     hold = _holding_force(c, s, co, ald, xd, force)
     # Non-short-circuit & and |: with `and`/`or` LLVM branched and if-converted the
     # branches into masked stores of the results (vmaskmovpd, slow on AMD cores). A NaN
@@ -300,7 +367,6 @@ def _start(F, j):  # pragma: no cover - compiled
     stays = (xd == 0.0) & (mem == STUCK) & (abs(hold) - c[9] <= 0.0)
     F[S0 * W + j] = s
     F[C0 * W + j] = co
-    F[IN_RANGE * W + j] = 1.0 if abs(al) <= ANGLE_MAX else 0.0
     F[STAYS * W + j] = 1.0 if stays else 0.0
 
 
@@ -373,8 +439,10 @@ def _stage_3(F, j, h):  # pragma: no cover - compiled
 def _stage_4(F, j, h6):  # pragma: no cover - compiled
     """RK4 stage 4 of lane ``j``, the update (:func:`_combine`), the checks, the store.
 
-    Writes the new state and memory and ``F[SPECIAL]`` (1.0: flagged); returns 1 if the lane
-    is flagged, else 0.
+    Writes the new state and memory, the end angle's sine and cosine (:func:`carry`) into
+    rows ``SK``, ``CK``, and ``F[SPECIAL]`` (1.0: flagged; also when the angle moved more
+    than :data:`~plants._fast_trig.DELTA_MAX`, where :func:`step_from` re-anchors); returns
+    1 if the lane is flagged, else 0.
     """
     W = LANE_WIDTH
     c = _constants(F, j)
@@ -389,8 +457,10 @@ def _stage_4(F, j, h6):  # pragma: no cover - compiled
     n3 = fma(h6, F[SUM_B * W + j] + b4, xd)
     moving = xd != 0.0
     sign = 1.0 if xd > 0.0 else (-1.0 if xd < 0.0 else 0.0)
+    se, ce = carry(F[S0 * W + j], F[C0 * W + j], al, n0)
     ok = (
         (F[IN_RANGE * W + j] != 0.0)
+        & (abs(n0 - al) <= DELTA_MAX)
         # max(|d2|, |d3|, |d4|) <= DELTA_MAX as three comparisons (with `max` LLVM did
         # not vectorise the loop); they differ only for a NaN increment, whose lane has a
         # non-finite n0 and is flagged either way.
@@ -408,6 +478,8 @@ def _stage_4(F, j, h6):  # pragma: no cover - compiled
     F[XP * W + j] = n2
     F[XD * W + j] = n3
     F[MEM * W + j] = SLIPPING if moving else STUCK
+    F[SK * W + j] = se
+    F[CK * W + j] = ce
     F[SPECIAL * W + j] = 0.0 if ok else 1.0
     return 0 if ok else 1
 
@@ -457,10 +529,32 @@ def lane_step_flat(F, dt):  # pragma: no cover - compiled
     if F.shape[0] != LANE_ROWS * LANE_WIDTH:
         raise ValueError("lane_step_flat: the block must have LANE_ROWS * LANE_WIDTH values")
     W = LANE_WIDTH
-    hh = 0.5 * dt
-    h6 = dt / 6.0
     for j in range(W):
         _start(F, j)
+    return _lane_stages(F, dt)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def lane_step_carried_flat(F, dt):  # pragma: no cover - compiled
+    """:func:`lane_step_flat` with each lane's start sine and cosine carried in rows ``SK``,
+    ``CK`` (the end values of its last step: :func:`_stage_4`'s, or :func:`step_from`'s
+    for a re-stepped lane) instead of a :func:`~plants._fast_trig.sincos` of the angle."""
+    if F.shape[0] != LANE_ROWS * LANE_WIDTH:
+        raise ValueError(
+            "lane_step_carried_flat: the block must have LANE_ROWS * LANE_WIDTH values"
+        )
+    W = LANE_WIDTH
+    for j in range(W):
+        _start_carried(F, j)
+    return _lane_stages(F, dt)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _lane_stages(F, dt):  # pragma: no cover - compiled
+    """RK4 stages 1-4 of every lane after a start loop; returns the number flagged."""
+    W = LANE_WIDTH
+    hh = 0.5 * dt
+    h6 = dt / 6.0
     for j in range(W):
         _stage_1(F, j, hh)
     for j in range(W):
@@ -485,13 +579,16 @@ def advance_batch(P, X, U, D, t0, step0, n_steps, dt, mem, status):  # pragma: n
         force = c[7] * U[i] + D[i]
         al, ald, xp, xd = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
         m = mem[i]
+        s_al, c_al = 0.0, 1.0  # sin, cos of al: anew every ANCHOR_STEPS steps, else carried
         done, crowded, t_note = 0, 0, -1.0
         for k in range(n_steps):
             if ne + EVENTS_PER_STEP_BOUND > ev.shape[0]:
                 ev = _grow_room(ev, ne, EVENTS_PER_STEP_BOUND)
             t = t0 + (step0 + k) * dt
-            al, ald, xp, xd, m, ne, code, t_code = step(
-                c, al, ald, xp, xd, force, t, dt, m, ev, ne, i
+            if k % ANCHOR_STEPS == 0:
+                s_al, c_al = _trig(al)
+            al, ald, xp, xd, m, ne, code, t_code, s_al, c_al = step_from(
+                c, al, ald, xp, xd, force, t, dt, m, ev, ne, i, s_al, c_al
             )
             if code == FAILED:
                 t_note = t_code
