@@ -499,8 +499,7 @@ def _loop_block(
         for q in range(per_sample):
             # The start angle's sine and cosine: anew (sincos) at each sample's first step
             # and every ANCHOR_STEPS steps, carried from the last step's end (one rotate) at
-            # the others; _loop_one does the
-            # same, so the bits stay those of a trajectory run alone.
+            # the others; _loop_one does the same, so the bits stay a lone trajectory's.
             if q % ANCHOR_STEPS == 0:
                 flagged = lane_step_flat(Lf, dt)
             else:
